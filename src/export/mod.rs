@@ -1,0 +1,5 @@
+//! Exporters: they only format data computed by earlier stages.
+
+pub mod dxf;
+pub mod html;
+pub mod png;

@@ -1,0 +1,1 @@
+//! Fabrication: flat panels in their own planes, joint-gap insets, nesting on stock sheets.

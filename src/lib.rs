@@ -1,0 +1,14 @@
+//! `panelize`: from a freeform architectural design surface to fabrication data.
+//!
+//! Data flows one way: `input → surfaces → model → solver → fabricate → export`
+//! (see `docs/ARCHITECTURE.md`).
+
+pub mod export;
+pub mod fabricate;
+pub mod math;
+pub mod mesh;
+pub mod model;
+pub mod quality;
+pub mod report;
+pub mod solver;
+pub mod surfaces;

@@ -1,0 +1,295 @@
+//! Polygon mesh: the plain data type passed between stages.
+
+use crate::math::{Aabb, Real, Vec3};
+use std::collections::HashMap;
+
+/// Row/column structure of a mesh laid out as a regular grid of quads.
+///
+/// Vertices are row-major with `cols + 1` per row, faces row-major with `cols` per row,
+/// face `(r, c)` = `[v(r,c), v(r,c+1), v(r+1,c+1), v(r+1,c)]`. Used for `P-<row>-<col>` IDs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Grid {
+    /// Number of face rows.
+    pub rows: usize,
+    /// Number of face columns.
+    pub cols: usize,
+}
+
+/// A polygon mesh with 0-based vertex indices; faces are ordered loops.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PolyMesh {
+    /// Vertex positions.
+    pub vertices: Vec<Vec3>,
+    /// Faces as vertex index loops.
+    pub faces: Vec<Vec<usize>>,
+    /// Present when the mesh is a regular quad grid (see [`Grid`]).
+    pub grid: Option<Grid>,
+}
+
+/// A structural problem found by [`PolyMesh::validate`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    /// A face has fewer than 3 vertices.
+    #[error("face {face} has {n} vertices; a face needs at least 3")]
+    TooFewVertices { face: usize, n: usize },
+    /// A face refers to a vertex that does not exist.
+    #[error("face {face} refers to vertex {vertex}, but the mesh has {count} vertices")]
+    IndexOutOfRange { face: usize, vertex: usize, count: usize },
+    /// A face repeats a vertex.
+    #[error("face {face} uses vertex {vertex} twice")]
+    RepeatedVertex { face: usize, vertex: usize },
+    /// A vertex coordinate is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate")]
+    NonFinite { vertex: usize },
+    /// A face has (near) zero area or a zero-length edge.
+    #[error("face {face} is degenerate (zero-length edge or zero area)")]
+    Degenerate { face: usize },
+    /// An edge is shared by more than two faces, or twice in the same direction.
+    #[error("edge {a}-{b} is non-manifold (used by faces {faces:?}); every edge may border at most two faces with opposite orientation")]
+    NonManifoldEdge { a: usize, b: usize, faces: Vec<usize> },
+    /// A face is not a quad where the model needs quads.
+    #[error("face {face} has {n} vertices; this model needs quadrilaterals only")]
+    NotQuad { face: usize, n: usize },
+    /// The mesh has no faces.
+    #[error("the mesh has no faces")]
+    Empty,
+}
+
+impl PolyMesh {
+    /// New mesh without grid structure.
+    pub fn new(vertices: Vec<Vec3>, faces: Vec<Vec<usize>>) -> Self {
+        PolyMesh { vertices, faces, grid: None }
+    }
+
+    /// Bounding box of the vertices (a unit box at the origin for an empty mesh).
+    pub fn bbox(&self) -> Aabb {
+        Aabb::from_points(&self.vertices).unwrap_or(Aabb { min: Vec3::zeros(), max: Vec3::zeros() })
+    }
+
+    /// Vertex positions of one face.
+    pub fn face_points(&self, f: usize) -> Vec<Vec3> {
+        self.faces[f].iter().map(|&i| self.vertices[i]).collect()
+    }
+
+    /// True when every face has four vertices.
+    pub fn is_quad(&self) -> bool {
+        self.faces.iter().all(|f| f.len() == 4)
+    }
+
+    /// Undirected edges, each once, as `(min, max)` sorted by index pair.
+    pub fn edges(&self) -> Vec<(usize, usize)> {
+        let mut e: Vec<(usize, usize)> = self
+            .faces
+            .iter()
+            .flat_map(|f| (0..f.len()).map(move |k| {
+                let (a, b) = (f[k], f[(k + 1) % f.len()]);
+                (a.min(b), a.max(b))
+            }))
+            .collect();
+        e.sort_unstable();
+        e.dedup();
+        e
+    }
+
+    /// Mean length over all undirected edges.
+    pub fn mean_edge_length(&self) -> Real {
+        let e = self.edges();
+        if e.is_empty() {
+            return 0.0;
+        }
+        e.iter().map(|&(a, b)| (self.vertices[a] - self.vertices[b]).norm()).sum::<Real>() / e.len() as Real
+    }
+
+    /// Map from undirected edge to the faces that use it.
+    pub fn edge_faces(&self) -> HashMap<(usize, usize), Vec<usize>> {
+        let mut m: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+        for (fi, f) in self.faces.iter().enumerate() {
+            for k in 0..f.len() {
+                let (a, b) = (f[k], f[(k + 1) % f.len()]);
+                m.entry((a.min(b), a.max(b))).or_default().push(fi);
+            }
+        }
+        m
+    }
+
+    /// Per vertex: true when it lies on a boundary edge (an edge with one face).
+    pub fn boundary_vertices(&self) -> Vec<bool> {
+        let mut on = vec![false; self.vertices.len()];
+        for ((a, b), fs) in self.edge_faces() {
+            if fs.len() == 1 {
+                on[a] = true;
+                on[b] = true;
+            }
+        }
+        on
+    }
+
+    /// Checks indices, finiteness, degeneracy and manifoldness; the first problem found is returned.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        if self.faces.is_empty() {
+            return Err(MeshError::Empty);
+        }
+        for (v, p) in self.vertices.iter().enumerate() {
+            if !p.iter().all(|c| c.is_finite()) {
+                return Err(MeshError::NonFinite { vertex: v });
+            }
+        }
+        let scale = self.bbox().diagonal().max(Real::MIN_POSITIVE);
+        for (fi, f) in self.faces.iter().enumerate() {
+            if f.len() < 3 {
+                return Err(MeshError::TooFewVertices { face: fi, n: f.len() });
+            }
+            for (k, &v) in f.iter().enumerate() {
+                if v >= self.vertices.len() {
+                    return Err(MeshError::IndexOutOfRange { face: fi, vertex: v, count: self.vertices.len() });
+                }
+                if f[..k].contains(&v) {
+                    return Err(MeshError::RepeatedVertex { face: fi, vertex: v });
+                }
+            }
+            let pts = self.face_points(fi);
+            let min_edge = (0..pts.len()).map(|k| (pts[(k + 1) % pts.len()] - pts[k]).norm()).fold(Real::INFINITY, Real::min);
+            if min_edge <= 1e-12 * scale || vector_area(&pts).norm() <= 1e-14 * scale * scale {
+                return Err(MeshError::Degenerate { face: fi });
+            }
+        }
+        let mut directed: HashMap<(usize, usize), usize> = HashMap::new();
+        for (fi, f) in self.faces.iter().enumerate() {
+            for k in 0..f.len() {
+                let (a, b) = (f[k], f[(k + 1) % f.len()]);
+                if let Some(&other) = directed.get(&(a, b)) {
+                    return Err(MeshError::NonManifoldEdge { a: a.min(b), b: a.max(b), faces: vec![other, fi] });
+                }
+                directed.insert((a, b), fi);
+            }
+        }
+        let mut faces_per_edge: Vec<((usize, usize), Vec<usize>)> = self.edge_faces().into_iter().filter(|(_, fs)| fs.len() > 2).collect();
+        faces_per_edge.sort();
+        if let Some(((a, b), faces)) = faces_per_edge.into_iter().next() {
+            return Err(MeshError::NonManifoldEdge { a, b, faces });
+        }
+        Ok(())
+    }
+
+    /// Like [`validate`](Self::validate), and additionally every face must be a quad.
+    pub fn validate_quads(&self) -> Result<(), MeshError> {
+        self.validate()?;
+        match self.faces.iter().enumerate().find(|(_, f)| f.len() != 4) {
+            Some((face, f)) => Err(MeshError::NotQuad { face, n: f.len() }),
+            None => Ok(()),
+        }
+    }
+
+    /// Neighbours of every vertex in cyclic order around it (for interior vertices a closed
+    /// cycle; for boundary vertices starting at a boundary neighbour). Assumes a valid
+    /// oriented manifold mesh.
+    pub fn vertex_rings(&self) -> Vec<Vec<usize>> {
+        // next[(v, a)] = b when some face has ... a, v, b ... wait: face loop a -> v -> b
+        let n = self.vertices.len();
+        let mut out_edges: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+        for f in &self.faces {
+            let m = f.len();
+            for k in 0..m {
+                let prev = f[(k + m - 1) % m];
+                let v = f[k];
+                let next = f[(k + 1) % m];
+                // Going around v: from `next` to `prev` inside this face.
+                out_edges[v].push((next, prev));
+            }
+        }
+        let mut rings = Vec::with_capacity(n);
+        for v in 0..n {
+            let pairs = &out_edges[v];
+            if pairs.is_empty() {
+                rings.push(Vec::new());
+                continue;
+            }
+            let succ: HashMap<usize, usize> = pairs.iter().copied().collect();
+            let has_pred: std::collections::HashSet<usize> = pairs.iter().map(|p| p.1).collect();
+            // Boundary vertex: start at a neighbour that is nobody's successor.
+            let start = pairs.iter().map(|p| p.0).filter(|a| !has_pred.contains(a)).min().unwrap_or(pairs[0].0);
+            let mut ring = vec![start];
+            let mut cur = start;
+            while let Some(&nx) = succ.get(&cur) {
+                if nx == start || ring.len() > pairs.len() {
+                    break;
+                }
+                ring.push(nx);
+                cur = nx;
+            }
+            rings.push(ring);
+        }
+        rings
+    }
+
+    /// Triples `(a, b, c)` of consecutive vertices on mesh polylines, one per polyline through
+    /// each vertex `b`: at an interior vertex of valence 4 the two straight-through pairs, at a
+    /// boundary vertex of valence 3 the pair of boundary neighbours. Used for fairness.
+    pub fn polyline_triples(&self) -> Vec<[usize; 3]> {
+        let boundary = self.boundary_vertices();
+        let rings = self.vertex_rings();
+        let mut t = Vec::new();
+        for (b, ring) in rings.iter().enumerate() {
+            if !boundary[b] && ring.len() == 4 {
+                t.push([ring[0], b, ring[2]]);
+                t.push([ring[1], b, ring[3]]);
+            } else if boundary[b] && ring.len() == 3 {
+                t.push([ring[0], b, ring[2]]);
+            }
+        }
+        t
+    }
+}
+
+/// Vector area of a polygon (half the sum of cross products); its norm is the area of a planar polygon.
+pub fn vector_area(pts: &[Vec3]) -> Vec3 {
+    let n = pts.len();
+    let mut a = Vec3::zeros();
+    for k in 0..n {
+        a += pts[k].cross(&pts[(k + 1) % n]);
+    }
+    a * 0.5
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn grid(rows: usize, cols: usize) -> PolyMesh {
+        let mut v = Vec::new();
+        for r in 0..=rows {
+            for c in 0..=cols {
+                v.push(Vec3::new(c as f64, r as f64, 0.0));
+            }
+        }
+        let id = |r: usize, c: usize| r * (cols + 1) + c;
+        let mut f = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
+            }
+        }
+        PolyMesh { vertices: v, faces: f, grid: Some(Grid { rows, cols }) }
+    }
+
+    #[test]
+    fn grid_polylines() {
+        let m = grid(3, 3);
+        m.validate_quads().unwrap();
+        let t = m.polyline_triples();
+        // 4 interior vertices x 2 + 8 boundary non-corner vertices x 1
+        assert_eq!(t.len(), 16);
+        for [a, b, c] in t {
+            let d = m.vertices[a] - 2.0 * m.vertices[b] + m.vertices[c];
+            assert!(d.norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn non_manifold_detected() {
+        let mut m = grid(1, 2);
+        m.faces.push(vec![1, 4, 6]);
+        m.vertices.push(Vec3::new(1.0, 0.5, 1.0));
+        assert!(matches!(m.validate(), Err(MeshError::NonManifoldEdge { .. })));
+    }
+}

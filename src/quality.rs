@@ -1,0 +1,179 @@
+//! Quality figures exactly as defined in the design reference (section 4).
+//!
+//! Every figure is computed per part and summarised as [`Stats`] (max, mean, 95th percentile).
+
+use crate::math::{Real, Vec3};
+use crate::mesh::PolyMesh;
+use crate::surfaces::Surface;
+use serde::{Deserialize, Serialize};
+
+/// Max, mean and 95th percentile of a figure over the parts it applies to.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Stats {
+    /// Largest value.
+    pub max: Real,
+    /// Arithmetic mean.
+    pub mean: Real,
+    /// 95th percentile (nearest-rank).
+    pub p95: Real,
+}
+
+impl Stats {
+    /// Summary of `values`; all zeros for an empty slice.
+    pub fn of(values: &[Real]) -> Stats {
+        if values.is_empty() {
+            return Stats::default();
+        }
+        let mut v = values.to_vec();
+        v.sort_by(|a, b| a.total_cmp(b));
+        let n = v.len();
+        let rank = ((0.95 * n as Real).ceil() as usize).clamp(1, n);
+        Stats { max: v[n - 1], mean: v.iter().sum::<Real>() / n as Real, p95: v[rank - 1] }
+    }
+}
+
+/// Planarity of one polygon: for a quad the distance between the diagonal lines divided by the
+/// mean diagonal length; for n > 4 the largest vertex distance from the least-squares plane
+/// divided by the mean edge length; 0 for triangles.
+pub fn polygon_planarity(pts: &[Vec3]) -> Real {
+    match pts.len() {
+        0..=3 => 0.0,
+        4 => {
+            let d1 = pts[2] - pts[0];
+            let d2 = pts[3] - pts[1];
+            let mean_diag = 0.5 * (d1.norm() + d2.norm());
+            line_distance(&pts[0], &d1, &pts[1], &d2) / mean_diag
+        }
+        n => {
+            let (c, normal) = fit_plane(pts);
+            let max_dist = pts.iter().map(|p| (p - c).dot(&normal).abs()).fold(0.0, Real::max);
+            let mean_edge = (0..n).map(|k| (pts[(k + 1) % n] - pts[k]).norm()).sum::<Real>() / n as Real;
+            max_dist / mean_edge
+        }
+    }
+}
+
+/// Distance between the infinite lines `p + s d` and `q + t e`.
+pub fn line_distance(p: &Vec3, d: &Vec3, q: &Vec3, e: &Vec3) -> Real {
+    let n = d.cross(e);
+    let nn = n.norm();
+    let w = q - p;
+    if nn <= 1e-14 * d.norm() * e.norm() {
+        // Parallel lines: distance of q from the first line.
+        return (w - d * (w.dot(d) / d.norm_squared())).norm();
+    }
+    w.dot(&n).abs() / nn
+}
+
+/// Least-squares plane through points: centroid and unit normal (smallest principal axis).
+pub fn fit_plane(pts: &[Vec3]) -> (Vec3, Vec3) {
+    let c = pts.iter().sum::<Vec3>() / pts.len() as Real;
+    let mut cov = nalgebra::Matrix3::<Real>::zeros();
+    for p in pts {
+        let d = p - c;
+        cov += d * d.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    let mut k = 0;
+    for i in 1..3 {
+        if eig.eigenvalues[i] < eig.eigenvalues[k] {
+            k = i;
+        }
+    }
+    let mut n: Vec3 = eig.eigenvectors.column(k).into_owned();
+    // Orient consistently with the polygon's vector area.
+    if n.dot(&crate::mesh::vector_area(pts)) < 0.0 {
+        n = -n;
+    }
+    (c, n)
+}
+
+/// Angle-sum defect `|s - (n-2)π|` of a polygon, with `s` the sum of interior angles as in the
+/// paper's footnote; zero iff the polygon is planar and convex.
+pub fn angle_sum_defect(pts: &[Vec3]) -> Real {
+    let n = pts.len();
+    let mut s = 0.0;
+    for i in 0..n {
+        let vi = pts[(i + 1) % n] - pts[i];
+        let vprev = pts[i] - pts[(i + n - 1) % n];
+        let c = (vi.dot(&(-vprev)) / (vi.norm() * vprev.norm())).clamp(-1.0, 1.0);
+        s += c.acos();
+    }
+    (s - (n as Real - 2.0) * std::f64::consts::PI).abs()
+}
+
+/// Planarity of every face.
+pub fn planarity(mesh: &PolyMesh) -> Vec<Real> {
+    (0..mesh.faces.len()).map(|f| polygon_planarity(&mesh.face_points(f))).collect()
+}
+
+/// Angle-sum defect of every face.
+pub fn angle_defects(mesh: &PolyMesh) -> Vec<Real> {
+    (0..mesh.faces.len()).map(|f| angle_sum_defect(&mesh.face_points(f))).collect()
+}
+
+/// Fairness at every polyline triple: `|a - 2b + c|` divided by the mesh's mean edge length.
+pub fn fairness(mesh: &PolyMesh) -> Vec<Real> {
+    let l = mesh.mean_edge_length();
+    if l <= 0.0 {
+        return Vec::new();
+    }
+    mesh.polyline_triples()
+        .iter()
+        .map(|&[a, b, c]| (mesh.vertices[a] - 2.0 * mesh.vertices[b] + mesh.vertices[c]).norm() / l)
+        .collect()
+}
+
+/// Closeness of every vertex: distance to the design surface over the surface's bbox diagonal.
+pub fn closeness(mesh: &PolyMesh, surface: &dyn Surface) -> Vec<Real> {
+    let diag = surface.bbox().diagonal();
+    mesh.vertices.iter().map(|p| (surface.closest_point(p).point - p).norm() / diag).collect()
+}
+
+/// The standard figures of a polygon mesh, by report name.
+pub fn mesh_figures(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> Vec<(&'static str, Stats)> {
+    let mut out = vec![
+        ("planarity", Stats::of(&planarity(mesh))),
+        ("angle_sum_defect", Stats::of(&angle_defects(mesh))),
+        ("fairness", Stats::of(&fairness(mesh))),
+    ];
+    if let Some(s) = surface {
+        out.push(("closeness", Stats::of(&closeness(mesh, s))));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn planar_square_is_zero() {
+        let q = [Vec3::new(0., 0., 0.), Vec3::new(1., 0., 0.), Vec3::new(1., 1., 0.), Vec3::new(0., 1., 0.)];
+        assert!(polygon_planarity(&q) < 1e-15);
+        assert!(angle_sum_defect(&q) < 1e-12);
+    }
+
+    #[test]
+    fn lifted_corner_known_value() {
+        // Diagonals (0,0,0)-(1,1,h) and (1,0,0)-(0,1,0): distance h/sqrt(2+h^2)·... computed directly.
+        let h = 0.1;
+        let q = [Vec3::new(0., 0., 0.), Vec3::new(1., 0., 0.), Vec3::new(1., 1., h), Vec3::new(0., 1., 0.)];
+        let d1 = q[2] - q[0];
+        let d2 = q[3] - q[1];
+        let n = d1.cross(&d2).normalize();
+        let dist = (q[1] - q[0]).dot(&n).abs();
+        let expect = dist / (0.5 * (d1.norm() + d2.norm()));
+        assert!((polygon_planarity(&q) - expect).abs() < 1e-15);
+        assert!(angle_sum_defect(&q) > 1e-4);
+    }
+
+    #[test]
+    fn stats_percentile() {
+        let v: Vec<f64> = (1..=100).map(|i| i as f64).collect();
+        let s = Stats::of(&v);
+        assert_eq!(s.max, 100.0);
+        assert_eq!(s.p95, 95.0);
+        assert!((s.mean - 50.5).abs() < 1e-12);
+    }
+}
