@@ -5,6 +5,9 @@
 
 pub mod export;
 pub mod fabricate;
+pub mod input;
+pub mod job;
+mod pending;
 pub mod math;
 pub mod mesh;
 pub mod model;

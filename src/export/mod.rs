@@ -2,4 +2,6 @@
 
 pub mod dxf;
 pub mod html;
+pub mod obj;
 pub mod png;
+pub mod stage;

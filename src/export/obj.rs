@@ -1,0 +1,77 @@
+//! OBJ writer: vertices with fixed precision so files are byte-identical for the same input.
+
+use crate::mesh::PolyMesh;
+use std::fmt::Write;
+
+/// Decimal places written for coordinates (1e-6 of the unit: far below any tolerance).
+pub const OBJ_DECIMALS: usize = 6;
+
+/// One named group of faces in an OBJ file.
+pub struct ObjGroup<'a> {
+    /// Group name (`g` statement), e.g. a strip ID.
+    pub name: &'a str,
+    /// Face indices of the mesh in this group.
+    pub faces: &'a [usize],
+}
+
+/// Formats a mesh as OBJ text; `header` lines become comments. With `groups`, faces are written
+/// group by group under `g` statements, otherwise in mesh order (so face k is OBJ face k+1).
+pub fn mesh_to_obj(mesh: &PolyMesh, header: &[String], groups: Option<&[ObjGroup]>) -> String {
+    let mut s = String::with_capacity(mesh.vertices.len() * 40 + mesh.faces.len() * 24);
+    for h in header {
+        let _ = writeln!(s, "# {h}");
+    }
+    for v in &mesh.vertices {
+        let _ = writeln!(s, "v {:.*} {:.*} {:.*}", OBJ_DECIMALS, clean(v.x), OBJ_DECIMALS, clean(v.y), OBJ_DECIMALS, clean(v.z));
+    }
+    let write_face = |s: &mut String, f: &[usize]| {
+        s.push('f');
+        for i in f {
+            let _ = write!(s, " {}", i + 1);
+        }
+        s.push('\n');
+    };
+    match groups {
+        Some(groups) => {
+            for g in groups {
+                let _ = writeln!(s, "g {}", g.name);
+                for &f in g.faces {
+                    write_face(&mut s, &mesh.faces[f]);
+                }
+            }
+        }
+        None => {
+            for f in &mesh.faces {
+                write_face(&mut s, f);
+            }
+        }
+    }
+    s
+}
+
+/// Avoids writing `-0.000000`.
+fn clean(x: f64) -> f64 {
+    if x == 0.0 { 0.0 } else { x }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::parse_obj;
+    use crate::math::Vec3;
+
+    #[test]
+    fn round_trip() {
+        let m = PolyMesh::new(
+            vec![Vec3::new(0.0, -0.0, 1.5), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 1.0, 1e-7)],
+            vec![vec![0, 1, 2, 3]],
+        );
+        let text = mesh_to_obj(&m, &["panelize test".into()], None);
+        assert!(!text.contains("-0.000000"));
+        let back = parse_obj(&text, std::path::Path::new("x.obj")).unwrap().mesh;
+        assert_eq!(back.faces, m.faces);
+        for (a, b) in back.vertices.iter().zip(&m.vertices) {
+            assert!((a - b).norm() < 1e-6);
+        }
+    }
+}
