@@ -1,0 +1,159 @@
+//! The command line through the real binary: exit codes, messages, and that a failed run
+//! leaves an earlier output folder untouched.
+
+mod common;
+use common::*;
+use std::fs;
+use std::path::Path;
+
+/// Writes `files` into `dir`.
+fn write_all(dir: &Path, files: &[(&str, &str)]) {
+    for (name, body) in files {
+        fs::write(dir.join(name), body).unwrap();
+    }
+}
+
+const QUAD: &str = "v 0 0 0\nv 1000 0 0\nv 1000 1000 0\nv 0 1000 0\nf 1 2 3 4\n";
+
+/// Snapshot of every file under `dir` (path, bytes).
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.strip_prefix(dir).unwrap().display().to_string(), fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn bad_inputs_exit_2_with_a_located_message_and_keep_earlier_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A good run first, so there is something to lose.
+    let good = "[surface]\nmesh = \"surface.obj\"\n[model]\ninit = \"surface.obj\"\n";
+    write_all(d, &[("surface.obj", QUAD), ("good.toml", good)]);
+    let o = panelize(d, &["run", "good.toml", "--out", "out", "--quiet"]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let before = snapshot(&d.join("out"));
+    assert!(!before.is_empty());
+
+    let cases: Vec<(&str, Vec<(&str, &str)>, &[&str])> = vec![
+        ("missing mesh file", vec![("j.toml", "[surface]\nmesh = \"nope.obj\"\n")], &["nope.obj"]),
+        ("malformed OBJ line", vec![("m.obj", "v 0 0 0\nv 1 0\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:2:"]),
+        ("zero index", vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 0 1 2\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:4:", "index 0"]),
+        ("out-of-range index", vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 7\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:4:", "vertex 7"]),
+        ("NaN coordinate", vec![("m.obj", "v 0 0 0\nv 1 NaN 0\nv 1 1 0\nf 1 2 3\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:2:", "finite"]),
+        ("infinite coordinate", vec![("m.obj", "v 0 0 inf\nv 1 0 0\nv 1 1 0\nf 1 2 3\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:1:"]),
+        ("degenerate face", vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 2 3 4\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:5:", "degenerate"]),
+        (
+            "non-manifold edge",
+            vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")],
+            &["m.obj:8:", "non-manifold"],
+        ),
+        (
+            "triangle in PQ init mesh",
+            vec![("m.obj", "v 0 0 0\nv 1000 0 0\nv 1000 1000 0\nv 0 1000 0\nv -1000 500 0\nf 1 2 3 4\nf 1 4 5\n"), ("j.toml", "[surface]\nmesh = \"surface.obj\"\n[model]\ninit = \"m.obj\"\n")],
+            &["m.obj:7:", "quadrilaterals"],
+        ),
+        ("unknown job key", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"pq\"\npanel_sise = 1\n")], &["j.toml:5:", "panel_sise"]),
+        ("unknown section", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[solvr]\n")], &["j.toml:3:", "solvr"]),
+        ("negative sheet size", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[fabrication]\nsheet_width = -100\n")], &["j.toml", "sheet_width"]),
+        ("impossible tolerance", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[tolerances]\nplanarity = 0\n")], &["j.toml", "tolerances.planarity"]),
+        ("missing job file", vec![], &["missing.toml"]),
+        ("OFF with bad count", vec![("m.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n"), ("j.toml", "[surface]\nmesh = \"m.off\"\n")], &["m.off", "vertices"]),
+    ];
+    for (what, files, expected) in cases {
+        write_all(d, &files);
+        let job = if files.is_empty() { "missing.toml" } else { "j.toml" };
+        let o = panelize(d, &["run", job, "--out", "out"]);
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(code(&o), 2, "{what}: {}", text(&o));
+        for e in expected {
+            assert!(stderr.contains(e), "{what}: message lacks `{e}`: {stderr}");
+        }
+        assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{what}: one clear message: {stderr}");
+        assert_eq!(snapshot(&d.join("out")), before, "{what}: earlier outputs changed");
+        let _ = fs::remove_file(d.join("j.toml"));
+    }
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = panelize(dir.path(), &["frobnicate"]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    let o = panelize(dir.path(), &["run", "--bogus"]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+}
+
+#[test]
+fn impossible_tolerance_exits_1_and_marks_outputs() {
+    // A non-conjugate jittered layout with a fixed boundary cannot become planar to 1e-9.
+    let dir = tempfile::tempdir().unwrap();
+    let job = root().join("tests/fixtures/impossible.toml");
+    let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", "out"]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let out = dir.path().join("out");
+    let report = read_report(&out);
+    assert_eq!(report["ok"], false);
+    assert_eq!(report["for_fabrication"], false);
+    let misses = report["misses"].as_array().unwrap();
+    let planarity = misses.iter().find(|m| m["figure"] == "planarity").expect("planarity miss reported");
+    assert!(planarity["value"].as_f64().unwrap() > planarity["tolerance"].as_f64().unwrap());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("MISSED max planarity"), "{}", text(&o));
+    let html = fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("NOT FOR FABRICATION"));
+    let dxf = fs::read_to_string(out.join("panels.dxf")).unwrap();
+    assert!(dxf.contains("NOT FOR FABRICATION"));
+    let csv = fs::read_to_string(out.join("panels.csv")).unwrap();
+    assert!(csv.contains("NOT FOR FABRICATION"));
+    assert!(fs::read_to_string(out.join("model.obj")).unwrap().contains("NOT FOR FABRICATION"));
+}
+
+#[test]
+fn check_prints_figures_and_writes_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = root().join("samples/inspired-roof.off");
+    let o = panelize(dir.path(), &["check", mesh.to_str().unwrap(), "--json", "fig.json"]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("planarity"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("fig.json")).unwrap()).unwrap();
+    // As given, this mesh has max planarity 0.0137 (data README).
+    let max = v["figures"]["planarity"]["max"].as_f64().unwrap();
+    assert!((max - 0.0137).abs() < 5e-4, "max planarity {max}");
+}
+
+#[test]
+fn same_input_gives_byte_identical_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = root().join("samples/minimal.toml");
+    for out in ["a", "b"] {
+        let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", out, "--quiet"]);
+        assert_eq!(code(&o), 0, "{}", text(&o));
+    }
+    let (a, b) = (snapshot(&dir.path().join("a")), snapshot(&dir.path().join("b")));
+    assert_eq!(a.iter().map(|f| &f.0).collect::<Vec<_>>(), b.iter().map(|f| &f.0).collect::<Vec<_>>());
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        if name == "report.json" || name == "report.html" {
+            continue; // timings differ by design
+        }
+        assert!(x == y, "{name} differs between identical runs");
+    }
+    // report.json is identical once timings are removed.
+    let strip = |d: &str| {
+        let mut v = read_report(&dir.path().join(d));
+        v.as_object_mut().unwrap().remove("timings");
+        v
+    };
+    assert_eq!(strip("a"), strip("b"));
+}

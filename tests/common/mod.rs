@@ -1,0 +1,188 @@
+//! Shared helpers for the integration tests: run the real binary, read back what it wrote.
+#![allow(dead_code)]
+
+use panelize::math::{Vec2, Vec3};
+use panelize::mesh::PolyMesh;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Crate root (where `samples/` lives).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs the real `panelize` binary in `cwd` with `args`.
+pub fn panelize(cwd: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_panelize")).current_dir(cwd).args(args).output().expect("binary runs")
+}
+
+/// Exit code, stdout and stderr as text.
+pub fn code(o: &Output) -> i32 {
+    o.status.code().unwrap_or(-1)
+}
+
+pub fn text(o: &Output) -> String {
+    format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// Reads an OBJ file the run wrote.
+pub fn read_obj(path: &Path) -> PolyMesh {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    panelize::input::parse_obj(&text, path).unwrap().mesh
+}
+
+/// The report as JSON.
+pub fn read_report(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("report.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// One polyline entity read from a DXF file.
+#[derive(Debug, Clone)]
+pub struct DxfPolyline {
+    pub layer: String,
+    pub closed: bool,
+    pub points: Vec<Vec2>,
+    /// Colour number (group 62) if the entity sets one; BYLAYER entities leave it None or 256.
+    pub color: Option<i32>,
+}
+
+/// A deliberately independent, minimal DXF reader: group-code/value pairs, LWPOLYLINE and
+/// POLYLINE/VERTEX entities of the ENTITIES section.
+pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let pairs: Vec<(i32, &str)> = lines.chunks(2).filter(|c| c.len() == 2).map(|c| (c[0].trim().parse().unwrap(), c[1].trim())).collect();
+    let start = pairs.iter().position(|&(c, v)| c == 2 && v == "ENTITIES").expect("ENTITIES section");
+    let mut out = Vec::new();
+    let mut i = start + 1;
+    while i < pairs.len() {
+        let (c, v) = pairs[i];
+        if c == 0 && v == "ENDSEC" {
+            break;
+        }
+        if c == 0 && v == "LWPOLYLINE" {
+            let mut p = DxfPolyline { layer: String::new(), closed: false, points: Vec::new(), color: None };
+            let mut x = None;
+            i += 1;
+            while i < pairs.len() && pairs[i].0 != 0 {
+                let (c, v) = pairs[i];
+                match c {
+                    8 => p.layer = v.to_string(),
+                    62 => p.color = v.parse().ok(),
+                    70 => p.closed = v.parse::<i32>().unwrap() & 1 == 1,
+                    10 => x = Some(v.parse::<f64>().unwrap()),
+                    20 => p.points.push(Vec2::new(x.take().unwrap(), v.parse().unwrap())),
+                    _ => {}
+                }
+                i += 1;
+            }
+            out.push(p);
+            continue;
+        }
+        if c == 0 && v == "POLYLINE" {
+            let mut p = DxfPolyline { layer: String::new(), closed: false, points: Vec::new(), color: None };
+            i += 1;
+            while i < pairs.len() && pairs[i].0 != 0 {
+                match pairs[i] {
+                    (8, v) => p.layer = v.to_string(),
+                    (62, v) => p.color = v.parse().ok(),
+                    (70, v) => p.closed = v.parse::<i32>().unwrap() & 1 == 1,
+                    _ => {}
+                }
+                i += 1;
+            }
+            while i < pairs.len() && pairs[i] == (0, "VERTEX") {
+                i += 1;
+                let mut x = 0.0;
+                while i < pairs.len() && pairs[i].0 != 0 {
+                    match pairs[i] {
+                        (10, v) => x = v.parse().unwrap(),
+                        (20, v) => p.points.push(Vec2::new(x, v.parse().unwrap())),
+                        _ => {}
+                    }
+                    i += 1;
+                }
+            }
+            out.push(p);
+            continue;
+        }
+        i += 1;
+    }
+    out
+}
+
+/// TEXT entities of a layer: (text, insertion point).
+pub fn read_dxf_texts(path: &Path, layer: &str) -> Vec<(String, Vec2)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let pairs: Vec<(i32, &str)> = lines.chunks(2).filter(|c| c.len() == 2).map(|c| (c[0].trim().parse().unwrap(), c[1].trim())).collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < pairs.len() {
+        if pairs[i] == (0, "TEXT") {
+            let (mut l, mut s, mut x, mut y) = (String::new(), String::new(), 0.0, 0.0);
+            i += 1;
+            while i < pairs.len() && pairs[i].0 != 0 {
+                match pairs[i] {
+                    (8, v) => l = v.to_string(),
+                    (1, v) => s = v.to_string(),
+                    (10, v) => x = v.parse().unwrap(),
+                    (20, v) => y = v.parse().unwrap(),
+                    _ => {}
+                }
+                i += 1;
+            }
+            if l == layer {
+                out.push((s, Vec2::new(x, y)));
+            }
+            continue;
+        }
+        i += 1;
+    }
+    out
+}
+
+/// Edge lengths of a 3D face projected into its least-squares plane.
+pub fn projected_edge_lengths(pts: &[Vec3]) -> Vec<f64> {
+    let (c, n) = panelize::quality::fit_plane(pts);
+    let proj: Vec<Vec3> = pts.iter().map(|p| p - n * (p - c).dot(&n)).collect();
+    (0..proj.len()).map(|k| (proj[(k + 1) % proj.len()] - proj[k]).norm()).collect()
+}
+
+/// Edge lengths of a closed 2D outline.
+pub fn outline_edge_lengths(pts: &[Vec2]) -> Vec<f64> {
+    (0..pts.len()).map(|k| (pts[(k + 1) % pts.len()] - pts[k]).norm()).collect()
+}
+
+/// True when `p` is inside the closed polygon (even-odd rule).
+pub fn point_in_polygon(p: &Vec2, poly: &[Vec2]) -> bool {
+    let mut inside = false;
+    let n = poly.len();
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y) {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+/// True when segments ab and cd properly intersect or touch.
+pub fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let cross = |o: Vec2, p: Vec2, q: Vec2| (p - o).perp(&(q - o));
+    let (d1, d2, d3, d4) = (cross(c, d, a), cross(c, d, b), cross(a, b, c), cross(a, b, d));
+    ((d1 > 0.0) != (d2 > 0.0)) && ((d3 > 0.0) != (d4 > 0.0))
+}
+
+/// True when two closed polygons overlap (edges cross or one contains the other).
+pub fn polygons_overlap(p: &[Vec2], q: &[Vec2]) -> bool {
+    for i in 0..p.len() {
+        for j in 0..q.len() {
+            if segments_intersect(p[i], p[(i + 1) % p.len()], q[j], q[(j + 1) % q.len()]) {
+                return true;
+            }
+        }
+    }
+    point_in_polygon(&p[0], q) || point_in_polygon(&q[0], p)
+}
