@@ -1,1 +1,935 @@
-//! Stub, filled in by its own work.
+//! PNG previews: the model coloured by a quality figure, and the nested stock sheets.
+//!
+//! Functions return PNG bytes so the caller can write them atomically. The same input always
+//! gives the same bytes. tiny-skia has no text, so labels use a small single-stroke font.
+
+use crate::math::{Real, Vec2, Vec3};
+use crate::mesh::PolyMesh;
+use tiny_skia::{
+    Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform,
+};
+
+/// Largest image side accepted; keeps a bad size from allocating gigabytes.
+pub const MAX_SIDE: u32 = 8192;
+
+/// Errors of the PNG exporter.
+#[derive(Debug, thiserror::Error)]
+pub enum PngError {
+    /// The requested image size is zero or too large.
+    #[error("image size {width}×{height} is not allowed (each side 1..={max})", max = MAX_SIDE)]
+    InvalidSize {
+        /// Requested width in pixels.
+        width: u32,
+        /// Requested height in pixels.
+        height: u32,
+    },
+    /// The PNG encoder failed.
+    #[error("PNG encoding failed: {0}")]
+    Encode(String),
+}
+
+/// How face values map to colours.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ColorScale {
+    /// Logarithmic between two positive bounds; for figures spanning decades, like planarity.
+    Log {
+        /// Value at the bottom of the colour bar.
+        min: Real,
+        /// Value at the top of the colour bar.
+        max: Real,
+    },
+    /// Linear between two bounds.
+    Linear {
+        /// Value at the bottom of the colour bar.
+        min: Real,
+        /// Value at the top of the colour bar.
+        max: Real,
+    },
+}
+
+impl ColorScale {
+    /// Fixed decades 1e-8…1e-2 so planarity previews of different runs and of the initial and
+    /// final mesh compare at a glance.
+    pub const PLANARITY: ColorScale = ColorScale::Log {
+        min: 1e-8,
+        max: 1e-2,
+    };
+
+    /// Position of `v` on the bar in 0..=1 (clamped); `None` for NaN, which is drawn grey.
+    pub fn position(&self, v: Real) -> Option<Real> {
+        if v.is_nan() {
+            return None;
+        }
+        let t = match *self {
+            ColorScale::Log { min, max } => {
+                let (lo, hi) = log_bounds(min, max);
+                if v <= 0.0 {
+                    0.0
+                } else {
+                    (v.log10() - lo) / (hi - lo)
+                }
+            }
+            ColorScale::Linear { min, max } => {
+                let (lo, hi) = linear_bounds(min, max);
+                (v - lo) / (hi - lo)
+            }
+        };
+        Some(if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) })
+    }
+
+    /// Tick values and positions (0..=1) for the colour bar.
+    fn ticks(&self) -> Vec<(Real, Real)> {
+        match *self {
+            ColorScale::Log { min, max } => {
+                let (lo, hi) = log_bounds(min, max);
+                let first = lo.ceil() as i32;
+                let last = hi.floor() as i32;
+                let count = (last - first + 1).max(1);
+                let step = (count + 7) / 8; // at most about 8 labels
+                (first..=last)
+                    .step_by(step.max(1) as usize)
+                    .map(|e| (10f64.powi(e), (e as Real - lo) / (hi - lo)))
+                    .collect()
+            }
+            ColorScale::Linear { min, max } => {
+                let (lo, hi) = linear_bounds(min, max);
+                (0..=4)
+                    .map(|k| (lo + (hi - lo) * k as Real / 4.0, k as Real / 4.0))
+                    .collect()
+            }
+        }
+    }
+}
+
+/// Log10 bounds, repaired so they are finite and span at least one decade.
+fn log_bounds(min: Real, max: Real) -> (Real, Real) {
+    let lo = if min > 0.0 && min.is_finite() {
+        min.log10()
+    } else {
+        -8.0
+    };
+    let hi = if max > 0.0 && max.is_finite() {
+        max.log10()
+    } else {
+        lo + 6.0
+    };
+    if hi > lo { (lo, hi) } else { (lo, lo + 1.0) }
+}
+
+/// Linear bounds, repaired so they are finite and not equal.
+fn linear_bounds(min: Real, max: Real) -> (Real, Real) {
+    let lo = if min.is_finite() { min } else { 0.0 };
+    let hi = if max.is_finite() { max } else { lo + 1.0 };
+    if hi > lo { (lo, hi) } else { (lo, lo + 1.0) }
+}
+
+/// Colour for values that are NaN or missing.
+pub const NO_VALUE_RGB: [u8; 3] = [160, 160, 160];
+
+/// Viridis sampled at nine points: perceptually even and readable in greyscale and by most
+/// colour-blind readers.
+const VIRIDIS: [[u8; 3]; 9] = [
+    [0x44, 0x01, 0x54],
+    [0x47, 0x2d, 0x7b],
+    [0x3b, 0x52, 0x8b],
+    [0x2c, 0x72, 0x8e],
+    [0x21, 0x91, 0x8c],
+    [0x28, 0xae, 0x80],
+    [0x5e, 0xc9, 0x62],
+    [0xad, 0xdc, 0x30],
+    [0xfd, 0xe7, 0x25],
+];
+
+/// Colormap colour at `t` in 0..=1 (clamped); NaN gives [`NO_VALUE_RGB`].
+pub fn colormap(t: Real) -> [u8; 3] {
+    if t.is_nan() {
+        return NO_VALUE_RGB;
+    }
+    let x = t.clamp(0.0, 1.0) * (VIRIDIS.len() - 1) as Real;
+    let i = (x.floor() as usize).min(VIRIDIS.len() - 2);
+    let f = x - i as Real;
+    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
+    let mix = |k: usize| (a[k] as Real + (b[k] as Real - a[k] as Real) * f).round() as u8;
+    [mix(0), mix(1), mix(2)]
+}
+
+/// Colour of one face value under `scale`.
+pub fn value_color(scale: &ColorScale, v: Real) -> [u8; 3] {
+    scale.position(v).map_or(NO_VALUE_RGB, colormap)
+}
+
+/// Options of [`mesh_preview`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshPreviewOptions {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Title drawn top left (upper case letters, digits and `-+.:=/%()_` are drawn).
+    pub title: String,
+    /// Camera azimuth in degrees, counter-clockwise from +x (the camera sits on that side).
+    pub azimuth_deg: Real,
+    /// Camera elevation above the horizon in degrees.
+    pub elevation_deg: Real,
+}
+
+impl Default for MeshPreviewOptions {
+    fn default() -> Self {
+        MeshPreviewOptions {
+            width: 1200,
+            height: 800,
+            title: String::new(),
+            azimuth_deg: -60.0,
+            elevation_deg: 35.0,
+        }
+    }
+}
+
+/// Width of the colour-bar column at the right of a mesh preview.
+const BAR_COLUMN: f32 = 170.0;
+/// Blank border around drawings.
+const MARGIN: f32 = 24.0;
+/// Height reserved for the title.
+const TITLE_BAND: f32 = 44.0;
+
+/// The mesh in a fixed oblique view (z up, seen from above at an angle), faces coloured by
+/// `face_values` under `scale`, with a colour bar. Faces without a finite value are grey;
+/// faces with bad indices or non-finite vertices are skipped.
+pub fn mesh_preview(
+    mesh: &PolyMesh,
+    face_values: &[Real],
+    scale: ColorScale,
+    options: &MeshPreviewOptions,
+) -> Result<Vec<u8>, PngError> {
+    let (w, h) = (options.width, options.height);
+    let mut pixmap = new_pixmap(w, h)?;
+    let (az, el) = (
+        options.azimuth_deg.to_radians(),
+        options.elevation_deg.to_radians(),
+    );
+    let view = Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+    let right = Vec3::new(-az.sin(), az.cos(), 0.0);
+    let up = view.cross(&right);
+
+    // Project every face that can be drawn: screen polygon (y up), depth toward the camera.
+    let mut polys: Vec<(Real, usize, Vec<[Real; 2]>)> = Vec::new();
+    for (fi, face) in mesh.faces.iter().enumerate() {
+        if face.len() < 3 {
+            continue;
+        }
+        let mut pts = Vec::with_capacity(face.len());
+        let mut depth = 0.0;
+        let mut ok = true;
+        for &vi in face {
+            match mesh.vertices.get(vi) {
+                Some(p) if p.iter().all(|c| c.is_finite()) => {
+                    pts.push([p.dot(&right), p.dot(&up)]);
+                    depth += p.dot(&view);
+                }
+                _ => ok = false,
+            }
+        }
+        if ok {
+            polys.push((depth / face.len() as Real, fi, pts));
+        }
+    }
+    // Painter's algorithm: farthest first; ties broken by face index for stable output.
+    polys.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+
+    let title_band = if options.title.is_empty() {
+        0.0
+    } else {
+        TITLE_BAND
+    };
+    let area = Rect::from_ltrb(
+        MARGIN,
+        MARGIN + title_band,
+        (w as f32 - BAR_COLUMN - MARGIN).max(MARGIN + 1.0),
+        (h as f32 - MARGIN).max(MARGIN + title_band + 1.0),
+    );
+    if let (Some(area), Some(fit)) = (area, Fit::of(polys.iter().flat_map(|p| p.2.iter()))) {
+        let fit = fit.into_rect(area);
+        // Edges would blacken dense meshes: thin them out with the on-screen face size.
+        let mean_side = fit.scale * mean_projected_edge(&polys);
+        let edge_alpha = ((mean_side - 3.0) / 9.0).clamp(0.0, 1.0);
+        let edge_width = (mean_side / 30.0).clamp(0.5, 1.2) as f32;
+        let mut fill = Paint {
+            anti_alias: true,
+            ..Paint::default()
+        };
+        let mut edge = Paint {
+            anti_alias: true,
+            ..Paint::default()
+        };
+        edge.set_color_rgba8(30, 30, 40, (200.0 * edge_alpha) as u8);
+        let stroke = Stroke {
+            width: edge_width,
+            line_join: LineJoin::Round,
+            ..Stroke::default()
+        };
+        for (_, fi, pts) in &polys {
+            let mut pb = PathBuilder::new();
+            for (k, p) in pts.iter().enumerate() {
+                let (x, y) = fit.map(p);
+                if k == 0 {
+                    pb.move_to(x, y)
+                } else {
+                    pb.line_to(x, y)
+                }
+            }
+            pb.close();
+            let Some(path) = pb.finish() else { continue };
+            let v = face_values.get(*fi).copied().unwrap_or(Real::NAN);
+            let [r, g, b] = value_color(&scale, v);
+            fill.set_color_rgba8(r, g, b, 255);
+            pixmap.fill_path(&path, &fill, FillRule::Winding, Transform::identity(), None);
+            if edge_alpha > 0.0 {
+                pixmap.stroke_path(&path, &edge, &stroke, Transform::identity(), None);
+            }
+        }
+    }
+    if !options.title.is_empty() {
+        draw_text(&mut pixmap, &options.title, MARGIN, MARGIN, 22.0, DARK);
+    }
+    draw_color_bar(&mut pixmap, &scale);
+    encode(&pixmap)
+}
+
+/// Mean length of projected face edges in model units.
+fn mean_projected_edge(polys: &[(Real, usize, Vec<[Real; 2]>)]) -> Real {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (_, _, pts) in polys {
+        for k in 0..pts.len() {
+            let (a, b) = (pts[k], pts[(k + 1) % pts.len()]);
+            sum += ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            n += 1;
+        }
+    }
+    if n == 0 { 0.0 } else { sum / n as Real }
+}
+
+/// Colour bar in the right column, with tick labels.
+fn draw_color_bar(pixmap: &mut Pixmap, scale: &ColorScale) {
+    let (w, h) = (pixmap.width() as f32, pixmap.height() as f32);
+    let x0 = w - BAR_COLUMN + 30.0;
+    let bar_w = 26.0;
+    let top = MARGIN + 30.0;
+    let bottom = (h - MARGIN - 60.0).max(top + 10.0);
+    let steps = 128;
+    let mut paint = Paint::default();
+    for k in 0..steps {
+        let y1 = bottom - (bottom - top) * k as f32 / steps as f32;
+        let y0 = bottom - (bottom - top) * (k + 1) as f32 / steps as f32;
+        let [r, g, b] = colormap((k as Real + 0.5) / steps as Real);
+        paint.set_color_rgba8(r, g, b, 255);
+        if let Some(rect) = Rect::from_ltrb(x0, y0, x0 + bar_w, y1 + 0.5) {
+            pixmap.fill_rect(rect, &paint, Transform::identity(), None);
+        }
+    }
+    stroke_polyline(
+        pixmap,
+        &[
+            (x0, top),
+            (x0 + bar_w, top),
+            (x0 + bar_w, bottom),
+            (x0, bottom),
+        ],
+        true,
+        1.0,
+        DARK,
+    );
+    for (value, t) in scale.ticks() {
+        let y = bottom - (bottom - top) * t as f32;
+        stroke_polyline(
+            pixmap,
+            &[(x0 + bar_w, y), (x0 + bar_w + 6.0, y)],
+            false,
+            1.0,
+            DARK,
+        );
+        draw_text(
+            pixmap,
+            &tick_label(value, scale),
+            x0 + bar_w + 10.0,
+            y - 6.0,
+            12.0,
+            DARK,
+        );
+    }
+    // Swatch for faces without a value.
+    let sy = bottom + 24.0;
+    if sy + 14.0 < h {
+        let [r, g, b] = NO_VALUE_RGB;
+        paint.set_color_rgba8(r, g, b, 255);
+        if let Some(rect) = Rect::from_xywh(x0, sy, bar_w, 14.0) {
+            pixmap.fill_rect(rect, &paint, Transform::identity(), None);
+        }
+        draw_text(pixmap, "NAN", x0 + bar_w + 10.0, sy + 1.0, 12.0, DARK);
+    }
+}
+
+/// Short label for a colour-bar tick: `1E-5` on log scales, at most 3 significant digits else.
+fn tick_label(v: Real, scale: &ColorScale) -> String {
+    match scale {
+        ColorScale::Log { .. } => format!("1E{}", v.log10().round() as i32),
+        ColorScale::Linear { .. } => {
+            let a = v.abs();
+            if a == 0.0 {
+                "0".into()
+            } else if !(1e-3..1e5).contains(&a) {
+                format!("{v:.1E}")
+            } else {
+                let decimals = (2 - a.log10().floor() as i32).clamp(0, 4) as usize;
+                let s = format!("{v:.decimals$}");
+                if s.contains('.') {
+                    s.trim_end_matches('0').trim_end_matches('.').to_string()
+                } else {
+                    s
+                }
+            }
+        }
+    }
+}
+
+/// Options of [`sheet_preview`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SheetPreviewOptions {
+    /// Image width in pixels; the height follows the sheet's aspect ratio.
+    pub width: u32,
+    /// Title drawn above the sheet.
+    pub title: String,
+}
+
+impl Default for SheetPreviewOptions {
+    fn default() -> Self {
+        SheetPreviewOptions {
+            width: 1600,
+            title: String::new(),
+        }
+    }
+}
+
+/// A stock sheet of `width` × `height` (origin bottom left, y up) with part outlines in sheet
+/// coordinates, filled light and labelled at their centres when the label fits.
+pub fn sheet_preview(
+    width: Real,
+    height: Real,
+    parts: &[Vec<Vec2>],
+    labels: &[String],
+    options: &SheetPreviewOptions,
+) -> Result<Vec<u8>, PngError> {
+    let img_w = options.width;
+    let (sw, sh) = if width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0 {
+        (width, height)
+    } else {
+        (1.0, 1.0)
+    };
+    let title_band = if options.title.is_empty() {
+        0.0
+    } else {
+        TITLE_BAND
+    };
+    let inner_w = (img_w as Real - 2.0 * MARGIN as Real).max(1.0);
+    let img_h_real = inner_w * sh / sw + 2.0 * MARGIN as Real + title_band as Real;
+    let img_h = img_h_real.clamp(1.0, MAX_SIDE as Real).round() as u32;
+    let mut pixmap = new_pixmap(img_w, img_h)?;
+    let area = Rect::from_ltrb(
+        MARGIN,
+        MARGIN + title_band,
+        (img_w as f32 - MARGIN).max(MARGIN + 1.0),
+        (img_h as f32 - MARGIN).max(MARGIN + title_band + 1.0),
+    );
+    let Some(area) = area else {
+        return encode(&pixmap);
+    };
+    let Some(fit) = Fit::of([[0.0, 0.0], [sw, sh]].iter()).map(|f| f.into_rect(area)) else {
+        return encode(&pixmap);
+    };
+
+    let sheet = [(0.0, 0.0), (sw, 0.0), (sw, sh), (0.0, sh)].map(|(x, y)| fit.map(&[x, y]));
+    fill_polygon(&mut pixmap, &sheet, [246, 246, 242]);
+    stroke_polyline(&mut pixmap, &sheet, true, 2.0, DARK);
+
+    for (i, part) in parts.iter().enumerate() {
+        let pts: Vec<(f32, f32)> = part
+            .iter()
+            .filter(|p| p.x.is_finite() && p.y.is_finite())
+            .map(|p| fit.map(&[p.x, p.y]))
+            .collect();
+        if pts.len() < 3 {
+            continue;
+        }
+        fill_polygon(&mut pixmap, &pts, [200, 222, 240]);
+        stroke_polyline(&mut pixmap, &pts, true, 1.2, [20, 60, 120]);
+        let Some(label) = labels.get(i).filter(|l| !l.is_empty()) else {
+            continue;
+        };
+        // Label at the bounding-box centre, sized to fit inside the part's box.
+        let (mut lo, mut hi) = ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN));
+        for &(x, y) in &pts {
+            lo = (lo.0.min(x), lo.1.min(y));
+            hi = (hi.0.max(x), hi.1.max(y));
+        }
+        let (bw, bh) = (hi.0 - lo.0, hi.1 - lo.1);
+        let unit_w = text_width(label, 1.0);
+        let size = (0.3 * bh).min(0.8 * bw / unit_w.max(1e-3)).min(28.0);
+        if size >= 7.0 {
+            let tw = text_width(label, size);
+            let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+            draw_text(
+                &mut pixmap,
+                label,
+                cx - tw / 2.0,
+                cy - size / 2.0,
+                size,
+                [20, 40, 80],
+            );
+        }
+    }
+    if !options.title.is_empty() {
+        draw_text(&mut pixmap, &options.title, MARGIN, MARGIN, 22.0, DARK);
+    }
+    encode(&pixmap)
+}
+
+/// Uniform scale and offset that fits model points (y up) into a pixel rectangle (y down).
+#[derive(Debug, Clone, Copy)]
+struct Fit {
+    lo: [Real; 2],
+    hi: [Real; 2],
+    scale: Real,
+    offset: [Real; 2],
+}
+
+impl Fit {
+    /// Bounds of the points; `None` when there are none.
+    fn of<'a>(pts: impl Iterator<Item = &'a [Real; 2]>) -> Option<Fit> {
+        let mut lo = [Real::INFINITY; 2];
+        let mut hi = [Real::NEG_INFINITY; 2];
+        for p in pts {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo[0] <= hi[0] && lo[1] <= hi[1]).then_some(Fit {
+            lo,
+            hi,
+            scale: 1.0,
+            offset: [0.0; 2],
+        })
+    }
+
+    /// Centres the bounds in `r` at the largest uniform scale.
+    fn into_rect(mut self, r: Rect) -> Fit {
+        let (ew, eh) = (self.hi[0] - self.lo[0], self.hi[1] - self.lo[1]);
+        let sx = if ew > 0.0 {
+            r.width() as Real / ew
+        } else {
+            Real::INFINITY
+        };
+        let sy = if eh > 0.0 {
+            r.height() as Real / eh
+        } else {
+            Real::INFINITY
+        };
+        let s = sx.min(sy);
+        self.scale = if s.is_finite() { s } else { 1.0 };
+        let (cx, cy) = (
+            (self.lo[0] + self.hi[0]) / 2.0,
+            (self.lo[1] + self.hi[1]) / 2.0,
+        );
+        let (rx, ry) = (
+            (r.left() + r.right()) as Real / 2.0,
+            (r.top() + r.bottom()) as Real / 2.0,
+        );
+        self.offset = [rx - cx * self.scale, ry + cy * self.scale];
+        self
+    }
+
+    fn map(&self, p: &[Real; 2]) -> (f32, f32) {
+        (
+            (self.offset[0] + p[0] * self.scale) as f32,
+            (self.offset[1] - p[1] * self.scale) as f32,
+        )
+    }
+}
+
+/// Text and outline colour.
+const DARK: [u8; 3] = [34, 34, 44];
+
+fn new_pixmap(width: u32, height: u32) -> Result<Pixmap, PngError> {
+    if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
+        return Err(PngError::InvalidSize { width, height });
+    }
+    let mut p = Pixmap::new(width, height).ok_or(PngError::InvalidSize { width, height })?;
+    p.fill(Color::WHITE);
+    Ok(p)
+}
+
+fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
+    pixmap
+        .encode_png()
+        .map_err(|e| PngError::Encode(e.to_string()))
+}
+
+fn fill_polygon(pixmap: &mut Pixmap, pts: &[(f32, f32)], rgb: [u8; 3]) {
+    let mut pb = PathBuilder::new();
+    for (k, &(x, y)) in pts.iter().enumerate() {
+        if k == 0 {
+            pb.move_to(x, y)
+        } else {
+            pb.line_to(x, y)
+        }
+    }
+    pb.close();
+    if let Some(path) = pb.finish() {
+        let mut paint = Paint {
+            anti_alias: true,
+            ..Paint::default()
+        };
+        paint.set_color_rgba8(rgb[0], rgb[1], rgb[2], 255);
+        pixmap.fill_path(
+            &path,
+            &paint,
+            FillRule::EvenOdd,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+fn stroke_polyline(
+    pixmap: &mut Pixmap,
+    pts: &[(f32, f32)],
+    closed: bool,
+    width: f32,
+    rgb: [u8; 3],
+) {
+    let mut pb = PathBuilder::new();
+    for (k, &(x, y)) in pts.iter().enumerate() {
+        if k == 0 {
+            pb.move_to(x, y)
+        } else {
+            pb.line_to(x, y)
+        }
+    }
+    if closed {
+        pb.close();
+    }
+    if let Some(path) = pb.finish() {
+        let mut paint = Paint {
+            anti_alias: true,
+            ..Paint::default()
+        };
+        paint.set_color_rgba8(rgb[0], rgb[1], rgb[2], 255);
+        let stroke = Stroke {
+            width,
+            line_cap: LineCap::Round,
+            line_join: LineJoin::Round,
+            ..Stroke::default()
+        };
+        pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+    }
+}
+
+/// Single-stroke glyphs on a 4×6 grid (y down): polylines separated by `;`, points as `x y`.
+fn glyph(c: char) -> Option<&'static str> {
+    Some(match c.to_ascii_uppercase() {
+        '0' => "0 0 4 0 4 6 0 6 0 0;4 0 0 6",
+        '1' => "1 1 2 0 2 6;1 6 3 6",
+        '2' => "0 0 4 0 4 3 0 3 0 6 4 6",
+        '3' => "0 0 4 0 4 6 0 6;1 3 4 3",
+        '4' => "0 0 0 3 4 3;4 0 4 6",
+        '5' => "4 0 0 0 0 3 4 3 4 6 0 6",
+        '6' => "4 0 0 0 0 6 4 6 4 3 0 3",
+        '7' => "0 0 4 0 4 6",
+        '8' => "0 0 4 0 4 6 0 6 0 0;0 3 4 3",
+        '9' => "4 3 0 3 0 0 4 0 4 6 0 6",
+        'A' => "0 6 0 1 1 0 3 0 4 1 4 6;0 3 4 3",
+        'B' => "0 3 0 0 3 0 4 1 4 2 3 3 0 3 0 6 3 6 4 5 4 4 3 3",
+        'C' => "4 0 0 0 0 6 4 6",
+        'D' => "0 0 0 6 2 6 4 4 4 2 2 0 0 0",
+        'E' => "4 0 0 0 0 6 4 6;0 3 3 3",
+        'F' => "4 0 0 0 0 6;0 3 3 3",
+        'G' => "4 0 0 0 0 6 4 6 4 3 2 3",
+        'H' => "0 0 0 6;4 0 4 6;0 3 4 3",
+        'I' => "1 0 3 0;2 0 2 6;1 6 3 6",
+        'J' => "4 0 4 6 0 6 0 4",
+        'K' => "0 0 0 6;4 0 0 3 4 6",
+        'L' => "0 0 0 6 4 6",
+        'M' => "0 6 0 0 2 3 4 0 4 6",
+        'N' => "0 6 0 0 4 6 4 0",
+        'O' => "0 0 4 0 4 6 0 6 0 0",
+        'P' => "0 6 0 0 4 0 4 3 0 3",
+        'Q' => "0 0 4 0 4 6 0 6 0 0;2 4 4 6",
+        'R' => "0 6 0 0 4 0 4 3 0 3;1 3 4 6",
+        'S' => "4 1 3 0 1 0 0 1 0 2 1 3 3 3 4 4 4 5 3 6 1 6 0 5",
+        'T' => "0 0 4 0;2 0 2 6",
+        'U' => "0 0 0 6 4 6 4 0",
+        'V' => "0 0 2 6 4 0",
+        'W' => "0 0 1 6 2 3 3 6 4 0",
+        'X' => "0 0 4 6;4 0 0 6",
+        'Y' => "0 0 2 3 4 0;2 3 2 6",
+        'Z' => "0 0 4 0 0 6 4 6",
+        '-' => "1 3 3 3",
+        '+' => "1 3 3 3;2 2 2 4",
+        '.' => "2 5.7 2 6",
+        ',' => "2 5.5 1.5 7",
+        ':' => "2 1.7 2 2;2 5.7 2 6",
+        '=' => "1 2 3 2;1 4 3 4",
+        '/' => "0 6 4 0",
+        '%' => "0 6 4 0;0 0 1 0 1 1 0 1 0 0;3 5 4 5 4 6 3 6 3 5",
+        '(' => "3 0 2 1 2 5 3 6",
+        ')' => "1 0 2 1 2 5 1 6",
+        '_' => "0 6 4 6",
+        _ => return None,
+    })
+}
+
+/// Horizontal advance per character in grid units (4 for the glyph, 2 for the gap).
+const ADVANCE: f32 = 6.0;
+
+/// Width of `text` drawn `size` pixels high.
+fn text_width(text: &str, size: f32) -> f32 {
+    let n = text.chars().count() as f32;
+    if n == 0.0 {
+        0.0
+    } else {
+        (n * ADVANCE - 2.0) * size / 6.0
+    }
+}
+
+/// Draws `text` with its top-left corner at (`x`, `y`), `size` pixels high.
+fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f32, rgb: [u8; 3]) {
+    let u = size / 6.0;
+    let mut pb = PathBuilder::new();
+    for (i, c) in text.chars().enumerate() {
+        let Some(g) = glyph(c) else { continue };
+        let gx = x + i as f32 * ADVANCE * u;
+        for line in g.split(';') {
+            let nums: Vec<f32> = line
+                .split_whitespace()
+                .filter_map(|s| s.parse().ok())
+                .collect();
+            for (k, p) in nums.chunks_exact(2).enumerate() {
+                let (px, py) = (gx + p[0] * u, y + p[1] * u);
+                if k == 0 {
+                    pb.move_to(px, py)
+                } else {
+                    pb.line_to(px, py)
+                }
+            }
+        }
+    }
+    if let Some(path) = pb.finish() {
+        let mut paint = Paint {
+            anti_alias: true,
+            ..Paint::default()
+        };
+        paint.set_color_rgba8(rgb[0], rgb[1], rgb[2], 255);
+        let stroke = Stroke {
+            width: (size / 9.0).max(1.0),
+            line_cap: LineCap::Round,
+            line_join: LineJoin::Round,
+            ..Stroke::default()
+        };
+        pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Grid;
+
+    fn flat_grid(rows: usize, cols: usize) -> PolyMesh {
+        let mut v = Vec::new();
+        for r in 0..=rows {
+            for c in 0..=cols {
+                v.push(Vec3::new(c as f64, r as f64, 0.0));
+            }
+        }
+        let id = |r: usize, c: usize| r * (cols + 1) + c;
+        let mut f = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
+            }
+        }
+        PolyMesh {
+            vertices: v,
+            faces: f,
+            grid: Some(Grid { rows, cols }),
+        }
+    }
+
+    fn rgb_at(p: &Pixmap, x: u32, y: u32) -> [u8; 3] {
+        let c = p.pixel(x, y).unwrap().demultiply();
+        [c.red(), c.green(), c.blue()]
+    }
+
+    /// Pixel counts of exactly `rgb` inside the drawing area (left of the colour bar).
+    fn count_in_area(p: &Pixmap, rgb: [u8; 3]) -> usize {
+        let limit = p.width() - BAR_COLUMN as u32;
+        (0..p.height())
+            .flat_map(|y| (0..limit).map(move |x| (x, y)))
+            .filter(|&(x, y)| rgb_at(p, x, y) == rgb)
+            .count()
+    }
+
+    #[test]
+    fn uniform_value_fills_faces_with_its_colour() {
+        let mesh = flat_grid(2, 2);
+        let values = vec![1e-5; 4];
+        let opts = MeshPreviewOptions {
+            width: 600,
+            height: 400,
+            ..Default::default()
+        };
+        let png = mesh_preview(&mesh, &values, ColorScale::PLANARITY, &opts).unwrap();
+        let p = Pixmap::decode_png(&png).unwrap();
+        assert_eq!((p.width(), p.height()), (600, 400));
+        assert_eq!(rgb_at(&p, 2, 2), [255, 255, 255], "background is white");
+        // 1e-5 is half way up the 1e-8..1e-2 bar.
+        let expect = colormap(0.5);
+        assert_eq!(value_color(&ColorScale::PLANARITY, 1e-5), expect);
+        assert!(
+            count_in_area(&p, expect) > 20_000,
+            "faces carry the value's colour"
+        );
+    }
+
+    #[test]
+    fn nan_values_are_grey_and_missing_values_too() {
+        let mesh = flat_grid(2, 2);
+        let opts = MeshPreviewOptions {
+            width: 400,
+            height: 300,
+            ..Default::default()
+        };
+        let png = mesh_preview(&mesh, &[Real::NAN], ColorScale::PLANARITY, &opts).unwrap();
+        let p = Pixmap::decode_png(&png).unwrap();
+        assert!(count_in_area(&p, NO_VALUE_RGB) > 5_000);
+    }
+
+    #[test]
+    fn output_is_deterministic() {
+        let mesh = flat_grid(3, 4);
+        let values: Vec<Real> = (0..12).map(|i| 10f64.powi(-(i % 7))).collect();
+        let o = MeshPreviewOptions {
+            width: 300,
+            height: 200,
+            title: "PLANARITY".into(),
+            ..Default::default()
+        };
+        let a = mesh_preview(&mesh, &values, ColorScale::PLANARITY, &o).unwrap();
+        let b = mesh_preview(&mesh, &values, ColorScale::PLANARITY, &o).unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn bad_meshes_do_not_panic() {
+        let o = MeshPreviewOptions {
+            width: 200,
+            height: 150,
+            ..Default::default()
+        };
+        let empty = PolyMesh::default();
+        let p = Pixmap::decode_png(&mesh_preview(&empty, &[], ColorScale::PLANARITY, &o).unwrap())
+            .unwrap();
+        assert_eq!(rgb_at(&p, 10, 100), [255, 255, 255]);
+        let bad = PolyMesh::new(
+            vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(Real::NAN, 0.0, 0.0),
+                Vec3::new(1.0, 1.0, 1.0),
+            ],
+            vec![vec![0, 1, 2], vec![0, 2, 9], vec![0], vec![0, 0, 0]],
+        );
+        mesh_preview(&bad, &[1.0], ColorScale::Linear { min: 1.0, max: 1.0 }, &o).unwrap();
+        mesh_preview(
+            &bad,
+            &[1.0],
+            ColorScale::Log {
+                min: -1.0,
+                max: Real::NAN,
+            },
+            &o,
+        )
+        .unwrap();
+        assert!(matches!(
+            mesh_preview(
+                &empty,
+                &[],
+                ColorScale::PLANARITY,
+                &MeshPreviewOptions { width: 0, ..o }
+            ),
+            Err(PngError::InvalidSize { .. })
+        ));
+    }
+
+    #[test]
+    fn color_scale_positions() {
+        let s = ColorScale::PLANARITY;
+        assert_eq!(s.position(1e-8), Some(0.0));
+        assert_eq!(s.position(1e-2), Some(1.0));
+        assert_eq!(s.position(0.0), Some(0.0));
+        assert_eq!(s.position(1.0), Some(1.0));
+        assert_eq!(s.position(Real::NAN), None);
+        assert!((s.position(1e-5).unwrap() - 0.5).abs() < 1e-12);
+        let lin = ColorScale::Linear { min: 0.0, max: 2.0 };
+        assert_eq!(lin.position(1.0), Some(0.5));
+        assert_eq!(colormap(0.0), VIRIDIS[0]);
+        assert_eq!(colormap(1.0), VIRIDIS[8]);
+        let labels: Vec<String> = s.ticks().iter().map(|t| tick_label(t.0, &s)).collect();
+        assert_eq!(
+            labels,
+            ["1E-8", "1E-7", "1E-6", "1E-5", "1E-4", "1E-3", "1E-2"]
+        );
+    }
+
+    #[test]
+    fn sheet_preview_draws_sheet_and_parts() {
+        let part = vec![
+            Vec2::new(100.0, 100.0),
+            Vec2::new(900.0, 100.0),
+            Vec2::new(900.0, 500.0),
+            Vec2::new(100.0, 500.0),
+        ];
+        let png = sheet_preview(
+            2000.0,
+            1000.0,
+            &[part],
+            &["P-0-1".into()],
+            &SheetPreviewOptions::default(),
+        )
+        .unwrap();
+        let p = Pixmap::decode_png(&png).unwrap();
+        assert_eq!(p.width(), 1600);
+        // 2:1 sheet in the area inside the margins.
+        assert_eq!(p.height(), ((1600.0 - 48.0) / 2.0 + 48.0) as u32);
+        assert_eq!(rgb_at(&p, 5, 5), [255, 255, 255]);
+        // Sheet point (200, 150) lies in the part, 0.776 px per unit from the bottom left (y up).
+        let (x, y) = (24 + 155, p.height() - 24 - 116);
+        assert_eq!(rgb_at(&p, x, y), [200, 222, 240]);
+        // Sheet background at the top right.
+        assert_eq!(rgb_at(&p, 1500, 60), [246, 246, 242]);
+    }
+
+    #[test]
+    fn sheet_preview_survives_bad_input() {
+        let o = SheetPreviewOptions {
+            width: 300,
+            title: "SHEET 1".into(),
+        };
+        let parts = vec![
+            vec![],
+            vec![Vec2::new(Real::NAN, 0.0); 4],
+            vec![Vec2::new(0.0, 0.0); 3],
+        ];
+        sheet_preview(0.0, Real::NAN, &parts, &[], &o).unwrap();
+        sheet_preview(1e9, 1.0, &parts, &["X".into()], &o).unwrap();
+        sheet_preview(1.0, 1e9, &[], &[], &o).unwrap();
+    }
+}
