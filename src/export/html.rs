@@ -4,7 +4,7 @@
 //! value. All numbers are formatted here, so the template only lays them out.
 
 use crate::math::Real;
-use crate::report::{Level, Report};
+use crate::report::{Level, PanelSummary, Report};
 use minijinja::{Environment, value::Serde};
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -32,7 +32,16 @@ pub fn render_report_html(report: &Report) -> Result<String, HtmlError> {
     Ok(env.get_template("report.html")?.render(Serde(&page))?)
 }
 
-/// Number for a table cell: scientific for small or large magnitudes, else 4 significant digits.
+/// Scientific with three significant digits (`3.20e-4`); non-finite values as in [`fmt_num`].
+pub fn fmt_sci(v: Real) -> String {
+    if v.is_finite() && v != 0.0 {
+        format!("{v:.2e}")
+    } else {
+        fmt_num(v)
+    }
+}
+
+/// Number for a single value: scientific for small or large magnitudes, else 4 significant digits.
 pub fn fmt_num(v: Real) -> String {
     if v.is_nan() {
         return "NaN".into();
@@ -60,6 +69,38 @@ pub fn fmt_num(v: Real) -> String {
     } else {
         s
     }
+}
+
+/// Numbers of one table column or row in one style, so they line up and compare: scientific
+/// with three significant digits when any is small or large, else a shared number of decimals.
+pub fn fmt_column(values: &[Real]) -> Vec<String> {
+    let mags: Vec<Real> = values
+        .iter()
+        .map(|v| v.abs())
+        .filter(|a| a.is_finite() && *a > 0.0)
+        .collect();
+    let Some(max) = mags.iter().copied().reduce(Real::max) else {
+        return values.iter().map(|&v| fmt_num(v)).collect();
+    };
+    let min = mags.iter().copied().fold(max, Real::min);
+    let sci = min < 1e-3 || max >= 1e6;
+    let decimals = (2 - max.log10().floor() as i32)
+        .max(-(min.log10().floor() as i32))
+        .clamp(0, 6) as usize;
+    values
+        .iter()
+        .map(|&v| {
+            if !v.is_finite() {
+                fmt_num(v)
+            } else if v == 0.0 {
+                "0".into()
+            } else if sci {
+                format!("{v:.2e}")
+            } else {
+                format!("{v:.decimals$}")
+            }
+        })
+        .collect()
 }
 
 /// Everything the template shows, already formatted.
@@ -181,20 +222,38 @@ impl Page {
                 .then(y.total_cmp(&x))
                 .then(a.cmp(&b))
         });
-        let panels = order
+        let shown: Vec<&PanelSummary> = order
             .iter()
             .take(MAX_PANEL_ROWS)
-            .map(|&i| {
-                let p = &r.panels[i];
-                PanelRow {
-                    id: p.id.clone(),
-                    face: p.face,
-                    area: fmt_num(p.area * area_factor),
-                    planarity: fmt_num(p.planarity),
-                    flatten_deviation: fmt_num(p.flatten_deviation),
-                    sheet: p.sheet,
-                    fail: planarity_tol.is_some_and(|t| !(p.planarity <= t)),
-                }
+            .map(|&i| &r.panels[i])
+            .collect();
+        let areas = fmt_column(
+            &shown
+                .iter()
+                .map(|p| p.area * area_factor)
+                .collect::<Vec<_>>(),
+        );
+        // Planarity always scientific: it spans decades.
+        let planarities: Vec<String> = shown.iter().map(|p| fmt_sci(p.planarity)).collect();
+        let deviations = fmt_column(
+            &shown
+                .iter()
+                .map(|p| p.flatten_deviation)
+                .collect::<Vec<_>>(),
+        );
+        let panels = shown
+            .iter()
+            .zip(areas)
+            .zip(planarities)
+            .zip(deviations)
+            .map(|(((p, area), planarity), flatten_deviation)| PanelRow {
+                id: p.id.clone(),
+                face: p.face,
+                area,
+                planarity,
+                flatten_deviation,
+                sheet: p.sheet,
+                fail: planarity_tol.is_some_and(|t| exceeds(p.planarity, t)),
             })
             .collect();
         let timings: Vec<(String, String)> = r
@@ -254,6 +313,14 @@ impl Page {
     }
 }
 
+/// True when `v` is over the tolerance or not a number (a NaN figure never passes).
+fn exceeds(v: Real, tol: Real) -> bool {
+    !matches!(
+        v.partial_cmp(&tol),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    )
+}
+
 /// "12.3× the tolerance" style factor; tolerances of zero or less have no factor.
 fn miss_factor(value: Real, tol: Real) -> String {
     if value.is_nan() {
@@ -301,9 +368,18 @@ fn figure_rows(r: &Report) -> Vec<FigureRow> {
     names
         .into_iter()
         .map(|name| {
-            let stats =
-                |s: &crate::quality::Stats| [fmt_num(s.max), fmt_num(s.mean), fmt_num(s.p95)];
+            let ini = r.initial_figures.get(&name);
             let fin = r.figures.get(&name);
+            // One style per row, so initial and final values compare at a glance.
+            let row: Vec<Real> = ini
+                .into_iter()
+                .chain(fin)
+                .flat_map(|s| [s.max, s.mean, s.p95])
+                .collect();
+            let mut cells = fmt_column(&row).into_iter();
+            let mut take3 = || -> [String; 3] { [(); 3].map(|_| cells.next().unwrap_or_default()) };
+            let initial = ini.map(|_| take3());
+            let final_ = fin.map(|_| take3());
             let tmax = max_tol.get(&name).copied();
             let tmean = mean_tol.get(&name).copied();
             let mut tol = Vec::new();
@@ -316,7 +392,7 @@ fn figure_rows(r: &Report) -> Vec<FigureRow> {
             let missed = r.misses.iter().any(|m| m.figure == name);
             let over = |v: Option<Real>, t: Option<Real>| match (v, t) {
                 (_, None) => false,
-                (Some(v), Some(t)) => !(v <= t),
+                (Some(v), Some(t)) => exceeds(v, t),
                 (None, Some(_)) => true, // a tolerance on a figure that was not measured
             };
             let status =
@@ -328,8 +404,8 @@ fn figure_rows(r: &Report) -> Vec<FigureRow> {
                     "none"
                 };
             FigureRow {
-                initial: r.initial_figures.get(&name).map(stats),
-                final_: fin.map(stats),
+                initial,
+                final_,
                 tolerance: if tol.is_empty() {
                     "—".into()
                 } else {
@@ -785,6 +861,16 @@ mod tests {
         assert_eq!(fmt_num(0.0), "0");
         assert_eq!(fmt_num(f64::NAN), "NaN");
         assert_eq!(fmt_num(2.5e7), "2.50e7");
+        assert_eq!(
+            fmt_column(&[0.0052, 0.004, f64::NAN]),
+            ["0.00520", "0.00400", "NaN"]
+        );
+        assert_eq!(
+            fmt_column(&[0.039, 3.9e-6, 0.0]),
+            ["3.90e-2", "3.90e-6", "0"]
+        );
+        assert_eq!(fmt_column(&[0.389, 0.38]), ["0.389", "0.380"]);
+        assert_eq!(fmt_column(&[3210.0, 2250.0]), ["3210", "2250"]);
         assert_eq!(miss_factor(2e-5, 1e-5), "2.00× the tolerance");
         assert_eq!(miss_factor(1.0, 0.0), "over by 1");
     }
