@@ -315,14 +315,17 @@ fn draw_color_bar(pixmap: &mut Pixmap, scale: &ColorScale) {
     let bar_w = 26.0;
     let top = MARGIN + 30.0;
     let bottom = (h - MARGIN - 60.0).max(top + 10.0);
-    let steps = 128;
-    let mut paint = Paint::default();
-    for k in 0..steps {
-        let y1 = bottom - (bottom - top) * k as f32 / steps as f32;
-        let y0 = bottom - (bottom - top) * (k + 1) as f32 / steps as f32;
-        let [r, g, b] = colormap((k as Real + 0.5) / steps as Real);
+    // One pixel row per band, without anti-aliasing, so the bar has no seams.
+    let mut paint = Paint {
+        anti_alias: false,
+        ..Paint::default()
+    };
+    let (row0, row1) = (top.floor() as i32, bottom.ceil() as i32);
+    for row in row0..row1 {
+        let t = (bottom - (row as f32 + 0.5)) / (bottom - top);
+        let [r, g, b] = colormap(t as Real);
         paint.set_color_rgba8(r, g, b, 255);
-        if let Some(rect) = Rect::from_ltrb(x0, y0, x0 + bar_w, y1 + 0.5) {
+        if let Some(rect) = Rect::from_xywh(x0, row as f32, bar_w, 1.0) {
             pixmap.fill_rect(rect, &paint, Transform::identity(), None);
         }
     }
@@ -640,10 +643,10 @@ fn glyph(c: char) -> Option<&'static str> {
         '1' => "1 1 2 0 2 6;1 6 3 6",
         '2' => "0 0 4 0 4 3 0 3 0 6 4 6",
         '3' => "0 0 4 0 4 6 0 6;1 3 4 3",
-        '4' => "0 0 0 3 4 3;4 0 4 6",
+        '4' => "3 6 3 0 0 4 4 4",
         '5' => "4 0 0 0 0 3 4 3 4 6 0 6",
         '6' => "4 0 0 0 0 6 4 6 4 3 0 3",
-        '7' => "0 0 4 0 4 6",
+        '7' => "0 0 4 0 1 6",
         '8' => "0 0 4 0 4 6 0 6 0 0;0 3 4 3",
         '9' => "4 3 0 3 0 0 4 0 4 6 0 6",
         'A' => "0 6 0 1 1 0 3 0 4 1 4 6;0 3 4 3",
