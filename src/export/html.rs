@@ -262,10 +262,15 @@ impl Page {
             .map(|(k, v)| (k.clone(), format!("{} s", fmt_seconds(*v))))
             .collect();
         let total: Real = r.timings.values().filter(|v| v.is_finite()).sum();
+        let job = if r.job.is_empty() {
+            "unnamed job".to_string()
+        } else {
+            r.job.clone()
+        };
         Page {
-            title: format!("{} — {} report", r.job, r.model),
+            title: format!("{job} — {} report", r.model),
             tool: r.tool.clone(),
-            job: r.job.clone(),
+            job,
             model: r.model.clone(),
             units: r.units.clone(),
             surface: r.surface.clone(),
@@ -849,6 +854,20 @@ mod tests {
         assert!(!html.contains("http://") && !html.contains("https://"));
         assert!(!html.contains("<script>alert"));
         assert!(!html.contains("<link") && !html.contains("src=\"http"));
+    }
+
+    #[test]
+    fn same_report_same_page_and_nan_panels_first() {
+        let mut r = sample(true);
+        r.panels[77].planarity = f64::NAN;
+        let a = render_report_html(&r).unwrap();
+        assert_eq!(a, render_report_html(&r).unwrap());
+        let first_row = a.split("<tr class=\"panel").nth(1).unwrap();
+        assert!(
+            first_row.starts_with(" fail"),
+            "a NaN panel fails the tolerance"
+        );
+        assert!(first_row.contains("P-7-7") && first_row.contains("NaN"));
     }
 
     #[test]
