@@ -267,6 +267,11 @@ pub fn mesh_preview(
             line_join: LineJoin::Round,
             ..Stroke::default()
         };
+        let seam = Stroke {
+            width: 0.8,
+            line_join: LineJoin::Round,
+            ..Stroke::default()
+        };
         for (_, fi, pts) in &polys {
             let mut pb = PathBuilder::new();
             for (k, p) in pts.iter().enumerate() {
@@ -283,13 +288,24 @@ pub fn mesh_preview(
             let [r, g, b] = value_color(&scale, v);
             fill.set_color_rgba8(r, g, b, 255);
             pixmap.fill_path(&path, &fill, FillRule::Winding, Transform::identity(), None);
+            // Anti-aliased neighbours leave hairline seams; a thin stroke in the face's own
+            // colour closes them.
+            pixmap.stroke_path(&path, &fill, &seam, Transform::identity(), None);
             if edge_alpha > 0.0 {
                 pixmap.stroke_path(&path, &edge, &stroke, Transform::identity(), None);
             }
         }
     }
     if !options.title.is_empty() {
-        draw_text(&mut pixmap, &options.title, MARGIN, MARGIN, 22.0, DARK);
+        let room = w as f32 - BAR_COLUMN - 2.0 * MARGIN;
+        draw_text(
+            &mut pixmap,
+            &options.title,
+            MARGIN,
+            MARGIN,
+            title_size(&options.title, room),
+            DARK,
+        );
     }
     draw_color_bar(&mut pixmap, &scale);
     encode(&pixmap)
@@ -490,7 +506,15 @@ pub fn sheet_preview(
         }
     }
     if !options.title.is_empty() {
-        draw_text(&mut pixmap, &options.title, MARGIN, MARGIN, 22.0, DARK);
+        let room = img_w as f32 - 2.0 * MARGIN;
+        draw_text(
+            &mut pixmap,
+            &options.title,
+            MARGIN,
+            MARGIN,
+            title_size(&options.title, room),
+            DARK,
+        );
     }
     encode(&pixmap)
 }
@@ -692,6 +716,12 @@ fn glyph(c: char) -> Option<&'static str> {
 
 /// Horizontal advance per character in grid units (4 for the glyph, 2 for the gap).
 const ADVANCE: f32 = 6.0;
+
+/// Title height: 22 px, smaller when the title would not fit in `room` pixels.
+fn title_size(title: &str, room: f32) -> f32 {
+    let unit = text_width(title, 1.0).max(1e-3);
+    (room / unit).clamp(4.0, 22.0)
+}
 
 /// Width of `text` drawn `size` pixels high.
 fn text_width(text: &str, size: f32) -> f32 {
