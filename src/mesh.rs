@@ -184,7 +184,6 @@ impl PolyMesh {
     /// cycle; for boundary vertices starting at a boundary neighbour). Assumes a valid
     /// oriented manifold mesh.
     pub fn vertex_rings(&self) -> Vec<Vec<usize>> {
-        // next[(v, a)] = b when some face has ... a, v, b ... wait: face loop a -> v -> b
         let n = self.vertices.len();
         let mut out_edges: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
         for f in &self.faces {
@@ -198,8 +197,7 @@ impl PolyMesh {
             }
         }
         let mut rings = Vec::with_capacity(n);
-        for v in 0..n {
-            let pairs = &out_edges[v];
+        for pairs in &out_edges {
             if pairs.is_empty() {
                 rings.push(Vec::new());
                 continue;
