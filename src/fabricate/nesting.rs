@@ -1,0 +1,452 @@
+//! Nesting: parts turned to their smallest bounding rectangle and packed in shelves on stock
+//! sheets; sheets lie side by side in one drawing at 1:1.
+
+use super::geometry::{
+    self, bounds, point_in_polygon, rotate, segment_distance, segments_intersect,
+};
+use super::panels::{FabricationError, FabricationSettings, Panel, make_panels};
+use crate::math::{Real, Vec2};
+use crate::mesh::PolyMesh;
+use std::f64::consts::FRAC_PI_2;
+
+/// Where one panel's cut outline lies in the drawing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placement {
+    /// Index into [`PanelLayout::panels`].
+    pub panel: usize,
+    /// 1-based sheet number.
+    pub sheet: usize,
+    /// Rotation (radians, counter-clockwise) applied to the panel's cut outline first.
+    pub rotation: Real,
+    /// Translation applied after the rotation, in drawing coordinates (includes the sheet offset).
+    pub translation: Vec2,
+    /// The placed cut outline in drawing coordinates.
+    pub outline: Vec<Vec2>,
+}
+
+impl Placement {
+    /// Maps a point in panel coordinates into the drawing.
+    pub fn apply(&self, p: &Vec2) -> Vec2 {
+        rotate(p, self.rotation) + self.translation
+    }
+}
+
+/// One stock sheet in the drawing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sheet {
+    /// 1-based sheet number, as labelled.
+    pub number: usize,
+    /// Lower-left corner in drawing coordinates.
+    pub origin: Vec2,
+    /// Sheet width.
+    pub width: Real,
+    /// Sheet height.
+    pub height: Real,
+    /// Indices of the panels on this sheet, in placing order.
+    pub parts: Vec<usize>,
+    /// Sum of the parts' cut areas.
+    pub part_area: Real,
+    /// Part area over sheet area.
+    pub utilisation: Real,
+}
+
+/// Panels and where each one is cut.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanelLayout {
+    /// Flat panels in face order.
+    pub panels: Vec<Panel>,
+    /// One placement per panel, same order as `panels`.
+    pub placements: Vec<Placement>,
+    /// Stock sheets used.
+    pub sheets: Vec<Sheet>,
+    /// Settings the layout was made with.
+    pub settings: FabricationSettings,
+}
+
+/// Flattens every face and nests the panels on sheets.
+pub fn layout_panels(
+    mesh: &PolyMesh,
+    settings: &FabricationSettings,
+) -> Result<PanelLayout, FabricationError> {
+    let panels = make_panels(mesh, settings)?;
+    nest_panels(panels, settings)
+}
+
+/// An oriented part waiting to be placed: the rotation and its bounding-box size.
+struct Part {
+    panel: usize,
+    rotation: Real,
+    min: Vec2,
+    width: Real,
+    height: Real,
+}
+
+/// A row of parts on a sheet, `y` and `x_next` measured from the usable area's corner.
+struct Shelf {
+    sheet: usize,
+    y: Real,
+    height: Real,
+    x_next: Real,
+}
+
+/// Rotation and bounding box of an outline turned by `rotation`.
+fn oriented(cut: &[Vec2], rotation: Real) -> (Vec2, Vec2) {
+    let pts: Vec<Vec2> = cut.iter().map(|p| rotate(p, rotation)).collect();
+    bounds(&pts).unwrap_or((Vec2::zeros(), Vec2::zeros()))
+}
+
+/// Nests already flattened panels (see [`layout_panels`]). Deterministic: shelves first-fit,
+/// parts by decreasing height, ties by panel order.
+pub fn nest_panels(
+    panels: Vec<Panel>,
+    settings: &FabricationSettings,
+) -> Result<PanelLayout, FabricationError> {
+    settings.validate()?;
+    let (sw, sh, m, s) = (
+        settings.sheet_width,
+        settings.sheet_height,
+        settings.margin,
+        settings.spacing,
+    );
+    let (usable_w, usable_h) = (sw - 2.0 * m, sh - 2.0 * m);
+    let mut parts = Vec::with_capacity(panels.len());
+    for (i, panel) in panels.iter().enumerate() {
+        let mut rotation = geometry::min_area_rect_angle(&panel.cut);
+        let (lo, hi) = oriented(&panel.cut, rotation);
+        if hi.x - lo.x < hi.y - lo.y {
+            rotation += FRAC_PI_2;
+        }
+        let (lo, hi) = oriented(&panel.cut, rotation);
+        let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+        let part = if w <= usable_w && h <= usable_h {
+            Part {
+                panel: i,
+                rotation,
+                min: lo,
+                width: w,
+                height: h,
+            }
+        } else if h <= usable_w && w <= usable_h {
+            let r = rotation + FRAC_PI_2;
+            let (lo, hi) = oriented(&panel.cut, r);
+            Part {
+                panel: i,
+                rotation: r,
+                min: lo,
+                width: hi.x - lo.x,
+                height: hi.y - lo.y,
+            }
+        } else {
+            return Err(FabricationError::PartTooLarge {
+                id: panel.id.clone(),
+                width: w,
+                height: h,
+                sheet_width: sw,
+                sheet_height: sh,
+                margin: m,
+                usable_width: usable_w,
+                usable_height: usable_h,
+            });
+        };
+        parts.push(part);
+    }
+    parts.sort_by(|a, b| {
+        b.height
+            .total_cmp(&a.height)
+            .then(b.width.total_cmp(&a.width))
+            .then(a.panel.cmp(&b.panel))
+    });
+
+    let mut shelves: Vec<Shelf> = Vec::new();
+    let mut sheet_y_next: Vec<Real> = Vec::new();
+    let mut placements: Vec<Option<Placement>> = vec![None; panels.len()];
+    for part in &parts {
+        let slot = shelves
+            .iter()
+            .position(|sh| part.height <= sh.height && sh.x_next + part.width <= usable_w);
+        let shelf = match slot {
+            Some(k) => k,
+            None => {
+                let sheet = match sheet_y_next
+                    .iter()
+                    .position(|&y| y + part.height <= usable_h)
+                {
+                    Some(k) => k,
+                    None => {
+                        sheet_y_next.push(0.0);
+                        sheet_y_next.len() - 1
+                    }
+                };
+                shelves.push(Shelf {
+                    sheet,
+                    y: sheet_y_next[sheet],
+                    height: part.height,
+                    x_next: 0.0,
+                });
+                sheet_y_next[sheet] += part.height + s;
+                shelves.len() - 1
+            }
+        };
+        let sh = &mut shelves[shelf];
+        let sheet_origin = Vec2::new(sh.sheet as Real * (sw + settings.sheet_gap), 0.0);
+        let target = sheet_origin + Vec2::new(m + sh.x_next, m + sh.y);
+        sh.x_next += part.width + s;
+        let translation = target - part.min;
+        let outline = panels[part.panel]
+            .cut
+            .iter()
+            .map(|p| rotate(p, part.rotation) + translation)
+            .collect();
+        placements[part.panel] = Some(Placement {
+            panel: part.panel,
+            sheet: sh.sheet + 1,
+            rotation: part.rotation,
+            translation,
+            outline,
+        });
+    }
+    let placements: Vec<Placement> = placements.into_iter().flatten().collect();
+    let mut sheets: Vec<Sheet> = (0..sheet_y_next.len())
+        .map(|k| Sheet {
+            number: k + 1,
+            origin: Vec2::new(k as Real * (sw + settings.sheet_gap), 0.0),
+            width: sw,
+            height: sh,
+            parts: Vec::new(),
+            part_area: 0.0,
+            utilisation: 0.0,
+        })
+        .collect();
+    for part in &parts {
+        let p = &placements[part.panel];
+        let sheet = &mut sheets[p.sheet - 1];
+        sheet.parts.push(part.panel);
+        sheet.part_area += panels[part.panel].area;
+    }
+    for sheet in &mut sheets {
+        sheet.utilisation = sheet.part_area / (sw * sh);
+    }
+    Ok(PanelLayout {
+        panels,
+        placements,
+        sheets,
+        settings: settings.clone(),
+    })
+}
+
+/// Absolute slack (drawing units) allowed by [`verify_layout`] for floating-point rounding.
+pub const LAYOUT_TOLERANCE: Real = 1e-6;
+
+/// Checks a layout with exact polygon tests: every placed outline is its panel's cut outline
+/// moved rigidly, lies inside its sheet's margin, and keeps `spacing` from every other part on
+/// the same sheet (no edge crossings, no containment, no closer edges).
+pub fn verify_layout(layout: &PanelLayout) -> Result<(), FabricationError> {
+    let st = &layout.settings;
+    let fail =
+        |sheet: usize, detail: String| Err(FabricationError::LayoutViolation { sheet, detail });
+    if layout.placements.len() != layout.panels.len() {
+        return fail(
+            0,
+            format!(
+                "{} placements for {} panels",
+                layout.placements.len(),
+                layout.panels.len()
+            ),
+        );
+    }
+    for (i, p) in layout.placements.iter().enumerate() {
+        let Some(panel) = layout.panels.get(p.panel).filter(|_| p.panel == i) else {
+            return fail(
+                p.sheet,
+                format!("placement {i} refers to panel {}", p.panel),
+            );
+        };
+        let Some(sheet) = p.sheet.checked_sub(1).and_then(|k| layout.sheets.get(k)) else {
+            return fail(
+                p.sheet,
+                format!("{} is on a sheet that does not exist", panel.id),
+            );
+        };
+        if p.outline.len() != panel.cut.len()
+            || p.outline
+                .iter()
+                .zip(&panel.cut)
+                .any(|(q, c)| (p.apply(c) - q).norm() > LAYOUT_TOLERANCE)
+        {
+            return fail(
+                p.sheet,
+                format!("{} is not its cut outline moved rigidly", panel.id),
+            );
+        }
+        let (lo, hi) = (
+            sheet.origin + Vec2::repeat(st.margin),
+            sheet.origin + Vec2::new(sheet.width, sheet.height) - Vec2::repeat(st.margin),
+        );
+        let inside = |q: &Vec2| {
+            q.x >= lo.x - LAYOUT_TOLERANCE
+                && q.y >= lo.y - LAYOUT_TOLERANCE
+                && q.x <= hi.x + LAYOUT_TOLERANCE
+                && q.y <= hi.y + LAYOUT_TOLERANCE
+        };
+        if !p.outline.iter().all(inside) {
+            return fail(
+                p.sheet,
+                format!("{} reaches outside the sheet's margin", panel.id),
+            );
+        }
+    }
+    for sheet in &layout.sheets {
+        let on: Vec<&Placement> = layout
+            .placements
+            .iter()
+            .filter(|p| p.sheet == sheet.number)
+            .collect();
+        let boxes: Vec<(Vec2, Vec2)> = on
+            .iter()
+            .map(|p| bounds(&p.outline).unwrap_or((Vec2::zeros(), Vec2::zeros())))
+            .collect();
+        for a in 0..on.len() {
+            for b in (a + 1)..on.len() {
+                let gap = (boxes[b].0 - boxes[a].1)
+                    .sup(&(boxes[a].0 - boxes[b].1))
+                    .max();
+                if gap >= st.spacing - LAYOUT_TOLERANCE {
+                    continue;
+                }
+                let (pa, pb) = (&on[a].outline, &on[b].outline);
+                let (ida, idb) = (
+                    &layout.panels[on[a].panel].id,
+                    &layout.panels[on[b].panel].id,
+                );
+                let mut closest = Real::INFINITY;
+                for i in 0..pa.len() {
+                    let (a0, a1) = (&pa[i], &pa[(i + 1) % pa.len()]);
+                    for j in 0..pb.len() {
+                        let (b0, b1) = (&pb[j], &pb[(j + 1) % pb.len()]);
+                        if segments_intersect(a0, a1, b0, b1) {
+                            return fail(sheet.number, format!("{ida} and {idb} overlap"));
+                        }
+                        closest = closest.min(segment_distance(a0, a1, b0, b1));
+                    }
+                }
+                if point_in_polygon(&pa[0], pb) || point_in_polygon(&pb[0], pa) {
+                    return fail(
+                        sheet.number,
+                        format!("{ida} and {idb} overlap (one inside the other)"),
+                    );
+                }
+                if closest < st.spacing - LAYOUT_TOLERANCE {
+                    return fail(
+                        sheet.number,
+                        format!(
+                            "{ida} and {idb} are {closest:.3} apart, less than the spacing {}",
+                            st.spacing
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fabricate::panels::tests::flat_grid;
+    use crate::math::Vec3;
+
+    /// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> Real {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as Real / (1u64 << 53) as Real
+        }
+    }
+
+    /// 10 × 20 grid of irregular, slightly non-planar quads between 250 and 900 mm.
+    fn jittered_mesh() -> PolyMesh {
+        let mut m = flat_grid(10, 20, 600.0, 600.0);
+        let mut rng = Lcg(7);
+        for v in &mut m.vertices {
+            *v += Vec3::new(
+                (rng.next() - 0.5) * 300.0,
+                (rng.next() - 0.5) * 300.0,
+                rng.next() * 80.0,
+            );
+        }
+        m
+    }
+
+    #[test]
+    fn two_hundred_panels_no_overlap_and_deterministic() {
+        let m = jittered_mesh();
+        let s = FabricationSettings {
+            joint_gap: 8.0,
+            ..Default::default()
+        };
+        let a = layout_panels(&m, &s).unwrap();
+        assert_eq!(a.placements.len(), 200);
+        verify_layout(&a).unwrap();
+        let total: usize = a.sheets.iter().map(|sh| sh.parts.len()).sum();
+        assert_eq!(total, 200);
+        assert!(
+            a.sheets
+                .iter()
+                .all(|sh| sh.utilisation > 0.0 && sh.utilisation < 1.0)
+        );
+        let b = layout_panels(&m, &s).unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn verify_catches_overlap() {
+        let m = flat_grid(1, 2, 500.0, 400.0);
+        let mut l = layout_panels(&m, &FabricationSettings::default()).unwrap();
+        verify_layout(&l).unwrap();
+        let shift =
+            l.placements[0].translation - l.placements[1].translation + Vec2::new(100.0, 0.0);
+        let p = &mut l.placements[1];
+        p.translation += shift;
+        p.outline.iter_mut().for_each(|q| *q += shift);
+        assert!(matches!(
+            verify_layout(&l),
+            Err(FabricationError::LayoutViolation { .. })
+        ));
+    }
+
+    #[test]
+    fn too_large_panel_is_an_error() {
+        let m = flat_grid(1, 1, 7000.0, 1000.0);
+        match layout_panels(&m, &FabricationSettings::default()) {
+            Err(FabricationError::PartTooLarge { id, width, .. }) => {
+                assert_eq!(id, "P-0-0");
+                assert!((width - 7000.0).abs() < 1e-6);
+            }
+            other => panic!("expected PartTooLarge, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn tall_part_is_turned_to_fit() {
+        let m = flat_grid(1, 1, 400.0, 5000.0);
+        let l = layout_panels(&m, &FabricationSettings::default()).unwrap();
+        verify_layout(&l).unwrap();
+        let (lo, hi) = bounds(&l.placements[0].outline).unwrap();
+        assert!((hi.x - lo.x - 5000.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn sheets_side_by_side() {
+        let m = flat_grid(2, 2, 2900.0, 2800.0);
+        let s = FabricationSettings::default();
+        let l = layout_panels(&m, &s).unwrap();
+        verify_layout(&l).unwrap();
+        assert_eq!(l.sheets.len(), 2);
+        assert!((l.sheets[1].origin.x - (s.sheet_width + s.sheet_gap)).abs() < 1e-12);
+    }
+}

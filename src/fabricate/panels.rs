@@ -1,0 +1,388 @@
+//! Flat panels: every mesh face laid into its own best-fit plane, inset for the joint gap.
+
+use super::geometry::{self, InsetFailure};
+use crate::math::{Real, Vec2, Vec3};
+use crate::mesh::PolyMesh;
+use crate::quality::{fit_plane, polygon_planarity};
+use serde::{Deserialize, Serialize};
+
+/// Fabrication settings: the job file's `[fabrication]` table. Lengths in the job's unit (mm).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FabricationSettings {
+    /// Joint width between neighbouring panels; every cut edge is moved inward by half of it.
+    pub joint_gap: Real,
+    /// Stock sheet width (x on the cut sheet).
+    pub sheet_width: Real,
+    /// Stock sheet height (y on the cut sheet).
+    pub sheet_height: Real,
+    /// Clear distance between the bounding rectangles of two parts on a sheet.
+    pub spacing: Real,
+    /// Clear distance between parts and the sheet edge.
+    pub margin: Real,
+    /// Gap between consecutive sheets laid side by side in the drawing.
+    pub sheet_gap: Real,
+    /// Largest letter height of part IDs (smaller on parts too small for it).
+    pub label_height: Real,
+}
+
+impl Default for FabricationSettings {
+    /// A jumbo float-glass sheet (6000 × 3210 mm) with 20 mm between parts and from the edge.
+    fn default() -> Self {
+        FabricationSettings {
+            joint_gap: 0.0,
+            sheet_width: 6000.0,
+            sheet_height: 3210.0,
+            spacing: 20.0,
+            margin: 20.0,
+            sheet_gap: 500.0,
+            label_height: 50.0,
+        }
+    }
+}
+
+impl FabricationSettings {
+    /// Rejects non-finite, negative or zero values, naming the key.
+    pub fn validate(&self) -> Result<(), FabricationError> {
+        let bad = |key: &'static str, value: Real, reason: &'static str| {
+            Err(FabricationError::InvalidSetting { key, value, reason })
+        };
+        let positive = [
+            ("sheet_width", self.sheet_width),
+            ("sheet_height", self.sheet_height),
+            ("label_height", self.label_height),
+        ];
+        for (key, value) in positive {
+            if !value.is_finite() || value <= 0.0 {
+                return bad(key, value, "must be a positive number");
+            }
+        }
+        let non_negative = [
+            ("joint_gap", self.joint_gap),
+            ("spacing", self.spacing),
+            ("margin", self.margin),
+            ("sheet_gap", self.sheet_gap),
+        ];
+        for (key, value) in non_negative {
+            if !value.is_finite() || value < 0.0 {
+                return bad(key, value, "must be zero or a positive number");
+            }
+        }
+        if 2.0 * self.margin >= self.sheet_width.min(self.sheet_height) {
+            return bad(
+                "margin",
+                self.margin,
+                "leaves no usable area on the sheet (twice the margin reaches the sheet size)",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Errors of the fabrication stage.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FabricationError {
+    /// A `[fabrication]` value is out of range.
+    #[error("[fabrication] {key} = {value}: {reason}")]
+    InvalidSetting {
+        key: &'static str,
+        value: Real,
+        reason: &'static str,
+    },
+    /// The mesh has no faces.
+    #[error("the mesh has no faces, so there are no panels to cut")]
+    NoFaces,
+    /// A face cannot be a panel (too few corners, bad index, non-finite or zero-size).
+    #[error("panel {id} (face {face}) cannot be flattened: {reason}")]
+    BadFace {
+        id: String,
+        face: usize,
+        reason: &'static str,
+    },
+    /// The flattened outline crosses itself.
+    #[error("panel {id} (face {face}) is self-intersecting when laid flat")]
+    SelfIntersecting { id: String, face: usize },
+    /// Insetting by half the joint gap collapses or folds the outline.
+    #[error(
+        "panel {id} (face {face}) collapses when its edges are moved in by half the joint gap ({gap} / 2)"
+    )]
+    InsetCollapsed { id: String, face: usize, gap: Real },
+    /// The part does not fit an empty sheet in any orientation.
+    #[error(
+        "panel {id} needs {width:.1} × {height:.1} but the sheet {sheet_width} × {sheet_height} with margin {margin} leaves {usable_width:.1} × {usable_height:.1}"
+    )]
+    PartTooLarge {
+        id: String,
+        width: Real,
+        height: Real,
+        sheet_width: Real,
+        sheet_height: Real,
+        margin: Real,
+        usable_width: Real,
+        usable_height: Real,
+    },
+    /// A check of a finished layout failed (see [`verify_layout`](super::verify_layout)).
+    #[error("layout check failed on sheet {sheet}: {detail}")]
+    LayoutViolation { sheet: usize, detail: String },
+}
+
+/// One flat panel in its own plane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panel {
+    /// `P-<row>-<col>` or `P-<index>` (see [`panel_ids`]).
+    pub id: String,
+    /// 0-based face index in the mesh.
+    pub face: usize,
+    /// Origin of the panel frame: the first corner projected into the plane.
+    pub origin: Vec3,
+    /// Panel x axis: along the first edge.
+    pub x_axis: Vec3,
+    /// Panel y axis: `normal × x_axis`.
+    pub y_axis: Vec3,
+    /// Unit normal of the best-fit plane, on the side the face winds counter-clockwise around.
+    pub normal: Vec3,
+    /// Face corners projected into the plane, in panel coordinates (the nominal outline).
+    pub outline: Vec<Vec2>,
+    /// The cut outline: `outline` with every edge moved inward by half the joint gap.
+    pub cut: Vec<Vec2>,
+    /// Area of the cut outline.
+    pub area: Real,
+    /// Perimeter of the cut outline.
+    pub perimeter: Real,
+    /// Planarity of the 3D face (design reference section 4).
+    pub planarity: Real,
+    /// Largest distance of a 3D corner from the panel's plane.
+    pub flatten_deviation: Real,
+}
+
+impl Panel {
+    /// Maps a point in panel coordinates back to 3D.
+    pub fn to_3d(&self, p: &Vec2) -> Vec3 {
+        self.origin + self.x_axis * p.x + self.y_axis * p.y
+    }
+}
+
+/// Panel IDs in face order: `P-<row>-<col>` with 0-based row and column (face index
+/// `row * cols + col`) when the mesh is a grid, else `P-<index>` with the 0-based face index.
+/// 0-based so the ID and the `face` column of the CSV name the same number.
+pub fn panel_ids(mesh: &PolyMesh) -> Vec<String> {
+    let n = mesh.faces.len();
+    match mesh.grid {
+        Some(g) if g.cols > 0 && g.rows * g.cols == n => (0..n)
+            .map(|f| format!("P-{}-{}", f / g.cols, f % g.cols))
+            .collect(),
+        _ => (0..n).map(|f| format!("P-{f}")).collect(),
+    }
+}
+
+/// Edges shorter than this fraction of the face size count as zero length.
+const DEGENERATE_EDGE: Real = 1e-9;
+
+/// Lays every face flat in its least-squares plane and insets it by half the joint gap.
+pub fn make_panels(
+    mesh: &PolyMesh,
+    settings: &FabricationSettings,
+) -> Result<Vec<Panel>, FabricationError> {
+    settings.validate()?;
+    if mesh.faces.is_empty() {
+        return Err(FabricationError::NoFaces);
+    }
+    let ids = panel_ids(mesh);
+    mesh.faces
+        .iter()
+        .enumerate()
+        .zip(ids)
+        .map(|((face, loop_), id)| make_panel(mesh, face, loop_, id, settings))
+        .collect()
+}
+
+fn make_panel(
+    mesh: &PolyMesh,
+    face: usize,
+    loop_: &[usize],
+    id: String,
+    settings: &FabricationSettings,
+) -> Result<Panel, FabricationError> {
+    let bad = |id: String, reason| Err(FabricationError::BadFace { id, face, reason });
+    if loop_.len() < 3 {
+        return bad(id, "it has fewer than 3 corners");
+    }
+    let Some(pts) = loop_
+        .iter()
+        .map(|&i| mesh.vertices.get(i).copied())
+        .collect::<Option<Vec<Vec3>>>()
+    else {
+        return bad(id, "it refers to a vertex that does not exist");
+    };
+    if pts.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        return bad(id, "a corner has a non-finite coordinate");
+    }
+    let (centre, normal) = fit_plane(&pts);
+    let size = pts.iter().map(|p| (p - centre).norm()).fold(0.0, Real::max);
+    if !(size > 0.0) || !normal.iter().all(|c| c.is_finite()) {
+        return bad(id, "it has zero size");
+    }
+    let project = |p: &Vec3| p - normal * (p - centre).dot(&normal);
+    let origin = project(&pts[0]);
+    let first_edge = project(&pts[1]) - origin;
+    if first_edge.norm() <= DEGENERATE_EDGE * size {
+        return bad(id, "its first edge has zero length");
+    }
+    let x_axis = first_edge.normalize();
+    let y_axis = normal.cross(&x_axis);
+    let outline: Vec<Vec2> = pts
+        .iter()
+        .map(|p| Vec2::new((p - origin).dot(&x_axis), (p - origin).dot(&y_axis)))
+        .collect();
+    let n = outline.len();
+    if (0..n).any(|k| (outline[(k + 1) % n] - outline[k]).norm() <= DEGENERATE_EDGE * size) {
+        return bad(id, "an edge has zero length in the panel plane");
+    }
+    if !geometry::is_simple(&outline) || geometry::signed_area(&outline) <= 0.0 {
+        return Err(FabricationError::SelfIntersecting { id, face });
+    }
+    let cut = match geometry::inset_polygon(&outline, 0.5 * settings.joint_gap) {
+        Ok(c) => c,
+        Err(InsetFailure::Collapsed | InsetFailure::SelfIntersecting) => {
+            return Err(FabricationError::InsetCollapsed {
+                id,
+                face,
+                gap: settings.joint_gap,
+            });
+        }
+    };
+    let flatten_deviation = pts
+        .iter()
+        .map(|p| (p - centre).dot(&normal).abs())
+        .fold(0.0, Real::max);
+    Ok(Panel {
+        id,
+        face,
+        origin,
+        x_axis,
+        y_axis,
+        normal,
+        area: geometry::signed_area(&cut),
+        perimeter: geometry::perimeter(&cut),
+        outline,
+        cut,
+        planarity: polygon_planarity(&pts),
+        flatten_deviation,
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::mesh::Grid;
+
+    /// Grid of `rows × cols` faces of size `w × h` in the z = 0 plane, faces counter-clockwise from +z.
+    pub(crate) fn flat_grid(rows: usize, cols: usize, w: Real, h: Real) -> PolyMesh {
+        let mut v = Vec::new();
+        for r in 0..=rows {
+            for c in 0..=cols {
+                v.push(Vec3::new(c as Real * w, r as Real * h, 0.0));
+            }
+        }
+        let id = |r: usize, c: usize| r * (cols + 1) + c;
+        let mut f = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
+            }
+        }
+        PolyMesh {
+            vertices: v,
+            faces: f,
+            grid: Some(Grid { rows, cols }),
+        }
+    }
+
+    #[test]
+    fn ids_grid_and_plain() {
+        let mut m = flat_grid(2, 3, 1.0, 1.0);
+        let ids = panel_ids(&m);
+        assert_eq!(ids[0], "P-0-0");
+        assert_eq!(ids[5], "P-1-2");
+        m.grid = None;
+        assert_eq!(panel_ids(&m)[5], "P-5");
+    }
+
+    #[test]
+    fn unit_square_grid_exact() {
+        let m = flat_grid(2, 2, 1000.0, 1000.0);
+        let p = make_panels(&m, &FabricationSettings::default()).unwrap();
+        for panel in &p {
+            for l in geometry::edge_lengths(&panel.cut) {
+                assert!((l - 1000.0).abs() < 1e-9);
+            }
+            assert!((panel.area - 1e6).abs() < 1e-6);
+            assert!((panel.perimeter - 4000.0).abs() < 1e-9);
+            assert!(panel.flatten_deviation < 1e-12);
+            assert!((panel.normal - Vec3::z()).norm() < 1e-12);
+            assert!(panel.outline[0].norm() < 1e-12 && panel.outline[1].y.abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn gap_insets_rectangle() {
+        let m = flat_grid(1, 1, 800.0, 500.0);
+        let s = FabricationSettings {
+            joint_gap: 10.0,
+            ..Default::default()
+        };
+        let p = &make_panels(&m, &s).unwrap()[0];
+        let (lo, hi) = geometry::bounds(&p.cut).unwrap();
+        assert!(((hi.x - lo.x) - 790.0).abs() < 1e-9 && ((hi.y - lo.y) - 490.0).abs() < 1e-9);
+        assert!((p.area - 790.0 * 490.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn gap_too_large_names_panel() {
+        let m = flat_grid(1, 2, 100.0, 10.0);
+        let s = FabricationSettings {
+            joint_gap: 20.0,
+            ..Default::default()
+        };
+        match make_panels(&m, &s) {
+            Err(FabricationError::InsetCollapsed { id, .. }) => assert_eq!(id, "P-0-0"),
+            other => panic!("expected collapse, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn non_planar_reports_deviation() {
+        let m = PolyMesh::new(
+            vec![
+                Vec3::new(0., 0., 0.),
+                Vec3::new(1., 0., 0.),
+                Vec3::new(1., 1., 0.1),
+                Vec3::new(0., 1., 0.),
+            ],
+            vec![vec![0, 1, 2, 3]],
+        );
+        let p = &make_panels(&m, &FabricationSettings::default()).unwrap()[0];
+        assert!((p.flatten_deviation - 0.025).abs() < 1e-3);
+        assert!(p.planarity > 0.0);
+    }
+
+    #[test]
+    fn bad_settings_and_faces() {
+        let s = FabricationSettings {
+            sheet_width: -1.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            s.validate(),
+            Err(FabricationError::InvalidSetting {
+                key: "sheet_width",
+                ..
+            })
+        ));
+        let m = PolyMesh::new(vec![Vec3::zeros()], vec![vec![0, 1, 2]]);
+        assert!(matches!(
+            make_panels(&m, &FabricationSettings::default()),
+            Err(FabricationError::BadFace { .. })
+        ));
+    }
+}
