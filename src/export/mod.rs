@@ -3,3 +3,4 @@
 pub mod dxf;
 pub mod html;
 pub mod png;
+pub mod stroke_font;
