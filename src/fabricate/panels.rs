@@ -219,7 +219,7 @@ fn make_panel(
     }
     let (centre, normal) = fit_plane(&pts);
     let size = pts.iter().map(|p| (p - centre).norm()).fold(0.0, Real::max);
-    if !(size > 0.0) || !normal.iter().all(|c| c.is_finite()) {
+    if size.is_nan() || size <= 0.0 || !normal.iter().all(|c| c.is_finite()) {
         return bad(id, "it has zero size");
     }
     let project = |p: &Vec3| p - normal * (p - centre).dot(&normal);
