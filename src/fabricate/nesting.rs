@@ -267,6 +267,15 @@ pub fn verify_layout(layout: &PanelLayout) -> Result<(), FabricationError> {
                 format!("{} is on a sheet that does not exist", panel.id),
             );
         };
+        if p.outline.len() < 3 {
+            return fail(
+                p.sheet,
+                format!(
+                    "{} has a placed outline with fewer than 3 corners",
+                    panel.id
+                ),
+            );
+        }
         if p.outline.len() != panel.cut.len()
             || p.outline
                 .iter()
@@ -417,6 +426,63 @@ mod tests {
             verify_layout(&l),
             Err(FabricationError::LayoutViolation { .. })
         ));
+    }
+
+    #[test]
+    fn odd_input_gives_errors_not_panics() {
+        let q = |pts: Vec<Vec3>| PolyMesh::new(pts, vec![vec![0, 1, 2, 3]]);
+        let p = Vec3::new;
+        let cases = vec![
+            q(vec![
+                p(0., 0., 0.),
+                p(1., 1., 0.),
+                p(1., 0., 0.),
+                p(0., 1., 0.),
+            ]),
+            q(vec![
+                p(0., 0., 0.),
+                p(1., 0., 0.),
+                p(2., 0., 0.),
+                p(3., 0., 0.),
+            ]),
+            q(vec![
+                p(0., 0., 0.),
+                p(1e300, 0., 0.),
+                p(1e300, 1e300, 0.),
+                p(0., 1e300, 0.),
+            ]),
+            q(vec![
+                p(0., 0., 0.),
+                p(1., 0., 0.),
+                p(Real::NAN, 1., 0.),
+                p(0., 1., 0.),
+            ]),
+            q(vec![p(0., 0., 0.); 4]),
+            PolyMesh::new(vec![p(0., 0., 0.), p(1., 0., 0.)], vec![vec![0, 1, 0]]),
+            PolyMesh::new(vec![], vec![vec![]]),
+            PolyMesh::new(vec![], vec![]),
+        ];
+        for m in cases {
+            assert!(
+                layout_panels(&m, &FabricationSettings::default()).is_err(),
+                "{m:?}"
+            );
+        }
+        let concave = q(vec![
+            p(0., 0., 0.),
+            p(400., 0., 0.),
+            p(200., 50., 0.),
+            p(200., 400., 0.),
+        ]);
+        let l = layout_panels(
+            &concave,
+            &FabricationSettings {
+                joint_gap: 4.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        verify_layout(&l).unwrap();
     }
 
     #[test]

@@ -219,8 +219,8 @@ fn make_panel(
     }
     let (centre, normal) = fit_plane(&pts);
     let size = pts.iter().map(|p| (p - centre).norm()).fold(0.0, Real::max);
-    if size.is_nan() || size <= 0.0 || !normal.iter().all(|c| c.is_finite()) {
-        return bad(id, "it has zero size");
+    if !size.is_finite() || size <= 0.0 || !normal.iter().all(|c| c.is_finite()) {
+        return bad(id, "its size is zero or too large to compute with");
     }
     let project = |p: &Vec3| p - normal * (p - centre).dot(&normal);
     let origin = project(&pts[0]);
@@ -364,6 +364,29 @@ pub(crate) mod tests {
         let p = &make_panels(&m, &FabricationSettings::default()).unwrap()[0];
         assert!((p.flatten_deviation - 0.025).abs() < 1e-3);
         assert!(p.planarity > 0.0);
+    }
+
+    #[test]
+    fn settings_from_job_table() {
+        let s: FabricationSettings =
+            toml::from_str("joint_gap = 8.0\nsheet_width = 3000.0").unwrap();
+        assert_eq!(
+            s,
+            FabricationSettings {
+                joint_gap: 8.0,
+                sheet_width: 3000.0,
+                ..Default::default()
+            }
+        );
+        assert!(toml::from_str::<FabricationSettings>("sheet_widht = 1.0").is_err());
+        let tight = FabricationSettings {
+            margin: 2000.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            tight.validate(),
+            Err(FabricationError::InvalidSetting { key: "margin", .. })
+        ));
     }
 
     #[test]
