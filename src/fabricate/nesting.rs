@@ -7,6 +7,7 @@ use super::geometry::{
 use super::panels::{FabricationError, FabricationSettings, Panel, make_panels};
 use crate::math::{Real, Vec2};
 use crate::mesh::PolyMesh;
+use crate::report::{PanelSummary, SheetSummary};
 use std::f64::consts::FRAC_PI_2;
 
 /// Where one panel's cut outline lies in the drawing.
@@ -61,6 +62,48 @@ pub struct PanelLayout {
     pub sheets: Vec<Sheet>,
     /// Settings the layout was made with.
     pub settings: FabricationSettings,
+}
+
+impl PanelLayout {
+    /// One report row per panel, in face order.
+    pub fn panel_summaries(&self) -> Vec<PanelSummary> {
+        self.panels
+            .iter()
+            .zip(&self.placements)
+            .map(|(p, pl)| PanelSummary {
+                id: p.id.clone(),
+                face: p.face,
+                area: p.area,
+                planarity: p.planarity,
+                flatten_deviation: p.flatten_deviation,
+                sheet: pl.sheet,
+            })
+            .collect()
+    }
+
+    /// One report row per sheet.
+    pub fn sheet_summaries(&self) -> Vec<SheetSummary> {
+        self.sheets
+            .iter()
+            .map(|s| SheetSummary {
+                sheet: s.number,
+                width: s.width,
+                height: s.height,
+                parts: s.parts.len(),
+                utilisation: s.utilisation,
+            })
+            .collect()
+    }
+
+    /// Total part area over total sheet area (0 without sheets).
+    pub fn utilisation(&self) -> Real {
+        let sheet_area: Real = self.sheets.iter().map(|s| s.width * s.height).sum();
+        if sheet_area > 0.0 {
+            self.sheets.iter().map(|s| s.part_area).sum::<Real>() / sheet_area
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Flattens every face and nests the panels on sheets.
@@ -410,6 +453,13 @@ mod tests {
         );
         let b = layout_panels(&m, &s).unwrap();
         assert_eq!(a, b);
+        let rows = a.panel_summaries();
+        assert_eq!(rows.len(), 200);
+        assert!(
+            rows.iter()
+                .all(|r| r.sheet >= 1 && r.sheet <= a.sheets.len())
+        );
+        assert!(a.utilisation() > 0.0 && a.utilisation() < 1.0);
     }
 
     #[test]
