@@ -179,6 +179,15 @@ fn check_ezdxf(version: DxfVersion, gap: Real, for_fabrication: bool) {
     } else {
         assert_eq!(r["version"], "AC1009");
     }
+    for (name, colour) in [
+        ("CUT", 1),
+        ("MARK", 5),
+        ("ENGRAVE", 3),
+        ("LABEL", 6),
+        ("SHEET", 8),
+    ] {
+        assert!(LAYERS.contains(&(name, colour)));
+    }
     for (name, colour) in LAYERS {
         assert_eq!(r["layers"][name], colour as i64, "layer {name} colour");
     }

@@ -119,6 +119,10 @@ const LABEL_HEIGHT_SHARE: Real = 0.2;
 const MATCH_MARK_FACTOR: Real = 0.8;
 /// Warning text height as a fraction of the sheet height.
 const WARNING_HEIGHT_FRACTION: Real = 0.05;
+/// Largest share of the sheet width the warning may take.
+const WARNING_WIDTH_SHARE: Real = 0.8;
+/// Space between lines of text, as a fraction of the letter height.
+const LINE_GAP: Real = 0.5;
 /// ACI colour value meaning "use the layer's colour".
 const BYLAYER: i32 = 256;
 
@@ -237,7 +241,7 @@ fn build_drawing(layout: &PanelLayout, options: &DxfOptions) -> Vec<Item> {
         );
         items.push(Item::text(
             "SHEET",
-            o + Vec2::new(0.0, h + 0.5 * th),
+            o + Vec2::new(0.0, h + LINE_GAP * th),
             th,
             &title,
         ));
@@ -245,7 +249,7 @@ fn build_drawing(layout: &PanelLayout, options: &DxfOptions) -> Vec<Item> {
             items.push(Item::poly("SHEET", vec![corners[0], corners[2]], false));
             items.push(Item::poly("SHEET", vec![corners[1], corners[3]], false));
             let wh = (WARNING_HEIGHT_FRACTION * h)
-                .min(0.8 * w / (stroke_font::text_width(NOT_FOR_FABRICATION, 1.0)));
+                .min(WARNING_WIDTH_SHARE * w / stroke_font::text_width(NOT_FOR_FABRICATION, 1.0));
             let centre = o + Vec2::new(0.5 * w, 0.5 * h);
             let at = centre
                 - Vec2::new(
@@ -253,14 +257,16 @@ fn build_drawing(layout: &PanelLayout, options: &DxfOptions) -> Vec<Item> {
                     0.5 * wh,
                 );
             items.push(Item::text("SHEET", at, wh, NOT_FOR_FABRICATION));
-            for s in
-                stroke_font::text_strokes(NOT_FOR_FABRICATION, at - Vec2::new(0.0, 2.0 * wh), wh)
-            {
+            for s in stroke_font::text_strokes(
+                NOT_FOR_FABRICATION,
+                at - Vec2::new(0.0, (1.0 + 2.0 * LINE_GAP) * wh),
+                wh,
+            ) {
                 items.push(Item::poly("SHEET", s, false));
             }
             items.push(Item::text(
                 "SHEET",
-                o + Vec2::new(0.0, h + 2.0 * th),
+                o + Vec2::new(0.0, h + (1.0 + 2.0 * LINE_GAP) * th),
                 th,
                 NOT_FOR_FABRICATION,
             ));
@@ -287,12 +293,20 @@ fn part_marks(items: &mut Vec<Item>, id: &str, place: &Placement, max_height: Re
     let h = max_height
         .min(LABEL_WIDTH_SHARE * size.x / per_height)
         .min(LABEL_HEIGHT_SHARE * size.y);
+    if h.is_nan() || h <= 0.0 {
+        return;
+    }
     let c = centroid(&place.outline);
     let at = c - Vec2::new(0.5 * stroke_font::text_width(id, h), 0.0);
     for s in stroke_font::text_strokes(id, at, h) {
         items.push(Item::poly("ENGRAVE", s, false));
     }
-    items.push(Item::text("LABEL", at - Vec2::new(0.0, 1.5 * h), h, id));
+    items.push(Item::text(
+        "LABEL",
+        at - Vec2::new(0.0, (1.0 + LINE_GAP) * h),
+        h,
+        id,
+    ));
     // Tick from the middle of the first edge towards the inside: shows the panel's x axis edge.
     let (a, b) = (place.outline[0], place.outline[1 % place.outline.len()]);
     let e = b - a;
@@ -916,6 +930,16 @@ mod tests {
                 && !r12.contains("LWPOLYLINE")
                 && r12.contains(NOT_FOR_FABRICATION)
         );
+    }
+
+    #[test]
+    fn empty_layout_still_writes() {
+        let mut l = layout();
+        l.panels.clear();
+        l.placements.clear();
+        l.sheets.clear();
+        let t = panels_dxf_string(&l, &DxfOptions::default()).unwrap();
+        assert!(t.ends_with("EOF\n"));
     }
 
     #[test]
