@@ -57,6 +57,7 @@ impl DxfUnits {
 
 /// How to write the cut sheets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DxfOptions {
     /// File version.
     pub version: DxfVersion,

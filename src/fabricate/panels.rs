@@ -310,17 +310,25 @@ pub(crate) mod tests {
 
     #[test]
     fn unit_square_grid_exact() {
-        let m = flat_grid(2, 2, 1000.0, 1000.0);
-        let p = make_panels(&m, &FabricationSettings::default()).unwrap();
-        for panel in &p {
-            for l in geometry::edge_lengths(&panel.cut) {
-                assert!((l - 1000.0).abs() < 1e-9);
+        for size in [1.0, 1000.0] {
+            let m = flat_grid(2, 2, size, size);
+            let p = make_panels(&m, &FabricationSettings::default()).unwrap();
+            assert_eq!(p.len(), 4);
+            for panel in &p {
+                for l in geometry::edge_lengths(&panel.cut) {
+                    assert!((l - size).abs() < 1e-12 * size);
+                }
+                assert!((panel.area - size * size).abs() < 1e-12 * size * size);
+                assert!((panel.perimeter - 4.0 * size).abs() < 1e-12 * size);
+                assert!(panel.flatten_deviation < 1e-12 * size);
+                assert!((panel.normal - Vec3::z()).norm() < 1e-12);
+                assert!(
+                    panel.outline[0].norm() < 1e-12 * size
+                        && panel.outline[1].y.abs() < 1e-12 * size
+                );
+                let back = panel.to_3d(&panel.outline[2]);
+                assert!((back - m.vertices[m.faces[panel.face][2]]).norm() < 1e-12 * size);
             }
-            assert!((panel.area - 1e6).abs() < 1e-6);
-            assert!((panel.perimeter - 4000.0).abs() < 1e-9);
-            assert!(panel.flatten_deviation < 1e-12);
-            assert!((panel.normal - Vec3::z()).norm() < 1e-12);
-            assert!(panel.outline[0].norm() < 1e-12 && panel.outline[1].y.abs() < 1e-12);
         }
     }
 
