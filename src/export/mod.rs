@@ -5,3 +5,4 @@ pub mod html;
 pub mod obj;
 pub mod png;
 pub mod stage;
+pub mod stroke_font;
