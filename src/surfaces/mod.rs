@@ -43,3 +43,337 @@ pub trait ParametricSurface: Send + Sync {
     /// `∂²f/∂v²`.
     fn dvv(&self, u: Real, v: Real) -> Vec3;
 }
+
+mod analytic;
+mod bvh;
+pub mod dome;
+pub mod hypar;
+pub mod mesh_surface;
+pub mod revolution;
+pub mod torus;
+pub mod wave;
+
+pub use analytic::{Analytic, AnalyticOptions};
+pub use dome::{Dome, DomeParams};
+pub use hypar::{Hypar, HyparParams};
+pub use mesh_surface::{MeshSurface, MeshSurfaceError};
+pub use revolution::{Revolution, RevolutionParams};
+pub use torus::{Torus, TorusParams};
+pub use wave::{Wave, WaveParams};
+
+use serde::{Deserialize, Serialize};
+
+/// A parameter of a built-in surface that cannot describe a valid surface.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SurfaceError {
+    /// A length that must be strictly positive is not.
+    #[error("{surface}.{param} = {value} mm, but it must be a positive length; give a value > 0")]
+    NonPositive {
+        surface: &'static str,
+        param: &'static str,
+        value: Real,
+    },
+    /// A parameter is NaN or infinite.
+    #[error("{surface}.{param} is not a finite number; give a finite value")]
+    NonFinite {
+        surface: &'static str,
+        param: &'static str,
+    },
+    /// An angle range is empty, reversed or too wide.
+    #[error(
+        "{surface}: angle range {min_param} = {min}° .. {max_param} = {max}° is invalid; {what}"
+    )]
+    BadAngleRange {
+        surface: &'static str,
+        min_param: &'static str,
+        max_param: &'static str,
+        min: Real,
+        max: Real,
+        what: &'static str,
+    },
+    /// The torus tube would pass through the axis (the surface self-intersects).
+    #[error(
+        "torus.minor_radius = {minor} mm must be smaller than torus.major_radius = {major} mm; \
+         otherwise the tube passes through the axis and the surface intersects itself"
+    )]
+    TubeTooThick { minor: Real, major: Real },
+    /// A revolution profile has too few points.
+    #[error("revolution.profile has {n} points; give at least 2 (radius_mm, z_mm) pairs")]
+    TooFewProfilePoints { n: usize },
+    /// Two consecutive profile points coincide.
+    #[error(
+        "revolution.profile points {index} and {next} coincide; remove one of them",
+        next = index + 1
+    )]
+    RepeatedProfilePoint { index: usize },
+    /// The profile (or its spline) reaches the axis or crosses it.
+    #[error(
+        "revolution.profile: the interpolated radius drops to {radius} mm near point {index}; \
+         every radius must stay > 0 (move the points further from the axis or add points)"
+    )]
+    ProfileCrossesAxis { index: usize, radius: Real },
+    /// The named built-in surface does not exist.
+    #[error(
+        "unknown built-in surface `{name}`; choose one of: dome, torus, hypar, revolution, wave"
+    )]
+    UnknownBuiltin { name: String },
+}
+
+/// Checks that `value` is finite and > 0.
+pub(crate) fn positive(
+    surface: &'static str,
+    param: &'static str,
+    value: Real,
+) -> Result<(), SurfaceError> {
+    if !value.is_finite() {
+        return Err(SurfaceError::NonFinite { surface, param });
+    }
+    if value <= 0.0 {
+        return Err(SurfaceError::NonPositive {
+            surface,
+            param,
+            value,
+        });
+    }
+    Ok(())
+}
+
+/// Checks that `value` is finite.
+pub(crate) fn finite(
+    surface: &'static str,
+    param: &'static str,
+    value: Real,
+) -> Result<(), SurfaceError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(SurfaceError::NonFinite { surface, param })
+    }
+}
+
+/// Checks an angle range in degrees: finite, increasing, at most `max_span` wide and inside
+/// `[lo, hi]`.
+pub(crate) fn angle_range(
+    surface: &'static str,
+    names: (&'static str, &'static str),
+    range: (Real, Real),
+    bounds: (Real, Real),
+) -> Result<(), SurfaceError> {
+    let (min_param, max_param) = names;
+    let (min, max) = range;
+    finite(surface, min_param, min)?;
+    finite(surface, max_param, max)?;
+    let err = |what| SurfaceError::BadAngleRange {
+        surface,
+        min_param,
+        max_param,
+        min,
+        max,
+        what,
+    };
+    if max <= min {
+        return Err(err(
+            "the range is empty; make the maximum larger than the minimum",
+        ));
+    }
+    if min < bounds.0 || max > bounds.1 {
+        return Err(err(
+            "it leaves the allowed range for this angle (see the parameter's documentation)",
+        ));
+    }
+    if max - min > 360.0 {
+        return Err(err("it is wider than 360°; a full turn is the most"));
+    }
+    Ok(())
+}
+
+/// Parameters of every built-in surface, as the `[surface.<name>]` tables of a job; only the
+/// table of the chosen surface matters.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BuiltinParams {
+    /// `[surface.dome]`.
+    pub dome: DomeParams,
+    /// `[surface.torus]`.
+    pub torus: TorusParams,
+    /// `[surface.hypar]`.
+    pub hypar: HyparParams,
+    /// `[surface.revolution]`.
+    pub revolution: RevolutionParams,
+    /// `[surface.wave]`.
+    pub wave: WaveParams,
+}
+
+/// One of the built-in analytic surfaces, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Builtin {
+    /// Ellipsoid cap.
+    Dome(Dome),
+    /// Torus patch.
+    Torus(Torus),
+    /// Hyperbolic paraboloid over a rectangle.
+    Hypar(Hypar),
+    /// Surface of revolution of a spline profile.
+    Revolution(Revolution),
+    /// Wave-shaped height field.
+    Wave(Wave),
+}
+
+/// Names accepted by [`Builtin::from_name`].
+pub const BUILTIN_NAMES: [&str; 5] = ["dome", "torus", "hypar", "revolution", "wave"];
+
+impl Builtin {
+    /// The built-in surface called `name` (`dome`, `torus`, `hypar`, `revolution`, `wave`) with
+    /// its parameters taken from `params`.
+    pub fn from_name(name: &str, params: &BuiltinParams) -> Result<Builtin, SurfaceError> {
+        Ok(match name {
+            "dome" => Builtin::Dome(Dome::new(params.dome.clone())?),
+            "torus" => Builtin::Torus(Torus::new(params.torus.clone())?),
+            "hypar" => Builtin::Hypar(Hypar::new(params.hypar.clone())?),
+            "revolution" => Builtin::Revolution(Revolution::new(params.revolution.clone())?),
+            "wave" => Builtin::Wave(Wave::new(params.wave.clone())?),
+            _ => {
+                return Err(SurfaceError::UnknownBuiltin {
+                    name: name.to_string(),
+                });
+            }
+        })
+    }
+
+    fn inner(&self) -> &dyn ParametricSurface {
+        match self {
+            Builtin::Dome(s) => s,
+            Builtin::Torus(s) => s,
+            Builtin::Hypar(s) => s,
+            Builtin::Revolution(s) => s,
+            Builtin::Wave(s) => s,
+        }
+    }
+}
+
+impl ParametricSurface for Builtin {
+    fn domain(&self) -> ([Real; 2], [Real; 2]) {
+        self.inner().domain()
+    }
+    fn eval(&self, u: Real, v: Real) -> Vec3 {
+        self.inner().eval(u, v)
+    }
+    fn du(&self, u: Real, v: Real) -> Vec3 {
+        self.inner().du(u, v)
+    }
+    fn dv(&self, u: Real, v: Real) -> Vec3 {
+        self.inner().dv(u, v)
+    }
+    fn duu(&self, u: Real, v: Real) -> Vec3 {
+        self.inner().duu(u, v)
+    }
+    fn duv(&self, u: Real, v: Real) -> Vec3 {
+        self.inner().duv(u, v)
+    }
+    fn dvv(&self, u: Real, v: Real) -> Vec3 {
+        self.inner().dvv(u, v)
+    }
+}
+
+/// The design surface a run works on: an analytic surface (which also offers its
+/// parametrisation to the model initialisers) or a mesh.
+pub enum DesignSurface {
+    /// A built-in analytic surface with its closest-point machinery.
+    Analytic(Box<Analytic<Builtin>>),
+    /// A triangle/polygon mesh.
+    Mesh(MeshSurface),
+}
+
+impl DesignSurface {
+    /// Built-in surface `name` with default query options.
+    pub fn builtin(name: &str, params: &BuiltinParams) -> Result<DesignSurface, SurfaceError> {
+        let b = Builtin::from_name(name, params)?;
+        Ok(DesignSurface::Analytic(Box::new(Analytic::new(b))))
+    }
+
+    /// The surface as the solver and quality figures see it.
+    pub fn surface(&self) -> &dyn Surface {
+        match self {
+            DesignSurface::Analytic(a) => a.as_ref(),
+            DesignSurface::Mesh(m) => m,
+        }
+    }
+
+    /// The parametrisation, for analytic surfaces only (grid and principal-line initialisation).
+    pub fn parametric(&self) -> Option<&dyn ParametricSurface> {
+        match self {
+            DesignSurface::Analytic(a) => Some(a.parametric()),
+            DesignSurface::Mesh(_) => None,
+        }
+    }
+}
+
+/// Queries below this count run on one thread; spawning costs more than it saves.
+const PARALLEL_MIN: usize = 4096;
+
+/// Closest points of many query points, split over the available cores (same results as
+/// calling [`Surface::closest_point`] one by one).
+pub fn closest_points(surface: &dyn Surface, points: &[Vec3]) -> Vec<Closest> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if threads <= 1 || points.len() < PARALLEL_MIN {
+        return points.iter().map(|p| surface.closest_point(p)).collect();
+    }
+    let chunk = points.len().div_ceil(threads);
+    let mut out = vec![
+        Closest {
+            point: Vec3::zeros(),
+            normal: Vec3::zeros()
+        };
+        points.len()
+    ];
+    std::thread::scope(|scope| {
+        for (src, dst) in points.chunks(chunk).zip(out.chunks_mut(chunk)) {
+            scope.spawn(move || {
+                for (p, o) in src.iter().zip(dst.iter_mut()) {
+                    *o = surface.closest_point(p);
+                }
+            });
+        }
+    });
+    out
+}
+
+#[cfg(test)]
+pub(crate) mod test_util {
+    use super::*;
+
+    /// Checks every derivative against central differences at a grid of points.
+    pub fn check_derivatives(s: &dyn ParametricSurface, tol: Real) {
+        let ([u0, u1], [v0, v1]) = s.domain();
+        let hu = (u1 - u0) * 1e-5;
+        let hv = (v1 - v0) * 1e-5;
+        let scale = |a: Vec3, b: Vec3| a.norm().max(b.norm()).max(1e-3);
+        for i in 0..5 {
+            for j in 0..5 {
+                let u = u0 + (u1 - u0) * (0.1 + 0.2 * i as Real);
+                let v = v0 + (v1 - v0) * (0.1 + 0.2 * j as Real);
+                let fdu = (s.eval(u + hu, v) - s.eval(u - hu, v)) / (2.0 * hu);
+                let fdv = (s.eval(u, v + hv) - s.eval(u, v - hv)) / (2.0 * hv);
+                let fduu = (s.du(u + hu, v) - s.du(u - hu, v)) / (2.0 * hu);
+                let fduv = (s.du(u, v + hv) - s.du(u, v - hv)) / (2.0 * hv);
+                let fdvu = (s.dv(u + hu, v) - s.dv(u - hu, v)) / (2.0 * hu);
+                let fdvv = (s.dv(u, v + hv) - s.dv(u, v - hv)) / (2.0 * hv);
+                let checks = [
+                    ("du", s.du(u, v), fdu),
+                    ("dv", s.dv(u, v), fdv),
+                    ("duu", s.duu(u, v), fduu),
+                    ("duv", s.duv(u, v), fduv),
+                    ("dvu", s.duv(u, v), fdvu),
+                    ("dvv", s.dvv(u, v), fdvv),
+                ];
+                for (name, exact, fd) in checks {
+                    let err = (exact - fd).norm() / scale(exact, fd);
+                    assert!(
+                        err < tol,
+                        "{name} at ({u}, {v}): exact {exact:?} vs fd {fd:?}, rel err {err:e}"
+                    );
+                }
+            }
+        }
+    }
+}
