@@ -24,7 +24,7 @@ impl Default for AnalyticOptions {
         AnalyticOptions {
             samples: 96,
             max_newton_steps: 16,
-            step_tolerance: 1e-12,
+            step_tolerance: 1e-10,
             max_tessellation: 2048,
         }
     }
@@ -590,6 +590,19 @@ mod tests {
         let s: Real = pts.iter().map(|p| w.closest_point(p).point.z).sum();
         eprintln!(
             "analytic closest_point serial: {:.1} ms ({s})",
+            t0.elapsed().as_secs_f64() * 1e3
+        );
+        let t0 = std::time::Instant::now();
+        let s: usize = pts
+            .iter()
+            .map(|p| {
+                w.index
+                    .nearest(p, |k| (w.sample_pt[k] - p).norm_squared())
+                    .map_or(0, |x| x.0)
+            })
+            .sum();
+        eprintln!(
+            "analytic nearest sample only: {:.1} ms ({s})",
             t0.elapsed().as_secs_f64() * 1e3
         );
     }

@@ -357,24 +357,24 @@ mod tests {
         let s = MeshSurface::new(&m).unwrap();
         let build = t0.elapsed();
         let mut seed = 1;
-        let pts: Vec<Vec3> = (0..40000)
-            .map(|_| {
-                Vec3::new(
-                    20000.0 * rnd(&mut seed),
-                    20000.0 * rnd(&mut seed),
-                    4000.0 * rnd(&mut seed) - 2000.0,
-                )
-            })
-            .collect();
-        let t0 = std::time::Instant::now();
-        let acc: Real = pts.iter().map(|p| s.closest_point(p).point.z).sum();
-        let q = t0.elapsed();
-        eprintln!(
-            "mesh surface: {} triangles built in {:.1} ms; 40000 queries in {:.1} ms ({acc})",
-            s.triangle_count(),
-            build.as_secs_f64() * 1e3,
-            q.as_secs_f64() * 1e3
-        );
+        // Points near the surface, as mesh vertices during a solve, and points far off it.
+        for (what, offset) in [("near", 100.0), ("far", 4000.0)] {
+            let pts: Vec<Vec3> = (0..40000)
+                .map(|_| {
+                    let (x, y) = (20000.0 * rnd(&mut seed), 20000.0 * rnd(&mut seed));
+                    let z = 2000.0 * (x / 3000.0).sin() * (y / 4000.0).cos();
+                    Vec3::new(x, y, z + offset * (rnd(&mut seed) - 0.5))
+                })
+                .collect();
+            let t0 = std::time::Instant::now();
+            let acc: Real = pts.iter().map(|p| s.closest_point(p).point.z).sum();
+            eprintln!(
+                "mesh surface: {} triangles built in {:.1} ms; 40000 {what} queries in {:.1} ms ({acc:.0})",
+                s.triangle_count(),
+                build.as_secs_f64() * 1e3,
+                t0.elapsed().as_secs_f64() * 1e3
+            );
+        }
         assert!(build.as_secs_f64() < 1.0);
     }
 }

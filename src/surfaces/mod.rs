@@ -281,7 +281,7 @@ pub enum DesignSurface {
     /// A built-in analytic surface with its closest-point machinery.
     Analytic(Box<Analytic<Builtin>>),
     /// A triangle/polygon mesh.
-    Mesh(MeshSurface),
+    Mesh(Box<MeshSurface>),
 }
 
 impl DesignSurface {
@@ -295,7 +295,7 @@ impl DesignSurface {
     pub fn surface(&self) -> &dyn Surface {
         match self {
             DesignSurface::Analytic(a) => a.as_ref(),
-            DesignSurface::Mesh(m) => m,
+            DesignSurface::Mesh(m) => m.as_ref(),
         }
     }
 
