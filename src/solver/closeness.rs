@@ -1,0 +1,203 @@
+//! Closeness to the design surface (soft) and boundary handling.
+//!
+//! Closeness is the tangent-plane distance `n_s · (v − s)` to the closest surface point `s`,
+//! re-projected before every linearisation: vertices may slide along the surface freely,
+//! which is what lets a non-conjugate layout become planar. Sliding boundary vertices get two
+//! rows perpendicular to the boundary direction toward the closest point on the surface's
+//! boundary curve.
+
+use super::engine::{ResidualFamily, Rows, Var, Vars};
+use crate::math::{Real, Vec3};
+use crate::surfaces::Surface;
+
+/// Maps solver units (mean edge length 1, origin at the mesh centre) to surface units.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame {
+    /// Surface-space point at solver origin.
+    pub origin: Vec3,
+    /// Surface units per solver unit.
+    pub scale: Real,
+}
+
+impl Frame {
+    /// Solver units to surface units.
+    pub fn to_world(&self, p: &Vec3) -> Vec3 {
+        self.origin + p * self.scale
+    }
+    /// Surface units to solver units.
+    pub fn to_local(&self, p: &Vec3) -> Vec3 {
+        (p - self.origin) / self.scale
+    }
+}
+
+/// Runs `f` over `0..n` on all cores, filling `out` (closest-point queries dominate).
+fn par_fill<T: Send, F: Fn(usize) -> T + Sync>(out: &mut [T], f: F) {
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
+    if threads <= 1 || out.len() < 256 {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = f(i);
+        }
+        return;
+    }
+    let chunk = out.len().div_ceil(threads);
+    std::thread::scope(|s| {
+        for (c, part) in out.chunks_mut(chunk).enumerate() {
+            let f = &f;
+            s.spawn(move || {
+                for (i, o) in part.iter_mut().enumerate() {
+                    *o = f(c * chunk + i);
+                }
+            });
+        }
+    });
+}
+
+/// Tangent-plane closeness for a set of vertices.
+pub struct Closeness<'a> {
+    surface: &'a dyn Surface,
+    frame: Frame,
+    vertices: Vec<usize>,
+    /// Closest point and unit normal per vertex (solver units), refreshed in `prepare`.
+    foot: Vec<(Vec3, Vec3)>,
+    /// Weight of every row.
+    pub weight: Real,
+}
+
+impl<'a> Closeness<'a> {
+    /// Rows for `vertices`.
+    pub fn new(surface: &'a dyn Surface, frame: Frame, vertices: Vec<usize>, weight: Real) -> Self {
+        let foot = vec![(Vec3::zeros(), Vec3::zeros()); vertices.len()];
+        Closeness { surface, frame, vertices, foot, weight }
+    }
+}
+
+impl ResidualFamily for Closeness<'_> {
+    fn name(&self) -> &'static str {
+        "closeness"
+    }
+    fn rows(&self) -> Rows {
+        let mut r = Rows::new();
+        for &v in &self.vertices {
+            r.push(&[Var::Vertex(v as u32)]);
+        }
+        r
+    }
+    fn prepare(&mut self, vars: &mut Vars) {
+        let (surface, frame, verts) = (self.surface, self.frame, &self.vertices);
+        par_fill(&mut self.foot, |i| {
+            let c = surface.closest_point(&frame.to_world(&vars.pos[verts[i]]));
+            let n = c.normal;
+            let nn = n.norm();
+            if nn.is_finite() && nn > 0.0 && c.point.iter().all(|x| x.is_finite()) {
+                (frame.to_local(&c.point), n / nn)
+            } else {
+                // No usable answer: a zero row leaves the vertex to the other terms.
+                (Vec3::zeros(), Vec3::zeros())
+            }
+        });
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        self.weight
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        for (i, &v) in self.vertices.iter().enumerate() {
+            let (s, n) = self.foot[i];
+            res[i] = n.dot(&(vars.pos[v] - s));
+            jac[3 * i..3 * i + 3].copy_from_slice(n.as_slice());
+        }
+    }
+}
+
+/// Keeps boundary vertices on the surface's boundary curve while letting them slide along it.
+pub struct BoundarySlide<'a> {
+    surface: &'a dyn Surface,
+    frame: Frame,
+    /// Each sliding vertex with its two boundary neighbours (for the curve direction).
+    vertices: Vec<(usize, usize, usize)>,
+    /// Closest boundary point and two unit directions perpendicular to the curve.
+    foot: Vec<(Vec3, Vec3, Vec3)>,
+    /// Weight of every row (a strong soft term).
+    pub weight: Real,
+}
+
+impl<'a> BoundarySlide<'a> {
+    /// Rows for `(vertex, previous boundary neighbour, next boundary neighbour)` triples.
+    pub fn new(surface: &'a dyn Surface, frame: Frame, vertices: Vec<(usize, usize, usize)>, weight: Real) -> Self {
+        let foot = vec![(Vec3::zeros(), Vec3::zeros(), Vec3::zeros()); vertices.len()];
+        BoundarySlide { surface, frame, vertices, foot, weight }
+    }
+}
+
+/// Two unit vectors perpendicular to `t` (and to each other).
+fn perpendiculars(t: &Vec3) -> (Vec3, Vec3) {
+    let a = if t.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let e1 = t.cross(&a).normalize();
+    (e1, t.cross(&e1))
+}
+
+impl ResidualFamily for BoundarySlide<'_> {
+    fn name(&self) -> &'static str {
+        "boundary"
+    }
+    fn rows(&self) -> Rows {
+        let mut r = Rows::new();
+        for &(v, _, _) in &self.vertices {
+            r.push(&[Var::Vertex(v as u32)]);
+            r.push(&[Var::Vertex(v as u32)]);
+        }
+        r
+    }
+    fn prepare(&mut self, vars: &mut Vars) {
+        let (surface, frame, verts) = (self.surface, self.frame, &self.vertices);
+        par_fill(&mut self.foot, |i| {
+            let (v, a, b) = verts[i];
+            let p = vars.pos[v];
+            let Some(q) = surface.closest_boundary_point(&frame.to_world(&p)) else {
+                return (p, Vec3::zeros(), Vec3::zeros());
+            };
+            let q = frame.to_local(&q);
+            let t = vars.pos[b] - vars.pos[a];
+            let tn = t.norm();
+            if !(tn.is_finite() && tn > 0.0 && q.iter().all(|x| x.is_finite())) {
+                return (p, Vec3::zeros(), Vec3::zeros());
+            }
+            let (e1, e2) = perpendiculars(&(t / tn));
+            (q, e1, e2)
+        });
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        self.weight
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        for (i, &(v, _, _)) in self.vertices.iter().enumerate() {
+            let (q, e1, e2) = self.foot[i];
+            let d = vars.pos[v] - q;
+            res[2 * i] = e1.dot(&d);
+            res[2 * i + 1] = e2.dot(&d);
+            jac[6 * i..6 * i + 3].copy_from_slice(e1.as_slice());
+            jac[6 * i + 3..6 * i + 6].copy_from_slice(e2.as_slice());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::engine::jacobian_fd_error;
+    use crate::solver::testing::{jitter, HeightField};
+
+    #[test]
+    fn jacobians_match_finite_differences() {
+        let s = HeightField::wave(4.0, 4.0, 0.5);
+        let mut m = s.grid(4, 4);
+        jitter(&mut m, 0.1, 5);
+        let frame = Frame { origin: Vec3::zeros(), scale: 1.0 };
+        let mut vars = Vars { pos: m.vertices.clone(), aux: Vec::new() };
+        let mut c = Closeness::new(&s, frame, (0..m.vertices.len()).collect(), 0.1);
+        c.prepare(&mut vars);
+        assert!(jacobian_fd_error(&c, &vars, 1e-6) < 1e-7);
+        let mut b = BoundarySlide::new(&s, frame, vec![(1, 0, 2), (2, 1, 3)], 1.0);
+        b.prepare(&mut vars);
+        assert!(jacobian_fd_error(&b, &vars, 1e-6) < 1e-7);
+    }
+}

@@ -1,0 +1,640 @@
+//! Damped Gauss-Newton engine over residual families (guided projection).
+//!
+//! Unknowns come in blocks of three: vertex positions and auxiliary 3-vectors declared by the
+//! families (face normals, later node axes). Each family declares, once, which blocks every one
+//! of its scalar residual rows touches; every iteration it fills residuals and analytic
+//! Jacobian entries (three per touched block). The engine builds all index maps from that
+//! structure once, so the hot path is plain array arithmetic.
+//!
+//! Auxiliary blocks that only couple with vertices are eliminated exactly (3×3 Schur
+//! complements), leaving a vertex system with the mesh's face-adjacency sparsity; auxiliary
+//! blocks that couple with other auxiliaries stay in the global system.
+
+use super::linsolve::SpdSolver;
+use crate::math::{Real, Vec3};
+
+/// A block of three unknowns touched by a residual row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Var {
+    /// Position of a mesh vertex.
+    Vertex(u32),
+    /// An auxiliary 3-vector, by global auxiliary index.
+    Aux(u32),
+}
+
+/// Current values of all unknowns (positions in solver units: mean edge length 1).
+#[derive(Debug, Clone)]
+pub struct Vars {
+    /// Vertex positions.
+    pub pos: Vec<Vec3>,
+    /// Auxiliary 3-vectors.
+    pub aux: Vec<Vec3>,
+}
+
+impl Vars {
+    /// Value of one block.
+    pub fn get(&self, v: Var) -> Vec3 {
+        match v {
+            Var::Vertex(i) => self.pos[i as usize],
+            Var::Aux(i) => self.aux[i as usize],
+        }
+    }
+}
+
+/// Row structure of one family: rows as lists of blocks, stored flat.
+#[derive(Debug, Default, Clone)]
+pub struct Rows {
+    /// Start of each row in `blocks` (length rows + 1).
+    pub ptr: Vec<usize>,
+    /// Blocks of all rows, concatenated.
+    pub blocks: Vec<Var>,
+}
+
+impl Rows {
+    /// Empty structure.
+    pub fn new() -> Self {
+        Rows { ptr: vec![0], blocks: Vec::new() }
+    }
+    /// Appends one residual row touching `blocks` (Jacobian entries are given in this order).
+    pub fn push(&mut self, blocks: &[Var]) {
+        self.blocks.extend_from_slice(blocks);
+        self.ptr.push(self.blocks.len());
+    }
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.ptr.len() - 1
+    }
+    /// True without rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A set of residuals with analytic Jacobians. Constraints ("hard") use weight 1 and their
+/// largest residual is reported; soft terms use their own weight.
+pub trait ResidualFamily: Send + Sync {
+    /// Short name for reports.
+    fn name(&self) -> &'static str;
+    /// Number of auxiliary blocks this family owns (allocated contiguously from `aux_base`).
+    fn aux_count(&self) -> usize {
+        0
+    }
+    /// Tells the family where its auxiliaries start and lets it initialise them.
+    fn init_aux(&mut self, _aux_base: usize, _vars: &mut Vars) {}
+    /// The row structure; called once per topology.
+    fn rows(&self) -> Rows;
+    /// Guided-projection hook before every linearisation: re-estimate auxiliaries from the
+    /// vertices, re-project onto the surface, etc.
+    fn prepare(&mut self, _vars: &mut Vars) {}
+    /// Weight of every row of this family at the 0-based `iteration`.
+    fn weight(&self, iteration: usize) -> Real;
+    /// Residuals (one per row) and Jacobian entries (three per block of every row, rows in
+    /// order, blocks in declared order).
+    fn evaluate(&self, vars: &Vars, residuals: &mut [Real], jacobian: &mut [Real]);
+}
+
+const NONE: u32 = u32::MAX;
+
+/// Where one term `w · j_a j_bᵀ` of a row goes.
+#[derive(Debug, Clone, Copy)]
+struct PairOp {
+    /// 0 = global block, 1 = coupling block (local a, global b), 2 = local diagonal.
+    kind: u8,
+    /// Add the transpose too (two different entries on the same diagonal block).
+    sym: bool,
+    slot: u32,
+    /// Entry indices (into the flat per-block entry array).
+    a: u32,
+    b: u32,
+}
+
+/// Where a block of unknowns lives in the assembled system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Slot {
+    Fixed,
+    Global(u32),
+    Local(u32),
+}
+
+/// The assembled problem for one topology.
+pub struct Engine<'a> {
+    /// The residual families.
+    pub families: Vec<Box<dyn ResidualFamily + 'a>>,
+    /// Current unknowns.
+    pub vars: Vars,
+    /// Row offsets of each family in the flat residual array.
+    fam_rows: Vec<usize>,
+    /// Entry offsets of each family in the flat entry array.
+    fam_entries: Vec<usize>,
+    row_ptr: Vec<usize>,
+    entry_slot: Vec<Slot>,
+    pair_ptr: Vec<usize>,
+    pairs: Vec<PairOp>,
+    residuals: Vec<Real>,
+    jacobian: Vec<Real>,
+    row_weight: Vec<Real>,
+    n_global: usize,
+    /// Global block of each vertex / aux (or fixed / local).
+    vertex_slot: Vec<Slot>,
+    aux_slot: Vec<Slot>,
+    gblocks: Vec<[Real; 9]>,
+    gblock_pos: Vec<[u32; 9]>,
+    gdiag: Vec<u32>,
+    grhs: Vec<Real>,
+    ldiag: Vec<[Real; 9]>,
+    lrhs: Vec<[Real; 3]>,
+    att_ptr: Vec<usize>,
+    att_g: Vec<u32>,
+    cblocks: Vec<[Real; 9]>,
+    schur_ptr: Vec<usize>,
+    schur_slot: Vec<u32>,
+    values: Vec<Real>,
+    solver: SpdSolver,
+    ldinv: Vec<[Real; 9]>,
+}
+
+/// Reason the linear algebra gave up.
+#[derive(Debug, Clone)]
+pub struct StepError(pub String);
+
+fn outer_add(m: &mut [Real; 9], w: Real, x: &[Real], y: &[Real], sym: bool) {
+    for i in 0..3 {
+        for k in 0..3 {
+            let mut v = x[i] * y[k];
+            if sym {
+                v += y[i] * x[k];
+            }
+            m[3 * i + k] += w * v;
+        }
+    }
+}
+
+fn inv3(m: &[Real; 9]) -> Option<[Real; 9]> {
+    let a = nalgebra::Matrix3::from_row_slice(m);
+    let inv = a.try_inverse()?;
+    let mut o = [0.0; 9];
+    for i in 0..3 {
+        for k in 0..3 {
+            o[3 * i + k] = inv[(i, k)];
+        }
+    }
+    if o.iter().all(|v| v.is_finite()) { Some(o) } else { None }
+}
+
+impl<'a> Engine<'a> {
+    /// Builds the index maps and the symbolic factorisation. `fixed[v]` removes vertex `v`
+    /// from the unknowns (its rows still see its current position).
+    pub fn new(
+        mut families: Vec<Box<dyn ResidualFamily + 'a>>,
+        positions: Vec<Vec3>,
+        fixed: &[bool],
+    ) -> Result<Self, StepError> {
+        let nv = positions.len();
+        let mut vars = Vars { pos: positions, aux: Vec::new() };
+        let mut base = 0;
+        for f in &families {
+            base += f.aux_count();
+        }
+        vars.aux = vec![Vec3::zeros(); base];
+        let mut off = 0;
+        for f in families.iter_mut() {
+            let n = f.aux_count();
+            f.init_aux(off, &mut vars);
+            off += n;
+        }
+        let na = vars.aux.len();
+
+        // Flatten the structure.
+        let mut fam_rows = vec![0];
+        let mut fam_entries = vec![0];
+        let mut row_ptr = vec![0];
+        let mut blocks: Vec<Var> = Vec::new();
+        for f in &families {
+            let r = f.rows();
+            for k in 0..r.len() {
+                blocks.extend_from_slice(&r.blocks[r.ptr[k]..r.ptr[k + 1]]);
+                row_ptr.push(blocks.len());
+            }
+            fam_rows.push(row_ptr.len() - 1);
+            fam_entries.push(blocks.len());
+        }
+        let nrows = row_ptr.len() - 1;
+
+        // Which auxiliaries can be eliminated: those never sharing a row with another aux.
+        let mut aux_global = vec![false; na];
+        for r in 0..nrows {
+            let bl = &blocks[row_ptr[r]..row_ptr[r + 1]];
+            let mut first: Option<u32> = None;
+            for b in bl {
+                if let Var::Aux(a) = *b {
+                    match first {
+                        None => first = Some(a),
+                        Some(f0) if f0 != a => {
+                            aux_global[f0 as usize] = true;
+                            aux_global[a as usize] = true;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        let mut vertex_slot = vec![Slot::Fixed; nv];
+        let mut ng = 0u32;
+        for v in 0..nv {
+            if !fixed.get(v).copied().unwrap_or(false) {
+                vertex_slot[v] = Slot::Global(ng);
+                ng += 1;
+            }
+        }
+        let mut aux_slot = vec![Slot::Fixed; na];
+        let mut nl = 0u32;
+        for a in 0..na {
+            if aux_global[a] {
+                aux_slot[a] = Slot::Global(ng);
+                ng += 1;
+            } else {
+                aux_slot[a] = Slot::Local(nl);
+                nl += 1;
+            }
+        }
+        let n_global = ng as usize;
+        let slot_of = |v: Var| match v {
+            Var::Vertex(i) => vertex_slot[i as usize],
+            Var::Aux(i) => aux_slot[i as usize],
+        };
+        let entry_slot: Vec<Slot> = blocks.iter().map(|&b| slot_of(b)).collect();
+
+        // Attachments of local blocks to global blocks.
+        let mut att: Vec<Vec<u32>> = vec![Vec::new(); nl as usize];
+        let mut gpairs: Vec<(u32, u32)> = (0..ng).map(|g| (g, g)).collect();
+        for r in 0..nrows {
+            let es = &entry_slot[row_ptr[r]..row_ptr[r + 1]];
+            for (i, si) in es.iter().enumerate() {
+                for sj in &es[i..] {
+                    match (*si, *sj) {
+                        (Slot::Global(a), Slot::Global(b)) => gpairs.push((a.max(b), a.min(b))),
+                        (Slot::Local(l), Slot::Global(g)) | (Slot::Global(g), Slot::Local(l)) => att[l as usize].push(g),
+                        _ => {}
+                    }
+                }
+            }
+        }
+        for a in att.iter_mut() {
+            a.sort_unstable();
+            a.dedup();
+            for (i, &gi) in a.iter().enumerate() {
+                for &gj in &a[..i] {
+                    gpairs.push((gi, gj));
+                }
+            }
+        }
+        // Block CSC (by column J, rows I >= J ascending, diagonal first).
+        gpairs.sort_unstable_by_key(|&(i, j)| (j, i));
+        gpairs.dedup();
+        let mut bcol_ptr = vec![0usize; n_global + 1];
+        for &(_, j) in &gpairs {
+            bcol_ptr[j as usize + 1] += 1;
+        }
+        for j in 0..n_global {
+            bcol_ptr[j + 1] += bcol_ptr[j];
+        }
+        let find = |i: u32, j: u32| -> u32 {
+            let (i, j) = (i.max(j), i.min(j));
+            let col = &gpairs[bcol_ptr[j as usize]..bcol_ptr[j as usize + 1]];
+            let k = col.binary_search_by_key(&i, |p| p.0).expect("pattern contains every coupled pair");
+            (bcol_ptr[j as usize] + k) as u32
+        };
+        let mut gdiag = vec![0u32; n_global];
+        for (j, d) in gdiag.iter_mut().enumerate() {
+            *d = bcol_ptr[j] as u32;
+        }
+        // Scalar lower CSC.
+        let n = 3 * n_global;
+        let mut col_ptr = vec![0usize; n + 1];
+        for j in 0..n_global {
+            let off = bcol_ptr[j + 1] - bcol_ptr[j] - 1;
+            for b in 0..3 {
+                col_ptr[3 * j + b + 1] = col_ptr[3 * j + b] + (3 - b) + 3 * off;
+            }
+        }
+        let mut row_idx = vec![0usize; col_ptr[n]];
+        let mut gblock_pos = vec![[NONE; 9]; gpairs.len()];
+        for j in 0..n_global {
+            for b in 0..3 {
+                let c = 3 * j + b;
+                let mut p = col_ptr[c];
+                for (k, &(i, _)) in gpairs[bcol_ptr[j]..bcol_ptr[j + 1]].iter().enumerate() {
+                    let s = bcol_ptr[j] + k;
+                    let i = i as usize;
+                    let a0 = if i == j { b } else { 0 };
+                    for a in a0..3 {
+                        row_idx[p] = 3 * i + a;
+                        gblock_pos[s][3 * a + b] = p as u32;
+                        p += 1;
+                    }
+                }
+            }
+        }
+        let solver = SpdSolver::new(n, col_ptr, row_idx).map_err(StepError)?;
+        let values = vec![0.0; solver.nnz()];
+
+        let mut att_ptr = vec![0usize];
+        let mut att_g = Vec::new();
+        let mut schur_ptr = vec![0usize];
+        let mut schur_slot = Vec::new();
+        for a in &att {
+            att_g.extend_from_slice(a);
+            att_ptr.push(att_g.len());
+            for (i, &gi) in a.iter().enumerate() {
+                for &gj in &a[..=i] {
+                    schur_slot.push(find(gi, gj));
+                }
+            }
+            schur_ptr.push(schur_slot.len());
+        }
+        let coupling = |l: u32, g: u32| -> u32 {
+            let s = &att_g[att_ptr[l as usize]..att_ptr[l as usize + 1]];
+            (att_ptr[l as usize] + s.binary_search(&g).expect("attached")) as u32
+        };
+
+        // Pair operations per row.
+        let mut pair_ptr = vec![0usize];
+        let mut pairs = Vec::new();
+        for r in 0..nrows {
+            let (r0, r1) = (row_ptr[r], row_ptr[r + 1]);
+            for p in r0..r1 {
+                for q in p..r1 {
+                    let op = match (entry_slot[p], entry_slot[q]) {
+                        (Slot::Global(a), Slot::Global(b)) => {
+                            let (ea, eb) = if a >= b { (p, q) } else { (q, p) };
+                            Some(PairOp { kind: 0, sym: a == b && p != q, slot: find(a, b), a: ea as u32, b: eb as u32 })
+                        }
+                        (Slot::Local(l), Slot::Global(g)) => {
+                            Some(PairOp { kind: 1, sym: false, slot: coupling(l, g), a: p as u32, b: q as u32 })
+                        }
+                        (Slot::Global(g), Slot::Local(l)) => {
+                            Some(PairOp { kind: 1, sym: false, slot: coupling(l, g), a: q as u32, b: p as u32 })
+                        }
+                        (Slot::Local(l), Slot::Local(m)) if l == m => {
+                            Some(PairOp { kind: 2, sym: p != q, slot: l, a: p as u32, b: q as u32 })
+                        }
+                        _ => None,
+                    };
+                    if let Some(op) = op {
+                        pairs.push(op);
+                    }
+                }
+            }
+            pair_ptr.push(pairs.len());
+        }
+
+        let nentries = blocks.len();
+        Ok(Engine {
+            families,
+            vars,
+            fam_rows,
+            fam_entries,
+            row_ptr,
+            entry_slot,
+            pair_ptr,
+            pairs,
+            residuals: vec![0.0; nrows],
+            jacobian: vec![0.0; 3 * nentries],
+            row_weight: vec![0.0; nrows],
+            n_global,
+            vertex_slot,
+            aux_slot,
+            gblocks: vec![[0.0; 9]; gpairs.len()],
+            gblock_pos,
+            gdiag,
+            grhs: vec![0.0; n],
+            ldiag: vec![[0.0; 9]; nl as usize],
+            lrhs: vec![[0.0; 3]; nl as usize],
+            cblocks: vec![[0.0; 9]; att_g.len()],
+            att_ptr,
+            att_g,
+            schur_ptr,
+            schur_slot,
+            values,
+            solver,
+            ldinv: vec![[0.0; 9]; nl as usize],
+        })
+    }
+
+    /// Number of scalar unknowns in the factored (reduced) system.
+    pub fn reduced_size(&self) -> usize {
+        3 * self.n_global
+    }
+
+    /// Runs every family's `prepare`, then evaluates residuals and Jacobians at the current
+    /// unknowns with the weights of `iteration`. Returns the weighted energy `Σ w r²`.
+    /// Non-finite residual rows are zeroed so one bad query cannot poison the system.
+    pub fn linearize(&mut self, iteration: usize) -> Real {
+        for f in self.families.iter_mut() {
+            f.prepare(&mut self.vars);
+        }
+        let mut energy = 0.0;
+        for (k, f) in self.families.iter().enumerate() {
+            let (r0, r1) = (self.fam_rows[k], self.fam_rows[k + 1]);
+            let (e0, e1) = (self.fam_entries[k], self.fam_entries[k + 1]);
+            f.evaluate(&self.vars, &mut self.residuals[r0..r1], &mut self.jacobian[3 * e0..3 * e1]);
+            let w = f.weight(iteration);
+            let w = if w.is_finite() && w > 0.0 { w } else { 0.0 };
+            for r in r0..r1 {
+                let j = &mut self.jacobian[3 * self.row_ptr[r]..3 * self.row_ptr[r + 1]];
+                if !self.residuals[r].is_finite() || j.iter().any(|v| !v.is_finite()) {
+                    self.residuals[r] = 0.0;
+                    j.iter_mut().for_each(|v| *v = 0.0);
+                }
+                self.row_weight[r] = w;
+                energy += w * self.residuals[r] * self.residuals[r];
+            }
+        }
+        energy
+    }
+
+    /// Largest absolute residual of family `k` (for constraint reporting).
+    pub fn family_max_residual(&self, k: usize) -> Real {
+        self.residuals[self.fam_rows[k]..self.fam_rows[k + 1]].iter().fold(0.0, |m, r| m.max(r.abs()))
+    }
+
+    /// One damped Gauss-Newton step from the last linearisation:
+    /// minimise `Σ w (r + J δ)² + damping |δ|²`, then apply `δ`.
+    pub fn step(&mut self, damping: Real) -> Result<(), StepError> {
+        self.gblocks.iter_mut().for_each(|b| *b = [0.0; 9]);
+        self.cblocks.iter_mut().for_each(|b| *b = [0.0; 9]);
+        self.ldiag.iter_mut().for_each(|b| *b = [0.0; 9]);
+        self.grhs.iter_mut().for_each(|v| *v = 0.0);
+        self.lrhs.iter_mut().for_each(|v| *v = [0.0; 3]);
+        let nrows = self.row_ptr.len() - 1;
+        for r in 0..nrows {
+            let w = self.row_weight[r];
+            let res = self.residuals[r];
+            if w == 0.0 {
+                continue;
+            }
+            for p in self.row_ptr[r]..self.row_ptr[r + 1] {
+                let j = &self.jacobian[3 * p..3 * p + 3];
+                match self.entry_slot[p] {
+                    Slot::Global(g) => {
+                        for k in 0..3 {
+                            self.grhs[3 * g as usize + k] -= w * res * j[k];
+                        }
+                    }
+                    Slot::Local(l) => {
+                        for k in 0..3 {
+                            self.lrhs[l as usize][k] -= w * res * j[k];
+                        }
+                    }
+                    Slot::Fixed => {}
+                }
+            }
+            for op in &self.pairs[self.pair_ptr[r]..self.pair_ptr[r + 1]] {
+                let ja = &self.jacobian[3 * op.a as usize..3 * op.a as usize + 3];
+                let jb = &self.jacobian[3 * op.b as usize..3 * op.b as usize + 3];
+                let m = match op.kind {
+                    0 => &mut self.gblocks[op.slot as usize],
+                    1 => &mut self.cblocks[op.slot as usize],
+                    _ => &mut self.ldiag[op.slot as usize],
+                };
+                outer_add(m, w, ja, jb, op.sym);
+            }
+        }
+        for &d in &self.gdiag {
+            let m = &mut self.gblocks[d as usize];
+            m[0] += damping;
+            m[4] += damping;
+            m[8] += damping;
+        }
+        // Eliminate local blocks: S -= Cᵀ D⁻¹ C, b_g -= Cᵀ D⁻¹ b_l.
+        for l in 0..self.ldiag.len() {
+            let mut d = self.ldiag[l];
+            d[0] += damping;
+            d[4] += damping;
+            d[8] += damping;
+            let dinv = inv3(&d).ok_or_else(|| StepError(format!("auxiliary block {l} is singular")))?;
+            self.ldinv[l] = dinv;
+            let (a0, a1) = (self.att_ptr[l], self.att_ptr[l + 1]);
+            let bl = self.lrhs[l];
+            let mut s = self.schur_ptr[l];
+            for i in a0..a1 {
+                // X_i = D⁻¹ C_i (3×3), C_i = cblocks[i] (rows: local, cols: global).
+                let ci = &self.cblocks[i];
+                let mut xi = [0.0; 9];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        xi[3 * a + b] = dinv[3 * a] * ci[b] + dinv[3 * a + 1] * ci[3 + b] + dinv[3 * a + 2] * ci[6 + b];
+                    }
+                }
+                let gi = self.att_g[i] as usize;
+                // b_g -= C_iᵀ D⁻¹ b_l = X_iᵀ b_l
+                for b in 0..3 {
+                    self.grhs[3 * gi + b] -= xi[b] * bl[0] + xi[3 + b] * bl[1] + xi[6 + b] * bl[2];
+                }
+                for j in a0..=i {
+                    let cj = &self.cblocks[j];
+                    // block (g_i, g_j) -= C_iᵀ D⁻¹ C_j = X_iᵀ... use (D⁻¹C_i)ᵀ C_j since D symmetric.
+                    let m = &mut self.gblocks[self.schur_slot[s] as usize];
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            m[3 * a + b] -= xi[a] * cj[b] + xi[3 + a] * cj[3 + b] + xi[6 + a] * cj[6 + b];
+                        }
+                    }
+                    s += 1;
+                }
+            }
+        }
+        for (s, pos) in self.gblock_pos.iter().enumerate() {
+            let m = &self.gblocks[s];
+            for k in 0..9 {
+                if pos[k] != NONE {
+                    self.values[pos[k] as usize] = m[k];
+                }
+            }
+        }
+        self.solver.factor(&self.values).map_err(StepError)?;
+        let mut x = std::mem::take(&mut self.grhs);
+        self.solver.solve(&mut x);
+        if x.iter().any(|v| !v.is_finite()) {
+            self.grhs = x;
+            return Err(StepError("non-finite step".into()));
+        }
+        // Back-substitute local blocks: δ_l = D⁻¹ (b_l − Σ C_i δ_gi).
+        let mut dl = vec![[0.0; 3]; self.ldiag.len()];
+        for (l, out) in dl.iter_mut().enumerate() {
+            let mut b = self.lrhs[l];
+            for i in self.att_ptr[l]..self.att_ptr[l + 1] {
+                let g = self.att_g[i] as usize;
+                let c = &self.cblocks[i];
+                for a in 0..3 {
+                    b[a] -= c[3 * a] * x[3 * g] + c[3 * a + 1] * x[3 * g + 1] + c[3 * a + 2] * x[3 * g + 2];
+                }
+            }
+            let d = &self.ldinv[l];
+            for a in 0..3 {
+                out[a] = d[3 * a] * b[0] + d[3 * a + 1] * b[1] + d[3 * a + 2] * b[2];
+            }
+        }
+        if dl.iter().flatten().any(|v| !v.is_finite()) {
+            self.grhs = x;
+            return Err(StepError("non-finite auxiliary step".into()));
+        }
+        for (v, s) in self.vertex_slot.iter().enumerate() {
+            match *s {
+                Slot::Global(g) => self.vars.pos[v] += Vec3::new(x[3 * g as usize], x[3 * g as usize + 1], x[3 * g as usize + 2]),
+                Slot::Local(l) => self.vars.pos[v] += Vec3::from(dl[l as usize]),
+                Slot::Fixed => {}
+            }
+        }
+        for (a, s) in self.aux_slot.iter().enumerate() {
+            match *s {
+                Slot::Global(g) => self.vars.aux[a] += Vec3::new(x[3 * g as usize], x[3 * g as usize + 1], x[3 * g as usize + 2]),
+                Slot::Local(l) => self.vars.aux[a] += Vec3::from(dl[l as usize]),
+                Slot::Fixed => {}
+            }
+        }
+        self.grhs = x;
+        Ok(())
+    }
+}
+
+/// Central finite-difference check of a family's analytic Jacobian at `vars`; returns the
+/// largest absolute difference. Used by the tests of every family.
+#[doc(hidden)]
+pub fn jacobian_fd_error(family: &dyn ResidualFamily, vars: &Vars, h: Real) -> Real {
+    let rows = family.rows();
+    let n = rows.len();
+    let mut r = vec![0.0; n];
+    let mut jac = vec![0.0; 3 * rows.blocks.len()];
+    family.evaluate(vars, &mut r, &mut jac);
+    let mut worst: Real = 0.0;
+    let mut rp = vec![0.0; n];
+    let mut rm = vec![0.0; n];
+    let mut scratch = vec![0.0; jac.len()];
+    for row in 0..n {
+        for e in rows.ptr[row]..rows.ptr[row + 1] {
+            let b = rows.blocks[e];
+            for k in 0..3 {
+                let mut vp = vars.clone();
+                let mut vm = vars.clone();
+                match b {
+                    Var::Vertex(i) => {
+                        vp.pos[i as usize][k] += h;
+                        vm.pos[i as usize][k] -= h;
+                    }
+                    Var::Aux(i) => {
+                        vp.aux[i as usize][k] += h;
+                        vm.aux[i as usize][k] -= h;
+                    }
+                }
+                family.evaluate(&vp, &mut rp, &mut scratch);
+                family.evaluate(&vm, &mut rm, &mut scratch);
+                // A block may appear twice in a row; sum its analytic entries.
+                let analytic: Real = (rows.ptr[row]..rows.ptr[row + 1]).filter(|&e2| rows.blocks[e2] == b).map(|e2| jac[3 * e2 + k]).sum();
+                let fd = (rp[row] - rm[row]) / (2.0 * h);
+                worst = worst.max((fd - analytic).abs());
+            }
+        }
+    }
+    worst
+}
