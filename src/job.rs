@@ -3,10 +3,11 @@
 //! TOML read with serde; unknown keys are rejected with file, line and key. Every key has a
 //! default, so the smallest useful job names only a surface.
 
-use crate::pending::FabricationSettings;
+use crate::export::dxf::DxfVersion;
+use crate::fabricate::FabricationSettings;
 use crate::math::Real;
 use crate::solver::SolverSettings;
-use crate::pending::{DomeParams, HyparParams, RevolutionParams, TorusParams, WaveParams};
+use crate::surfaces::{DomeParams, HyparParams, RevolutionParams, TorusParams, WaveParams};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -79,6 +80,19 @@ pub enum Builtin {
     Wave,
 }
 
+impl Builtin {
+    /// The name used in job files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Builtin::Dome => "dome",
+            Builtin::Torus => "torus",
+            Builtin::Hypar => "hypar",
+            Builtin::Revolution => "revolution",
+            Builtin::Wave => "wave",
+        }
+    }
+}
+
 /// How the initial quad layout of an analytic surface is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -118,17 +132,6 @@ impl Unit {
             Unit::Ft => 304.8,
         }
     }
-}
-
-/// DXF file version.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum DxfVersionKey {
-    /// AutoCAD 2000, LWPOLYLINE.
-    #[default]
-    R2000,
-    /// R12, POLYLINE/VERTEX, for old controllers.
-    R12,
 }
 
 /// `[surface]`: the design surface.
@@ -205,7 +208,7 @@ pub struct OutputSection {
     /// Output folder relative to the job file (the command line's `--out` wins).
     pub dir: Option<PathBuf>,
     /// DXF version.
-    pub dxf_version: DxfVersionKey,
+    pub dxf_version: DxfVersion,
 }
 
 /// A whole job file.

@@ -3,15 +3,18 @@
 //! Data flows one way: `input → surfaces → model → solver → fabricate → export`
 //! (see `docs/ARCHITECTURE.md`).
 
+pub mod error;
 pub mod export;
 pub mod fabricate;
 pub mod input;
 pub mod job;
-mod pending;
 pub mod math;
 pub mod mesh;
+pub mod pipeline;
 pub mod model;
 pub mod quality;
 pub mod report;
 pub mod solver;
 pub mod surfaces;
+
+pub use error::Error;

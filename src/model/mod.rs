@@ -2,6 +2,7 @@
 //! and subdivision for coarse-to-fine optimisation.
 
 pub mod init;
+pub mod plan;
 pub mod principal;
 pub mod subdivide;
 

@@ -1,0 +1,138 @@
+//! Initial layout for a design surface given only as a mesh: a regular grid over the plan
+//! (the xy bounding box) lifted vertically onto the surface, as for a roof seen from above.
+//! Cells whose four corners do not all land on the surface are dropped.
+
+use crate::math::{Real, Vec3};
+use crate::mesh::{Grid, PolyMesh};
+
+/// Triangles bucketed by plan position so each vertical query tests only a few.
+struct PlanIndex<'a> {
+    mesh: &'a PolyMesh,
+    tris: Vec<[usize; 3]>,
+    min: [Real; 2],
+    cell: Real,
+    nx: usize,
+    ny: usize,
+    buckets: Vec<Vec<u32>>,
+}
+
+impl<'a> PlanIndex<'a> {
+    fn new(mesh: &'a PolyMesh) -> Self {
+        let tris: Vec<[usize; 3]> = mesh.faces.iter().flat_map(|f| (1..f.len() - 1).map(move |k| [f[0], f[k], f[k + 1]])).collect();
+        let b = mesh.bbox();
+        let (w, h) = ((b.max.x - b.min.x).max(1e-9), (b.max.y - b.min.y).max(1e-9));
+        let n = (tris.len() as Real).sqrt().ceil().max(1.0);
+        let cell = (w * h / (n * n)).sqrt().max(w.max(h) / 4096.0);
+        let nx = ((w / cell).ceil() as usize).max(1);
+        let ny = ((h / cell).ceil() as usize).max(1);
+        let mut buckets = vec![Vec::new(); nx * ny];
+        let min = [b.min.x, b.min.y];
+        for (t, tri) in tris.iter().enumerate() {
+            let p = tri.map(|i| mesh.vertices[i]);
+            let (x0, x1) = (p.iter().map(|q| q.x).fold(Real::INFINITY, Real::min), p.iter().map(|q| q.x).fold(Real::NEG_INFINITY, Real::max));
+            let (y0, y1) = (p.iter().map(|q| q.y).fold(Real::INFINITY, Real::min), p.iter().map(|q| q.y).fold(Real::NEG_INFINITY, Real::max));
+            let cx = |x: Real| (((x - min[0]) / cell).floor().max(0.0) as usize).min(nx - 1);
+            let cy = |y: Real| (((y - min[1]) / cell).floor().max(0.0) as usize).min(ny - 1);
+            for j in cy(y0)..=cy(y1) {
+                for i in cx(x0)..=cx(x1) {
+                    buckets[j * nx + i].push(t as u32);
+                }
+            }
+        }
+        PlanIndex { mesh, tris, min, cell, nx, ny, buckets }
+    }
+
+    /// Highest point of the surface above plan position (x, y), if any.
+    fn lift(&self, x: Real, y: Real) -> Option<Vec3> {
+        let i = ((x - self.min[0]) / self.cell).floor();
+        let j = ((y - self.min[1]) / self.cell).floor();
+        if i < 0.0 || j < 0.0 || i as usize >= self.nx || j as usize >= self.ny {
+            return None;
+        }
+        let mut best: Option<Real> = None;
+        for &t in &self.buckets[j as usize * self.nx + i as usize] {
+            let [a, b, c] = self.tris[t as usize].map(|k| self.mesh.vertices[k]);
+            let det = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
+            if det.abs() < 1e-12 {
+                continue;
+            }
+            let l1 = ((x - a.x) * (c.y - a.y) - (c.x - a.x) * (y - a.y)) / det;
+            let l2 = ((b.x - a.x) * (y - a.y) - (x - a.x) * (b.y - a.y)) / det;
+            let tol = 1e-9;
+            if l1 >= -tol && l2 >= -tol && l1 + l2 <= 1.0 + tol {
+                let z = a.z + l1 * (b.z - a.z) + l2 * (c.z - a.z);
+                best = Some(best.map_or(z, |bz: Real| bz.max(z)));
+            }
+        }
+        best.map(|z| Vec3::new(x, y, z))
+    }
+}
+
+/// Grid of roughly `panel_size` cells over the plan of `surface`, lifted onto it. Keeps the
+/// grid structure when every corner lands on the surface; otherwise drops the cells that do not.
+pub fn plan_grid(surface: &PolyMesh, panel_size: Real) -> Result<PolyMesh, String> {
+    let b = surface.bbox();
+    let (w, h) = (b.max.x - b.min.x, b.max.y - b.min.y);
+    if !(w > 0.0 && h > 0.0) {
+        return Err("the design surface has no extent in plan (x/y); give a quad layout as `model.init`".into());
+    }
+    let cols = ((w / panel_size).round() as usize).max(1);
+    let rows = ((h / panel_size).round() as usize).max(1);
+    let index = PlanIndex::new(surface);
+    // Pull sample points a hair inside the plan box so boundary rows still hit.
+    let inset = 1e-7 * (w + h);
+    let mut lifted = Vec::with_capacity((rows + 1) * (cols + 1));
+    for r in 0..=rows {
+        for c in 0..=cols {
+            let x = (b.min.x + w * c as Real / cols as Real).clamp(b.min.x + inset, b.max.x - inset);
+            let y = (b.min.y + h * r as Real / rows as Real).clamp(b.min.y + inset, b.max.y - inset);
+            lifted.push(index.lift(x, y));
+        }
+    }
+    let id = |r: usize, c: usize| r * (cols + 1) + c;
+    let mut faces = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            let f = [id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)];
+            if f.iter().all(|&v| lifted[v].is_some()) {
+                faces.push(f.to_vec());
+            }
+        }
+    }
+    if faces.is_empty() {
+        return Err("no grid cell of the plan lies fully on the design surface; reduce `model.panel_size` or give `model.init`".into());
+    }
+    if faces.len() == rows * cols {
+        let vertices = lifted.into_iter().map(|p| p.expect("all corners lifted")).collect();
+        return Ok(PolyMesh { vertices, faces, grid: Some(Grid { rows, cols }) });
+    }
+    // Compact away unused vertices.
+    let mut remap = vec![usize::MAX; lifted.len()];
+    let mut vertices = Vec::new();
+    for f in &mut faces {
+        for v in f.iter_mut() {
+            if remap[*v] == usize::MAX {
+                remap[*v] = vertices.len();
+                vertices.push(lifted[*v].expect("kept corners lifted"));
+            }
+            *v = remap[*v];
+        }
+    }
+    Ok(PolyMesh::new(vertices, faces))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lifts_onto_a_tilted_plane() {
+        let v = vec![Vec3::new(0., 0., 0.), Vec3::new(10., 0., 5.), Vec3::new(10., 10., 5.), Vec3::new(0., 10., 0.)];
+        let m = PolyMesh::new(v, vec![vec![0, 1, 2], vec![0, 2, 3]]);
+        let g = plan_grid(&m, 2.5).unwrap();
+        assert_eq!(g.grid, Some(Grid { rows: 4, cols: 4 }));
+        for p in &g.vertices {
+            assert!((p.z - 0.5 * p.x).abs() < 1e-6);
+        }
+    }
+}

@@ -1,0 +1,318 @@
+//! One run, stage after stage: surface → initial model → solver → fabrication → export.
+
+use crate::error::Error;
+use crate::export::{self, obj::mesh_to_obj, stage::Staging};
+use crate::fabricate::{self, PanelLayout};
+use crate::input;
+use crate::job::{Builtin, Job, Layout};
+use crate::math::Real;
+use crate::mesh::PolyMesh;
+use crate::model;
+use crate::quality::{self, Stats};
+use crate::report::{Level, Miss, Report};
+use crate::solver::{self, IterationRecord, Observer};
+use crate::surfaces::{BuiltinParams, DesignSurface, MeshSurface, Surface};
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::Path;
+use std::time::Instant;
+
+/// Accuracy of `surface.obj` relative to the surface's bbox diagonal.
+pub const SURFACE_OBJ_ACCURACY: Real = 2e-5;
+
+/// Progress events for the command line; the library itself never prints.
+pub trait Progress {
+    /// A new stage begins.
+    fn stage(&mut self, message: &str);
+    /// A solver iteration finished at `level` (0 = coarsest).
+    fn iteration(&mut self, level: usize, record: &IterationRecord);
+}
+
+/// Progress sink that ignores everything.
+pub struct NoProgress;
+impl Progress for NoProgress {
+    fn stage(&mut self, _: &str) {}
+    fn iteration(&mut self, _: usize, _: &IterationRecord) {}
+}
+
+struct LevelObserver<'a> {
+    level: usize,
+    progress: &'a mut dyn Progress,
+}
+impl Observer for LevelObserver<'_> {
+    fn on_iteration(&mut self, record: &IterationRecord) {
+        self.progress.iteration(self.level, record);
+    }
+}
+
+/// The design surface of a run, with the input mesh when it is a mesh.
+pub struct Design {
+    /// Analytic or mesh surface.
+    pub surface: DesignSurface,
+    /// The input mesh, when the surface is a mesh.
+    pub mesh: Option<PolyMesh>,
+    /// Human-readable description for the report.
+    pub description: String,
+}
+
+/// Builds the design surface of a job.
+pub fn design_surface(job: &Job) -> Result<Design, Error> {
+    let s = &job.surface;
+    if let Some(path) = &s.mesh {
+        let path = job.resolve(path);
+        let mesh = input::read_mesh(&path, s.unit.to_mm(), false)?;
+        let surface = MeshSurface::new(&mesh).map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+        return Ok(Design {
+            description: format!("mesh {} ({} vertices, {} faces)", path.display(), mesh.vertices.len(), mesh.faces.len()),
+            surface: DesignSurface::Mesh(Box::new(surface)),
+            mesh: Some(mesh),
+        });
+    }
+    let builtin = s.builtin.expect("validated: mesh or builtin");
+    let params = BuiltinParams {
+        dome: s.dome.clone().unwrap_or_default(),
+        torus: s.torus.clone().unwrap_or_default(),
+        hypar: s.hypar.clone().unwrap_or_default(),
+        revolution: s.revolution.clone().unwrap_or_default(),
+        wave: s.wave.clone().unwrap_or_default(),
+    };
+    let name = builtin.name();
+    let surface = DesignSurface::builtin(name, &params)?;
+    let description = match builtin {
+        Builtin::Dome => format!("built-in dome {:?}", params.dome),
+        Builtin::Torus => format!("built-in torus {:?}", params.torus),
+        Builtin::Hypar => format!("built-in hypar {:?}", params.hypar),
+        Builtin::Revolution => format!("built-in revolution {:?}", params.revolution),
+        Builtin::Wave => format!("built-in wave {:?}", params.wave),
+    };
+    Ok(Design { surface, mesh: None, description })
+}
+
+/// The initial mesh at the coarsest level and how many levels to run.
+fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> {
+    let model_error = |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
+    if let Some(init) = &job.model.init {
+        let path = job.resolve(init);
+        let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
+        return Ok((mesh, 1));
+    }
+    let levels = job.model.levels;
+    let coarsen = 1usize << (levels - 1);
+    let coarse_size = job.model.panel_size * coarsen as Real;
+    if let Some(param) = design.surface.parametric() {
+        let mesh = match job.model.layout {
+            Layout::Parameter => {
+                let (rows, cols) = match (job.model.rows, job.model.cols) {
+                    (Some(r), Some(c)) => (r, c),
+                    (r, c) => {
+                        let (pr, pc) = model::grid_size_for_panel(param, job.model.panel_size).map_err(|e| model_error(&e))?;
+                        (r.unwrap_or(pr), c.unwrap_or(pc))
+                    }
+                };
+                model::param_grid(param, rows.div_ceil(coarsen).max(1), cols.div_ceil(coarsen).max(1))
+            }
+            Layout::Principal => {
+                let opts = model::PrincipalOptions { edge_length: coarse_size, ..Default::default() };
+                model::principal_grid(param, &opts).map_err(|e| model_error(&e))?.mesh
+            }
+        };
+        return Ok((mesh, levels));
+    }
+    let mesh = design.mesh.as_ref().expect("a surface without parametrisation is a mesh");
+    if mesh.is_quad() {
+        return Ok((mesh.clone(), 1));
+    }
+    // A triangle or polygon design mesh: lay a plan grid over it, coarse-to-fine.
+    let grid = model::plan::plan_grid(mesh, coarse_size).map_err(|e| model_error(&e))?;
+    Ok((grid, levels))
+}
+
+/// Runs a job and writes its outputs into `out_dir`. Returns the report; `report.ok` is false
+/// when tolerances were missed (outputs are then written but marked not for fabrication).
+pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Report, Error> {
+    let t_start = Instant::now();
+    let mut timings = BTreeMap::new();
+    progress.stage("reading the design surface");
+    let design = design_surface(job)?;
+    let (mut mesh, levels) = initial_mesh(job, &design)?;
+    timings.insert("surface_and_init_s".to_string(), t_start.elapsed().as_secs_f64());
+    let surface = design.surface.surface();
+    let initial_mesh = mesh.clone();
+
+    let t_solve = Instant::now();
+    let mut level_reports = Vec::new();
+    for level in 0..levels {
+        progress.stage(&format!("optimising level {} of {levels} ({} faces)", level + 1, mesh.faces.len()));
+        let mut observer = LevelObserver { level, progress };
+        let outcome = solver::planarize(&mesh, surface, &job.solver, &mut observer)?;
+        level_reports.push(Level {
+            level,
+            faces: outcome.mesh.faces.len(),
+            history: outcome.history,
+            termination: format!("{:?}", outcome.termination).to_lowercase(),
+        });
+        mesh = outcome.mesh;
+        if level + 1 < levels {
+            mesh = model::subdivide(&mesh).map_err(|e| Error::Model(e.to_string()))?;
+        }
+    }
+    timings.insert("solve_s".to_string(), t_solve.elapsed().as_secs_f64());
+
+    progress.stage("making panels and nesting them on sheets");
+    let t_fab = Instant::now();
+    let layout = fabricate::layout_panels(&mesh, &job.fabrication)?;
+    timings.insert("fabrication_s".to_string(), t_fab.elapsed().as_secs_f64());
+
+    let mut report = Report {
+        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
+        job: job.name.clone().unwrap_or_else(|| "job".into()),
+        model: "pq".into(),
+        units: "mm".into(),
+        surface: design.description.clone(),
+        vertices: mesh.vertices.len(),
+        faces: mesh.faces.len(),
+        figures: figure_map(&mesh, Some(surface)),
+        initial_figures: figure_map(&initial_mesh, Some(surface)),
+        levels: level_reports,
+        ..Report::default()
+    };
+    report.figures.insert("flatten_deviation_mm".into(), Stats::of(&layout.panels.iter().map(|p| p.flatten_deviation).collect::<Vec<_>>()));
+    check_tolerances(job, &mut report);
+    fill_fabrication(&mut report, &layout);
+
+    progress.stage("writing outputs");
+    let t_out = Instant::now();
+    write_outputs(job, out_dir, &design, &initial_mesh, &mesh, &layout, &mut report, &mut timings, t_out, t_start)?;
+    Ok(report)
+}
+
+/// Figures of a mesh by report name.
+fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String, Stats> {
+    quality::mesh_figures(mesh, surface).into_iter().map(|(k, v)| (k.to_string(), v)).collect()
+}
+
+/// Compares figures with the job's tolerances and records every miss.
+fn check_tolerances(job: &Job, report: &mut Report) {
+    let t = &job.tolerances;
+    let checks = [
+        ("planarity", "max", "planarity", t.planarity),
+        ("closeness", "mean", "closeness_mean", t.closeness_mean),
+        ("closeness", "max", "closeness_max", t.closeness_max),
+    ];
+    for (figure, statistic, key, tolerance) in checks {
+        let Some(tolerance) = tolerance else { continue };
+        report.tolerances.insert(key.to_string(), tolerance);
+        let stats = report.figures.get(figure).copied().unwrap_or_default();
+        let value = if statistic == "max" { stats.max } else { stats.mean };
+        if !(value <= tolerance) {
+            report.misses.push(Miss { figure: figure.into(), statistic: statistic.into(), value, tolerance });
+        }
+    }
+    report.ok = report.misses.is_empty();
+    report.for_fabrication = report.ok;
+}
+
+fn fill_fabrication(report: &mut Report, layout: &PanelLayout) {
+    report.sheets = layout.sheet_summaries();
+    report.panels = layout.panel_summaries();
+    report.utilisation = layout.utilisation();
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_outputs(
+    job: &Job,
+    out_dir: &Path,
+    design: &Design,
+    initial: &PolyMesh,
+    mesh: &PolyMesh,
+    layout: &PanelLayout,
+    report: &mut Report,
+    timings: &mut BTreeMap<String, Real>,
+    t_out: Instant,
+    t_start: Instant,
+) -> Result<(), Error> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source: std::io::Error| Error::Output { path: path.clone(), source }
+    };
+    let mut stage = Staging::new(out_dir).map_err(io(out_dir))?;
+    let marking = if report.for_fabrication { "for fabrication" } else { "NOT FOR FABRICATION: tolerances missed, see report.html" };
+    let header = vec![format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job), marking.to_string()];
+
+    let surface_mesh = design.surface.surface().tessellate(SURFACE_OBJ_ACCURACY);
+    stage.write("surface.obj", mesh_to_obj(&surface_mesh, &header, None)).map_err(io(out_dir))?;
+    stage.write("model.obj", mesh_to_obj(mesh, &header, None)).map_err(io(out_dir))?;
+
+    let dxf_options = export::dxf::DxfOptions { version: job.output.dxf_version, for_fabrication: report.for_fabrication, ..Default::default() };
+    let dxf_path = stage.path("panels.dxf").map_err(io(out_dir))?;
+    export::dxf::write_panels_dxf(layout, &dxf_options, &dxf_path).map_err(|e| Error::Output { path: out_dir.join("panels.dxf"), source: std::io::Error::other(e.to_string()) })?;
+    stage.write("panels.csv", export::csv::panels_csv(layout, &quality::angle_defects(mesh), report.for_fabrication)).map_err(io(out_dir))?;
+
+    let before = quality::planarity(initial);
+    let after = quality::planarity(mesh);
+    let previews = [
+        ("previews/planarity-before.png", initial, &before, "planarity before optimisation"),
+        ("previews/planarity-after.png", mesh, &after, "planarity after optimisation"),
+    ];
+    for (name, m, values, title) in previews {
+        let options = export::png::MeshPreviewOptions { title: title.to_uppercase(), ..Default::default() };
+        let png = export::png::mesh_preview(m, values, export::png::ColorScale::PLANARITY, &options).map_err(|e| Error::Output { path: out_dir.join(name), source: std::io::Error::other(e.to_string()) })?;
+        stage.write(name, png).map_err(io(out_dir))?;
+        report.previews.push(name.to_string());
+    }
+    for sheet in &layout.sheets {
+        let name = format!("previews/sheet-{}.png", sheet.number);
+        let outlines: Vec<Vec<_>> = sheet.parts.iter().map(|&k| layout.placements[k].outline.iter().map(|p| p - sheet.origin).collect()).collect();
+        let labels: Vec<String> = sheet.parts.iter().map(|&k| layout.panels[k].id.clone()).collect();
+        let options = export::png::SheetPreviewOptions { title: format!("SHEET {} OF {}", sheet.number, layout.sheets.len()), ..Default::default() };
+        let png = export::png::sheet_preview(sheet.width, sheet.height, &outlines, &labels, &options).map_err(|e| Error::Output { path: out_dir.join(&name), source: std::io::Error::other(e.to_string()) })?;
+        stage.write(&name, png).map_err(io(out_dir))?;
+        report.previews.push(name);
+    }
+    report.files = stage.files().to_vec();
+    report.files.extend(["report.json".to_string(), "report.html".to_string()]);
+    timings.insert("output_s".to_string(), t_out.elapsed().as_secs_f64());
+    timings.insert("total_s".to_string(), t_start.elapsed().as_secs_f64());
+    report.timings = timings.clone();
+    let json = serde_json::to_string_pretty(report).expect("report serialises");
+    stage.write("report.json", json).map_err(io(out_dir))?;
+    let html = export::html::render_report_html(report).map_err(|e| Error::Output { path: out_dir.join("report.html"), source: std::io::Error::other(e.to_string()) })?;
+    stage.write("report.html", html).map_err(io(out_dir))?;
+    stage.commit().map_err(io(out_dir))?;
+    Ok(())
+}
+
+/// Quality figures of any polygon mesh, optionally with closeness to a design surface mesh.
+pub fn check(mesh_path: &Path, surface_path: Option<&Path>) -> Result<BTreeMap<String, Stats>, Error> {
+    let mesh = input::read_mesh(mesh_path, 1.0, false)?;
+    let surface = match surface_path {
+        Some(p) => Some(MeshSurface::new(&input::read_mesh(p, 1.0, false)?).map_err(|e| Error::Model(format!("{}: {e}", p.display())))?),
+        None => None,
+    };
+    Ok(figure_map(&mesh, surface.as_ref().map(|s| s as &dyn Surface)))
+}
+
+/// A plain-text table of figures.
+pub fn figures_table(figures: &BTreeMap<String, Stats>) -> String {
+    let mut s = format!("{:<22} {:>12} {:>12} {:>12}\n", "figure", "max", "mean", "p95");
+    for (name, st) in figures {
+        let _ = writeln!(s, "{name:<22} {:>12.3e} {:>12.3e} {:>12.3e}", st.max, st.mean, st.p95);
+    }
+    s
+}
+
+/// What the command line prints after a run.
+pub fn summary(report: &Report, out_dir: &Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "job {}: {} panels on {} sheets (utilisation {:.1} %)", report.job, report.faces, report.sheets.len(), 100.0 * report.utilisation);
+    s.push_str(&figures_table(&report.figures));
+    if report.ok {
+        let _ = writeln!(s, "all tolerances met; outputs in {}", out_dir.display());
+    } else {
+        for m in &report.misses {
+            let _ = writeln!(s, "MISSED {} {} = {:.3e} > tolerance {:.3e} ({:.1}x)", m.statistic, m.figure, m.value, m.tolerance, m.value / m.tolerance);
+        }
+        let _ = writeln!(s, "outputs in {} are marked NOT FOR FABRICATION", out_dir.display());
+    }
+    s
+}
