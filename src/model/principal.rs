@@ -308,6 +308,16 @@ fn segment_cross(p: [Real; 2], p2: [Real; 2], q: [Real; 2], q2: [Real; 2]) -> Op
     ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then_some((t, u))
 }
 
+/// Net quads with an edge outside `[MIN_EDGE_RATIO, MAX_EDGE_RATIO]` times the target length,
+/// or an area below `MIN_AREA_RATIO` times its square, are dropped as broken.
+const MIN_EDGE_RATIO: Real = 0.1;
+/// See [`MIN_EDGE_RATIO`].
+const MAX_EDGE_RATIO: Real = 4.0;
+/// See [`MIN_EDGE_RATIO`].
+const MIN_AREA_RATIO: Real = 0.02;
+/// Net quads with a corner angle outside 60°..120° (|cos| above this) are dropped.
+const MAX_CORNER_COS: Real = 0.5;
+
 /// Umbilic test grid per direction, for the totally-umbilic check and the seed search.
 const UMBILIC_SAMPLES: usize = 12;
 
@@ -500,7 +510,41 @@ pub fn principal_grid(
         }
     };
 
-    let complete = rows > 0 && cols > 0 && cross.len() == (rows + 1) * (cols + 1);
+    // A quad is kept when its four crossings exist and it is a sane panel: edges near the
+    // target length and the right way round (a wrong pick among repeated crossings shows up
+    // as a long or flipped edge).
+    let quad_of = |k: i64, m: i64| {
+        let (ma, mb) = if flip { (m, m - 1) } else { (m, m + 1) };
+        [(k, ma), (k, mb), (k + 1, mb), (k + 1, ma)]
+    };
+    let good = |quad: &[(i64, i64); 4]| {
+        let Some(uv) = quad
+            .iter()
+            .map(|q| cross.get(q).map(|c| c.0))
+            .collect::<Option<Vec<_>>>()
+        else {
+            return false;
+        };
+        let p: Vec<Vec3> = uv.iter().map(|w| surface.eval(w[0], w[1])).collect();
+        let edges_ok = (0..4).all(|i| {
+            let l = (p[(i + 1) % 4] - p[i]).norm();
+            l >= MIN_EDGE_RATIO * h && l <= MAX_EDGE_RATIO * h
+        });
+        // Principal directions are orthogonal, so a sound net quad is nearly a rectangle;
+        // skewed ones come from the singular net around an umbilic.
+        let corners_ok = (0..4).all(|i| {
+            let (a, b) = (p[(i + 1) % 4] - p[i], p[(i + 3) % 4] - p[i]);
+            a.dot(&b).abs() <= MAX_CORNER_COS * a.norm() * b.norm()
+        });
+        let n = surface
+            .du(uv[0][0], uv[0][1])
+            .cross(&surface.dv(uv[0][0], uv[0][1]));
+        let area = crate::mesh::vector_area(&p);
+        edges_ok && corners_ok && area.dot(&n) > MIN_AREA_RATIO * h * h * n.norm()
+    };
+    let all_good =
+        (kmin..kmax).all(|k| (mmin..mmax).all(|m| good(&quad_of(k, if flip { m + 1 } else { m }))));
+    let complete = rows > 0 && cols > 0 && cross.len() == (rows + 1) * (cols + 1) && all_good;
     let mesh = if complete {
         let mut vertices = vec![Vec3::zeros(); (rows + 1) * (cols + 1)];
         for (&(k, m), &(p, _)) in &cross {
@@ -512,16 +556,15 @@ pub fn principal_grid(
             grid: Some(Grid { rows, cols }),
         }
     } else {
-        // Keep only complete quads; number vertices in row-major order of their net index.
+        // Keep only complete, sane quads; number vertices in row-major order of net index.
         let mut keys: Vec<(i64, i64)> = cross.keys().copied().collect();
         keys.sort_unstable_by_key(|&(k, m)| (k, col_of(m)));
         let mut faces = Vec::new();
         let mut used: HashMap<(i64, i64), usize> = HashMap::new();
         let mut vertices = Vec::new();
         for &(k, m) in &keys {
-            let (ma, mb) = if flip { (m, m - 1) } else { (m, m + 1) };
-            let quad = [(k, ma), (k, mb), (k + 1, mb), (k + 1, ma)];
-            if quad.iter().all(|q| cross.contains_key(q)) {
+            let quad = quad_of(k, m);
+            if good(&quad) {
                 let f = quad
                     .iter()
                     .map(|q| {
@@ -686,7 +729,7 @@ mod tests {
             "wave: principal net {} quads, mean planarity {mean:e}; parameter grid mean {mean_pg:e}",
             p.len()
         );
-        assert!(mean < mean_pg);
+        assert!(mean_pg / mean > 20.0, "ratio {}", mean_pg / mean);
     }
 
     #[test]
