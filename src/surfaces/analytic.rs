@@ -537,6 +537,8 @@ mod tests {
             Box::new(Analytic::new(
                 Revolution::new(RevolutionParams::default()).unwrap(),
             )),
+            Box::new(Analytic::new(Hypar::new(HyparParams::default()).unwrap())),
+            Box::new(Analytic::new(Torus::new(TorusParams::default()).unwrap())),
         ];
         let acc = 1e-4;
         for s in surfaces {

@@ -377,3 +377,35 @@ pub(crate) mod test_util {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn params_read_from_job_tables() {
+        let p: BuiltinParams = toml::from_str(
+            "[dome]\nsemi_axis_x = 20000.0\n[revolution]\nprofile = [[9000.0, 0.0], [7000.0, 8000.0]]\n",
+        )
+        .unwrap();
+        assert_eq!(p.dome.semi_axis_x, 20000.0);
+        assert_eq!(p.dome.semi_axis_z, DomeParams::default().semi_axis_z);
+        assert_eq!(p.revolution.profile.len(), 2);
+        assert!(toml::from_str::<BuiltinParams>("[wave]\nspan = 3.0\n").is_err());
+        for name in BUILTIN_NAMES {
+            let d = DesignSurface::builtin(name, &p).unwrap();
+            assert!(d.parametric().is_some());
+            let diag = d.surface().bbox().diagonal();
+            assert!(diag > 15000.0 && diag < 80000.0, "{name}: {diag}");
+            let m = d.surface().tessellate(1e-4);
+            eprintln!(
+                "{name}: bbox diagonal {diag:.0} mm, tessellation(1e-4) {} triangles",
+                m.faces.len()
+            );
+        }
+        assert!(matches!(
+            Builtin::from_name("cone", &p),
+            Err(SurfaceError::UnknownBuiltin { .. })
+        ));
+    }
+}
