@@ -63,6 +63,31 @@ pub use wave::{Wave, WaveParams};
 
 use serde::{Deserialize, Serialize};
 
+/// Lets `Analytic<Box<dyn ParametricSurface>>` wrap surfaces chosen at run time.
+impl<T: ParametricSurface + ?Sized> ParametricSurface for Box<T> {
+    fn domain(&self) -> ([Real; 2], [Real; 2]) {
+        (**self).domain()
+    }
+    fn eval(&self, u: Real, v: Real) -> Vec3 {
+        (**self).eval(u, v)
+    }
+    fn du(&self, u: Real, v: Real) -> Vec3 {
+        (**self).du(u, v)
+    }
+    fn dv(&self, u: Real, v: Real) -> Vec3 {
+        (**self).dv(u, v)
+    }
+    fn duu(&self, u: Real, v: Real) -> Vec3 {
+        (**self).duu(u, v)
+    }
+    fn duv(&self, u: Real, v: Real) -> Vec3 {
+        (**self).duv(u, v)
+    }
+    fn dvv(&self, u: Real, v: Real) -> Vec3 {
+        (**self).dvv(u, v)
+    }
+}
+
 /// A parameter of a built-in surface that cannot describe a valid surface.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SurfaceError {
