@@ -647,6 +647,40 @@ mod tests {
     }
 
     #[test]
+    fn cylinder_net_is_rulings_and_circles() {
+        let p = RevolutionParams {
+            profile: vec![[10000.0, 0.0], [10000.0, 12000.0]],
+            azimuth_min_deg: 0.0,
+            azimuth_max_deg: 120.0,
+        };
+        let s = Revolution::new(p).unwrap();
+        let r = principal_grid(
+            &s,
+            &PrincipalOptions {
+                edge_length: 1500.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let m = &r.mesh;
+        m.validate_quads().unwrap();
+        assert!(m.grid.is_some() && r.fallback.is_none());
+        assert!(max_planarity(m) < 1e-10);
+        // Every vertex on the cylinder, every face a rectangle.
+        assert!(
+            m.vertices
+                .iter()
+                .all(|v| (v.x.hypot(v.y) - 10000.0).abs() < 1e-6)
+        );
+        assert!(
+            crate::quality::angle_defects(m)
+                .into_iter()
+                .fold(0.0, Real::max)
+                < 1e-9
+        );
+    }
+
+    #[test]
     fn torus_net_is_planar_and_oriented() {
         let s = Torus::new(TorusParams::default()).unwrap();
         let r = principal_grid(
