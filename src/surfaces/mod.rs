@@ -63,6 +63,31 @@ pub use wave::{Wave, WaveParams};
 
 use serde::{Deserialize, Serialize};
 
+/// Lets `Analytic<Box<dyn ParametricSurface>>` wrap surfaces chosen at run time.
+impl<T: ParametricSurface + ?Sized> ParametricSurface for Box<T> {
+    fn domain(&self) -> ([Real; 2], [Real; 2]) {
+        (**self).domain()
+    }
+    fn eval(&self, u: Real, v: Real) -> Vec3 {
+        (**self).eval(u, v)
+    }
+    fn du(&self, u: Real, v: Real) -> Vec3 {
+        (**self).du(u, v)
+    }
+    fn dv(&self, u: Real, v: Real) -> Vec3 {
+        (**self).dv(u, v)
+    }
+    fn duu(&self, u: Real, v: Real) -> Vec3 {
+        (**self).duu(u, v)
+    }
+    fn duv(&self, u: Real, v: Real) -> Vec3 {
+        (**self).duv(u, v)
+    }
+    fn dvv(&self, u: Real, v: Real) -> Vec3 {
+        (**self).dvv(u, v)
+    }
+}
+
 /// A parameter of a built-in surface that cannot describe a valid surface.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SurfaceError {
@@ -375,5 +400,37 @@ pub(crate) mod test_util {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn params_read_from_job_tables() {
+        let p: BuiltinParams = toml::from_str(
+            "[dome]\nsemi_axis_x = 20000.0\n[revolution]\nprofile = [[9000.0, 0.0], [7000.0, 8000.0]]\n",
+        )
+        .unwrap();
+        assert_eq!(p.dome.semi_axis_x, 20000.0);
+        assert_eq!(p.dome.semi_axis_z, DomeParams::default().semi_axis_z);
+        assert_eq!(p.revolution.profile.len(), 2);
+        assert!(toml::from_str::<BuiltinParams>("[wave]\nspan = 3.0\n").is_err());
+        for name in BUILTIN_NAMES {
+            let d = DesignSurface::builtin(name, &p).unwrap();
+            assert!(d.parametric().is_some());
+            let diag = d.surface().bbox().diagonal();
+            assert!(diag > 15000.0 && diag < 80000.0, "{name}: {diag}");
+            let m = d.surface().tessellate(1e-4);
+            eprintln!(
+                "{name}: bbox diagonal {diag:.0} mm, tessellation(1e-4) {} triangles",
+                m.faces.len()
+            );
+        }
+        assert!(matches!(
+            Builtin::from_name("cone", &p),
+            Err(SurfaceError::UnknownBuiltin { .. })
+        ));
     }
 }
