@@ -202,13 +202,21 @@ impl Default for Tolerances {
 }
 
 /// `[output]`: where and how results are written.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputSection {
     /// Output folder relative to the job file (the command line's `--out` wins).
     pub dir: Option<PathBuf>,
     /// DXF version.
     pub dxf_version: DxfVersion,
+    /// Sheets drawn as PNG previews (the first ones; the DXF always has every sheet).
+    pub sheet_previews: usize,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection { dir: None, dxf_version: DxfVersion::default(), sheet_previews: 40 }
+    }
 }
 
 /// A whole job file.

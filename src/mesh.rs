@@ -239,6 +239,46 @@ impl PolyMesh {
     }
 }
 
+impl PolyMesh {
+    /// Merges vertices closer than `tolerance` (e.g. the seam of a closed surface's grid) and
+    /// drops unused ones. Face order is kept; the grid structure is kept only if no vertex merged.
+    pub fn weld(&self, tolerance: Real) -> PolyMesh {
+        let cell = tolerance.max(Real::MIN_POSITIVE);
+        let key = |p: &Vec3| [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64];
+        let mut buckets: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+        let mut remap = vec![usize::MAX; self.vertices.len()];
+        let mut vertices: Vec<Vec3> = Vec::with_capacity(self.vertices.len());
+        let used: std::collections::HashSet<usize> = self.faces.iter().flatten().copied().collect();
+        for (i, p) in self.vertices.iter().enumerate() {
+            if !used.contains(&i) {
+                continue;
+            }
+            let k = key(p);
+            let mut found = None;
+            'search: for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(list) = buckets.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                            if let Some(&j) = list.iter().find(|&&j| (vertices[j] - p).norm() <= tolerance) {
+                                found = Some(j);
+                                break 'search;
+                            }
+                        }
+                    }
+                }
+            }
+            remap[i] = found.unwrap_or_else(|| {
+                vertices.push(*p);
+                buckets.entry(k).or_default().push(vertices.len() - 1);
+                vertices.len() - 1
+            });
+        }
+        let faces = self.faces.iter().map(|f| f.iter().map(|&v| remap[v]).collect()).collect();
+        let grid = if vertices.len() == self.vertices.len() { self.grid } else { None };
+        PolyMesh { vertices, faces, grid }
+    }
+}
+
 /// Vector area of a polygon (half the sum of cross products); its norm is the area of a planar polygon.
 pub fn vector_area(pts: &[Vec3]) -> Vec3 {
     let n = pts.len();
@@ -281,6 +321,19 @@ mod tests {
             let d = m.vertices[a] - 2.0 * m.vertices[b] + m.vertices[c];
             assert!(d.norm() < 1e-12);
         }
+    }
+
+    #[test]
+    fn weld_merges_a_seam() {
+        let mut m = grid(1, 2);
+        // Move the last column onto the first: a closed band.
+        m.vertices[2] = m.vertices[0];
+        m.vertices[5] = m.vertices[3];
+        let w = m.weld(1e-9);
+        assert_eq!(w.vertices.len(), 4);
+        assert_eq!(w.faces[1][1], w.faces[0][0]);
+        assert_eq!(w.grid, None);
+        assert_eq!(grid(2, 2).weld(1e-9), grid(2, 2));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use crate::model;
 use crate::quality::{self, Stats};
 use crate::report::{Level, Miss, Report};
 use crate::solver::{self, IterationRecord, Observer};
-use crate::surfaces::{BuiltinParams, DesignSurface, MeshSurface, Surface};
+use crate::surfaces::{self, BuiltinParams, DesignSurface, MeshSurface, Surface};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::Path;
@@ -19,6 +19,13 @@ use std::time::Instant;
 
 /// Accuracy of `surface.obj` relative to the surface's bbox diagonal.
 pub const SURFACE_OBJ_ACCURACY: Real = 2e-5;
+
+/// Vertices of a generated layout closer than this (fraction of the bbox diagonal) are one.
+pub const WELD_TOLERANCE: Real = 1e-9;
+
+/// Width in pixels of each sheet preview: enough to read the layout, cheap enough for
+/// hundreds of sheets.
+pub const SHEET_PREVIEW_WIDTH: u32 = 1000;
 
 /// Progress events for the command line; the library itself never prints.
 pub trait Progress {
@@ -134,7 +141,10 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let mut timings = BTreeMap::new();
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
-    let (mut mesh, levels) = initial_mesh(job, &design)?;
+    let (mesh, levels) = initial_mesh(job, &design)?;
+    // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
+    let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
+    mesh.validate_quads().map_err(|e| Error::Model(format!("initial layout: {e}")))?;
     timings.insert("surface_and_init_s".to_string(), t_start.elapsed().as_secs_f64());
     let surface = design.surface.surface();
     let initial_mesh = mesh.clone();
@@ -153,7 +163,12 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         });
         mesh = outcome.mesh;
         if level + 1 < levels {
+            // Subdivision shrinks the mesh off the surface; start the next level on it.
             mesh = model::subdivide(&mesh).map_err(|e| Error::Model(e.to_string()))?;
+            let on_surface = surfaces::closest_points(surface, &mesh.vertices);
+            for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
+                *v = c.point;
+            }
         }
     }
     timings.insert("solve_s".to_string(), t_solve.elapsed().as_secs_f64());
@@ -260,11 +275,11 @@ fn write_outputs(
         stage.write(name, png).map_err(io(out_dir))?;
         report.previews.push(name.to_string());
     }
-    for sheet in &layout.sheets {
+    for sheet in layout.sheets.iter().take(job.output.sheet_previews) {
         let name = format!("previews/sheet-{}.png", sheet.number);
         let outlines: Vec<Vec<_>> = sheet.parts.iter().map(|&k| layout.placements[k].outline.iter().map(|p| p - sheet.origin).collect()).collect();
         let labels: Vec<String> = sheet.parts.iter().map(|&k| layout.panels[k].id.clone()).collect();
-        let options = export::png::SheetPreviewOptions { title: format!("SHEET {} OF {}", sheet.number, layout.sheets.len()), ..Default::default() };
+        let options = export::png::SheetPreviewOptions { title: format!("SHEET {} OF {}", sheet.number, layout.sheets.len()), width: SHEET_PREVIEW_WIDTH };
         let png = export::png::sheet_preview(sheet.width, sheet.height, &outlines, &labels, &options).map_err(|e| Error::Output { path: out_dir.join(&name), source: std::io::Error::other(e.to_string()) })?;
         stage.write(&name, png).map_err(io(out_dir))?;
         report.previews.push(name);

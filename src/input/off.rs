@@ -1,55 +1,58 @@
 //! Object File Format: `OFF`, counts, vertex lines, face lines `n i0 i1 ...` (0-based).
 
-use super::{InputError, ParsedMesh, point};
+use super::{InputError, ParsedMesh, coordinate};
+use crate::math::Vec3;
 use crate::mesh::PolyMesh;
 use std::path::Path;
 
-/// Parses OFF text; `file` is only used in error messages.
+/// Parses OFF text; `file` is only used in error messages. OFF is a stream of
+/// whitespace-separated tokens, so a face may span several lines (as real files do).
 pub fn parse_off(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
     let err = |line: usize, message: String| InputError::Syntax { file: file.to_path_buf(), line, message };
-    let mut lines = text
+    let mut tokens = text
         .lines()
         .enumerate()
-        .map(|(k, l)| (k + 1, l.split('#').next().unwrap_or("").trim()))
-        .filter(|(_, l)| !l.is_empty());
-    let (hl, header) = lines.next().ok_or_else(|| err(1, "empty file; expected the OFF header".into()))?;
-    let mut rest = header.strip_prefix("OFF").ok_or_else(|| err(hl, "first line must be 'OFF'".into()))?.trim().to_string();
-    let mut count_line = hl;
-    if rest.is_empty() {
-        let (l, text) = lines.next().ok_or_else(|| err(hl, "missing vertex and face counts".into()))?;
-        rest = text.to_string();
-        count_line = l;
+        .flat_map(|(k, l)| l.split('#').next().unwrap_or("").split_whitespace().map(move |t| (k + 1, t)))
+        .peekable();
+    let last_line = text.lines().count().max(1);
+    let (hl, header) = tokens.next().ok_or_else(|| err(1, "empty file; expected the OFF header".into()))?;
+    if header != "OFF" {
+        return Err(err(hl, format!("first token must be 'OFF', found '{header}'")));
     }
-    let counts: Vec<usize> = rest
-        .split_whitespace()
-        .map(|t| t.parse().map_err(|_| err(count_line, format!("count '{t}' is not a non-negative integer"))))
-        .collect::<Result<_, _>>()?;
-    if counts.len() < 2 {
-        return Err(err(count_line, "expected vertex, face and edge counts".into()));
-    }
-    let (nv, nf) = (counts[0], counts[1]);
+    let mut count = |what: &str| -> Result<(usize, usize), InputError> {
+        let (l, t) = tokens.next().ok_or_else(|| err(last_line, format!("file ends before the {what}")))?;
+        let n = t.parse().map_err(|_| err(l, format!("{what} '{t}' is not a non-negative integer")))?;
+        Ok((l, n))
+    };
+    let (count_line, nv) = count("vertex count")?;
+    let (_, nf) = count("face count")?;
+    let _edges = count("edge count")?;
     let mut vertices = Vec::with_capacity(nv.min(1 << 24));
     for k in 0..nv {
-        let (l, t) = lines.next().ok_or_else(|| err(count_line, format!("file ends after {k} of {nv} vertices")))?;
-        vertices.push(point(&mut t.split_whitespace(), file, l, "vertex")?);
+        let line = tokens.peek().map(|t| t.0).ok_or_else(|| err(last_line, format!("file ends after {k} of {nv} vertices (counts on line {count_line})")))?;
+        let mut xyz = (0..3).map(|_| tokens.next().map(|t| t.1));
+        vertices.push(Vec3::new(
+            coordinate(xyz.next().flatten(), file, line, "vertex")?,
+            coordinate(xyz.next().flatten(), file, line, "vertex")?,
+            coordinate(xyz.next().flatten(), file, line, "vertex")?,
+        ));
     }
     let mut faces = Vec::with_capacity(nf.min(1 << 24));
     let mut face_lines = Vec::with_capacity(nf.min(1 << 24));
     for k in 0..nf {
-        let (l, t) = lines.next().ok_or_else(|| err(count_line, format!("file ends after {k} of {nf} faces")))?;
-        let mut tokens = t.split_whitespace();
-        let n: usize = tokens.next().and_then(|s| s.parse().ok()).ok_or_else(|| err(l, "face line must start with its vertex count".into()))?;
-        let mut face = Vec::with_capacity(n.min(64));
-        for _ in 0..n {
-            let tok = tokens.next().ok_or_else(|| err(l, format!("face announces {n} vertices but lists fewer")))?;
-            let i: usize = tok.parse().map_err(|_| err(l, format!("vertex index '{tok}' is not a non-negative integer")))?;
-            if i >= nv {
-                return Err(err(l, format!("face uses vertex {i}, but the file has {nv} vertices (OFF indices start at 0)")));
-            }
-            face.push(i);
-        }
+        let (l, t) = tokens.next().ok_or_else(|| err(last_line, format!("file ends after {k} of {nf} faces (counts on line {count_line})")))?;
+        let n: usize = t.parse().map_err(|_| err(l, format!("face must start with its vertex count, found '{t}'")))?;
         if n < 3 {
             return Err(err(l, format!("face has {n} corners; a face needs at least 3")));
+        }
+        let mut face = Vec::with_capacity(n.min(64));
+        for _ in 0..n {
+            let (tl, tok) = tokens.next().ok_or_else(|| err(l, format!("face announces {n} vertices but the file ends")))?;
+            let i: usize = tok.parse().map_err(|_| err(tl, format!("vertex index '{tok}' is not a non-negative integer")))?;
+            if i >= nv {
+                return Err(err(tl, format!("face uses vertex {i}, but the file has {nv} vertices (OFF indices start at 0)")));
+            }
+            face.push(i);
         }
         faces.push(face);
         face_lines.push(l);
@@ -66,6 +69,8 @@ mod tests {
         let p = parse_off("OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n", Path::new("a.off")).unwrap();
         assert_eq!(p.mesh.faces, vec![vec![0, 1, 2, 3]]);
         assert_eq!(p.face_lines, vec![7]);
+        let p = parse_off("OFF 4 1 0\n0 0 0 1 0 0\n1 1 0\n0 1 0\n4 0\n1\n2 3\n", Path::new("a.off")).unwrap();
+        assert_eq!(p.mesh.faces, vec![vec![0, 1, 2, 3]]);
     }
 
     #[test]
