@@ -4,8 +4,10 @@
 use panelize::math::Real;
 use panelize::mesh::PolyMesh;
 use panelize::quality;
-use panelize::solver::testing::{jitter, local_global, read_off, HeightField, MeshSurface, Patch, Torus};
-use panelize::solver::{planarize, Silent, SolverSettings};
+use panelize::solver::testing::{
+    HeightField, MeshSurface, Patch, Torus, jitter, local_global, read_off,
+};
+use panelize::solver::{Silent, SolverSettings, planarize};
 use panelize::surfaces::Surface;
 use std::time::Instant;
 
@@ -57,12 +59,21 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface) {
         peak_memory_mb().unwrap_or(Real::NAN),
     );
     let t = Instant::now();
-    match local_global(mesh, surface, settings.closeness_weight, settings.fairness_weight, BASELINE_TARGET, BASELINE_MAX_ITERATIONS) {
+    match local_global(
+        mesh,
+        surface,
+        settings.closeness_weight,
+        settings.fairness_weight,
+        BASELINE_TARGET,
+        BASELINE_MAX_ITERATIONS,
+    ) {
         Ok(b) => {
             let total = t.elapsed().as_secs_f64();
             let last = b.history.last().copied().unwrap_or((Real::NAN, total));
             let reached = (last.0 <= BASELINE_TARGET).then_some(last.1);
-            let ours = ours_to_baseline_target.map(|s| format!("{s:.3}s")).unwrap_or("-".into());
+            let ours = ours_to_baseline_target
+                .map(|s| format!("{s:.3}s"))
+                .unwrap_or("-".into());
             match reached {
                 Some(s) => println!(
                     "  local-global baseline: {BASELINE_TARGET:.0e} reached in {} iterations, {s:.3}s (guided projection: {ours}; ratio {:.1}x)",
@@ -99,7 +110,10 @@ fn torus(n: usize) -> (PolyMesh, impl Surface) {
 }
 
 fn main() {
-    let filter: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let filter: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     let want = |name: &str| filter.is_empty() || filter.iter().any(|f| name.contains(f.as_str()));
     for n in [100, 200] {
         let name = format!("wave {n}x{n}");
@@ -113,7 +127,8 @@ fn main() {
             run(&name, &m, &s);
         }
     }
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/inspired_mesh_quads_Conjugate.off");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/inspired_mesh_quads_Conjugate.off");
     if want("off") {
         match std::fs::read_to_string(&path) {
             Ok(text) => match read_off(&text) {

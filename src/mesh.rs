@@ -34,7 +34,11 @@ pub enum MeshError {
     TooFewVertices { face: usize, n: usize },
     /// A face refers to a vertex that does not exist.
     #[error("face {face} refers to vertex {vertex}, but the mesh has {count} vertices")]
-    IndexOutOfRange { face: usize, vertex: usize, count: usize },
+    IndexOutOfRange {
+        face: usize,
+        vertex: usize,
+        count: usize,
+    },
     /// A face repeats a vertex.
     #[error("face {face} uses vertex {vertex} twice")]
     RepeatedVertex { face: usize, vertex: usize },
@@ -45,8 +49,14 @@ pub enum MeshError {
     #[error("face {face} is degenerate (zero-length edge or zero area)")]
     Degenerate { face: usize },
     /// An edge is shared by more than two faces, or twice in the same direction.
-    #[error("edge {a}-{b} is non-manifold (used by faces {faces:?}); every edge may border at most two faces with opposite orientation")]
-    NonManifoldEdge { a: usize, b: usize, faces: Vec<usize> },
+    #[error(
+        "edge {a}-{b} is non-manifold (used by faces {faces:?}); every edge may border at most two faces with opposite orientation"
+    )]
+    NonManifoldEdge {
+        a: usize,
+        b: usize,
+        faces: Vec<usize>,
+    },
     /// A face is not a quad where the model needs quads.
     #[error("face {face} has {n} vertices; this model needs quadrilaterals only")]
     NotQuad { face: usize, n: usize },
@@ -58,12 +68,19 @@ pub enum MeshError {
 impl PolyMesh {
     /// New mesh without grid structure.
     pub fn new(vertices: Vec<Vec3>, faces: Vec<Vec<usize>>) -> Self {
-        PolyMesh { vertices, faces, grid: None }
+        PolyMesh {
+            vertices,
+            faces,
+            grid: None,
+        }
     }
 
     /// Bounding box of the vertices (a unit box at the origin for an empty mesh).
     pub fn bbox(&self) -> Aabb {
-        Aabb::from_points(&self.vertices).unwrap_or(Aabb { min: Vec3::zeros(), max: Vec3::zeros() })
+        Aabb::from_points(&self.vertices).unwrap_or(Aabb {
+            min: Vec3::zeros(),
+            max: Vec3::zeros(),
+        })
     }
 
     /// Vertex positions of one face.
@@ -81,10 +98,12 @@ impl PolyMesh {
         let mut e: Vec<(usize, usize)> = self
             .faces
             .iter()
-            .flat_map(|f| (0..f.len()).map(move |k| {
-                let (a, b) = (f[k], f[(k + 1) % f.len()]);
-                (a.min(b), a.max(b))
-            }))
+            .flat_map(|f| {
+                (0..f.len()).map(move |k| {
+                    let (a, b) = (f[k], f[(k + 1) % f.len()]);
+                    (a.min(b), a.max(b))
+                })
+            })
             .collect();
         e.sort_unstable();
         e.dedup();
@@ -97,7 +116,10 @@ impl PolyMesh {
         if e.is_empty() {
             return 0.0;
         }
-        e.iter().map(|&(a, b)| (self.vertices[a] - self.vertices[b]).norm()).sum::<Real>() / e.len() as Real
+        e.iter()
+            .map(|&(a, b)| (self.vertices[a] - self.vertices[b]).norm())
+            .sum::<Real>()
+            / e.len() as Real
     }
 
     /// Map from undirected edge to the faces that use it.
@@ -137,18 +159,30 @@ impl PolyMesh {
         let scale = self.bbox().diagonal().max(Real::MIN_POSITIVE);
         for (fi, f) in self.faces.iter().enumerate() {
             if f.len() < 3 {
-                return Err(MeshError::TooFewVertices { face: fi, n: f.len() });
+                return Err(MeshError::TooFewVertices {
+                    face: fi,
+                    n: f.len(),
+                });
             }
             for (k, &v) in f.iter().enumerate() {
                 if v >= self.vertices.len() {
-                    return Err(MeshError::IndexOutOfRange { face: fi, vertex: v, count: self.vertices.len() });
+                    return Err(MeshError::IndexOutOfRange {
+                        face: fi,
+                        vertex: v,
+                        count: self.vertices.len(),
+                    });
                 }
                 if f[..k].contains(&v) {
-                    return Err(MeshError::RepeatedVertex { face: fi, vertex: v });
+                    return Err(MeshError::RepeatedVertex {
+                        face: fi,
+                        vertex: v,
+                    });
                 }
             }
             let pts = self.face_points(fi);
-            let min_edge = (0..pts.len()).map(|k| (pts[(k + 1) % pts.len()] - pts[k]).norm()).fold(Real::INFINITY, Real::min);
+            let min_edge = (0..pts.len())
+                .map(|k| (pts[(k + 1) % pts.len()] - pts[k]).norm())
+                .fold(Real::INFINITY, Real::min);
             if min_edge <= 1e-12 * scale || vector_area(&pts).norm() <= 1e-14 * scale * scale {
                 return Err(MeshError::Degenerate { face: fi });
             }
@@ -158,12 +192,20 @@ impl PolyMesh {
             for k in 0..f.len() {
                 let (a, b) = (f[k], f[(k + 1) % f.len()]);
                 if let Some(&other) = directed.get(&(a, b)) {
-                    return Err(MeshError::NonManifoldEdge { a: a.min(b), b: a.max(b), faces: vec![other, fi] });
+                    return Err(MeshError::NonManifoldEdge {
+                        a: a.min(b),
+                        b: a.max(b),
+                        faces: vec![other, fi],
+                    });
                 }
                 directed.insert((a, b), fi);
             }
         }
-        let mut faces_per_edge: Vec<((usize, usize), Vec<usize>)> = self.edge_faces().into_iter().filter(|(_, fs)| fs.len() > 2).collect();
+        let mut faces_per_edge: Vec<((usize, usize), Vec<usize>)> = self
+            .edge_faces()
+            .into_iter()
+            .filter(|(_, fs)| fs.len() > 2)
+            .collect();
         faces_per_edge.sort();
         if let Some(((a, b), faces)) = faces_per_edge.into_iter().next() {
             return Err(MeshError::NonManifoldEdge { a, b, faces });
@@ -207,7 +249,12 @@ impl PolyMesh {
             let succ: HashMap<usize, usize> = pairs.iter().copied().collect();
             let has_pred: std::collections::HashSet<usize> = pairs.iter().map(|p| p.1).collect();
             // Boundary vertex: start at a neighbour that is nobody's successor.
-            let start = pairs.iter().map(|p| p.0).filter(|a| !has_pred.contains(a)).min().unwrap_or(pairs[0].0);
+            let start = pairs
+                .iter()
+                .map(|p| p.0)
+                .filter(|a| !has_pred.contains(a))
+                .min()
+                .unwrap_or(pairs[0].0);
             let mut ring = vec![start];
             let mut cur = start;
             while let Some(&nx) = succ.get(&cur) {
@@ -269,7 +316,11 @@ mod tests {
                 f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
             }
         }
-        PolyMesh { vertices: v, faces: f, grid: Some(Grid { rows, cols }) }
+        PolyMesh {
+            vertices: v,
+            faces: f,
+            grid: Some(Grid { rows, cols }),
+        }
     }
 
     #[test]
@@ -290,6 +341,9 @@ mod tests {
         let mut m = grid(1, 2);
         m.faces.push(vec![1, 4, 6]);
         m.vertices.push(Vec3::new(1.0, 0.5, 1.0));
-        assert!(matches!(m.validate(), Err(MeshError::NonManifoldEdge { .. })));
+        assert!(matches!(
+            m.validate(),
+            Err(MeshError::NonManifoldEdge { .. })
+        ));
     }
 }

@@ -28,7 +28,11 @@ impl Stats {
         v.sort_by(|a, b| a.total_cmp(b));
         let n = v.len();
         let rank = ((0.95 * n as Real).ceil() as usize).clamp(1, n);
-        Stats { max: v[n - 1], mean: v.iter().sum::<Real>() / n as Real, p95: v[rank - 1] }
+        Stats {
+            max: v[n - 1],
+            mean: v.iter().sum::<Real>() / n as Real,
+            p95: v[rank - 1],
+        }
     }
 }
 
@@ -46,8 +50,14 @@ pub fn polygon_planarity(pts: &[Vec3]) -> Real {
         }
         n => {
             let (c, normal) = fit_plane(pts);
-            let max_dist = pts.iter().map(|p| (p - c).dot(&normal).abs()).fold(0.0, Real::max);
-            let mean_edge = (0..n).map(|k| (pts[(k + 1) % n] - pts[k]).norm()).sum::<Real>() / n as Real;
+            let max_dist = pts
+                .iter()
+                .map(|p| (p - c).dot(&normal).abs())
+                .fold(0.0, Real::max);
+            let mean_edge = (0..n)
+                .map(|k| (pts[(k + 1) % n] - pts[k]).norm())
+                .sum::<Real>()
+                / n as Real;
             max_dist / mean_edge
         }
     }
@@ -104,12 +114,16 @@ pub fn angle_sum_defect(pts: &[Vec3]) -> Real {
 
 /// Planarity of every face.
 pub fn planarity(mesh: &PolyMesh) -> Vec<Real> {
-    (0..mesh.faces.len()).map(|f| polygon_planarity(&mesh.face_points(f))).collect()
+    (0..mesh.faces.len())
+        .map(|f| polygon_planarity(&mesh.face_points(f)))
+        .collect()
 }
 
 /// Angle-sum defect of every face.
 pub fn angle_defects(mesh: &PolyMesh) -> Vec<Real> {
-    (0..mesh.faces.len()).map(|f| angle_sum_defect(&mesh.face_points(f))).collect()
+    (0..mesh.faces.len())
+        .map(|f| angle_sum_defect(&mesh.face_points(f)))
+        .collect()
 }
 
 /// Fairness at every polyline triple: `|a - 2b + c|` divided by the mesh's mean edge length.
@@ -127,7 +141,10 @@ pub fn fairness(mesh: &PolyMesh) -> Vec<Real> {
 /// Closeness of every vertex: distance to the design surface over the surface's bbox diagonal.
 pub fn closeness(mesh: &PolyMesh, surface: &dyn Surface) -> Vec<Real> {
     let diag = surface.bbox().diagonal();
-    mesh.vertices.iter().map(|p| (surface.closest_point(p).point - p).norm() / diag).collect()
+    mesh.vertices
+        .iter()
+        .map(|p| (surface.closest_point(p).point - p).norm() / diag)
+        .collect()
 }
 
 /// The standard figures of a polygon mesh, by report name.
@@ -149,7 +166,12 @@ mod tests {
 
     #[test]
     fn planar_square_is_zero() {
-        let q = [Vec3::new(0., 0., 0.), Vec3::new(1., 0., 0.), Vec3::new(1., 1., 0.), Vec3::new(0., 1., 0.)];
+        let q = [
+            Vec3::new(0., 0., 0.),
+            Vec3::new(1., 0., 0.),
+            Vec3::new(1., 1., 0.),
+            Vec3::new(0., 1., 0.),
+        ];
         assert!(polygon_planarity(&q) < 1e-15);
         assert!(angle_sum_defect(&q) < 1e-12);
     }
@@ -158,7 +180,12 @@ mod tests {
     fn lifted_corner_known_value() {
         // Diagonals (0,0,0)-(1,1,h) and (1,0,0)-(0,1,0): distance h/sqrt(2+h^2)·... computed directly.
         let h = 0.1;
-        let q = [Vec3::new(0., 0., 0.), Vec3::new(1., 0., 0.), Vec3::new(1., 1., h), Vec3::new(0., 1., 0.)];
+        let q = [
+            Vec3::new(0., 0., 0.),
+            Vec3::new(1., 0., 0.),
+            Vec3::new(1., 1., h),
+            Vec3::new(0., 1., 0.),
+        ];
         let d1 = q[2] - q[0];
         let d2 = q[3] - q[1];
         let n = d1.cross(&d2).normalize();

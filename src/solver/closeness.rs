@@ -32,7 +32,10 @@ impl Frame {
 
 /// Runs `f` over `0..n` on all cores, filling `out` (closest-point queries dominate).
 fn par_fill<T: Send, F: Fn(usize) -> T + Sync>(out: &mut [T], f: F) {
-    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(8);
     if threads <= 1 || out.len() < 256 {
         for (i, o) in out.iter_mut().enumerate() {
             *o = f(i);
@@ -67,7 +70,13 @@ impl<'a> Closeness<'a> {
     /// Rows for `vertices`.
     pub fn new(surface: &'a dyn Surface, frame: Frame, vertices: Vec<usize>, weight: Real) -> Self {
         let foot = vec![(Vec3::zeros(), Vec3::zeros()); vertices.len()];
-        Closeness { surface, frame, vertices, foot, weight }
+        Closeness {
+            surface,
+            frame,
+            vertices,
+            foot,
+            weight,
+        }
     }
 }
 
@@ -122,15 +131,30 @@ pub struct BoundarySlide<'a> {
 
 impl<'a> BoundarySlide<'a> {
     /// Rows for `(vertex, previous boundary neighbour, next boundary neighbour)` triples.
-    pub fn new(surface: &'a dyn Surface, frame: Frame, vertices: Vec<(usize, usize, usize)>, weight: Real) -> Self {
+    pub fn new(
+        surface: &'a dyn Surface,
+        frame: Frame,
+        vertices: Vec<(usize, usize, usize)>,
+        weight: Real,
+    ) -> Self {
         let foot = vec![(Vec3::zeros(), Vec3::zeros(), Vec3::zeros()); vertices.len()];
-        BoundarySlide { surface, frame, vertices, foot, weight }
+        BoundarySlide {
+            surface,
+            frame,
+            vertices,
+            foot,
+            weight,
+        }
     }
 }
 
 /// Two unit vectors perpendicular to `t` (and to each other).
 fn perpendiculars(t: &Vec3) -> (Vec3, Vec3) {
-    let a = if t.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let a = if t.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
     let e1 = t.cross(&a).normalize();
     (e1, t.cross(&e1))
 }
@@ -184,15 +208,21 @@ impl ResidualFamily for BoundarySlide<'_> {
 mod tests {
     use super::*;
     use crate::solver::engine::jacobian_fd_error;
-    use crate::solver::testing::{jitter, HeightField};
+    use crate::solver::testing::{HeightField, Patch, jitter};
 
     #[test]
     fn jacobians_match_finite_differences() {
         let s = HeightField::wave(4.0, 4.0, 0.5);
         let mut m = s.grid(4, 4);
         jitter(&mut m, 0.1, 5);
-        let frame = Frame { origin: Vec3::zeros(), scale: 1.0 };
-        let mut vars = Vars { pos: m.vertices.clone(), aux: Vec::new() };
+        let frame = Frame {
+            origin: Vec3::zeros(),
+            scale: 1.0,
+        };
+        let mut vars = Vars {
+            pos: m.vertices.clone(),
+            aux: Vec::new(),
+        };
         let mut c = Closeness::new(&s, frame, (0..m.vertices.len()).collect(), 0.1);
         c.prepare(&mut vars);
         assert!(jacobian_fd_error(&c, &vars, 1e-6) < 1e-7);

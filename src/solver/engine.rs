@@ -10,6 +10,9 @@
 //! complements), leaving a vertex system with the mesh's face-adjacency sparsity; auxiliary
 //! blocks that couple with other auxiliaries stay in the global system.
 
+// Index loops mirror the block formulas (rows, 3×3 blocks) more clearly than iterators here.
+#![allow(clippy::needless_range_loop)]
+
 use super::linsolve::SpdSolver;
 use crate::math::{Real, Vec3};
 
@@ -53,7 +56,10 @@ pub struct Rows {
 impl Rows {
     /// Empty structure.
     pub fn new() -> Self {
-        Rows { ptr: vec![0], blocks: Vec::new() }
+        Rows {
+            ptr: vec![0],
+            blocks: Vec::new(),
+        }
     }
     /// Appends one residual row touching `blocks` (Jacobian entries are given in this order).
     pub fn push(&mut self, blocks: &[Var]) {
@@ -86,6 +92,13 @@ pub trait ResidualFamily: Send + Sync {
     /// Guided-projection hook before every linearisation: re-estimate auxiliaries from the
     /// vertices, re-project onto the surface, etc.
     fn prepare(&mut self, _vars: &mut Vars) {}
+    /// `true` to replace this family's Gauss-Newton Hessian by a block-diagonal majorizer
+    /// (`(Σ_p J_p δ_p)² ≤ m Σ_p (J_p δ_p)²` for `m` movable blocks): the gradient stays exact,
+    /// every step still lowers the linearised energy, and the family adds no off-diagonal
+    /// fill. Meant for small soft terms that couple distant vertices (fairness).
+    fn diagonal_hessian(&self) -> bool {
+        false
+    }
     /// Weight of every row of this family at the 0-based `iteration`.
     fn weight(&self, iteration: usize) -> Real;
     /// Residuals (one per row) and Jacobian entries (three per block of every row, rows in
@@ -103,6 +116,8 @@ struct PairOp {
     /// Add the transpose too (two different entries on the same diagonal block).
     sym: bool,
     slot: u32,
+    /// Multiplier of the row weight (1, or `m` for a diagonal majorizer).
+    scale: Real,
     /// Entry indices (into the flat per-block entry array).
     a: u32,
     b: u32,
@@ -178,7 +193,11 @@ fn inv3(m: &[Real; 9]) -> Option<[Real; 9]> {
             o[3 * i + k] = inv[(i, k)];
         }
     }
-    if o.iter().all(|v| v.is_finite()) { Some(o) } else { None }
+    if o.iter().all(|v| v.is_finite()) {
+        Some(o)
+    } else {
+        None
+    }
 }
 
 impl<'a> Engine<'a> {
@@ -190,7 +209,10 @@ impl<'a> Engine<'a> {
         fixed: &[bool],
     ) -> Result<Self, StepError> {
         let nv = positions.len();
-        let mut vars = Vars { pos: positions, aux: Vec::new() };
+        let mut vars = Vars {
+            pos: positions,
+            aux: Vec::new(),
+        };
         let mut base = 0;
         for f in &families {
             base += f.aux_count();
@@ -209,11 +231,14 @@ impl<'a> Engine<'a> {
         let mut fam_entries = vec![0];
         let mut row_ptr = vec![0];
         let mut blocks: Vec<Var> = Vec::new();
+        let mut row_diag: Vec<bool> = Vec::new();
         for f in &families {
             let r = f.rows();
+            let diag = f.diagonal_hessian();
             for k in 0..r.len() {
                 blocks.extend_from_slice(&r.blocks[r.ptr[k]..r.ptr[k + 1]]);
                 row_ptr.push(blocks.len());
+                row_diag.push(diag);
             }
             fam_rows.push(row_ptr.len() - 1);
             fam_entries.push(blocks.len());
@@ -270,10 +295,13 @@ impl<'a> Engine<'a> {
         for r in 0..nrows {
             let es = &entry_slot[row_ptr[r]..row_ptr[r + 1]];
             for (i, si) in es.iter().enumerate() {
-                for sj in &es[i..] {
+                let others = if row_diag[r] { &es[i..=i] } else { &es[i..] };
+                for sj in others {
                     match (*si, *sj) {
                         (Slot::Global(a), Slot::Global(b)) => gpairs.push((a.max(b), a.min(b))),
-                        (Slot::Local(l), Slot::Global(g)) | (Slot::Global(g), Slot::Local(l)) => att[l as usize].push(g),
+                        (Slot::Local(l), Slot::Global(g)) | (Slot::Global(g), Slot::Local(l)) => {
+                            att[l as usize].push(g)
+                        }
                         _ => {}
                     }
                 }
@@ -301,7 +329,9 @@ impl<'a> Engine<'a> {
         let find = |i: u32, j: u32| -> u32 {
             let (i, j) = (i.max(j), i.min(j));
             let col = &gpairs[bcol_ptr[j as usize]..bcol_ptr[j as usize + 1]];
-            let k = col.binary_search_by_key(&i, |p| p.0).expect("pattern contains every coupled pair");
+            let k = col
+                .binary_search_by_key(&i, |p| p.0)
+                .expect("pattern contains every coupled pair");
             (bcol_ptr[j as usize] + k) as u32
         };
         let mut gdiag = vec![0u32; n_global];
@@ -335,7 +365,9 @@ impl<'a> Engine<'a> {
                 }
             }
         }
-        let solver = SpdSolver::new(n, col_ptr, row_idx).map_err(StepError)?;
+        let brow_idx: Vec<usize> = gpairs.iter().map(|p| p.0 as usize).collect();
+        let solver = SpdSolver::with_ordering(n, col_ptr, row_idx, Some((3, &bcol_ptr, &brow_idx)))
+            .map_err(StepError)?;
         let values = vec![0.0; solver.nnz()];
 
         let mut att_ptr = vec![0usize];
@@ -362,22 +394,50 @@ impl<'a> Engine<'a> {
         let mut pairs = Vec::new();
         for r in 0..nrows {
             let (r0, r1) = (row_ptr[r], row_ptr[r + 1]);
+            let movable = entry_slot[r0..r1]
+                .iter()
+                .filter(|s| **s != Slot::Fixed)
+                .count();
+            let scale = if row_diag[r] { movable as Real } else { 1.0 };
             for p in r0..r1 {
-                for q in p..r1 {
+                let q_end = if row_diag[r] { p + 1 } else { r1 };
+                for q in p..q_end {
                     let op = match (entry_slot[p], entry_slot[q]) {
                         (Slot::Global(a), Slot::Global(b)) => {
                             let (ea, eb) = if a >= b { (p, q) } else { (q, p) };
-                            Some(PairOp { kind: 0, sym: a == b && p != q, slot: find(a, b), a: ea as u32, b: eb as u32 })
+                            Some(PairOp {
+                                kind: 0,
+                                sym: a == b && p != q,
+                                slot: find(a, b),
+                                scale,
+                                a: ea as u32,
+                                b: eb as u32,
+                            })
                         }
-                        (Slot::Local(l), Slot::Global(g)) => {
-                            Some(PairOp { kind: 1, sym: false, slot: coupling(l, g), a: p as u32, b: q as u32 })
-                        }
-                        (Slot::Global(g), Slot::Local(l)) => {
-                            Some(PairOp { kind: 1, sym: false, slot: coupling(l, g), a: q as u32, b: p as u32 })
-                        }
-                        (Slot::Local(l), Slot::Local(m)) if l == m => {
-                            Some(PairOp { kind: 2, sym: p != q, slot: l, a: p as u32, b: q as u32 })
-                        }
+                        (Slot::Local(l), Slot::Global(g)) => Some(PairOp {
+                            kind: 1,
+                            sym: false,
+                            slot: coupling(l, g),
+                            scale,
+                            a: p as u32,
+                            b: q as u32,
+                        }),
+                        (Slot::Global(g), Slot::Local(l)) => Some(PairOp {
+                            kind: 1,
+                            sym: false,
+                            slot: coupling(l, g),
+                            scale,
+                            a: q as u32,
+                            b: p as u32,
+                        }),
+                        (Slot::Local(l), Slot::Local(m)) if l == m => Some(PairOp {
+                            kind: 2,
+                            sym: p != q,
+                            slot: l,
+                            scale,
+                            a: p as u32,
+                            b: q as u32,
+                        }),
                         _ => None,
                     };
                     if let Some(op) = op {
@@ -421,6 +481,11 @@ impl<'a> Engine<'a> {
         })
     }
 
+    /// Stored entries of the Cholesky factor of the reduced system.
+    pub fn factor_nnz(&self) -> usize {
+        self.solver.factor_nnz()
+    }
+
     /// Number of scalar unknowns in the factored (reduced) system.
     pub fn reduced_size(&self) -> usize {
         3 * self.n_global
@@ -437,7 +502,11 @@ impl<'a> Engine<'a> {
         for (k, f) in self.families.iter().enumerate() {
             let (r0, r1) = (self.fam_rows[k], self.fam_rows[k + 1]);
             let (e0, e1) = (self.fam_entries[k], self.fam_entries[k + 1]);
-            f.evaluate(&self.vars, &mut self.residuals[r0..r1], &mut self.jacobian[3 * e0..3 * e1]);
+            f.evaluate(
+                &self.vars,
+                &mut self.residuals[r0..r1],
+                &mut self.jacobian[3 * e0..3 * e1],
+            );
             let w = f.weight(iteration);
             let w = if w.is_finite() && w > 0.0 { w } else { 0.0 };
             for r in r0..r1 {
@@ -453,9 +522,25 @@ impl<'a> Engine<'a> {
         energy
     }
 
+    /// Weighted energy of the last linearisation's residuals under the weights of `iteration`.
+    pub fn energy(&self, iteration: usize) -> Real {
+        let mut e = 0.0;
+        for (k, f) in self.families.iter().enumerate() {
+            let w = f.weight(iteration);
+            let w = if w.is_finite() && w > 0.0 { w } else { 0.0 };
+            e += w * self.residuals[self.fam_rows[k]..self.fam_rows[k + 1]]
+                .iter()
+                .map(|r| r * r)
+                .sum::<Real>();
+        }
+        e
+    }
+
     /// Largest absolute residual of family `k` (for constraint reporting).
     pub fn family_max_residual(&self, k: usize) -> Real {
-        self.residuals[self.fam_rows[k]..self.fam_rows[k + 1]].iter().fold(0.0, |m, r| m.max(r.abs()))
+        self.residuals[self.fam_rows[k]..self.fam_rows[k + 1]]
+            .iter()
+            .fold(0.0, |m, r| m.max(r.abs()))
     }
 
     /// One damped Gauss-Newton step from the last linearisation:
@@ -497,7 +582,7 @@ impl<'a> Engine<'a> {
                     1 => &mut self.cblocks[op.slot as usize],
                     _ => &mut self.ldiag[op.slot as usize],
                 };
-                outer_add(m, w, ja, jb, op.sym);
+                outer_add(m, w * op.scale, ja, jb, op.sym);
             }
         }
         for &d in &self.gdiag {
@@ -512,7 +597,8 @@ impl<'a> Engine<'a> {
             d[0] += damping;
             d[4] += damping;
             d[8] += damping;
-            let dinv = inv3(&d).ok_or_else(|| StepError(format!("auxiliary block {l} is singular")))?;
+            let dinv =
+                inv3(&d).ok_or_else(|| StepError(format!("auxiliary block {l} is singular")))?;
             self.ldinv[l] = dinv;
             let (a0, a1) = (self.att_ptr[l], self.att_ptr[l + 1]);
             let bl = self.lrhs[l];
@@ -523,7 +609,9 @@ impl<'a> Engine<'a> {
                 let mut xi = [0.0; 9];
                 for a in 0..3 {
                     for b in 0..3 {
-                        xi[3 * a + b] = dinv[3 * a] * ci[b] + dinv[3 * a + 1] * ci[3 + b] + dinv[3 * a + 2] * ci[6 + b];
+                        xi[3 * a + b] = dinv[3 * a] * ci[b]
+                            + dinv[3 * a + 1] * ci[3 + b]
+                            + dinv[3 * a + 2] * ci[6 + b];
                     }
                 }
                 let gi = self.att_g[i] as usize;
@@ -537,7 +625,8 @@ impl<'a> Engine<'a> {
                     let m = &mut self.gblocks[self.schur_slot[s] as usize];
                     for a in 0..3 {
                         for b in 0..3 {
-                            m[3 * a + b] -= xi[a] * cj[b] + xi[3 + a] * cj[3 + b] + xi[6 + a] * cj[6 + b];
+                            m[3 * a + b] -=
+                                xi[a] * cj[b] + xi[3 + a] * cj[3 + b] + xi[6 + a] * cj[6 + b];
                         }
                     }
                     s += 1;
@@ -567,7 +656,9 @@ impl<'a> Engine<'a> {
                 let g = self.att_g[i] as usize;
                 let c = &self.cblocks[i];
                 for a in 0..3 {
-                    b[a] -= c[3 * a] * x[3 * g] + c[3 * a + 1] * x[3 * g + 1] + c[3 * a + 2] * x[3 * g + 2];
+                    b[a] -= c[3 * a] * x[3 * g]
+                        + c[3 * a + 1] * x[3 * g + 1]
+                        + c[3 * a + 2] * x[3 * g + 2];
                 }
             }
             let d = &self.ldinv[l];
@@ -581,14 +672,26 @@ impl<'a> Engine<'a> {
         }
         for (v, s) in self.vertex_slot.iter().enumerate() {
             match *s {
-                Slot::Global(g) => self.vars.pos[v] += Vec3::new(x[3 * g as usize], x[3 * g as usize + 1], x[3 * g as usize + 2]),
+                Slot::Global(g) => {
+                    self.vars.pos[v] += Vec3::new(
+                        x[3 * g as usize],
+                        x[3 * g as usize + 1],
+                        x[3 * g as usize + 2],
+                    )
+                }
                 Slot::Local(l) => self.vars.pos[v] += Vec3::from(dl[l as usize]),
                 Slot::Fixed => {}
             }
         }
         for (a, s) in self.aux_slot.iter().enumerate() {
             match *s {
-                Slot::Global(g) => self.vars.aux[a] += Vec3::new(x[3 * g as usize], x[3 * g as usize + 1], x[3 * g as usize + 2]),
+                Slot::Global(g) => {
+                    self.vars.aux[a] += Vec3::new(
+                        x[3 * g as usize],
+                        x[3 * g as usize + 1],
+                        x[3 * g as usize + 2],
+                    )
+                }
                 Slot::Local(l) => self.vars.aux[a] += Vec3::from(dl[l as usize]),
                 Slot::Fixed => {}
             }
@@ -630,11 +733,98 @@ pub fn jacobian_fd_error(family: &dyn ResidualFamily, vars: &Vars, h: Real) -> R
                 family.evaluate(&vp, &mut rp, &mut scratch);
                 family.evaluate(&vm, &mut rm, &mut scratch);
                 // A block may appear twice in a row; sum its analytic entries.
-                let analytic: Real = (rows.ptr[row]..rows.ptr[row + 1]).filter(|&e2| rows.blocks[e2] == b).map(|e2| jac[3 * e2 + k]).sum();
+                let analytic: Real = (rows.ptr[row]..rows.ptr[row + 1])
+                    .filter(|&e2| rows.blocks[e2] == b)
+                    .map(|e2| jac[3 * e2 + k])
+                    .sum();
                 let fd = (rp[row] - rm[row]) / (2.0 * h);
                 worst = worst.max((fd - analytic).abs());
             }
         }
     }
     worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::closeness::{Closeness, Frame};
+    use crate::solver::fairness::Fairness;
+    use crate::solver::planarity::Planarity;
+    use crate::solver::testing::{HeightField, Patch, jitter};
+
+    /// The sparse, Schur-reduced step equals a dense solve of the full damped normal equations.
+    #[test]
+    fn step_matches_dense_normal_equations() {
+        let s = HeightField::wave(4.0, 4.0, 0.7);
+        let mut m = s.grid(3, 4);
+        jitter(&mut m, 0.15, 9);
+        let nv = m.vertices.len();
+        let mut fixed = vec![false; nv];
+        fixed[0] = true;
+        fixed[7] = true;
+        let frame = Frame {
+            origin: Vec3::zeros(),
+            scale: 1.0,
+        };
+        let fams: Vec<Box<dyn ResidualFamily>> = vec![
+            Box::new(Planarity::new(&m.faces)),
+            Box::new(Closeness::new(&s, frame, (0..nv).collect(), 0.3)),
+            Box::new({
+                let mut f = Fairness::new(m.polyline_triples(), 0.2, 0.5);
+                f.diagonal = false;
+                f
+            }),
+        ];
+        let mut eng = Engine::new(fams, m.vertices.clone(), &fixed).unwrap();
+        eng.linearize(1);
+        let before = eng.vars.clone();
+        let na = before.aux.len();
+        let n = 3 * (nv + na);
+        let col = |b: Var| match b {
+            Var::Vertex(i) => 3 * i as usize,
+            Var::Aux(i) => 3 * (nv + i as usize),
+        };
+        let mut a = nalgebra::DMatrix::<Real>::zeros(n, n);
+        let mut g = nalgebra::DVector::<Real>::zeros(n);
+        for f in &eng.families {
+            let rows = f.rows();
+            let mut r = vec![0.0; rows.len()];
+            let mut j = vec![0.0; 3 * rows.blocks.len()];
+            f.evaluate(&before, &mut r, &mut j);
+            let w = f.weight(1);
+            for row in 0..rows.len() {
+                let mut jr = nalgebra::DVector::<Real>::zeros(n);
+                for e in rows.ptr[row]..rows.ptr[row + 1] {
+                    for k in 0..3 {
+                        jr[col(rows.blocks[e]) + k] += j[3 * e + k];
+                    }
+                }
+                a += w * &jr * jr.transpose();
+                g -= w * r[row] * &jr;
+            }
+        }
+        let damping = 0.05;
+        for i in 0..n {
+            a[(i, i)] += damping;
+        }
+        // Fixed vertices: drop their unknowns.
+        let keep: Vec<usize> = (0..n).filter(|&i| i >= 3 * nv || !fixed[i / 3]).collect();
+        let ak = a.select_rows(&keep).select_columns(&keep);
+        let gk = g.select_rows(&keep);
+        let dx = ak.lu().solve(&gk).unwrap();
+        eng.step(damping).unwrap();
+        let mut worst: Real = 0.0;
+        for (k, &i) in keep.iter().enumerate() {
+            let got = if i < 3 * nv {
+                eng.vars.pos[i / 3][i % 3] - before.pos[i / 3][i % 3]
+            } else {
+                let a = (i - 3 * nv) / 3;
+                eng.vars.aux[a][i % 3] - before.aux[a][i % 3]
+            };
+            worst = worst.max((got - dx[k]).abs());
+        }
+        assert!(worst < 1e-10, "{worst}");
+        assert_eq!(eng.vars.pos[0], before.pos[0]);
+    }
 }

@@ -13,12 +13,20 @@ pub struct Fairness {
     pub weight: Real,
     /// Factor per iteration.
     pub decay: Real,
+    /// Use a block-diagonal majorizer of its Hessian so the linear system keeps the mesh's
+    /// face-adjacency sparsity (second differences would couple vertices two apart).
+    pub diagonal: bool,
 }
 
 impl Fairness {
     /// Rows for the given polyline triples.
     pub fn new(triples: Vec<[usize; 3]>, weight: Real, decay: Real) -> Self {
-        Fairness { triples, weight, decay }
+        Fairness {
+            triples,
+            weight,
+            decay,
+            diagonal: true,
+        }
     }
 }
 
@@ -29,12 +37,19 @@ impl ResidualFamily for Fairness {
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
         for t in &self.triples {
-            let b = [Var::Vertex(t[0] as u32), Var::Vertex(t[1] as u32), Var::Vertex(t[2] as u32)];
+            let b = [
+                Var::Vertex(t[0] as u32),
+                Var::Vertex(t[1] as u32),
+                Var::Vertex(t[2] as u32),
+            ];
             for _ in 0..3 {
                 r.push(&b);
             }
         }
         r
+    }
+    fn diagonal_hessian(&self) -> bool {
+        self.diagonal
     }
     fn weight(&self, iteration: usize) -> Real {
         self.weight * self.decay.powi(iteration.min(i32::MAX as usize) as i32)
@@ -66,7 +81,10 @@ mod tests {
         let mut m = plane_grid(3, 3, 1.0);
         jitter(&mut m, 0.2, 3);
         let fam = Fairness::new(m.polyline_triples(), 1.0, 0.8);
-        let vars = Vars { pos: m.vertices.clone(), aux: Vec::new() };
+        let vars = Vars {
+            pos: m.vertices.clone(),
+            aux: Vec::new(),
+        };
         assert!(jacobian_fd_error(&fam, &vars, 1e-6) < 1e-7);
         assert!((fam.weight(2) - 0.64).abs() < 1e-12);
     }

@@ -21,6 +21,18 @@ use fairness::Fairness;
 use planarity::Planarity;
 use serde::{Deserialize, Serialize};
 
+/// A step may raise the energy by this relative amount before it is rejected (absorbs
+/// round-off and the change from re-estimating normals and closest points).
+pub const ENERGY_INCREASE_TOLERANCE: Real = 1e-9;
+/// Factor on the damping after a rejected step.
+pub const DAMPING_INCREASE: Real = 8.0;
+/// Smallest damping of a retried step (a zero base damping must still grow).
+pub const MIN_RETRY_DAMPING: Real = 1e-6;
+/// Factor the damping shrinks by (back toward its base) after an accepted step.
+pub const DAMPING_DECREASE: Real = 4.0;
+/// Consecutive rejected steps before a step is taken anyway.
+pub const MAX_REJECTED_STEPS: usize = 8;
+
 /// A sliding boundary vertex whose boundary polyline turns by more than this (radians) is a
 /// corner and is held fixed: the boundary curve has no single direction there.
 pub const SLIDING_CORNER_ANGLE: Real = std::f64::consts::PI / 6.0;
@@ -52,7 +64,8 @@ pub struct SolverSettings {
     pub fairness_weight: Real,
     /// Factor applied to the fairness weight after each iteration.
     pub fairness_decay: Real,
-    /// Damping toward the current iterate, in units of the mean edge length.
+    /// Damping toward the current iterate, in units of the mean edge length: `|δ|²` enters the
+    /// energy with weight `damping²` (raised automatically after a step that fails to lower it).
     pub damping: Real,
     /// Boundary handling.
     pub boundary: BoundaryMode,
@@ -149,7 +162,11 @@ fn max_planarity(mesh: &PolyMesh, pos: &[Vec3]) -> Real {
         pts.extend(f.iter().map(|&i| pos[i]));
         let p = crate::quality::polygon_planarity(&pts);
         // NaN counts as worst so it can never pass the target.
-        worst = if p.is_nan() { Real::INFINITY } else { worst.max(p) };
+        worst = if p.is_nan() {
+            Real::INFINITY
+        } else {
+            worst.max(p)
+        };
     }
     worst
 }
@@ -158,7 +175,12 @@ fn max_planarity(mesh: &PolyMesh, pos: &[Vec3]) -> Real {
 /// irregular boundaries are returned as `None` (to be held fixed).
 fn sliding_boundary(mesh: &PolyMesh) -> Vec<Option<(usize, usize, usize)>> {
     let mut nb: Vec<Vec<usize>> = vec![Vec::new(); mesh.vertices.len()];
-    let mut edges: Vec<(usize, usize)> = mesh.edge_faces().into_iter().filter(|(_, f)| f.len() == 1).map(|(e, _)| e).collect();
+    let mut edges: Vec<(usize, usize)> = mesh
+        .edge_faces()
+        .into_iter()
+        .filter(|(_, f)| f.len() == 1)
+        .map(|(e, _)| e)
+        .collect();
     edges.sort_unstable();
     for (a, b) in edges {
         nb[a].push(b);
@@ -173,7 +195,8 @@ fn sliding_boundary(mesh: &PolyMesh) -> Vec<Option<(usize, usize, usize)>> {
             let p = &mesh.vertices;
             let (d1, d2) = (p[v] - p[n[0]], p[n[1]] - p[v]);
             let c = d1.dot(&d2) / (d1.norm() * d2.norm());
-            (c.is_finite() && c.clamp(-1.0, 1.0).acos() <= SLIDING_CORNER_ANGLE).then_some((v, n[0], n[1]))
+            (c.is_finite() && c.clamp(-1.0, 1.0).acos() <= SLIDING_CORNER_ANGLE)
+                .then_some((v, n[0], n[1]))
         })
         .collect()
 }
@@ -192,7 +215,10 @@ pub fn planarize(
     mesh.validate()?;
     let scale = mesh.mean_edge_length();
     let bbox = mesh.bbox();
-    let frame = Frame { origin: (bbox.min + bbox.max) * 0.5, scale };
+    let frame = Frame {
+        origin: (bbox.min + bbox.max) * 0.5,
+        scale,
+    };
     let pos: Vec<Vec3> = mesh.vertices.iter().map(|p| frame.to_local(p)).collect();
     let nv = pos.len();
     let boundary = mesh.boundary_vertices();
@@ -202,7 +228,10 @@ pub fn planarize(
         BoundaryMode::Free => {}
         BoundaryMode::Fixed => fixed.clone_from(&boundary),
         BoundaryMode::Sliding => {
-            let has_curve = mesh.vertices.first().is_some_and(|p| surface.closest_boundary_point(p).is_some());
+            let has_curve = mesh
+                .vertices
+                .first()
+                .is_some_and(|p| surface.closest_boundary_point(p).is_some());
             for (v, s) in sliding_boundary(mesh).into_iter().enumerate() {
                 if !boundary[v] {
                     continue;
@@ -216,15 +245,36 @@ pub fn planarize(
     }
     let mut families: Vec<Box<dyn ResidualFamily + '_>> = vec![
         Box::new(Planarity::new(&mesh.faces)),
-        Box::new(Closeness::new(surface, frame, (0..nv).filter(|&v| !fixed[v]).collect(), settings.closeness_weight)),
-        Box::new(Fairness::new(mesh.polyline_triples(), settings.fairness_weight, settings.fairness_decay)),
+        Box::new(Closeness::new(
+            surface,
+            frame,
+            (0..nv).filter(|&v| !fixed[v]).collect(),
+            settings.closeness_weight,
+        )),
+        Box::new(Fairness::new(
+            mesh.polyline_triples(),
+            settings.fairness_weight,
+            settings.fairness_decay,
+        )),
     ];
     if !slide.is_empty() {
-        families.push(Box::new(BoundarySlide::new(surface, frame, slide, settings.boundary_weight)));
+        families.push(Box::new(BoundarySlide::new(
+            surface,
+            frame,
+            slide,
+            settings.boundary_weight,
+        )));
     }
-    let fail = |iteration: usize, e: engine::StepError| SolverError::Factorization { iteration, reason: e.0 };
+    let fail = |iteration: usize, e: engine::StepError| SolverError::Factorization {
+        iteration,
+        reason: e.0,
+    };
     let mut eng = Engine::new(families, pos, &fixed).map_err(|e| fail(0, e))?;
-    let to_mesh = |eng: &Engine| PolyMesh { vertices: eng.vars.pos.iter().map(|p| frame.to_world(p)).collect(), faces: mesh.faces.clone(), grid: mesh.grid };
+    let to_mesh = |eng: &Engine| PolyMesh {
+        vertices: eng.vars.pos.iter().map(|p| frame.to_world(p)).collect(),
+        faces: mesh.faces.clone(),
+        grid: mesh.grid,
+    };
 
     let mut history = Vec::new();
     let mut current = max_planarity(mesh, &eng.vars.pos);
@@ -234,31 +284,266 @@ pub fn planarize(
         termination = Termination::Converged;
     } else {
         let mut t = std::time::Instant::now();
-        eng.linearize(0);
-        for k in 0..settings.max_iterations {
-            let damping = if settings.damping.is_finite() && settings.damping > 0.0 { settings.damping } else { 0.0 };
+        let base = settings.damping * settings.damping;
+        let base = if base.is_finite() && base > 0.0 {
+            base
+        } else {
+            0.0
+        };
+        let mut damping = base;
+        let mut energy = eng.linearize(0);
+        let mut k = 0;
+        let mut rejected = 0;
+        while k < settings.max_iterations {
+            let saved = eng.vars.clone();
             eng.step(damping).map_err(|e| fail(k + 1, e))?;
-            if eng.vars.pos.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
-                return Err(fail(k + 1, engine::StepError("non-finite vertex position".into())));
+            let finite = eng
+                .vars
+                .pos
+                .iter()
+                .chain(&eng.vars.aux)
+                .all(|p| p.iter().all(|c| c.is_finite()));
+            let next_energy = if finite {
+                eng.linearize(k + 1)
+            } else {
+                Real::INFINITY
+            };
+            // Levenberg-Marquardt safeguard: a step that raises the energy (under the same
+            // weights) is undone and retried with stronger damping toward the iterate.
+            let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
+            let worse = !matches!(
+                eng.energy(k).partial_cmp(&allowed),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            );
+            if worse && rejected < MAX_REJECTED_STEPS {
+                eng.vars = saved;
+                eng.linearize(k);
+                damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
+                rejected += 1;
+                continue;
             }
+            if !finite {
+                return Err(fail(
+                    k + 1,
+                    engine::StepError("non-finite vertex position".into()),
+                ));
+            }
+            rejected = 0;
+            damping = (damping / DAMPING_DECREASE).max(base);
+            energy = next_energy;
+            k += 1;
             current = max_planarity(mesh, &eng.vars.pos);
-            let energy = eng.linearize(k + 1);
-            let record = IterationRecord { iteration: k + 1, max_planarity: current, energy, seconds: t.elapsed().as_secs_f64() };
+            let record = IterationRecord {
+                iteration: k,
+                max_planarity: current,
+                energy,
+                seconds: t.elapsed().as_secs_f64(),
+            };
             t = std::time::Instant::now();
             observer.on_iteration(&record);
             history.push(record);
-            let best = best_trace.last().copied().unwrap_or(Real::INFINITY).min(current);
+            let best = best_trace
+                .last()
+                .copied()
+                .unwrap_or(Real::INFINITY)
+                .min(current);
             best_trace.push(best);
             if current <= settings.planarity_target {
                 termination = Termination::Converged;
                 break;
             }
             let w = settings.stall_window.max(1);
-            if best_trace.len() > w && best > (1.0 - settings.stall_improvement) * best_trace[best_trace.len() - 1 - w] {
+            if best_trace.len() > w
+                && best > (1.0 - settings.stall_improvement) * best_trace[best_trace.len() - 1 - w]
+            {
                 termination = Termination::Stalled;
                 break;
             }
         }
     }
-    Ok(SolveOutcome { mesh: to_mesh(&eng), history, termination })
+    let mut out = to_mesh(&eng);
+    // Fixed vertices are returned bit-exact (no round trip through solver units).
+    for (v, &f) in fixed.iter().enumerate() {
+        if f {
+            out.vertices[v] = mesh.vertices[v];
+        }
+    }
+    Ok(SolveOutcome {
+        mesh: out,
+        history,
+        termination,
+    })
+}
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)]
+mod tests {
+    use super::testing::{HeightField, Patch, Torus, jitter};
+    use super::*;
+    use crate::quality;
+
+    fn maxp(m: &PolyMesh) -> Real {
+        quality::planarity(m).into_iter().fold(0.0, Real::max)
+    }
+
+    #[test]
+    fn conjugate_grid_reaches_target() {
+        let s = HeightField::translational(30.0, 30.0, 3.0);
+        let mut m = s.grid(20, 20);
+        jitter(&mut m, 0.01, 11);
+        let out = planarize(&m, &s, &SolverSettings::default(), &mut Silent).unwrap();
+        let p = maxp(&out.mesh);
+        assert_eq!(out.termination, Termination::Converged, "{:?}", out.history);
+        assert!(p <= 1e-5, "{p}");
+        let c = quality::Stats::of(&quality::closeness(&out.mesh, &s));
+        assert!(c.mean < 1e-3, "{c:?}");
+    }
+
+    #[test]
+    fn torus_grid_reaches_target() {
+        let s = Torus::patch(10.0, 4.0, 1.5);
+        let mut m = s.grid(16, 16);
+        jitter(&mut m, 0.01, 12);
+        let out = planarize(&m, &s, &SolverSettings::default(), &mut Silent).unwrap();
+        assert!(maxp(&out.mesh) <= 1e-5, "{:?}", out.history);
+    }
+
+    #[test]
+    fn fixed_boundary_stays_put() {
+        let s = HeightField::translational(30.0, 30.0, 3.0);
+        let mut m = s.grid(12, 12);
+        jitter(&mut m, 0.01, 13);
+        let st = SolverSettings {
+            boundary: BoundaryMode::Fixed,
+            max_iterations: 15,
+            ..Default::default()
+        };
+        let out = planarize(&m, &s, &st, &mut Silent).unwrap();
+        let b = m.boundary_vertices();
+        for v in 0..m.vertices.len() {
+            if b[v] {
+                assert_eq!(out.mesh.vertices[v], m.vertices[v]);
+            }
+        }
+        assert!(maxp(&out.mesh) < maxp(&m));
+    }
+
+    #[test]
+    fn sliding_boundary_stays_on_curve() {
+        let s = HeightField::translational(30.0, 30.0, 3.0);
+        let m0 = s.grid(12, 12);
+        let mut m = m0.clone();
+        // Jitter, then put the boundary back on the boundary curve.
+        jitter(&mut m, 0.01, 14);
+        let b = m.boundary_vertices();
+        for v in 0..m.vertices.len() {
+            if b[v] {
+                m.vertices[v] = s.closest_boundary_point(&m.vertices[v]).unwrap();
+            }
+        }
+        let st = SolverSettings {
+            boundary: BoundaryMode::Sliding,
+            ..Default::default()
+        };
+        let out = planarize(&m, &s, &st, &mut Silent).unwrap();
+        let l = m.mean_edge_length();
+        let mut moved: Real = 0.0;
+        for v in 0..m.vertices.len() {
+            if b[v] {
+                let p = out.mesh.vertices[v];
+                let d = (s.closest_boundary_point(&p).unwrap() - p).norm();
+                assert!(d < 1e-4 * l, "vertex {v} is {d} off the boundary");
+                moved = moved.max((p - m.vertices[v]).norm());
+            }
+        }
+        assert!(
+            moved > 0.0,
+            "sliding vertices should be free to move along the curve"
+        );
+        assert!(maxp(&out.mesh) <= 1e-5, "{:?}", out.termination);
+    }
+
+    #[test]
+    fn non_conjugate_fixed_boundary_does_not_claim_convergence() {
+        // Diagonal layout on a saddle: far from conjugate, and the fixed boundary pins it.
+        let s = HeightField::wave(30.0, 30.0, 4.0);
+        let mut m = s.grid(10, 10);
+        for p in m.vertices.iter_mut() {
+            let (x, y) = (p.x - 15.0, p.y - 15.0);
+            let (u, v) = (15.0 + 0.45 * (x - y), 15.0 + 0.45 * (x + y));
+            *p = s.closest_point(&Vec3::new(u, v, 0.0)).point;
+        }
+        let st = SolverSettings {
+            boundary: BoundaryMode::Fixed,
+            planarity_target: 1e-9,
+            max_iterations: 20,
+            ..Default::default()
+        };
+        let out = planarize(&m, &s, &st, &mut Silent).unwrap();
+        assert_ne!(out.termination, Termination::Converged);
+        assert!(
+            out.mesh
+                .vertices
+                .iter()
+                .all(|p| p.iter().all(|c| c.is_finite()))
+        );
+        assert!(
+            out.history
+                .iter()
+                .all(|r| r.max_planarity.is_finite() && r.energy.is_finite())
+        );
+    }
+
+    #[test]
+    fn degenerate_ish_input_stays_finite() {
+        let s = HeightField::translational(10.0, 10.0, 1.0);
+        let mut m = s.grid(6, 6);
+        // A nearly collapsed face, a sliver and a far outlier.
+        m.vertices[8] = m.vertices[9] + Vec3::new(1e-7, 0.0, 0.0);
+        m.vertices[20].z += 50.0;
+        m.vertices[30] = (m.vertices[29] + m.vertices[31]) * 0.5 + Vec3::new(0.0, 1e-6, 0.0);
+        let out = planarize(
+            &m,
+            &s,
+            &SolverSettings {
+                max_iterations: 20,
+                ..Default::default()
+            },
+            &mut Silent,
+        );
+        match out {
+            Ok(o) => {
+                assert!(
+                    o.mesh
+                        .vertices
+                        .iter()
+                        .all(|p| p.iter().all(|c| c.is_finite()))
+                );
+                assert!(o.history.iter().all(|r| !r.max_planarity.is_nan()));
+            }
+            Err(e) => assert!(
+                matches!(
+                    e,
+                    SolverError::Factorization { .. } | SolverError::BadMesh(_)
+                ),
+                "{e}"
+            ),
+        }
+    }
+
+    #[test]
+    fn observer_sees_every_iteration() {
+        struct Count(usize);
+        impl Observer for Count {
+            fn on_iteration(&mut self, _: &IterationRecord) {
+                self.0 += 1;
+            }
+        }
+        let s = HeightField::translational(30.0, 30.0, 3.0);
+        let mut m = s.grid(8, 8);
+        jitter(&mut m, 0.01, 15);
+        let mut c = Count(0);
+        let out = planarize(&m, &s, &SolverSettings::default(), &mut c).unwrap();
+        assert_eq!(c.0, out.history.len());
+    }
 }

@@ -27,7 +27,12 @@ impl Planarity {
     /// Rows for every face with `n >= 4` vertices.
     pub fn new(faces: &[Vec<usize>]) -> Self {
         let face_of: Vec<usize> = (0..faces.len()).filter(|&f| faces[f].len() >= 4).collect();
-        Planarity { faces: faces.to_vec(), face_of, aux_base: 0, reestimate: true }
+        Planarity {
+            faces: faces.to_vec(),
+            face_of,
+            aux_base: 0,
+            reestimate: true,
+        }
     }
 
     /// Auxiliary index of the normal of the `k`-th constrained face.
@@ -143,7 +148,10 @@ mod tests {
         m.faces.push(vec![0, 4, 13]);
         jitter(&mut m, 0.2, 7);
         let mut fam = Planarity::new(&m.faces);
-        let mut vars = Vars { pos: m.vertices.clone(), aux: vec![Vec3::zeros(); fam.aux_count()] };
+        let mut vars = Vars {
+            pos: m.vertices.clone(),
+            aux: vec![Vec3::zeros(); fam.aux_count()],
+        };
         fam.init_aux(0, &mut vars);
         for a in vars.aux.iter_mut() {
             *a *= 1.1;

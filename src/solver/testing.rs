@@ -27,7 +27,11 @@ impl Rng {
     }
     /// Uniform in [-1, 1]³.
     pub fn vec(&mut self) -> Vec3 {
-        Vec3::new(2.0 * self.next_f64() - 1.0, 2.0 * self.next_f64() - 1.0, 2.0 * self.next_f64() - 1.0)
+        Vec3::new(
+            2.0 * self.next_f64() - 1.0,
+            2.0 * self.next_f64() - 1.0,
+            2.0 * self.next_f64() - 1.0,
+        )
     }
 }
 
@@ -55,12 +59,18 @@ pub fn grid_mesh(rows: usize, cols: usize, point: impl Fn(usize, usize) -> Vec3)
             f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
         }
     }
-    PolyMesh { vertices: v, faces: f, grid: Some(Grid { rows, cols }) }
+    PolyMesh {
+        vertices: v,
+        faces: f,
+        grid: Some(Grid { rows, cols }),
+    }
 }
 
 /// Flat grid with spacing `h` in the xy plane.
 pub fn plane_grid(rows: usize, cols: usize, h: Real) -> PolyMesh {
-    grid_mesh(rows, cols, |r, c| Vec3::new(c as Real * h, r as Real * h, 0.0))
+    grid_mesh(rows, cols, |r, c| {
+        Vec3::new(c as Real * h, r as Real * h, 0.0)
+    })
 }
 
 /// A rectangular parametric patch with exact derivatives and a good Newton start.
@@ -75,7 +85,10 @@ pub trait Patch: Send + Sync {
     fn grid(&self, rows: usize, cols: usize) -> PolyMesh {
         let ([u0, u1], [v0, v1]) = self.domain();
         grid_mesh(rows, cols, |r, c| {
-            self.jet(u0 + (u1 - u0) * c as Real / cols as Real, v0 + (v1 - v0) * r as Real / rows as Real)[0]
+            self.jet(
+                u0 + (u1 - u0) * c as Real / cols as Real,
+                v0 + (v1 - v0) * r as Real / rows as Real,
+            )[0]
         })
     }
 }
@@ -98,7 +111,11 @@ fn patch_closest<P: Patch + ?Sized>(patch: &P, p: &Vec3) -> (Real, Real) {
         let [f, fu, fv, fuu, fuv, fvv] = patch.jet(u, v);
         let r = p - f;
         let g = [fu.dot(&r), fv.dot(&r)];
-        let mut h = [fu.dot(&fu) - r.dot(&fuu), fu.dot(&fv) - r.dot(&fuv), fv.dot(&fv) - r.dot(&fvv)];
+        let mut h = [
+            fu.dot(&fu) - r.dot(&fuu),
+            fu.dot(&fv) - r.dot(&fuv),
+            fv.dot(&fv) - r.dot(&fvv),
+        ];
         if !(h[0] > 0.0 && h[0] * h[2] - h[1] * h[1] > 0.0) {
             // Not convex here: Gauss-Newton part only (always positive semidefinite).
             h = [fu.dot(&fu), fu.dot(&fv), fv.dot(&fv)];
@@ -113,7 +130,7 @@ fn patch_closest<P: Patch + ?Sized>(patch: &P, p: &Vec3) -> (Real, Real) {
         let moved = (nu - u).abs() + (nv - v).abs();
         u = nu;
         v = nv;
-        if !(moved > CLOSEST_POINT_STEP_TOLERANCE * span) {
+        if moved.is_nan() || moved <= CLOSEST_POINT_STEP_TOLERANCE * span {
             break;
         }
     }
@@ -123,11 +140,23 @@ fn patch_closest<P: Patch + ?Sized>(patch: &P, p: &Vec3) -> (Real, Real) {
 /// 1D Newton for the closest point on the parameter line `fixed_u ? u = c : v = c`.
 fn edge_closest<P: Patch + ?Sized>(patch: &P, p: &Vec3, along_v: bool, c: Real, t0: Real) -> Vec3 {
     let d = patch.domain();
-    let (lo, hi) = if along_v { (d.1[0], d.1[1]) } else { (d.0[0], d.0[1]) };
+    let (lo, hi) = if along_v {
+        (d.1[0], d.1[1])
+    } else {
+        (d.0[0], d.0[1])
+    };
     let mut t = t0.clamp(lo, hi);
     for _ in 0..CLOSEST_POINT_ITERATIONS {
-        let j = if along_v { patch.jet(c, t) } else { patch.jet(t, c) };
-        let (f, ft, ftt) = if along_v { (j[0], j[2], j[5]) } else { (j[0], j[1], j[3]) };
+        let j = if along_v {
+            patch.jet(c, t)
+        } else {
+            patch.jet(t, c)
+        };
+        let (f, ft, ftt) = if along_v {
+            (j[0], j[2], j[5])
+        } else {
+            (j[0], j[1], j[3])
+        };
         let r = p - f;
         let mut h = ft.dot(&ft) - r.dot(&ftt);
         if h <= 0.0 {
@@ -139,11 +168,15 @@ fn edge_closest<P: Patch + ?Sized>(patch: &P, p: &Vec3, along_v: bool, c: Real, 
         let nt = (t + ft.dot(&r) / h).clamp(lo, hi);
         let moved = (nt - t).abs();
         t = nt;
-        if !(moved > CLOSEST_POINT_STEP_TOLERANCE * (hi - lo)) {
+        if moved.is_nan() || moved <= CLOSEST_POINT_STEP_TOLERANCE * (hi - lo) {
             break;
         }
     }
-    if along_v { patch.jet(c, t)[0] } else { patch.jet(t, c)[0] }
+    if along_v {
+        patch.jet(c, t)[0]
+    } else {
+        patch.jet(t, c)[0]
+    }
 }
 
 /// Any [`Patch`] as a design [`Surface`].
@@ -153,7 +186,10 @@ impl<P: Patch> Surface for PatchSurface<P> {
     fn closest_point(&self, p: &Vec3) -> Closest {
         let (u, v) = patch_closest(&self.0, p);
         let j = self.0.jet(u, v);
-        Closest { point: j[0], normal: j[1].cross(&j[2]).normalize() }
+        Closest {
+            point: j[0],
+            normal: j[1].cross(&j[2]).normalize(),
+        }
     }
     fn closest_boundary_point(&self, p: &Vec3) -> Option<Vec3> {
         let d = self.0.domain();
@@ -164,7 +200,9 @@ impl<P: Patch> Surface for PatchSurface<P> {
             edge_closest(&self.0, p, true, d.0[0], v),
             edge_closest(&self.0, p, true, d.0[1], v),
         ];
-        cands.into_iter().min_by(|a, b| (a - p).norm_squared().total_cmp(&(b - p).norm_squared()))
+        cands
+            .into_iter()
+            .min_by(|a, b| (a - p).norm_squared().total_cmp(&(b - p).norm_squared()))
     }
     fn bbox(&self) -> Aabb {
         let m = self.0.grid(64, 64);
@@ -201,11 +239,23 @@ pub struct HeightField {
 impl HeightField {
     /// Product wave with one and a half periods across each side.
     pub fn wave(sx: Real, sy: Real, amp: Real) -> PatchSurface<HeightField> {
-        PatchSurface(HeightField { sx, sy, amp, k: [3.0 * PI / sx, 3.0 * PI / sy], translational: false })
+        PatchSurface(HeightField {
+            sx,
+            sy,
+            amp,
+            k: [3.0 * PI / sx, 3.0 * PI / sy],
+            translational: false,
+        })
     }
     /// Translational wave surface.
     pub fn translational(sx: Real, sy: Real, amp: Real) -> PatchSurface<HeightField> {
-        PatchSurface(HeightField { sx, sy, amp, k: [2.0 * PI / sx, 2.0 * PI / sy], translational: true })
+        PatchSurface(HeightField {
+            sx,
+            sy,
+            amp,
+            k: [2.0 * PI / sx, 2.0 * PI / sy],
+            translational: true,
+        })
     }
 }
 
@@ -218,9 +268,23 @@ impl Patch for HeightField {
         let (sx, cx) = (kx * x).sin_cos();
         let (sy, cy) = (ky * y).sin_cos();
         let (h, hx, hy, hxx, hxy, hyy) = if self.translational {
-            (a * (sx + cy), a * kx * cx, -a * ky * sy, -a * kx * kx * sx, 0.0, -a * ky * ky * cy)
+            (
+                a * (sx + cy),
+                a * kx * cx,
+                -a * ky * sy,
+                -a * kx * kx * sx,
+                0.0,
+                -a * ky * ky * cy,
+            )
         } else {
-            (a * sx * cy, a * kx * cx * cy, -a * ky * sx * sy, -a * kx * kx * sx * cy, -a * kx * ky * cx * sy, -a * ky * ky * sx * cy)
+            (
+                a * sx * cy,
+                a * kx * cx * cy,
+                -a * ky * sx * sy,
+                -a * kx * kx * sx * cy,
+                -a * kx * ky * cx * sy,
+                -a * ky * ky * sx * cy,
+            )
         };
         [
             Vec3::new(x, y, h),
@@ -251,7 +315,11 @@ pub struct Torus {
 impl Torus {
     /// Patch over the outer half of the tube.
     pub fn patch(major: Real, minor: Real, u_span: Real) -> PatchSurface<Torus> {
-        PatchSurface(Torus { major, minor, domain: ([0.0, u_span], [-PI / 2.0, PI / 2.0]) })
+        PatchSurface(Torus {
+            major,
+            minor,
+            domain: ([0.0, u_span], [-PI / 2.0, PI / 2.0]),
+        })
     }
 }
 
@@ -282,12 +350,18 @@ impl Patch for Torus {
 
 /// Reads an OFF file (`OFF`, counts, vertices, faces `n i j k ...`).
 pub fn read_off(text: &str) -> Result<PolyMesh, String> {
-    let mut tok = text.lines().map(|l| l.split('#').next().unwrap_or("")).flat_map(|l| l.split_whitespace());
+    let mut tok = text
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or(""))
+        .flat_map(|l| l.split_whitespace());
     if tok.next() != Some("OFF") {
         return Err("missing OFF header".into());
     }
     let mut num = |what: &str| -> Result<Real, String> {
-        tok.next().ok_or(format!("missing {what}"))?.parse::<Real>().map_err(|e| format!("{what}: {e}"))
+        tok.next()
+            .ok_or(format!("missing {what}"))?
+            .parse::<Real>()
+            .map_err(|e| format!("{what}: {e}"))
     };
     let nv = num("vertex count")? as usize;
     let nf = num("face count")? as usize;
@@ -393,15 +467,24 @@ impl MeshSurface {
             let l = n.norm();
             *n = if l > 0.0 { *n / l } else { Vec3::z() };
         }
-        let boundary = mesh.edge_faces().into_iter().filter(|(_, f)| f.len() == 1).map(|(e, _)| e).collect::<Vec<_>>();
+        let boundary = mesh
+            .edge_faces()
+            .into_iter()
+            .filter(|(_, f)| f.len() == 1)
+            .map(|(e, _)| e)
+            .collect::<Vec<_>>();
         let bbox = mesh.bbox();
-        let cell = mesh.mean_edge_length().max(1e-9 * bbox.diagonal().max(1e-300));
+        let cell = mesh
+            .mean_edge_length()
+            .max(1e-9 * bbox.diagonal().max(1e-300));
         let lo = bbox.min;
         let ext = bbox.max - bbox.min;
         let dims = [0, 1, 2].map(|k| ((ext[k] / cell).floor() as usize + 1).min(1 << 10));
         let ncell = dims[0] * dims[1] * dims[2];
         let idx = |i: usize, j: usize, k: usize| (k * dims[1] + j) * dims[0] + i;
-        let cell_of = |p: &Vec3| [0, 1, 2].map(|k| (((p[k] - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1));
+        let cell_of = |p: &Vec3| {
+            [0, 1, 2].map(|k| (((p[k] - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1))
+        };
         let mut lists: Vec<Vec<u32>> = vec![Vec::new(); ncell];
         for (ti, t) in tris.iter().enumerate() {
             let tb = Aabb::from_points(t.iter().map(|&i| &pts[i])).expect("three points");
@@ -420,14 +503,26 @@ impl MeshSurface {
             cell_tris.extend(l);
             cell_ptr.push(cell_tris.len());
         }
-        MeshSurface { pts, vnormals, tris, boundary, lo, cell, dims, cell_ptr, cell_tris, bbox }
+        MeshSurface {
+            pts,
+            vnormals,
+            tris,
+            boundary,
+            lo,
+            cell,
+            dims,
+            cell_ptr,
+            cell_tris,
+            bbox,
+        }
     }
 }
 
 impl Surface for MeshSurface {
     fn closest_point(&self, p: &Vec3) -> Closest {
         let d = self.dims;
-        let c = [0, 1, 2].map(|k| (((p[k] - self.lo[k]) / self.cell).floor().max(0.0) as usize).min(d[k] - 1));
+        let c = [0, 1, 2]
+            .map(|k| (((p[k] - self.lo[k]) / self.cell).floor().max(0.0) as usize).min(d[k] - 1));
         let mut best = (Real::INFINITY, Vec3::zeros(), Vec3::z());
         let maxr = d[0].max(d[1]).max(d[2]);
         for r in 0..=maxr {
@@ -443,10 +538,17 @@ impl Surface for MeshSurface {
                         let id = (k * d[1] + j) * d[0] + i;
                         for &t in &self.cell_tris[self.cell_ptr[id]..self.cell_ptr[id + 1]] {
                             let t = self.tris[t as usize];
-                            let (q, bc) = closest_on_triangle(p, &self.pts[t[0]], &self.pts[t[1]], &self.pts[t[2]]);
+                            let (q, bc) = closest_on_triangle(
+                                p,
+                                &self.pts[t[0]],
+                                &self.pts[t[1]],
+                                &self.pts[t[2]],
+                            );
                             let dist = (q - p).norm();
                             if dist < best.0 {
-                                let n = self.vnormals[t[0]] * bc[0] + self.vnormals[t[1]] * bc[1] + self.vnormals[t[2]] * bc[2];
+                                let n = self.vnormals[t[0]] * bc[0]
+                                    + self.vnormals[t[1]] * bc[1]
+                                    + self.vnormals[t[2]] * bc[2];
                                 best = (dist, q, n.normalize());
                             }
                         }
@@ -457,7 +559,10 @@ impl Surface for MeshSurface {
                 break;
             }
         }
-        Closest { point: best.1, normal: best.2 }
+        Closest {
+            point: best.1,
+            normal: best.2,
+        }
     }
     fn closest_boundary_point(&self, p: &Vec3) -> Option<Vec3> {
         self.boundary
@@ -469,7 +574,10 @@ impl Surface for MeshSurface {
         self.bbox
     }
     fn tessellate(&self, _accuracy: Real) -> PolyMesh {
-        PolyMesh::new(self.pts.clone(), self.tris.iter().map(|t| t.to_vec()).collect())
+        PolyMesh::new(
+            self.pts.clone(),
+            self.tris.iter().map(|t| t.to_vec()).collect(),
+        )
     }
 }
 
@@ -572,12 +680,25 @@ pub fn local_global(
                 x[i][k] = rhs[k * n + i];
             }
         }
-        let cur = PolyMesh { vertices: x.iter().map(|p| origin + p * l).collect(), faces: mesh.faces.clone(), grid: mesh.grid };
-        let maxp = crate::quality::planarity(&cur).into_iter().fold(0.0, Real::max);
+        let cur = PolyMesh {
+            vertices: x.iter().map(|p| origin + p * l).collect(),
+            faces: mesh.faces.clone(),
+            grid: mesh.grid,
+        };
+        let maxp = crate::quality::planarity(&cur)
+            .into_iter()
+            .fold(0.0, Real::max);
         history.push((maxp, t0.elapsed().as_secs_f64()));
         if maxp <= target {
             break;
         }
     }
-    Ok(BaselineOutcome { mesh: PolyMesh { vertices: x.iter().map(|p| origin + p * l).collect(), faces: mesh.faces.clone(), grid: mesh.grid }, history })
+    Ok(BaselineOutcome {
+        mesh: PolyMesh {
+            vertices: x.iter().map(|p| origin + p * l).collect(),
+            faces: mesh.faces.clone(),
+            grid: mesh.grid,
+        },
+        history,
+    })
 }
