@@ -594,10 +594,24 @@ fn new_pixmap(width: u32, height: u32) -> Result<Pixmap, PngError> {
     Ok(p)
 }
 
+/// Encodes as opaque 8-bit RGB with the PNG encoder's fast mode: previews are drawn on an
+/// opaque background, and the default compression made encoding most of a run's output time.
 fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
-    pixmap
-        .encode_png()
-        .map_err(|e| PngError::Encode(e.to_string()))
+    let mut rgb = Vec::with_capacity(pixmap.width() as usize * pixmap.height() as usize * 3);
+    for p in pixmap.pixels() {
+        let c = p.demultiply();
+        rgb.extend_from_slice(&[c.red(), c.green(), c.blue()]);
+    }
+    let mut out = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut out, pixmap.width(), pixmap.height());
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png::Compression::Fast);
+        let mut writer = encoder.write_header().map_err(|e| PngError::Encode(e.to_string()))?;
+        writer.write_image_data(&rgb).map_err(|e| PngError::Encode(e.to_string()))?;
+    }
+    Ok(out)
 }
 
 fn fill_polygon(pixmap: &mut Pixmap, pts: &[(f32, f32)], rgb: [u8; 3]) {
