@@ -13,8 +13,10 @@ use std::time::Instant;
 
 /// Planarity the baseline comparison is timed to (the baseline rarely gets much further).
 const BASELINE_TARGET: Real = 5e-3;
+/// The fabrication bar on max planarity.
+const PLANARITY_BAR: Real = 1e-5;
 /// Iteration cap of the baseline.
-const BASELINE_MAX_ITERATIONS: usize = 2000;
+const BASELINE_MAX_ITERATIONS: usize = 300;
 /// Jitter of the synthetic grids, as a fraction of the edge length.
 const JITTER: Real = 0.02;
 /// Edge length of the synthetic grids (mm).
@@ -43,18 +45,24 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface) {
     let cl = quality::Stats::of(&quality::closeness(&out.mesh, surface));
     let iters = out.history.len();
     let mut acc = 0.0;
+    let to_bar = out.history.iter().find_map(|r| {
+        acc += r.seconds;
+        (r.max_planarity <= PLANARITY_BAR).then_some(acc)
+    });
+    let mut acc = 0.0;
     let ours_to_baseline_target = out.history.iter().find_map(|r| {
         acc += r.seconds;
         (r.max_planarity <= BASELINE_TARGET).then_some(acc)
     });
     println!(
-        "{name}: V={} F={} start_planarity={p0:.3e} iterations={iters} termination={:?} max_planarity={:.3e} closeness mean={:.3e} max={:.3e} time={secs:.3}s per_iteration={:.4}s peak_mem={:.0}MB",
+        "{name}: V={} F={} start_planarity={p0:.3e} iterations={iters} termination={:?} max_planarity={:.3e} closeness mean={:.3e} max={:.3e} time={secs:.3}s time_to_1e-5={} per_iteration={:.4}s peak_mem={:.0}MB",
         mesh.vertices.len(),
         mesh.faces.len(),
         out.termination,
         pl.max,
         cl.mean,
         cl.max,
+        to_bar.map(|s| format!("{s:.3}s")).unwrap_or("-".into()),
         secs / iters.max(1) as Real,
         peak_memory_mb().unwrap_or(Real::NAN),
     );
@@ -127,8 +135,11 @@ fn main() {
             run(&name, &m, &s);
         }
     }
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/inspired_mesh_quads_Conjugate.off");
+    // The shared data folder sits next to the crate; PANELIZE_BENCH_DATA overrides it.
+    let dir = std::env::var_os("PANELIZE_BENCH_DATA")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    let path = dir.join("inspired_mesh_quads_Conjugate.off");
     if want("off") {
         match std::fs::read_to_string(&path) {
             Ok(text) => match read_off(&text) {

@@ -498,6 +498,12 @@ impl<'a> Engine<'a> {
         for f in self.families.iter_mut() {
             f.prepare(&mut self.vars);
         }
+        self.evaluate(iteration)
+    }
+
+    /// Evaluates residuals and Jacobians without `prepare` (auxiliaries and surface feet as
+    /// they are): the energy the last step's model actually minimised.
+    pub fn evaluate(&mut self, iteration: usize) -> Real {
         let mut energy = 0.0;
         for (k, f) in self.families.iter().enumerate() {
             let (r0, r1) = (self.fam_rows[k], self.fam_rows[k + 1]);

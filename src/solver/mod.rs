@@ -303,25 +303,31 @@ pub fn planarize(
                 .iter()
                 .chain(&eng.vars.aux)
                 .all(|p| p.iter().all(|c| c.is_finite()));
+            // Levenberg-Marquardt safeguard: a step that raises the energy of the model it
+            // minimised (same weights, same normals and surface feet) is undone and retried
+            // with stronger damping toward the iterate.
+            let model_energy = if finite {
+                eng.evaluate(k)
+            } else {
+                Real::INFINITY
+            };
+            let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
+            let worse = !matches!(
+                model_energy.partial_cmp(&allowed),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            );
+            if worse && rejected < MAX_REJECTED_STEPS {
+                eng.vars = saved;
+                eng.evaluate(k);
+                damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
+                rejected += 1;
+                continue;
+            }
             let next_energy = if finite {
                 eng.linearize(k + 1)
             } else {
                 Real::INFINITY
             };
-            // Levenberg-Marquardt safeguard: a step that raises the energy (under the same
-            // weights) is undone and retried with stronger damping toward the iterate.
-            let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
-            let worse = !matches!(
-                eng.energy(k).partial_cmp(&allowed),
-                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-            );
-            if worse && rejected < MAX_REJECTED_STEPS {
-                eng.vars = saved;
-                eng.linearize(k);
-                damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
-                rejected += 1;
-                continue;
-            }
             if !finite {
                 return Err(fail(
                     k + 1,
