@@ -62,8 +62,13 @@ pub struct Closeness<'a> {
     vertices: Vec<usize>,
     /// Closest point and unit normal per vertex (solver units), refreshed in `prepare`.
     foot: Vec<(Vec3, Vec3)>,
-    /// Weight of every row.
+    /// Weight of every row at iteration 0.
     pub weight: Real,
+    /// Factor per iteration: the surface guides the first steps, then the planarity
+    /// constraint must win (a fixed penalty ratio leaves a residual ∝ the weight).
+    pub decay: Real,
+    /// Lowest weight the decay may reach (keeps the mesh anchored to the surface).
+    pub floor: Real,
 }
 
 impl<'a> Closeness<'a> {
@@ -76,6 +81,8 @@ impl<'a> Closeness<'a> {
             vertices,
             foot,
             weight,
+            decay: 1.0,
+            floor: 0.0,
         }
     }
 }
@@ -105,8 +112,9 @@ impl ResidualFamily for Closeness<'_> {
             }
         });
     }
-    fn weight(&self, _iteration: usize) -> Real {
-        self.weight
+    fn weight(&self, iteration: usize) -> Real {
+        (self.weight * self.decay.powi(iteration.min(i32::MAX as usize) as i32))
+            .max(self.floor.min(self.weight))
     }
     fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
         for (i, &v) in self.vertices.iter().enumerate() {

@@ -13,6 +13,9 @@ pub struct Fairness {
     pub weight: Real,
     /// Factor per iteration.
     pub decay: Real,
+    /// Smallest weight the decay may reach: a trace of fairness keeps faces from sliding
+    /// into folds along the surface, where nothing else resists tangential motion.
+    pub floor: Real,
     /// Use a block-diagonal majorizer of its Hessian so the linear system keeps the mesh's
     /// face-adjacency sparsity (second differences would couple vertices two apart).
     pub diagonal: bool,
@@ -25,6 +28,7 @@ impl Fairness {
             triples,
             weight,
             decay,
+            floor: 0.0,
             diagonal: true,
         }
     }
@@ -52,7 +56,8 @@ impl ResidualFamily for Fairness {
         self.diagonal
     }
     fn weight(&self, iteration: usize) -> Real {
-        self.weight * self.decay.powi(iteration.min(i32::MAX as usize) as i32)
+        (self.weight * self.decay.powi(iteration.min(i32::MAX as usize) as i32))
+            .max(self.floor.min(self.weight))
     }
     fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
         for (t, [a, b, c]) in self.triples.iter().enumerate() {

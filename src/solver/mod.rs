@@ -60,10 +60,16 @@ pub struct SolverSettings {
     pub planarity_target: Real,
     /// Weight of the closeness term (tangent-plane distance to the closest surface point).
     pub closeness_weight: Real,
+    /// Factor applied to the closeness weight after each iteration.
+    pub closeness_decay: Real,
+    /// Lowest value the decayed closeness weight may reach.
+    pub closeness_floor: Real,
     /// Initial weight of the fairness term.
     pub fairness_weight: Real,
     /// Factor applied to the fairness weight after each iteration.
     pub fairness_decay: Real,
+    /// Lowest value the decayed fairness weight may reach.
+    pub fairness_floor: Real,
     /// Damping toward the current iterate, in units of the mean edge length: `|δ|²` enters the
     /// energy with weight `damping²` (raised automatically after a step that fails to lower it).
     pub damping: Real,
@@ -84,8 +90,11 @@ impl Default for SolverSettings {
             max_iterations: 60,
             planarity_target: 2e-6,
             closeness_weight: 0.1,
+            closeness_decay: 0.5,
+            closeness_floor: 1e-5,
             fairness_weight: 1e-3,
             fairness_decay: 0.8,
+            fairness_floor: 0.0,
             damping: 0.05,
             boundary: BoundaryMode::Free,
             boundary_weight: 10.0,
@@ -245,17 +254,26 @@ pub fn planarize(
     }
     let mut families: Vec<Box<dyn ResidualFamily + '_>> = vec![
         Box::new(Planarity::new(&mesh.faces)),
-        Box::new(Closeness::new(
-            surface,
-            frame,
-            (0..nv).filter(|&v| !fixed[v]).collect(),
-            settings.closeness_weight,
-        )),
-        Box::new(Fairness::new(
-            mesh.polyline_triples(),
-            settings.fairness_weight,
-            settings.fairness_decay,
-        )),
+        Box::new({
+            let mut c = Closeness::new(
+                surface,
+                frame,
+                (0..nv).filter(|&v| !fixed[v]).collect(),
+                settings.closeness_weight,
+            );
+            c.decay = settings.closeness_decay;
+            c.floor = settings.closeness_floor;
+            c
+        }),
+        Box::new({
+            let mut f = Fairness::new(
+                mesh.polyline_triples(),
+                settings.fairness_weight,
+                settings.fairness_decay,
+            );
+            f.floor = settings.fairness_floor;
+            f
+        }),
     ];
     if !slide.is_empty() {
         families.push(Box::new(BoundarySlide::new(
