@@ -98,7 +98,7 @@ impl Default for SolverSettings {
             damping: 0.05,
             boundary: BoundaryMode::Free,
             boundary_weight: 10.0,
-            stall_window: 8,
+            stall_window: 12,
             stall_improvement: 0.05,
         }
     }
