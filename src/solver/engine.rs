@@ -166,6 +166,8 @@ pub struct Engine<'a> {
     values: Vec<Real>,
     solver: SpdSolver,
     ldinv: Vec<[Real; 9]>,
+    /// Largest vertex displacement of one step (solver units); longer steps are scaled down.
+    pub max_step: Real,
 }
 
 /// Reason the linear algebra gave up.
@@ -478,6 +480,7 @@ impl<'a> Engine<'a> {
             values,
             solver,
             ldinv: vec![[0.0; 9]; nl as usize],
+            max_step: Real::INFINITY,
         })
     }
 
@@ -675,6 +678,20 @@ impl<'a> Engine<'a> {
         if dl.iter().flatten().any(|v| !v.is_finite()) {
             self.grhs = x;
             return Err(StepError("non-finite auxiliary step".into()));
+        }
+        // Trust region: scale the whole step so no vertex moves more than `max_step`.
+        let mut longest: Real = 0.0;
+        for s in &self.vertex_slot {
+            if let Slot::Global(g) = *s {
+                let g = 3 * g as usize;
+                longest =
+                    longest.max((x[g] * x[g] + x[g + 1] * x[g + 1] + x[g + 2] * x[g + 2]).sqrt());
+            }
+        }
+        if longest > self.max_step {
+            let f = self.max_step / longest;
+            x.iter_mut().for_each(|v| *v *= f);
+            dl.iter_mut().flatten().for_each(|v| *v *= f);
         }
         for (v, s) in self.vertex_slot.iter().enumerate() {
             match *s {

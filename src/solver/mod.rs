@@ -73,6 +73,9 @@ pub struct SolverSettings {
     /// Damping toward the current iterate, in units of the mean edge length: `|δ|²` enters the
     /// energy with weight `damping²` (raised automatically after a step that fails to lower it).
     pub damping: Real,
+    /// Largest vertex move of one iteration, in mean edge lengths: longer steps are scaled
+    /// down, so early steps on far-from-planar layouts cannot fold faces.
+    pub max_step: Real,
     /// Boundary handling.
     pub boundary: BoundaryMode,
     /// Weight of the rows that keep sliding boundary vertices on the boundary curve.
@@ -97,6 +100,7 @@ impl Default for SolverSettings {
             fairness_floor: 0.0,
             damping: 0.05,
             boundary: BoundaryMode::Free,
+            max_step: 0.1,
             boundary_weight: 10.0,
             stall_window: 12,
             stall_improvement: 0.05,
@@ -288,6 +292,11 @@ pub fn planarize(
         reason: e.0,
     };
     let mut eng = Engine::new(families, pos, &fixed).map_err(|e| fail(0, e))?;
+    eng.max_step = if settings.max_step > 0.0 {
+        settings.max_step
+    } else {
+        Real::INFINITY
+    };
     let to_mesh = |eng: &Engine| PolyMesh {
         vertices: eng.vars.pos.iter().map(|p| frame.to_world(p)).collect(),
         faces: mesh.faces.clone(),
