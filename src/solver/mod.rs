@@ -60,13 +60,22 @@ pub struct SolverSettings {
     pub planarity_target: Real,
     /// Weight of the closeness term (tangent-plane distance to the closest surface point).
     pub closeness_weight: Real,
+    /// Factor applied to the closeness weight after each iteration.
+    pub closeness_decay: Real,
+    /// Lowest value the decayed closeness weight may reach.
+    pub closeness_floor: Real,
     /// Initial weight of the fairness term.
     pub fairness_weight: Real,
     /// Factor applied to the fairness weight after each iteration.
     pub fairness_decay: Real,
+    /// Lowest value the decayed fairness weight may reach.
+    pub fairness_floor: Real,
     /// Damping toward the current iterate, in units of the mean edge length: `|δ|²` enters the
     /// energy with weight `damping²` (raised automatically after a step that fails to lower it).
     pub damping: Real,
+    /// Largest vertex move of one iteration, in mean edge lengths: longer steps are scaled
+    /// down, so early steps on far-from-planar layouts cannot fold faces.
+    pub max_step: Real,
     /// Boundary handling.
     pub boundary: BoundaryMode,
     /// Weight of the rows that keep sliding boundary vertices on the boundary curve.
@@ -84,12 +93,16 @@ impl Default for SolverSettings {
             max_iterations: 60,
             planarity_target: 2e-6,
             closeness_weight: 0.1,
+            closeness_decay: 0.5,
+            closeness_floor: 1e-5,
             fairness_weight: 1e-3,
             fairness_decay: 0.8,
+            fairness_floor: 0.0,
             damping: 0.05,
             boundary: BoundaryMode::Free,
+            max_step: 0.1,
             boundary_weight: 10.0,
-            stall_window: 8,
+            stall_window: 12,
             stall_improvement: 0.05,
         }
     }
@@ -245,17 +258,26 @@ pub fn planarize(
     }
     let mut families: Vec<Box<dyn ResidualFamily + '_>> = vec![
         Box::new(Planarity::new(&mesh.faces)),
-        Box::new(Closeness::new(
-            surface,
-            frame,
-            (0..nv).filter(|&v| !fixed[v]).collect(),
-            settings.closeness_weight,
-        )),
-        Box::new(Fairness::new(
-            mesh.polyline_triples(),
-            settings.fairness_weight,
-            settings.fairness_decay,
-        )),
+        Box::new({
+            let mut c = Closeness::new(
+                surface,
+                frame,
+                (0..nv).filter(|&v| !fixed[v]).collect(),
+                settings.closeness_weight,
+            );
+            c.decay = settings.closeness_decay;
+            c.floor = settings.closeness_floor;
+            c
+        }),
+        Box::new({
+            let mut f = Fairness::new(
+                mesh.polyline_triples(),
+                settings.fairness_weight,
+                settings.fairness_decay,
+            );
+            f.floor = settings.fairness_floor;
+            f
+        }),
     ];
     if !slide.is_empty() {
         families.push(Box::new(BoundarySlide::new(
@@ -270,6 +292,11 @@ pub fn planarize(
         reason: e.0,
     };
     let mut eng = Engine::new(families, pos, &fixed).map_err(|e| fail(0, e))?;
+    eng.max_step = if settings.max_step > 0.0 {
+        settings.max_step
+    } else {
+        Real::INFINITY
+    };
     let to_mesh = |eng: &Engine| PolyMesh {
         vertices: eng.vars.pos.iter().map(|p| frame.to_world(p)).collect(),
         faces: mesh.faces.clone(),
@@ -303,25 +330,31 @@ pub fn planarize(
                 .iter()
                 .chain(&eng.vars.aux)
                 .all(|p| p.iter().all(|c| c.is_finite()));
+            // Levenberg-Marquardt safeguard: a step that raises the energy of the model it
+            // minimised (same weights, same normals and surface feet) is undone and retried
+            // with stronger damping toward the iterate.
+            let model_energy = if finite {
+                eng.evaluate(k)
+            } else {
+                Real::INFINITY
+            };
+            let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
+            let worse = !matches!(
+                model_energy.partial_cmp(&allowed),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            );
+            if worse && rejected < MAX_REJECTED_STEPS {
+                eng.vars = saved;
+                eng.evaluate(k);
+                damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
+                rejected += 1;
+                continue;
+            }
             let next_energy = if finite {
                 eng.linearize(k + 1)
             } else {
                 Real::INFINITY
             };
-            // Levenberg-Marquardt safeguard: a step that raises the energy (under the same
-            // weights) is undone and retried with stronger damping toward the iterate.
-            let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
-            let worse = !matches!(
-                eng.energy(k).partial_cmp(&allowed),
-                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-            );
-            if worse && rejected < MAX_REJECTED_STEPS {
-                eng.vars = saved;
-                eng.linearize(k);
-                damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
-                rejected += 1;
-                continue;
-            }
             if !finite {
                 return Err(fail(
                     k + 1,
