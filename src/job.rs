@@ -179,7 +179,15 @@ pub struct ModelSection {
 
 impl Default for ModelSection {
     fn default() -> Self {
-        ModelSection { kind: ModelKind::Pq, init: None, layout: Layout::Principal, panel_size: 1500.0, rows: None, cols: None, levels: 2 }
+        ModelSection {
+            kind: ModelKind::Pq,
+            init: None,
+            layout: Layout::Principal,
+            panel_size: 1500.0,
+            rows: None,
+            cols: None,
+            levels: 2,
+        }
     }
 }
 
@@ -197,7 +205,11 @@ pub struct Tolerances {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { planarity: Some(1e-5), closeness_mean: Some(1e-3), closeness_max: Some(5e-3) }
+        Tolerances {
+            planarity: Some(1e-5),
+            closeness_mean: Some(1e-3),
+            closeness_max: Some(5e-3),
+        }
     }
 }
 
@@ -215,7 +227,11 @@ pub struct OutputSection {
 
 impl Default for OutputSection {
     fn default() -> Self {
-        OutputSection { dir: None, dxf_version: DxfVersion::default(), sheet_previews: 40 }
+        OutputSection {
+            dir: None,
+            dxf_version: DxfVersion::default(),
+            sheet_previews: 40,
+        }
     }
 }
 
@@ -254,7 +270,10 @@ pub struct Job {
 impl Job {
     /// Reads and validates a job file.
     pub fn load(path: &Path) -> Result<Job, JobError> {
-        let text = std::fs::read_to_string(path).map_err(|source| JobError::Io { file: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| JobError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut job = Job::parse(&text, path, &base)?;
         if job.name.is_none() {
@@ -265,7 +284,8 @@ impl Job {
 
     /// The embedded default job (relative paths resolve against the current folder).
     pub fn default_job() -> Job {
-        let mut job = Job::parse(DEFAULT_JOB, Path::new("<default job>"), Path::new(".")).expect("the embedded default job is valid");
+        let mut job = Job::parse(DEFAULT_JOB, Path::new("<default job>"), Path::new("."))
+            .expect("the embedded default job is valid");
         job.name.get_or_insert_with(|| "default".into());
         job
     }
@@ -274,7 +294,12 @@ impl Job {
     pub fn parse(text: &str, file: &Path, base_dir: &Path) -> Result<Job, JobError> {
         let mut job: Job = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
-            JobError::Parse { file: file.to_path_buf(), line, column, message: e.message().trim().to_string() }
+            JobError::Parse {
+                file: file.to_path_buf(),
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
         })?;
         job.base_dir = base_dir.to_path_buf();
         job.source = file.to_path_buf();
@@ -284,11 +309,19 @@ impl Job {
 
     /// Resolves a path from the job against the job file's folder.
     pub fn resolve(&self, p: &Path) -> PathBuf {
-        if p.is_absolute() { p.to_path_buf() } else { self.base_dir.join(p) }
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
     }
 
     fn invalid(&self, key: &str, message: impl Into<String>) -> JobError {
-        JobError::Invalid { file: self.source.clone(), key: key.into(), message: message.into() }
+        JobError::Invalid {
+            file: self.source.clone(),
+            key: key.into(),
+            message: message.into(),
+        }
     }
 
     /// Range and consistency checks that serde cannot express.
@@ -313,7 +346,14 @@ impl Job {
         }
         let m = &self.model;
         if m.kind != ModelKind::Pq {
-            return Err(self.invalid("model.kind", format!("model `{:?}` is not available in this version; use `pq`", m.kind).to_lowercase()));
+            return Err(self.invalid(
+                "model.kind",
+                format!(
+                    "model `{:?}` is not available in this version; use `pq`",
+                    m.kind
+                )
+                .to_lowercase(),
+            ));
         }
         if !(m.panel_size.is_finite() && m.panel_size > 0.0) {
             return Err(self.invalid("model.panel_size", "must be a positive length in mm"));
@@ -341,14 +381,20 @@ impl Job {
             return Err(self.invalid("solver.planarity_target", "must be a positive number"));
         }
         let t = &self.tolerances;
-        for (key, v) in [("tolerances.planarity", t.planarity), ("tolerances.closeness_mean", t.closeness_mean), ("tolerances.closeness_max", t.closeness_max)] {
+        for (key, v) in [
+            ("tolerances.planarity", t.planarity),
+            ("tolerances.closeness_mean", t.closeness_mean),
+            ("tolerances.closeness_max", t.closeness_max),
+        ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(self.invalid(key, "an impossible tolerance: must be a positive number (omit the key for no check)"));
                 }
             }
         }
-        self.fabrication.validate().map_err(|e| self.invalid("fabrication", e.to_string()))?;
+        self.fabrication
+            .validate()
+            .map_err(|e| self.invalid("fabrication", e.to_string()))?;
         Ok(())
     }
 }
@@ -357,7 +403,12 @@ impl Job {
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+    let column = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, column)
 }
 
@@ -371,17 +422,24 @@ mod tests {
 
     #[test]
     fn minimal_job() {
-        let j = parse("[surface]\nmesh = \"roof.obj\"\n[model]\nkind = \"pq\"\ninit = \"layout.obj\"\n").unwrap();
+        let j = parse(
+            "[surface]\nmesh = \"roof.obj\"\n[model]\nkind = \"pq\"\ninit = \"layout.obj\"\n",
+        )
+        .unwrap();
         assert_eq!(j.fabrication.joint_gap, 0.0);
         assert_eq!(j.model.levels, 2);
     }
 
     #[test]
     fn unknown_key_names_line_and_key() {
-        let e = parse("[surface]\nbuiltin = \"wave\"\n\n[model]\npanel_sise = 3\n").unwrap_err().to_string();
+        let e = parse("[surface]\nbuiltin = \"wave\"\n\n[model]\npanel_sise = 3\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("job.toml:5:"), "{e}");
         assert!(e.contains("panel_sise"), "{e}");
-        let e = parse("[surface]\nbuiltin = \"wave\"\n[surface.wave]\nfoo = 1\n").unwrap_err().to_string();
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[surface.wave]\nfoo = 1\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("job.toml:4:") && e.contains("foo"), "{e}");
     }
 
@@ -389,9 +447,13 @@ mod tests {
     fn contradictions_rejected() {
         assert!(parse("[model]\nkind = \"pq\"\n").is_err());
         assert!(parse("[surface]\nbuiltin = \"wave\"\nmesh = \"a.obj\"\n").is_err());
-        let e = parse("[surface]\nbuiltin = \"wave\"\n[tolerances]\nplanarity = -1\n").unwrap_err().to_string();
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[tolerances]\nplanarity = -1\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("tolerances.planarity"), "{e}");
-        let e = parse("[surface]\nbuiltin = \"wave\"\n[surface.torus]\n").unwrap_err().to_string();
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[surface.torus]\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("surface.torus"), "{e}");
     }
 

@@ -59,7 +59,12 @@ impl Progress for Bar {
     fn iteration(&mut self, level: usize, record: &IterationRecord) {
         if let Some(b) = &self.bar {
             b.inc(1);
-            b.set_message(format!("level {} iteration {:>3}  max planarity {:.2e}", level + 1, record.iteration, record.max_planarity));
+            b.set_message(format!(
+                "level {} iteration {:>3}  max planarity {:.2e}",
+                level + 1,
+                record.iteration,
+                record.max_planarity
+            ));
         }
     }
 }
@@ -69,7 +74,11 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
-            return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
         }
     };
     match run(cli) {
@@ -92,10 +101,17 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 Some(path) => Job::load(path).map_err(panelize::Error::from)?,
                 None => Job::default_job(),
             };
-            let out_dir = out.or_else(|| job.output.dir.as_ref().map(|d| job.resolve(d))).unwrap_or_else(|| PathBuf::from("out"));
+            let out_dir = out
+                .or_else(|| job.output.dir.as_ref().map(|d| job.resolve(d)))
+                .unwrap_or_else(|| PathBuf::from("out"));
             let bar = (!cli.quiet).then(|| {
                 let b = ProgressBar::new_spinner();
-                b.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {pos} iterations  {msg}").expect("static template"));
+                b.set_style(
+                    ProgressStyle::with_template(
+                        "{spinner} [{elapsed_precise}] {pos} iterations  {msg}",
+                    )
+                    .expect("static template"),
+                );
                 b
             });
             let mut progress = Bar { bar };
@@ -107,16 +123,27 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             if !cli.quiet {
                 print!("{}", pipeline::summary(&report, &out_dir));
             }
-            Ok(if report.ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+            Ok(if report.ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
-        Command::Check { mesh, surface, json } => {
+        Command::Check {
+            mesh,
+            surface,
+            json,
+        } => {
             let figures = pipeline::check(&mesh, surface.as_deref())?;
             if !cli.quiet {
                 print!("{}", pipeline::figures_table(&figures));
             }
             if let Some(path) = json {
-                let text = serde_json::to_string_pretty(&serde_json::json!({ "mesh": mesh, "figures": figures }))?;
-                panelize::export::stage::write_atomic(&path, text.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))?;
+                let text = serde_json::to_string_pretty(
+                    &serde_json::json!({ "mesh": mesh, "figures": figures }),
+                )?;
+                panelize::export::stage::write_atomic(&path, text.as_bytes())
+                    .with_context(|| format!("{}: cannot write", path.display()))?;
             }
             Ok(ExitCode::SUCCESS)
         }

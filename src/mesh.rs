@@ -291,7 +291,13 @@ impl PolyMesh {
     /// drops unused ones. Face order is kept; the grid structure is kept only if no vertex merged.
     pub fn weld(&self, tolerance: Real) -> PolyMesh {
         let cell = tolerance.max(Real::MIN_POSITIVE);
-        let key = |p: &Vec3| [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64];
+        let key = |p: &Vec3| {
+            [
+                (p.x / cell).floor() as i64,
+                (p.y / cell).floor() as i64,
+                (p.z / cell).floor() as i64,
+            ]
+        };
         let mut buckets: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
         let mut remap = vec![usize::MAX; self.vertices.len()];
         let mut vertices: Vec<Vec3> = Vec::with_capacity(self.vertices.len());
@@ -306,7 +312,10 @@ impl PolyMesh {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
                         if let Some(list) = buckets.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                            if let Some(&j) = list.iter().find(|&&j| (vertices[j] - p).norm() <= tolerance) {
+                            if let Some(&j) = list
+                                .iter()
+                                .find(|&&j| (vertices[j] - p).norm() <= tolerance)
+                            {
                                 found = Some(j);
                                 break 'search;
                             }
@@ -320,9 +329,21 @@ impl PolyMesh {
                 vertices.len() - 1
             });
         }
-        let faces = self.faces.iter().map(|f| f.iter().map(|&v| remap[v]).collect()).collect();
-        let grid = if vertices.len() == self.vertices.len() { self.grid } else { None };
-        PolyMesh { vertices, faces, grid }
+        let faces = self
+            .faces
+            .iter()
+            .map(|f| f.iter().map(|&v| remap[v]).collect())
+            .collect();
+        let grid = if vertices.len() == self.vertices.len() {
+            self.grid
+        } else {
+            None
+        };
+        PolyMesh {
+            vertices,
+            faces,
+            grid,
+        }
     }
 }
 

@@ -68,9 +68,15 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
     if let Some(path) = &s.mesh {
         let path = job.resolve(path);
         let mesh = input::read_mesh(&path, s.unit.to_mm(), false)?;
-        let surface = MeshSurface::new(&mesh).map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+        let surface = MeshSurface::new(&mesh)
+            .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
         return Ok(Design {
-            description: format!("mesh {} ({} vertices, {} faces)", path.display(), mesh.vertices.len(), mesh.faces.len()),
+            description: format!(
+                "mesh {} ({} vertices, {} faces)",
+                path.display(),
+                mesh.vertices.len(),
+                mesh.faces.len()
+            ),
             surface: DesignSurface::Mesh(Box::new(surface)),
             mesh: Some(mesh),
         });
@@ -92,12 +98,17 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         Builtin::Revolution => format!("built-in revolution {:?}", params.revolution),
         Builtin::Wave => format!("built-in wave {:?}", params.wave),
     };
-    Ok(Design { surface, mesh: None, description })
+    Ok(Design {
+        surface,
+        mesh: None,
+        description,
+    })
 }
 
 /// The initial mesh at the coarsest level and how many levels to run.
 fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> {
-    let model_error = |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
+    let model_error =
+        |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
     if let Some(init) = &job.model.init {
         let path = job.resolve(init);
         let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
@@ -112,20 +123,33 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
                 let (rows, cols) = match (job.model.rows, job.model.cols) {
                     (Some(r), Some(c)) => (r, c),
                     (r, c) => {
-                        let (pr, pc) = model::grid_size_for_panel(param, job.model.panel_size).map_err(|e| model_error(&e))?;
+                        let (pr, pc) = model::grid_size_for_panel(param, job.model.panel_size)
+                            .map_err(|e| model_error(&e))?;
                         (r.unwrap_or(pr), c.unwrap_or(pc))
                     }
                 };
-                model::param_grid(param, rows.div_ceil(coarsen).max(1), cols.div_ceil(coarsen).max(1))
+                model::param_grid(
+                    param,
+                    rows.div_ceil(coarsen).max(1),
+                    cols.div_ceil(coarsen).max(1),
+                )
             }
             Layout::Principal => {
-                let opts = model::PrincipalOptions { edge_length: coarse_size, ..Default::default() };
-                model::principal_grid(param, &opts).map_err(|e| model_error(&e))?.mesh
+                let opts = model::PrincipalOptions {
+                    edge_length: coarse_size,
+                    ..Default::default()
+                };
+                model::principal_grid(param, &opts)
+                    .map_err(|e| model_error(&e))?
+                    .mesh
             }
         };
         return Ok((mesh, levels));
     }
-    let mesh = design.mesh.as_ref().expect("a surface without parametrisation is a mesh");
+    let mesh = design
+        .mesh
+        .as_ref()
+        .expect("a surface without parametrisation is a mesh");
     if mesh.is_quad() {
         return Ok((mesh.clone(), 1));
     }
@@ -144,15 +168,23 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let (mesh, levels) = initial_mesh(job, &design)?;
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
-    mesh.validate_quads().map_err(|e| Error::Model(format!("initial layout: {e}")))?;
-    timings.insert("surface_and_init_s".to_string(), t_start.elapsed().as_secs_f64());
+    mesh.validate_quads()
+        .map_err(|e| Error::Model(format!("initial layout: {e}")))?;
+    timings.insert(
+        "surface_and_init_s".to_string(),
+        t_start.elapsed().as_secs_f64(),
+    );
     let surface = design.surface.surface();
     let initial_mesh = mesh.clone();
 
     let t_solve = Instant::now();
     let mut level_reports = Vec::new();
     for level in 0..levels {
-        progress.stage(&format!("optimising level {} of {levels} ({} faces)", level + 1, mesh.faces.len()));
+        progress.stage(&format!(
+            "optimising level {} of {levels} ({} faces)",
+            level + 1,
+            mesh.faces.len()
+        ));
         let mut observer = LevelObserver { level, progress };
         let outcome = solver::planarize(&mesh, surface, &job.solver, &mut observer)?;
         level_reports.push(Level {
@@ -191,19 +223,42 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         levels: level_reports,
         ..Report::default()
     };
-    report.figures.insert("flatten_deviation_mm".into(), Stats::of(&layout.panels.iter().map(|p| p.flatten_deviation).collect::<Vec<_>>()));
+    report.figures.insert(
+        "flatten_deviation_mm".into(),
+        Stats::of(
+            &layout
+                .panels
+                .iter()
+                .map(|p| p.flatten_deviation)
+                .collect::<Vec<_>>(),
+        ),
+    );
     check_tolerances(job, &mut report);
     fill_fabrication(&mut report, &layout);
 
     progress.stage("writing outputs");
     let t_out = Instant::now();
-    write_outputs(job, out_dir, &design, &initial_mesh, &mesh, &layout, &mut report, &mut timings, t_out, t_start)?;
+    write_outputs(
+        job,
+        out_dir,
+        &design,
+        &initial_mesh,
+        &mesh,
+        &layout,
+        &mut report,
+        &mut timings,
+        t_out,
+        t_start,
+    )?;
     Ok(report)
 }
 
 /// Figures of a mesh by report name.
 fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String, Stats> {
-    quality::mesh_figures(mesh, surface).into_iter().map(|(k, v)| (k.to_string(), v)).collect()
+    quality::mesh_figures(mesh, surface)
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
 }
 
 /// Compares figures with the job's tolerances and records every miss.
@@ -218,9 +273,18 @@ fn check_tolerances(job: &Job, report: &mut Report) {
         let Some(tolerance) = tolerance else { continue };
         report.tolerances.insert(key.to_string(), tolerance);
         let stats = report.figures.get(figure).copied().unwrap_or_default();
-        let value = if statistic == "max" { stats.max } else { stats.mean };
+        let value = if statistic == "max" {
+            stats.max
+        } else {
+            stats.mean
+        };
         if !(value <= tolerance) {
-            report.misses.push(Miss { figure: figure.into(), statistic: statistic.into(), value, tolerance });
+            report.misses.push(Miss {
+                figure: figure.into(),
+                statistic: statistic.into(),
+                value,
+                tolerance,
+            });
         }
     }
     report.ok = report.misses.is_empty();
@@ -248,70 +312,161 @@ fn write_outputs(
 ) -> Result<(), Error> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
-        move |source: std::io::Error| Error::Output { path: path.clone(), source }
+        move |source: std::io::Error| Error::Output {
+            path: path.clone(),
+            source,
+        }
     };
     let mut stage = Staging::new(out_dir).map_err(io(out_dir))?;
-    let marking = if report.for_fabrication { "for fabrication" } else { "NOT FOR FABRICATION: tolerances missed, see report.html" };
-    let header = vec![format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job), marking.to_string()];
+    let marking = if report.for_fabrication {
+        "for fabrication"
+    } else {
+        "NOT FOR FABRICATION: tolerances missed, see report.html"
+    };
+    let header = vec![
+        format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
+        marking.to_string(),
+    ];
 
     let surface_mesh = design.surface.surface().tessellate(SURFACE_OBJ_ACCURACY);
-    stage.write("surface.obj", mesh_to_obj(&surface_mesh, &header, None)).map_err(io(out_dir))?;
-    stage.write("model.obj", mesh_to_obj(mesh, &header, None)).map_err(io(out_dir))?;
+    stage
+        .write("surface.obj", mesh_to_obj(&surface_mesh, &header, None))
+        .map_err(io(out_dir))?;
+    stage
+        .write("model.obj", mesh_to_obj(mesh, &header, None))
+        .map_err(io(out_dir))?;
 
-    let dxf_options = export::dxf::DxfOptions { version: job.output.dxf_version, for_fabrication: report.for_fabrication, ..Default::default() };
+    let dxf_options = export::dxf::DxfOptions {
+        version: job.output.dxf_version,
+        for_fabrication: report.for_fabrication,
+        ..Default::default()
+    };
     let dxf_path = stage.path("panels.dxf").map_err(io(out_dir))?;
-    export::dxf::write_panels_dxf(layout, &dxf_options, &dxf_path).map_err(|e| Error::Output { path: out_dir.join("panels.dxf"), source: std::io::Error::other(e.to_string()) })?;
-    stage.write("panels.csv", export::csv::panels_csv(layout, &quality::angle_defects(mesh), report.for_fabrication)).map_err(io(out_dir))?;
+    export::dxf::write_panels_dxf(layout, &dxf_options, &dxf_path).map_err(|e| Error::Output {
+        path: out_dir.join("panels.dxf"),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    stage
+        .write(
+            "panels.csv",
+            export::csv::panels_csv(
+                layout,
+                &quality::angle_defects(mesh),
+                report.for_fabrication,
+            ),
+        )
+        .map_err(io(out_dir))?;
 
     let before = quality::planarity(initial);
     let after = quality::planarity(mesh);
     let previews = [
-        ("previews/planarity-before.png", initial, &before, "planarity before optimisation"),
-        ("previews/planarity-after.png", mesh, &after, "planarity after optimisation"),
+        (
+            "previews/planarity-before.png",
+            initial,
+            &before,
+            "planarity before optimisation",
+        ),
+        (
+            "previews/planarity-after.png",
+            mesh,
+            &after,
+            "planarity after optimisation",
+        ),
     ];
     for (name, m, values, title) in previews {
-        let options = export::png::MeshPreviewOptions { title: title.to_uppercase(), ..Default::default() };
-        let png = export::png::mesh_preview(m, values, export::png::ColorScale::PLANARITY, &options).map_err(|e| Error::Output { path: out_dir.join(name), source: std::io::Error::other(e.to_string()) })?;
+        let options = export::png::MeshPreviewOptions {
+            title: title.to_uppercase(),
+            ..Default::default()
+        };
+        let png =
+            export::png::mesh_preview(m, values, export::png::ColorScale::PLANARITY, &options)
+                .map_err(|e| Error::Output {
+                    path: out_dir.join(name),
+                    source: std::io::Error::other(e.to_string()),
+                })?;
         stage.write(name, png).map_err(io(out_dir))?;
         report.previews.push(name.to_string());
     }
     for sheet in layout.sheets.iter().take(job.output.sheet_previews) {
         let name = format!("previews/sheet-{}.png", sheet.number);
-        let outlines: Vec<Vec<_>> = sheet.parts.iter().map(|&k| layout.placements[k].outline.iter().map(|p| p - sheet.origin).collect()).collect();
-        let labels: Vec<String> = sheet.parts.iter().map(|&k| layout.panels[k].id.clone()).collect();
-        let options = export::png::SheetPreviewOptions { title: format!("SHEET {} OF {}", sheet.number, layout.sheets.len()), width: SHEET_PREVIEW_WIDTH };
-        let png = export::png::sheet_preview(sheet.width, sheet.height, &outlines, &labels, &options).map_err(|e| Error::Output { path: out_dir.join(&name), source: std::io::Error::other(e.to_string()) })?;
+        let outlines: Vec<Vec<_>> = sheet
+            .parts
+            .iter()
+            .map(|&k| {
+                layout.placements[k]
+                    .outline
+                    .iter()
+                    .map(|p| p - sheet.origin)
+                    .collect()
+            })
+            .collect();
+        let labels: Vec<String> = sheet
+            .parts
+            .iter()
+            .map(|&k| layout.panels[k].id.clone())
+            .collect();
+        let options = export::png::SheetPreviewOptions {
+            title: format!("SHEET {} OF {}", sheet.number, layout.sheets.len()),
+            width: SHEET_PREVIEW_WIDTH,
+        };
+        let png =
+            export::png::sheet_preview(sheet.width, sheet.height, &outlines, &labels, &options)
+                .map_err(|e| Error::Output {
+                    path: out_dir.join(&name),
+                    source: std::io::Error::other(e.to_string()),
+                })?;
         stage.write(&name, png).map_err(io(out_dir))?;
         report.previews.push(name);
     }
     report.files = stage.files().to_vec();
-    report.files.extend(["report.json".to_string(), "report.html".to_string()]);
+    report
+        .files
+        .extend(["report.json".to_string(), "report.html".to_string()]);
     timings.insert("output_s".to_string(), t_out.elapsed().as_secs_f64());
     timings.insert("total_s".to_string(), t_start.elapsed().as_secs_f64());
     report.timings = timings.clone();
     let json = serde_json::to_string_pretty(report).expect("report serialises");
     stage.write("report.json", json).map_err(io(out_dir))?;
-    let html = export::html::render_report_html(report).map_err(|e| Error::Output { path: out_dir.join("report.html"), source: std::io::Error::other(e.to_string()) })?;
+    let html = export::html::render_report_html(report).map_err(|e| Error::Output {
+        path: out_dir.join("report.html"),
+        source: std::io::Error::other(e.to_string()),
+    })?;
     stage.write("report.html", html).map_err(io(out_dir))?;
     stage.commit().map_err(io(out_dir))?;
     Ok(())
 }
 
 /// Quality figures of any polygon mesh, optionally with closeness to a design surface mesh.
-pub fn check(mesh_path: &Path, surface_path: Option<&Path>) -> Result<BTreeMap<String, Stats>, Error> {
+pub fn check(
+    mesh_path: &Path,
+    surface_path: Option<&Path>,
+) -> Result<BTreeMap<String, Stats>, Error> {
     let mesh = input::read_mesh(mesh_path, 1.0, false)?;
     let surface = match surface_path {
-        Some(p) => Some(MeshSurface::new(&input::read_mesh(p, 1.0, false)?).map_err(|e| Error::Model(format!("{}: {e}", p.display())))?),
+        Some(p) => Some(
+            MeshSurface::new(&input::read_mesh(p, 1.0, false)?)
+                .map_err(|e| Error::Model(format!("{}: {e}", p.display())))?,
+        ),
         None => None,
     };
-    Ok(figure_map(&mesh, surface.as_ref().map(|s| s as &dyn Surface)))
+    Ok(figure_map(
+        &mesh,
+        surface.as_ref().map(|s| s as &dyn Surface),
+    ))
 }
 
 /// A plain-text table of figures.
 pub fn figures_table(figures: &BTreeMap<String, Stats>) -> String {
-    let mut s = format!("{:<22} {:>12} {:>12} {:>12}\n", "figure", "max", "mean", "p95");
+    let mut s = format!(
+        "{:<22} {:>12} {:>12} {:>12}\n",
+        "figure", "max", "mean", "p95"
+    );
     for (name, st) in figures {
-        let _ = writeln!(s, "{name:<22} {:>12.3e} {:>12.3e} {:>12.3e}", st.max, st.mean, st.p95);
+        let _ = writeln!(
+            s,
+            "{name:<22} {:>12.3e} {:>12.3e} {:>12.3e}",
+            st.max, st.mean, st.p95
+        );
     }
     s
 }
@@ -319,15 +474,34 @@ pub fn figures_table(figures: &BTreeMap<String, Stats>) -> String {
 /// What the command line prints after a run.
 pub fn summary(report: &Report, out_dir: &Path) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "job {}: {} panels on {} sheets (utilisation {:.1} %)", report.job, report.faces, report.sheets.len(), 100.0 * report.utilisation);
+    let _ = writeln!(
+        s,
+        "job {}: {} panels on {} sheets (utilisation {:.1} %)",
+        report.job,
+        report.faces,
+        report.sheets.len(),
+        100.0 * report.utilisation
+    );
     s.push_str(&figures_table(&report.figures));
     if report.ok {
         let _ = writeln!(s, "all tolerances met; outputs in {}", out_dir.display());
     } else {
         for m in &report.misses {
-            let _ = writeln!(s, "MISSED {} {} = {:.3e} > tolerance {:.3e} ({:.1}x)", m.statistic, m.figure, m.value, m.tolerance, m.value / m.tolerance);
+            let _ = writeln!(
+                s,
+                "MISSED {} {} = {:.3e} > tolerance {:.3e} ({:.1}x)",
+                m.statistic,
+                m.figure,
+                m.value,
+                m.tolerance,
+                m.value / m.tolerance
+            );
         }
-        let _ = writeln!(s, "outputs in {} are marked NOT FOR FABRICATION", out_dir.display());
+        let _ = writeln!(
+            s,
+            "outputs in {} are marked NOT FOR FABRICATION",
+            out_dir.display()
+        );
     }
     s
 }

@@ -25,7 +25,10 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                out.push((p.strip_prefix(dir).unwrap().display().to_string(), fs::read(&p).unwrap()));
+                out.push((
+                    p.strip_prefix(dir).unwrap().display().to_string(),
+                    fs::read(&p).unwrap(),
+                ));
             }
         }
     }
@@ -46,33 +49,130 @@ fn bad_inputs_exit_2_with_a_located_message_and_keep_earlier_outputs() {
     assert!(!before.is_empty());
 
     let cases: Vec<(&str, Vec<(&str, &str)>, &[&str])> = vec![
-        ("missing mesh file", vec![("j.toml", "[surface]\nmesh = \"nope.obj\"\n")], &["nope.obj"]),
-        ("malformed OBJ line", vec![("m.obj", "v 0 0 0\nv 1 0\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:2:"]),
-        ("zero index", vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 0 1 2\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:4:", "index 0"]),
-        ("out-of-range index", vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 7\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:4:", "vertex 7"]),
-        ("NaN coordinate", vec![("m.obj", "v 0 0 0\nv 1 NaN 0\nv 1 1 0\nf 1 2 3\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:2:", "finite"]),
-        ("infinite coordinate", vec![("m.obj", "v 0 0 inf\nv 1 0 0\nv 1 1 0\nf 1 2 3\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:1:"]),
-        ("degenerate face", vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 2 3 4\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")], &["m.obj:5:", "degenerate"]),
+        (
+            "missing mesh file",
+            vec![("j.toml", "[surface]\nmesh = \"nope.obj\"\n")],
+            &["nope.obj"],
+        ),
+        (
+            "malformed OBJ line",
+            vec![
+                ("m.obj", "v 0 0 0\nv 1 0\n"),
+                ("j.toml", "[surface]\nmesh = \"m.obj\"\n"),
+            ],
+            &["m.obj:2:"],
+        ),
+        (
+            "zero index",
+            vec![
+                ("m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 0 1 2\n"),
+                ("j.toml", "[surface]\nmesh = \"m.obj\"\n"),
+            ],
+            &["m.obj:4:", "index 0"],
+        ),
+        (
+            "out-of-range index",
+            vec![
+                ("m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 7\n"),
+                ("j.toml", "[surface]\nmesh = \"m.obj\"\n"),
+            ],
+            &["m.obj:4:", "vertex 7"],
+        ),
+        (
+            "NaN coordinate",
+            vec![
+                ("m.obj", "v 0 0 0\nv 1 NaN 0\nv 1 1 0\nf 1 2 3\n"),
+                ("j.toml", "[surface]\nmesh = \"m.obj\"\n"),
+            ],
+            &["m.obj:2:", "finite"],
+        ),
+        (
+            "infinite coordinate",
+            vec![
+                ("m.obj", "v 0 0 inf\nv 1 0 0\nv 1 1 0\nf 1 2 3\n"),
+                ("j.toml", "[surface]\nmesh = \"m.obj\"\n"),
+            ],
+            &["m.obj:1:"],
+        ),
+        (
+            "degenerate face",
+            vec![
+                ("m.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 2 3 4\n"),
+                ("j.toml", "[surface]\nmesh = \"m.obj\"\n"),
+            ],
+            &["m.obj:5:", "degenerate"],
+        ),
         (
             "non-manifold edge",
-            vec![("m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n"), ("j.toml", "[surface]\nmesh = \"m.obj\"\n")],
+            vec![
+                (
+                    "m.obj",
+                    "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+                ),
+                ("j.toml", "[surface]\nmesh = \"m.obj\"\n"),
+            ],
             &["m.obj:8:", "non-manifold"],
         ),
         (
             "triangle in PQ init mesh",
-            vec![("m.obj", "v 0 0 0\nv 1000 0 0\nv 1000 1000 0\nv 0 1000 0\nv -1000 500 0\nf 1 2 3 4\nf 1 4 5\n"), ("j.toml", "[surface]\nmesh = \"surface.obj\"\n[model]\ninit = \"m.obj\"\n")],
+            vec![
+                (
+                    "m.obj",
+                    "v 0 0 0\nv 1000 0 0\nv 1000 1000 0\nv 0 1000 0\nv -1000 500 0\nf 1 2 3 4\nf 1 4 5\n",
+                ),
+                (
+                    "j.toml",
+                    "[surface]\nmesh = \"surface.obj\"\n[model]\ninit = \"m.obj\"\n",
+                ),
+            ],
             &["m.obj:7:", "quadrilaterals"],
         ),
-        ("unknown job key", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"pq\"\npanel_sise = 1\n")], &["j.toml:5:", "panel_sise"]),
-        ("unknown section", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[solvr]\n")], &["j.toml:3:", "solvr"]),
-        ("negative sheet size", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[fabrication]\nsheet_width = -100\n")], &["j.toml", "sheet_width"]),
-        ("impossible tolerance", vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[tolerances]\nplanarity = 0\n")], &["j.toml", "tolerances.planarity"]),
+        (
+            "unknown job key",
+            vec![(
+                "j.toml",
+                "[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"pq\"\npanel_sise = 1\n",
+            )],
+            &["j.toml:5:", "panel_sise"],
+        ),
+        (
+            "unknown section",
+            vec![("j.toml", "[surface]\nbuiltin = \"wave\"\n[solvr]\n")],
+            &["j.toml:3:", "solvr"],
+        ),
+        (
+            "negative sheet size",
+            vec![(
+                "j.toml",
+                "[surface]\nbuiltin = \"wave\"\n[fabrication]\nsheet_width = -100\n",
+            )],
+            &["j.toml", "sheet_width"],
+        ),
+        (
+            "impossible tolerance",
+            vec![(
+                "j.toml",
+                "[surface]\nbuiltin = \"wave\"\n[tolerances]\nplanarity = 0\n",
+            )],
+            &["j.toml", "tolerances.planarity"],
+        ),
         ("missing job file", vec![], &["missing.toml"]),
-        ("OFF with bad count", vec![("m.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n"), ("j.toml", "[surface]\nmesh = \"m.off\"\n")], &["m.off", "vertices"]),
+        (
+            "OFF with bad count",
+            vec![
+                ("m.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n"),
+                ("j.toml", "[surface]\nmesh = \"m.off\"\n"),
+            ],
+            &["m.off", "vertices"],
+        ),
     ];
     for (what, files, expected) in cases {
         write_all(d, &files);
-        let job = if files.is_empty() { "missing.toml" } else { "j.toml" };
+        let job = if files.is_empty() {
+            "missing.toml"
+        } else {
+            "j.toml"
+        };
         let o = panelize(d, &["run", job, "--out", "out"]);
         let stderr = String::from_utf8_lossy(&o.stderr).to_string();
         assert_eq!(code(&o), 2, "{what}: {}", text(&o));
@@ -80,8 +180,16 @@ fn bad_inputs_exit_2_with_a_located_message_and_keep_earlier_outputs() {
             assert!(stderr.contains(e), "{what}: message lacks `{e}`: {stderr}");
         }
         assert!(!stderr.contains("panicked"), "{what}: {stderr}");
-        assert_eq!(stderr.trim().lines().count(), 1, "{what}: one clear message: {stderr}");
-        assert_eq!(snapshot(&d.join("out")), before, "{what}: earlier outputs changed");
+        assert_eq!(
+            stderr.trim().lines().count(),
+            1,
+            "{what}: one clear message: {stderr}"
+        );
+        assert_eq!(
+            snapshot(&d.join("out")),
+            before,
+            "{what}: earlier outputs changed"
+        );
         let _ = fs::remove_file(d.join("j.toml"));
     }
 }
@@ -107,27 +215,42 @@ fn impossible_tolerance_exits_1_and_marks_outputs() {
     assert_eq!(report["ok"], false);
     assert_eq!(report["for_fabrication"], false);
     let misses = report["misses"].as_array().unwrap();
-    let planarity = misses.iter().find(|m| m["figure"] == "planarity").expect("planarity miss reported");
+    let planarity = misses
+        .iter()
+        .find(|m| m["figure"] == "planarity")
+        .expect("planarity miss reported");
     assert!(planarity["value"].as_f64().unwrap() > planarity["tolerance"].as_f64().unwrap());
-    assert!(String::from_utf8_lossy(&o.stdout).contains("MISSED max planarity"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("MISSED max planarity"),
+        "{}",
+        text(&o)
+    );
     let html = fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("NOT FOR FABRICATION"));
     let dxf = fs::read_to_string(out.join("panels.dxf")).unwrap();
     assert!(dxf.contains("NOT FOR FABRICATION"));
     let csv = fs::read_to_string(out.join("panels.csv")).unwrap();
     assert!(csv.contains("NOT FOR FABRICATION"));
-    assert!(fs::read_to_string(out.join("model.obj")).unwrap().contains("NOT FOR FABRICATION"));
+    assert!(
+        fs::read_to_string(out.join("model.obj"))
+            .unwrap()
+            .contains("NOT FOR FABRICATION")
+    );
 }
 
 #[test]
 fn check_prints_figures_and_writes_json() {
     let dir = tempfile::tempdir().unwrap();
     let mesh = root().join("samples/inspired-roof.off");
-    let o = panelize(dir.path(), &["check", mesh.to_str().unwrap(), "--json", "fig.json"]);
+    let o = panelize(
+        dir.path(),
+        &["check", mesh.to_str().unwrap(), "--json", "fig.json"],
+    );
     assert_eq!(code(&o), 0, "{}", text(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("planarity"), "{stdout}");
-    let v: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("fig.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.path().join("fig.json")).unwrap()).unwrap();
     // As given, this mesh has max planarity 0.0137 (data README).
     let max = v["figures"]["planarity"]["max"].as_f64().unwrap();
     assert!((max - 0.0137).abs() < 5e-4, "max planarity {max}");
@@ -138,11 +261,20 @@ fn same_input_gives_byte_identical_outputs() {
     let dir = tempfile::tempdir().unwrap();
     let job = root().join("samples/minimal.toml");
     for out in ["a", "b"] {
-        let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", out, "--quiet"]);
+        let o = panelize(
+            dir.path(),
+            &["run", job.to_str().unwrap(), "--out", out, "--quiet"],
+        );
         assert_eq!(code(&o), 0, "{}", text(&o));
     }
-    let (a, b) = (snapshot(&dir.path().join("a")), snapshot(&dir.path().join("b")));
-    assert_eq!(a.iter().map(|f| &f.0).collect::<Vec<_>>(), b.iter().map(|f| &f.0).collect::<Vec<_>>());
+    let (a, b) = (
+        snapshot(&dir.path().join("a")),
+        snapshot(&dir.path().join("b")),
+    );
+    assert_eq!(
+        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        b.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
     for ((name, x), (_, y)) in a.iter().zip(&b) {
         if name == "report.json" || name == "report.html" {
             continue; // timings differ by design

@@ -11,28 +11,64 @@ use std::path::Path;
 /// Checks one finished run in `out` against the bars.
 fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
     let report = read_report(out);
-    assert_eq!(report["ok"], serde_json::Value::Bool(true), "{label}: report not ok: {}", report["misses"]);
+    assert_eq!(
+        report["ok"],
+        serde_json::Value::Bool(true),
+        "{label}: report not ok: {}",
+        report["misses"]
+    );
     let model = read_obj(&out.join("model.obj"));
     let surface = read_obj(&out.join("surface.obj"));
     let planarity = Stats::of(&quality::planarity(&model));
-    assert!(planarity.max <= 1e-5, "{label}: max planarity {:.3e} from model.obj", planarity.max);
+    assert!(
+        planarity.max <= 1e-5,
+        "{label}: max planarity {:.3e} from model.obj",
+        planarity.max
+    );
     let closeness = Stats::of(&quality::closeness(&model, &MeshSurface::new(&surface)));
-    assert!(closeness.mean <= 1e-3, "{label}: mean closeness {:.3e}", closeness.mean);
-    assert!(closeness.max <= 5e-3, "{label}: max closeness {:.3e}", closeness.max);
+    assert!(
+        closeness.mean <= 1e-3,
+        "{label}: mean closeness {:.3e}",
+        closeness.mean
+    );
+    assert!(
+        closeness.max <= 5e-3,
+        "{label}: max closeness {:.3e}",
+        closeness.max
+    );
     // The report states the same figures the files give.
     let reported = report["figures"]["planarity"]["max"].as_f64().unwrap();
-    assert!((reported - planarity.max).abs() <= 1e-7 + 1e-3 * planarity.max, "{label}: report says {reported:.3e}, file gives {:.3e}", planarity.max);
+    assert!(
+        (reported - planarity.max).abs() <= 1e-7 + 1e-3 * planarity.max,
+        "{label}: report says {reported:.3e}, file gives {:.3e}",
+        planarity.max
+    );
 
     // DXF: one CUT outline per face whose edges equal the face's projected edges (gap 0) within 0.01 mm.
     let polylines = read_dxf_polylines(&out.join("panels.dxf"));
     let cuts: Vec<_> = polylines.iter().filter(|p| p.layer == "CUT").collect();
-    assert_eq!(cuts.len(), model.faces.len(), "{label}: one CUT outline per face");
+    assert_eq!(
+        cuts.len(),
+        model.faces.len(),
+        "{label}: one CUT outline per face"
+    );
     let labels = read_dxf_texts(&out.join("panels.dxf"), "LABEL");
     let csv_text = std::fs::read_to_string(out.join("panels.csv")).unwrap();
     let mut rdr = csv::Reader::from_reader(csv_text.as_bytes());
     let headers = rdr.headers().unwrap().clone();
-    for col in ["id", "face", "n_vertices", "area_mm2", "perimeter_mm", "planarity", "sheet"] {
-        assert!(headers.iter().any(|h| h == col), "{label}: panels.csv lacks column {col}: {headers:?}");
+    for col in [
+        "id",
+        "face",
+        "n_vertices",
+        "area_mm2",
+        "perimeter_mm",
+        "planarity",
+        "sheet",
+    ] {
+        assert!(
+            headers.iter().any(|h| h == col),
+            "{label}: panels.csv lacks column {col}: {headers:?}"
+        );
     }
     let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), model.faces.len());
@@ -42,8 +78,14 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
     for row in &rows {
         let id = &row[col("id")];
         let face: usize = row[col("face")].parse().unwrap();
-        let (_, at) = labels.iter().find(|(t, _)| t == id).unwrap_or_else(|| panic!("{label}: no LABEL {id}"));
-        let cut = cuts.iter().find(|c| c.closed && point_in_polygon(at, &c.points)).unwrap_or_else(|| panic!("{label}: label {id} lies in no CUT outline"));
+        let (_, at) = labels
+            .iter()
+            .find(|(t, _)| t == id)
+            .unwrap_or_else(|| panic!("{label}: no LABEL {id}"));
+        let cut = cuts
+            .iter()
+            .find(|c| c.closed && point_in_polygon(at, &c.points))
+            .unwrap_or_else(|| panic!("{label}: label {id} lies in no CUT outline"));
         let flat = outline_edge_lengths(&cut.points);
         let expect = projected_edge_lengths(&model.face_points(face));
         assert_eq!(flat.len(), expect.len(), "{label}: {id} corner count");
@@ -58,15 +100,23 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
     assert_eq!(matched, model.faces.len());
 
     // Nesting: parts inside their sheet, no two parts overlap.
-    let sheets: Vec<_> = polylines.iter().filter(|p| p.layer == "SHEET" && p.closed && p.points.len() == 4).collect();
+    let sheets: Vec<_> = polylines
+        .iter()
+        .filter(|p| p.layer == "SHEET" && p.closed && p.points.len() == 4)
+        .collect();
     assert!(!sheets.is_empty(), "{label}: no SHEET outline");
     let inside = |c: &DxfPolyline, s: &DxfPolyline| {
         let (lo, hi) = bbox(&s.points);
-        c.points.iter().all(|p| p.x >= lo.x - 1e-6 && p.y >= lo.y - 1e-6 && p.x <= hi.x + 1e-6 && p.y <= hi.y + 1e-6)
+        c.points.iter().all(|p| {
+            p.x >= lo.x - 1e-6 && p.y >= lo.y - 1e-6 && p.x <= hi.x + 1e-6 && p.y <= hi.y + 1e-6
+        })
     };
     let mut by_sheet = vec![Vec::new(); sheets.len()];
     for c in &cuts {
-        let k = sheets.iter().position(|s| inside(c, s)).unwrap_or_else(|| panic!("{label}: a CUT outline lies on no sheet"));
+        let k = sheets
+            .iter()
+            .position(|s| inside(c, s))
+            .unwrap_or_else(|| panic!("{label}: a CUT outline lies on no sheet"));
         by_sheet[k].push(c);
     }
     for parts in &by_sheet {
@@ -77,11 +127,20 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
                 if lo_i.x > hi_j.x || lo_j.x > hi_i.x || lo_i.y > hi_j.y || lo_j.y > hi_i.y {
                     continue;
                 }
-                assert!(!polygons_overlap(&parts[i].points, &parts[j].points), "{label}: two parts overlap");
+                assert!(
+                    !polygons_overlap(&parts[i].points, &parts[j].points),
+                    "{label}: two parts overlap"
+                );
             }
         }
     }
-    for p in ["report.html", "surface.obj", "previews/planarity-after.png", "previews/planarity-before.png", "previews/sheet-1.png"] {
+    for p in [
+        "report.html",
+        "surface.obj",
+        "previews/planarity-after.png",
+        "previews/planarity-before.png",
+        "previews/sheet-1.png",
+    ] {
         assert!(out.join(p).exists(), "{label}: {p} missing");
     }
 }
@@ -106,16 +165,32 @@ fn default_run_meets_the_bars() {
 
 #[test]
 fn every_sample_job_meets_the_bars() {
-    let mut jobs: Vec<_> = std::fs::read_dir(root().join("samples")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut jobs: Vec<_> = std::fs::read_dir(root().join("samples"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     jobs.sort();
     assert!(jobs.len() >= 5, "samples: {jobs:?}");
     let dir = tempfile::tempdir().unwrap();
     for job in jobs {
         let name = job.file_stem().unwrap().to_string_lossy().into_owned();
         let out = dir.path().join(&name);
-        let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+        let o = panelize(
+            dir.path(),
+            &[
+                "run",
+                job.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ],
+        );
         assert_eq!(code(&o), 0, "{name}: {}", text(&o));
-        let gap = panelize::job::Job::load(&job).unwrap().fabrication.joint_gap;
+        let gap = panelize::job::Job::load(&job)
+            .unwrap()
+            .fabrication
+            .joint_gap;
         assert_pq_bars(&out, &name, gap);
     }
 }

@@ -1,7 +1,7 @@
 //! Exporters: they only format data computed by earlier stages.
 
-pub mod dxf;
 pub mod csv;
+pub mod dxf;
 pub mod html;
 pub mod obj;
 pub mod png;

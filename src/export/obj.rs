@@ -22,7 +22,16 @@ pub fn mesh_to_obj(mesh: &PolyMesh, header: &[String], groups: Option<&[ObjGroup
         let _ = writeln!(s, "# {h}");
     }
     for v in &mesh.vertices {
-        let _ = writeln!(s, "v {:.*} {:.*} {:.*}", OBJ_DECIMALS, clean(v.x), OBJ_DECIMALS, clean(v.y), OBJ_DECIMALS, clean(v.z));
+        let _ = writeln!(
+            s,
+            "v {:.*} {:.*} {:.*}",
+            OBJ_DECIMALS,
+            clean(v.x),
+            OBJ_DECIMALS,
+            clean(v.y),
+            OBJ_DECIMALS,
+            clean(v.z)
+        );
     }
     let write_face = |s: &mut String, f: &[usize]| {
         s.push('f');
@@ -63,12 +72,19 @@ mod tests {
     #[test]
     fn round_trip() {
         let m = PolyMesh::new(
-            vec![Vec3::new(0.0, -0.0, 1.5), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 1.0, 1e-7)],
+            vec![
+                Vec3::new(0.0, -0.0, 1.5),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 1e-7),
+            ],
             vec![vec![0, 1, 2, 3]],
         );
         let text = mesh_to_obj(&m, &["panelize test".into()], None);
         assert!(!text.contains("-0.000000"));
-        let back = parse_obj(&text, std::path::Path::new("x.obj")).unwrap().mesh;
+        let back = parse_obj(&text, std::path::Path::new("x.obj"))
+            .unwrap()
+            .mesh;
         assert_eq!(back.faces, m.faces);
         for (a, b) in back.vertices.iter().zip(&m.vertices) {
             assert!((a - b).norm() < 1e-6);

@@ -608,8 +608,12 @@ fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_compression(png::Compression::Fast);
-        let mut writer = encoder.write_header().map_err(|e| PngError::Encode(e.to_string()))?;
-        writer.write_image_data(&rgb).map_err(|e| PngError::Encode(e.to_string()))?;
+        let mut writer = encoder
+            .write_header()
+            .map_err(|e| PngError::Encode(e.to_string()))?;
+        writer
+            .write_image_data(&rgb)
+            .map_err(|e| PngError::Encode(e.to_string()))?;
     }
     Ok(out)
 }

@@ -23,7 +23,12 @@ impl Staging {
             fs::remove_dir_all(&tmp_dir)?;
         }
         fs::create_dir_all(&tmp_dir)?;
-        Ok(Staging { final_dir: final_dir.to_path_buf(), tmp_dir, files: Vec::new(), committed: false })
+        Ok(Staging {
+            final_dir: final_dir.to_path_buf(),
+            tmp_dir,
+            files: Vec::new(),
+            committed: false,
+        })
     }
 
     /// Path in the staging folder for `rel` (e.g. `previews/model.png`); parents are created.
@@ -84,22 +89,34 @@ mod tests {
             let mut s = Staging::new(d.path()).unwrap();
             s.write("report.json", "new").unwrap();
         }
-        assert_eq!(fs::read_to_string(d.path().join("report.json")).unwrap(), "old");
+        assert_eq!(
+            fs::read_to_string(d.path().join("report.json")).unwrap(),
+            "old"
+        );
         assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1);
         let mut s = Staging::new(d.path()).unwrap();
         s.write("report.json", "new").unwrap();
         s.write("previews/a.png", "x").unwrap();
         s.commit().unwrap();
-        assert_eq!(fs::read_to_string(d.path().join("report.json")).unwrap(), "new");
+        assert_eq!(
+            fs::read_to_string(d.path().join("report.json")).unwrap(),
+            "new"
+        );
         assert!(d.path().join("previews/a.png").exists());
     }
 }
 
 /// Writes one file atomically (temporary name in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     fs::create_dir_all(dir)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.partial-{}", std::process::id()));
     fs::write(&tmp, bytes)?;
     fs::rename(&tmp, path).inspect_err(|_| {

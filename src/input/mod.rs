@@ -62,7 +62,11 @@ impl ParsedMesh {
     /// Validates the mesh (quads only when `quads`), turning a problem into an error that names
     /// the file and, for face problems, the line.
     pub fn validated(self, file: &Path, quads: bool) -> Result<PolyMesh, InputError> {
-        let check = if quads { self.mesh.validate_quads() } else { self.mesh.validate() };
+        let check = if quads {
+            self.mesh.validate_quads()
+        } else {
+            self.mesh.validate()
+        };
         match check {
             Ok(()) => Ok(self.mesh),
             Err(source) => {
@@ -76,7 +80,11 @@ impl ParsedMesh {
                     _ => None,
                 };
                 let line = face.and_then(|f| self.face_lines.get(f).copied());
-                Err(InputError::Mesh { file: file.to_path_buf(), line, source })
+                Err(InputError::Mesh {
+                    file: file.to_path_buf(),
+                    line,
+                    source,
+                })
             }
         }
     }
@@ -84,12 +92,22 @@ impl ParsedMesh {
 
 /// Reads an OBJ or OFF mesh (by extension), scaling coordinates by `scale`, and validates it.
 pub fn read_mesh(path: &Path, scale: Real, quads: bool) -> Result<PolyMesh, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io { file: path.to_path_buf(), source })?;
-    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
     let mut parsed = match ext.as_deref() {
         Some("obj") => parse_obj(&text, path)?,
         Some("off") => parse_off(&text, path)?,
-        _ => return Err(InputError::UnknownFormat { file: path.to_path_buf() }),
+        _ => {
+            return Err(InputError::UnknownFormat {
+                file: path.to_path_buf(),
+            });
+        }
     };
     for v in &mut parsed.mesh.vertices {
         *v *= scale;
@@ -98,18 +116,37 @@ pub fn read_mesh(path: &Path, scale: Real, quads: bool) -> Result<PolyMesh, Inpu
 }
 
 /// Parses one coordinate, rejecting NaN and infinities.
-fn coordinate(token: Option<&str>, file: &Path, line: usize, what: &str) -> Result<Real, InputError> {
-    let syntax = |message: String| InputError::Syntax { file: file.to_path_buf(), line, message };
-    let t = token.ok_or_else(|| syntax(format!("{what} has too few coordinates; expected x y z")))?;
-    let x: Real = t.parse().map_err(|_| syntax(format!("{what}: '{t}' is not a number")))?;
+fn coordinate(
+    token: Option<&str>,
+    file: &Path,
+    line: usize,
+    what: &str,
+) -> Result<Real, InputError> {
+    let syntax = |message: String| InputError::Syntax {
+        file: file.to_path_buf(),
+        line,
+        message,
+    };
+    let t =
+        token.ok_or_else(|| syntax(format!("{what} has too few coordinates; expected x y z")))?;
+    let x: Real = t
+        .parse()
+        .map_err(|_| syntax(format!("{what}: '{t}' is not a number")))?;
     if !x.is_finite() {
-        return Err(syntax(format!("{what}: coordinate '{t}' is not finite; every coordinate must be a real number")));
+        return Err(syntax(format!(
+            "{what}: coordinate '{t}' is not finite; every coordinate must be a real number"
+        )));
     }
     Ok(x)
 }
 
 /// Parses `x y z` from the tokens.
-fn point<'a>(tokens: &mut impl Iterator<Item = &'a str>, file: &Path, line: usize, what: &str) -> Result<Vec3, InputError> {
+fn point<'a>(
+    tokens: &mut impl Iterator<Item = &'a str>,
+    file: &Path,
+    line: usize,
+    what: &str,
+) -> Result<Vec3, InputError> {
     Ok(Vec3::new(
         coordinate(tokens.next(), file, line, what)?,
         coordinate(tokens.next(), file, line, what)?,

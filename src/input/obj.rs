@@ -12,10 +12,16 @@ pub fn parse_obj(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
     let mut face_lines = Vec::new();
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
-        let syntax = |message: String| InputError::Syntax { file: file.to_path_buf(), line, message };
+        let syntax = |message: String| InputError::Syntax {
+            file: file.to_path_buf(),
+            line,
+            message,
+        };
         let content = raw.split('#').next().unwrap_or("").trim();
         let mut tokens = content.split_whitespace();
-        let Some(keyword) = tokens.next() else { continue };
+        let Some(keyword) = tokens.next() else {
+            continue;
+        };
         match keyword {
             "v" => vertices.push(point(&mut tokens, file, line, "vertex")?),
             "f" => {
@@ -27,7 +33,11 @@ pub fn parse_obj(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
                         .map_err(|_| syntax(format!("face corner '{t}' is not a vertex index")))?;
                     let n = vertices.len() as i64;
                     let resolved = match i {
-                        0 => return Err(syntax("face uses vertex index 0; OBJ indices start at 1".into())),
+                        0 => {
+                            return Err(syntax(
+                                "face uses vertex index 0; OBJ indices start at 1".into(),
+                            ));
+                        }
                         i if i > 0 => i - 1,
                         i => n + i,
                     };
@@ -39,19 +49,33 @@ pub fn parse_obj(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
                     face.push(resolved as usize);
                 }
                 if face.len() < 3 {
-                    return Err(syntax(format!("face has {} corners; a face needs at least 3", face.len())));
+                    return Err(syntax(format!(
+                        "face has {} corners; a face needs at least 3",
+                        face.len()
+                    )));
                 }
                 faces.push(face);
                 face_lines.push(line);
             }
             "vt" | "vn" | "vp" | "g" | "o" | "s" | "usemtl" | "mtllib" | "l" | "p" => {}
-            other => return Err(syntax(format!("unknown statement '{other}'; expected v, f, vt, vn, g, o, s, usemtl or mtllib"))),
+            other => {
+                return Err(syntax(format!(
+                    "unknown statement '{other}'; expected v, f, vt, vn, g, o, s, usemtl or mtllib"
+                )));
+            }
         }
     }
     if faces.is_empty() {
-        return Err(InputError::Syntax { file: file.to_path_buf(), line: text.lines().count().max(1), message: "the file defines no faces".into() });
+        return Err(InputError::Syntax {
+            file: file.to_path_buf(),
+            line: text.lines().count().max(1),
+            message: "the file defines no faces".into(),
+        });
     }
-    Ok(ParsedMesh { mesh: PolyMesh::new(vertices, faces), face_lines })
+    Ok(ParsedMesh {
+        mesh: PolyMesh::new(vertices, faces),
+        face_lines,
+    })
 }
 
 #[cfg(test)]
@@ -64,18 +88,25 @@ mod tests {
 
     #[test]
     fn reads_quads_with_slashes_and_negative_indices() {
-        let p = parse("# c\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 -1\n").unwrap();
+        let p =
+            parse("# c\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 -1\n").unwrap();
         assert_eq!(p.mesh.faces, vec![vec![0, 1, 2, 3]]);
         assert_eq!(p.face_lines, vec![7]);
     }
 
     #[test]
     fn errors_name_the_line() {
-        let e = parse("v 0 0 0\nv 1 0 0\nv 1 1 nan\nf 1 2 3\n").unwrap_err().to_string();
+        let e = parse("v 0 0 0\nv 1 0 0\nv 1 1 nan\nf 1 2 3\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("t.obj:3:"), "{e}");
-        let e = parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 0\n").unwrap_err().to_string();
+        let e = parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 0\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("t.obj:4:") && e.contains("index 0"), "{e}");
-        let e = parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 9\n").unwrap_err().to_string();
+        let e = parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 9\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("t.obj:4:") && e.contains("vertex 9"), "{e}");
         let e = parse("v 0 0\n").unwrap_err().to_string();
         assert!(e.contains("t.obj:1:"), "{e}");
@@ -85,8 +116,15 @@ mod tests {
 
     #[test]
     fn triangles_rejected_for_quads_with_line() {
-        let p = parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 0.5 0\nf 1 2 3 4\nf 1 4 5\n").unwrap();
-        let e = p.validated(Path::new("t.obj"), true).unwrap_err().to_string();
-        assert!(e.contains("t.obj:7:") && e.contains("quadrilaterals"), "{e}");
+        let p =
+            parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 0.5 0\nf 1 2 3 4\nf 1 4 5\n").unwrap();
+        let e = p
+            .validated(Path::new("t.obj"), true)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("t.obj:7:") && e.contains("quadrilaterals"),
+            "{e}"
+        );
     }
 }

@@ -18,7 +18,11 @@ struct PlanIndex<'a> {
 
 impl<'a> PlanIndex<'a> {
     fn new(mesh: &'a PolyMesh) -> Self {
-        let tris: Vec<[usize; 3]> = mesh.faces.iter().flat_map(|f| (1..f.len() - 1).map(move |k| [f[0], f[k], f[k + 1]])).collect();
+        let tris: Vec<[usize; 3]> = mesh
+            .faces
+            .iter()
+            .flat_map(|f| (1..f.len() - 1).map(move |k| [f[0], f[k], f[k + 1]]))
+            .collect();
         let b = mesh.bbox();
         let (w, h) = ((b.max.x - b.min.x).max(1e-9), (b.max.y - b.min.y).max(1e-9));
         let n = (tris.len() as Real).sqrt().ceil().max(1.0);
@@ -29,8 +33,14 @@ impl<'a> PlanIndex<'a> {
         let min = [b.min.x, b.min.y];
         for (t, tri) in tris.iter().enumerate() {
             let p = tri.map(|i| mesh.vertices[i]);
-            let (x0, x1) = (p.iter().map(|q| q.x).fold(Real::INFINITY, Real::min), p.iter().map(|q| q.x).fold(Real::NEG_INFINITY, Real::max));
-            let (y0, y1) = (p.iter().map(|q| q.y).fold(Real::INFINITY, Real::min), p.iter().map(|q| q.y).fold(Real::NEG_INFINITY, Real::max));
+            let (x0, x1) = (
+                p.iter().map(|q| q.x).fold(Real::INFINITY, Real::min),
+                p.iter().map(|q| q.x).fold(Real::NEG_INFINITY, Real::max),
+            );
+            let (y0, y1) = (
+                p.iter().map(|q| q.y).fold(Real::INFINITY, Real::min),
+                p.iter().map(|q| q.y).fold(Real::NEG_INFINITY, Real::max),
+            );
             let cx = |x: Real| (((x - min[0]) / cell).floor().max(0.0) as usize).min(nx - 1);
             let cy = |y: Real| (((y - min[1]) / cell).floor().max(0.0) as usize).min(ny - 1);
             for j in cy(y0)..=cy(y1) {
@@ -39,7 +49,15 @@ impl<'a> PlanIndex<'a> {
                 }
             }
         }
-        PlanIndex { mesh, tris, min, cell, nx, ny, buckets }
+        PlanIndex {
+            mesh,
+            tris,
+            min,
+            cell,
+            nx,
+            ny,
+            buckets,
+        }
     }
 
     /// Highest point of the surface above plan position (x, y), if any.
@@ -74,7 +92,10 @@ pub fn plan_grid(surface: &PolyMesh, panel_size: Real) -> Result<PolyMesh, Strin
     let b = surface.bbox();
     let (w, h) = (b.max.x - b.min.x, b.max.y - b.min.y);
     if !(w > 0.0 && h > 0.0) {
-        return Err("the design surface has no extent in plan (x/y); give a quad layout as `model.init`".into());
+        return Err(
+            "the design surface has no extent in plan (x/y); give a quad layout as `model.init`"
+                .into(),
+        );
     }
     let cols = ((w / panel_size).round() as usize).max(1);
     let rows = ((h / panel_size).round() as usize).max(1);
@@ -84,8 +105,10 @@ pub fn plan_grid(surface: &PolyMesh, panel_size: Real) -> Result<PolyMesh, Strin
     let mut lifted = Vec::with_capacity((rows + 1) * (cols + 1));
     for r in 0..=rows {
         for c in 0..=cols {
-            let x = (b.min.x + w * c as Real / cols as Real).clamp(b.min.x + inset, b.max.x - inset);
-            let y = (b.min.y + h * r as Real / rows as Real).clamp(b.min.y + inset, b.max.y - inset);
+            let x =
+                (b.min.x + w * c as Real / cols as Real).clamp(b.min.x + inset, b.max.x - inset);
+            let y =
+                (b.min.y + h * r as Real / rows as Real).clamp(b.min.y + inset, b.max.y - inset);
             lifted.push(index.lift(x, y));
         }
     }
@@ -103,8 +126,15 @@ pub fn plan_grid(surface: &PolyMesh, panel_size: Real) -> Result<PolyMesh, Strin
         return Err("no grid cell of the plan lies fully on the design surface; reduce `model.panel_size` or give `model.init`".into());
     }
     if faces.len() == rows * cols {
-        let vertices = lifted.into_iter().map(|p| p.expect("all corners lifted")).collect();
-        return Ok(PolyMesh { vertices, faces, grid: Some(Grid { rows, cols }) });
+        let vertices = lifted
+            .into_iter()
+            .map(|p| p.expect("all corners lifted"))
+            .collect();
+        return Ok(PolyMesh {
+            vertices,
+            faces,
+            grid: Some(Grid { rows, cols }),
+        });
     }
     // Compact away unused vertices.
     let mut remap = vec![usize::MAX; lifted.len()];
@@ -127,7 +157,12 @@ mod tests {
 
     #[test]
     fn lifts_onto_a_tilted_plane() {
-        let v = vec![Vec3::new(0., 0., 0.), Vec3::new(10., 0., 5.), Vec3::new(10., 10., 5.), Vec3::new(0., 10., 0.)];
+        let v = vec![
+            Vec3::new(0., 0., 0.),
+            Vec3::new(10., 0., 5.),
+            Vec3::new(10., 10., 5.),
+            Vec3::new(0., 10., 0.),
+        ];
         let m = PolyMesh::new(v, vec![vec![0, 1, 2], vec![0, 2, 3]]);
         let g = plan_grid(&m, 2.5).unwrap();
         assert_eq!(g.grid, Some(Grid { rows: 4, cols: 4 }));

@@ -13,7 +13,11 @@ pub fn root() -> PathBuf {
 
 /// Runs the real `panelize` binary in `cwd` with `args`.
 pub fn panelize(cwd: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_panelize")).current_dir(cwd).args(args).output().expect("binary runs")
+    Command::new(env!("CARGO_BIN_EXE_panelize"))
+        .current_dir(cwd)
+        .args(args)
+        .output()
+        .expect("binary runs")
 }
 
 /// Exit code, stdout and stderr as text.
@@ -22,7 +26,11 @@ pub fn code(o: &Output) -> i32 {
 }
 
 pub fn text(o: &Output) -> String {
-    format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "stdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 /// Reads an OBJ file the run wrote.
@@ -52,8 +60,15 @@ pub struct DxfPolyline {
 pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
     let text = std::fs::read_to_string(path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    let pairs: Vec<(i32, &str)> = lines.chunks(2).filter(|c| c.len() == 2).map(|c| (c[0].trim().parse().unwrap(), c[1].trim())).collect();
-    let start = pairs.iter().position(|&(c, v)| c == 2 && v == "ENTITIES").expect("ENTITIES section");
+    let pairs: Vec<(i32, &str)> = lines
+        .chunks(2)
+        .filter(|c| c.len() == 2)
+        .map(|c| (c[0].trim().parse().unwrap(), c[1].trim()))
+        .collect();
+    let start = pairs
+        .iter()
+        .position(|&(c, v)| c == 2 && v == "ENTITIES")
+        .expect("ENTITIES section");
     let mut out = Vec::new();
     let mut i = start + 1;
     while i < pairs.len() {
@@ -62,7 +77,12 @@ pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
             break;
         }
         if c == 0 && v == "LWPOLYLINE" {
-            let mut p = DxfPolyline { layer: String::new(), closed: false, points: Vec::new(), color: None };
+            let mut p = DxfPolyline {
+                layer: String::new(),
+                closed: false,
+                points: Vec::new(),
+                color: None,
+            };
             let mut x = None;
             i += 1;
             while i < pairs.len() && pairs[i].0 != 0 {
@@ -72,7 +92,9 @@ pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
                     62 => p.color = v.parse().ok(),
                     70 => p.closed = v.parse::<i32>().unwrap() & 1 == 1,
                     10 => x = Some(v.parse::<f64>().unwrap()),
-                    20 => p.points.push(Vec2::new(x.take().unwrap(), v.parse().unwrap())),
+                    20 => p
+                        .points
+                        .push(Vec2::new(x.take().unwrap(), v.parse().unwrap())),
                     _ => {}
                 }
                 i += 1;
@@ -81,7 +103,12 @@ pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
             continue;
         }
         if c == 0 && v == "POLYLINE" {
-            let mut p = DxfPolyline { layer: String::new(), closed: false, points: Vec::new(), color: None };
+            let mut p = DxfPolyline {
+                layer: String::new(),
+                closed: false,
+                points: Vec::new(),
+                color: None,
+            };
             i += 1;
             while i < pairs.len() && pairs[i].0 != 0 {
                 match pairs[i] {
@@ -116,7 +143,11 @@ pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
 pub fn read_dxf_texts(path: &Path, layer: &str) -> Vec<(String, Vec2)> {
     let text = std::fs::read_to_string(path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    let pairs: Vec<(i32, &str)> = lines.chunks(2).filter(|c| c.len() == 2).map(|c| (c[0].trim().parse().unwrap(), c[1].trim())).collect();
+    let pairs: Vec<(i32, &str)> = lines
+        .chunks(2)
+        .filter(|c| c.len() == 2)
+        .map(|c| (c[0].trim().parse().unwrap(), c[1].trim()))
+        .collect();
     let mut out = Vec::new();
     let mut i = 0;
     while i < pairs.len() {
@@ -147,12 +178,16 @@ pub fn read_dxf_texts(path: &Path, layer: &str) -> Vec<(String, Vec2)> {
 pub fn projected_edge_lengths(pts: &[Vec3]) -> Vec<f64> {
     let (c, n) = panelize::quality::fit_plane(pts);
     let proj: Vec<Vec3> = pts.iter().map(|p| p - n * (p - c).dot(&n)).collect();
-    (0..proj.len()).map(|k| (proj[(k + 1) % proj.len()] - proj[k]).norm()).collect()
+    (0..proj.len())
+        .map(|k| (proj[(k + 1) % proj.len()] - proj[k]).norm())
+        .collect()
 }
 
 /// Edge lengths of a closed 2D outline.
 pub fn outline_edge_lengths(pts: &[Vec2]) -> Vec<f64> {
-    (0..pts.len()).map(|k| (pts[(k + 1) % pts.len()] - pts[k]).norm()).collect()
+    (0..pts.len())
+        .map(|k| (pts[(k + 1) % pts.len()] - pts[k]).norm())
+        .collect()
 }
 
 /// True when `p` is inside the closed polygon (even-odd rule).
@@ -171,7 +206,12 @@ pub fn point_in_polygon(p: &Vec2, poly: &[Vec2]) -> bool {
 /// True when segments ab and cd properly intersect or touch.
 pub fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
     let cross = |o: Vec2, p: Vec2, q: Vec2| (p - o).perp(&(q - o));
-    let (d1, d2, d3, d4) = (cross(c, d, a), cross(c, d, b), cross(a, b, c), cross(a, b, d));
+    let (d1, d2, d3, d4) = (
+        cross(c, d, a),
+        cross(c, d, b),
+        cross(a, b, c),
+        cross(a, b, d),
+    );
     ((d1 > 0.0) != (d2 > 0.0)) && ((d3 > 0.0) != (d4 > 0.0))
 }
 
