@@ -65,15 +65,15 @@ pub struct Design {
 /// Builds the design surface of a job.
 pub fn design_surface(job: &Job) -> Result<Design, Error> {
     let s = &job.surface;
-    if let Some(path) = &s.mesh {
-        let path = job.resolve(path);
+    if let Some(given) = &s.mesh {
+        let path = job.resolve(given);
         let mesh = input::read_mesh(&path, s.unit.to_mm(), false)?;
         let surface = MeshSurface::new(&mesh)
             .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
         return Ok(Design {
             description: format!(
                 "mesh {} ({} vertices, {} faces)",
-                path.display(),
+                given.display(),
                 mesh.vertices.len(),
                 mesh.faces.len()
             ),
@@ -186,7 +186,9 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
             mesh.faces.len()
         ));
         let mut observer = LevelObserver { level, progress };
+        let t_level = Instant::now();
         let outcome = solver::planarize(&mesh, surface, &job.solver, &mut observer)?;
+        timings.insert(format!("level_{}_solve_s", level + 1), t_level.elapsed().as_secs_f64());
         level_reports.push(Level {
             level,
             faces: outcome.mesh.faces.len(),

@@ -117,7 +117,9 @@ pub struct IterationRecord {
     pub max_planarity: Real,
     /// Total weighted energy after the iteration.
     pub energy: Real,
-    /// Wall time of the iteration in seconds.
+    /// Wall time of the iteration in seconds. Not written to `report.json`, whose only
+    /// non-deterministic part is `timings`.
+    #[serde(skip_serializing, default)]
     pub seconds: Real,
 }
 
