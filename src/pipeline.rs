@@ -188,7 +188,10 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
         let outcome = solver::planarize(&mesh, surface, &job.solver, &mut observer)?;
-        timings.insert(format!("level_{}_solve_s", level + 1), t_level.elapsed().as_secs_f64());
+        timings.insert(
+            format!("level_{}_solve_s", level + 1),
+            t_level.elapsed().as_secs_f64(),
+        );
         level_reports.push(Level {
             level,
             faces: outcome.mesh.faces.len(),
@@ -299,27 +302,17 @@ fn fill_fabrication(report: &mut Report, layout: &PanelLayout) {
     report.utilisation = layout.utilisation();
 }
 
-#[allow(clippy::too_many_arguments)]
-fn write_outputs(
+/// A formatted output file: name relative to the output folder, and its bytes.
+type OutputFile = (String, Vec<u8>);
+
+/// Text outputs: the surface and model OBJ files, the DXF cut sheets and the panel schedule.
+fn text_outputs(
     job: &Job,
-    out_dir: &Path,
     design: &Design,
-    initial: &PolyMesh,
     mesh: &PolyMesh,
     layout: &PanelLayout,
-    report: &mut Report,
-    timings: &mut BTreeMap<String, Real>,
-    t_out: Instant,
-    t_start: Instant,
-) -> Result<(), Error> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source: std::io::Error| Error::Output {
-            path: path.clone(),
-            source,
-        }
-    };
-    let mut stage = Staging::new(out_dir).map_err(io(out_dir))?;
+    report: &Report,
+) -> Result<Vec<OutputFile>, Error> {
     let marking = if report.for_fabrication {
         "for fabrication"
     } else {
@@ -329,65 +322,66 @@ fn write_outputs(
         format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
         marking.to_string(),
     ];
-
     let surface_mesh = design.surface.surface().tessellate(SURFACE_OBJ_ACCURACY);
-    stage
-        .write("surface.obj", mesh_to_obj(&surface_mesh, &header, None))
-        .map_err(io(out_dir))?;
-    stage
-        .write("model.obj", mesh_to_obj(mesh, &header, None))
-        .map_err(io(out_dir))?;
-
     let dxf_options = export::dxf::DxfOptions {
         version: job.output.dxf_version,
         for_fabrication: report.for_fabrication,
         ..Default::default()
     };
-    let dxf_path = stage.path("panels.dxf").map_err(io(out_dir))?;
-    export::dxf::write_panels_dxf(layout, &dxf_options, &dxf_path).map_err(|e| Error::Output {
-        path: out_dir.join("panels.dxf"),
-        source: std::io::Error::other(e.to_string()),
-    })?;
-    stage
-        .write(
-            "panels.csv",
-            export::csv::panels_csv(
-                layout,
-                &quality::angle_defects(mesh),
-                report.for_fabrication,
-            ),
-        )
-        .map_err(io(out_dir))?;
+    let dxf = export::dxf::panels_dxf_string(layout, &dxf_options)
+        .map_err(|e| output_error("panels.dxf", e))?;
+    let csv = export::csv::panels_csv(
+        layout,
+        &quality::angle_defects(mesh),
+        report.for_fabrication,
+    );
+    Ok(vec![
+        (
+            "surface.obj".into(),
+            mesh_to_obj(&surface_mesh, &header, None).into_bytes(),
+        ),
+        (
+            "model.obj".into(),
+            mesh_to_obj(mesh, &header, None).into_bytes(),
+        ),
+        ("panels.dxf".into(), dxf.into_bytes()),
+        ("panels.csv".into(), csv),
+    ])
+}
 
-    let before = quality::planarity(initial);
-    let after = quality::planarity(mesh);
-    let previews = [
+/// Preview images: the mesh coloured by planarity before and after, and the first sheets.
+fn preview_outputs(
+    job: &Job,
+    initial: &PolyMesh,
+    mesh: &PolyMesh,
+    layout: &PanelLayout,
+) -> Result<Vec<OutputFile>, Error> {
+    let mut files = Vec::new();
+    let meshes = [
         (
             "previews/planarity-before.png",
             initial,
-            &before,
-            "planarity before optimisation",
+            "PLANARITY BEFORE OPTIMISATION",
         ),
         (
             "previews/planarity-after.png",
             mesh,
-            &after,
-            "planarity after optimisation",
+            "PLANARITY AFTER OPTIMISATION",
         ),
     ];
-    for (name, m, values, title) in previews {
+    for (name, m, title) in meshes {
         let options = export::png::MeshPreviewOptions {
-            title: title.to_uppercase(),
+            title: title.into(),
             ..Default::default()
         };
-        let png =
-            export::png::mesh_preview(m, values, export::png::ColorScale::PLANARITY, &options)
-                .map_err(|e| Error::Output {
-                    path: out_dir.join(name),
-                    source: std::io::Error::other(e.to_string()),
-                })?;
-        stage.write(name, png).map_err(io(out_dir))?;
-        report.previews.push(name.to_string());
+        let png = export::png::mesh_preview(
+            m,
+            &quality::planarity(m),
+            export::png::ColorScale::PLANARITY,
+            &options,
+        )
+        .map_err(|e| output_error(name, e))?;
+        files.push((name.to_string(), png));
     }
     for sheet in layout.sheets.iter().take(job.output.sheet_previews) {
         let name = format!("previews/sheet-{}.png", sheet.number);
@@ -413,13 +407,64 @@ fn write_outputs(
         };
         let png =
             export::png::sheet_preview(sheet.width, sheet.height, &outlines, &labels, &options)
-                .map_err(|e| Error::Output {
-                    path: out_dir.join(&name),
-                    source: std::io::Error::other(e.to_string()),
-                })?;
-        stage.write(&name, png).map_err(io(out_dir))?;
-        report.previews.push(name);
+                .map_err(|e| output_error(&name, e))?;
+        files.push((name, png));
     }
+    Ok(files)
+}
+
+fn output_error(name: &str, e: impl std::fmt::Display) -> Error {
+    Error::Output {
+        path: name.into(),
+        source: std::io::Error::other(e.to_string()),
+    }
+}
+
+/// Formats every output (text files and images on two threads), then stages and commits them.
+#[allow(clippy::too_many_arguments)]
+fn write_outputs(
+    job: &Job,
+    out_dir: &Path,
+    design: &Design,
+    initial: &PolyMesh,
+    mesh: &PolyMesh,
+    layout: &PanelLayout,
+    report: &mut Report,
+    timings: &mut BTreeMap<String, Real>,
+    t_out: Instant,
+    t_start: Instant,
+) -> Result<(), Error> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source: std::io::Error| Error::Output {
+            path: path.clone(),
+            source,
+        }
+    };
+    let (text, previews) = std::thread::scope(|scope| {
+        let text = scope.spawn(|| {
+            let t = Instant::now();
+            text_outputs(job, design, mesh, layout, report).map(|f| (f, t.elapsed().as_secs_f64()))
+        });
+        let t = Instant::now();
+        let previews =
+            preview_outputs(job, initial, mesh, layout).map(|f| (f, t.elapsed().as_secs_f64()));
+        (
+            text.join()
+                .unwrap_or_else(|_| Err(output_error("text outputs", "formatting thread failed"))),
+            previews,
+        )
+    });
+    let (text, text_s) = text?;
+    let (previews, previews_s) = previews?;
+    timings.insert("output_text_files_s".into(), text_s);
+    timings.insert("output_previews_s".into(), previews_s);
+
+    let mut stage = Staging::new(out_dir).map_err(io(out_dir))?;
+    for (name, bytes) in text.iter().chain(&previews) {
+        stage.write(name, bytes).map_err(io(&out_dir.join(name)))?;
+    }
+    report.previews = previews.into_iter().map(|(name, _)| name).collect();
     report.files = stage.files().to_vec();
     report
         .files
@@ -429,10 +474,8 @@ fn write_outputs(
     report.timings = timings.clone();
     let json = serde_json::to_string_pretty(report).expect("report serialises");
     stage.write("report.json", json).map_err(io(out_dir))?;
-    let html = export::html::render_report_html(report).map_err(|e| Error::Output {
-        path: out_dir.join("report.html"),
-        source: std::io::Error::other(e.to_string()),
-    })?;
+    let html =
+        export::html::render_report_html(report).map_err(|e| output_error("report.html", e))?;
     stage.write("report.html", html).map_err(io(out_dir))?;
     stage.commit().map_err(io(out_dir))?;
     Ok(())
