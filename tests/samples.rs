@@ -25,7 +25,10 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
         "{label}: max planarity {:.3e} from model.obj",
         planarity.max
     );
-    let closeness = Stats::of(&quality::closeness(&model, &MeshSurface::new(&surface).unwrap()));
+    let closeness = Stats::of(&quality::closeness(
+        &model,
+        &MeshSurface::new(&surface).unwrap(),
+    ));
     assert!(
         closeness.mean <= 1e-3,
         "{label}: mean closeness {:.3e}",
