@@ -306,6 +306,7 @@ pub fn planarize(
     let mut history = Vec::new();
     let mut current = max_planarity(mesh, &eng.vars.pos);
     let mut best_trace = vec![current];
+    let mut energy_trace = vec![Real::INFINITY];
     let mut termination = Termination::MaxIterations;
     if current <= settings.planarity_target {
         termination = Termination::Converged;
@@ -385,9 +386,15 @@ pub fn planarize(
                 termination = Termination::Converged;
                 break;
             }
+            energy_trace.push(energy);
+            // Stalled only when neither the planarity nor the energy moves: on far-from-conjugate
+            // layouts the planarity may plateau for a while as the energy keeps falling.
             let w = settings.stall_window.max(1);
+            let keep = 1.0 - settings.stall_improvement;
             if best_trace.len() > w
-                && best > (1.0 - settings.stall_improvement) * best_trace[best_trace.len() - 1 - w]
+                && best > keep * best_trace[best_trace.len() - 1 - w]
+                && energy.partial_cmp(&(keep * energy_trace[energy_trace.len() - 1 - w]))
+                    != Some(std::cmp::Ordering::Less)
             {
                 termination = Termination::Stalled;
                 break;
