@@ -386,10 +386,13 @@ impl Job {
             ("tolerances.closeness_mean", t.closeness_mean),
             ("tolerances.closeness_max", t.closeness_max),
         ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(self.invalid(key, "an impossible tolerance: must be a positive number (omit the key for no check)"));
-                }
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(self.invalid(
+                    key,
+                    "an impossible tolerance: must be a positive number (omit the key for no check)",
+                ));
             }
         }
         self.fabrication

@@ -311,14 +311,13 @@ impl PolyMesh {
             'search: for dx in -1..=1 {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
-                        if let Some(list) = buckets.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                            if let Some(&j) = list
+                        if let Some(list) = buckets.get(&[k[0] + dx, k[1] + dy, k[2] + dz])
+                            && let Some(&j) = list
                                 .iter()
                                 .find(|&&j| (vertices[j] - p).norm() <= tolerance)
-                            {
-                                found = Some(j);
-                                break 'search;
-                            }
+                        {
+                            found = Some(j);
+                            break 'search;
                         }
                     }
                 }

@@ -283,7 +283,8 @@ fn check_tolerances(job: &Job, report: &mut Report) {
         } else {
             stats.mean
         };
-        if !(value <= tolerance) {
+        // NaN counts as a miss.
+        if value.is_nan() || value > tolerance {
             report.misses.push(Miss {
                 figure: figure.into(),
                 statistic: statistic.into(),

@@ -13,6 +13,13 @@ fn write_all(dir: &Path, files: &[(&str, &str)]) {
     }
 }
 
+/// What is wrong, the files to write, and what the message must contain.
+type BadInputCase = (
+    &'static str,
+    Vec<(&'static str, &'static str)>,
+    &'static [&'static str],
+);
+
 const QUAD: &str = "v 0 0 0\nv 1000 0 0\nv 1000 1000 0\nv 0 1000 0\nf 1 2 3 4\n";
 
 /// Snapshot of every file under `dir` (path, bytes).
@@ -48,7 +55,7 @@ fn bad_inputs_exit_2_with_a_located_message_and_keep_earlier_outputs() {
     let before = snapshot(&d.join("out"));
     assert!(!before.is_empty());
 
-    let cases: Vec<(&str, Vec<(&str, &str)>, &[&str])> = vec![
+    let cases: Vec<BadInputCase> = vec![
         (
             "missing mesh file",
             vec![("j.toml", "[surface]\nmesh = \"nope.obj\"\n")],
