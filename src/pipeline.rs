@@ -91,13 +91,15 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
     };
     let name = builtin.name();
     let surface = DesignSurface::builtin(name, &params)?;
-    let description = match builtin {
-        Builtin::Dome => format!("built-in dome {:?}", params.dome),
-        Builtin::Torus => format!("built-in torus {:?}", params.torus),
-        Builtin::Hypar => format!("built-in hypar {:?}", params.hypar),
-        Builtin::Revolution => format!("built-in revolution {:?}", params.revolution),
-        Builtin::Wave => format!("built-in wave {:?}", params.wave),
-    };
+    let table = match builtin {
+        Builtin::Dome => toml::to_string(&params.dome),
+        Builtin::Torus => toml::to_string(&params.torus),
+        Builtin::Hypar => toml::to_string(&params.hypar),
+        Builtin::Revolution => toml::to_string(&params.revolution),
+        Builtin::Wave => toml::to_string(&params.wave),
+    }
+    .unwrap_or_default();
+    let description = format!("built-in {name}: {}", table.trim().replace('\n', ", "));
     Ok(Design {
         surface,
         mesh: None,
@@ -272,7 +274,7 @@ fn check_tolerances(job: &Job, report: &mut Report) {
     let checks = [
         ("planarity", "max", "planarity", t.planarity),
         ("closeness", "mean", "closeness_mean", t.closeness_mean),
-        ("closeness", "max", "closeness_max", t.closeness_max),
+        ("closeness", "max", "closeness", t.closeness_max),
     ];
     for (figure, statistic, key, tolerance) in checks {
         let Some(tolerance) = tolerance else { continue };
