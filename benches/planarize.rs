@@ -4,11 +4,9 @@
 use panelize::math::Real;
 use panelize::mesh::PolyMesh;
 use panelize::quality;
-use panelize::solver::testing::{
-    HeightField, MeshSurface, Patch, Torus, jitter, local_global, read_off,
-};
+use panelize::solver::testing::{HeightField, Patch, Torus, jitter, local_global};
 use panelize::solver::{Silent, SolverSettings, planarize};
-use panelize::surfaces::Surface;
+use panelize::surfaces::{MeshSurface, Surface};
 use std::time::Instant;
 
 /// Planarity the baseline comparison is timed to (the baseline rarely gets much further).
@@ -142,11 +140,11 @@ fn main() {
     let path = dir.join("inspired_mesh_quads_Conjugate.off");
     if want("off") {
         match std::fs::read_to_string(&path) {
-            Ok(text) => match read_off(&text) {
-                Ok(m) => {
-                    let s = MeshSurface::new(&m);
-                    run("off inspired_mesh_quads_Conjugate", &m, &s);
-                }
+            Ok(text) => match panelize::input::parse_off(&text, &path) {
+                Ok(parsed) => match MeshSurface::new(&parsed.mesh) {
+                    Ok(s) => run("off inspired_mesh_quads_Conjugate", &parsed.mesh, &s),
+                    Err(e) => println!("off: unusable surface {}: {e}", path.display()),
+                },
                 Err(e) => println!("off: cannot parse {}: {e}", path.display()),
             },
             Err(_) => println!("off: skipped, {} not found", path.display()),
