@@ -92,15 +92,29 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
         let flat = outline_edge_lengths(&cut.points);
         let expect = projected_edge_lengths(&model.face_points(face));
         assert_eq!(flat.len(), expect.len(), "{label}: {id} corner count");
-        if joint_gap == 0.0 {
-            // Same edge sequence up to a cyclic shift and reversal (the panel may be mirrored on the sheet? no: rotated only).
-            let n = flat.len();
-            let ok = (0..n).any(|s| (0..n).all(|k| (flat[(k + s) % n] - expect[k]).abs() <= 0.01));
-            assert!(ok, "{label}: {id} edges {flat:?} vs face {face} {expect:?}");
-        }
+        let expect = if joint_gap == 0.0 {
+            expect
+        } else {
+            inset_edge_lengths(&model.face_points(face), 0.5 * joint_gap)
+        };
+        // Same edge sequence up to where the outline starts (panels are rotated, never mirrored).
+        let n = flat.len();
+        let ok = (0..n).any(|s| (0..n).all(|k| (flat[(k + s) % n] - expect[k]).abs() <= 0.01));
+        assert!(
+            ok,
+            "{label}: {id} edges {flat:?} vs face {face} {expect:?} (joint gap {joint_gap})"
+        );
         matched += 1;
     }
     assert_eq!(matched, model.faces.len());
+
+    // A real DXF reader opens the cut sheets without complaint.
+    let (errors, fixes, version) = ezdxf_audit(&out.join("panels.dxf"));
+    assert_eq!(
+        (errors, fixes),
+        (0, 0),
+        "{label}: ezdxf audit of panels.dxf ({version})"
+    );
 
     // Nesting: parts inside their sheet, no two parts overlap.
     let sheets: Vec<_> = polylines

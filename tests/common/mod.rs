@@ -226,3 +226,56 @@ pub fn polygons_overlap(p: &[Vec2], q: &[Vec2]) -> bool {
     }
     point_in_polygon(&p[0], q) || point_in_polygon(&q[0], p)
 }
+
+/// Reads a DXF file with ezdxf (a real DXF reader) and returns (audit errors, audit fixes,
+/// DXF version). Fails clearly when python3 or ezdxf are missing (CI installs them).
+pub fn ezdxf_audit(path: &Path) -> (usize, usize, String) {
+    let script = "import ezdxf, sys\nd = ezdxf.readfile(sys.argv[1])\na = d.audit()\nprint(len(a.errors), len(a.fixes), d.dxfversion)\n";
+    let out = Command::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .unwrap_or_else(|e| panic!("python3 is needed for this test (pip install ezdxf): {e}"));
+    assert!(
+        out.status.success(),
+        "ezdxf could not read {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let mut it = text.split_whitespace();
+    let errors = it.next().and_then(|t| t.parse().ok()).expect("error count");
+    let fixes = it.next().and_then(|t| t.parse().ok()).expect("fix count");
+    (errors, fixes, it.next().unwrap_or("").to_string())
+}
+
+/// Edge lengths of a 3D face laid into its least-squares plane and inset by `d` on every edge
+/// (each edge line moved inward by `d`, consecutive lines intersected): the cut outline a joint
+/// gap of `2 d` must give, computed independently of the library's fabrication code.
+pub fn inset_edge_lengths(pts: &[Vec3], d: f64) -> Vec<f64> {
+    let (c, n) = panelize::quality::fit_plane(pts);
+    let x = (pts[1] - pts[0]).normalize();
+    let x = (x - n * x.dot(&n)).normalize();
+    let y = n.cross(&x);
+    let flat: Vec<Vec2> = pts
+        .iter()
+        .map(|p| Vec2::new((p - c).dot(&x), (p - c).dot(&y)))
+        .collect();
+    let k = flat.len();
+    // Inward normal of a counter-clockwise edge a→b is the left normal.
+    let lines: Vec<(Vec2, Vec2)> = (0..k)
+        .map(|i| {
+            let (a, b) = (flat[i], flat[(i + 1) % k]);
+            let t = (b - a).normalize();
+            (a + Vec2::new(-t.y, t.x) * d, t)
+        })
+        .collect();
+    let corner = |i: usize| {
+        let (p, t) = lines[(i + k - 1) % k];
+        let (q, u) = lines[i];
+        let s = (q - p).perp(&u) / t.perp(&u);
+        p + t * s
+    };
+    let inset: Vec<Vec2> = (0..k).map(corner).collect();
+    outline_edge_lengths(&inset)
+}
