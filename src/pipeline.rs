@@ -214,7 +214,14 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
 
     progress.stage("making panels and nesting them on sheets");
     let t_fab = Instant::now();
-    let layout = fabricate::layout_panels(&mesh, &job.fabrication)?;
+    let layout = fabricate::layout_panels(&mesh, &job.fabrication).map_err(|e| match e {
+        // The input faces were valid, so a folded panel is the optimisation's doing.
+        fabricate::FabricationError::SelfIntersecting { .. } => Error::Model(format!(
+            "{e} after optimisation: the layout folded while being made planar; \
+             raise solver.damping or solver.fairness_weight, or start from a layout along a conjugate network"
+        )),
+        other => Error::Fabrication(other),
+    })?;
     timings.insert("fabrication_s".to_string(), t_fab.elapsed().as_secs_f64());
 
     let mut report = Report {

@@ -7,10 +7,12 @@ use panelize::quality::{self, Stats};
 use panelize::surfaces::MeshSurface;
 
 /// The bar: max planarity ≤ 1e-5 with mean closeness ≤ 1e-3, convex panels kept convex.
-/// Not met yet: the solver folds about 70 interior faces of this mesh (angle-sum defects near
-/// 2 rad) while planarising it, so it stays ignored until that is fixed.
+/// Not met yet. With the default solver settings the run ends at max planarity 1.1e-4 and mean
+/// closeness 2.2e-3 (exit 1); without closeness the mesh reaches planarity 5e-9 in 9 iterations
+/// but bends 1.7e-3 of the diagonal away from the surface, and stronger or slower-decaying
+/// closeness weights fold interior panels. Ignored until the solver meets it.
 #[test]
-#[ignore = "open: the solver folds interior faces of this irregular mesh"]
+#[ignore = "open: the solver does not yet reach planarity 1e-5 with mean closeness 1e-3 here"]
 fn real_roof_mesh_becomes_planar_and_stays_close() {
     let dir = tempfile::tempdir().unwrap();
     let job = root().join("tests/fixtures/real-roof.toml");
