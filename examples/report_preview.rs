@@ -6,7 +6,7 @@ use panelize::export::png::{
     ColorScale, MeshPreviewOptions, SheetPreviewOptions, mesh_preview, sheet_preview,
 };
 use panelize::math::{Vec2, Vec3};
-use panelize::mesh::{Grid, PolyMesh};
+use panelize::mesh::PolyMesh;
 use panelize::quality::{Stats, planarity};
 use panelize::report::{Level, Miss, PanelSummary, Report, SheetSummary};
 use panelize::solver::IterationRecord;
@@ -14,27 +14,11 @@ use std::path::PathBuf;
 
 /// A wavy 30×20 quad grid over 12 m × 8 m, like a canopy before optimisation.
 fn wavy_grid() -> PolyMesh {
-    let (rows, cols) = (20, 30);
-    let mut v = Vec::new();
-    for r in 0..=rows {
-        for c in 0..=cols {
-            let (x, y) = (c as f64 * 400.0, r as f64 * 400.0);
-            let z = 900.0 * (x / 2500.0).sin() * (y / 3000.0).cos() + 300.0 * (x * y / 9.0e6).sin();
-            v.push(Vec3::new(x, y, z));
-        }
-    }
-    let id = |r: usize, c: usize| r * (cols + 1) + c;
-    let mut f = Vec::new();
-    for r in 0..rows {
-        for c in 0..cols {
-            f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
-        }
-    }
-    PolyMesh {
-        vertices: v,
-        faces: f,
-        grid: Some(Grid { rows, cols }),
-    }
+    PolyMesh::from_grid(20, 30, |r, c| {
+        let (x, y) = (c as f64 * 400.0, r as f64 * 400.0);
+        let z = 900.0 * (x / 2500.0).sin() * (y / 3000.0).cos() + 300.0 * (x * y / 9.0e6).sin();
+        Vec3::new(x, y, z)
+    })
 }
 
 fn history(n: usize, from: f64, to: f64) -> Vec<IterationRecord> {

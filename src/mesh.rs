@@ -15,6 +15,21 @@ pub struct Grid {
     pub cols: usize,
 }
 
+impl Grid {
+    /// The faces of this grid as vertex index loops, row-major.
+    pub fn faces(&self) -> Vec<Vec<usize>> {
+        let (rows, cols) = (self.rows, self.cols);
+        let id = |r: usize, c: usize| r * (cols + 1) + c;
+        let mut faces = Vec::with_capacity(rows * cols);
+        for r in 0..rows {
+            for c in 0..cols {
+                faces.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
+            }
+        }
+        faces
+    }
+}
+
 /// A polygon mesh with 0-based vertex indices; faces are ordered loops.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PolyMesh {
@@ -66,6 +81,23 @@ pub enum MeshError {
 }
 
 impl PolyMesh {
+    /// Regular `rows × cols` quad grid with vertex `(r, c)` at `point(r, c)`, laid out as
+    /// documented on [`Grid`].
+    pub fn from_grid(rows: usize, cols: usize, point: impl Fn(usize, usize) -> Vec3) -> PolyMesh {
+        let mut vertices = Vec::with_capacity((rows + 1) * (cols + 1));
+        for r in 0..=rows {
+            for c in 0..=cols {
+                vertices.push(point(r, c));
+            }
+        }
+        let grid = Grid { rows, cols };
+        PolyMesh {
+            vertices,
+            faces: grid.faces(),
+            grid: Some(grid),
+        }
+    }
+
     /// New mesh without grid structure.
     pub fn new(vertices: Vec<Vec3>, faces: Vec<Vec<usize>>) -> Self {
         PolyMesh {
@@ -361,24 +393,7 @@ mod tests {
     use super::*;
 
     pub(crate) fn grid(rows: usize, cols: usize) -> PolyMesh {
-        let mut v = Vec::new();
-        for r in 0..=rows {
-            for c in 0..=cols {
-                v.push(Vec3::new(c as f64, r as f64, 0.0));
-            }
-        }
-        let id = |r: usize, c: usize| r * (cols + 1) + c;
-        let mut f = Vec::new();
-        for r in 0..rows {
-            for c in 0..cols {
-                f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
-            }
-        }
-        PolyMesh {
-            vertices: v,
-            faces: f,
-            grid: Some(Grid { rows, cols }),
-        }
+        PolyMesh::from_grid(rows, cols, |r, c| Vec3::new(c as f64, r as f64, 0.0))
     }
 
     #[test]

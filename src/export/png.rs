@@ -792,27 +792,9 @@ fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f32, rgb: [u
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::Grid;
 
     fn flat_grid(rows: usize, cols: usize) -> PolyMesh {
-        let mut v = Vec::new();
-        for r in 0..=rows {
-            for c in 0..=cols {
-                v.push(Vec3::new(c as f64, r as f64, 0.0));
-            }
-        }
-        let id = |r: usize, c: usize| r * (cols + 1) + c;
-        let mut f = Vec::new();
-        for r in 0..rows {
-            for c in 0..cols {
-                f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
-            }
-        }
-        PolyMesh {
-            vertices: v,
-            faces: f,
-            grid: Some(Grid { rows, cols }),
-        }
+        PolyMesh::from_grid(rows, cols, |r, c| Vec3::new(c as f64, r as f64, 0.0))
     }
 
     fn rgb_at(p: &Pixmap, x: u32, y: u32) -> [u8; 3] {

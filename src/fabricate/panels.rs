@@ -274,28 +274,12 @@ fn make_panel(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::mesh::Grid;
 
     /// Grid of `rows × cols` faces of size `w × h` in the z = 0 plane, faces counter-clockwise from +z.
     pub(crate) fn flat_grid(rows: usize, cols: usize, w: Real, h: Real) -> PolyMesh {
-        let mut v = Vec::new();
-        for r in 0..=rows {
-            for c in 0..=cols {
-                v.push(Vec3::new(c as Real * w, r as Real * h, 0.0));
-            }
-        }
-        let id = |r: usize, c: usize| r * (cols + 1) + c;
-        let mut f = Vec::new();
-        for r in 0..rows {
-            for c in 0..cols {
-                f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
-            }
-        }
-        PolyMesh {
-            vertices: v,
-            faces: f,
-            grid: Some(Grid { rows, cols }),
-        }
+        PolyMesh::from_grid(rows, cols, |r, c| {
+            Vec3::new(c as Real * w, r as Real * h, 0.0)
+        })
     }
 
     #[test]

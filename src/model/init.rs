@@ -17,31 +17,16 @@ pub const MAX_GRID: usize = 2000;
 pub fn param_grid(surface: &dyn ParametricSurface, rows: usize, cols: usize) -> PolyMesh {
     let (rows, cols) = (rows.max(1), cols.max(1));
     let ([u0, u1], [v0, v1]) = surface.domain();
-    let mut vertices = Vec::with_capacity((rows + 1) * (cols + 1));
-    for r in 0..=rows {
+    PolyMesh::from_grid(rows, cols, |r, c| {
         let v = v0 + (v1 - v0) * r as Real / rows as Real;
-        for c in 0..=cols {
-            let u = u0 + (u1 - u0) * c as Real / cols as Real;
-            vertices.push(surface.eval(u, v));
-        }
-    }
-    PolyMesh {
-        vertices,
-        faces: grid_faces(rows, cols),
-        grid: Some(Grid { rows, cols }),
-    }
+        let u = u0 + (u1 - u0) * c as Real / cols as Real;
+        surface.eval(u, v)
+    })
 }
 
 /// Faces of a row-major grid as documented on [`Grid`].
 pub(crate) fn grid_faces(rows: usize, cols: usize) -> Vec<Vec<usize>> {
-    let id = |r: usize, c: usize| r * (cols + 1) + c;
-    let mut faces = Vec::with_capacity(rows * cols);
-    for r in 0..rows {
-        for c in 0..cols {
-            faces.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
-        }
-    }
-    faces
+    Grid { rows, cols }.faces()
 }
 
 /// Grid size `(rows, cols)` whose edges are at most about `panel_size` long: the longest of

@@ -5,7 +5,7 @@
 //! Not part of the stable API; the built-in surfaces replace these in production code.
 
 use crate::math::{Aabb, Real, Vec3};
-use crate::mesh::{Grid, PolyMesh};
+use crate::mesh::PolyMesh;
 use crate::surfaces::{Closest, Surface};
 use std::f64::consts::PI;
 
@@ -46,24 +46,7 @@ pub fn jitter(mesh: &mut PolyMesh, fraction: Real, seed: u64) {
 
 /// Grid topology over `(rows+1) × (cols+1)` row-major vertices, as in [`Grid`].
 pub fn grid_mesh(rows: usize, cols: usize, point: impl Fn(usize, usize) -> Vec3) -> PolyMesh {
-    let mut v = Vec::with_capacity((rows + 1) * (cols + 1));
-    for r in 0..=rows {
-        for c in 0..=cols {
-            v.push(point(r, c));
-        }
-    }
-    let id = |r: usize, c: usize| r * (cols + 1) + c;
-    let mut f = Vec::with_capacity(rows * cols);
-    for r in 0..rows {
-        for c in 0..cols {
-            f.push(vec![id(r, c), id(r, c + 1), id(r + 1, c + 1), id(r + 1, c)]);
-        }
-    }
-    PolyMesh {
-        vertices: v,
-        faces: f,
-        grid: Some(Grid { rows, cols }),
-    }
+    PolyMesh::from_grid(rows, cols, point)
 }
 
 /// Flat grid with spacing `h` in the xy plane.
