@@ -198,7 +198,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
             level,
             faces: outcome.mesh.faces.len(),
             history: outcome.history,
-            termination: format!("{:?}", outcome.termination).to_lowercase(),
+            termination: outcome.termination.as_str().to_string(),
         });
         mesh = outcome.mesh;
         if level + 1 < levels {

@@ -135,6 +135,17 @@ pub enum Termination {
     Stalled,
 }
 
+impl Termination {
+    /// The name used in reports (the same as its serialised form).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Termination::Converged => "converged",
+            Termination::MaxIterations => "max_iterations",
+            Termination::Stalled => "stalled",
+        }
+    }
+}
+
 /// Result of a solve.
 #[derive(Debug, Clone)]
 pub struct SolveOutcome {

@@ -55,16 +55,21 @@ pub struct DxfPolyline {
     pub color: Option<i32>,
 }
 
+/// A DXF file as (group code, value) pairs.
+fn group_pairs(text: &str) -> Vec<(i32, &str)> {
+    let lines: Vec<&str> = text.lines().collect();
+    lines
+        .chunks(2)
+        .filter(|c| c.len() == 2)
+        .map(|c| (c[0].trim().parse().unwrap(), c[1].trim()))
+        .collect()
+}
+
 /// A deliberately independent, minimal DXF reader: group-code/value pairs, LWPOLYLINE and
 /// POLYLINE/VERTEX entities of the ENTITIES section.
 pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
     let text = std::fs::read_to_string(path).unwrap();
-    let lines: Vec<&str> = text.lines().collect();
-    let pairs: Vec<(i32, &str)> = lines
-        .chunks(2)
-        .filter(|c| c.len() == 2)
-        .map(|c| (c[0].trim().parse().unwrap(), c[1].trim()))
-        .collect();
+    let pairs = group_pairs(&text);
     let start = pairs
         .iter()
         .position(|&(c, v)| c == 2 && v == "ENTITIES")
@@ -142,12 +147,7 @@ pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
 /// TEXT entities of a layer: (text, insertion point).
 pub fn read_dxf_texts(path: &Path, layer: &str) -> Vec<(String, Vec2)> {
     let text = std::fs::read_to_string(path).unwrap();
-    let lines: Vec<&str> = text.lines().collect();
-    let pairs: Vec<(i32, &str)> = lines
-        .chunks(2)
-        .filter(|c| c.len() == 2)
-        .map(|c| (c[0].trim().parse().unwrap(), c[1].trim()))
-        .collect();
+    let pairs = group_pairs(&text);
     let mut out = Vec::new();
     let mut i = 0;
     while i < pairs.len() {
