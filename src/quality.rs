@@ -147,6 +147,61 @@ pub fn closeness(mesh: &PolyMesh, surface: &dyn Surface) -> Vec<Real> {
         .collect()
 }
 
+/// Angle at `v` between the edges to `a` and to `b`, in radians.
+pub fn corner_angle(v: &Vec3, a: &Vec3, b: &Vec3) -> Real {
+    let (x, y) = (a - v, b - v);
+    x.cross(&y).norm().atan2(x.dot(&y))
+}
+
+/// Conical defect `|ω1 - ω2 + ω3 - ω4|` (radians) at every interior vertex of valence 4, as
+/// `(vertex, defect)` in vertex order; `ω_k` are the face angles at the vertex in ring order.
+pub fn conical_defects(mesh: &PolyMesh) -> Vec<(usize, Real)> {
+    let boundary = mesh.boundary_vertices();
+    let p = &mesh.vertices;
+    mesh.vertex_rings()
+        .iter()
+        .enumerate()
+        .filter(|(v, ring)| !boundary[*v] && ring.len() == 4)
+        .map(|(v, r)| {
+            let w = |k: usize| corner_angle(&p[v], &p[r[k]], &p[r[(k + 1) % 4]]);
+            (v, (w(0) - w(1) + w(2) - w(3)).abs())
+        })
+        .collect()
+}
+
+/// Beam twist (radians, in `[0, π/2]`) of the beam on edge `(vi, vj)` with node axes `ai`,
+/// `aj`: the angle between the planes spanned by `(e, ai)` and `(e, aj)`, `e = vj - vi`.
+pub fn beam_twist(vi: &Vec3, vj: &Vec3, ai: &Vec3, aj: &Vec3) -> Real {
+    let e = (vj - vi).normalize();
+    let pi = ai - e * e.dot(ai);
+    let pj = aj - e * e.dot(aj);
+    // Planes are unoriented: the angle between the projected axes, folded into [0, π/2].
+    e.dot(&pi.cross(&pj)).abs().atan2(pi.dot(&pj).abs())
+}
+
+/// Node-axis angle (radians, in `[0, π]`) at the start of a beam from `vi` to `vj`: the angle
+/// between the centreline, pointing from the node into the beam, and the node axis `ai`.
+pub fn node_axis_angle(vi: &Vec3, vj: &Vec3, ai: &Vec3) -> Real {
+    let e = vj - vi;
+    e.cross(ai).norm().atan2(e.dot(ai))
+}
+
+/// Offset error of every face pair of a base mesh and its offset at face distance `d`
+/// (same topology): `(|dist - d| / d, normal angle in radians)`, where `dist` is the distance
+/// from the offset face's centroid to the base face's least-squares plane and the angle is
+/// between the two faces' least-squares normals.
+pub fn offset_errors(base: &PolyMesh, offset: &PolyMesh, d: Real) -> Vec<(Real, Real)> {
+    (0..base.faces.len())
+        .map(|f| {
+            let (c0, n0) = fit_plane(&base.face_points(f));
+            let (c1, n1) = fit_plane(&offset.face_points(f));
+            let dist = (c1 - c0).dot(&n0).abs();
+            let angle = n0.cross(&n1).norm().atan2(n0.dot(&n1).abs());
+            ((dist - d).abs() / d.abs(), angle)
+        })
+        .collect()
+}
+
 /// The standard figures of a polygon mesh, by report name.
 pub fn mesh_figures(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> Vec<(&'static str, Stats)> {
     let mut out = vec![
@@ -202,5 +257,49 @@ mod tests {
         assert_eq!(s.max, 100.0);
         assert_eq!(s.p95, 95.0);
         assert!((s.mean - 50.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn conical_defect_of_symmetric_vertex_is_zero_and_of_skewed_is_known() {
+        // A vertex star mirror-symmetric about the x-z plane: ω1 = ω4, ω2 = ω3.
+        let ring = |skew: f64| {
+            let v = vec![
+                Vec3::new(0., 0., 0.),
+                Vec3::new(1., 0., 0.1),
+                Vec3::new(skew, 1., 0.2),
+                Vec3::new(-1., 0., 0.1),
+                Vec3::new(0., -1., 0.2),
+                Vec3::new(1., 1., 0.3),
+                Vec3::new(-1., 1., 0.3),
+                Vec3::new(-1., -1., 0.3),
+                Vec3::new(1., -1., 0.3),
+            ];
+            let f = vec![
+                vec![0, 1, 5, 2],
+                vec![0, 2, 6, 3],
+                vec![0, 3, 7, 4],
+                vec![0, 4, 8, 1],
+            ];
+            PolyMesh::new(v, f)
+        };
+        let d = conical_defects(&ring(0.0));
+        assert_eq!(d.len(), 1);
+        assert!(d[0].1 < 1e-15, "{}", d[0].1);
+        let m = ring(0.3);
+        let p = &m.vertices;
+        let w = |a: usize, b: usize| corner_angle(&p[0], &p[a], &p[b]);
+        let expect = (w(1, 2) - w(2, 3) + w(3, 4) - w(4, 1)).abs();
+        assert!(expect > 0.05);
+        assert!((conical_defects(&m)[0].1 - expect).abs() < 1e-15);
+    }
+
+    #[test]
+    fn beam_twist_known_values() {
+        let (a, b) = (Vec3::zeros(), Vec3::new(2., 0., 0.));
+        let up = Vec3::z();
+        assert!(beam_twist(&a, &b, &up, &(up + Vec3::x())) < 1e-15);
+        let tilted = Vec3::new(0.3, 1., 1.);
+        assert!((beam_twist(&a, &b, &up, &tilted) - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+        assert!((node_axis_angle(&a, &b, &up) - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
 }
