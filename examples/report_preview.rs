@@ -29,6 +29,7 @@ fn history(n: usize, from: f64, to: f64) -> Vec<IterationRecord> {
             IterationRecord {
                 iteration: i,
                 max_planarity: p,
+                max_conical: None,
                 energy: 40.0 * p.sqrt() + 0.02,
                 seconds: 0.05,
             }

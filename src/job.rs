@@ -56,7 +56,7 @@ pub enum ModelKind {
     /// Planar-quad mesh.
     #[default]
     Pq,
-    /// Conical PQ mesh with exact offsets (not available yet).
+    /// Conical PQ mesh with exact offsets and torsion-free beams.
     Conical,
     /// Developable strip model (not available yet).
     Dstrip,
@@ -345,11 +345,11 @@ impl Job {
             }
         }
         let m = &self.model;
-        if m.kind != ModelKind::Pq {
+        if !matches!(m.kind, ModelKind::Pq | ModelKind::Conical) {
             return Err(self.invalid(
                 "model.kind",
                 format!(
-                    "model `{:?}` is not available in this version; use `pq`",
+                    "model `{:?}` is not available in this version; use `pq` or `conical`",
                     m.kind
                 )
                 .to_lowercase(),

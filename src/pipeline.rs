@@ -4,7 +4,7 @@ use crate::error::Error;
 use crate::export::{self, obj::mesh_to_obj, stage::Staging};
 use crate::fabricate::{self, PanelLayout};
 use crate::input;
-use crate::job::{Builtin, Job, Layout};
+use crate::job::{Builtin, Job, Layout, ModelKind};
 use crate::math::Real;
 use crate::mesh::PolyMesh;
 use crate::model;
@@ -189,7 +189,8 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         ));
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
-        let outcome = solver::planarize(&mesh, surface, &job.solver, &mut observer)?;
+        let conical = job.model.kind == ModelKind::Conical;
+        let outcome = solver::optimise(&mesh, surface, &job.solver, conical, &mut observer)?;
         timings.insert(
             format!("level_{}_solve_s", level + 1),
             t_level.elapsed().as_secs_f64(),
@@ -237,6 +238,22 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         levels: level_reports,
         ..Report::default()
     };
+    if job.model.kind == ModelKind::Conical {
+        let d: Vec<Real> = quality::conical_defects(&mesh)
+            .iter()
+            .map(|d| d.1)
+            .collect();
+        report
+            .figures
+            .insert("conical_defect".into(), Stats::of(&d));
+        let d0: Vec<Real> = quality::conical_defects(&initial_mesh)
+            .iter()
+            .map(|d| d.1)
+            .collect();
+        report
+            .initial_figures
+            .insert("conical_defect".into(), Stats::of(&d0));
+    }
     report.figures.insert(
         "flatten_deviation_mm".into(),
         Stats::of(

@@ -729,6 +729,7 @@ mod tests {
                 IterationRecord {
                     iteration: i,
                     max_planarity: p,
+                    max_conical: None,
                     energy: 50.0 * p.sqrt(),
                     seconds: 0.04,
                 }

@@ -171,6 +171,9 @@ impl ResidualFamily for BoundarySlide<'_> {
     fn name(&self) -> &'static str {
         "boundary"
     }
+    fn is_constraint(&self) -> bool {
+        true
+    }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
         for &(v, _, _) in &self.vertices {

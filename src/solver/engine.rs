@@ -99,6 +99,11 @@ pub trait ResidualFamily: Send + Sync {
     fn diagonal_hessian(&self) -> bool {
         false
     }
+    /// `true` for constraints (planarity, conical, boundary curve), which keep their weight
+    /// when the engine switches soft terms off for the final projection steps.
+    fn is_constraint(&self) -> bool {
+        false
+    }
     /// Weight of every row of this family at the 0-based `iteration`.
     fn weight(&self, iteration: usize) -> Real;
     /// Residuals (one per row) and Jacobian entries (three per block of every row, rows in
@@ -168,6 +173,9 @@ pub struct Engine<'a> {
     ldinv: Vec<[Real; 9]>,
     /// Largest vertex displacement of one step (solver units); longer steps are scaled down.
     pub max_step: Real,
+    /// `false` gives every non-constraint family weight zero: the steps then only project
+    /// onto the constraints (minimal damped moves), which converges quadratically.
+    pub soft_terms: bool,
 }
 
 /// Reason the linear algebra gave up.
@@ -481,6 +489,7 @@ impl<'a> Engine<'a> {
             solver,
             ldinv: vec![[0.0; 9]; nl as usize],
             max_step: Real::INFINITY,
+            soft_terms: true,
         })
     }
 
@@ -516,8 +525,7 @@ impl<'a> Engine<'a> {
                 &mut self.residuals[r0..r1],
                 &mut self.jacobian[3 * e0..3 * e1],
             );
-            let w = f.weight(iteration);
-            let w = if w.is_finite() && w > 0.0 { w } else { 0.0 };
+            let w = self.family_weight(k, iteration);
             for r in r0..r1 {
                 let j = &mut self.jacobian[3 * self.row_ptr[r]..3 * self.row_ptr[r + 1]];
                 if !self.residuals[r].is_finite() || j.iter().any(|v| !v.is_finite()) {
@@ -531,12 +539,23 @@ impl<'a> Engine<'a> {
         energy
     }
 
+    /// Weight of family `k` at `iteration`: zero when not a positive finite number, or when
+    /// soft terms are off and the family is not a constraint.
+    fn family_weight(&self, k: usize, iteration: usize) -> Real {
+        let f = &self.families[k];
+        let w = f.weight(iteration);
+        if (self.soft_terms || f.is_constraint()) && w.is_finite() && w > 0.0 {
+            w
+        } else {
+            0.0
+        }
+    }
+
     /// Weighted energy of the last linearisation's residuals under the weights of `iteration`.
     pub fn energy(&self, iteration: usize) -> Real {
         let mut e = 0.0;
-        for (k, f) in self.families.iter().enumerate() {
-            let w = f.weight(iteration);
-            let w = if w.is_finite() && w > 0.0 { w } else { 0.0 };
+        for k in 0..self.families.len() {
+            let w = self.family_weight(k, iteration);
             e += w * self.residuals[self.fam_rows[k]..self.fam_rows[k + 1]]
                 .iter()
                 .map(|r| r * r)

@@ -5,6 +5,7 @@
 //! [`engine::ResidualFamily`]. [`planarize`] assembles the families of a PQ mesh.
 
 pub mod closeness;
+pub mod conical;
 pub mod engine;
 pub mod fairness;
 pub mod linsolve;
@@ -16,6 +17,7 @@ use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
 use crate::surfaces::Surface;
 use closeness::{BoundarySlide, Closeness, Frame};
+use conical::Conical;
 use engine::{Engine, ResidualFamily};
 use fairness::Fairness;
 use planarity::Planarity;
@@ -58,6 +60,13 @@ pub struct SolverSettings {
     pub max_iterations: usize,
     /// Stop once the max planarity is at or below this.
     pub planarity_target: Real,
+    /// Conical models also need the max conical defect (radians) at or below this.
+    pub conical_target: Real,
+    /// Once the max planarity (and, for conical models, the max conical defect) is at or
+    /// below this, closeness and fairness are switched off and the last steps only project
+    /// onto the constraints: quadratic convergence, with moves of the order of the remaining
+    /// residual times the edge length. 0 keeps them on to the end.
+    pub polish_below: Real,
     /// Weight of the closeness term (tangent-plane distance to the closest surface point).
     pub closeness_weight: Real,
     /// Factor applied to the closeness weight after each iteration.
@@ -92,6 +101,8 @@ impl Default for SolverSettings {
         SolverSettings {
             max_iterations: 60,
             planarity_target: 2e-6,
+            conical_target: 1e-9,
+            polish_below: 1e-4,
             closeness_weight: 0.1,
             closeness_decay: 0.5,
             closeness_floor: 1e-5,
@@ -115,6 +126,9 @@ pub struct IterationRecord {
     pub iteration: usize,
     /// Largest planarity residual after the iteration (DESIGN.md definition).
     pub max_planarity: Real,
+    /// Largest conical defect (radians) after the iteration, for conical models.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_conical: Option<Real>,
     /// Total weighted energy after the iteration.
     pub energy: Real,
     /// Wall time of the iteration in seconds. Not written to `report.json`, whose only
@@ -238,6 +252,18 @@ pub fn planarize(
     settings: &SolverSettings,
     observer: &mut dyn Observer,
 ) -> Result<SolveOutcome, SolverError> {
+    optimise(mesh, surface, settings, false, observer)
+}
+
+/// [`planarize`], plus the conical condition at every interior vertex of valence 4 when
+/// `conical` is set (then the run converges only once the conical target is met as well).
+pub fn optimise(
+    mesh: &PolyMesh,
+    surface: &dyn Surface,
+    settings: &SolverSettings,
+    conical: bool,
+    observer: &mut dyn Observer,
+) -> Result<SolveOutcome, SolverError> {
     mesh.validate()?;
     let scale = mesh.mean_edge_length();
     let bbox = mesh.bbox();
@@ -292,6 +318,10 @@ pub fn planarize(
             f
         }),
     ];
+    let cone = conical.then(|| Conical::new(mesh));
+    if let Some(c) = &cone {
+        families.push(Box::new(c.clone()));
+    }
     if !slide.is_empty() {
         families.push(Box::new(BoundarySlide::new(
             surface,
@@ -317,11 +347,18 @@ pub fn planarize(
     };
 
     let mut history = Vec::new();
+    let conical_defect = |pos: &[Vec3]| cone.as_ref().map(|c| c.max_defect(pos));
+    let met = |p: Real, c: Option<Real>| {
+        p <= settings.planarity_target && c.is_none_or(|c| c <= settings.conical_target)
+    };
+    // Progress measure for stall detection: both constraints are dimensionless.
+    let progress = |p: Real, c: Option<Real>| c.map_or(p, |c| p.max(c));
     let mut current = max_planarity(mesh, &eng.vars.pos);
-    let mut best_trace = vec![current];
+    let mut current_conical = conical_defect(&eng.vars.pos);
+    let mut best_trace = vec![progress(current, current_conical)];
     let mut energy_trace = vec![Real::INFINITY];
     let mut termination = Termination::MaxIterations;
-    if current <= settings.planarity_target {
+    if met(current, current_conical) {
         termination = Termination::Converged;
     } else {
         let mut t = std::time::Instant::now();
@@ -380,9 +417,16 @@ pub fn planarize(
             energy = next_energy;
             k += 1;
             current = max_planarity(mesh, &eng.vars.pos);
+            current_conical = conical_defect(&eng.vars.pos);
+            let polish = settings.polish_below;
+            if eng.soft_terms && current <= polish && current_conical.is_none_or(|c| c <= polish) {
+                eng.soft_terms = false;
+                energy = eng.evaluate(k);
+            }
             let record = IterationRecord {
                 iteration: k,
                 max_planarity: current,
+                max_conical: current_conical,
                 energy,
                 seconds: t.elapsed().as_secs_f64(),
             };
@@ -393,9 +437,9 @@ pub fn planarize(
                 .last()
                 .copied()
                 .unwrap_or(Real::INFINITY)
-                .min(current);
+                .min(progress(current, current_conical));
             best_trace.push(best);
-            if current <= settings.planarity_target {
+            if met(current, current_conical) {
                 termination = Termination::Converged;
                 break;
             }

@@ -72,6 +72,9 @@ impl ResidualFamily for Planarity {
     fn name(&self) -> &'static str {
         "planarity"
     }
+    fn is_constraint(&self) -> bool {
+        true
+    }
     fn aux_count(&self) -> usize {
         self.face_of.len()
     }
