@@ -62,6 +62,9 @@ pub enum ModelKind {
     Dstrip,
     /// Ruled strip model for hot-wire cutting (not available yet).
     Ruled,
+    /// The design mesh (or init mesh, or layout grid) as built, any polygons: no shape
+    /// optimisation; node axes are optimised for the least beam twist.
+    Gridshell,
 }
 
 /// Built-in analytic surfaces.
@@ -161,7 +164,7 @@ pub struct SurfaceSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ModelSection {
-    /// `pq` (planar quads).
+    /// `pq` (planar quads), `conical` (PQ with exact offsets) or `gridshell` (as given).
     pub kind: ModelKind,
     /// The designer's own quad layout (OBJ/OFF), relative to the job file.
     pub init: Option<PathBuf>,
@@ -175,6 +178,8 @@ pub struct ModelSection {
     pub cols: Option<usize>,
     /// Coarse-to-fine levels: optimise, subdivide, optimise again (1 = no subdivision).
     pub levels: usize,
+    /// Face distance of the offset layer in mm (conical models).
+    pub offset: Real,
 }
 
 impl Default for ModelSection {
@@ -187,6 +192,7 @@ impl Default for ModelSection {
             rows: None,
             cols: None,
             levels: 2,
+            offset: 100.0,
         }
     }
 }
@@ -201,6 +207,15 @@ pub struct Tolerances {
     pub closeness_mean: Option<Real>,
     /// Max closeness (fraction of the surface's bbox diagonal).
     pub closeness_max: Option<Real>,
+    /// Max conical defect in radians (conical models).
+    pub conical_defect: Option<Real>,
+    /// Max offset error relative to the offset distance (conical models).
+    pub offset_error: Option<Real>,
+    /// Max angle between corresponding base and offset face normals, in degrees.
+    pub offset_normal_angle_deg: Option<Real>,
+    /// Max beam twist in degrees over beams between interior nodes (conical default 0.001;
+    /// other models: no check unless given).
+    pub beam_twist_deg: Option<Real>,
 }
 
 impl Default for Tolerances {
@@ -209,6 +224,10 @@ impl Default for Tolerances {
             planarity: Some(1e-5),
             closeness_mean: Some(1e-3),
             closeness_max: Some(5e-3),
+            conical_defect: Some(1e-6),
+            offset_error: Some(1e-6),
+            offset_normal_angle_deg: Some(1e-6 * 180.0 / std::f64::consts::PI),
+            beam_twist_deg: None,
         }
     }
 }
@@ -345,15 +364,21 @@ impl Job {
             }
         }
         let m = &self.model;
-        if !matches!(m.kind, ModelKind::Pq | ModelKind::Conical) {
+        if !matches!(
+            m.kind,
+            ModelKind::Pq | ModelKind::Conical | ModelKind::Gridshell
+        ) {
             return Err(self.invalid(
                 "model.kind",
                 format!(
-                    "model `{:?}` is not available in this version; use `pq` or `conical`",
+                    "model `{:?}` is not available in this version; use `pq`, `conical` or `gridshell`",
                     m.kind
                 )
                 .to_lowercase(),
             ));
+        }
+        if !(m.offset.is_finite() && m.offset > 0.0) {
+            return Err(self.invalid("model.offset", "must be a positive face distance in mm"));
         }
         if !(m.panel_size.is_finite() && m.panel_size > 0.0) {
             return Err(self.invalid("model.panel_size", "must be a positive length in mm"));
@@ -377,14 +402,26 @@ impl Job {
         if !(so.fairness_decay.is_finite() && so.fairness_decay > 0.0 && so.fairness_decay <= 1.0) {
             return Err(self.invalid("solver.fairness_decay", "must be in (0, 1]"));
         }
-        if !(so.planarity_target.is_finite() && so.planarity_target > 0.0) {
-            return Err(self.invalid("solver.planarity_target", "must be a positive number"));
+        for (key, v) in [
+            ("solver.planarity_target", so.planarity_target),
+            ("solver.conical_target", so.conical_target),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(self.invalid(key, "must be a positive number"));
+            }
         }
         let t = &self.tolerances;
         for (key, v) in [
             ("tolerances.planarity", t.planarity),
             ("tolerances.closeness_mean", t.closeness_mean),
             ("tolerances.closeness_max", t.closeness_max),
+            ("tolerances.conical_defect", t.conical_defect),
+            ("tolerances.offset_error", t.offset_error),
+            (
+                "tolerances.offset_normal_angle_deg",
+                t.offset_normal_angle_deg,
+            ),
+            ("tolerances.beam_twist_deg", t.beam_twist_deg),
         ] {
             if let Some(v) = v
                 && !(v.is_finite() && v > 0.0)

@@ -292,18 +292,39 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
         .collect()
 }
 
+/// Beam twist tolerance of conical models when the job sets none (design bar: 0.001°).
+const CONICAL_TWIST_DEG: Real = 1e-3;
+
 /// Compares figures with the job's tolerances and records every miss.
 fn check_tolerances(job: &Job, report: &mut Report) {
     let t = &job.tolerances;
+    let twist_default = (job.model.kind == ModelKind::Conical).then_some(CONICAL_TWIST_DEG);
     let checks = [
         ("planarity", "max", "planarity", t.planarity),
         ("closeness", "mean", "closeness_mean", t.closeness_mean),
         ("closeness", "max", "closeness", t.closeness_max),
+        ("conical_defect", "max", "conical_defect", t.conical_defect),
+        ("offset_error", "max", "offset_error", t.offset_error),
+        (
+            "offset_normal_angle_deg",
+            "max",
+            "offset_normal_angle_deg",
+            t.offset_normal_angle_deg,
+        ),
+        (
+            "beam_twist_deg",
+            "max",
+            "beam_twist_deg",
+            t.beam_twist_deg.or(twist_default),
+        ),
     ];
     for (figure, statistic, key, tolerance) in checks {
         let Some(tolerance) = tolerance else { continue };
+        // A figure the model does not produce is not checked.
+        let Some(stats) = report.figures.get(figure).copied() else {
+            continue;
+        };
         report.tolerances.insert(key.to_string(), tolerance);
-        let stats = report.figures.get(figure).copied().unwrap_or_default();
         let value = if statistic == "max" {
             stats.max
         } else {

@@ -642,6 +642,13 @@ mod tests {
             }
         }
         assert!(meridian_rows ^ parallel_rows);
+        // Meridians and parallels make a conical mesh (mirror symmetry about every meridian
+        // plane gives ω1 = ω4 and ω2 = ω3): the known answer of the conical model.
+        let conical = crate::quality::conical_defects(m);
+        assert!(conical.len() >= (g.rows - 1) * (g.cols - 1));
+        let worst = conical.iter().map(|d| d.1).fold(0.0, Real::max);
+        eprintln!("revolution principal net: max conical defect {worst:e}");
+        assert!(worst < 1e-8, "{worst}");
         // Same resolution parameter grid is also planar here; it is a principal net too.
         assert!(max_planarity(&param_grid(&s, g.rows, g.cols)) < 1e-10);
     }

@@ -497,6 +497,47 @@ mod tests {
     }
 
     #[test]
+    fn conjugate_grid_becomes_conical() {
+        // Parameter lines of a translational surface are conjugate but not principal, so the
+        // grid starts planar-ish and far from conical.
+        let s = HeightField::translational(30.0, 30.0, 3.0);
+        let mut m = s.grid(14, 14);
+        jitter(&mut m, 0.01, 17);
+        let before = quality::conical_defects(&m);
+        let worst = |d: &[(usize, Real)]| d.iter().map(|d| d.1).fold(0.0, Real::max);
+        assert!(worst(&before) > 1e-3);
+        let out = optimise(&m, &s, &SolverSettings::default(), true, &mut Silent).unwrap();
+        assert_eq!(out.termination, Termination::Converged, "{:?}", out.history);
+        let after = quality::conical_defects(&out.mesh);
+        assert_eq!(after.len(), before.len());
+        assert!(worst(&after) <= 1e-9, "{}", worst(&after));
+        assert!(maxp(&out.mesh) <= 2e-6, "{}", maxp(&out.mesh));
+        let last = out.history.last().unwrap();
+        assert!(last.max_conical.is_some_and(|c| c <= 1e-9));
+        // Conical needs principal-like directions, which this grid is not: it must move.
+        let c = quality::Stats::of(&quality::closeness(&out.mesh, &s));
+        assert!(c.mean < 3e-3, "{c:?}");
+    }
+
+    #[test]
+    fn jittered_principal_grid_becomes_conical_close_to_the_surface() {
+        // Torus parameter lines are its principal curvature lines.
+        let s = Torus::patch(10.0, 4.0, 1.5);
+        let mut m = s.grid(16, 16);
+        jitter(&mut m, 0.01, 18);
+        let out = optimise(&m, &s, &SolverSettings::default(), true, &mut Silent).unwrap();
+        assert_eq!(out.termination, Termination::Converged, "{:?}", out.history);
+        let worst = quality::conical_defects(&out.mesh)
+            .iter()
+            .map(|d| d.1)
+            .fold(0.0, Real::max);
+        assert!(worst <= 1e-9, "{worst}");
+        assert!(maxp(&out.mesh) <= 2e-6);
+        let c = quality::Stats::of(&quality::closeness(&out.mesh, &s));
+        assert!(c.mean < 1e-3 && c.max < 5e-3, "{c:?}");
+    }
+
+    #[test]
     fn torus_grid_reaches_target() {
         let s = Torus::patch(10.0, 4.0, 1.5);
         let mut m = s.grid(16, 16);
