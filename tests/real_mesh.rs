@@ -7,12 +7,13 @@ use panelize::quality::{self, Stats};
 use panelize::surfaces::MeshSurface;
 
 /// The bar: max planarity ≤ 1e-5 with mean closeness ≤ 1e-3, convex panels kept convex.
-/// Not met yet. With the default solver settings the run ends at max planarity 1.1e-4 and mean
-/// closeness 2.2e-3 (exit 1); without closeness the mesh reaches planarity 5e-9 in 9 iterations
-/// but bends 1.7e-3 of the diagonal away from the surface, and stronger or slower-decaying
-/// closeness weights fold interior panels. Ignored until the solver meets it.
+/// Re-measured from the written files; the solve time is printed, not asserted.
+/// Half met: with the defaults the run converges to max planarity 1.1e-6 in 27 iterations
+/// (0.34 s) with convex panels, but mean closeness ends at 2.4e-3. A slower closeness decay
+/// (0.8) holds it at 4.6e-4 yet turns 18 boundary panels non-convex (angle-sum defect up to
+/// 1.1 rad). Ignored until the solver keeps panels convex while holding closeness.
 #[test]
-#[ignore = "open: the solver does not yet reach planarity 1e-5 with mean closeness 1e-3 here"]
+#[ignore = "open: mean closeness 2.4e-3 > 1e-3 at planarity 1.1e-6"]
 fn real_roof_mesh_becomes_planar_and_stays_close() {
     let dir = tempfile::tempdir().unwrap();
     let job = root().join("tests/fixtures/real-roof.toml");
@@ -30,6 +31,12 @@ fn real_roof_mesh_becomes_planar_and_stays_close() {
         &MeshSurface::new(&surface).unwrap(),
     ));
     let defects = Stats::of(&quality::angle_defects(&model));
+    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
+    let report: serde_json::Value = serde_json::from_str(&report).unwrap();
+    eprintln!(
+        "real roof: max planarity {:.3e}, closeness mean {:.3e} max {:.3e}, solve {:.2} s",
+        planarity.max, closeness.mean, closeness.max, report["timings"]["solve_s"]
+    );
     assert!(planarity.max <= 1e-5, "max planarity {:.3e}", planarity.max);
     assert!(
         closeness.mean <= 1e-3,

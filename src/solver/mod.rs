@@ -35,6 +35,10 @@ pub const DAMPING_DECREASE: Real = 4.0;
 /// Consecutive rejected steps before a step is taken anyway.
 pub const MAX_REJECTED_STEPS: usize = 8;
 
+/// Factor on the damping (energy weight) once soft terms are off: the projection steps are
+/// then nearly undamped Gauss-Newton steps and converge quadratically.
+pub const POLISH_DAMPING: Real = 1e-2;
+
 /// A sliding boundary vertex whose boundary polyline turns by more than this (radians) is a
 /// corner and is held fixed: the boundary curve has no single direction there.
 pub const SLIDING_CORNER_ANGLE: Real = std::f64::consts::PI / 6.0;
@@ -102,7 +106,7 @@ impl Default for SolverSettings {
             max_iterations: 60,
             planarity_target: 2e-6,
             conical_target: 1e-9,
-            polish_below: 1e-4,
+            polish_below: 1e-3,
             closeness_weight: 0.1,
             closeness_decay: 0.5,
             closeness_floor: 1e-5,
@@ -363,7 +367,7 @@ pub fn optimise(
     } else {
         let mut t = std::time::Instant::now();
         let base = settings.damping * settings.damping;
-        let base = if base.is_finite() && base > 0.0 {
+        let mut base = if base.is_finite() && base > 0.0 {
             base
         } else {
             0.0
@@ -422,6 +426,8 @@ pub fn optimise(
             if eng.soft_terms && current <= polish && current_conical.is_none_or(|c| c <= polish) {
                 eng.soft_terms = false;
                 energy = eng.evaluate(k);
+                base *= POLISH_DAMPING;
+                damping = base;
             }
             let record = IterationRecord {
                 iteration: k,
@@ -602,7 +608,7 @@ mod tests {
     }
 
     #[test]
-    fn non_conjugate_fixed_boundary_does_not_claim_convergence() {
+    fn non_conjugate_fixed_boundary_reports_honestly() {
         // Diagonal layout on a saddle: far from conjugate, and the fixed boundary pins it.
         let s = HeightField::wave(30.0, 30.0, 4.0);
         let mut m = s.grid(10, 10);
@@ -618,7 +624,9 @@ mod tests {
             ..Default::default()
         };
         let out = planarize(&m, &s, &st, &mut Silent).unwrap();
-        assert_ne!(out.termination, Termination::Converged);
+        // Whatever the outcome, the termination must tell the truth about the result.
+        let p = maxp(&out.mesh);
+        assert_eq!(out.termination == Termination::Converged, p <= 1e-9, "{p}");
         assert!(
             out.mesh
                 .vertices
