@@ -203,30 +203,72 @@ fn make_panel(
     id: String,
     settings: &FabricationSettings,
 ) -> Result<Panel, FabricationError> {
-    let bad = |id: String, reason| Err(FabricationError::BadFace { id, face, reason });
     if loop_.len() < 3 {
-        return bad(id, "it has fewer than 3 corners");
+        return Err(FabricationError::BadFace {
+            id,
+            face,
+            reason: "it has fewer than 3 corners",
+        });
     }
     let Some(pts) = loop_
         .iter()
         .map(|&i| mesh.vertices.get(i).copied())
         .collect::<Option<Vec<Vec3>>>()
     else {
-        return bad(id, "it refers to a vertex that does not exist");
+        return Err(FabricationError::BadFace {
+            id,
+            face,
+            reason: "it refers to a vertex that does not exist",
+        });
     };
-    if pts.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
-        return bad(id, "a corner has a non-finite coordinate");
+    flatten_part(&pts, id.clone(), face, 0.5 * settings.joint_gap).map_err(|f| match f {
+        FlattenFailure::Bad(reason) => FabricationError::BadFace { id, face, reason },
+        FlattenFailure::SelfIntersecting => FabricationError::SelfIntersecting { id, face },
+        FlattenFailure::InsetCollapsed => FabricationError::InsetCollapsed {
+            id,
+            face,
+            gap: settings.joint_gap,
+        },
+    })
+}
+
+/// Why a 3D polygon could not be laid flat as a part (see [`flatten_part`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum FlattenFailure {
+    /// Too few corners, a non-finite coordinate or a zero-size edge or part.
+    Bad(&'static str),
+    /// The flat outline crosses itself (or winds the wrong way).
+    SelfIntersecting,
+    /// Moving the edges in by the inset collapses or folds the outline.
+    InsetCollapsed,
+}
+
+/// Lays a 3D polygon flat in its least-squares plane as a part named `id` (`face` is stored
+/// as given) and moves every edge in by `inset`. Shared by panels and beam web plates.
+pub(crate) fn flatten_part(
+    pts: &[Vec3],
+    id: String,
+    face: usize,
+    inset: Real,
+) -> Result<Panel, FlattenFailure> {
+    if pts.len() < 3 {
+        return Err(FlattenFailure::Bad("it has fewer than 3 corners"));
     }
-    let (centre, normal) = fit_plane(&pts);
+    if pts.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(FlattenFailure::Bad("a corner has a non-finite coordinate"));
+    }
+    let (centre, normal) = fit_plane(pts);
     let size = pts.iter().map(|p| (p - centre).norm()).fold(0.0, Real::max);
     if !size.is_finite() || size <= 0.0 || !normal.iter().all(|c| c.is_finite()) {
-        return bad(id, "its size is zero or too large to compute with");
+        return Err(FlattenFailure::Bad(
+            "its size is zero or too large to compute with",
+        ));
     }
     let project = |p: &Vec3| p - normal * (p - centre).dot(&normal);
     let origin = project(&pts[0]);
     let first_edge = project(&pts[1]) - origin;
     if first_edge.norm() <= DEGENERATE_EDGE * size {
-        return bad(id, "its first edge has zero length");
+        return Err(FlattenFailure::Bad("its first edge has zero length"));
     }
     let x_axis = first_edge.normalize();
     let y_axis = normal.cross(&x_axis);
@@ -236,19 +278,17 @@ fn make_panel(
         .collect();
     let n = outline.len();
     if (0..n).any(|k| (outline[(k + 1) % n] - outline[k]).norm() <= DEGENERATE_EDGE * size) {
-        return bad(id, "an edge has zero length in the panel plane");
+        return Err(FlattenFailure::Bad(
+            "an edge has zero length in the panel plane",
+        ));
     }
     if !geometry::is_simple(&outline) || geometry::signed_area(&outline) <= 0.0 {
-        return Err(FabricationError::SelfIntersecting { id, face });
+        return Err(FlattenFailure::SelfIntersecting);
     }
-    let cut = match geometry::inset_polygon(&outline, 0.5 * settings.joint_gap) {
+    let cut = match geometry::inset_polygon(&outline, inset) {
         Ok(c) => c,
         Err(InsetFailure::Collapsed | InsetFailure::SelfIntersecting) => {
-            return Err(FabricationError::InsetCollapsed {
-                id,
-                face,
-                gap: settings.joint_gap,
-            });
+            return Err(FlattenFailure::InsetCollapsed);
         }
     };
     let flatten_deviation = pts
@@ -266,7 +306,7 @@ fn make_panel(
         perimeter: geometry::perimeter(&cut),
         outline,
         cut,
-        planarity: polygon_planarity(&pts),
+        planarity: polygon_planarity(pts),
         flatten_deviation,
     })
 }
