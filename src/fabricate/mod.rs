@@ -1,8 +1,13 @@
-//! Fabrication: flat panels in their own planes, joint-gap insets, nesting on stock sheets.
+//! Fabrication: flat panels in their own planes, joint-gap insets, nesting on stock sheets;
+//! beam layouts with end cuts and web plates.
 
+pub mod beams;
 pub mod geometry;
 pub mod nesting;
 pub mod panels;
 
+pub use beams::{
+    Beam, BeamError, BeamLayout, BeamSettings, Node, SectionSide, beam_webs, layout_beams,
+};
 pub use nesting::{PanelLayout, Placement, Sheet, layout_panels, nest_panels, verify_layout};
 pub use panels::{FabricationError, FabricationSettings, Panel, make_panels, panel_ids};

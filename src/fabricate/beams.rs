@@ -1,0 +1,977 @@
+//! Beam layout: one node per mesh vertex, one straight beam per mesh edge, with end cuts
+//! through the node axes (conventions in `docs/beams.md`), and the web plates between the base
+//! layer and its offset.
+
+use super::panels::{FlattenFailure, Panel, flatten_part};
+use crate::math::{Real, Vec3};
+use crate::mesh::PolyMesh;
+use crate::quality::{Stats, beam_twist, node_axis_angle};
+use serde::{Deserialize, Serialize};
+
+/// Smallest angle (degrees) allowed between a beam and the line of an end cut, both in 3D
+/// (the node-axis angle) and in the beam's central plane: a cut closer to the beam's own
+/// direction cannot be sawn.
+pub const MIN_CUT_ANGLE_DEG: Real = 1.0;
+
+/// Density of structural steel (kg/m³), for the weight per metre in NC1 files.
+pub const STEEL_DENSITY: Real = 7850.0;
+
+/// Where the section lies relative to the mesh edge, along the beam's height direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SectionSide {
+    /// The edge runs along the middle of one wide face; the section reaches `h` from it
+    /// toward the node axes, i.e. toward the offset layer.
+    #[default]
+    AxisSide,
+    /// The edge runs along the middle of one wide face; the section reaches `h` from it
+    /// away from the node axes.
+    Opposite,
+    /// The edge is the section's centre line.
+    Centred,
+}
+
+/// Beam settings: the job file's `[beams]` table. Lengths in the job's unit (mm).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BeamSettings {
+    /// Section height: measured in the beam's central plane, perpendicular to the beam.
+    pub h: Real,
+    /// Section width: measured perpendicular to the central plane, centred on it.
+    pub w: Real,
+    /// Where the section lies relative to the edge line.
+    pub section_side: SectionSide,
+    /// Distance along the beam from the node centre to the end cut, measured on the edge line
+    /// (room for the node connector); 0 cuts through the node axis itself.
+    pub clearance: Real,
+    /// Wall thickness of the rectangular hollow section (NC1 files, weight per metre).
+    pub wall_thickness: Real,
+    /// Outer corner radius of the hollow section (NC1 files, weight and paint surface).
+    pub corner_radius: Real,
+    /// Steel grade written into NC1 files.
+    pub steel_grade: String,
+}
+
+impl Default for BeamSettings {
+    /// A 120 × 60 × 5 rectangular hollow section in S355 (EN 10219 corner radius 2t), hanging
+    /// from the edge toward the offset layer, cut through the node axes.
+    fn default() -> Self {
+        BeamSettings {
+            h: 120.0,
+            w: 60.0,
+            section_side: SectionSide::AxisSide,
+            clearance: 0.0,
+            wall_thickness: 5.0,
+            corner_radius: 10.0,
+            steel_grade: "S355".to_string(),
+        }
+    }
+}
+
+impl BeamSettings {
+    /// Rejects non-finite, non-positive or inconsistent values, naming the key.
+    pub fn validate(&self) -> Result<(), BeamError> {
+        let bad = |key: &'static str, value: Real, reason: &'static str| {
+            Err(BeamError::InvalidSetting { key, value, reason })
+        };
+        for (key, value) in [
+            ("h", self.h),
+            ("w", self.w),
+            ("wall_thickness", self.wall_thickness),
+        ] {
+            if !value.is_finite() || value <= 0.0 {
+                return bad(key, value, "must be a positive number");
+            }
+        }
+        for (key, value) in [
+            ("clearance", self.clearance),
+            ("corner_radius", self.corner_radius),
+        ] {
+            if !value.is_finite() || value < 0.0 {
+                return bad(key, value, "must be zero or a positive number");
+            }
+        }
+        let small = self.h.min(self.w);
+        if 2.0 * self.wall_thickness >= small {
+            return bad(
+                "wall_thickness",
+                self.wall_thickness,
+                "leaves no hollow: twice the wall reaches the smaller side of the section",
+            );
+        }
+        if 2.0 * self.corner_radius > small {
+            return bad(
+                "corner_radius",
+                self.corner_radius,
+                "is more than half the smaller side of the section",
+            );
+        }
+        let grade = self.steel_grade.trim();
+        if grade.is_empty() || !grade.chars().all(|c| c.is_ascii_graphic()) {
+            return Err(BeamError::InvalidText {
+                key: "steel_grade",
+                value: self.steel_grade.clone(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The section as written in the beam schedule, height × width: `"120x60"`.
+    pub fn section(&self) -> String {
+        format!("{}x{}", self.h, self.w)
+    }
+
+    /// Offsets of the section's two wide faces from the edge line along the beam's height
+    /// direction (positive toward the node axes), lower first.
+    pub fn face_offsets(&self) -> (Real, Real) {
+        match self.section_side {
+            SectionSide::AxisSide => (0.0, self.h),
+            SectionSide::Opposite => (-self.h, 0.0),
+            SectionSide::Centred => (-0.5 * self.h, 0.5 * self.h),
+        }
+    }
+
+    /// Inner corner radius of the hollow section (outer radius less the wall, at least 0).
+    fn inner_radius(&self) -> Real {
+        (self.corner_radius - self.wall_thickness).max(0.0)
+    }
+
+    /// Steel cross-section area (mm²) of the rounded rectangular hollow section.
+    pub fn steel_area(&self) -> Real {
+        let (t, ro, ri) = (self.wall_thickness, self.corner_radius, self.inner_radius());
+        let corners = 4.0 - std::f64::consts::PI;
+        self.h * self.w
+            - corners * ro * ro
+            - ((self.h - 2.0 * t) * (self.w - 2.0 * t) - corners * ri * ri)
+    }
+
+    /// Weight per metre (kg/m) at [`STEEL_DENSITY`].
+    pub fn weight_per_m(&self) -> Real {
+        self.steel_area() * 1e-6 * STEEL_DENSITY
+    }
+
+    /// Outer surface per metre (m²/m), the painted surface.
+    pub fn paint_surface_per_m(&self) -> Real {
+        let ro = self.corner_radius;
+        (2.0 * (self.h + self.w) - (8.0 - 2.0 * std::f64::consts::PI) * ro) * 1e-3
+    }
+}
+
+/// Errors of the beam layout.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BeamError {
+    /// A `[beams]` value is out of range.
+    #[error("[beams] {key} = {value}: {reason}")]
+    InvalidSetting {
+        key: &'static str,
+        value: Real,
+        reason: &'static str,
+    },
+    /// A text value is empty or has spaces or characters other than printable ASCII.
+    #[error("[beams] {key} = {value:?}: must be printable ASCII without spaces")]
+    InvalidText { key: &'static str, value: String },
+    /// The mesh has no edges.
+    #[error("the mesh has no edges, so there are no beams")]
+    NoBeams,
+    /// One axis per vertex is needed.
+    #[error("{axes} node axes for {vertices} vertices; one axis per vertex is needed")]
+    AxisCount { axes: usize, vertices: usize },
+    /// A node axis is not a usable direction.
+    #[error("node {node}: the axis {reason}")]
+    BadAxis { node: String, reason: &'static str },
+    /// A vertex is missing or has a non-finite coordinate.
+    #[error("node {node}: {reason}")]
+    BadNode { node: String, reason: &'static str },
+    /// Both ends of a beam are at the same point.
+    #[error("beam {beam} ({start} to {end}) has zero length")]
+    ZeroLength {
+        beam: String,
+        start: String,
+        end: String,
+    },
+    /// The node axis runs (almost) along the beam, so no end cut through it exists.
+    #[error(
+        "beam {beam}: the axis of node {node} makes {angle_deg:.3}° with the beam, within {limit}° of its direction; the end cut through the axis cannot be made"
+    )]
+    AxisAlongBeam {
+        beam: String,
+        node: String,
+        angle_deg: Real,
+        limit: Real,
+    },
+    /// The end cut, seen in the beam's central plane, runs (almost) along the beam: the axis
+    /// leans far out of the central plane (large twist).
+    #[error(
+        "beam {beam}: at node {node} the end cut would be mitred {miter_deg:.3}° (twist {twist_deg:.3}°), within {limit}° of the beam's direction; the cut cannot be made"
+    )]
+    CutAlongBeam {
+        beam: String,
+        node: String,
+        miter_deg: Real,
+        twist_deg: Real,
+        limit: Real,
+    },
+    /// The two end cuts meet inside the section: nothing is left of the beam.
+    #[error(
+        "beam {beam} ({start} to {end}): the end cuts overlap (shortest edge after cutting {shortest_mm:.3}); shorten the clearance or the section height"
+    )]
+    CutsOverlap {
+        beam: String,
+        start: String,
+        end: String,
+        shortest_mm: Real,
+    },
+    /// The offset mesh does not match the base mesh vertex for vertex.
+    #[error("the offset mesh has {offset} vertices but the base mesh has {base}")]
+    OffsetMismatch { base: usize, offset: usize },
+    /// A beam's web plate could not be laid flat.
+    #[error("web plate of beam {beam} cannot be laid flat: {reason}")]
+    BadWeb { beam: String, reason: &'static str },
+}
+
+/// One node: a mesh vertex where beams meet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Node {
+    /// `N-<vertex>`.
+    pub id: String,
+    /// 0-based vertex index in the mesh.
+    pub vertex: usize,
+    /// Node centre: the vertex position.
+    pub position: Vec3,
+    /// Unit node axis, pointing to the side of the face normals.
+    pub axis: Vec3,
+    /// Number of beams meeting at the node.
+    pub valence: usize,
+    /// True when the vertex lies on the mesh boundary.
+    pub boundary: bool,
+}
+
+/// One straight beam along a mesh edge. Angles in radians.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Beam {
+    /// `B-<index>`, the index into [`BeamLayout::beams`].
+    pub id: String,
+    /// Start node (index into [`BeamLayout::nodes`] = vertex index), the lower vertex index.
+    pub start: usize,
+    /// End node, the higher vertex index.
+    pub end: usize,
+    /// Node centre to node centre.
+    pub length: Real,
+    /// Longest of the beam's four long edges after both end cuts: what the saw operator
+    /// measures.
+    pub cut_length: Real,
+    /// Shortest of the four long edges after both end cuts.
+    pub short_length: Real,
+    /// Overall length along the beam after the cuts (from the first to the last point of the
+    /// part); longer than `cut_length` when both cuts lean the same way. Stock length.
+    pub overall_length: Real,
+    /// Node-axis angle at the start (design reference section 4), in `[0, π]`.
+    pub start_axis_angle: Real,
+    /// Node-axis angle at the end, centreline pointing from the end node into the beam.
+    pub end_axis_angle: Real,
+    /// Saw angle of the start cut against a square cut, in the central plane; positive when the
+    /// node axis leans over the beam (the axis-side face is the shorter one).
+    pub start_miter: Real,
+    /// Saw angle of the end cut, same sign rule as `start_miter`.
+    pub end_miter: Real,
+    /// Beam twist (design reference section 4), in `[0, π/2]`.
+    pub twist: Real,
+    /// Unit direction from start to end node.
+    pub direction: Vec3,
+    /// Unit height direction in the central plane, perpendicular to the beam, toward the axes.
+    pub up: Vec3,
+    /// Unit normal of the central plane (`direction × up`): the section's width direction.
+    pub normal: Vec3,
+}
+
+/// Nodes and beams of a mesh, plain data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeamLayout {
+    /// One node per vertex, in vertex order.
+    pub nodes: Vec<Node>,
+    /// One beam per mesh edge, in the order of [`PolyMesh::edges`].
+    pub beams: Vec<Beam>,
+    /// Settings the layout was made with.
+    pub settings: BeamSettings,
+}
+
+impl BeamLayout {
+    /// Beam twist in degrees as two figures: `beam_twist_deg` over beams whose two nodes are
+    /// interior, `beam_twist_boundary_deg` over beams touching a boundary node.
+    pub fn figures(&self) -> Vec<(&'static str, Stats)> {
+        let (mut inner, mut boundary) = (Vec::new(), Vec::new());
+        for b in &self.beams {
+            let twist = b.twist.to_degrees();
+            if self.nodes[b.start].boundary || self.nodes[b.end].boundary {
+                boundary.push(twist);
+            } else {
+                inner.push(twist);
+            }
+        }
+        vec![
+            ("beam_twist_deg", Stats::of(&inner)),
+            ("beam_twist_boundary_deg", Stats::of(&boundary)),
+        ]
+    }
+}
+
+/// Lays one beam along every edge of `mesh` with node axes `axes` (one per vertex, pointing to
+/// the side of the face normals; normalised here).
+pub fn layout_beams(
+    mesh: &PolyMesh,
+    axes: &[Vec3],
+    settings: &BeamSettings,
+) -> Result<BeamLayout, BeamError> {
+    settings.validate()?;
+    let n = mesh.vertices.len();
+    if axes.len() != n {
+        return Err(BeamError::AxisCount {
+            axes: axes.len(),
+            vertices: n,
+        });
+    }
+    let node_id = |v: usize| format!("N-{v}");
+    let edges = mesh.edges();
+    if edges.is_empty() {
+        return Err(BeamError::NoBeams);
+    }
+    if let Some(&(_, j)) = edges.iter().find(|&&(_, j)| j >= n) {
+        return Err(BeamError::BadNode {
+            node: node_id(j),
+            reason: "a face refers to this vertex, which does not exist",
+        });
+    }
+    let mut valence = vec![0; n];
+    for &(i, j) in &edges {
+        valence[i] += 1;
+        valence[j] += 1;
+    }
+    let boundary = mesh.boundary_vertices();
+    let mut nodes = Vec::with_capacity(n);
+    for (v, (p, a)) in mesh.vertices.iter().zip(axes).enumerate() {
+        if !p.iter().all(|c| c.is_finite()) {
+            return Err(BeamError::BadNode {
+                node: node_id(v),
+                reason: "the vertex has a non-finite coordinate",
+            });
+        }
+        let bad = |reason| BeamError::BadAxis {
+            node: node_id(v),
+            reason,
+        };
+        if !a.iter().all(|c| c.is_finite()) {
+            return Err(bad("has a non-finite component"));
+        }
+        let len = a.norm();
+        if !len.is_finite() || len <= Real::MIN_POSITIVE.sqrt() {
+            return Err(bad("has zero length"));
+        }
+        nodes.push(Node {
+            id: node_id(v),
+            vertex: v,
+            position: *p,
+            axis: a / len,
+            valence: valence[v],
+            boundary: boundary[v],
+        });
+    }
+    let beams = edges
+        .iter()
+        .enumerate()
+        .map(|(k, &(i, j))| make_beam(format!("B-{k}"), &nodes[i], &nodes[j], settings))
+        .collect::<Result<Vec<Beam>, BeamError>>()?;
+    Ok(BeamLayout {
+        nodes,
+        beams,
+        settings: settings.clone(),
+    })
+}
+
+/// Miter (radians, in `(-π/2, π/2)`) of an end cut whose plane contains the axis `a` and the
+/// central plane's normal: the angle of the axis line against the height direction `up`, seen
+/// in the central plane, positive when the axis leans toward `into` (into the beam).
+fn miter(a: &Vec3, into: &Vec3, up: &Vec3) -> Real {
+    // The axis line is unoriented: fold its in-plane angle into (-π/2, π/2].
+    let (along, height) = (a.dot(into), a.dot(up));
+    let m = along.atan2(height);
+    if m > std::f64::consts::FRAC_PI_2 {
+        m - std::f64::consts::PI
+    } else if m <= -std::f64::consts::FRAC_PI_2 {
+        m + std::f64::consts::PI
+    } else {
+        m
+    }
+}
+
+fn make_beam(id: String, a: &Node, b: &Node, s: &BeamSettings) -> Result<Beam, BeamError> {
+    let (vi, vj) = (a.position, b.position);
+    let e = vj - vi;
+    let length = e.norm();
+    let scale = vi.norm().max(vj.norm());
+    if length <= 1e-12 * scale || length == 0.0 {
+        return Err(BeamError::ZeroLength {
+            beam: id,
+            start: a.id.clone(),
+            end: b.id.clone(),
+        });
+    }
+    let t = e / length;
+    let start_axis_angle = node_axis_angle(&vi, &vj, &a.axis);
+    let end_axis_angle = node_axis_angle(&vj, &vi, &b.axis);
+    let limit = MIN_CUT_ANGLE_DEG.to_radians();
+    for (node, angle) in [(a, start_axis_angle), (b, end_axis_angle)] {
+        if angle < limit || angle > std::f64::consts::PI - limit {
+            return Err(BeamError::AxisAlongBeam {
+                beam: id,
+                node: node.id.clone(),
+                angle_deg: angle.to_degrees(),
+                limit: MIN_CUT_ANGLE_DEG,
+            });
+        }
+    }
+    let twist = beam_twist(&vi, &vj, &a.axis, &b.axis);
+    // Central plane: through the edge, its normal the bisector of the two end planes' normals
+    // (each end plane spanned by the edge and that end's axis).
+    let ni = t.cross(&a.axis).normalize();
+    let mut nj = t.cross(&b.axis).normalize();
+    if ni.dot(&nj) < 0.0 {
+        nj = -nj;
+    }
+    let normal = (ni + nj).normalize();
+    let up = normal.cross(&t);
+    let start_miter = miter(&a.axis, &t, &up);
+    let end_miter = miter(&b.axis, &(-t), &up);
+    for (node, m) in [(a, start_miter), (b, end_miter)] {
+        if m.abs() > std::f64::consts::FRAC_PI_2 - limit {
+            return Err(BeamError::CutAlongBeam {
+                beam: id,
+                node: node.id.clone(),
+                miter_deg: m.to_degrees(),
+                twist_deg: twist.to_degrees(),
+                limit: MIN_CUT_ANGLE_DEG,
+            });
+        }
+    }
+    // Along the beam from the start node, a long edge at height offset u starts at
+    // c + u·tan(start miter) and ends at L - c - u·tan(end miter).
+    let (ti, tj) = (start_miter.tan(), end_miter.tan());
+    let start_at = |u: Real| s.clearance + u * ti;
+    let end_at = |u: Real| length - s.clearance - u * tj;
+    let (lo, hi) = s.face_offsets();
+    let (len_lo, len_hi) = (end_at(lo) - start_at(lo), end_at(hi) - start_at(hi));
+    let short_length = len_lo.min(len_hi);
+    if short_length <= 0.0 {
+        return Err(BeamError::CutsOverlap {
+            beam: id,
+            start: a.id.clone(),
+            end: b.id.clone(),
+            shortest_mm: short_length,
+        });
+    }
+    let overall_length = end_at(lo).max(end_at(hi)) - start_at(lo).min(start_at(hi));
+    Ok(Beam {
+        id,
+        start: a.vertex,
+        end: b.vertex,
+        length,
+        cut_length: len_lo.max(len_hi),
+        short_length,
+        overall_length,
+        start_axis_angle,
+        end_axis_angle,
+        start_miter,
+        end_miter,
+        twist,
+        direction: t,
+        up,
+        normal,
+    })
+}
+
+/// The web plate of every beam: the quadrilateral `(v_i, v_j, v'_j, v'_i)` between the base
+/// edge and the offset edge (same vertex indices in `offset`), laid flat in its own plane as a
+/// [`Panel`] with the beam's ID and `face` = beam index, cut on its nominal outline (no
+/// inset). Its `planarity` and `flatten_deviation` say how far the 3D quad is from flat (zero
+/// on a torsion-free layout). Nest them with [`nest_panels`](super::nest_panels).
+pub fn beam_webs(
+    base: &PolyMesh,
+    offset: &PolyMesh,
+    layout: &BeamLayout,
+) -> Result<Vec<Panel>, BeamError> {
+    if offset.vertices.len() != base.vertices.len() {
+        return Err(BeamError::OffsetMismatch {
+            base: base.vertices.len(),
+            offset: offset.vertices.len(),
+        });
+    }
+    layout
+        .beams
+        .iter()
+        .enumerate()
+        .map(|(k, beam)| {
+            let corner = |m: &PolyMesh, v: usize| {
+                m.vertices.get(v).copied().ok_or(BeamError::BadWeb {
+                    beam: beam.id.clone(),
+                    reason: "it refers to a vertex that does not exist",
+                })
+            };
+            let quad = [
+                corner(base, beam.start)?,
+                corner(base, beam.end)?,
+                corner(offset, beam.end)?,
+                corner(offset, beam.start)?,
+            ];
+            flatten_part(&quad, beam.id.clone(), k, 0.0).map_err(|f| BeamError::BadWeb {
+                beam: beam.id.clone(),
+                reason: match f {
+                    FlattenFailure::Bad(reason) => reason,
+                    FlattenFailure::SelfIntersecting => "it crosses itself when laid flat",
+                    FlattenFailure::InsetCollapsed => "it collapses",
+                },
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::fabricate::panels::tests::flat_grid;
+    use crate::fabricate::{FabricationSettings, geometry, nest_panels, verify_layout};
+    use crate::quality::polygon_planarity;
+
+    const DEG: Real = std::f64::consts::PI / 180.0;
+
+    /// A cylinder of radius `r` around the z axis: `rows` faces up over `height`, `cols` faces
+    /// around over `sweep_deg`, with outward radial axes (torsion-free: every beam's two axes
+    /// and the beam lie in one plane).
+    pub(crate) fn cylinder(
+        rows: usize,
+        cols: usize,
+        r: Real,
+        height: Real,
+        sweep_deg: Real,
+    ) -> (PolyMesh, Vec<Vec3>) {
+        let angle = |c: usize| c as Real * sweep_deg * DEG / cols as Real;
+        let m = PolyMesh::from_grid(rows, cols, |row, c| {
+            let a = angle(c);
+            Vec3::new(
+                r * a.cos(),
+                r * a.sin(),
+                row as Real * height / rows as Real,
+            )
+        });
+        let axes = m
+            .vertices
+            .iter()
+            .map(|p| Vec3::new(p.x, p.y, 0.0).normalize())
+            .collect();
+        (m, axes)
+    }
+
+    fn one_quad(axes: [Vec3; 4]) -> (PolyMesh, Vec<Vec3>) {
+        (flat_grid(1, 1, 1000.0, 800.0), axes.to_vec())
+    }
+
+    #[test]
+    fn flat_grid_vertical_axes() {
+        let m = flat_grid(3, 4, 1000.0, 800.0);
+        let axes = vec![Vec3::z(); m.vertices.len()];
+        for clearance in [0.0, 25.0] {
+            let s = BeamSettings {
+                clearance,
+                ..Default::default()
+            };
+            let l = layout_beams(&m, &axes, &s).unwrap();
+            assert_eq!(l.nodes.len(), 20);
+            assert_eq!(l.beams.len(), 3 * 5 + 4 * 4);
+            for b in &l.beams {
+                let expect = (m.vertices[b.end] - m.vertices[b.start]).norm();
+                assert!(b.start < b.end);
+                assert!((b.length - expect).abs() < 1e-12);
+                assert!(b.twist < 1e-15);
+                assert!((b.start_axis_angle - 90.0 * DEG).abs() < 1e-15);
+                assert!((b.end_axis_angle - 90.0 * DEG).abs() < 1e-15);
+                assert!(b.start_miter.abs() < 1e-15 && b.end_miter.abs() < 1e-15);
+                for len in [b.cut_length, b.short_length, b.overall_length] {
+                    assert!((len - (expect - 2.0 * clearance)).abs() < 1e-9);
+                }
+                assert!((b.up - Vec3::z()).norm() < 1e-15);
+            }
+        }
+        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        assert_eq!(l.beams[0].id, "B-0");
+        assert_eq!((l.beams[0].start, l.beams[0].end), (0, 1));
+        assert_eq!(l.nodes[6].id, "N-6");
+        // Corner, edge and interior nodes.
+        assert_eq!(
+            (l.nodes[0].valence, l.nodes[1].valence, l.nodes[6].valence),
+            (2, 3, 4)
+        );
+        assert!(l.nodes[1].boundary && !l.nodes[6].boundary);
+        let f = l.figures();
+        assert_eq!(f[0].0, "beam_twist_deg");
+        assert_eq!(f[1].0, "beam_twist_boundary_deg");
+        assert!(f[0].1.max < 1e-12 && f[1].1.max < 1e-12);
+    }
+
+    #[test]
+    fn tilted_axis_known_miter_and_cut_length() {
+        // Beam B-0 runs from (0,0,0) to (1000,0,0). The start axis leans 30° away from the
+        // beam (outward), the end axis is vertical.
+        let out = Vec3::new(-(30.0 * DEG).sin(), 0.0, (30.0 * DEG).cos());
+        let (m, axes) = one_quad([out, Vec3::z(), Vec3::z(), Vec3::z()]);
+        let tan30 = (30.0 * DEG).tan();
+        let cases = [
+            (SectionSide::AxisSide, 0.0, 1000.0 + 120.0 * tan30, 1000.0),
+            (SectionSide::AxisSide, 10.0, 980.0 + 120.0 * tan30, 980.0),
+            (SectionSide::Opposite, 10.0, 980.0, 980.0 - 120.0 * tan30),
+            (
+                SectionSide::Centred,
+                0.0,
+                1000.0 + 60.0 * tan30,
+                1000.0 - 60.0 * tan30,
+            ),
+        ];
+        for (side, clearance, longest, shortest) in cases {
+            let s = BeamSettings {
+                section_side: side,
+                clearance,
+                ..Default::default()
+            };
+            let l = layout_beams(&m, &axes, &s).unwrap();
+            let b = &l.beams[0];
+            assert_eq!((b.start, b.end), (0, 1));
+            assert!((b.start_axis_angle - 120.0 * DEG).abs() < 1e-12);
+            assert!((b.end_axis_angle - 90.0 * DEG).abs() < 1e-12);
+            assert!(
+                (b.start_miter + 30.0 * DEG).abs() < 1e-12,
+                "{}",
+                b.start_miter
+            );
+            assert!(b.end_miter.abs() < 1e-12);
+            assert!(b.twist < 1e-12);
+            assert!(
+                (b.cut_length - longest).abs() < 1e-9,
+                "{side:?} {}",
+                b.cut_length
+            );
+            assert!((b.short_length - shortest).abs() < 1e-9);
+            // One cut is square, so the part spans exactly its longest edge.
+            assert!((b.overall_length - longest).abs() < 1e-9);
+        }
+        // Leaning into the beam: positive miter, the axis-side face is the short one.
+        let inward = Vec3::new((30.0 * DEG).sin(), 0.0, (30.0 * DEG).cos());
+        let (m, axes) = one_quad([inward, Vec3::z(), Vec3::z(), Vec3::z()]);
+        let b = &layout_beams(&m, &axes, &BeamSettings::default())
+            .unwrap()
+            .beams[0];
+        assert!((b.start_axis_angle - 60.0 * DEG).abs() < 1e-12);
+        assert!((b.start_miter - 30.0 * DEG).abs() < 1e-12);
+        assert!((b.cut_length - 1000.0).abs() < 1e-9);
+        assert!((b.short_length - (1000.0 - 120.0 * tan30)).abs() < 1e-9);
+        // The same axis at both ends (a parallelogram part): both edges equal, and the part
+        // spans more than either.
+        let (m, axes) = one_quad([inward, inward, Vec3::z(), Vec3::z()]);
+        let b = &layout_beams(&m, &axes, &BeamSettings::default())
+            .unwrap()
+            .beams[0];
+        assert!((b.end_miter + 30.0 * DEG).abs() < 1e-12);
+        assert!((b.cut_length - 1000.0).abs() < 1e-9);
+        assert!((b.short_length - 1000.0).abs() < 1e-9);
+        assert!((b.overall_length - (1000.0 + 120.0 * tan30)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn twisted_beam_known_twist() {
+        // Beam (0, 2) runs along y; its start axis leans 30° about y, its end axis is vertical.
+        let lean = Vec3::new(-(30.0 * DEG).sin(), 0.0, (30.0 * DEG).cos());
+        let (m, axes) = one_quad([lean, Vec3::z(), Vec3::z(), Vec3::z()]);
+        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        let b = l.beams.iter().find(|b| (b.start, b.end) == (0, 2)).unwrap();
+        assert!((b.twist - 30.0 * DEG).abs() < 1e-12);
+        assert!(b.start_miter.abs() < 1e-12 && b.end_miter.abs() < 1e-12);
+        assert!((b.cut_length - 800.0).abs() < 1e-9);
+        // The central plane bisects the two end planes: its height direction leans 15°.
+        assert!((b.up.dot(&Vec3::z()) - (15.0 * DEG).cos()).abs() < 1e-12);
+        assert!((b.normal.dot(&b.direction)).abs() < 1e-15 && (b.up.norm() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn cylinder_is_torsion_free_with_known_chord_cuts() {
+        let (r, h) = (5000.0, 120.0);
+        let (m, axes) = cylinder(4, 6, r, 3000.0, 60.0);
+        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        assert_eq!(l.beams.len(), 4 * 7 + 5 * 6);
+        let half = 5.0 * DEG; // half the 10° between columns
+        let (mut max_twist, mut chords) = (0.0, 0);
+        for b in &l.beams {
+            max_twist = b.twist.max(max_twist);
+            let e = m.vertices[b.end] - m.vertices[b.start];
+            if e.z.abs() > 1.0 {
+                // Along a generator: square cuts.
+                assert!(b.start_miter.abs() < 1e-12 && b.end_miter.abs() < 1e-12);
+                assert!((b.cut_length - 750.0).abs() < 1e-9);
+            } else {
+                // Along a parallel: the radial axes open outward by half the angle each.
+                chords += 1;
+                assert!((b.start_miter + half).abs() < 1e-12, "{}", b.start_miter);
+                assert!((b.end_miter + half).abs() < 1e-12);
+                assert!((b.start_axis_angle - (90.0 * DEG + half)).abs() < 1e-12);
+                let chord = 2.0 * r * half.sin();
+                assert!((b.length - chord).abs() < 1e-9);
+                assert!((b.cut_length - (chord + 2.0 * h * half.tan())).abs() < 1e-9);
+            }
+        }
+        assert_eq!(chords, 5 * 6);
+        assert!(max_twist < 1e-9, "{max_twist}");
+    }
+
+    #[test]
+    fn cylinder_webs_are_planar_and_keep_lengths() {
+        let d = 150.0;
+        let (m, axes) = cylinder(4, 6, 5000.0, 3000.0, 60.0);
+        let mut offset = m.clone();
+        for (p, a) in offset.vertices.iter_mut().zip(&axes) {
+            *p += a * d;
+        }
+        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        let webs = beam_webs(&m, &offset, &l).unwrap();
+        assert_eq!(webs.len(), l.beams.len());
+        for (k, (web, beam)) in webs.iter().zip(&l.beams).enumerate() {
+            assert_eq!((web.id.as_str(), web.face), (beam.id.as_str(), k));
+            let quad = [
+                m.vertices[beam.start],
+                m.vertices[beam.end],
+                offset.vertices[beam.end],
+                offset.vertices[beam.start],
+            ];
+            assert!(web.planarity < 1e-9 && polygon_planarity(&quad) < 1e-9);
+            assert!(web.flatten_deviation < 1e-9);
+            for (i, flat) in geometry::edge_lengths(&web.outline).iter().enumerate() {
+                let real = (quad[(i + 1) % 4] - quad[i]).norm();
+                assert!((flat - real).abs() < 1e-9, "{} edge {i}", web.id);
+            }
+            assert_eq!(web.cut, web.outline);
+        }
+        let settings = FabricationSettings::default();
+        let nested = nest_panels(webs, &settings).unwrap();
+        verify_layout(&nested).unwrap();
+    }
+
+    #[test]
+    fn twisted_web_reports_planarity() {
+        let lean = Vec3::new(-(30.0 * DEG).sin(), 0.0, (30.0 * DEG).cos());
+        let (m, axes) = one_quad([lean, Vec3::z(), Vec3::z(), Vec3::z()]);
+        let mut offset = m.clone();
+        for (p, a) in offset.vertices.iter_mut().zip(&axes) {
+            *p += a * 100.0;
+        }
+        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        let webs = beam_webs(&m, &offset, &l).unwrap();
+        let k = l
+            .beams
+            .iter()
+            .position(|b| (b.start, b.end) == (0, 2))
+            .unwrap();
+        assert!(webs[k].planarity > 1e-3);
+        let short = PolyMesh::new(m.vertices[..3].to_vec(), vec![]);
+        assert!(matches!(
+            beam_webs(&m, &short, &l),
+            Err(BeamError::OffsetMismatch { base: 4, offset: 3 })
+        ));
+    }
+
+    #[test]
+    fn errors_name_the_beam_and_node() {
+        let (m, _) = one_quad([Vec3::z(); 4]);
+        let s = BeamSettings::default();
+        let z = vec![Vec3::z(); 4];
+        assert!(matches!(
+            layout_beams(&m, &z[..3], &s),
+            Err(BeamError::AxisCount {
+                axes: 3,
+                vertices: 4
+            })
+        ));
+        let mut nan = z.clone();
+        nan[2].y = Real::NAN;
+        match layout_beams(&m, &nan, &s) {
+            Err(BeamError::BadAxis { node, .. }) => assert_eq!(node, "N-2"),
+            other => panic!("{other:?}"),
+        }
+        let mut zero = z.clone();
+        zero[1] = Vec3::zeros();
+        assert!(matches!(
+            layout_beams(&m, &zero, &s),
+            Err(BeamError::BadAxis { .. })
+        ));
+        // Vertex 1's axis within 0.5° of beam B-0 (0 → 1), pointing back along it.
+        let mut along = z.clone();
+        along[1] = Vec3::new(-(89.5 * DEG).sin(), 0.0, (89.5 * DEG).cos());
+        match layout_beams(&m, &along, &s) {
+            Err(BeamError::AxisAlongBeam {
+                beam,
+                node,
+                angle_deg,
+                ..
+            }) => {
+                assert_eq!((beam.as_str(), node.as_str()), ("B-0", "N-1"));
+                assert!((angle_deg - 0.5).abs() < 1e-9);
+            }
+            other => panic!("{other:?}"),
+        }
+        // Steep inward cuts at both ends of a short beam meet inside the section.
+        let short = flat_grid(1, 1, 100.0, 800.0);
+        let lean = |x: Real| Vec3::new(x * (60.0 * DEG).sin(), 0.0, (60.0 * DEG).cos());
+        let axes = vec![lean(1.0), lean(-1.0), lean(1.0), lean(-1.0)];
+        match layout_beams(&short, &axes, &s) {
+            Err(BeamError::CutsOverlap {
+                beam,
+                start,
+                end,
+                shortest_mm,
+            }) => {
+                assert_eq!(
+                    (beam.as_str(), start.as_str(), end.as_str()),
+                    ("B-0", "N-0", "N-1")
+                );
+                let expect = 100.0 - 2.0 * 120.0 * (60.0 * DEG).tan();
+                assert!((shortest_mm - expect).abs() < 1e-9);
+            }
+            other => panic!("{other:?}"),
+        }
+        let wide = BeamSettings {
+            clearance: 400.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            layout_beams(&m, &z, &wide),
+            Err(BeamError::CutsOverlap { .. })
+        ));
+        // 1.2° from the beam in 3D, but with a 90° twist the central plane bisects the two end
+        // planes, and in it the start cut runs within 1° of the beam (atan(tan 1.2° / √2)).
+        let mut across = z.clone();
+        across[0] = Vec3::new((1.2 * DEG).cos(), 0.0, (1.2 * DEG).sin());
+        across[1] = Vec3::new(0.0, 1.0, 0.001).normalize();
+        match layout_beams(&m, &across, &s) {
+            Err(BeamError::CutAlongBeam {
+                beam,
+                node,
+                miter_deg,
+                ..
+            }) => {
+                assert_eq!((beam.as_str(), node.as_str()), ("B-0", "N-0"));
+                let in_plane = ((1.2 * DEG).tan() / 2.0_f64.sqrt()).atan().to_degrees();
+                assert!((miter_deg - (90.0 - in_plane)).abs() < 1e-3, "{miter_deg}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            layout_beams(&PolyMesh::default(), &[], &s),
+            Err(BeamError::NoBeams)
+        ));
+        let broken = PolyMesh::new(m.vertices.clone(), vec![vec![0, 1, 7]]);
+        assert!(matches!(
+            layout_beams(&broken, &z, &s),
+            Err(BeamError::BadNode { .. })
+        ));
+    }
+
+    #[test]
+    fn settings_defaults_and_validation() {
+        let s: BeamSettings = toml::from_str("h = 160.0\nsection_side = \"centred\"").unwrap();
+        assert_eq!(
+            s,
+            BeamSettings {
+                h: 160.0,
+                section_side: SectionSide::Centred,
+                ..Default::default()
+            }
+        );
+        assert!(toml::from_str::<BeamSettings>("height = 1.0").is_err());
+        assert_eq!(BeamSettings::default().section(), "120x60");
+        assert_eq!(
+            BeamSettings {
+                h: 100.5,
+                ..Default::default()
+            }
+            .section(),
+            "100.5x60"
+        );
+        for (key, bad) in [
+            (
+                "h",
+                BeamSettings {
+                    h: 0.0,
+                    ..Default::default()
+                },
+            ),
+            (
+                "w",
+                BeamSettings {
+                    w: Real::NAN,
+                    ..Default::default()
+                },
+            ),
+            (
+                "clearance",
+                BeamSettings {
+                    clearance: -1.0,
+                    ..Default::default()
+                },
+            ),
+            (
+                "clearance",
+                BeamSettings {
+                    clearance: Real::INFINITY,
+                    ..Default::default()
+                },
+            ),
+            (
+                "wall_thickness",
+                BeamSettings {
+                    wall_thickness: 30.0,
+                    ..Default::default()
+                },
+            ),
+            (
+                "corner_radius",
+                BeamSettings {
+                    corner_radius: 31.0,
+                    ..Default::default()
+                },
+            ),
+        ] {
+            match bad.validate() {
+                Err(BeamError::InvalidSetting { key: k, .. }) => assert_eq!(k, key),
+                other => panic!("{key}: {other:?}"),
+            }
+        }
+        let grade = BeamSettings {
+            steel_grade: "S 355".into(),
+            ..Default::default()
+        };
+        assert!(matches!(
+            grade.validate(),
+            Err(BeamError::InvalidText { .. })
+        ));
+    }
+
+    #[test]
+    fn hollow_section_properties() {
+        // Sharp corners: 120 × 60 × 5 has 2·5·(120 + 60 - 10) = 1700 mm².
+        let sharp = BeamSettings {
+            corner_radius: 0.0,
+            ..Default::default()
+        };
+        assert!((sharp.steel_area() - 1700.0).abs() < 1e-9);
+        assert!((sharp.weight_per_m() - 1700.0e-6 * 7850.0).abs() < 1e-12);
+        assert!((sharp.paint_surface_per_m() - 0.36).abs() < 1e-12);
+        // Outer radius 10, inner 5: less the corners (4 - π)(10² - 5²).
+        let s = BeamSettings::default();
+        let expect = 1700.0 - (4.0 - std::f64::consts::PI) * 75.0;
+        assert!((s.steel_area() - expect).abs() < 1e-9);
+        assert!(s.paint_surface_per_m() < 0.36);
+    }
+}
