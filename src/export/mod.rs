@@ -1,5 +1,6 @@
 //! Exporters: they only format data computed by earlier stages.
 
+pub mod beam_csv;
 pub mod csv;
 pub mod dxf;
 pub mod html;
