@@ -757,6 +757,8 @@ pub(crate) mod tests {
         let settings = FabricationSettings::default();
         let nested = nest_panels(webs, &settings).unwrap();
         verify_layout(&nested).unwrap();
+        let dxf = crate::export::dxf::panels_dxf_string(&nested, &Default::default()).unwrap();
+        assert!(dxf.contains("\nB-0\n") && dxf.contains(&format!("\nB-{}\n", l.beams.len() - 1)));
     }
 
     #[test]

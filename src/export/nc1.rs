@@ -1,0 +1,280 @@
+//! DSTV NC1 files for CNC beam lines: one file per beam, header block (`ST`) only.
+//!
+//! Each beam is a rectangular hollow section (profile code `M`) cut to length with a skew cut
+//! at each end in the web view; the part is fully described by the header, so no contour block
+//! is written (DSTV: AK must not be used when the header describes the part). Field meanings
+//! and the sign convention are in `docs/beams.md`.
+
+use crate::fabricate::{Beam, BeamLayout};
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+/// Identification written into every NC1 header: the job file's `[nc1]` table.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Nc1Options {
+    /// Order (project) identification.
+    pub order: String,
+    /// Drawing identification; empty writes each beam's ID.
+    pub drawing: String,
+    /// Phase (assembly stage) identification.
+    pub phase: String,
+}
+
+impl Default for Nc1Options {
+    fn default() -> Self {
+        Nc1Options {
+            order: "1".to_string(),
+            drawing: String::new(),
+            phase: "1".to_string(),
+        }
+    }
+}
+
+/// Errors writing NC1 files.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Nc1Error {
+    /// A header text is unusable on a beam line.
+    #[error("[nc1] {key} = {value:?}: must be printable ASCII without spaces{empty}")]
+    InvalidText {
+        key: &'static str,
+        value: String,
+        empty: &'static str,
+    },
+    /// A number in the header is NaN or infinite.
+    #[error("beam {beam}: cannot write a non-finite {field} into its NC1 file")]
+    NonFinite { beam: String, field: &'static str },
+}
+
+impl Nc1Options {
+    /// Rejects texts a beam line could misread (spaces, non-ASCII, line breaks).
+    pub fn validate(&self) -> Result<(), Nc1Error> {
+        for (key, value, may_be_empty) in [
+            ("order", &self.order, false),
+            ("drawing", &self.drawing, true),
+            ("phase", &self.phase, false),
+        ] {
+            let empty = value.is_empty();
+            if (empty && !may_be_empty) || !value.chars().all(|c| c.is_ascii_graphic()) {
+                return Err(Nc1Error::InvalidText {
+                    key,
+                    value: value.clone(),
+                    empty: if may_be_empty { "" } else { ", and not empty" },
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Comment written below `ST` when the run missed a tolerance.
+pub const NOT_FOR_FABRICATION_COMMENT: &str =
+    "** NOT FOR FABRICATION: tolerances missed, see report.html";
+
+/// Text written into the first free text field of every header when the run missed a tolerance.
+pub const NOT_FOR_FABRICATION_TEXT: &str = "NOT-FOR-FABRICATION";
+
+/// File name of a beam's NC1 file: `<beam id>.nc1`.
+pub fn nc1_file_name(beam: &Beam) -> String {
+    format!("{}.nc1", beam.id)
+}
+
+/// The NC1 text of one beam of `layout`.
+pub fn beam_nc1(
+    layout: &BeamLayout,
+    beam: &Beam,
+    options: &Nc1Options,
+    for_fabrication: bool,
+) -> Result<String, Nc1Error> {
+    options.validate()?;
+    let s = &layout.settings;
+    let node = |v: usize| layout.nodes.get(v).map(|n| n.id.as_str()).unwrap_or("");
+    let numbers: [(&'static str, Real, usize); 12] = [
+        ("length", beam.overall_length, 2),
+        ("profile height", s.h, 2),
+        ("flange width", s.w, 2),
+        ("flange thickness", s.wall_thickness, 2),
+        ("web thickness", s.wall_thickness, 2),
+        ("radius", s.corner_radius, 2),
+        ("weight per metre", s.weight_per_m(), 3),
+        ("painting surface per metre", s.paint_surface_per_m(), 3),
+        ("web start cut", beam.start_miter.to_degrees(), 3),
+        ("web end cut", beam.end_miter.to_degrees(), 3),
+        ("flange start cut", 0.0, 3),
+        ("flange end cut", 0.0, 3),
+    ];
+    let drawing = if options.drawing.is_empty() {
+        beam.id.as_str()
+    } else {
+        options.drawing.as_str()
+    };
+    let mut out = String::new();
+    let mut line = |text: &str| {
+        out.push_str(text);
+        out.push('\n');
+    };
+    line("ST");
+    line(&format!("** {}", nc1_file_name(beam)));
+    if !for_fabrication {
+        line(NOT_FOR_FABRICATION_COMMENT);
+    }
+    let profile = format!("RHS{}x{}x{}", s.h, s.w, s.wall_thickness);
+    for text in [
+        options.order.as_str(),
+        drawing,
+        options.phase.as_str(),
+        beam.id.as_str(),
+        s.steel_grade.trim(),
+        "1",
+        profile.as_str(),
+        "M",
+    ] {
+        line(&format!("  {text}"));
+    }
+    for (field, value, decimals) in numbers {
+        if !value.is_finite() {
+            return Err(Nc1Error::NonFinite {
+                beam: beam.id.clone(),
+                field,
+            });
+        }
+        // Avoid writing "-0.000" for a square cut.
+        let mut cell = String::new();
+        let _ = write!(cell, "{value:.decimals$}");
+        if cell
+            .trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            cell = cell.trim_start_matches('-').to_string();
+        }
+        line(&format!("  {cell:>10}"));
+    }
+    let nodes = format!("{}/{}", node(beam.start), node(beam.end));
+    let warning = if for_fabrication {
+        ""
+    } else {
+        NOT_FOR_FABRICATION_TEXT
+    };
+    for text in [nodes.as_str(), warning, "", ""] {
+        if text.is_empty() {
+            line("");
+        } else {
+            line(&format!("  {text}"));
+        }
+    }
+    line("EN");
+    Ok(out)
+}
+
+/// One NC1 file per beam, in beam order: `(file name, contents)`.
+pub fn nc1_files(
+    layout: &BeamLayout,
+    options: &Nc1Options,
+    for_fabrication: bool,
+) -> Result<Vec<(String, Vec<u8>)>, Nc1Error> {
+    layout
+        .beams
+        .iter()
+        .map(|b| {
+            beam_nc1(layout, b, options, for_fabrication)
+                .map(|text| (nc1_file_name(b), text.into_bytes()))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fabricate::panels::tests::flat_grid;
+    use crate::fabricate::{BeamSettings, layout_beams};
+    use crate::math::Vec3;
+
+    /// The header fields after `ST`, comments skipped, leading spaces removed.
+    fn fields(text: &str) -> Vec<String> {
+        text.lines()
+            .skip(1)
+            .filter(|l| !l.starts_with("**"))
+            .map(|l| l.trim().to_string())
+            .collect()
+    }
+
+    fn tilted() -> BeamLayout {
+        let lean = Vec3::new(
+            -(30.0_f64).to_radians().sin(),
+            0.0,
+            30.0_f64.to_radians().cos(),
+        );
+        let m = flat_grid(1, 1, 1000.0, 800.0);
+        let axes = vec![lean, Vec3::z(), Vec3::z(), Vec3::z()];
+        layout_beams(&m, &axes, &BeamSettings::default()).unwrap()
+    }
+
+    #[test]
+    fn header_fields_in_dstv_order() {
+        let layout = tilted();
+        let b = &layout.beams[0];
+        let text = beam_nc1(&layout, b, &Nc1Options::default(), true).unwrap();
+        assert!(text.is_ascii());
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!((lines[0], lines[1]), ("ST", "** B-0.nc1"));
+        assert_eq!(lines.last(), Some(&"EN"));
+        assert!(
+            lines[2..lines.len() - 1]
+                .iter()
+                .all(|l| l.is_empty() || l.starts_with("  "))
+        );
+        let f = fields(&text);
+        assert_eq!(f.len(), 25);
+        assert_eq!(
+            &f[..8],
+            ["1", "B-0", "1", "B-0", "S355", "1", "RHS120x60x5", "M"]
+        );
+        let expect_len = 1000.0 + 120.0 * 30.0_f64.to_radians().tan();
+        assert_eq!(f[8], format!("{expect_len:.2}"));
+        assert_eq!(&f[9..14], ["120.00", "60.00", "5.00", "5.00", "10.00"]);
+        let s = &layout.settings;
+        assert_eq!(f[14], format!("{:.3}", s.weight_per_m()));
+        assert_eq!(f[15], format!("{:.3}", s.paint_surface_per_m()));
+        assert_eq!(&f[16..20], ["-30.000", "0.000", "0.000", "0.000"]);
+        assert_eq!(&f[20..], ["N-0/N-1", "", "", "", "EN"]);
+    }
+
+    #[test]
+    fn one_file_per_beam_and_fabrication_mark() {
+        let layout = tilted();
+        let files = nc1_files(&layout, &Nc1Options::default(), true).unwrap();
+        assert_eq!(files.len(), 4);
+        assert_eq!(files[3].0, "B-3.nc1");
+        let opts = Nc1Options {
+            order: "P-2031".into(),
+            drawing: "D7".into(),
+            phase: "2".into(),
+        };
+        let text = beam_nc1(&layout, &layout.beams[1], &opts, false).unwrap();
+        assert!(text.contains(NOT_FOR_FABRICATION_COMMENT));
+        let f = fields(&text);
+        assert_eq!(&f[..4], ["P-2031", "D7", "2", "B-1"]);
+        assert_eq!(f[21], NOT_FOR_FABRICATION_TEXT);
+        for bad in [
+            Nc1Options {
+                order: "my order".into(),
+                ..Default::default()
+            },
+            Nc1Options {
+                phase: String::new(),
+                ..Default::default()
+            },
+            Nc1Options {
+                drawing: "Zeichnung-Ä".into(),
+                ..Default::default()
+            },
+        ] {
+            assert!(matches!(
+                nc1_files(&layout, &bad, true),
+                Err(Nc1Error::InvalidText { .. })
+            ));
+        }
+    }
+}
