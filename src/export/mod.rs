@@ -1,8 +1,10 @@
 //! Exporters: they only format data computed by earlier stages.
 
+pub mod beam_csv;
 pub mod csv;
 pub mod dxf;
 pub mod html;
+pub mod nc1;
 pub mod obj;
 pub mod png;
 pub mod stage;
