@@ -388,6 +388,29 @@ pub fn vector_area(pts: &[Vec3]) -> Vec3 {
     a * 0.5
 }
 
+/// Area-weighted vertex normals: per vertex the sum of the vector areas of its faces,
+/// normalised (so faces wound counter-clockwise seen from a normal's tip give normals on that
+/// side). A vertex without faces, or whose vector areas cancel, gets `+z`.
+pub fn area_weighted_normals(mesh: &PolyMesh) -> Vec<Vec3> {
+    let mut sum = vec![Vec3::zeros(); mesh.vertices.len()];
+    for f in 0..mesh.faces.len() {
+        let a = vector_area(&mesh.face_points(f));
+        for &v in &mesh.faces[f] {
+            sum[v] += a;
+        }
+    }
+    sum.into_iter()
+        .map(|s| {
+            let l = s.norm();
+            if l.is_finite() && l > 0.0 {
+                s / l
+            } else {
+                Vec3::z()
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
