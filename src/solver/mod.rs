@@ -4,6 +4,7 @@
 //! file ([`planarity`], [`closeness`], [`fairness`]) and plugs in through
 //! [`engine::ResidualFamily`]. [`planarize`] assembles the families of a PQ mesh.
 
+pub mod axes;
 pub mod closeness;
 pub mod engine;
 pub mod fairness;
@@ -178,6 +179,9 @@ pub enum SolverError {
     /// The mesh is unusable for this solver.
     #[error("{0}")]
     BadMesh(#[from] crate::mesh::MeshError),
+    /// The other inputs do not fit the mesh (e.g. the wrong number of initial axes).
+    #[error("{0}")]
+    BadInput(String),
 }
 
 fn max_planarity(mesh: &PolyMesh, pos: &[Vec3]) -> Real {
