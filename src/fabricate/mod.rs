@@ -1,5 +1,6 @@
 //! Fabrication: flat panels in their own planes, joint-gap insets, nesting on stock sheets.
 
+pub mod axes;
 pub mod geometry;
 pub mod nesting;
 pub mod panels;
