@@ -1,6 +1,7 @@
 //! Fabrication: flat panels in their own planes, joint-gap insets, nesting on stock sheets;
-//! beam layouts with end cuts and web plates.
+//! node axes and exact offsets; beam layouts with end cuts and web plates.
 
+pub mod axes;
 pub mod beams;
 pub mod geometry;
 pub mod nesting;
