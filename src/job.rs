@@ -178,7 +178,8 @@ pub struct ModelSection {
     pub cols: Option<usize>,
     /// Coarse-to-fine levels: optimise, subdivide, optimise again (1 = no subdivision).
     pub levels: usize,
-    /// Face distance of the offset layer in mm (conical models).
+    /// Face distance of the offset layer in mm (conical models): positive along the node axes
+    /// (the side the faces' normals point to), negative against them.
     pub offset: Real,
 }
 
@@ -275,6 +276,16 @@ pub struct Job {
     /// Panel joint gap, stock sheets, spacing.
     #[serde(default)]
     pub fabrication: FabricationSettings,
+    /// Beam section and end cuts. Conical and gridshell models always lay out beams; a `pq`
+    /// job does when this section is present.
+    #[serde(default)]
+    pub beams: Option<crate::fabricate::BeamSettings>,
+    /// Node-axis optimisation (models whose axes are not cone axes).
+    #[serde(default)]
+    pub axes: crate::solver::axes::AxisSettings,
+    /// DSTV NC1 header identification; when present, one NC1 file per beam goes to `nc1/`.
+    #[serde(default)]
+    pub nc1: Option<crate::export::nc1::Nc1Options>,
     /// Outputs.
     #[serde(default)]
     pub output: OutputSection,
@@ -377,8 +388,11 @@ impl Job {
                 .to_lowercase(),
             ));
         }
-        if !(m.offset.is_finite() && m.offset > 0.0) {
-            return Err(self.invalid("model.offset", "must be a positive face distance in mm"));
+        if !(m.offset.is_finite() && m.offset != 0.0) {
+            return Err(self.invalid(
+                "model.offset",
+                "must be a non-zero face distance in mm (negative: against the face normals)",
+            ));
         }
         if !(m.panel_size.is_finite() && m.panel_size > 0.0) {
             return Err(self.invalid("model.panel_size", "must be a positive length in mm"));
@@ -435,6 +449,28 @@ impl Job {
         self.fabrication
             .validate()
             .map_err(|e| self.invalid("fabrication", e.to_string()))?;
+        if let Some(b) = &self.beams {
+            b.validate()
+                .map_err(|e| self.invalid("beams", e.to_string()))?;
+        }
+        if let Some(n) = &self.nc1 {
+            n.validate()
+                .map_err(|e| self.invalid("nc1", e.to_string()))?;
+        }
+        let a = &self.axes;
+        for (key, v) in [
+            ("axes.power", a.power),
+            ("axes.smoothness_weight", a.smoothness_weight),
+            ("axes.normal_weight", a.normal_weight),
+            ("axes.damping", a.damping),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(self.invalid(key, "must be a non-negative number"));
+            }
+        }
+        if a.power < 2.0 {
+            return Err(self.invalid("axes.power", "must be at least 2 (2 = least squares)"));
+        }
         Ok(())
     }
 }

@@ -5,11 +5,11 @@ use crate::export::{self, obj::mesh_to_obj, stage::Staging};
 use crate::fabricate::{self, PanelLayout};
 use crate::input;
 use crate::job::{Builtin, Job, Layout, ModelKind};
-use crate::math::Real;
+use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
 use crate::model;
 use crate::quality::{self, Stats};
-use crate::report::{Level, Miss, Report};
+use crate::report::{Level, Miss, Report, StructureSummary};
 use crate::solver::{self, IterationRecord, Observer};
 use crate::surfaces::{self, BuiltinParams, DesignSurface, MeshSurface, Surface};
 use std::collections::BTreeMap;
@@ -116,7 +116,11 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
         let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
         return Ok((mesh, 1));
     }
-    let levels = job.model.levels;
+    let gridshell = job.model.kind == ModelKind::Gridshell;
+    if gridshell && let Some(mesh) = &design.mesh {
+        return Ok((mesh.clone(), 0));
+    }
+    let levels = if gridshell { 1 } else { job.model.levels };
     let coarsen = 1usize << (levels - 1);
     let coarse_size = job.model.panel_size * coarsen as Real;
     if let Some(param) = design.surface.parametric() {
@@ -167,11 +171,18 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let mut timings = BTreeMap::new();
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
+    let gridshell = job.model.kind == ModelKind::Gridshell;
     let (mesh, levels) = initial_mesh(job, &design)?;
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
-    mesh.validate_quads()
-        .map_err(|e| Error::Model(format!("initial layout: {e}")))?;
+    if gridshell {
+        mesh.validate()
+    } else {
+        mesh.validate_quads()
+    }
+    .map_err(|e| Error::Model(format!("initial layout: {e}")))?;
+    // A gridshell is built as laid out: no shape optimisation.
+    let levels = if gridshell { 0 } else { levels };
     timings.insert(
         "surface_and_init_s".to_string(),
         t_start.elapsed().as_secs_f64(),
@@ -223,12 +234,18 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         )),
         other => Error::Fabrication(other),
     })?;
+    let structure = if job.beams.is_some() || job.model.kind != ModelKind::Pq {
+        progress.stage("choosing node axes and laying out beams");
+        Some(build_structure(job, &mesh)?)
+    } else {
+        None
+    };
     timings.insert("fabrication_s".to_string(), t_fab.elapsed().as_secs_f64());
 
     let mut report = Report {
         tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
         job: job.name.clone().unwrap_or_else(|| "job".into()),
-        model: "pq".into(),
+        model: format!("{:?}", job.model.kind).to_lowercase(),
         units: "mm".into(),
         surface: design.description.clone(),
         vertices: mesh.vertices.len(),
@@ -264,6 +281,10 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
                 .collect::<Vec<_>>(),
         ),
     );
+    if let Some(st) = &structure {
+        report.figures.extend(st.figures.clone());
+        report.structure = Some(st.summary.clone());
+    }
     check_tolerances(job, &mut report);
     fill_fabrication(&mut report, &layout);
 
@@ -276,12 +297,141 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         &initial_mesh,
         &mesh,
         &layout,
+        structure.as_ref(),
         &mut report,
         &mut timings,
         t_out,
         t_start,
     )?;
     Ok(report)
+}
+
+/// Node axes, offset layer, beams and web plates of a run: plain data for the exporters.
+struct Structure {
+    beams: fabricate::BeamLayout,
+    offset: Option<PolyMesh>,
+    /// Mean and Gaussian curvature per face from the offset (1/mm, 1/mm²).
+    curvature: Option<Vec<(Real, Real)>>,
+    webs: Option<PanelLayout>,
+    figures: BTreeMap<String, Stats>,
+    summary: StructureSummary,
+}
+
+/// Beam twist in degrees over the beams between interior nodes and over those touching the
+/// boundary, for axes `axes`.
+fn twist_split(mesh: &PolyMesh, axes: &[Vec3]) -> (Stats, Stats) {
+    let boundary = mesh.boundary_vertices();
+    let p = &mesh.vertices;
+    let (mut inner, mut outer) = (Vec::new(), Vec::new());
+    for (i, j) in mesh.edges() {
+        let t = quality::beam_twist(&p[i], &p[j], &axes[i], &axes[j]).to_degrees();
+        if boundary[i] || boundary[j] {
+            outer.push(t);
+        } else {
+            inner.push(t);
+        }
+    }
+    (Stats::of(&inner), Stats::of(&outer))
+}
+
+/// Chooses node axes (cone axes on conical meshes, optimised ones otherwise), lays out the
+/// beams, and for conical meshes makes the exact offset, its curvature and the web plates.
+fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
+    let conical = job.model.kind == ModelKind::Conical;
+    let settings = job.beams.clone().unwrap_or_default();
+    let naive = fabricate::axes::area_weighted_normals(mesh);
+    let (axes, how) = if conical {
+        (
+            fabricate::axes::cone_axes(mesh),
+            "cone axes of the conical mesh".to_string(),
+        )
+    } else {
+        let out = solver::axes::optimise_node_axes(mesh, &naive, &job.axes)?;
+        let how = format!(
+            "optimised for the least twist (power {}, {} iterations, at most {:.2}° from the vertex normals)",
+            job.axes.power,
+            out.iterations,
+            out.max_normal_angle.to_degrees()
+        );
+        (out.axes, how)
+    };
+    let beams = fabricate::layout_beams(mesh, &axes, &settings)
+        .map_err(|e| Error::Model(format!("beam layout: {e}")))?;
+    let mut figures: BTreeMap<String, Stats> = beams
+        .figures()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    let (naive_inner, naive_outer) = twist_split(mesh, &naive);
+    figures.insert("beam_twist_naive_deg".into(), naive_inner);
+    figures.insert("beam_twist_boundary_naive_deg".into(), naive_outer);
+    let angles: Vec<Real> = beams
+        .beams
+        .iter()
+        .flat_map(|b| [b.start_axis_angle, b.end_axis_angle])
+        .map(|a| a.to_degrees())
+        .collect();
+    figures.insert("node_axis_angle_deg".into(), Stats::of(&angles));
+
+    let mut notes = Vec::new();
+    let boundary = mesh.boundary_vertices();
+    let irregular: Vec<String> = mesh
+        .vertex_rings()
+        .iter()
+        .enumerate()
+        .filter(|(v, r)| !boundary[*v] && r.len() != 4)
+        .map(|(v, _)| format!("N-{v}"))
+        .collect();
+    if conical && !irregular.is_empty() {
+        notes.push(format!(
+            "{} interior node(s) of valence other than 4 carry no conical condition and may twist: {}",
+            irregular.len(),
+            irregular.iter().take(20).cloned().collect::<Vec<_>>().join(", ")
+        ));
+    }
+    let (mut offset, mut curvature, mut webs) = (None, None, None);
+    if conical {
+        let d = job.model.offset;
+        let off = fabricate::axes::offset_mesh(mesh, &axes, d)
+            .map_err(|e| Error::Model(format!("offset layer (model.offset = {d} mm): {e}")))?;
+        let errors = quality::offset_errors(mesh, &off, d);
+        let dist: Vec<Real> = errors.iter().map(|e| e.0).collect();
+        let angle: Vec<Real> = errors.iter().map(|e| e.1.to_degrees()).collect();
+        figures.insert("offset_error".into(), Stats::of(&dist));
+        figures.insert("offset_normal_angle_deg".into(), Stats::of(&angle));
+        let curv = fabricate::axes::offset_curvature(mesh, &off, d);
+        let h: Vec<Real> = curv.iter().map(|c| c.0).collect();
+        let k: Vec<Real> = curv.iter().map(|c| c.1).collect();
+        figures.insert("mean_curvature_per_mm".into(), Stats::of(&h));
+        figures.insert("gaussian_curvature_per_mm2".into(), Stats::of(&k));
+        let plates = fabricate::beam_webs(mesh, &off, &beams)
+            .map_err(|e| Error::Model(format!("beam web plates: {e}")))?;
+        let web_planarity: Vec<Real> = plates.iter().map(|p| p.planarity).collect();
+        figures.insert("web_planarity".into(), Stats::of(&web_planarity));
+        let nested = fabricate::nest_panels(plates, &job.fabrication)?;
+        fabricate::verify_layout(&nested)?;
+        offset = Some(off);
+        curvature = Some(curv);
+        webs = Some(nested);
+    }
+    let summary = StructureSummary {
+        axes: how,
+        nodes: beams.nodes.len(),
+        beams: beams.beams.len(),
+        section: settings.section(),
+        offset_mm: offset.as_ref().map(|_| job.model.offset),
+        web_sheets: webs.as_ref().map_or(0, |w| w.sheets.len()),
+        web_utilisation: webs.as_ref().map_or(0.0, |w| w.utilisation()),
+        notes,
+    };
+    Ok(Structure {
+        beams,
+        offset,
+        curvature,
+        webs,
+        figures,
+        summary,
+    })
 }
 
 /// Figures of a mesh by report name.
@@ -359,6 +509,7 @@ fn text_outputs(
     design: &Design,
     mesh: &PolyMesh,
     layout: &PanelLayout,
+    structure: Option<&Structure>,
     report: &Report,
 ) -> Result<Vec<OutputFile>, Error> {
     let marking = if report.for_fabrication {
@@ -383,7 +534,7 @@ fn text_outputs(
         &quality::angle_defects(mesh),
         report.for_fabrication,
     );
-    Ok(vec![
+    let mut files = vec![
         (
             "surface.obj".into(),
             mesh_to_obj(&surface_mesh, &header, None).into_bytes(),
@@ -394,7 +545,38 @@ fn text_outputs(
         ),
         ("panels.dxf".into(), dxf.into_bytes()),
         ("panels.csv".into(), csv),
-    ])
+    ];
+    let Some(st) = structure else {
+        return Ok(files);
+    };
+    let fab = report.for_fabrication;
+    files.push((
+        "nodes.csv".into(),
+        export::beam_csv::nodes_csv(&st.beams, fab),
+    ));
+    files.push((
+        "beams.csv".into(),
+        export::beam_csv::beams_csv(&st.beams, fab),
+    ));
+    if let Some(offset) = &st.offset {
+        files.push((
+            "offset.obj".into(),
+            mesh_to_obj(offset, &header, None).into_bytes(),
+        ));
+    }
+    if let Some(webs) = &st.webs {
+        let dxf = export::dxf::panels_dxf_string(webs, &dxf_options)
+            .map_err(|e| output_error("beam-webs.dxf", e))?;
+        files.push(("beam-webs.dxf".into(), dxf.into_bytes()));
+    }
+    if let Some(nc1) = &job.nc1 {
+        for (name, bytes) in
+            export::nc1::nc1_files(&st.beams, nc1, fab).map_err(|e| output_error("nc1", e))?
+        {
+            files.push((format!("nc1/{name}"), bytes));
+        }
+    }
+    Ok(files)
 }
 
 /// Preview images: the mesh coloured by planarity before and after, and the first sheets.
@@ -403,8 +585,33 @@ fn preview_outputs(
     initial: &PolyMesh,
     mesh: &PolyMesh,
     layout: &PanelLayout,
+    structure: Option<&Structure>,
 ) -> Result<Vec<OutputFile>, Error> {
     let mut files = Vec::new();
+    if let Some(curvature) = structure.and_then(|st| st.curvature.as_ref()) {
+        let name = "previews/mean-curvature.png";
+        let h: Vec<Real> = curvature.iter().map(|c| c.0 * 1000.0).collect();
+        let options = export::png::MeshPreviewOptions {
+            title: "MEAN CURVATURE FROM THE OFFSET (1/M)".into(),
+            ..Default::default()
+        };
+        // Linear between the 2nd and 98th percentiles, so a few boundary faces cannot wash
+        // out the colours.
+        let mut sorted: Vec<Real> = h.iter().copied().filter(|v| v.is_finite()).collect();
+        sorted.sort_by(|a, b| a.total_cmp(b));
+        let at = |q: Real| {
+            sorted
+                .get(((sorted.len() as Real - 1.0) * q) as usize)
+                .copied()
+        };
+        let scale = export::png::ColorScale::Linear {
+            min: at(0.02).unwrap_or(0.0),
+            max: at(0.98).unwrap_or(1.0),
+        };
+        let png = export::png::mesh_preview(mesh, &h, scale, &options)
+            .map_err(|e| output_error(name, e))?;
+        files.push((name.to_string(), png));
+    }
     let meshes = [
         (
             "previews/planarity-before.png",
@@ -477,6 +684,7 @@ fn write_outputs(
     initial: &PolyMesh,
     mesh: &PolyMesh,
     layout: &PanelLayout,
+    structure: Option<&Structure>,
     report: &mut Report,
     timings: &mut BTreeMap<String, Real>,
     t_out: Instant,
@@ -492,11 +700,12 @@ fn write_outputs(
     let (text, previews) = std::thread::scope(|scope| {
         let text = scope.spawn(|| {
             let t = Instant::now();
-            text_outputs(job, design, mesh, layout, report).map(|f| (f, t.elapsed().as_secs_f64()))
+            text_outputs(job, design, mesh, layout, structure, report)
+                .map(|f| (f, t.elapsed().as_secs_f64()))
         });
         let t = Instant::now();
-        let previews =
-            preview_outputs(job, initial, mesh, layout).map(|f| (f, t.elapsed().as_secs_f64()));
+        let previews = preview_outputs(job, initial, mesh, layout, structure)
+            .map(|f| (f, t.elapsed().as_secs_f64()));
         (
             text.join()
                 .unwrap_or_else(|_| Err(output_error("text outputs", "formatting thread failed"))),

@@ -187,7 +187,7 @@ pub fn node_axis_angle(vi: &Vec3, vj: &Vec3, ai: &Vec3) -> Real {
 }
 
 /// Offset error of every face pair of a base mesh and its offset at face distance `d`
-/// (same topology): `(|dist - d| / d, normal angle in radians)`, where `dist` is the distance
+/// (same topology): `(|dist - |d|| / |d|, normal angle in radians)`, where `dist` is the distance
 /// from the offset face's centroid to the base face's least-squares plane and the angle is
 /// between the two faces' least-squares normals.
 pub fn offset_errors(base: &PolyMesh, offset: &PolyMesh, d: Real) -> Vec<(Real, Real)> {
@@ -197,7 +197,7 @@ pub fn offset_errors(base: &PolyMesh, offset: &PolyMesh, d: Real) -> Vec<(Real, 
             let (c1, n1) = fit_plane(&offset.face_points(f));
             let dist = (c1 - c0).dot(&n0).abs();
             let angle = n0.cross(&n1).norm().atan2(n0.dot(&n1).abs());
-            ((dist - d).abs() / d.abs(), angle)
+            ((dist - d.abs()).abs() / d.abs(), angle)
         })
         .collect()
 }

@@ -64,6 +64,27 @@ pub struct PanelSummary {
     pub sheet: usize,
 }
 
+/// What the beam layout stage built.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct StructureSummary {
+    /// How the node axes were chosen.
+    pub axes: String,
+    /// Number of nodes (mesh vertices).
+    pub nodes: usize,
+    /// Number of beams (mesh edges).
+    pub beams: usize,
+    /// Beam section `h x w` in mm.
+    pub section: String,
+    /// Face distance of the offset layer in mm, when one was made.
+    pub offset_mm: Option<Real>,
+    /// Stock sheets used by the beam web plates.
+    pub web_sheets: usize,
+    /// Web plate area over sheet area.
+    pub web_utilisation: Real,
+    /// Things the engineer should know (unconstrained vertices and the like).
+    pub notes: Vec<String>,
+}
+
 /// Everything a run reports.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct Report {
@@ -101,6 +122,8 @@ pub struct Report {
     pub utilisation: Real,
     /// Panel table.
     pub panels: Vec<PanelSummary>,
+    /// Node axes, offset layer and beams, for models that lay out beams.
+    pub structure: Option<StructureSummary>,
     /// Output files written, relative to the output folder.
     pub files: Vec<String>,
     /// Preview images relative to the output folder.

@@ -78,7 +78,7 @@ pub enum OffsetError {
     /// The offset folds or collapses a face.
     #[error(
         "panel {panel}: an offset of {d} folds or collapses the panel; the largest safe \
-         offset in that direction is about {max_safe:.6}"
+         offset in that direction is about {max_safe:.1} (same unit as the mesh); choose a smaller model.offset"
     )]
     Folded {
         /// ID of the panel that collapses first.
