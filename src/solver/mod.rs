@@ -38,7 +38,7 @@ pub const MAX_REJECTED_STEPS: usize = 8;
 
 /// Factor on the damping (energy weight) once soft terms are off: the projection steps are
 /// then nearly undamped Gauss-Newton steps and converge quadratically.
-pub const POLISH_DAMPING: Real = 1e-2;
+pub const POLISH_DAMPING: Real = 1e-4;
 
 /// A sliding boundary vertex whose boundary polyline turns by more than this (radians) is a
 /// corner and is held fixed: the boundary curve has no single direction there.
@@ -65,7 +65,10 @@ pub struct SolverSettings {
     pub max_iterations: usize,
     /// Stop once the max planarity is at or below this.
     pub planarity_target: Real,
-    /// Conical models also need the max conical defect (radians) at or below this.
+    /// Conical models converge once the max conical defect (radians) and the max planarity are
+    /// both at or below this (and the planarity at or below `planarity_target`): exact offsets
+    /// and torsion-free beams need both constraints met to round-off, not just to glass
+    /// tolerance.
     pub conical_target: Real,
     /// Once the max planarity (and, for conical models, the max conical defect) is at or
     /// below this, closeness and fairness are switched off and the last steps only project
@@ -357,7 +360,8 @@ pub fn optimise(
     let mut history = Vec::new();
     let conical_defect = |pos: &[Vec3]| cone.as_ref().map(|c| c.max_defect(pos));
     let met = |p: Real, c: Option<Real>| {
-        p <= settings.planarity_target && c.is_none_or(|c| c <= settings.conical_target)
+        p <= settings.planarity_target
+            && c.is_none_or(|c| c <= settings.conical_target && p <= settings.conical_target)
     };
     // Progress measure for stall detection: both constraints are dimensionless.
     let progress = |p: Real, c: Option<Real>| c.map_or(p, |c| p.max(c));
