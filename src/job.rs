@@ -442,7 +442,7 @@ impl Job {
             {
                 return Err(self.invalid(
                     key,
-                    "an impossible tolerance: must be a positive number (omit the key for no check)",
+                    "an impossible tolerance: must be a positive number (a large value relaxes the check)",
                 ));
             }
         }
@@ -456,6 +456,12 @@ impl Job {
         if let Some(n) = &self.nc1 {
             n.validate()
                 .map_err(|e| self.invalid("nc1", e.to_string()))?;
+            if m.kind == ModelKind::Pq && self.beams.is_none() {
+                return Err(self.invalid(
+                    "nc1",
+                    "NC1 files are written per beam, and a `pq` job lays out beams only with a [beams] table; add one",
+                ));
+            }
         }
         let a = &self.axes;
         for (key, v) in [

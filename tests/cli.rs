@@ -163,6 +163,38 @@ fn bad_inputs_exit_2_with_a_located_message_and_keep_earlier_outputs() {
             )],
             &["j.toml", "tolerances.planarity"],
         ),
+        (
+            "unknown beam key",
+            vec![(
+                "j.toml",
+                "[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n[beams]\nheight = 100\n",
+            )],
+            &["j.toml:6:", "height"],
+        ),
+        (
+            "zero beam section",
+            vec![(
+                "j.toml",
+                "[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n[beams]\nw = 0\n",
+            )],
+            &["j.toml", "beams", "w"],
+        ),
+        (
+            "zero offset",
+            vec![(
+                "j.toml",
+                "[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\noffset = 0\n",
+            )],
+            &["j.toml", "model.offset"],
+        ),
+        (
+            "nc1 without beams",
+            vec![(
+                "j.toml",
+                "[surface]\nbuiltin = \"wave\"\n[nc1]\norder = \"A\"\n",
+            )],
+            &["j.toml", "nc1", "[beams]"],
+        ),
         ("missing job file", vec![], &["missing.toml"]),
         (
             "OFF with bad count",
