@@ -4,7 +4,8 @@
 //! value. All numbers are formatted here, so the template only lays them out.
 
 use crate::math::Real;
-use crate::report::{Level, PanelSummary, Report};
+use crate::quality::Stats;
+use crate::report::{Level, PanelSummary, Report, StructureSummary};
 use minijinja::{Environment, value::Serde};
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -117,6 +118,9 @@ struct Page {
     fabrication_ok: bool,
     misses: Vec<MissRow>,
     figures: Vec<FigureRow>,
+    /// `(figure, what it measures)` for the figures in the table that have a description.
+    figure_notes: Vec<(String, String)>,
+    structure: Option<StructureView>,
     levels: Vec<LevelView>,
     previews: Vec<Preview>,
     sheets: Vec<SheetRow>,
@@ -150,6 +154,30 @@ struct FigureRow {
     status: &'static str,
 }
 
+/// The beam layout: how the node axes were chosen and what was built.
+#[derive(Serialize)]
+struct StructureView {
+    axes: String,
+    nodes: usize,
+    beams: usize,
+    section: String,
+    offset: Option<String>,
+    web_sheets: usize,
+    web_utilisation: String,
+    notes: Vec<String>,
+    twist: Vec<TwistRow>,
+}
+
+/// Beam twist of one group of beams with vertex normals and with the chosen axes as node axes.
+#[derive(Serialize)]
+struct TwistRow {
+    beams: &'static str,
+    naive: [String; 3],
+    chosen: [String; 3],
+    /// Max twist with vertex normals over max twist with the chosen axes.
+    reduction: String,
+}
+
 #[derive(Serialize)]
 struct LevelView {
     level: usize,
@@ -157,6 +185,8 @@ struct LevelView {
     iterations: usize,
     termination: String,
     final_planarity: String,
+    /// Final max conical defect (rad), for conical runs.
+    final_conical: Option<String>,
     seconds: String,
     plot: Option<Plot>,
 }
@@ -207,10 +237,16 @@ impl Page {
             })
             .collect();
         let planarity_tol = r.tolerances.get("planarity").copied();
+        let conical_tol = r.tolerances.get("conical_defect").copied();
         let levels = r
             .levels
             .iter()
-            .map(|l| LevelView::of(l, planarity_tol))
+            .map(|l| LevelView::of(l, planarity_tol, conical_tol))
+            .collect();
+        let figures = figure_rows(r);
+        let figure_notes = figures
+            .iter()
+            .filter_map(|f| Some((f.name.clone(), figure_note(&f.name)?.to_string())))
             .collect();
         let (area_unit, area_factor) = area_unit(&r.units);
         let mut order: Vec<usize> = (0..r.panels.len()).collect();
@@ -278,7 +314,9 @@ impl Page {
             faces: r.faces,
             fabrication_ok,
             misses,
-            figures: figure_rows(r),
+            figures,
+            figure_notes,
+            structure: r.structure.as_ref().map(|s| StructureView::of(s, r)),
             levels,
             previews: r
                 .previews
@@ -423,6 +461,148 @@ fn figure_rows(r: &Report) -> Vec<FigureRow> {
         .collect()
 }
 
+/// What a figure measures, for the notes under the figures table; `None` for unknown names.
+fn figure_note(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "planarity" => {
+            "distance between the two diagonal lines of a quad over the mean diagonal length \
+             (0 for triangles); dimensionless"
+        }
+        "closeness" => {
+            "distance of a vertex to the design surface over the surface's bounding-box \
+             diagonal; dimensionless"
+        }
+        "fairness" => "|a − 2b + c| along the mesh polylines over the mean edge length",
+        "angle_sum_defect" => {
+            "|sum of interior angles − (n − 2)π| of a face, radians; 0 for a planar convex face"
+        }
+        "flatten_deviation_mm" => {
+            "largest distance of a 3D panel corner from the flat panel's plane, mm"
+        }
+        "conical_defect" => {
+            "|ω1 − ω2 + ω3 − ω4| of the face angles at an interior node of valence 4, radians; \
+             0 where the node's faces touch a common cone"
+        }
+        "offset_error" => {
+            "deviation of the offset face's distance from the face distance, over the face \
+             distance; dimensionless"
+        }
+        "offset_normal_angle_deg" => "angle between a face and its offset face, degrees",
+        "beam_twist_deg" => {
+            "angle between the planes of the node axes at the two ends of a beam, \
+             beams between interior nodes, degrees"
+        }
+        "beam_twist_boundary_deg" => "as beam_twist_deg, beams touching a boundary node",
+        "beam_twist_naive_deg" => {
+            "as beam_twist_deg with the area-weighted vertex normals as node axes"
+        }
+        "beam_twist_boundary_naive_deg" => {
+            "as beam_twist_boundary_deg with the area-weighted vertex normals as node axes"
+        }
+        "node_axis_angle_deg" => "angle between a beam's centreline and the node axis, degrees",
+        "mean_curvature_per_mm" => {
+            "mean curvature H per face from the offset pair, 1/mm; signed (positive where the \
+             surface bends toward its normals), so max is the largest value, not the largest \
+             magnitude"
+        }
+        "gaussian_curvature_per_mm2" => {
+            "Gaussian curvature K per face from the offset pair, 1/mm²; signed (negative on \
+             saddles)"
+        }
+        "web_planarity" => "planarity of the beam web plates between the two layers",
+        _ => return None,
+    })
+}
+
+impl StructureView {
+    fn of(s: &StructureSummary, r: &Report) -> StructureView {
+        let groups = [
+            ("interior", "beam_twist_naive_deg", "beam_twist_deg"),
+            (
+                "boundary",
+                "beam_twist_boundary_naive_deg",
+                "beam_twist_boundary_deg",
+            ),
+        ];
+        let twist = groups
+            .iter()
+            .filter_map(|&(beams, naive, chosen)| {
+                let (n, c) = (r.figures.get(naive)?, r.figures.get(chosen)?);
+                Some(TwistRow::of(beams, n, c))
+            })
+            .collect();
+        StructureView {
+            axes: s.axes.clone(),
+            nodes: s.nodes,
+            beams: s.beams,
+            section: fmt_section(&s.section),
+            offset: s.offset_mm.map(|d| format!("{} mm", fmt_num(d))),
+            web_sheets: s.web_sheets,
+            web_utilisation: fmt_percent(s.web_utilisation),
+            notes: s.notes.clone(),
+            twist,
+        }
+    }
+}
+
+impl TwistRow {
+    fn of(beams: &'static str, naive: &Stats, chosen: &Stats) -> TwistRow {
+        // One style for the row, so the two sides compare digit by digit.
+        let cells = fmt_column(&[
+            naive.max,
+            naive.mean,
+            naive.p95,
+            chosen.max,
+            chosen.mean,
+            chosen.p95,
+        ]);
+        TwistRow {
+            beams,
+            naive: [cells[0].clone(), cells[1].clone(), cells[2].clone()],
+            chosen: [cells[3].clone(), cells[4].clone(), cells[5].clone()],
+            reduction: reduction(naive.max, chosen.max),
+        }
+    }
+}
+
+/// "2.34×" style factor by which `after` is smaller than `before`.
+fn reduction(before: Real, after: Real) -> String {
+    if !(before.is_finite() && after.is_finite()) || before < 0.0 || after < 0.0 {
+        return "—".into();
+    }
+    if after == 0.0 {
+        return if before == 0.0 {
+            "—".into()
+        } else {
+            "to zero".into()
+        };
+    }
+    let f = before / after;
+    if f < 1.0 {
+        format!("{}×", fmt_num(f))
+    } else if f < 10.0 {
+        format!("{f:.2}×")
+    } else if f < 100.0 {
+        format!("{f:.1}×")
+    } else if f < 1e6 {
+        // Three significant digits; more would claim a precision the twist does not have.
+        let mag = 10f64.powf(f.log10().floor() - 2.0);
+        format!("{:.0}×", (f / mag).round() * mag)
+    } else {
+        format!("{f:.2e}×")
+    }
+}
+
+/// Beam section `160x80` as `160 × 80 mm (h × w)`; other strings as given.
+fn fmt_section(s: &str) -> String {
+    match s.split_once(['x', 'X', '×']) {
+        Some((h, w)) if h.trim().parse::<Real>().is_ok() && w.trim().parse::<Real>().is_ok() => {
+            format!("{} × {} mm (h × w)", h.trim(), w.trim())
+        }
+        _ => s.to_string(),
+    }
+}
+
 /// Area unit for the panel table: m² for metric lengths, else the job's unit squared.
 fn area_unit(units: &str) -> (String, Real) {
     match units {
@@ -468,7 +648,8 @@ fn file_stem(p: &str) -> String {
         .replace(['-', '_'], " ")
 }
 
-/// Inline SVG convergence plot: max planarity (log y, left) and energy (right) per iteration.
+/// Inline SVG convergence plot: max planarity and, for conical runs, max conical defect (log y,
+/// left) and energy (right) per iteration.
 #[derive(Serialize)]
 struct Plot {
     width: f64,
@@ -482,9 +663,15 @@ struct Plot {
     y2_ticks: Vec<Tick>,
     planarity_path: String,
     planarity_points: Vec<[f64; 2]>,
+    /// Empty unless the history records conical defects.
+    conical_path: String,
+    conical_points: Vec<[f64; 2]>,
+    conical: bool,
     energy_path: String,
     tolerance_y: Option<f64>,
     tolerance_label: String,
+    conical_tolerance_y: Option<f64>,
+    conical_tolerance_label: String,
     energy_log: bool,
 }
 
@@ -495,7 +682,7 @@ struct Tick {
 }
 
 impl LevelView {
-    fn of(l: &Level, planarity_tol: Option<Real>) -> LevelView {
+    fn of(l: &Level, planarity_tol: Option<Real>, conical_tol: Option<Real>) -> LevelView {
         let last = l.history.last();
         LevelView {
             level: l.level,
@@ -503,6 +690,7 @@ impl LevelView {
             iterations: l.history.len(),
             termination: l.termination.replace('_', " "),
             final_planarity: last.map_or("—".into(), |h| fmt_num(h.max_planarity)),
+            final_conical: last.and_then(|h| h.max_conical).map(fmt_num),
             seconds: fmt_seconds(
                 l.history
                     .iter()
@@ -510,7 +698,7 @@ impl LevelView {
                     .filter(|s| s.is_finite())
                     .sum(),
             ),
-            plot: Plot::of(l, planarity_tol),
+            plot: Plot::of(l, planarity_tol, conical_tol),
         }
     }
 }
@@ -653,7 +841,7 @@ impl Plot {
     const TOP: f64 = 16.0;
     const BOTTOM: f64 = 240.0;
 
-    fn of(l: &Level, planarity_tol: Option<Real>) -> Option<Plot> {
+    fn of(l: &Level, planarity_tol: Option<Real>, conical_tol: Option<Real>) -> Option<Plot> {
         let h = &l.history;
         if h.is_empty() {
             return None;
@@ -667,8 +855,25 @@ impl Plot {
             p1: Self::RIGHT,
         };
         let tol = planarity_tol.filter(|t| t.is_finite() && *t > 0.0);
+        let conical = h.iter().any(|r| r.max_conical.is_some());
+        let ctol = conical_tol.filter(|t| conical && t.is_finite() && *t > 0.0);
+        // Planarity decides between a log and a linear axis; on a log axis conical defects of
+        // zero are left out (a gap in the line) rather than turning the axis linear.
+        let log = h
+            .iter()
+            .map(|r| r.max_planarity)
+            .filter(|v| v.is_finite())
+            .all(|v| v > 0.0);
+        let cone_values = h
+            .iter()
+            .filter_map(|r| r.max_conical)
+            .chain(ctol)
+            .filter(|v| !log || *v > 0.0);
         let y = Axis::fit(
-            h.iter().map(|r| r.max_planarity).chain(tol),
+            h.iter()
+                .map(|r| r.max_planarity)
+                .chain(tol)
+                .chain(cone_values),
             true,
             Self::BOTTOM,
             Self::TOP,
@@ -682,6 +887,16 @@ impl Plot {
             .map(|r| pt(&y, r.iteration, r.max_planarity))
             .collect();
         let en: Vec<Option<[f64; 2]>> = h.iter().map(|r| pt(&y2, r.iteration, r.energy)).collect();
+        let co: Vec<Option<[f64; 2]>> = h
+            .iter()
+            .map(|r| pt(&y, r.iteration, r.max_conical?))
+            .collect();
+        let points = |ps: &[Option<[f64; 2]>]| -> Vec<[f64; 2]> {
+            ps.iter()
+                .flatten()
+                .map(|p| [round1(p[0]), round1(p[1])])
+                .collect()
+        };
         let (_, _, xstep) = nice_range(0.0, it_max);
         let xstep = xstep.max(1.0);
         let x_ticks = (0..=(it_max / xstep).floor() as usize)
@@ -701,14 +916,17 @@ impl Plot {
             y_ticks: y.as_ref().map_or_else(Vec::new, Axis::ticks),
             y2_ticks: y2.as_ref().map_or_else(Vec::new, Axis::ticks),
             planarity_path: svg_path(&pl),
-            planarity_points: pl
-                .iter()
-                .flatten()
-                .map(|p| [round1(p[0]), round1(p[1])])
-                .collect(),
+            planarity_points: points(&pl),
+            conical_path: svg_path(&co),
+            conical_points: points(&co),
+            conical,
             energy_path: svg_path(&en),
             tolerance_y: tol.and_then(|t| y.as_ref()?.map(t)).map(round1),
             tolerance_label: tol.map_or(String::new(), |t| format!("tolerance {}", fmt_num(t))),
+            conical_tolerance_y: ctol.and_then(|t| y.as_ref()?.map(t)).map(round1),
+            conical_tolerance_label: ctol.map_or(String::new(), |t| {
+                format!("conical tolerance {}", fmt_num(t))
+            }),
             energy_log: y2.as_ref().is_some_and(|a| a.log),
         })
     }
@@ -869,6 +1087,195 @@ mod tests {
             "a NaN panel fails the tolerance"
         );
         assert!(first_row.contains("P-7-7") && first_row.contains("NaN"));
+    }
+
+    /// The sample with a conical beam layout: cone axes, offset, web plates and twist figures.
+    fn with_structure() -> Report {
+        let mut r = sample(true);
+        r.model = "conical".into();
+        r.structure = Some(StructureSummary {
+            axes: "cone axes of the conical mesh".into(),
+            nodes: 225,
+            beams: 416,
+            section: "160x80".into(),
+            offset_mm: Some(150.0),
+            web_sheets: 6,
+            web_utilisation: 0.7563,
+            notes: vec!["2 interior node(s) of valence other than 4 may twist: N-7, N-9".into()],
+        });
+        let st = |max, mean, p95| Stats { max, mean, p95 };
+        r.figures
+            .insert("beam_twist_naive_deg".into(), st(0.1077, 0.01845, 0.05549));
+        r.figures
+            .insert("beam_twist_deg".into(), st(1.467e-6, 1.745e-7, 6.063e-7));
+        r.figures.insert(
+            "beam_twist_boundary_naive_deg".into(),
+            st(1.306, 0.1036, 0.5085),
+        );
+        r.figures
+            .insert("beam_twist_boundary_deg".into(), st(0.0, 0.0, 0.0));
+        r
+    }
+
+    #[test]
+    fn structure_renders_beams_section_and_twist_table() {
+        let html = render_report_html(&with_structure()).unwrap();
+        assert!(html.contains("Beams and nodes"));
+        assert!(html.contains("cone axes of the conical mesh"));
+        assert!(html.contains("<dd>225</dd>") && html.contains("<dd>416</dd>"));
+        assert!(html.contains("160 × 80 mm (h × w)"));
+        assert!(html.contains("<dt>Offset distance</dt><dd>150 mm</dd>"));
+        assert!(html.contains("6 sheets, 75.6 % used"));
+        assert!(html.contains("<li>2 interior node(s) of valence other than 4"));
+        assert!(html.contains("Beam twist (°): vertex normals vs chosen axes"));
+        let rows: Vec<&str> = html.split("<tr class=\"twist\">").skip(1).collect();
+        assert_eq!(rows.len(), 2, "interior and boundary rows");
+        assert!(rows[0].starts_with("<td class=\"l\">interior</td>"));
+        // Both sides in one style, so 0.108 and 1.47e-6 line up.
+        assert!(
+            rows[0].contains("<td class=\"g\">1.08e-1</td>")
+                && rows[0].contains("\"g\">1.47e-6</td>")
+        );
+        assert!(
+            rows[0].contains("<td class=\"g\">73400×</td>"),
+            "{}",
+            rows[0]
+        );
+        assert!(rows[1].starts_with("<td class=\"l\">boundary</td>"));
+        assert!(rows[1].contains("to zero"));
+        // Without an offset there is no offset distance and no web plates; without a structure
+        // no section at all.
+        let mut r = with_structure();
+        let st = r.structure.as_mut().unwrap();
+        st.offset_mm = None;
+        st.web_sheets = 0;
+        st.notes.clear();
+        let html = render_report_html(&r).unwrap();
+        assert!(!html.contains("Offset distance") && !html.contains("Web plates"));
+        assert!(!html.contains("<ul class=\"notes\">"));
+        r.figures.remove("beam_twist_boundary_deg");
+        let html = render_report_html(&r).unwrap();
+        assert_eq!(html.matches("<tr class=\"twist\">").count(), 1);
+        assert!(
+            !render_report_html(&sample(true))
+                .unwrap()
+                .contains("Beams and nodes")
+        );
+    }
+
+    #[test]
+    fn reduction_factors() {
+        assert_eq!(reduction(5.492, 2.343), "2.34×");
+        assert_eq!(reduction(50.0, 2.0), "25.0×");
+        assert_eq!(reduction(0.1077, 1.467e-6), "73400×");
+        assert_eq!(reduction(1.0, 1e-9), "1.00e9×");
+        assert_eq!(reduction(1.0, 2.0), "0.5×");
+        assert_eq!(reduction(1.0, 0.0), "to zero");
+        assert_eq!(reduction(0.0, 0.0), "—");
+        assert_eq!(reduction(f64::NAN, 1.0), "—");
+        assert_eq!(fmt_section("140x70"), "140 × 70 mm (h × w)");
+        assert_eq!(fmt_section("HEA 200"), "HEA 200");
+    }
+
+    #[test]
+    fn conical_history_plots_a_second_series() {
+        let mut r = sample(true);
+        r.model = "conical".into();
+        r.tolerances.insert("conical_defect".into(), 1e-6);
+        for l in &mut r.levels {
+            for h in &mut l.history {
+                h.max_conical = Some(h.max_planarity * 0.03);
+            }
+        }
+        // A defect of exactly zero leaves a gap; it does not make the axis linear.
+        r.levels[1].history[14].max_conical = Some(0.0);
+        let html = render_report_html(&r).unwrap();
+        assert_eq!(html.matches("<path class=\"conical\"").count(), 2);
+        assert!(html.contains("max conical defect (rad)"), "legend entry");
+        assert!(html.contains("planarity, conical defect (log)"));
+        assert!(html.contains("conical tolerance 1e-6"));
+        assert_eq!(
+            html.matches("<rect x=").count() - 2,
+            15 + 14,
+            "one marker per value"
+        );
+        assert!(
+            html.contains("max conical defect 0 rad"),
+            "final value in the level note"
+        );
+        let y = |l: &Level| Plot::of(l, Some(1e-5), Some(1e-6)).unwrap();
+        let plot = y(&r.levels[1]);
+        assert!(
+            plot.y_ticks.iter().all(|t| t.label.starts_with("1e")),
+            "log axis"
+        );
+        // The axis covers the smallest defect (8e-7 × 0.03 = 2.4e-8), so the lowest tick is 1e-8.
+        assert_eq!(plot.y_ticks[0].label, "1e-8");
+        assert!(plot.conical_path.starts_with('M'));
+        // Planarity-only runs draw no conical series.
+        let html = render_report_html(&sample(true)).unwrap();
+        assert!(!html.contains("conical"));
+        assert!(html.contains("max planarity (log)"));
+    }
+
+    #[test]
+    fn no_levels_says_no_shape_optimisation() {
+        let mut r = with_structure();
+        r.model = "gridshell".into();
+        r.levels.clear();
+        let html = render_report_html(&r).unwrap();
+        assert!(html.contains("No shape optimisation (the model is built as given)"));
+        assert!(!html.contains("<svg"));
+    }
+
+    #[test]
+    fn signed_and_zero_figures_format() {
+        assert_eq!(fmt_num(-8.889e-6), "-8.89e-6");
+        assert_eq!(fmt_num(-1e-5), "-1e-5");
+        assert_eq!(fmt_num(-0.5), "-0.5");
+        assert_eq!(fmt_num(-1234.56), "-1235");
+        assert_eq!(fmt_num(-0.0), "0");
+        assert_eq!(fmt_sci(-8.889e-6), "-8.89e-6");
+        assert_eq!(fmt_sci(-0.0), "0");
+        assert_eq!(fmt_sci(0.0), "0");
+        assert_eq!(fmt_num(f64::NEG_INFINITY), "−∞");
+        assert_eq!(
+            fmt_column(&[3.404e-5, -8.889e-6, 2.625e-5]),
+            ["3.40e-5", "-8.89e-6", "2.63e-5"]
+        );
+        assert_eq!(fmt_column(&[-0.25, -0.5, 0.0]), ["-0.250", "-0.500", "0"]);
+        assert_eq!(fmt_column(&[-0.0, 0.0]), ["0", "0"]);
+        let mut r = sample(true);
+        let st = |max, mean, p95| Stats { max, mean, p95 };
+        r.figures.insert(
+            "mean_curvature_per_mm".into(),
+            st(3.404e-5, -8.889e-6, 2.625e-5),
+        );
+        r.figures.insert(
+            "gaussian_curvature_per_mm2".into(),
+            st(-1.2e-10, -4.5e-9, -2.0e-10),
+        );
+        r.figures.insert("offset_error".into(), st(0.0, 0.0, 0.0));
+        let html = render_report_html(&r).unwrap();
+        let row = |name: &str| {
+            html.split(&format!("<code>{name}</code></td>"))
+                .nth(1)
+                .and_then(|s| s.split("</tr>").next())
+                .unwrap()
+                .to_string()
+        };
+        let h = row("mean_curvature_per_mm");
+        assert!(
+            h.contains("<td>3.40e-5</td><td>-8.89e-6</td><td>2.63e-5</td>"),
+            "{h}"
+        );
+        let k = row("gaussian_curvature_per_mm2");
+        assert!(
+            k.contains("<td>-1.20e-10</td><td>-4.50e-9</td><td>-2.00e-10</td>"),
+            "{k}"
+        );
+        assert!(row("offset_error").contains("<td>0</td><td>0</td><td>0</td>"));
+        assert!(html.contains("so max is the largest value, not the largest"));
     }
 
     #[test]
