@@ -624,6 +624,17 @@ fn preview_outputs(
             "PLANARITY AFTER OPTIMISATION",
         ),
     ];
+    // A gridshell is built as given: one planarity preview, no before and after.
+    let gridshell = job.model.kind == ModelKind::Gridshell;
+    let meshes: Vec<_> = if gridshell {
+        vec![(
+            "previews/planarity.png",
+            mesh,
+            "PLANARITY OF THE MESH AS BUILT",
+        )]
+    } else {
+        meshes.to_vec()
+    };
     for (name, m, title) in meshes {
         let options = export::png::MeshPreviewOptions {
             title: title.into(),
