@@ -151,14 +151,26 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
             }
         }
     }
-    for p in [
-        "report.html",
-        "surface.obj",
-        "previews/planarity-after.png",
-        "previews/planarity-before.png",
-        "previews/sheet-1.png",
-    ] {
+    let report = read_report(out);
+    let planarity_previews: &[&str] = if report["model"] == "gridshell" {
+        &["previews/planarity.png"]
+    } else {
+        &[
+            "previews/planarity-after.png",
+            "previews/planarity-before.png",
+        ]
+    };
+    for p in ["report.html", "surface.obj", "previews/sheet-1.png"]
+        .iter()
+        .chain(planarity_previews)
+    {
         assert!(out.join(p).exists(), "{label}: {p} missing");
+    }
+    for p in report["previews"].as_array().unwrap() {
+        assert!(
+            out.join(p.as_str().unwrap()).is_file(),
+            "{label}: {p} listed but missing"
+        );
     }
 }
 
