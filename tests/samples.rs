@@ -205,16 +205,7 @@ fn every_sample_job_meets_the_bars() {
     for job in jobs {
         let name = job.file_stem().unwrap().to_string_lossy().into_owned();
         let out = dir.path().join(&name);
-        let o = panelize(
-            dir.path(),
-            &[
-                "run",
-                job.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--quiet",
-            ],
-        );
+        let o = run_job(dir.path(), &job, &out);
         assert_eq!(code(&o), 0, "{name}: {}", text(&o));
         let gap = panelize::job::Job::load(&job)
             .unwrap()

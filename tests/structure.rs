@@ -70,16 +70,7 @@ fn read_beams(path: &Path) -> Vec<BeamRow> {
 fn run_sample(name: &str, dir: &Path) -> std::path::PathBuf {
     let job = root().join(format!("samples/{name}.toml"));
     let out = dir.join(name);
-    let o = panelize(
-        dir,
-        &[
-            "run",
-            job.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
+    let o = run_job(dir, &job, &out);
     assert_eq!(code(&o), 0, "{name}: {}", text(&o));
     out
 }

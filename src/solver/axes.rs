@@ -20,10 +20,9 @@
 //! - [`AxisCloseness`]: `a − t` toward target directions (soft, small): without it, parallel
 //!   axes (or axes through one common point) would be a torsion-free but useless answer.
 
-use super::engine::{Engine, ResidualFamily, Rows, StepError, Var, Vars};
+use super::engine::{Engine, ResidualFamily, Rows, Safeguarded, StepError, Var, Vars};
 use super::{
-    DAMPING_DECREASE, DAMPING_INCREASE, ENERGY_INCREASE_TOLERANCE, MAX_REJECTED_STEPS,
-    MIN_RETRY_DAMPING, SolverError,
+    DAMPING_DECREASE, DAMPING_INCREASE, MAX_REJECTED_STEPS, MIN_RETRY_DAMPING, SolverError,
 };
 use crate::math::{Real, Vec3};
 use crate::mesh::{PolyMesh, area_weighted_normals};
@@ -445,32 +444,24 @@ fn drive(
     let mut k = 0;
     let mut rejected = 0;
     while k < stop.iterations && best_score > stop.target {
-        let saved = eng.vars.clone();
-        eng.step(damping).map_err(|e| fail(k + 1, e))?;
-        let finite = eng.vars.aux.iter().all(|p| p.iter().all(|c| c.is_finite()));
-        let model_energy = if finite {
-            eng.evaluate(k)
-        } else {
-            Real::INFINITY
+        let forced = rejected >= MAX_REJECTED_STEPS;
+        let saved = match eng
+            .safeguarded_step(damping, energy, k, forced)
+            .map_err(|e| fail(k + 1, e))?
+        {
+            Safeguarded::Accepted(saved) => saved,
+            Safeguarded::Rejected => {
+                damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
+                rejected += 1;
+                continue;
+            }
+            Safeguarded::NonFinite => {
+                return Err(fail(
+                    k + 1,
+                    StepError("non-finite axis after a step".into()),
+                ));
+            }
         };
-        let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
-        let worse = !matches!(
-            model_energy.partial_cmp(&allowed),
-            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-        );
-        if worse && rejected < MAX_REJECTED_STEPS {
-            eng.vars = saved;
-            eng.evaluate(k);
-            damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
-            rejected += 1;
-            continue;
-        }
-        if !finite {
-            return Err(fail(
-                k + 1,
-                StepError("non-finite axis after a step".into()),
-            ));
-        }
         let moved = eng
             .vars
             .aux

@@ -13,6 +13,7 @@
 // Index loops mirror the block formulas (rows, 3×3 blocks) more clearly than iterators here.
 #![allow(clippy::needless_range_loop)]
 
+use super::ENERGY_INCREASE_TOLERANCE;
 use super::linsolve::SpdSolver;
 use crate::math::{Real, Vec3};
 
@@ -176,6 +177,17 @@ pub struct Engine<'a> {
     /// `false` gives every non-constraint family weight zero: the steps then only project
     /// onto the constraints (minimal damped moves), which converges quadratically.
     pub soft_terms: bool,
+}
+
+/// Outcome of [`Engine::safeguarded_step`].
+#[derive(Debug)]
+pub enum Safeguarded {
+    /// The step was kept; the unknowns before it.
+    Accepted(Vars),
+    /// The step raised the energy (or was not finite) and was undone.
+    Rejected,
+    /// Even a forced step gave non-finite unknowns; it was undone.
+    NonFinite,
 }
 
 /// Reason the linear algebra gave up.
@@ -569,6 +581,49 @@ impl<'a> Engine<'a> {
         self.residuals[self.fam_rows[k]..self.fam_rows[k + 1]]
             .iter()
             .fold(0.0, |m, r| m.max(r.abs()))
+    }
+
+    /// A damped step with the Levenberg-Marquardt safeguard: a step that raises the energy of
+    /// the model it minimised (same weights, auxiliaries and surface feet as the linearisation
+    /// with energy `energy`) by more than [`ENERGY_INCREASE_TOLERANCE`], or leaves a
+    /// non-finite unknown, is undone and reported as rejected, so the caller can retry with
+    /// stronger damping. With `force` a worse but finite step is kept. Returns the unknowns
+    /// before the step on acceptance.
+    pub fn safeguarded_step(
+        &mut self,
+        damping: Real,
+        energy: Real,
+        iteration: usize,
+        force: bool,
+    ) -> Result<Safeguarded, StepError> {
+        let saved = self.vars.clone();
+        self.step(damping)?;
+        let finite = self
+            .vars
+            .pos
+            .iter()
+            .chain(&self.vars.aux)
+            .all(|p| p.iter().all(|c| c.is_finite()));
+        let model_energy = if finite {
+            self.evaluate(iteration)
+        } else {
+            Real::INFINITY
+        };
+        let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
+        let worse = !matches!(
+            model_energy.partial_cmp(&allowed),
+            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+        );
+        if finite && (force || !worse) {
+            return Ok(Safeguarded::Accepted(saved));
+        }
+        self.vars = saved;
+        self.evaluate(iteration);
+        Ok(if !finite && force {
+            Safeguarded::NonFinite
+        } else {
+            Safeguarded::Rejected
+        })
     }
 
     /// One damped Gauss-Newton step from the last linearisation:

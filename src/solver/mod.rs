@@ -385,45 +385,25 @@ pub fn optimise(
         let mut k = 0;
         let mut rejected = 0;
         while k < settings.max_iterations {
-            let saved = eng.vars.clone();
-            eng.step(damping).map_err(|e| fail(k + 1, e))?;
-            let finite = eng
-                .vars
-                .pos
-                .iter()
-                .chain(&eng.vars.aux)
-                .all(|p| p.iter().all(|c| c.is_finite()));
-            // Levenberg-Marquardt safeguard: a step that raises the energy of the model it
-            // minimised (same weights, same normals and surface feet) is undone and retried
-            // with stronger damping toward the iterate.
-            let model_energy = if finite {
-                eng.evaluate(k)
-            } else {
-                Real::INFINITY
-            };
-            let allowed = energy * (1.0 + ENERGY_INCREASE_TOLERANCE);
-            let worse = !matches!(
-                model_energy.partial_cmp(&allowed),
-                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-            );
-            if worse && rejected < MAX_REJECTED_STEPS {
-                eng.vars = saved;
-                eng.evaluate(k);
-                damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
-                rejected += 1;
-                continue;
+            let forced = rejected >= MAX_REJECTED_STEPS;
+            match eng
+                .safeguarded_step(damping, energy, k, forced)
+                .map_err(|e| fail(k + 1, e))?
+            {
+                engine::Safeguarded::Accepted(_) => {}
+                engine::Safeguarded::Rejected => {
+                    damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
+                    rejected += 1;
+                    continue;
+                }
+                engine::Safeguarded::NonFinite => {
+                    return Err(fail(
+                        k + 1,
+                        engine::StepError("non-finite vertex position".into()),
+                    ));
+                }
             }
-            let next_energy = if finite {
-                eng.linearize(k + 1)
-            } else {
-                Real::INFINITY
-            };
-            if !finite {
-                return Err(fail(
-                    k + 1,
-                    engine::StepError("non-finite vertex position".into()),
-                ));
-            }
+            let next_energy = eng.linearize(k + 1);
             rejected = 0;
             damping = (damping / DAMPING_DECREASE).max(base);
             energy = next_energy;

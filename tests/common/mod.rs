@@ -21,6 +21,20 @@ pub fn panelize(cwd: &Path, args: &[&str]) -> Output {
 }
 
 /// Exit code, stdout and stderr as text.
+/// `panelize run JOB --out OUT --quiet` from `cwd`.
+pub fn run_job(cwd: &Path, job: &Path, out: &Path) -> Output {
+    panelize(
+        cwd,
+        &[
+            "run",
+            job.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ],
+    )
+}
+
 pub fn code(o: &Output) -> i32 {
     o.status.code().unwrap_or(-1)
 }
