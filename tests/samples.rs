@@ -214,3 +214,41 @@ fn every_sample_job_meets_the_bars() {
         assert_pq_bars(&out, &name, gap);
     }
 }
+
+#[test]
+fn sliding_boundary_ends_on_the_patch_edges() {
+    // The torus sample slides its boundary along the patch's edges: re-measured against the
+    // boundary of the written surface.obj.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("torus");
+    let o = run_job(dir.path(), &root().join("samples/torus.toml"), &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let model = read_obj(&out.join("model.obj"));
+    let surface = read_obj(&out.join("surface.obj"));
+    let segments: Vec<_> = surface
+        .edge_faces()
+        .into_iter()
+        .filter(|(_, f)| f.len() == 1)
+        .map(|((a, b), _)| (surface.vertices[a], surface.vertices[b]))
+        .collect();
+    let distance = |p: &panelize::math::Vec3| {
+        segments
+            .iter()
+            .map(|(a, b)| {
+                let d = b - a;
+                let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
+                (a + d * t - p).norm()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let diag = surface.bbox().diagonal();
+    let boundary = model.boundary_vertices();
+    let worst = (0..model.vertices.len())
+        .filter(|&v| boundary[v])
+        .map(|v| distance(&model.vertices[v]))
+        .fold(0.0, f64::max);
+    assert!(
+        worst <= 1e-4 * diag,
+        "boundary vertex {worst} mm off the patch edge"
+    );
+}

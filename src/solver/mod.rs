@@ -27,6 +27,10 @@ use serde::{Deserialize, Serialize};
 /// A step may raise the energy by this relative amount before it is rejected (absorbs
 /// round-off and the change from re-estimating normals and closest points).
 pub const ENERGY_INCREASE_TOLERANCE: Real = 1e-9;
+/// Boundary vertices farther than this (in mean edge lengths) from the surface's boundary
+/// curve are not on it, and a sliding boundary leaves them free.
+pub const SLIDING_SNAP: Real = 1e-3;
+
 /// Factor on the damping after a rejected step.
 pub const DAMPING_INCREASE: Real = 8.0;
 /// Smallest damping of a retried step (a zero base damping must still grow).
@@ -53,7 +57,8 @@ pub enum BoundaryMode {
     Free,
     /// Boundary vertices stay where they are.
     Fixed,
-    /// Boundary vertices slide along the design surface's boundary curve.
+    /// Boundary vertices on the design surface's boundary curve slide along it (corners stay
+    /// put); boundary vertices not on the curve move freely.
     Sliding,
 }
 
@@ -297,6 +302,16 @@ pub fn optimise(
                 .is_some_and(|p| surface.closest_boundary_point(p).is_some());
             for (v, s) in sliding_boundary(mesh).into_iter().enumerate() {
                 if !boundary[v] {
+                    continue;
+                }
+                // A layout whose boundary stops short of the surface's boundary (a principal
+                // net clipped inside the domain) keeps those vertices free: dragging them a
+                // large part of an edge onto the curve folds the panels beside them.
+                let off_curve = has_curve
+                    && surface
+                        .closest_boundary_point(&mesh.vertices[v])
+                        .is_none_or(|q| (q - mesh.vertices[v]).norm() > SLIDING_SNAP * scale);
+                if off_curve {
                     continue;
                 }
                 match s {
