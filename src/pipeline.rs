@@ -762,22 +762,32 @@ pub fn check(
         ),
         None => None,
     };
-    Ok(figure_map(
-        &mesh,
-        surface.as_ref().map(|s| s as &dyn Surface),
-    ))
+    let mut figures = figure_map(&mesh, surface.as_ref().map(|s| s as &dyn Surface));
+    // Whether the mesh has exact offsets, and how much its beams twist about vertex normals.
+    let conical: Vec<Real> = quality::conical_defects(&mesh)
+        .iter()
+        .map(|d| d.1)
+        .collect();
+    if !conical.is_empty() {
+        figures.insert("conical_defect".into(), Stats::of(&conical));
+    }
+    let (inner, outer) = twist_split(&mesh, &fabricate::axes::area_weighted_normals(&mesh));
+    figures.insert("beam_twist_naive_deg".into(), inner);
+    figures.insert("beam_twist_boundary_naive_deg".into(), outer);
+    Ok(figures)
 }
 
 /// A plain-text table of figures.
 pub fn figures_table(figures: &BTreeMap<String, Stats>) -> String {
+    let w = figures.keys().map(|k| k.len()).max().unwrap_or(0).max(6);
     let mut s = format!(
-        "{:<22} {:>12} {:>12} {:>12}\n",
+        "{:<w$} {:>12} {:>12} {:>12}\n",
         "figure", "max", "mean", "p95"
     );
     for (name, st) in figures {
         let _ = writeln!(
             s,
-            "{name:<22} {:>12.3e} {:>12.3e} {:>12.3e}",
+            "{name:<w$} {:>12.3e} {:>12.3e} {:>12.3e}",
             st.max, st.mean, st.p95
         );
     }

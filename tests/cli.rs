@@ -293,6 +293,9 @@ fn check_prints_figures_and_writes_json() {
     // As given, this mesh has max planarity 0.0137 (data README).
     let max = v["figures"]["planarity"]["max"].as_f64().unwrap();
     assert!((max - 0.0137).abs() < 5e-4, "max planarity {max}");
+    // A quad mesh also gets its conical defect and the beam twist about vertex normals.
+    assert!(v["figures"]["conical_defect"]["max"].as_f64().unwrap() > 0.0);
+    assert!(v["figures"]["beam_twist_naive_deg"]["max"].is_f64());
 }
 
 #[test]
