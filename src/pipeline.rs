@@ -588,6 +588,38 @@ fn preview_outputs(
     structure: Option<&Structure>,
 ) -> Result<Vec<OutputFile>, Error> {
     let mut files = Vec::new();
+    if let Some(st) = structure {
+        // Each face shows the largest twist of the beams around it: where the node axes
+        // could not make the beams torsion-free.
+        let mut worst = vec![0.0; mesh.faces.len()];
+        let beam_of: std::collections::HashMap<(usize, usize), Real> = st
+            .beams
+            .beams
+            .iter()
+            .map(|b| ((b.start, b.end), b.twist.to_degrees()))
+            .collect();
+        for (f, face) in mesh.faces.iter().enumerate() {
+            for k in 0..face.len() {
+                let (a, b) = (face[k], face[(k + 1) % face.len()]);
+                if let Some(t) = beam_of.get(&(a.min(b), a.max(b))) {
+                    worst[f] = Real::max(worst[f], *t);
+                }
+            }
+        }
+        let name = "previews/beam-twist.png";
+        let top = worst.iter().copied().fold(0.0, Real::max);
+        let options = export::png::MeshPreviewOptions {
+            title: "LARGEST BEAM TWIST AROUND EACH PANEL (DEG)".into(),
+            ..Default::default()
+        };
+        let scale = export::png::ColorScale::Linear {
+            min: 0.0,
+            max: if top > 0.0 { top } else { 1.0 },
+        };
+        let png = export::png::mesh_preview(mesh, &worst, scale, &options)
+            .map_err(|e| output_error(name, e))?;
+        files.push((name.to_string(), png));
+    }
     if let Some(curvature) = structure.and_then(|st| st.curvature.as_ref()) {
         let name = "previews/mean-curvature.png";
         let h: Vec<Real> = curvature.iter().map(|c| c.0 * 1000.0).collect();

@@ -222,6 +222,7 @@ fn gridshell_axes_halve_the_twist_of_vertex_normals() {
         .max(f["beam_twist_boundary_naive_deg"]["max"].as_f64().unwrap());
     assert!((reported_naive - naive).abs() < 1e-4);
     assert!(!out.join("offset.obj").exists(), "no exact offset exists");
+    assert!(out.join("previews/beam-twist.png").is_file());
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("beam_twist_naive_deg") && html.contains("beam_twist_deg"));
 }
