@@ -85,10 +85,16 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
             .iter()
             .find(|(t, _)| t == id)
             .unwrap_or_else(|| panic!("{label}: no LABEL {id}"));
-        let cut = cuts
+        let holding: Vec<_> = cuts
             .iter()
-            .find(|c| c.closed && point_in_polygon(at, &c.points))
-            .unwrap_or_else(|| panic!("{label}: label {id} lies in no CUT outline"));
+            .filter(|c| c.closed && point_in_polygon(at, &c.points))
+            .collect();
+        assert_eq!(
+            holding.len(),
+            1,
+            "{label}: label {id} must lie in exactly one CUT outline"
+        );
+        let cut = holding[0];
         let flat = outline_edge_lengths(&cut.points);
         let expect = projected_edge_lengths(&model.face_points(face));
         assert_eq!(flat.len(), expect.len(), "{label}: {id} corner count");

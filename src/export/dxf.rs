@@ -5,7 +5,7 @@
 //! input and passes a strict reader's audit without repairs.
 
 use crate::export::stroke_font;
-use crate::fabricate::geometry::{bounds, signed_area};
+use crate::fabricate::geometry::{bounds, point_in_polygon, signed_area};
 use crate::fabricate::{PanelLayout, Placement};
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
@@ -116,6 +116,8 @@ const SHEET_TEXT_FACTOR: Real = 2.0;
 const LABEL_WIDTH_SHARE: Real = 0.6;
 /// Largest share of a part's height one line of ID may take (engraving plus label below it).
 const LABEL_HEIGHT_SHARE: Real = 0.2;
+/// Times the ID is shrunk by a quarter to fit inside its part before it is left out.
+const LABEL_SHRINK_STEPS: usize = 8;
 /// Match mark on the first edge, as a multiple of the label height.
 const MATCH_MARK_FACTOR: Real = 0.8;
 /// Warning text height as a fraction of the sheet height.
@@ -291,14 +293,45 @@ fn part_marks(items: &mut Vec<Item>, id: &str, place: &Placement, max_height: Re
     };
     let size = hi - lo;
     let per_height = stroke_font::text_width(id, 1.0).max(Real::EPSILON);
-    let h = max_height
+    let mut h = max_height
         .min(LABEL_WIDTH_SHARE * size.x / per_height)
         .min(LABEL_HEIGHT_SHARE * size.y);
     if h.is_nan() || h <= 0.0 {
         return;
     }
     let c = centroid(&place.outline);
-    let at = c - Vec2::new(0.5 * stroke_font::text_width(id, h), 0.0);
+    // The engraved ID and the label under it must lie inside their own part: on nested
+    // triangles a neighbour can sit inside this part's bounding box.
+    let block = |h: Real| {
+        let w = stroke_font::text_width(id, h);
+        let at = c - Vec2::new(0.5 * w, 0.0);
+        let bottom = at.y - (1.0 + LINE_GAP) * h;
+        (
+            at,
+            [
+                (at.x, bottom),
+                (at.x + w, bottom),
+                (at.x, at.y + h),
+                (at.x + w, at.y + h),
+            ],
+        )
+    };
+    let mut fits = false;
+    for _ in 0..LABEL_SHRINK_STEPS {
+        let (_, corners) = block(h);
+        if corners
+            .iter()
+            .all(|&(x, y)| point_in_polygon(&Vec2::new(x, y), &place.outline))
+        {
+            fits = true;
+            break;
+        }
+        h *= 0.75;
+    }
+    if !fits {
+        return;
+    }
+    let (at, _) = block(h);
     for s in stroke_font::text_strokes(id, at, h) {
         items.push(Item::poly("ENGRAVE", s, false));
     }

@@ -483,7 +483,8 @@ pub fn sheet_preview(
         let Some(label) = labels.get(i).filter(|l| !l.is_empty()) else {
             continue;
         };
-        // Label at the bounding-box centre, sized to fit inside the part's box.
+        // Label at the vertex mean, sized to the part's box and shrunk until it lies inside
+        // the part itself (nested triangles reach into each other's boxes).
         let (mut lo, mut hi) = ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN));
         for &(x, y) in &pts {
             lo = (lo.0.min(x), lo.1.min(y));
@@ -491,10 +492,31 @@ pub fn sheet_preview(
         }
         let (bw, bh) = (hi.0 - lo.0, hi.1 - lo.1);
         let unit_w = text_width(label, 1.0);
-        let size = (0.3 * bh).min(0.8 * bw / unit_w.max(1e-3)).min(28.0);
+        let n = pts.len() as f32;
+        let (cx, cy) = (
+            pts.iter().map(|p| p.0).sum::<f32>() / n,
+            pts.iter().map(|p| p.1).sum::<f32>() / n,
+        );
+        let poly: Vec<crate::math::Vec2> = pts
+            .iter()
+            .map(|p| crate::math::Vec2::new(p.0 as Real, p.1 as Real))
+            .collect();
+        let inside = |size: f32| {
+            let tw = text_width(label, size);
+            [(-0.5, -0.5), (0.5, -0.5), (-0.5, 0.5), (0.5, 0.5)]
+                .iter()
+                .all(|&(fx, fy)| {
+                    let p =
+                        crate::math::Vec2::new((cx + fx * tw) as Real, (cy + fy * size) as Real);
+                    crate::fabricate::geometry::point_in_polygon(&p, &poly)
+                })
+        };
+        let mut size = (0.3 * bh).min(0.8 * bw / unit_w.max(1e-3)).min(28.0);
+        while size >= 7.0 && !inside(size) {
+            size *= 0.85;
+        }
         if size >= 7.0 {
             let tw = text_width(label, size);
-            let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
             draw_text(
                 &mut pixmap,
                 label,

@@ -119,7 +119,6 @@ pub fn layout_panels(
 struct Part {
     panel: usize,
     rotation: Real,
-    min: Vec2,
     width: Real,
     height: Real,
 }
@@ -130,6 +129,66 @@ struct Shelf {
     y: Real,
     height: Real,
     x_next: Real,
+    /// Outlines placed on this shelf, in usable-area coordinates, with their bounding boxes.
+    placed: Vec<(Vec<Vec2>, (Vec2, Vec2))>,
+    /// A part already failed to slide into this full shelf's last gap.
+    slide_tried: bool,
+}
+
+/// Smallest clearance kept between parts even with zero spacing, so parts never touch.
+const MIN_CLEARANCE: Real = 1e-3;
+/// Parts filling more of their bounding box than this are placed box to box: sliding could
+/// gain almost nothing for them.
+const SLIDE_MAX_FILL: Real = 0.95;
+/// Bisection steps of the slide (the last step is below 1e-4 of the part's width).
+const SLIDE_STEPS: usize = 14;
+
+/// Clearance between two closed outlines: 0 when they overlap or one holds the other, else the
+/// smallest distance between their edges.
+fn clearance(pa: &[Vec2], pb: &[Vec2]) -> Real {
+    let mut closest = Real::INFINITY;
+    for i in 0..pa.len() {
+        let (a0, a1) = (&pa[i], &pa[(i + 1) % pa.len()]);
+        for j in 0..pb.len() {
+            let (b0, b1) = (&pb[j], &pb[(j + 1) % pb.len()]);
+            if segments_intersect(a0, a1, b0, b1) {
+                return 0.0;
+            }
+            closest = closest.min(segment_distance(a0, a1, b0, b1));
+        }
+    }
+    if point_in_polygon(&pa[0], pb) || point_in_polygon(&pb[0], pa) {
+        return 0.0;
+    }
+    closest
+}
+
+/// Where on `shelf` an outline (already turned, lower-left bounding corner at the origin, size
+/// `w`) goes: slid from the end of the shelf toward its start while it keeps `gap` from every
+/// part placed there. Returns its x and the outline moved there.
+fn slide_into(shelf: &Shelf, outline: &[Vec2], w: Real, gap: Real) -> (Real, Vec<Vec2>) {
+    let at = |x: Real| -> Vec<Vec2> { outline.iter().map(|p| p + Vec2::new(x, shelf.y)).collect() };
+    let fits = |x: Real| {
+        let moved = at(x);
+        shelf.placed.iter().all(|(q, (lo, hi))| {
+            hi.x + gap <= x || lo.x >= x + w + gap || clearance(&moved, q) >= gap
+        })
+    };
+    // Overlapping boxes can gain at most one part width: earlier parts block the rest.
+    let (mut lo, mut hi) = ((shelf.x_next - w - gap).max(0.0), shelf.x_next);
+    if fits(lo) {
+        hi = lo;
+    } else {
+        for _ in 0..SLIDE_STEPS {
+            let mid = 0.5 * (lo + hi);
+            if fits(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+    }
+    (hi, at(hi))
 }
 
 /// Rotation and bounding box of an outline turned by `rotation`.
@@ -165,7 +224,6 @@ pub fn nest_panels(
             Part {
                 panel: i,
                 rotation,
-                min: lo,
                 width: w,
                 height: h,
             }
@@ -175,7 +233,6 @@ pub fn nest_panels(
             Part {
                 panel: i,
                 rotation: r,
-                min: lo,
                 width: hi.x - lo.x,
                 height: hi.y - lo.y,
             }
@@ -204,11 +261,63 @@ pub fn nest_panels(
     let mut sheet_y_next: Vec<Real> = Vec::new();
     let mut placements: Vec<Option<Placement>> = vec![None; panels.len()];
     for part in &parts {
-        let slot = shelves
-            .iter()
-            .position(|sh| part.height <= sh.height && sh.x_next + part.width <= usable_w);
-        let shelf = match slot {
-            Some(k) => k,
+        // Half-turned parts may interlock with their neighbours (triangles, trapezoids), so
+        // they slide toward the start of the shelf; near-rectangles go box to box.
+        let gap = s.max(MIN_CLEARANCE);
+        let fill = panels[part.panel].area / (part.width * part.height).max(Real::MIN_POSITIVE);
+        let slides = fill <= SLIDE_MAX_FILL;
+        let place_on = |sh: &Shelf| -> (Real, Real, Vec<Vec2>) {
+            let mut best: Option<(Real, Real, Vec<Vec2>)> = None;
+            let turns: &[Real] = if slides {
+                &[0.0, std::f64::consts::PI]
+            } else {
+                &[0.0]
+            };
+            for &turn in turns {
+                let rotation = part.rotation + turn;
+                let turned: Vec<Vec2> = panels[part.panel]
+                    .cut
+                    .iter()
+                    .map(|p| rotate(p, rotation))
+                    .collect();
+                let Some((lo, _)) = bounds(&turned) else {
+                    continue;
+                };
+                let local: Vec<Vec2> = turned.iter().map(|p| p - lo).collect();
+                let (x, placed) = if slides {
+                    slide_into(sh, &local, part.width, gap)
+                } else {
+                    let x = sh.x_next;
+                    (x, local.iter().map(|p| p + Vec2::new(x, sh.y)).collect())
+                };
+                if best.as_ref().is_none_or(|b| x < b.0 - 1e-9) {
+                    best = Some((x, rotation, placed));
+                }
+            }
+            best.unwrap_or((sh.x_next, part.rotation, Vec::new()))
+        };
+        let mut chosen = None;
+        for (k, sh) in shelves.iter_mut().enumerate() {
+            if part.height > sh.height {
+                continue;
+            }
+            if sh.x_next + part.width <= usable_w {
+                chosen = Some((k, place_on(sh)));
+                break;
+            }
+            // A shelf whose end is taken may still hold a part that slides into the last gap;
+            // each full shelf is tried once, so the cost stays linear.
+            if slides && !sh.slide_tried && sh.x_next - gap < usable_w {
+                let b = place_on(sh);
+                if b.0 + part.width <= usable_w {
+                    chosen = Some((k, b));
+                    break;
+                }
+                sh.slide_tried = true;
+            }
+        }
+        let (shelf, (x, rotation, local)) = match chosen {
+            Some(c) => c,
             None => {
                 let sheet = match sheet_y_next
                     .iter()
@@ -225,25 +334,29 @@ pub fn nest_panels(
                     y: sheet_y_next[sheet],
                     height: part.height,
                     x_next: 0.0,
+                    placed: Vec::new(),
+                    slide_tried: false,
                 });
                 sheet_y_next[sheet] += part.height + s;
-                shelves.len() - 1
+                let k = shelves.len() - 1;
+                (k, place_on(&shelves[k]))
             }
         };
         let sh = &mut shelves[shelf];
+        let placed_box = bounds(&local).unwrap_or((Vec2::zeros(), Vec2::zeros()));
+        sh.x_next = sh.x_next.max(x + part.width + s);
         let sheet_origin = Vec2::new(sh.sheet as Real * (sw + settings.sheet_gap), 0.0);
-        let target = sheet_origin + Vec2::new(m + sh.x_next, m + sh.y);
-        sh.x_next += part.width + s;
-        let translation = target - part.min;
-        let outline = panels[part.panel]
-            .cut
-            .iter()
-            .map(|p| rotate(p, part.rotation) + translation)
-            .collect();
+        let offset = sheet_origin + Vec2::new(m, m);
+        let outline: Vec<Vec2> = local.iter().map(|p| p + offset).collect();
+        let translation = match (outline.first(), panels[part.panel].cut.first()) {
+            (Some(o), Some(c)) => o - rotate(c, rotation),
+            _ => Vec2::zeros(),
+        };
+        sh.placed.push((local, placed_box));
         placements[part.panel] = Some(Placement {
             panel: part.panel,
             sheet: sh.sheet + 1,
-            rotation: part.rotation,
+            rotation,
             translation,
             outline,
         });
@@ -370,22 +483,9 @@ pub fn verify_layout(layout: &PanelLayout) -> Result<(), FabricationError> {
                     &layout.panels[on[a].panel].id,
                     &layout.panels[on[b].panel].id,
                 );
-                let mut closest = Real::INFINITY;
-                for i in 0..pa.len() {
-                    let (a0, a1) = (&pa[i], &pa[(i + 1) % pa.len()]);
-                    for j in 0..pb.len() {
-                        let (b0, b1) = (&pb[j], &pb[(j + 1) % pb.len()]);
-                        if segments_intersect(a0, a1, b0, b1) {
-                            return fail(sheet.number, format!("{ida} and {idb} overlap"));
-                        }
-                        closest = closest.min(segment_distance(a0, a1, b0, b1));
-                    }
-                }
-                if point_in_polygon(&pa[0], pb) || point_in_polygon(&pb[0], pa) {
-                    return fail(
-                        sheet.number,
-                        format!("{ida} and {idb} overlap (one inside the other)"),
-                    );
+                let closest = clearance(pa, pb);
+                if closest == 0.0 {
+                    return fail(sheet.number, format!("{ida} and {idb} overlap"));
                 }
                 if closest < st.spacing - LAYOUT_TOLERANCE {
                     return fail(
@@ -460,6 +560,36 @@ mod tests {
                 .all(|r| r.sheet >= 1 && r.sheet <= a.sheets.len())
         );
         assert!(a.utilisation() > 0.0 && a.utilisation() < 1.0);
+    }
+
+    #[test]
+    fn triangles_interlock_beyond_their_boxes() {
+        // 60 equal right triangles of 1000 x 800 mm (half their box): box to box, 5 fit a
+        // 6000 mm shelf; turned by a half turn and slid together they pair up.
+        let mut vertices = Vec::new();
+        let mut faces = Vec::new();
+        for k in 0..60 {
+            let o = Vec3::new(k as Real * 2000.0, 0.0, 0.0);
+            let b = vertices.len();
+            vertices.extend([
+                o,
+                o + Vec3::new(1000.0, 0.0, 0.0),
+                o + Vec3::new(0.0, 800.0, 0.0),
+            ]);
+            faces.push(vec![b, b + 1, b + 2]);
+        }
+        let m = PolyMesh::new(vertices, faces);
+        let s = FabricationSettings::default();
+        let layout = layout_panels(&m, &s).unwrap();
+        verify_layout(&layout).unwrap();
+        let per_sheet = 60.0 / layout.sheets.len() as Real;
+        let boxes_per_sheet = ((s.sheet_width - 2.0 * s.margin + s.spacing) / (1000.0 + s.spacing))
+            .floor()
+            * ((s.sheet_height - 2.0 * s.margin + s.spacing) / (800.0 + s.spacing)).floor();
+        assert!(
+            per_sheet > 1.5 * boxes_per_sheet,
+            "{per_sheet} triangles per sheet, {boxes_per_sheet} boxes fit"
+        );
     }
 
     #[test]
