@@ -27,8 +27,8 @@ fn peak_memory_mb() -> Option<Real> {
     Some(kb / 1024.0)
 }
 
-fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface) {
-    let settings = SolverSettings::default();
+fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSettings) {
+    let settings = settings.clone();
     let p0 = quality::planarity(mesh).into_iter().fold(0.0, Real::max);
     let t = Instant::now();
     let out = match planarize(mesh, surface, &settings, &mut Silent) {
@@ -125,12 +125,12 @@ fn main() {
         let name = format!("wave {n}x{n}");
         if want(&name) {
             let (m, s) = wave(n);
-            run(&name, &m, &s);
+            run(&name, &m, &s, &SolverSettings::default());
         }
         let name = format!("torus {n}x{n}");
         if want(&name) {
             let (m, s) = torus(n);
-            run(&name, &m, &s);
+            run(&name, &m, &s, &SolverSettings::default());
         }
     }
     // The shared data folder sits next to the crate; PANELIZE_BENCH_DATA overrides it.
@@ -142,7 +142,18 @@ fn main() {
         match std::fs::read_to_string(&path) {
             Ok(text) => match panelize::input::parse_off(&text, &path) {
                 Ok(parsed) => match MeshSurface::new(&parsed.mesh) {
-                    Ok(s) => run("off inspired_mesh_quads_Conjugate", &parsed.mesh, &s),
+                    // The settings of tests/fixtures/real-roof.toml: a designer's mesh used as
+                    // its own surface.
+                    Ok(s) => run(
+                        "off inspired_mesh_quads_Conjugate",
+                        &parsed.mesh,
+                        &s,
+                        &SolverSettings {
+                            closeness_floor: 1e-3,
+                            convexity_weight: 1.0,
+                            ..Default::default()
+                        },
+                    ),
                     Err(e) => println!("off: unusable surface {}: {e}", path.display()),
                 },
                 Err(e) => println!("off: cannot parse {}: {e}", path.display()),

@@ -8,12 +8,7 @@ use panelize::surfaces::MeshSurface;
 
 /// The bar: max planarity ≤ 1e-5 with mean closeness ≤ 1e-3, convex panels kept convex.
 /// Re-measured from the written files; the solve time is printed, not asserted.
-/// Half met: with the defaults the run converges to max planarity 1.1e-6 in 27 iterations
-/// (0.34 s) with convex panels, but mean closeness ends at 2.4e-3. A slower closeness decay
-/// (0.8) holds it at 4.6e-4 yet turns 18 boundary panels non-convex (angle-sum defect up to
-/// 1.1 rad). Ignored until the solver keeps panels convex while holding closeness.
 #[test]
-#[ignore = "open: mean closeness 2.4e-3 > 1e-3 at planarity 1.1e-6"]
 fn real_roof_mesh_becomes_planar_and_stays_close() {
     let dir = tempfile::tempdir().unwrap();
     let job = root().join("tests/fixtures/real-roof.toml");

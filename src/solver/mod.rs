@@ -7,6 +7,7 @@
 pub mod axes;
 pub mod closeness;
 pub mod conical;
+pub mod convexity;
 pub mod engine;
 pub mod fairness;
 pub mod linsolve;
@@ -98,6 +99,12 @@ pub struct SolverSettings {
     /// Largest vertex move of one iteration, in mean edge lengths: longer steps are scaled
     /// down, so early steps on far-from-planar layouts cannot fold faces.
     pub max_step: Real,
+    /// Weight of the rows that keep every panel corner at least 5° from straight, so panels
+    /// stay convex while strong closeness pulls them toward the surface (e.g. 1 with a
+    /// closeness floor of 1e-3 on a designer's mesh used as its own surface). Off (0) by
+    /// default: on far-from-conjugate layouts that must shear a lot it blocks the way to
+    /// planarity.
+    pub convexity_weight: Real,
     /// Boundary handling.
     pub boundary: BoundaryMode,
     /// Weight of the rows that keep sliding boundary vertices on the boundary curve.
@@ -124,6 +131,7 @@ impl Default for SolverSettings {
             fairness_floor: 0.0,
             damping: 0.05,
             boundary: BoundaryMode::Free,
+            convexity_weight: 0.0,
             max_step: 0.1,
             boundary_weight: 10.0,
             stall_window: 12,
@@ -321,6 +329,7 @@ pub fn optimise(
             }
         }
     }
+    let pos_for_convexity = pos.clone();
     let mut families: Vec<Box<dyn ResidualFamily + '_>> = vec![
         Box::new(Planarity::new(&mesh.faces)),
         Box::new({
@@ -344,6 +353,13 @@ pub fn optimise(
             f
         }),
     ];
+    if settings.convexity_weight > 0.0 {
+        families.push(Box::new(convexity::Convexity::new(
+            &mesh.faces,
+            &pos_for_convexity,
+            settings.convexity_weight,
+        )));
+    }
     let cone = conical.then(|| Conical::new(mesh));
     if let Some(c) = &cone {
         families.push(Box::new(c.clone()));
