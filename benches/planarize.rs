@@ -3,10 +3,12 @@
 
 use panelize::math::Real;
 use panelize::mesh::PolyMesh;
+use panelize::model::{PrincipalOptions, principal_grid};
 use panelize::quality;
 use panelize::solver::testing::{HeightField, Patch, Torus, jitter, local_global};
 use panelize::solver::{Silent, SolverSettings, planarize};
 use panelize::surfaces::{MeshSurface, Surface};
+use std::path::Path;
 use std::time::Instant;
 
 /// Planarity the baseline comparison is timed to (the baseline rarely gets much further).
@@ -131,6 +133,36 @@ fn main() {
         if want(&name) {
             let (m, s) = torus(n);
             run(&name, &m, &s, &SolverSettings::default());
+        }
+    }
+    // What a user's run starts from: the built-in wave canopy's principal-line net (not a
+    // parameter grid), jittered like the grids above.
+    if want("wave principal") {
+        let toml = "[surface]\nbuiltin = \"wave\"\n[surface.wave]\namplitude = 2500.0\nwavelength_x = 40000.0\nwavelength_y = 80000.0\n";
+        let job = panelize::job::Job::parse(toml, Path::new("bench.toml"), Path::new("."))
+            .expect("bench job");
+        let design = panelize::pipeline::design_surface(&job).expect("wave surface");
+        let param = design.surface.parametric().expect("analytic");
+        // Edge lengths giving about 10,000 and 40,000 faces on the 30 m x 20 m canopy.
+        for edge_length in [240.0, 120.0] {
+            let opts = PrincipalOptions {
+                edge_length,
+                ..Default::default()
+            };
+            let name = format!("wave principal net {edge_length} mm");
+            match principal_grid(param, &opts) {
+                Ok(init) => {
+                    let mut m = init.mesh;
+                    jitter(&mut m, JITTER, 7);
+                    run(
+                        &name,
+                        &m,
+                        design.surface.surface(),
+                        &SolverSettings::default(),
+                    );
+                }
+                Err(e) => println!("{name}: {e}"),
+            }
         }
     }
     // The shared data folder sits next to the crate; PANELIZE_BENCH_DATA overrides it.
