@@ -15,6 +15,8 @@ use std::time::Instant;
 const BASELINE_TARGET: Real = 5e-3;
 /// The fabrication bar on max planarity.
 const PLANARITY_BAR: Real = 1e-5;
+/// Angle-sum defect (rad) above which a planar panel counts as folded or non-convex.
+const NONCONVEX_DEFECT: Real = 1e-2;
 /// Iteration cap of the baseline.
 const BASELINE_MAX_ITERATIONS: usize = 300;
 /// Jitter of the synthetic grids, as a fraction of the edge length.
@@ -44,6 +46,9 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSett
     let pl = quality::Stats::of(&quality::planarity(&out.mesh));
     let cl = quality::Stats::of(&quality::closeness(&out.mesh, surface));
     let iters = out.history.len();
+    // Planar but folded or non-convex panels cannot be cut: count them.
+    let defects = quality::angle_defects(&out.mesh);
+    let nonconvex = defects.iter().filter(|&&d| d > NONCONVEX_DEFECT).count();
     let mut acc = 0.0;
     let to_bar = out.history.iter().find_map(|r| {
         acc += r.seconds;
@@ -55,7 +60,7 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSett
         (r.max_planarity <= BASELINE_TARGET).then_some(acc)
     });
     println!(
-        "{name}: V={} F={} start_planarity={p0:.3e} iterations={iters} termination={:?} max_planarity={:.3e} closeness mean={:.3e} max={:.3e} time={secs:.3}s time_to_1e-5={} per_iteration={:.4}s peak_mem={:.0}MB",
+        "{name}: V={} F={} start_planarity={p0:.3e} iterations={iters} termination={:?} max_planarity={:.3e} closeness mean={:.3e} max={:.3e} time={secs:.3}s time_to_1e-5={} per_iteration={:.4}s peak_mem={:.0}MB non_convex_panels={nonconvex} max_angle_sum_defect={:.2e}",
         mesh.vertices.len(),
         mesh.faces.len(),
         out.termination,
@@ -65,6 +70,7 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSett
         to_bar.map(|s| format!("{s:.3}s")).unwrap_or("-".into()),
         secs / iters.max(1) as Real,
         peak_memory_mb().unwrap_or(Real::NAN),
+        defects.iter().copied().fold(0.0, Real::max),
     );
     let t = Instant::now();
     match local_global(

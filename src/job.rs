@@ -208,6 +208,9 @@ pub struct Tolerances {
     pub closeness_mean: Option<Real>,
     /// Max closeness (fraction of the surface's bbox diagonal).
     pub closeness_max: Option<Real>,
+    /// Max angle-sum defect in radians: above it a flat panel is folded or non-convex (a glass
+    /// shop cannot cut it as a panel of the mesh).
+    pub angle_sum_defect: Option<Real>,
     /// Max conical defect in radians (conical models).
     pub conical_defect: Option<Real>,
     /// Max offset error relative to the offset distance (conical models).
@@ -225,6 +228,7 @@ impl Default for Tolerances {
             planarity: Some(1e-5),
             closeness_mean: Some(1e-3),
             closeness_max: Some(5e-3),
+            angle_sum_defect: Some(1e-2),
             conical_defect: Some(1e-6),
             offset_error: Some(1e-6),
             offset_normal_angle_deg: Some(1e-6 * 180.0 / std::f64::consts::PI),
@@ -429,6 +433,7 @@ impl Job {
             ("tolerances.planarity", t.planarity),
             ("tolerances.closeness_mean", t.closeness_mean),
             ("tolerances.closeness_max", t.closeness_max),
+            ("tolerances.angle_sum_defect", t.angle_sum_defect),
             ("tolerances.conical_defect", t.conical_defect),
             ("tolerances.offset_error", t.offset_error),
             (

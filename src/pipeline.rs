@@ -453,6 +453,12 @@ fn check_tolerances(job: &Job, report: &mut Report) {
         ("planarity", "max", "planarity", t.planarity),
         ("closeness", "mean", "closeness_mean", t.closeness_mean),
         ("closeness", "max", "closeness", t.closeness_max),
+        (
+            "angle_sum_defect",
+            "max",
+            "angle_sum_defect",
+            t.angle_sum_defect,
+        ),
         ("conical_defect", "max", "conical_defect", t.conical_defect),
         ("offset_error", "max", "offset_error", t.offset_error),
         (

@@ -331,3 +331,24 @@ fn same_input_gives_byte_identical_outputs() {
     };
     assert_eq!(strip("a"), strip("b"));
 }
+
+#[test]
+fn panels_made_flat_by_folding_are_not_for_fabrication() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = root().join("tests/fixtures/folded.toml");
+    let o = panelize(
+        dir.path(),
+        &["run", job.to_str().unwrap(), "--out", "out", "--quiet"],
+    );
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.path().join("out/report.json")).unwrap())
+            .unwrap();
+    assert!(report["figures"]["planarity"]["max"].as_f64().unwrap() <= 1e-5);
+    let misses = report["misses"].as_array().unwrap();
+    assert!(
+        misses.iter().any(|m| m["figure"] == "angle_sum_defect"),
+        "{misses:?}"
+    );
+    assert_eq!(report["for_fabrication"], false);
+}
