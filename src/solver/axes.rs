@@ -842,32 +842,12 @@ mod tests {
         eng.evaluate(0);
         let before = eng.vars.clone();
         let n = 3 * nv;
-        let mut a = nalgebra::DMatrix::<Real>::zeros(n, n);
-        let mut g = nalgebra::DVector::<Real>::zeros(n);
-        for f in &eng.families {
-            let rows = f.rows();
-            let mut r = vec![0.0; rows.len()];
-            let mut j = vec![0.0; 3 * rows.blocks.len()];
-            f.evaluate(&before, &mut r, &mut j);
-            let w = f.weight(0);
-            for (row, res) in r.iter().enumerate() {
-                let mut jr = nalgebra::DVector::<Real>::zeros(n);
-                for e in rows.ptr[row]..rows.ptr[row + 1] {
-                    let Var::Aux(k) = rows.blocks[e] else {
-                        panic!("vertex block in an axis family")
-                    };
-                    for c in 0..3 {
-                        jr[3 * k as usize + c] += j[3 * e + c];
-                    }
-                }
-                a += w * &jr * jr.transpose();
-                g -= w * res * &jr;
-            }
-        }
         let damping = 1e-3;
-        for i in 0..n {
-            a[(i, i)] += damping;
-        }
+        let col = |b: Var| match b {
+            Var::Aux(k) => 3 * k as usize,
+            Var::Vertex(_) => panic!("vertex block in an axis family"),
+        };
+        let (a, g) = crate::solver::engine::dense_system(&eng, &before, 0, n, damping, col);
         let dx = a.lu().solve(&g).unwrap();
         eng.step(damping).unwrap();
         let mut worst: Real = 0.0;

@@ -798,6 +798,43 @@ impl<'a> Engine<'a> {
     }
 }
 
+/// Dense reference of the Gauss-Newton system at `vars` with the weights of `iteration`:
+/// `A = Σ w JᵀJ + damping·I`, `g = −Σ w Jᵀ r`, over the `n` columns that `col` gives each block
+/// (tests compare [`Engine::step`] with it).
+#[doc(hidden)]
+pub fn dense_system(
+    eng: &Engine,
+    vars: &Vars,
+    iteration: usize,
+    n: usize,
+    damping: Real,
+    col: impl Fn(Var) -> usize,
+) -> (nalgebra::DMatrix<Real>, nalgebra::DVector<Real>) {
+    let mut a = nalgebra::DMatrix::<Real>::zeros(n, n);
+    let mut g = nalgebra::DVector::<Real>::zeros(n);
+    for f in &eng.families {
+        let rows = f.rows();
+        let mut r = vec![0.0; rows.len()];
+        let mut j = vec![0.0; 3 * rows.blocks.len()];
+        f.evaluate(vars, &mut r, &mut j);
+        let w = f.weight(iteration);
+        for row in 0..rows.len() {
+            let mut jr = nalgebra::DVector::<Real>::zeros(n);
+            for e in rows.ptr[row]..rows.ptr[row + 1] {
+                for k in 0..3 {
+                    jr[col(rows.blocks[e]) + k] += j[3 * e + k];
+                }
+            }
+            a += w * &jr * jr.transpose();
+            g -= w * r[row] * &jr;
+        }
+    }
+    for i in 0..n {
+        a[(i, i)] += damping;
+    }
+    (a, g)
+}
+
 /// Central finite-difference check of a family's analytic Jacobian at `vars`; returns the
 /// largest absolute difference. Used by the tests of every family.
 #[doc(hidden)]
@@ -882,29 +919,8 @@ mod tests {
             Var::Vertex(i) => 3 * i as usize,
             Var::Aux(i) => 3 * (nv + i as usize),
         };
-        let mut a = nalgebra::DMatrix::<Real>::zeros(n, n);
-        let mut g = nalgebra::DVector::<Real>::zeros(n);
-        for f in &eng.families {
-            let rows = f.rows();
-            let mut r = vec![0.0; rows.len()];
-            let mut j = vec![0.0; 3 * rows.blocks.len()];
-            f.evaluate(&before, &mut r, &mut j);
-            let w = f.weight(1);
-            for row in 0..rows.len() {
-                let mut jr = nalgebra::DVector::<Real>::zeros(n);
-                for e in rows.ptr[row]..rows.ptr[row + 1] {
-                    for k in 0..3 {
-                        jr[col(rows.blocks[e]) + k] += j[3 * e + k];
-                    }
-                }
-                a += w * &jr * jr.transpose();
-                g -= w * r[row] * &jr;
-            }
-        }
         let damping = 0.05;
-        for i in 0..n {
-            a[(i, i)] += damping;
-        }
+        let (a, g) = dense_system(&eng, &before, 1, n, damping, col);
         // Fixed vertices: drop their unknowns.
         let keep: Vec<usize> = (0..n).filter(|&i| i >= 3 * nv || !fixed[i / 3]).collect();
         let ak = a.select_rows(&keep).select_columns(&keep);
