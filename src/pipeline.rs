@@ -256,20 +256,14 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         ..Report::default()
     };
     if job.model.kind == ModelKind::Conical {
-        let d: Vec<Real> = quality::conical_defects(&mesh)
-            .iter()
-            .map(|d| d.1)
-            .collect();
-        report
-            .figures
-            .insert("conical_defect".into(), Stats::of(&d));
-        let d0: Vec<Real> = quality::conical_defects(&initial_mesh)
-            .iter()
-            .map(|d| d.1)
-            .collect();
-        report
-            .initial_figures
-            .insert("conical_defect".into(), Stats::of(&d0));
+        report.figures.insert(
+            "conical_defect".into(),
+            conical_stats(&mesh).unwrap_or_default(),
+        );
+        report.initial_figures.insert(
+            "conical_defect".into(),
+            conical_stats(&initial_mesh).unwrap_or_default(),
+        );
     }
     report.figures.insert(
         "flatten_deviation_mm".into(),
@@ -319,19 +313,19 @@ struct Structure {
 
 /// Beam twist in degrees over the beams between interior nodes and over those touching the
 /// boundary, for axes `axes`.
+/// Conical defect statistics over the interior vertices of valence 4 (`None` without any).
+fn conical_stats(mesh: &PolyMesh) -> Option<Stats> {
+    let d: Vec<Real> = quality::conical_defects(mesh).iter().map(|d| d.1).collect();
+    (!d.is_empty()).then(|| Stats::of(&d))
+}
+
 fn twist_split(mesh: &PolyMesh, axes: &[Vec3]) -> (Stats, Stats) {
     let boundary = mesh.boundary_vertices();
     let p = &mesh.vertices;
-    let (mut inner, mut outer) = (Vec::new(), Vec::new());
-    for (i, j) in mesh.edges() {
+    fabricate::beams::split_twist(mesh.edges().into_iter().map(|(i, j)| {
         let t = quality::beam_twist(&p[i], &p[j], &axes[i], &axes[j]).to_degrees();
-        if boundary[i] || boundary[j] {
-            outer.push(t);
-        } else {
-            inner.push(t);
-        }
-    }
-    (Stats::of(&inner), Stats::of(&outer))
+        (boundary[i] || boundary[j], t)
+    }))
 }
 
 /// Chooses node axes (cone axes on conical meshes, optimised ones otherwise), lays out the
@@ -802,12 +796,8 @@ pub fn check(
     };
     let mut figures = figure_map(&mesh, surface.as_ref().map(|s| s as &dyn Surface));
     // Whether the mesh has exact offsets, and how much its beams twist about vertex normals.
-    let conical: Vec<Real> = quality::conical_defects(&mesh)
-        .iter()
-        .map(|d| d.1)
-        .collect();
-    if !conical.is_empty() {
-        figures.insert("conical_defect".into(), Stats::of(&conical));
+    if let Some(c) = conical_stats(&mesh) {
+        figures.insert("conical_defect".into(), c);
     }
     let (inner, outer) = twist_split(&mesh, &fabricate::axes::area_weighted_normals(&mesh));
     figures.insert("beam_twist_naive_deg".into(), inner);

@@ -299,20 +299,29 @@ impl BeamLayout {
     /// Beam twist in degrees as two figures: `beam_twist_deg` over beams whose two nodes are
     /// interior, `beam_twist_boundary_deg` over beams touching a boundary node.
     pub fn figures(&self) -> Vec<(&'static str, Stats)> {
-        let (mut inner, mut boundary) = (Vec::new(), Vec::new());
-        for b in &self.beams {
-            let twist = b.twist.to_degrees();
-            if self.nodes[b.start].boundary || self.nodes[b.end].boundary {
-                boundary.push(twist);
-            } else {
-                inner.push(twist);
-            }
-        }
+        let (inner, boundary) = split_twist(self.beams.iter().map(|b| {
+            let touches = self.nodes[b.start].boundary || self.nodes[b.end].boundary;
+            (touches, b.twist.to_degrees())
+        }));
         vec![
-            ("beam_twist_deg", Stats::of(&inner)),
-            ("beam_twist_boundary_deg", Stats::of(&boundary)),
+            ("beam_twist_deg", inner),
+            ("beam_twist_boundary_deg", boundary),
         ]
     }
+}
+
+/// Twist statistics of beams between interior nodes and of beams touching a boundary node,
+/// from `(touches the boundary, twist)` pairs.
+pub fn split_twist(beams: impl IntoIterator<Item = (bool, Real)>) -> (Stats, Stats) {
+    let (mut inner, mut boundary) = (Vec::new(), Vec::new());
+    for (touches, twist) in beams {
+        if touches {
+            boundary.push(twist);
+        } else {
+            inner.push(twist);
+        }
+    }
+    (Stats::of(&inner), Stats::of(&boundary))
 }
 
 /// Lays one beam along every edge of `mesh` with node axes `axes` (one per vertex, pointing to

@@ -29,8 +29,12 @@ pub struct Convexity {
     pub weight: Real,
 }
 
+/// Unit vector area of a face (no allocation: `prepare` runs before every linearisation).
 fn face_normal(pos: &[Vec3], face: &[usize]) -> Vec3 {
-    let n = crate::mesh::vector_area(&face.iter().map(|&i| pos[i]).collect::<Vec<_>>());
+    let m = face.len();
+    let n = (0..m).fold(Vec3::zeros(), |a, k| {
+        a + pos[face[k]].cross(&pos[face[(k + 1) % m]])
+    });
     let l = n.norm();
     if l.is_finite() && l > 0.0 {
         n / l
