@@ -59,7 +59,7 @@ pub use hypar::{Hypar, HyparParams};
 pub use mesh_surface::{MeshSurface, MeshSurfaceError};
 pub use revolution::{Revolution, RevolutionParams};
 pub use torus::{Torus, TorusParams};
-pub use wave::{Wave, WaveParams};
+pub use wave::{Wave, WaveForm, WaveParams};
 
 use serde::{Deserialize, Serialize};
 

@@ -5,9 +5,24 @@ use crate::math::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
-/// `[surface.wave]`: `z = height + amplitude · sin(2π x / wavelength_x + phase_x) ·
-/// cos(2π y / wavelength_y) + slope_x · x + slope_y · y` over `0 <= x <= span_x`,
-/// `0 <= y <= span_y`.
+/// How the two waves combine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WaveForm {
+    /// `sin(x wave) · cos(y wave)`: domes and saddles alternate in a checkerboard; the x/y
+    /// lines are not conjugate, so a PQ mesh has to follow the principal lines.
+    #[default]
+    Product,
+    /// `sin(x wave) + cos(y wave)`: a translational surface, one profile swept along the
+    /// other. Its x/y lines are a conjugate network: the quads of a parameter grid are
+    /// exact parallelograms, so planar before any optimisation.
+    Translational,
+}
+
+/// `[surface.wave]`: `z = height + amplitude · w(x, y) + slope_x · x + slope_y · y` over
+/// `0 <= x <= span_x`, `0 <= y <= span_y`, with `a = 2π x / wavelength_x + phase_x`,
+/// `b = 2π y / wavelength_y` and `w = sin a · cos b` (`form = "product"`) or
+/// `w = sin a + cos b` (`form = "translational"`).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WaveParams {
@@ -29,6 +44,8 @@ pub struct WaveParams {
     pub slope_x: Real,
     /// Tilt: rise per mm along y (dimensionless).
     pub slope_y: Real,
+    /// Product or sum of the two waves.
+    pub form: WaveForm,
 }
 
 impl Default for WaveParams {
@@ -43,6 +60,7 @@ impl Default for WaveParams {
             height: 6000.0,
             slope_x: 0.05,
             slope_y: 0.0,
+            form: WaveForm::Product,
         }
     }
 }
@@ -54,6 +72,12 @@ pub struct Wave {
     kx: Real,
     ky: Real,
     phase: Real,
+}
+
+/// The x and y profiles and their first and second derivatives (per unit amplitude).
+struct Profiles {
+    x: [Real; 3],
+    y: [Real; 3],
 }
 
 impl Wave {
@@ -81,10 +105,29 @@ impl Wave {
         &self.params
     }
 
-    fn trig(&self, u: Real, v: Real) -> (Real, Real, Real, Real) {
+    /// `sin a` and `cos b` with their derivatives in x and y.
+    fn profiles(&self, u: Real, v: Real) -> Profiles {
         let (sx, cx) = (self.kx * u + self.phase).sin_cos();
         let (sy, cy) = (self.ky * v).sin_cos();
-        (sx, cx, sy, cy)
+        Profiles {
+            x: [sx, self.kx * cx, -self.kx * self.kx * sx],
+            y: [cy, -self.ky * sy, -self.ky * self.ky * cy],
+        }
+    }
+
+    /// Height of the wave term (amplitude included) differentiated `i` times in x and `j`
+    /// times in y.
+    fn w(&self, u: Real, v: Real, i: usize, j: usize) -> Real {
+        let Profiles { x, y } = self.profiles(u, v);
+        let a = self.params.amplitude;
+        match self.params.form {
+            WaveForm::Product => a * x[i] * y[j],
+            WaveForm::Translational => match (i, j) {
+                (_, 0) => a * (x[i] + if i == 0 { y[0] } else { 0.0 }),
+                (0, _) => a * y[j],
+                _ => 0.0,
+            },
+        }
     }
 }
 
@@ -93,53 +136,27 @@ impl ParametricSurface for Wave {
         ([0.0, self.params.span_x], [0.0, self.params.span_y])
     }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
-        let (sx, _, _, cy) = self.trig(u, v);
         let p = &self.params;
         Vec3::new(
             u,
             v,
-            p.height + p.amplitude * sx * cy + p.slope_x * u + p.slope_y * v,
+            p.height + self.w(u, v, 0, 0) + p.slope_x * u + p.slope_y * v,
         )
     }
     fn du(&self, u: Real, v: Real) -> Vec3 {
-        let (_, cx, _, cy) = self.trig(u, v);
-        Vec3::new(
-            1.0,
-            0.0,
-            self.params.amplitude * self.kx * cx * cy + self.params.slope_x,
-        )
+        Vec3::new(1.0, 0.0, self.w(u, v, 1, 0) + self.params.slope_x)
     }
     fn dv(&self, u: Real, v: Real) -> Vec3 {
-        let (sx, _, sy, _) = self.trig(u, v);
-        Vec3::new(
-            0.0,
-            1.0,
-            -self.params.amplitude * self.ky * sx * sy + self.params.slope_y,
-        )
+        Vec3::new(0.0, 1.0, self.w(u, v, 0, 1) + self.params.slope_y)
     }
     fn duu(&self, u: Real, v: Real) -> Vec3 {
-        let (sx, _, _, cy) = self.trig(u, v);
-        Vec3::new(
-            0.0,
-            0.0,
-            -self.params.amplitude * self.kx * self.kx * sx * cy,
-        )
+        Vec3::new(0.0, 0.0, self.w(u, v, 2, 0))
     }
     fn duv(&self, u: Real, v: Real) -> Vec3 {
-        let (_, cx, sy, _) = self.trig(u, v);
-        Vec3::new(
-            0.0,
-            0.0,
-            -self.params.amplitude * self.kx * self.ky * cx * sy,
-        )
+        Vec3::new(0.0, 0.0, self.w(u, v, 1, 1))
     }
     fn dvv(&self, u: Real, v: Real) -> Vec3 {
-        let (sx, _, _, cy) = self.trig(u, v);
-        Vec3::new(
-            0.0,
-            0.0,
-            -self.params.amplitude * self.ky * self.ky * sx * cy,
-        )
+        Vec3::new(0.0, 0.0, self.w(u, v, 0, 2))
     }
 }
 
@@ -158,7 +175,47 @@ mod tests {
             slope_y: -0.02,
             ..Default::default()
         };
+        super::super::test_util::check_derivatives(&Wave::new(p.clone()).unwrap(), 1e-6);
+        let p = WaveParams {
+            form: WaveForm::Translational,
+            ..p
+        };
         super::super::test_util::check_derivatives(&Wave::new(p).unwrap(), 1e-6);
+    }
+
+    /// Known answer: the parameter grid of a translational surface `a(x) + b(y)` has
+    /// parallelogram quads, planar to rounding, while the product wave's grid is not.
+    #[test]
+    fn translational_parameter_grid_is_planar() {
+        let planarity = |form| {
+            let s = Wave::new(WaveParams {
+                form,
+                ..Default::default()
+            })
+            .unwrap();
+            let (n, m) = (30, 20);
+            let vertices: Vec<Vec3> = (0..=m)
+                .flat_map(|j| (0..=n).map(move |i| (i, j)))
+                .map(|(i, j)| s.eval(1000.0 * i as Real, 1000.0 * j as Real))
+                .collect();
+            let faces = (0..m)
+                .flat_map(|j| (0..n).map(move |i| (i, j)))
+                .map(|(i, j)| {
+                    let k = j * (n + 1) + i;
+                    vec![k, k + 1, k + n + 2, k + n + 1]
+                })
+                .collect();
+            let mesh = crate::mesh::PolyMesh {
+                vertices,
+                faces,
+                grid: None,
+            };
+            crate::quality::planarity(&mesh)
+                .into_iter()
+                .fold(0.0, Real::max)
+        };
+        assert!(planarity(WaveForm::Translational) < 1e-12);
+        assert!(planarity(WaveForm::Product) > 1e-3);
     }
 
     #[test]
