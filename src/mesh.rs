@@ -142,6 +142,13 @@ impl PolyMesh {
         e
     }
 
+    /// Total area, each face counted by the norm of its vector area (exact for planar faces).
+    pub fn area(&self) -> Real {
+        (0..self.faces.len())
+            .map(|f| vector_area(&self.face_points(f)).norm())
+            .sum()
+    }
+
     /// Mean length over all undirected edges.
     pub fn mean_edge_length(&self) -> Real {
         let e = self.edges();

@@ -241,6 +241,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         None
     };
     timings.insert("fabrication_s".to_string(), t_fab.elapsed().as_secs_f64());
+    let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
 
     let mut report = Report {
         tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
@@ -253,6 +254,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         figures: figure_map(&mesh, Some(surface)),
         initial_figures: figure_map(&initial_mesh, Some(surface)),
         levels: level_reports,
+        coverage: coverage(&mesh, &surface_mesh),
         ..Report::default()
     };
     if job.model.kind == ModelKind::Conical {
@@ -287,7 +289,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     write_outputs(
         job,
         out_dir,
-        &design,
+        &surface_mesh,
         &initial_mesh,
         &mesh,
         &layout,
@@ -298,6 +300,16 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         t_start,
     )?;
     Ok(report)
+}
+
+/// Model area over the area of the design surface's tessellation (0 for a surface of no area).
+fn coverage(mesh: &PolyMesh, surface_mesh: &PolyMesh) -> Real {
+    let surface_area = surface_mesh.area();
+    if surface_area > 0.0 {
+        mesh.area() / surface_area
+    } else {
+        0.0
+    }
 }
 
 /// Node axes, offset layer, beams and web plates of a run: plain data for the exporters.
@@ -506,7 +518,7 @@ type OutputFile = (String, Vec<u8>);
 /// Text outputs: the surface and model OBJ files, the DXF cut sheets and the panel schedule.
 fn text_outputs(
     job: &Job,
-    design: &Design,
+    surface_mesh: &PolyMesh,
     mesh: &PolyMesh,
     layout: &PanelLayout,
     structure: Option<&Structure>,
@@ -521,7 +533,6 @@ fn text_outputs(
         format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
         marking.to_string(),
     ];
-    let surface_mesh = design.surface.surface().tessellate(SURFACE_OBJ_ACCURACY);
     let dxf_options = export::dxf::DxfOptions {
         version: job.output.dxf_version,
         for_fabrication: report.for_fabrication,
@@ -537,7 +548,7 @@ fn text_outputs(
     let mut files = vec![
         (
             "surface.obj".into(),
-            mesh_to_obj(&surface_mesh, &header, None).into_bytes(),
+            mesh_to_obj(surface_mesh, &header, None).into_bytes(),
         ),
         (
             "model.obj".into(),
@@ -723,7 +734,7 @@ fn output_error(name: &str, e: impl std::fmt::Display) -> Error {
 fn write_outputs(
     job: &Job,
     out_dir: &Path,
-    design: &Design,
+    surface_mesh: &PolyMesh,
     initial: &PolyMesh,
     mesh: &PolyMesh,
     layout: &PanelLayout,
@@ -743,7 +754,7 @@ fn write_outputs(
     let (text, previews) = std::thread::scope(|scope| {
         let text = scope.spawn(|| {
             let t = Instant::now();
-            text_outputs(job, design, mesh, layout, structure, report)
+            text_outputs(job, surface_mesh, mesh, layout, structure, report)
                 .map(|f| (f, t.elapsed().as_secs_f64()))
         });
         let t = Instant::now();
@@ -827,9 +838,10 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "job {}: {} panels on {} sheets (utilisation {:.1} %)",
+        "job {}: {} panels covering {:.1} % of the design surface, on {} sheets (utilisation {:.1} %)",
         report.job,
         report.faces,
+        100.0 * report.coverage,
         report.sheets.len(),
         100.0 * report.utilisation
     );

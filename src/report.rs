@@ -120,6 +120,10 @@ pub struct Report {
     pub sheets: Vec<SheetSummary>,
     /// Total part area over total sheet area.
     pub utilisation: Real,
+    /// Model area over design-surface area: how much of the surface the layout covers
+    /// (about 1 for a layout over the whole surface; a principal-line net may leave the
+    /// corners of a domain bare).
+    pub coverage: Real,
     /// Panel table.
     pub panels: Vec<PanelSummary>,
     /// Node axes, offset layer and beams, for models that lay out beams.

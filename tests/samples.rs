@@ -19,6 +19,12 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
     );
     let model = read_obj(&out.join("model.obj"));
     let surface = read_obj(&out.join("surface.obj"));
+    let coverage = model.area() / surface.area();
+    let reported = report["coverage"].as_f64().unwrap();
+    assert!(
+        (coverage - reported).abs() <= 1e-6,
+        "{label}: coverage {coverage} from the files, {reported} in the report"
+    );
     let planarity = Stats::of(&quality::planarity(&model));
     assert!(
         planarity.max <= 1e-5,
@@ -195,6 +201,8 @@ fn default_run_meets_the_bars() {
     let dir = tempfile::tempdir().unwrap();
     let o = panelize(dir.path(), &["run"]);
     assert_eq!(code(&o), 0, "{}", text(&o));
+    // The principal-line net leaves the canopy's corners bare; the summary says how much.
+    assert!(text(&o).contains("% of the design surface"), "{}", text(&o));
     assert_pq_bars(&dir.path().join("out"), "default", 0.0);
 }
 
@@ -219,6 +227,25 @@ fn every_sample_job_meets_the_bars() {
             .joint_gap;
         assert_pq_bars(&out, &name, gap);
     }
+}
+
+#[test]
+fn translational_roof_is_planar_from_the_start_and_covers_its_plan() {
+    // Known answer: the parameter grid of a translational surface has parallelogram quads.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("translational-roof");
+    let job = root().join("samples/translational-roof.toml");
+    let o = run_job(dir.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let report = read_report(&out);
+    let initial = report["initial_figures"]["planarity"]["max"]
+        .as_f64()
+        .unwrap();
+    assert!(initial < 1e-12, "initial planarity {initial:.3e}");
+    let model = read_obj(&out.join("model.obj"));
+    let surface = read_obj(&out.join("surface.obj"));
+    let coverage = model.area() / surface.area();
+    assert!(coverage > 0.99, "covers {:.1} %", 100.0 * coverage);
 }
 
 #[test]
