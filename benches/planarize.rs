@@ -5,8 +5,8 @@ use panelize::math::Real;
 use panelize::mesh::PolyMesh;
 use panelize::model::{PrincipalOptions, principal_grid};
 use panelize::quality;
-use panelize::solver::testing::{HeightField, Patch, Torus, jitter, local_global};
-use panelize::solver::{Silent, SolverSettings, planarize};
+use panelize::solver::testing::{Patch, Torus, jitter, local_global};
+use panelize::solver::{IterationRecord, Observer, SolverSettings, planarize};
 use panelize::surfaces::{MeshSurface, Surface};
 use std::path::Path;
 use std::time::Instant;
@@ -31,11 +31,34 @@ fn peak_memory_mb() -> Option<Real> {
     Some(kb / 1024.0)
 }
 
+/// Wall time from the solver call (setup and symbolic analysis included) to the first iteration
+/// whose max planarity is within each bar.
+struct BarClock<const N: usize> {
+    start: Instant,
+    bars: [Real; N],
+    reached: [Option<Real>; N],
+}
+
+impl<const N: usize> Observer for BarClock<N> {
+    fn on_iteration(&mut self, record: &IterationRecord) {
+        for (bar, reached) in self.bars.iter().zip(&mut self.reached) {
+            if reached.is_none() && record.max_planarity <= *bar {
+                *reached = Some(self.start.elapsed().as_secs_f64());
+            }
+        }
+    }
+}
+
 fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSettings) {
     let settings = settings.clone();
     let p0 = quality::planarity(mesh).into_iter().fold(0.0, Real::max);
     let t = Instant::now();
-    let out = match planarize(mesh, surface, &settings, &mut Silent) {
+    let mut clock = BarClock {
+        start: t,
+        bars: [PLANARITY_BAR, BASELINE_TARGET],
+        reached: [None; 2],
+    };
+    let out = match planarize(mesh, surface, &settings, &mut clock) {
         Ok(o) => o,
         Err(e) => {
             println!("{name}: solver error: {e}");
@@ -49,18 +72,11 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSett
     // Planar but folded or non-convex panels cannot be cut: count them.
     let defects = quality::angle_defects(&out.mesh);
     let nonconvex = defects.iter().filter(|&&d| d > NONCONVEX_DEFECT).count();
-    let mut acc = 0.0;
-    let to_bar = out.history.iter().find_map(|r| {
-        acc += r.seconds;
-        (r.max_planarity <= PLANARITY_BAR).then_some(acc)
-    });
-    let mut acc = 0.0;
-    let ours_to_baseline_target = out.history.iter().find_map(|r| {
-        acc += r.seconds;
-        (r.max_planarity <= BASELINE_TARGET).then_some(acc)
-    });
+    let [to_bar, ours_to_baseline_target] = clock.reached;
+    // Setup (frame, projection, symbolic analysis) is what the iterations do not account for.
+    let iterating: Real = out.history.iter().map(|r| r.seconds).sum();
     println!(
-        "{name}: V={} F={} start_planarity={p0:.3e} iterations={iters} termination={:?} max_planarity={:.3e} closeness mean={:.3e} max={:.3e} time={secs:.3}s time_to_1e-5={} per_iteration={:.4}s peak_mem={:.0}MB non_convex_panels={nonconvex} max_angle_sum_defect={:.2e}",
+        "{name}: V={} F={} start_planarity={p0:.3e} iterations={iters} termination={:?} max_planarity={:.3e} closeness mean={:.3e} max={:.3e} time={secs:.3}s time_to_1e-5={} setup={:.3}s per_iteration={:.4}s peak_mem={:.0}MB non_convex_panels={nonconvex} max_angle_sum_defect={:.2e}",
         mesh.vertices.len(),
         mesh.faces.len(),
         out.termination,
@@ -68,49 +84,64 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSett
         cl.mean,
         cl.max,
         to_bar.map(|s| format!("{s:.3}s")).unwrap_or("-".into()),
-        secs / iters.max(1) as Real,
+        secs - iterating,
+        iterating / iters.max(1) as Real,
         peak_memory_mb().unwrap_or(Real::NAN),
         defects.iter().copied().fold(0.0, Real::max),
     );
-    let t = Instant::now();
+    if std::env::args().any(|a| a == "--no-baseline") {
+        return;
+    }
+    // The baseline runs toward the same bar; its history gives its time to the looser target.
     match local_global(
         mesh,
         surface,
         settings.closeness_weight,
         settings.fairness_weight,
-        BASELINE_TARGET,
+        PLANARITY_BAR,
         BASELINE_MAX_ITERATIONS,
     ) {
         Ok(b) => {
-            let total = t.elapsed().as_secs_f64();
-            let last = b.history.last().copied().unwrap_or((Real::NAN, total));
-            let reached = (last.0 <= BASELINE_TARGET).then_some(last.1);
-            let ours = ours_to_baseline_target
-                .map(|s| format!("{s:.3}s"))
-                .unwrap_or("-".into());
-            match reached {
-                Some(s) => println!(
-                    "  local-global baseline: {BASELINE_TARGET:.0e} reached in {} iterations, {s:.3}s (guided projection: {ours}; ratio {:.1}x)",
-                    b.history.len(),
-                    ours_to_baseline_target.map(|o| s / o).unwrap_or(Real::NAN)
-                ),
-                None => println!(
-                    "  local-global baseline: {BASELINE_TARGET:.0e} not reached in {} iterations ({total:.3}s, max planarity {:.3e}); guided projection reached it in {ours}",
-                    b.history.len(),
-                    last.0
-                ),
-            }
+            let time_to = |bar: Real| b.history.iter().find(|h| h.0 <= bar).map(|h| h.1);
+            let (last_planarity, total) = b.history.last().copied().unwrap_or((Real::NAN, 0.0));
+            let show = |t: Option<Real>| t.map_or("not reached".into(), |s| format!("{s:.3}s"));
+            let ratio = |base: Option<Real>, ours: Option<Real>| match (base, ours) {
+                (Some(b), Some(o)) => format!("{:.1}x", b / o),
+                (None, Some(o)) => format!("> {:.1}x", total / o),
+                _ => "-".into(),
+            };
+            println!(
+                "  local-global baseline ({} iterations, {total:.3}s, ends at max planarity {last_planarity:.3e}): to {BASELINE_TARGET:.0e} {} vs {} (ratio {}); to {PLANARITY_BAR:.0e} {} vs {} (ratio {})",
+                b.history.len(),
+                show(time_to(BASELINE_TARGET)),
+                show(ours_to_baseline_target),
+                ratio(time_to(BASELINE_TARGET), ours_to_baseline_target),
+                show(time_to(PLANARITY_BAR)),
+                show(to_bar),
+                ratio(time_to(PLANARITY_BAR), to_bar),
+            );
         }
         Err(e) => println!("  local-global baseline failed: {e}"),
     }
 }
 
-fn wave(n: usize) -> (PolyMesh, impl Surface) {
+/// The built-in wave surface of `form` on an `n`·1500 mm square with an `n`×`n` parameter
+/// grid, jittered. The product form's grid is far from conjugate (a stress case: it becomes
+/// planar only by folding panels); the translational form's grid is a conjugate network.
+fn wave(n: usize, form: &str) -> (PolyMesh, panelize::pipeline::Design) {
     let side = n as Real * EDGE_MM;
-    let s = HeightField::wave(side, side, 0.08 * side);
-    let mut m = s.grid(n, n);
+    let wavelength = if form == "product" { side / 1.5 } else { side };
+    let toml = format!(
+        "[surface]\nbuiltin = \"wave\"\n[surface.wave]\nform = \"{form}\"\nspan_x = {side}\nspan_y = {side}\namplitude = {}\nwavelength_x = {wavelength}\nwavelength_y = {wavelength}\n",
+        0.08 * side
+    );
+    let job = panelize::job::Job::parse(&toml, Path::new("bench.toml"), Path::new("."))
+        .expect("bench job");
+    let design = panelize::pipeline::design_surface(&job).expect("wave surface");
+    let param = design.surface.parametric().expect("analytic");
+    let mut m = panelize::model::param_grid(param, n, n);
     jitter(&mut m, JITTER, n as u64);
-    (m, s)
+    (m, design)
 }
 
 fn torus(n: usize) -> (PolyMesh, impl Surface) {
@@ -130,10 +161,17 @@ fn main() {
         .collect();
     let want = |name: &str| filter.is_empty() || filter.iter().any(|f| name.contains(f.as_str()));
     for n in [100, 200] {
-        let name = format!("wave {n}x{n}");
-        if want(&name) {
-            let (m, s) = wave(n);
-            run(&name, &m, &s, &SolverSettings::default());
+        for form in ["translational", "product"] {
+            let name = format!("{form} wave {n}x{n}");
+            if want(&name) {
+                let (m, design) = wave(n, form);
+                run(
+                    &name,
+                    &m,
+                    design.surface.surface(),
+                    &SolverSettings::default(),
+                );
+            }
         }
         let name = format!("torus {n}x{n}");
         if want(&name) {
