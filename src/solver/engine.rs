@@ -338,9 +338,35 @@ impl<'a> Engine<'a> {
                 }
             }
         }
-        // Block CSC (by column J, rows I >= J ascending, diagonal first).
-        gpairs.sort_unstable_by_key(|&(i, j)| (j, i));
-        gpairs.dedup();
+        // Block CSC (by column J, rows I >= J ascending, diagonal first): bucketed by column,
+        // then each short column sorted, which is several times faster than one global sort.
+        let gpairs = {
+            let mut start = vec![0usize; n_global + 1];
+            for &(_, j) in &gpairs {
+                start[j as usize + 1] += 1;
+            }
+            for j in 0..n_global {
+                start[j + 1] += start[j];
+            }
+            let mut rows = vec![0u32; gpairs.len()];
+            let mut fill = start.clone();
+            for &(i, j) in &gpairs {
+                rows[fill[j as usize]] = i;
+                fill[j as usize] += 1;
+            }
+            let mut sorted = Vec::with_capacity(gpairs.len());
+            for j in 0..n_global {
+                let col = &mut rows[start[j]..start[j + 1]];
+                col.sort_unstable();
+                let before = sorted.len();
+                for &i in col.iter() {
+                    if sorted.len() == before || sorted.last() != Some(&(i, j as u32)) {
+                        sorted.push((i, j as u32));
+                    }
+                }
+            }
+            sorted
+        };
         let mut bcol_ptr = vec![0usize; n_global + 1];
         for &(_, j) in &gpairs {
             bcol_ptr[j as usize + 1] += 1;

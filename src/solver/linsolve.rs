@@ -96,23 +96,42 @@ impl SpdSolver {
                     )
                     .map_err(|e| format!("{e:?}"))
                 };
-                let amd_sym = || analyse(&amd_order(nb, bcol_ptr, brow_idx)?);
-                let nd_sym = || {
+                let amd = || amd_order(nb, bcol_ptr, brow_idx);
+                let nd = || {
                     let (ptr, adj) = symmetric_adjacency(nb, bcol_ptr, brow_idx);
-                    analyse(&nested_dissection(&ptr, &adj)?)
+                    nested_dissection(&ptr, &adj)
                 };
-                match ordering {
-                    BlockOrdering::Amd => amd_sym()?,
-                    BlockOrdering::NestedDissection => nd_sym()?,
+                let order = match ordering {
+                    BlockOrdering::Amd => amd()?,
+                    BlockOrdering::NestedDissection => nd()?,
                     BlockOrdering::Auto => {
-                        let (a, d) = (amd_sym()?, nd_sym()?);
-                        if factor_flops(&d) < factor_flops(&a) {
+                        // Compared on the block graph, a ninth of the scalar pattern: the
+                        // cheaper block factorisation is the cheaper scalar one.
+                        let block_pattern =
+                            SymbolicSparseColMatRef::new_checked(nb, nb, bcol_ptr, None, brow_idx);
+                        let block_flops = |order: &[usize]| {
+                            let mut inv = vec![0usize; nb];
+                            for (k, &v) in order.iter().enumerate() {
+                                inv[v] = k;
+                            }
+                            factorize_symbolic_cholesky(
+                                block_pattern,
+                                Side::Lower,
+                                SymmetricOrdering::Custom(PermRef::new_checked(order, &inv, nb)),
+                                Default::default(),
+                            )
+                            .map(|s| factor_flops(&s))
+                            .map_err(|e| format!("{e:?}"))
+                        };
+                        let (a, d) = (amd()?, nd()?);
+                        if block_flops(&d)? < block_flops(&a)? {
                             d
                         } else {
                             a
                         }
                     }
-                }
+                };
+                analyse(&order)?
             }
             _ => factorize_symbolic_cholesky(
                 pattern.as_ref(),
