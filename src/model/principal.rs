@@ -264,34 +264,64 @@ impl Tracer<'_> {
 }
 
 impl Line {
-    /// Points at arc length `k · spacing` for every integer `k` the line reaches.
-    fn stations(&self, spacing: Real) -> Vec<(i64, [Real; 2])> {
+    /// Point at arc length `s` (clamped to the line).
+    fn at_arc(&self, s: Real) -> [Real; 2] {
+        let i = self
+            .arc
+            .partition_point(|&a| a <= s)
+            .clamp(1, self.arc.len() - 1)
+            - 1;
+        let (a, b) = (self.arc[i], self.arc[i + 1]);
+        let t = if b > a {
+            ((s - a) / (b - a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (p, q) = (self.uv[i], self.uv[i + 1]);
+        [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]
+    }
+
+    /// Stations `(index, arc length, point)`: at arc length `k · spacing` for every integer
+    /// `k` the line reaches, plus one at each end that `on_edge` accepts when more than
+    /// [`END_STATION_MIN`] of a spacing is left there, so the net reaches the domain's edge
+    /// with a narrower last strip instead of stopping short of it.
+    fn stations(
+        &self,
+        spacing: Real,
+        on_edge: impl Fn([Real; 2]) -> bool,
+    ) -> Vec<(i64, Real, [Real; 2])> {
         if self.arc.len() < 2 {
-            return self.uv.first().map(|&p| (0, p)).into_iter().collect();
+            return self.uv.first().map(|&p| (0, 0.0, p)).into_iter().collect();
         }
         let (lo, hi) = (self.arc[0], self.arc[self.arc.len() - 1]);
         let k0 = (lo / spacing).ceil() as i64;
         let k1 = (hi / spacing).floor() as i64;
-        (k0..=k1)
+        let mut st: Vec<(i64, Real, [Real; 2])> = (k0..=k1)
             .map(|k| {
                 let s = k as Real * spacing;
-                let i = self
-                    .arc
-                    .partition_point(|&a| a <= s)
-                    .clamp(1, self.arc.len() - 1)
-                    - 1;
-                let (a, b) = (self.arc[i], self.arc[i + 1]);
-                let t = if b > a {
-                    ((s - a) / (b - a)).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let (p, q) = (self.uv[i], self.uv[i + 1]);
-                (k, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+                (k, s, self.at_arc(s))
             })
-            .collect()
+            .collect();
+        // Just inside the end, so a line traced from it along a straight domain edge does
+        // not step out at once.
+        let inset = END_STATION_INSET * spacing;
+        if hi - k1 as Real * spacing > END_STATION_MIN * spacing
+            && on_edge(self.uv[self.uv.len() - 1])
+        {
+            st.push((k1 + 1, hi - inset, self.at_arc(hi - inset)));
+        }
+        if k0 as Real * spacing - lo > END_STATION_MIN * spacing && on_edge(self.uv[0]) {
+            st.insert(0, (k0 - 1, lo + inset, self.at_arc(lo + inset)));
+        }
+        st
     }
 }
+
+/// Shortest remnant, as a fraction of the spacing, that gets an end station (a narrower
+/// boundary strip); shorter remnants are left bare rather than cut as slivers.
+const END_STATION_MIN: Real = 0.25;
+/// How far inside a line's end its end station sits, as a fraction of the spacing.
+const END_STATION_INSET: Real = 1e-7;
 
 /// Intersection of segments `p → p2` and `q → q2` in the parameter plane: the parameters along
 /// each, if they cross.
@@ -312,7 +342,7 @@ fn segment_cross(p: [Real; 2], p2: [Real; 2], q: [Real; 2], q2: [Real; 2]) -> Op
 /// or an area below `MIN_AREA_RATIO` times its square, are dropped as broken.
 const MIN_EDGE_RATIO: Real = 0.1;
 /// See [`MIN_EDGE_RATIO`].
-const MAX_EDGE_RATIO: Real = 4.0;
+const MAX_EDGE_RATIO: Real = 2.0;
 /// See [`MIN_EDGE_RATIO`].
 const MIN_AREA_RATIO: Real = 0.02;
 /// Net quads with a corner angle outside 60°..120° (|cos| above this) are dropped.
@@ -398,9 +428,12 @@ pub fn principal_grid(
         }
     }
 
+    // Lines are traced over the tracing domain, crossings kept inside the domain.
+    let trace_dom = surface.tracing_domain();
+    let inside_domain = |p: [Real; 2]| p[0] >= u0 && p[0] <= u1 && p[1] >= v0 && p[1] <= v1;
     let tracer = Tracer {
         s: surface,
-        dom,
+        dom: trace_dom,
         tol,
         step: h / opts.steps_per_edge.max(2) as Real,
         max_steps: 200_000,
@@ -415,8 +448,17 @@ pub fn principal_grid(
     let c2 = tracer
         .trace(s0, Family::Second)
         .ok_or_else(|| no_faces("the seed is umbilic"))?;
-    let rows_st = c2.stations(h);
-    let cols_st = c1.stations(h);
+    // Lines that end on the edge of the tracing domain get end stations there.
+    let ([tu0, tu1], [tv0, tv1]) = trace_dom;
+    let edge_tol = 1e-9 * ((tu1 - tu0).abs() + (tv1 - tv0).abs());
+    let on_edge = |p: [Real; 2]| {
+        (p[0] - tu0).abs() <= edge_tol
+            || (p[0] - tu1).abs() <= edge_tol
+            || (p[1] - tv0).abs() <= edge_tol
+            || (p[1] - tv1).abs() <= edge_tol
+    };
+    let rows_st = c2.stations(h, on_edge);
+    let cols_st = c1.stations(h, on_edge);
     let estimate = rows_st.len() * cols_st.len();
     if estimate > opts.max_faces {
         return Err(InitError::TooLarge {
@@ -425,19 +467,21 @@ pub fn principal_grid(
         });
     }
     // Row lines (fixed k) follow the first family, column lines (fixed m) the second.
-    let row_lines: Vec<(i64, Line)> = rows_st
+    // Each with its index and its station's arc length along the seed line it crosses.
+    let row_lines: Vec<(i64, Real, Line)> = rows_st
         .iter()
-        .filter_map(|&(k, p)| tracer.trace(p, Family::First).map(|l| (k, l)))
+        .filter_map(|&(k, a, p)| tracer.trace(p, Family::First).map(|l| (k, a, l)))
         .collect();
-    let col_lines: Vec<(i64, Line)> = cols_st
+    let col_lines: Vec<(i64, Real, Line)> = cols_st
         .iter()
-        .filter_map(|&(m, p)| tracer.trace(p, Family::Second).map(|l| (m, l)))
+        .filter_map(|&(m, a, p)| tracer.trace(p, Family::Second).map(|l| (m, a, l)))
         .collect();
 
     // Bucket the column-line segments over the domain, then cross every row-line segment
     // with the segments in its cells.
-    let total: usize = col_lines.iter().map(|(_, l)| l.uv.len()).sum();
+    let total: usize = col_lines.iter().map(|(_, _, l)| l.uv.len()).sum();
     let b = ((total as Real).sqrt() as usize).clamp(8, 1024);
+    let ([u0, u1], [v0, v1]) = trace_dom;
     let cell = |p: [Real; 2]| {
         let cu = (((p[0] - u0) / (u1 - u0)) * b as Real)
             .floor()
@@ -448,7 +492,7 @@ pub fn principal_grid(
         (cu, cv)
     };
     let mut buckets: Vec<Vec<(u32, u32)>> = vec![Vec::new(); b * b];
-    for (li, (_, l)) in col_lines.iter().enumerate() {
+    for (li, (_, _, l)) in col_lines.iter().enumerate() {
         for si in 0..l.uv.len().saturating_sub(1) {
             let (ca, cb) = (cell(l.uv[si]), cell(l.uv[si + 1]));
             for cu in ca.0.min(cb.0)..=ca.0.max(cb.0) {
@@ -460,21 +504,24 @@ pub fn principal_grid(
     }
     // Crossing of (row k, column m): keep the one nearest both lines' stations.
     let mut cross: HashMap<(i64, i64), ([Real; 2], Real)> = HashMap::new();
-    for (k, l) in &row_lines {
+    for (k, row_arc, l) in &row_lines {
         for si in 0..l.uv.len().saturating_sub(1) {
             let (p, p2) = (l.uv[si], l.uv[si + 1]);
             let (ca, cb) = (cell(p), cell(p2));
             for cu in ca.0.min(cb.0)..=ca.0.max(cb.0) {
                 for cv in ca.1.min(cb.1)..=ca.1.max(cb.1) {
                     for &(li, sj) in &buckets[cv * b + cu] {
-                        let (m, lc) = (&col_lines[li as usize].0, &col_lines[li as usize].1);
+                        let (m, col_arc, lc) = &col_lines[li as usize];
                         let (q, q2) = (lc.uv[sj as usize], lc.uv[sj as usize + 1]);
                         if let Some((t, w)) = segment_cross(p, p2, q, q2) {
                             let a1 = l.arc[si] + t * (l.arc[si + 1] - l.arc[si]);
                             let a2 = lc.arc[sj as usize]
                                 + w * (lc.arc[sj as usize + 1] - lc.arc[sj as usize]);
-                            let score = (a1 - *m as Real * h).abs() + (a2 - *k as Real * h).abs();
+                            let score = (a1 - col_arc).abs() + (a2 - row_arc).abs();
                             let at = [p[0] + t * (p2[0] - p[0]), p[1] + t * (p2[1] - p[1])];
+                            if !inside_domain(at) {
+                                continue;
+                            }
                             let e = cross.entry((*k, *m)).or_insert((at, score));
                             if score < e.1 {
                                 *e = (at, score);
@@ -642,15 +689,62 @@ mod tests {
             }
         }
         assert!(meridian_rows ^ parallel_rows);
-        // Meridians and parallels make a conical mesh (mirror symmetry about every meridian
-        // plane gives ω1 = ω4 and ω2 = ω3): the known answer of the conical model.
+        // Meridians and parallels make a conical mesh where a vertex's neighbours are evenly
+        // spaced (mirror symmetry about its meridian plane gives ω1 = ω4 and ω2 = ω3): the
+        // known answer of the conical model. The narrower strips along the domain's edges
+        // break the symmetry for the row and column next to them.
         let conical = crate::quality::conical_defects(m);
         assert!(conical.len() >= (g.rows - 1) * (g.cols - 1));
-        let worst = conical.iter().map(|d| d.1).fold(0.0, Real::max);
+        let even = |v: usize| {
+            let (r, c) = (v / (g.cols + 1), v % (g.cols + 1));
+            (2..=g.rows - 2).contains(&r) && (2..=g.cols - 2).contains(&c)
+        };
+        let worst = conical
+            .iter()
+            .filter(|d| even(d.0))
+            .map(|d| d.1)
+            .fold(0.0, Real::max);
         eprintln!("revolution principal net: max conical defect {worst:e}");
         assert!(worst < 1e-8, "{worst}");
         // Same resolution parameter grid is also planar here; it is a principal net too.
         assert!(max_planarity(&param_grid(&s, g.rows, g.cols)) < 1e-10);
+    }
+
+    /// Net area over the area of a fine parameter grid of the whole domain.
+    fn coverage(s: &dyn ParametricSurface, m: &PolyMesh) -> Real {
+        m.area() / param_grid(s, 300, 300).area()
+    }
+
+    #[test]
+    fn nets_reach_the_domain_edges() {
+        // The boundary of a surface of revolution's domain is made of principal lines, so the
+        // net reaches it all round, with narrower strips along the edges.
+        let s = Revolution::new(RevolutionParams::default()).unwrap();
+        let opts = PrincipalOptions {
+            edge_length: 2000.0,
+            ..Default::default()
+        };
+        let m = principal_grid(&s, &opts).unwrap().mesh;
+        let c = coverage(&s, &m);
+        eprintln!("revolution net covers {:.1} %", 100.0 * c);
+        assert!(c > 0.99, "{c}");
+        // The default canopy: lines traced past the plan's edges come back in and cover its
+        // corners (61 % of the plan without them).
+        let s = Wave::new(WaveParams {
+            amplitude: 2500.0,
+            wavelength_x: 40000.0,
+            wavelength_y: 80000.0,
+            ..Default::default()
+        })
+        .unwrap();
+        let opts = PrincipalOptions {
+            edge_length: 1500.0,
+            ..Default::default()
+        };
+        let m = principal_grid(&s, &opts).unwrap().mesh;
+        let c = coverage(&s, &m);
+        eprintln!("default canopy net covers {:.1} %", 100.0 * c);
+        assert!(c > 0.8, "{c}");
     }
 
     #[test]

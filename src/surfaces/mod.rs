@@ -42,6 +42,12 @@ pub trait ParametricSurface: Send + Sync {
     fn duv(&self, u: Real, v: Real) -> Vec3;
     /// `∂²f/∂v²`.
     fn dvv(&self, u: Real, v: Real) -> Vec3;
+    /// Parameter range over which the formula continues the surface smoothly past its
+    /// domain; the domain itself unless a surface says otherwise. Principal lines are traced
+    /// over it, so lines that reach the domain's corners from outside are found too.
+    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
+        self.domain()
+    }
 }
 
 mod analytic;
@@ -67,6 +73,9 @@ use serde::{Deserialize, Serialize};
 impl<T: ParametricSurface + ?Sized> ParametricSurface for Box<T> {
     fn domain(&self) -> ([Real; 2], [Real; 2]) {
         (**self).domain()
+    }
+    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
+        (**self).tracing_domain()
     }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
         (**self).eval(u, v)
@@ -279,6 +288,9 @@ impl Builtin {
 impl ParametricSurface for Builtin {
     fn domain(&self) -> ([Real; 2], [Real; 2]) {
         self.inner().domain()
+    }
+    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
+        self.inner().tracing_domain()
     }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
         self.inner().eval(u, v)
