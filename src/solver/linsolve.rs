@@ -635,6 +635,58 @@ mod tests {
         assert_eq!(auto.factor_nnz(), nd.factor_nnz());
     }
 
+    /// Known answer: on a grid the best nested dissection cuts along straight grid lines,
+    /// halving the longer side each time. The ordering found from the graph alone costs at
+    /// most 10 % more operations.
+    #[test]
+    fn nested_dissection_is_as_good_as_straight_separators() {
+        fn straight(x: [usize; 2], y: [usize; 2], side: usize, order: &mut Vec<usize>) {
+            let (w, h) = (x[1] - x[0], y[1] - y[0]);
+            if w == 0 || h == 0 {
+                return;
+            }
+            if w * h <= 16 {
+                order.extend((y[0]..y[1]).flat_map(|j| (x[0]..x[1]).map(move |i| j * side + i)));
+            } else if w >= h {
+                let cut = x[0] + w / 2;
+                straight([x[0], cut], y, side, order);
+                straight([cut + 1, x[1]], y, side, order);
+                order.extend((y[0]..y[1]).map(|j| j * side + cut));
+            } else {
+                let cut = y[0] + h / 2;
+                straight(x, [y[0], cut], side, order);
+                straight(x, [cut + 1, y[1]], side, order);
+                order.extend((x[0]..x[1]).map(|i| cut * side + i));
+            }
+        }
+        for m in [60, 100] {
+            let (nb, cp, ri) = grid_blocks(m);
+            let pattern = SymbolicSparseColMatRef::new_checked(nb, nb, &cp, None, &ri);
+            let flops = |order: &[usize]| {
+                let mut inv = vec![0usize; nb];
+                for (k, &v) in order.iter().enumerate() {
+                    inv[v] = k;
+                }
+                factor_flops(
+                    &factorize_symbolic_cholesky(
+                        pattern,
+                        Side::Lower,
+                        SymmetricOrdering::Custom(PermRef::new_checked(order, &inv, nb)),
+                        Default::default(),
+                    )
+                    .unwrap(),
+                )
+            };
+            let mut ideal = Vec::new();
+            straight([0, m + 1], [0, m + 1], m + 1, &mut ideal);
+            let (ptr, adj) = symmetric_adjacency(nb, &cp, &ri);
+            let ours = nested_dissection(&ptr, &adj).unwrap();
+            let (fi, fo) = (flops(&ideal), flops(&ours));
+            eprintln!("{m}x{m} grid: straight separators {fi:.3e}, ours {fo:.3e}");
+            assert!(fo <= 1.1 * fi, "{fo:e} vs {fi:e}");
+        }
+    }
+
     /// Factor size and numeric factorisation time per ordering and parallelism:
     /// `cargo test --release --lib linsolve -- --ignored --nocapture`.
     #[test]
