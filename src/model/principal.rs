@@ -61,6 +61,8 @@ pub struct PrincipalFrame {
     pub d1: [Real; 2],
     /// Parameter-space direction of `k2`, scaled to unit length on the surface.
     pub d2: [Real; 2],
+    /// The tangents `∂u f` and `∂v f` the directions refer to.
+    pub tangents: [Vec3; 2],
 }
 
 impl PrincipalFrame {
@@ -78,14 +80,10 @@ impl PrincipalFrame {
 /// Principal curvatures and directions from the fundamental forms at `(u, v)`; `None` where the
 /// parametrisation is singular.
 pub fn principal_frame(s: &dyn ParametricSurface, u: Real, v: Real) -> Option<PrincipalFrame> {
-    let (fu, fv) = (s.du(u, v), s.dv(u, v));
+    let [fu, fv, fuu, fuv, fvv] = s.derivatives(u, v);
     let n = fu.cross(&fv).try_normalize(1e-300)?;
     let (e, f, g) = (fu.norm_squared(), fu.dot(&fv), fv.norm_squared());
-    let (l, m, nn) = (
-        s.duu(u, v).dot(&n),
-        s.duv(u, v).dot(&n),
-        s.dvv(u, v).dot(&n),
-    );
+    let (l, m, nn) = (fuu.dot(&n), fuv.dot(&n), fvv.dot(&n));
     let det = e * g - f * f;
     if det.is_nan() || det <= 0.0 {
         return None;
@@ -124,6 +122,7 @@ pub fn principal_frame(s: &dyn ParametricSurface, u: Real, v: Real) -> Option<Pr
         k2,
         d1: unit(w),
         d2: unit(w2),
+        tangents: [fu, fv],
     })
 }
 
@@ -162,7 +161,7 @@ impl Tracer<'_> {
         if fr.anisotropy() < self.tol {
             return None;
         }
-        let (fu, fv) = (self.s.du(p[0], p[1]), self.s.dv(p[0], p[1]));
+        let [fu, fv] = fr.tangents;
         let tangent = |w: [Real; 2]| fu * w[0] + fv * w[1];
         let tp = tangent(prev);
         let (c1, c2) = (tangent(fr.d1).dot(&tp), tangent(fr.d2).dot(&tp));
@@ -183,6 +182,7 @@ impl Tracer<'_> {
         let mut prev = dir0;
         let add = |p: [Real; 2], k: [Real; 2], t: Real| [p[0] + t * k[0], p[1] + t * k[1]];
         let mut away = false;
+        let start_point = self.s.eval(start[0], start[1]);
         for _ in 0..self.max_steps {
             let Some(k1) = self.direction(p, prev) else {
                 break;
@@ -206,7 +206,7 @@ impl Tracer<'_> {
                 break;
             }
             // A closed line (e.g. a full parallel) stops when it gets back to its start.
-            let back = (self.s.eval(next[0], next[1]) - self.s.eval(start[0], start[1])).norm();
+            let back = (self.s.eval(next[0], next[1]) - start_point).norm();
             if back > 2.0 * h {
                 away = true;
             } else if away && back < 0.5 * h {
@@ -468,14 +468,19 @@ pub fn principal_grid(
     }
     // Row lines (fixed k) follow the first family, column lines (fixed m) the second.
     // Each with its index and its station's arc length along the seed line it crosses.
-    let row_lines: Vec<(i64, Real, Line)> = rows_st
-        .iter()
-        .filter_map(|&(k, a, p)| tracer.trace(p, Family::First).map(|l| (k, a, l)))
-        .collect();
-    let col_lines: Vec<(i64, Real, Line)> = cols_st
-        .iter()
-        .filter_map(|&(m, a, p)| tracer.trace(p, Family::Second).map(|l| (m, a, l)))
-        .collect();
+    // The two families are traced on two threads.
+    let trace_all = |stations: &[(i64, Real, [Real; 2])], family: Family| {
+        stations
+            .iter()
+            .filter_map(|&(k, a, p)| tracer.trace(p, family).map(|l| (k, a, l)))
+            .collect::<Vec<(i64, Real, Line)>>()
+    };
+    let (row_lines, col_lines) = std::thread::scope(|scope| {
+        let rows = scope.spawn(|| trace_all(&rows_st, Family::First));
+        let cols = trace_all(&cols_st, Family::Second);
+        (rows.join(), cols)
+    });
+    let row_lines = row_lines.map_err(|_| no_faces("a tracing thread failed"))?;
 
     // Bucket the column-line segments over the domain, then cross every row-line segment
     // with the segments in its cells.

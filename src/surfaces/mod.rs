@@ -42,6 +42,18 @@ pub trait ParametricSurface: Send + Sync {
     fn duv(&self, u: Real, v: Real) -> Vec3;
     /// `∂²f/∂v²`.
     fn dvv(&self, u: Real, v: Real) -> Vec3;
+    /// `[∂u f, ∂v f, ∂u² f, ∂u∂v f, ∂v² f]` at once: what curvature needs, for surfaces that
+    /// share work between the derivatives (the principal-line tracer calls it millions of
+    /// times).
+    fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
+        [
+            self.du(u, v),
+            self.dv(u, v),
+            self.duu(u, v),
+            self.duv(u, v),
+            self.dvv(u, v),
+        ]
+    }
     /// Parameter range over which the formula continues the surface smoothly past its
     /// domain; the domain itself unless a surface says otherwise. Principal lines are traced
     /// over it, so lines that reach the domain's corners from outside are found too.
@@ -76,6 +88,9 @@ impl<T: ParametricSurface + ?Sized> ParametricSurface for Box<T> {
     }
     fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
         (**self).tracing_domain()
+    }
+    fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
+        (**self).derivatives(u, v)
     }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
         (**self).eval(u, v)
@@ -291,6 +306,9 @@ impl ParametricSurface for Builtin {
     }
     fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
         self.inner().tracing_domain()
+    }
+    fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
+        self.inner().derivatives(u, v)
     }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
         self.inner().eval(u, v)

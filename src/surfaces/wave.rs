@@ -118,7 +118,12 @@ impl Wave {
     /// Height of the wave term (amplitude included) differentiated `i` times in x and `j`
     /// times in y.
     fn w(&self, u: Real, v: Real, i: usize, j: usize) -> Real {
-        let Profiles { x, y } = self.profiles(u, v);
+        self.w_of(&self.profiles(u, v), i, j)
+    }
+
+    /// [`w`](Self::w) from profiles already evaluated.
+    fn w_of(&self, profiles: &Profiles, i: usize, j: usize) -> Real {
+        let Profiles { x, y } = profiles;
         let a = self.params.amplitude;
         match self.params.form {
             WaveForm::Product => a * x[i] * y[j],
@@ -164,6 +169,18 @@ impl ParametricSurface for Wave {
     fn dvv(&self, u: Real, v: Real) -> Vec3 {
         Vec3::new(0.0, 0.0, self.w(u, v, 0, 2))
     }
+    /// One evaluation of the two profiles for all five derivatives.
+    fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
+        let pr = self.profiles(u, v);
+        let w = |i, j| self.w_of(&pr, i, j);
+        [
+            Vec3::new(1.0, 0.0, w(1, 0) + self.params.slope_x),
+            Vec3::new(0.0, 1.0, w(0, 1) + self.params.slope_y),
+            Vec3::new(0.0, 0.0, w(2, 0)),
+            Vec3::new(0.0, 0.0, w(1, 1)),
+            Vec3::new(0.0, 0.0, w(0, 2)),
+        ]
+    }
 }
 
 #[cfg(test)]
@@ -187,6 +204,28 @@ mod tests {
             ..p
         };
         super::super::test_util::check_derivatives(&Wave::new(p).unwrap(), 1e-6);
+    }
+
+    #[test]
+    fn derivatives_at_once_match_one_by_one() {
+        for form in [WaveForm::Product, WaveForm::Translational] {
+            let s = Wave::new(WaveParams {
+                form,
+                phase_x_deg: 17.0,
+                ..Default::default()
+            })
+            .unwrap();
+            for (u, v) in [(0.0, 0.0), (3100.0, 17250.0), (-4000.0, 26000.0)] {
+                let one = [
+                    s.du(u, v),
+                    s.dv(u, v),
+                    s.duu(u, v),
+                    s.duv(u, v),
+                    s.dvv(u, v),
+                ];
+                assert_eq!(s.derivatives(u, v), one, "{form:?} at ({u}, {v})");
+            }
+        }
     }
 
     /// Known answer: the parameter grid of a translational surface `a(x) + b(y)` has
