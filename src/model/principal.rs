@@ -749,7 +749,7 @@ mod tests {
         let m = principal_grid(&s, &opts).unwrap().mesh;
         let c = coverage(&s, &m);
         eprintln!("default canopy net covers {:.1} %", 100.0 * c);
-        assert!(c > 0.8, "{c}");
+        assert!(c > 0.88, "{c}");
     }
 
     #[test]
