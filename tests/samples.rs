@@ -229,6 +229,40 @@ fn every_sample_job_meets_the_bars() {
     }
 }
 
+/// Faces of `mesh` whose centroid lies inside another face seen from above: on a height
+/// field (a roof over a plan) a layout that covers some of the plan twice.
+fn doubled_in_plan(mesh: &panelize::mesh::PolyMesh) -> usize {
+    let plan: Vec<Vec<panelize::math::Vec2>> = (0..mesh.faces.len())
+        .map(|f| {
+            mesh.face_points(f)
+                .iter()
+                .map(|p| panelize::math::Vec2::new(p.x, p.y))
+                .collect()
+        })
+        .collect();
+    (0..plan.len())
+        .filter(|&f| {
+            let c = plan[f].iter().sum::<panelize::math::Vec2>() / plan[f].len() as f64;
+            (0..plan.len()).any(|g| g != f && point_in_polygon(&c, &plan[g]))
+        })
+        .count()
+}
+
+#[test]
+fn height_field_layouts_cover_their_plan_once() {
+    // A principal-line net traced from a seed can wrap round and lay a second sheet of
+    // panels over the first; the quality figures cannot see that, so look from above.
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["default", "hypar", "translational-roof"] {
+        let out = dir.path().join(name);
+        let job = root().join(format!("samples/{name}.toml"));
+        let o = run_job(dir.path(), &job, &out);
+        assert_eq!(code(&o), 0, "{name}: {}", text(&o));
+        let model = read_obj(&out.join("model.obj"));
+        assert_eq!(doubled_in_plan(&model), 0, "{name}: panels over panels");
+    }
+}
+
 #[test]
 fn translational_roof_is_planar_from_the_start_and_covers_its_plan() {
     // Known answer: the parameter grid of a translational surface has parallelogram quads.

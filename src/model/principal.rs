@@ -282,7 +282,7 @@ impl Line {
     }
 
     /// Stations `(index, arc length, point)`: at arc length `k · spacing` for every integer
-    /// `k` the line reaches, plus one at each end that `on_edge` accepts when more than
+    /// `k` the line reaches, plus one at each end point that `on_edge` accepts when more than
     /// [`END_STATION_MIN`] of a spacing is left there, so the net reaches the domain's edge
     /// with a narrower last strip instead of stopping short of it.
     fn stations(
@@ -318,8 +318,12 @@ impl Line {
 }
 
 /// Shortest remnant, as a fraction of the spacing, that gets an end station (a narrower
-/// boundary strip); shorter remnants are left bare rather than cut as slivers.
-const END_STATION_MIN: Real = 0.25;
+/// boundary strip); shorter remnants are left bare rather than cut as slivers, which cost as
+/// much handling as a full panel (and, on conical meshes, pull the boundary off the surface).
+const END_STATION_MIN: Real = 0.5;
+/// Sine of the largest angle between a domain edge and a principal direction for the edge to
+/// count as a principal line (end stations go only there).
+const EDGE_PRINCIPAL_SIN: Real = 1e-6;
 /// How far inside a line's end its end station sits, as a fraction of the spacing.
 const END_STATION_INSET: Real = 1e-7;
 
@@ -428,12 +432,9 @@ pub fn principal_grid(
         }
     }
 
-    // Lines are traced over the tracing domain, crossings kept inside the domain.
-    let trace_dom = surface.tracing_domain();
-    let inside_domain = |p: [Real; 2]| p[0] >= u0 && p[0] <= u1 && p[1] >= v0 && p[1] <= v1;
     let tracer = Tracer {
         s: surface,
-        dom: trace_dom,
+        dom,
         tol,
         step: h / opts.steps_per_edge.max(2) as Real,
         max_steps: 200_000,
@@ -448,17 +449,35 @@ pub fn principal_grid(
     let c2 = tracer
         .trace(s0, Family::Second)
         .ok_or_else(|| no_faces("the seed is umbilic"))?;
-    // Lines that end on the edge of the tracing domain get end stations there.
-    let ([tu0, tu1], [tv0, tv1]) = trace_dom;
-    let edge_tol = 1e-9 * ((tu1 - tu0).abs() + (tv1 - tv0).abs());
-    let on_edge = |p: [Real; 2]| {
-        (p[0] - tu0).abs() <= edge_tol
-            || (p[0] - tu1).abs() <= edge_tol
-            || (p[1] - tv0).abs() <= edge_tol
-            || (p[1] - tv1).abs() <= edge_tol
+    // A seed line that ends on an edge of the domain along which the other family runs (a
+    // principal line: the rim of a dome, the end meridian of a surface of revolution) gets
+    // an end station there, so the net reaches that edge. Elsewhere the edge cuts across the
+    // net and a partial row would only leave notches in the boundary.
+    let edge_tol = 1e-9 * ((u1 - u0).abs() + (v1 - v0).abs());
+    let edge_follows = |family: Family| {
+        move |p: [Real; 2]| {
+            let along = if (p[0] - u0).abs() <= edge_tol || (p[0] - u1).abs() <= edge_tol {
+                [0.0, 1.0]
+            } else if (p[1] - v0).abs() <= edge_tol || (p[1] - v1).abs() <= edge_tol {
+                [1.0, 0.0]
+            } else {
+                return false;
+            };
+            let Some(fr) = principal_frame(surface, p[0], p[1]) else {
+                return false;
+            };
+            let d = match family {
+                Family::First => fr.d1,
+                Family::Second => fr.d2,
+            };
+            let [fu, fv] = fr.tangents;
+            let (a, b) = (fu * d[0] + fv * d[1], fu * along[0] + fv * along[1]);
+            a.cross(&b).norm() <= EDGE_PRINCIPAL_SIN * a.norm() * b.norm()
+        }
     };
-    let rows_st = c2.stations(h, on_edge);
-    let cols_st = c1.stations(h, on_edge);
+    // Rows are first-family lines through stations on the second-family seed line.
+    let rows_st = c2.stations(h, edge_follows(Family::First));
+    let cols_st = c1.stations(h, edge_follows(Family::Second));
     let estimate = rows_st.len() * cols_st.len();
     if estimate > opts.max_faces {
         return Err(InitError::TooLarge {
@@ -486,7 +505,6 @@ pub fn principal_grid(
     // with the segments in its cells.
     let total: usize = col_lines.iter().map(|(_, _, l)| l.uv.len()).sum();
     let b = ((total as Real).sqrt() as usize).clamp(8, 1024);
-    let ([u0, u1], [v0, v1]) = trace_dom;
     let cell = |p: [Real; 2]| {
         let cu = (((p[0] - u0) / (u1 - u0)) * b as Real)
             .floor()
@@ -524,9 +542,6 @@ pub fn principal_grid(
                                 + w * (lc.arc[sj as usize + 1] - lc.arc[sj as usize]);
                             let score = (a1 - col_arc).abs() + (a2 - row_arc).abs();
                             let at = [p[0] + t * (p2[0] - p[0]), p[1] + t * (p2[1] - p[1])];
-                            if !inside_domain(at) {
-                                continue;
-                            }
                             let e = cross.entry((*k, *m)).or_insert((at, score));
                             if score < e.1 {
                                 *e = (at, score);
@@ -733,8 +748,9 @@ mod tests {
         let c = coverage(&s, &m);
         eprintln!("revolution net covers {:.1} %", 100.0 * c);
         assert!(c > 0.99, "{c}");
-        // The default canopy: lines traced past the plan's edges come back in and cover its
-        // corners (61 % of the plan without them).
+        // The default canopy: its y = 0 edge is a line of mirror symmetry, so a principal
+        // line, and the net gets an end strip along it (61 % of the plan without it). Its
+        // other edges cut across the net and stay ragged.
         let s = Wave::new(WaveParams {
             amplitude: 2500.0,
             wavelength_x: 40000.0,
@@ -749,7 +765,7 @@ mod tests {
         let m = principal_grid(&s, &opts).unwrap().mesh;
         let c = coverage(&s, &m);
         eprintln!("default canopy net covers {:.1} %", 100.0 * c);
-        assert!(c > 0.88, "{c}");
+        assert!(c > 0.7, "{c}");
     }
 
     #[test]

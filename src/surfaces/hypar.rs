@@ -62,11 +62,6 @@ impl ParametricSurface for Hypar {
         let (a, b) = (0.5 * self.params.span_x, 0.5 * self.params.span_y);
         ([-a, a], [-b, b])
     }
-    /// A height field continues anywhere; half a span each side.
-    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
-        let (a, b) = (self.params.span_x, self.params.span_y);
-        ([-a, a], [-b, b])
-    }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
         Vec3::new(u, v, self.params.height + self.k * u * v)
     }

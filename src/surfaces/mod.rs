@@ -54,12 +54,6 @@ pub trait ParametricSurface: Send + Sync {
             self.dvv(u, v),
         ]
     }
-    /// Parameter range over which the formula continues the surface smoothly past its
-    /// domain; the domain itself unless a surface says otherwise. Principal lines are traced
-    /// over it, so lines that reach the domain's corners from outside are found too.
-    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
-        self.domain()
-    }
 }
 
 mod analytic;
@@ -85,9 +79,6 @@ use serde::{Deserialize, Serialize};
 impl<T: ParametricSurface + ?Sized> ParametricSurface for Box<T> {
     fn domain(&self) -> ([Real; 2], [Real; 2]) {
         (**self).domain()
-    }
-    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
-        (**self).tracing_domain()
     }
     fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
         (**self).derivatives(u, v)
@@ -303,9 +294,6 @@ impl Builtin {
 impl ParametricSurface for Builtin {
     fn domain(&self) -> ([Real; 2], [Real; 2]) {
         self.inner().domain()
-    }
-    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
-        self.inner().tracing_domain()
     }
     fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
         self.inner().derivatives(u, v)

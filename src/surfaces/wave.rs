@@ -140,12 +140,6 @@ impl ParametricSurface for Wave {
     fn domain(&self) -> ([Real; 2], [Real; 2]) {
         ([0.0, self.params.span_x], [0.0, self.params.span_y])
     }
-    /// A height field continues anywhere; half a span each side is enough for the lines
-    /// that curve back into the plan.
-    fn tracing_domain(&self) -> ([Real; 2], [Real; 2]) {
-        let (x, y) = (self.params.span_x, self.params.span_y);
-        ([-0.5 * x, 1.5 * x], [-0.5 * y, 1.5 * y])
-    }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
         let p = &self.params;
         Vec3::new(
