@@ -188,7 +188,7 @@ fn main() {
         let design = panelize::pipeline::design_surface(&job).expect("wave surface");
         let param = design.surface.parametric().expect("analytic");
         // Edge lengths giving about 10,000 and 40,000 faces on the 30 m x 20 m canopy.
-        for edge_length in [300.0, 150.0] {
+        for edge_length in [240.0, 120.0] {
             let opts = PrincipalOptions {
                 edge_length,
                 ..Default::default()
