@@ -7,7 +7,8 @@ use panelize::math::{Real, Vec3};
 use panelize::mesh::{Grid, PolyMesh};
 use panelize::quality::fit_plane;
 use std::path::Path;
-use std::process::Command;
+
+mod common;
 
 /// Edge lengths must agree to this (mm).
 const LENGTH_TOL: Real = 0.01;
@@ -83,25 +84,21 @@ for e in doc.modelspace():
 print(json.dumps(out))
 "#;
 
-/// Runs ezdxf on the file; fails clearly when python3 or ezdxf are missing.
-fn ezdxf_read(path: &Path) -> serde_json::Value {
-    let out = Command::new("python3")
+/// Runs ezdxf on the file (set up by the tests themselves); `None` only without Python 3.
+fn ezdxf_read(path: &Path) -> Option<serde_json::Value> {
+    let out = common::python_with(&["ezdxf"])?
         .arg("-c")
         .arg(AUDIT_SCRIPT)
         .arg(path)
         .output()
-        .unwrap_or_else(|e| panic!("python3 is needed for this test (pip install ezdxf): {e}"));
+        .expect("python3 runs");
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !stderr.contains("No module named 'ezdxf'"),
-        "ezdxf is needed for this test: pip install ezdxf"
-    );
     assert!(
         out.status.success(),
         "ezdxf failed to read {}: {stderr}",
         path.display()
     );
-    serde_json::from_slice(&out.stdout).expect("ezdxf script prints JSON")
+    Some(serde_json::from_slice(&out.stdout).expect("ezdxf script prints JSON"))
 }
 
 fn points(v: &serde_json::Value) -> Vec<[Real; 2]> {
@@ -163,7 +160,9 @@ fn check_ezdxf(version: DxfVersion, gap: Real, for_fabrication: bool) {
         ..Default::default()
     };
     write_panels_dxf(&layout, &opts, &path).unwrap();
-    let r = ezdxf_read(&path);
+    let Some(r) = ezdxf_read(&path) else {
+        return;
+    };
     let (errors, fixes) = (
         r["errors"].as_array().unwrap(),
         r["fixes"].as_array().unwrap(),

@@ -241,15 +241,111 @@ pub fn polygons_overlap(p: &[Vec2], q: &[Vec2]) -> bool {
     point_in_polygon(&p[0], q) || point_in_polygon(&q[0], p)
 }
 
+/// The test binaries' `target/` folder (where the Python environment for the tests lives).
+fn target_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("CARGO_TARGET_DIR") {
+        return PathBuf::from(dir);
+    }
+    // target/<profile>/deps/<test binary>
+    std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.ancestors().nth(3).map(Path::to_path_buf))
+        .unwrap_or_else(|| root().join("target"))
+}
+
+/// A `python3` command that can import `packages` (PyPI names that are also module names):
+/// a virtual environment under `target/test-python`, made and filled on first use (under a
+/// file lock, so parallel tests and test binaries share one), falling back to a
+/// `pip install --target` folder where the `venv` module is missing. `None`, with a message,
+/// only when Python 3 itself is missing; a failed install fails the test with pip's output.
+pub fn python_with(packages: &[&str]) -> Option<Command> {
+    if Command::new("python3").arg("--version").output().is_err() {
+        eprintln!("python3 is not installed: skipping the check that needs {packages:?}");
+        return None;
+    }
+    let base = target_dir().join("test-python");
+    std::fs::create_dir_all(&base).expect("create target/test-python");
+    let lock = std::fs::File::create(base.join("lock")).expect("create the lock file");
+    lock.lock().expect("lock target/test-python");
+    let venv = base.join("venv");
+    let venv_python = venv.join("bin/python3");
+    let site = base.join("site");
+    let run = |cmd: &mut Command, what: &str| {
+        let out = cmd.output().expect("python3 runs");
+        assert!(
+            out.status.success(),
+            "{what} failed:\n{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let made_venv = venv_python.exists()
+        || (!site.exists()
+            && Command::new("python3")
+                .args(["-m", "venv"])
+                .arg(&venv)
+                .output()
+                .is_ok_and(|o| o.status.success())
+            && venv_python.exists());
+    let command = || {
+        if made_venv {
+            Command::new(&venv_python)
+        } else {
+            let mut c = Command::new("python3");
+            c.env("PYTHONPATH", &site);
+            c
+        }
+    };
+    let missing: Vec<&str> = packages
+        .iter()
+        .copied()
+        .filter(|p| {
+            !command()
+                .args(["-c", &format!("import {p}")])
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+        .collect();
+    if !missing.is_empty() {
+        let mut pip = if made_venv {
+            let mut c = Command::new(&venv_python);
+            c.args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ]);
+            c
+        } else {
+            let mut c = Command::new("python3");
+            c.args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
+            .arg("--target")
+            .arg(&site);
+            c
+        };
+        pip.args(&missing);
+        run(&mut pip, &format!("pip install {missing:?} for the tests"));
+    }
+    drop(lock);
+    Some(command())
+}
+
 /// Reads a DXF file with ezdxf (a real DXF reader) and returns (audit errors, audit fixes,
-/// DXF version). Fails clearly when python3 or ezdxf are missing (CI installs them).
-pub fn ezdxf_audit(path: &Path) -> (usize, usize, String) {
+/// DXF version); `None` only when Python 3 is missing.
+pub fn ezdxf_audit(path: &Path) -> Option<(usize, usize, String)> {
     let script = "import ezdxf, sys\nd = ezdxf.readfile(sys.argv[1])\na = d.audit()\nprint(len(a.errors), len(a.fixes), d.dxfversion)\n";
-    let out = Command::new("python3")
+    let out = python_with(&["ezdxf"])?
         .args(["-c", script])
         .arg(path)
         .output()
-        .unwrap_or_else(|e| panic!("python3 is needed for this test (pip install ezdxf): {e}"));
+        .expect("python3 runs");
     assert!(
         out.status.success(),
         "ezdxf could not read {}: {}",
@@ -260,7 +356,7 @@ pub fn ezdxf_audit(path: &Path) -> (usize, usize, String) {
     let mut it = text.split_whitespace();
     let errors = it.next().and_then(|t| t.parse().ok()).expect("error count");
     let fixes = it.next().and_then(|t| t.parse().ok()).expect("fix count");
-    (errors, fixes, it.next().unwrap_or("").to_string())
+    Some((errors, fixes, it.next().unwrap_or("").to_string()))
 }
 
 /// Edge lengths of a 3D face laid into its least-squares plane and inset by `d` on every edge
