@@ -22,6 +22,9 @@ pub enum Error {
     /// Panels could not be made or nested.
     #[error("fabrication: {0}")]
     Fabrication(#[from] crate::fabricate::FabricationError),
+    /// The output folder cannot be claimed or swapped in.
+    #[error(transparent)]
+    OutputFolder(#[from] crate::export::stage::OutputError),
     /// Outputs could not be written.
     #[error("{path}: cannot write output: {source}")]
     Output {

@@ -341,6 +341,15 @@ impl Job {
         Ok(job)
     }
 
+    /// Every file the job reads: the job file itself and the meshes it names. A run's output
+    /// folder may hold none of them, since it is replaced as a whole.
+    pub fn input_paths(&self) -> Vec<PathBuf> {
+        let named = [&self.surface.mesh, &self.model.init];
+        std::iter::once(self.source.clone())
+            .chain(named.into_iter().flatten().map(|p| self.resolve(p)))
+            .collect()
+    }
+
     /// Resolves a path from the job against the job file's folder.
     pub fn resolve(&self, p: &Path) -> PathBuf {
         if p.is_absolute() {

@@ -6,6 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use panelize::job::Job;
 use panelize::pipeline::{self, Progress};
 use panelize::solver::IterationRecord;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -86,12 +87,24 @@ fn main() -> ExitCode {
         Err(e) => {
             // Library errors already say file, line or element; their sources add nothing.
             match e.downcast_ref::<panelize::Error>() {
-                Some(err) => eprintln!("error: {err}"),
-                None => eprintln!("error: {e:#}"),
+                Some(err) => say_err(&format!("error: {err}")),
+                None => say_err(&format!("error: {e:#}")),
             }
             ExitCode::from(2)
         }
     }
+}
+
+/// Prints to standard output; a closed or full stdout must not change the exit code (the outputs
+/// are written by then), so write errors are ignored rather than panicking as `print!` does.
+fn say(text: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+}
+
+/// Prints a line to standard error, ignoring write errors like [`say`].
+fn say_err(line: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -121,7 +134,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             let report = result?;
             if !cli.quiet {
-                print!("{}", pipeline::summary(&report, &out_dir));
+                say(&pipeline::summary(&report, &out_dir));
             }
             Ok(if report.ok {
                 ExitCode::SUCCESS
@@ -136,7 +149,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         } => {
             let figures = pipeline::check(&mesh, surface.as_deref())?;
             if !cli.quiet {
-                print!("{}", pipeline::figures_table(&figures));
+                say(&pipeline::figures_table(&figures));
             }
             if let Some(path) = json {
                 let text = serde_json::to_string_pretty(

@@ -1,7 +1,7 @@
 //! One run, stage after stage: surface → initial model → solver → fabrication → export.
 
 use crate::error::Error;
-use crate::export::{self, obj::mesh_to_obj, stage::Staging};
+use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
 use crate::fabricate::{self, PanelLayout};
 use crate::input;
 use crate::job::{Builtin, Job, Layout, ModelKind};
@@ -168,6 +168,8 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
 /// when tolerances were missed (outputs are then written but marked not for fabrication).
 pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Report, Error> {
     let t_start = Instant::now();
+    // Claimed before any work: a second run into the same folder stops here, at once.
+    let out_lock = OutputLock::acquire(out_dir, &job.input_paths())?;
     let mut timings = BTreeMap::new();
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
@@ -288,7 +290,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let t_out = Instant::now();
     write_outputs(
         job,
-        out_dir,
+        out_lock,
         &surface_mesh,
         &initial_mesh,
         &mesh,
@@ -733,7 +735,7 @@ fn output_error(name: &str, e: impl std::fmt::Display) -> Error {
 #[allow(clippy::too_many_arguments)]
 fn write_outputs(
     job: &Job,
-    out_dir: &Path,
+    out_lock: OutputLock,
     surface_mesh: &PolyMesh,
     initial: &PolyMesh,
     mesh: &PolyMesh,
@@ -771,7 +773,8 @@ fn write_outputs(
     timings.insert("output_text_files_s".into(), text_s);
     timings.insert("output_previews_s".into(), previews_s);
 
-    let mut stage = Staging::new(out_dir).map_err(io(out_dir))?;
+    let out_dir = &out_lock.dir().to_path_buf();
+    let mut stage = out_lock.stage()?;
     for (name, bytes) in text.iter().chain(&previews) {
         stage.write(name, bytes).map_err(io(&out_dir.join(name)))?;
     }
@@ -788,7 +791,7 @@ fn write_outputs(
     let html =
         export::html::render_report_html(report).map_err(|e| output_error("report.html", e))?;
     stage.write("report.html", html).map_err(io(out_dir))?;
-    stage.commit().map_err(io(out_dir))?;
+    stage.commit()?;
     Ok(())
 }
 

@@ -1,0 +1,394 @@
+//! The output folder holds exactly one run's complete set of files, always: re-runs, runs that
+//! miss a tolerance, kills at random moments, concurrent runs, symbolic links and inputs inside
+//! the folder. Every check reads what is on disk, as a user would find it.
+
+mod common;
+
+use common::*;
+use std::collections::BTreeSet;
+#[cfg(unix)]
+use std::os::unix::fs::FileTypeExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A conical roof with beams and one NC1 file per beam; `panel_size` sets how many.
+fn conical_job(dir: &Path, name: &str, panel_size: f64, planarity_tol: f64) -> PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"{name}\"\n[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n\
+             panel_size = {panel_size}\nlevels = 1\noffset = 150.0\n[beams]\nh = 160.0\nw = 80.0\n\
+             clearance = 20.0\n[nc1]\norder = \"T\"\n[tolerances]\nplanarity = {planarity_tol:e}\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// Every file below `dir`, relative, with `/` separators.
+fn files_below(dir: &Path) -> BTreeSet<String> {
+    fn walk(base: &Path, dir: &Path, out: &mut BTreeSet<String>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let e = e.unwrap();
+            let t = e.file_type().unwrap();
+            if t.is_dir() {
+                walk(base, &e.path(), out);
+            } else {
+                let rel = e.path().strip_prefix(base).unwrap().to_path_buf();
+                out.insert(rel.to_string_lossy().replace('\\', "/"));
+            }
+        }
+    }
+    let mut out = BTreeSet::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// Data rows of a CSV file: lines after the header, without `#` notes (NOT FOR FABRICATION).
+fn csv_rows(path: &Path) -> usize {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .skip(1)
+        .count()
+}
+
+/// Checks that `dir` holds one run's complete set and returns that run's job name: exactly the
+/// files its report lists, and files that agree with each other (faces of `model.obj`, rows of
+/// `panels.csv`, the report's face count; one NC1 file per row of `beams.csv`).
+fn assert_one_complete_run(dir: &Path) -> String {
+    let report = read_report(dir);
+    let listed: BTreeSet<String> = report["files"]
+        .as_array()
+        .expect("report lists its files")
+        .iter()
+        .map(|f| f.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(files_below(dir), listed, "{}: files on disk", dir.display());
+    let faces = report["faces"].as_u64().unwrap() as usize;
+    assert_eq!(read_obj(&dir.join("model.obj")).faces.len(), faces);
+    assert_eq!(csv_rows(&dir.join("panels.csv")), faces);
+    let dxf = std::fs::read_to_string(dir.join("panels.dxf")).unwrap();
+    assert!(dxf.trim_end().ends_with("EOF"), "panels.dxf is complete");
+    if listed.contains("beams.csv") {
+        let nc1 = listed.iter().filter(|f| f.starts_with("nc1/")).count();
+        assert_eq!(
+            nc1,
+            csv_rows(&dir.join("beams.csv")),
+            "one NC1 file per beam"
+        );
+    }
+    report["job"].as_str().unwrap().to_string()
+}
+
+/// Entries beside the output folder other than the folder and its lock: staging leftovers.
+fn leftovers_beside(out: &Path) -> Vec<String> {
+    let name = out.file_name().unwrap().to_string_lossy().into_owned();
+    std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&format!(".{name}.")) && !n.ends_with("lock"))
+        .collect()
+}
+
+#[test]
+fn rerun_with_fewer_beams_or_a_missed_tolerance_leaves_no_earlier_file() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let many = conical_job(d.path(), "many", 1500.0, 1e-5);
+    let few = conical_job(d.path(), "few", 1800.0, 1e-5);
+    let missed = conical_job(d.path(), "missed", 1800.0, 1e-30);
+
+    let o = run_job(d.path(), &many, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(assert_one_complete_run(&out), "many");
+    let beams_before = csv_rows(&out.join("beams.csv"));
+
+    let o = run_job(d.path(), &few, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(assert_one_complete_run(&out), "few");
+    let beams_after = csv_rows(&out.join("beams.csv"));
+    assert!(
+        beams_after < beams_before,
+        "{beams_after} beams after {beams_before}"
+    );
+
+    // A run that misses a tolerance replaces the folder too: nothing unmarked survives.
+    let o = run_job(d.path(), &missed, &out);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert_eq!(assert_one_complete_run(&out), "missed");
+    assert_eq!(read_report(&out)["ok"], false);
+    assert!(leftovers_beside(&out).is_empty());
+}
+
+/// Runs `a` and `b` in turn into one folder, killing each at a random moment, and checks after
+/// every kill that the folder holds one complete run.
+fn kill_at_random_moments(jobs: [&Path; 2], kills: usize, seed: u64) {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    // Complete runs of both first, timed, so kills fall anywhere from start to finish.
+    let mut full = f64::INFINITY;
+    for job in [jobs[1], jobs[0]] {
+        let t = Instant::now();
+        let o = run_job(d.path(), job, &out);
+        assert_eq!(code(&o), 0, "{}", text(&o));
+        full = full.min(t.elapsed().as_secs_f64());
+    }
+    let mut state = seed;
+    let mut seen = BTreeSet::new();
+    let (mut finished, mut killed) = (0, 0);
+    for k in 0.. {
+        if killed == kills {
+            break;
+        }
+        assert!(
+            k < 3 * kills,
+            "only {killed} of {k} runs could be killed mid-way"
+        );
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let at = (state >> 11) as f64 / (1u64 << 53) as f64 * full;
+        let mut child = Command::new(env!("CARGO_BIN_EXE_panelize"))
+            .current_dir(d.path())
+            .arg("run")
+            .arg(jobs[(k + 1) % 2])
+            .arg("--out")
+            .arg(&out)
+            .arg("--quiet")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_secs_f64(at));
+        if child.try_wait().unwrap().is_some() {
+            finished += 1;
+        } else {
+            child.kill().unwrap();
+            killed += 1;
+        }
+        child.wait().unwrap();
+        seen.insert(assert_one_complete_run(&out));
+    }
+    eprintln!(
+        "{killed} runs killed, {finished} finished; sets seen: {seen:?}; shorter full run {full:.2} s"
+    );
+    // The next run cleans what killed runs left beside the folder.
+    let o = run_job(d.path(), jobs[0], &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_one_complete_run(&out);
+    assert!(
+        leftovers_beside(&out).is_empty(),
+        "{:?}",
+        leftovers_beside(&out)
+    );
+}
+
+#[test]
+fn kills_at_random_moments_leave_one_complete_run() {
+    let d = tempfile::tempdir().unwrap();
+    let a = conical_job(d.path(), "a", 700.0, 1e-5);
+    let b = conical_job(d.path(), "b", 900.0, 1e-5);
+    kill_at_random_moments([&a, &b], 24, 7);
+}
+
+/// The issue's bar at full size: 40 kills of a 40,000-panel run (about 3 minutes; run with
+/// `cargo test --release --test output_folder -- --ignored`).
+#[test]
+#[ignore = "large: 40 kills of a 40,000-panel run"]
+fn forty_kills_of_a_40k_panel_run() {
+    let jobs = root().join("benches/jobs");
+    let d = tempfile::tempdir().unwrap();
+    let other = d.path().join("roof-36k.toml");
+    let text = std::fs::read_to_string(jobs.join("roof-40k.toml"))
+        .unwrap()
+        .replace("panel_size = 102.0", "panel_size = 108.0")
+        .replace("../../samples/roof.obj", "__ROOF__");
+    let roof = root().join("samples/roof.obj");
+    std::fs::write(&other, text.replace("__ROOF__", roof.to_str().unwrap())).unwrap();
+    kill_at_random_moments([&jobs.join("roof-40k.toml"), &other], 40, 11);
+}
+
+#[test]
+fn a_second_run_into_a_folder_in_use_exits_2() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let job = conical_job(d.path(), "first", 700.0, 1e-5);
+    let first = Command::new(env!("CARGO_BIN_EXE_panelize"))
+        .current_dir(d.path())
+        .arg("run")
+        .arg(&job)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the first run holds the folder: its lock file names it.
+    let lock = d.path().join(".out.panelize-lock");
+    let pid = first.id().to_string();
+    let t = Instant::now();
+    while std::fs::read_to_string(&lock).ok().as_deref() != Some(pid.as_str()) {
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "first run never took the lock"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let other = conical_job(d.path(), "second", 900.0, 1e-5);
+    let o = run_job(d.path(), &other, &out);
+    let first = first.wait_with_output().unwrap();
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(
+        text(&o).contains("in use by another panelize run") && text(&o).contains(&pid),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(code(&first), 0, "{}", text(&first));
+    assert_eq!(assert_one_complete_run(&out), "first");
+}
+
+#[test]
+fn out_may_not_hold_the_inputs_nor_replace_a_folder_of_other_files() {
+    let d = tempfile::tempdir().unwrap();
+    let project = d.path().join("project");
+    std::fs::create_dir_all(&project).unwrap();
+    std::fs::copy(
+        root().join("samples/gridshell.obj"),
+        project.join("shell.obj"),
+    )
+    .unwrap();
+    let job = project.join("job.toml");
+    std::fs::write(
+        &job,
+        "[surface]\nmesh = \"shell.obj\"\n[model]\nkind = \"gridshell\"\n",
+    )
+    .unwrap();
+    let before = files_below(&project);
+    for out in [project.clone(), d.path().to_path_buf(), project.join(".")] {
+        let o = run_job(d.path(), &job, &out);
+        assert_eq!(code(&o), 2, "{}", text(&o));
+        assert!(
+            text(&o).contains("contains the job's input"),
+            "{}",
+            text(&o)
+        );
+    }
+    // A folder of someone's files that is not an earlier output is not replaced.
+    let notes = d.path().join("notes");
+    std::fs::create_dir_all(&notes).unwrap();
+    std::fs::write(notes.join("todo.txt"), "keep").unwrap();
+    let o = run_job(d.path(), &job, &notes);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(text(&o).contains("holds no report.json"), "{}", text(&o));
+    assert_eq!(
+        files_below(&notes),
+        BTreeSet::from(["todo.txt".to_string()])
+    );
+    assert_eq!(files_below(&project), before);
+}
+
+#[cfg(unix)]
+#[test]
+fn symbolic_links_inside_the_output_folder_are_not_followed() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let job = conical_job(d.path(), "links", 1800.0, 1e-5);
+    assert_eq!(code(&run_job(d.path(), &job, &out)), 0);
+    let elsewhere = d.path().join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    std::fs::remove_dir_all(out.join("nc1")).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, out.join("nc1")).unwrap();
+    std::fs::remove_dir_all(out.join("previews")).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, out.join("previews")).unwrap();
+    let o = run_job(d.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert!(
+        files_below(&elsewhere).is_empty(),
+        "nothing written through links"
+    );
+    assert_one_complete_run(&out);
+}
+
+#[cfg(unix)]
+#[test]
+fn check_json_writes_only_regular_files() {
+    let d = tempfile::tempdir().unwrap();
+    let mesh = root().join("samples/gridshell.obj");
+    let fifo = d.path().join("fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let folder = d.path().join("folder");
+    std::fs::create_dir_all(&folder).unwrap();
+    let target = d.path().join("target.json");
+    std::fs::write(&target, "mine").unwrap();
+    let link = d.path().join("link.json");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    for bad in [&fifo, &folder, &link] {
+        let o = panelize(
+            d.path(),
+            &[
+                "check",
+                mesh.to_str().unwrap(),
+                "--json",
+                bad.to_str().unwrap(),
+            ],
+        );
+        assert_eq!(code(&o), 2, "{}", text(&o));
+        assert!(text(&o).contains("not a regular file"), "{}", text(&o));
+    }
+    assert!(fifo.symlink_metadata().unwrap().file_type().is_fifo());
+    assert!(link.symlink_metadata().unwrap().is_symlink());
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "mine");
+    let good = d.path().join("figures.json");
+    let o = panelize(
+        d.path(),
+        &[
+            "check",
+            mesh.to_str().unwrap(),
+            "--json",
+            good.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    assert!(v["figures"]["planarity"]["max"].is_number());
+}
+
+/// A closed or full standard output changes neither the exit code nor the outputs.
+#[cfg(unix)]
+#[test]
+fn a_closed_or_full_stdout_keeps_the_exit_code() {
+    let d = tempfile::tempdir().unwrap();
+    let ok = conical_job(d.path(), "ok", 1800.0, 1e-5);
+    let missed = conical_job(d.path(), "missed", 1800.0, 1e-30);
+    let bin = env!("CARGO_BIN_EXE_panelize");
+    for (job, expect) in [(&ok, 0), (&missed, 1)] {
+        for redirect in [">&-", ">/dev/full", "| true"] {
+            let out = d.path().join(format!("out-{expect}"));
+            let script = format!(
+                "'{bin}' run '{}' --out '{}' {redirect}; echo \"exit=$?\" >&2",
+                job.display(),
+                out.display()
+            );
+            let o = Command::new("sh").arg("-c").arg(&script).output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            let piped = redirect.starts_with('|');
+            // Through a pipe, `$?` is the pipe's; the run's own code shows in the folder.
+            if !piped {
+                assert!(err.contains(&format!("exit={expect}")), "{redirect}: {err}");
+            }
+            assert!(!err.contains("panicked"), "{redirect}: {err}");
+            assert_one_complete_run(&out);
+        }
+    }
+}
