@@ -107,18 +107,60 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
     })
 }
 
-/// The initial mesh at the coarsest level and how many levels to run.
-fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> {
+/// How the net of one level becomes the start of the next, finer one.
+enum Refine {
+    /// Quad subdivision of the solved net, projected onto the surface (generated layouts).
+    Subdivide,
+    /// The designer's own finer lines, moved with the solved coarser net.
+    Designer(model::Hierarchy),
+}
+
+impl Refine {
+    /// The start of level `level + 1` from the solved net of `level`.
+    fn next(
+        &self,
+        level: usize,
+        solved: &PolyMesh,
+        surface: &dyn Surface,
+    ) -> Result<PolyMesh, Error> {
+        match self {
+            Refine::Designer(h) => Ok(h.refine(level, solved)),
+            Refine::Subdivide => {
+                // Subdivision shrinks the mesh off the surface; start the next level on it.
+                let mut mesh = model::subdivide(solved).map_err(|e| Error::Model(e.to_string()))?;
+                let on_surface = surfaces::closest_points(surface, &mesh.vertices);
+                for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
+                    *v = c.point;
+                }
+                Ok(mesh)
+            }
+        }
+    }
+}
+
+/// A designer's layout (`model.init`, or a quad design mesh that is its own layout): a grid
+/// is optimised coarse-to-fine on its own lines, anything else in one level.
+fn designer_start(mesh: PolyMesh) -> (PolyMesh, usize, Refine) {
+    match model::Hierarchy::new(&mesh) {
+        Some(h) if h.len() > 1 => (h.coarsest(), h.len(), Refine::Designer(h)),
+        _ => (mesh, 1, Refine::Subdivide),
+    }
+}
+
+/// The initial mesh at the coarsest level, how many levels to run, how each level is refined,
+/// and whether closeness is held by default (a designer's layout given in `model.init`).
+fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize, Refine, bool), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
     if let Some(init) = &job.model.init {
         let path = job.resolve(init);
         let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
-        return Ok((mesh, 1));
+        let (mesh, levels, refine) = designer_start(mesh);
+        return Ok((mesh, levels, refine, true));
     }
     let gridshell = job.model.kind == ModelKind::Gridshell;
     if gridshell && let Some(mesh) = &design.mesh {
-        return Ok((mesh.clone(), 0));
+        return Ok((mesh.clone(), 0, Refine::Subdivide, false));
     }
     let levels = if gridshell { 1 } else { job.model.levels };
     let coarsen = 1usize << (levels - 1);
@@ -150,18 +192,21 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
                     .mesh
             }
         };
-        return Ok((mesh, levels));
+        return Ok((mesh, levels, Refine::Subdivide, false));
     }
     let mesh = design
         .mesh
         .as_ref()
         .expect("a surface without parametrisation is a mesh");
     if mesh.is_quad() {
-        return Ok((mesh.clone(), 1));
+        // A quad design mesh that is its own layout must leave its own facets to become planar:
+        // closeness is not held there (it stalls the real roof mesh at planarity 6e-3).
+        let (mesh, levels, refine) = designer_start(mesh.clone());
+        return Ok((mesh, levels, refine, false));
     }
     // A triangle or polygon design mesh: lay a plan grid over it, coarse-to-fine.
     let grid = model::plan::plan_grid(mesh, coarse_size).map_err(|e| model_error(&e))?;
-    Ok((grid, levels))
+    Ok((grid, levels, Refine::Subdivide, false))
 }
 
 /// Runs a job and writes its outputs into `out_dir`. Returns the report; `report.ok` is false
@@ -174,7 +219,12 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
     let gridshell = job.model.kind == ModelKind::Gridshell;
-    let (mesh, levels) = initial_mesh(job, &design)?;
+    let (mesh, levels, refine, hold) = initial_mesh(job, &design)?;
+    // A designer's layout must slide along the surface to become planar: closeness is held.
+    let settings = solver::SolverSettings {
+        hold_closeness: job.solver.hold_closeness.or(Some(hold)),
+        ..job.solver.clone()
+    };
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
     if gridshell {
@@ -203,7 +253,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
         let conical = job.model.kind == ModelKind::Conical;
-        let outcome = solver::optimise(&mesh, surface, &job.solver, conical, &mut observer)?;
+        let outcome = solver::optimise(&mesh, surface, &settings, conical, &mut observer)?;
         timings.insert(
             format!("level_{}_solve_s", level + 1),
             t_level.elapsed().as_secs_f64(),
@@ -216,12 +266,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         });
         mesh = outcome.mesh;
         if level + 1 < levels {
-            // Subdivision shrinks the mesh off the surface; start the next level on it.
-            mesh = model::subdivide(&mesh).map_err(|e| Error::Model(e.to_string()))?;
-            let on_surface = surfaces::closest_points(surface, &mesh.vertices);
-            for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
-                *v = c.point;
-            }
+            mesh = refine.next(level, &mesh, surface)?;
         }
     }
     timings.insert("solve_s".to_string(), t_solve.elapsed().as_secs_f64());

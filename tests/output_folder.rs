@@ -150,7 +150,9 @@ fn kill_at_random_moments(jobs: [&Path; 2], kills: usize, seed: u64) {
         state = state
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        let at = (state >> 11) as f64 / (1u64 << 53) as f64 * full;
+        // Up to a quarter past the shorter full run, so some kills fall around the swap and
+        // some runs finish, replacing the set the later kills must keep.
+        let at = (state >> 11) as f64 / (1u64 << 53) as f64 * full * 1.25;
         let mut child = Command::new(env!("CARGO_BIN_EXE_panelize"))
             .current_dir(d.path())
             .arg("run")

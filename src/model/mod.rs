@@ -1,11 +1,13 @@
 //! Model initialisation: initial meshes from parametrisations and principal curvature lines,
 //! and subdivision for coarse-to-fine optimisation.
 
+pub mod hierarchy;
 pub mod init;
 pub mod plan;
 pub mod principal;
 pub mod subdivide;
 
+pub use hierarchy::Hierarchy;
 pub use init::{grid_size_for_panel, param_grid};
 pub use principal::{
     PrincipalFrame, PrincipalInit, PrincipalOptions, principal_frame, principal_grid,

@@ -10,6 +10,14 @@ use super::engine::{ResidualFamily, Rows, Var, Vars};
 use crate::math::{Real, Vec3};
 use crate::surfaces::Surface;
 
+/// A vertex whose offset from its closest surface point has a tangential part longer than
+/// this (solver units, i.e. mean edge lengths) lies beyond the surface's boundary.
+pub const BEYOND_BOUNDARY: Real = 1e-6;
+
+/// A closest point this close to the surface's boundary curve (relative to the mean edge
+/// length) lies on it.
+pub const ON_BOUNDARY: Real = 1e-9;
+
 /// Maps solver units (mean edge length 1, origin at the mesh centre) to surface units.
 #[derive(Debug, Clone, Copy)]
 pub struct Frame {
@@ -60,8 +68,9 @@ pub struct Closeness<'a> {
     surface: &'a dyn Surface,
     frame: Frame,
     vertices: Vec<usize>,
-    /// Closest point and unit normal per vertex (solver units), refreshed in `prepare`.
-    foot: Vec<(Vec3, Vec3)>,
+    /// Closest point, unit normal and whether the point lies on the surface's boundary curve,
+    /// per vertex (solver units), refreshed in `prepare`.
+    foot: Vec<(Vec3, Vec3, bool)>,
     /// Weight of every row at iteration 0.
     pub weight: Real,
     /// Factor per iteration: the surface guides the first steps, then the planarity
@@ -69,12 +78,19 @@ pub struct Closeness<'a> {
     pub decay: Real,
     /// Lowest weight the decay may reach (keeps the mesh anchored to the surface).
     pub floor: Real,
+    /// Rows are constraints at a constant weight (kept through polishing), with the bands.
+    pub held: bool,
+    /// Distance from the surface (solver units) within which a vertex feels no pull.
+    pub band: Real,
+    /// The same for a vertex beyond the surface's boundary curve (solver units): a layout that
+    /// must become conjugate near a boundary may need to reach a little past it.
+    pub boundary_band: Real,
 }
 
 impl<'a> Closeness<'a> {
     /// Rows for `vertices`.
     pub fn new(surface: &'a dyn Surface, frame: Frame, vertices: Vec<usize>, weight: Real) -> Self {
-        let foot = vec![(Vec3::zeros(), Vec3::zeros()); vertices.len()];
+        let foot = vec![(Vec3::zeros(), Vec3::zeros(), false); vertices.len()];
         Closeness {
             surface,
             frame,
@@ -83,6 +99,9 @@ impl<'a> Closeness<'a> {
             weight,
             decay: 1.0,
             floor: 0.0,
+            held: false,
+            band: 0.0,
+            boundary_band: 0.0,
         }
     }
 }
@@ -90,6 +109,11 @@ impl<'a> Closeness<'a> {
 impl ResidualFamily for Closeness<'_> {
     fn name(&self) -> &'static str {
         "closeness"
+    }
+    /// Held closeness stays on through the final projection steps: vertices slide along the
+    /// surface, not off it.
+    fn is_constraint(&self) -> bool {
+        self.held
     }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
@@ -99,28 +123,54 @@ impl ResidualFamily for Closeness<'_> {
         r
     }
     fn prepare(&mut self, vars: &mut Vars) {
-        let (surface, frame, verts) = (self.surface, self.frame, &self.vertices);
+        let (surface, frame, verts, held) = (self.surface, self.frame, &self.vertices, self.held);
         par_fill(&mut self.foot, |i| {
             let c = surface.closest_point(&frame.to_world(&vars.pos[verts[i]]));
             let n = c.normal;
             let nn = n.norm();
             if nn.is_finite() && nn > 0.0 && c.point.iter().all(|x| x.is_finite()) {
-                (frame.to_local(&c.point), n / nn)
+                let on_boundary = held
+                    && surface
+                        .closest_boundary_point(&c.point)
+                        .is_some_and(|b| (b - c.point).norm() <= ON_BOUNDARY * frame.scale);
+                (frame.to_local(&c.point), n / nn, on_boundary)
             } else {
                 // No usable answer: a zero row leaves the vertex to the other terms.
-                (Vec3::zeros(), Vec3::zeros())
+                (Vec3::zeros(), Vec3::zeros(), false)
             }
         });
     }
     fn weight(&self, iteration: usize) -> Real {
+        if self.held {
+            return self.weight;
+        }
         (self.weight * self.decay.powi(iteration.min(i32::MAX as usize) as i32))
             .max(self.floor.min(self.weight))
     }
     fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
         for (i, &v) in self.vertices.iter().enumerate() {
-            let (s, n) = self.foot[i];
-            res[i] = n.dot(&(vars.pos[v] - s));
-            jac[3 * i..3 * i + 3].copy_from_slice(n.as_slice());
+            let (s, n, on_boundary) = self.foot[i];
+            let off = vars.pos[v] - s;
+            let d = n.dot(&off);
+            let tangential = (off - n * d).norm();
+            // A foot on the surface's boundary with the vertex beyond it: the tangent-plane
+            // distance would let the vertex leave the surface sideways, so the whole distance
+            // counts, toward the foot.
+            let (dist, dir, band) = if self.held && on_boundary && tangential > BEYOND_BOUNDARY {
+                let l = off.norm();
+                (l, off / l, self.boundary_band.max(self.band))
+            } else {
+                (d, n, self.band)
+            };
+            // Zero inside the band, the distance to the band outside: continuous, and its
+            // derivative is the row's direction wherever the row is active.
+            let (r, g) = if dist.abs() < band {
+                (0.0, Vec3::zeros())
+            } else {
+                (dist - band.copysign(dist), dir)
+            };
+            res[i] = r;
+            jac[3 * i..3 * i + 3].copy_from_slice(g.as_slice());
         }
     }
 }

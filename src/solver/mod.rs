@@ -49,6 +49,9 @@ pub const POLISH_DAMPING: Real = 1e-4;
 /// corner and is held fixed: the boundary curve has no single direction there.
 pub const SLIDING_CORNER_ANGLE: Real = std::f64::consts::PI / 6.0;
 
+/// Weight of held closeness rows: the same footing as the planarity rows.
+pub const HELD_CLOSENESS_WEIGHT: Real = 1.0;
+
 /// How boundary vertices may move.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -87,6 +90,23 @@ pub struct SolverSettings {
     pub closeness_decay: Real,
     /// Lowest value the decayed closeness weight may reach.
     pub closeness_floor: Real,
+    /// Hold closeness instead of decaying it: the rows become constraints of weight
+    /// [`HELD_CLOSENESS_WEIGHT`] kept through the final projection steps, so a layout that must
+    /// slide along the surface to become planar slides instead of leaving it. Unset: held for a
+    /// designer's own layout given in `model.init`; decayed for generated layouts, which start
+    /// on the surface along conjugate lines and converge fastest with the pull released, and
+    /// for a quad design mesh that is its own layout, which must leave its own facets.
+    pub hold_closeness: Option<bool>,
+    /// With closeness held: a vertex within this distance of the design surface (relative to
+    /// its bbox diagonal) feels no pull, beyond it the rows pull it back to the band. The band
+    /// leaves the vertices of a planar mesh room between the facets of a design mesh, where
+    /// holding them exactly on the facets would fight planarity.
+    pub closeness_band: Real,
+    /// With closeness held: the band for vertices beyond the design surface's boundary curve
+    /// (relative to the bbox diagonal). A designer's grid may have to reach this far past the
+    /// edge to become conjugate there (the corner quads of a grid over a dome); half the default
+    /// max closeness tolerance.
+    pub closeness_boundary_band: Real,
     /// Initial weight of the fairness term.
     pub fairness_weight: Real,
     /// Factor applied to the fairness weight after each iteration.
@@ -126,6 +146,9 @@ impl Default for SolverSettings {
             closeness_weight: 0.1,
             closeness_decay: 0.5,
             closeness_floor: 1e-5,
+            hold_closeness: None,
+            closeness_band: 1e-4,
+            closeness_boundary_band: 2.5e-3,
             fairness_weight: 1e-3,
             fairness_decay: 0.8,
             fairness_floor: 0.0,
@@ -341,6 +364,13 @@ pub fn optimise(
             );
             c.decay = settings.closeness_decay;
             c.floor = settings.closeness_floor;
+            if settings.hold_closeness == Some(true) {
+                let diagonal = surface.bbox().diagonal();
+                c.weight = HELD_CLOSENESS_WEIGHT;
+                c.held = true;
+                c.band = settings.closeness_band * diagonal / scale;
+                c.boundary_band = settings.closeness_boundary_band * diagonal / scale;
+            }
             c
         }),
         Box::new({

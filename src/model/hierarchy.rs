@@ -1,0 +1,321 @@
+//! Coarse-to-fine for a designer's own grid: coarser nets taken from the designer's own lines.
+//!
+//! A grid that is not conjugate must slide along the surface as a whole to become planar; local
+//! Gauss-Newton steps on the fine grid do that slowly, or fold panels on the way. Solving on
+//! every 2nd, 4th, … line first makes the global move with few unknowns, and each finer level
+//! starts from its own lines moved by the coarse solution's displacement, interpolated across
+//! the coarse cells, so it only needs local corrections.
+
+use crate::math::{Real, Vec3};
+use crate::mesh::PolyMesh;
+
+/// Coarsening stops before a level would have fewer face rows or columns than this: coarser
+/// nets no longer describe the surface.
+pub const MIN_COARSE_CELLS: usize = 8;
+
+/// Row and column of every vertex of a quad mesh whose faces form one rectangular grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridIndex {
+    /// Face rows.
+    pub rows: usize,
+    /// Face columns.
+    pub cols: usize,
+    /// Vertex index at `(r, c)`, row-major, `(rows + 1) × (cols + 1)`.
+    pub vertex: Vec<usize>,
+    /// Whether faces run `(r,c) → (r,c+1) → (r+1,c+1)` (true) or the other way round.
+    pub forward: bool,
+}
+
+impl GridIndex {
+    /// Recovers the grid structure of a quad mesh in any vertex and face order; `None` unless
+    /// the mesh is one rectangular grid of quads (four corners of valence 2, every face a cell).
+    pub fn of(mesh: &PolyMesh) -> Option<GridIndex> {
+        if mesh.faces.is_empty() || !mesh.is_quad() {
+            return None;
+        }
+        let rings = mesh.vertex_rings();
+        let boundary = mesh.boundary_vertices();
+        let neighbours = |v: usize| -> &[usize] { &rings[v] };
+        let corner = (0..mesh.vertices.len()).find(|&v| boundary[v] && rings[v].len() == 2)?;
+        // Row 0 runs from the corner along one boundary neighbour to the next corner.
+        let walk = |start: usize, next: usize| -> Option<Vec<usize>> {
+            let mut line = vec![start, next];
+            while rings[*line.last()?].len() != 2 {
+                let (prev, here) = (line[line.len() - 2], *line.last()?);
+                let step = neighbours(here)
+                    .iter()
+                    .copied()
+                    .find(|&n| n != prev && boundary[n] && !line.contains(&n))?;
+                line.push(step);
+                if line.len() > mesh.vertices.len() {
+                    return None;
+                }
+            }
+            Some(line)
+        };
+        let (a, b) = (rings[corner][0], rings[corner][1]);
+        let row0 = walk(corner, a)?;
+        let col0 = walk(corner, b)?;
+        let (cols, rows) = (row0.len() - 1, col0.len() - 1);
+        if (rows + 1) * (cols + 1) != mesh.vertices.len() || rows * cols != mesh.faces.len() {
+            return None;
+        }
+        let mut vertex = Vec::with_capacity((rows + 1) * (cols + 1));
+        vertex.extend_from_slice(&row0);
+        for r in 1..=rows {
+            for c in 0..=cols {
+                let up = vertex[(r - 1) * (cols + 1) + c];
+                let known = |n: usize| {
+                    (r >= 2 && n == vertex[(r - 2) * (cols + 1) + c])
+                        || (c >= 1 && n == vertex[(r - 1) * (cols + 1) + c - 1])
+                        || (c < cols && n == vertex[(r - 1) * (cols + 1) + c + 1])
+                };
+                let next = if c == 0 {
+                    col0[r]
+                } else {
+                    // The neighbour of `up` that also neighbours the vertex left of it.
+                    let left = vertex[r * (cols + 1) + c - 1];
+                    neighbours(up)
+                        .iter()
+                        .copied()
+                        .find(|&n| !known(n) && n != left && neighbours(left).contains(&n))?
+                };
+                vertex.push(next);
+            }
+        }
+        let at = |r: usize, c: usize| vertex[r * (cols + 1) + c];
+        // Every face must be a cell, all in one orientation.
+        let mut seen = std::collections::HashMap::with_capacity(mesh.faces.len());
+        for (fi, f) in mesh.faces.iter().enumerate() {
+            let mut key = f.clone();
+            key.sort_unstable();
+            seen.insert(key, fi);
+        }
+        let mut forward = None;
+        for r in 0..rows {
+            for c in 0..cols {
+                let loop_ = [at(r, c), at(r, c + 1), at(r + 1, c + 1), at(r + 1, c)];
+                let mut key = loop_.to_vec();
+                key.sort_unstable();
+                let &fi = seen.get(&key)?;
+                let f = &mesh.faces[fi];
+                let start = f.iter().position(|&v| v == loop_[0])?;
+                let fwd = f[(start + 1) % 4] == loop_[1];
+                if forward.is_some_and(|d| d != fwd) {
+                    return None;
+                }
+                forward = Some(fwd);
+            }
+        }
+        Some(GridIndex {
+            rows,
+            cols,
+            vertex,
+            forward: forward?,
+        })
+    }
+}
+
+/// One net of the hierarchy: the designer's lines `row_lines × col_lines` (indices into the
+/// full grid).
+#[derive(Debug, Clone, PartialEq)]
+struct Level {
+    row_lines: Vec<usize>,
+    col_lines: Vec<usize>,
+}
+
+/// Every 2nd line of `lines`, keeping the last.
+fn halve(lines: &[usize]) -> Vec<usize> {
+    let mut out: Vec<usize> = lines.iter().copied().step_by(2).collect();
+    if out.last() != lines.last() {
+        out.push(*lines.last().expect("a level has lines"));
+    }
+    out
+}
+
+/// A designer's grid with its coarser nets, coarsest first.
+#[derive(Debug, Clone)]
+pub struct Hierarchy {
+    grid: GridIndex,
+    /// The designer's mesh as given (the finest level).
+    fine: PolyMesh,
+    levels: Vec<Level>,
+}
+
+impl Hierarchy {
+    /// The hierarchy of `mesh`, or `None` when it is not one rectangular grid (it is then
+    /// optimised in one level).
+    pub fn new(mesh: &PolyMesh) -> Option<Hierarchy> {
+        let grid = GridIndex::of(mesh)?;
+        let mut levels = vec![Level {
+            row_lines: (0..=grid.rows).collect(),
+            col_lines: (0..=grid.cols).collect(),
+        }];
+        loop {
+            let last = levels.last().expect("one level at least");
+            let (rows, cols) = (halve(&last.row_lines), halve(&last.col_lines));
+            if rows.len() - 1 < MIN_COARSE_CELLS || cols.len() - 1 < MIN_COARSE_CELLS {
+                break;
+            }
+            levels.push(Level {
+                row_lines: rows,
+                col_lines: cols,
+            });
+        }
+        levels.reverse();
+        Some(Hierarchy {
+            grid,
+            fine: mesh.clone(),
+            levels,
+        })
+    }
+
+    /// Number of levels, the finest (the designer's mesh itself) last.
+    pub fn len(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Always false: a hierarchy has its finest level.
+    pub fn is_empty(&self) -> bool {
+        self.levels.is_empty()
+    }
+
+    fn full_vertex(&self, r: usize, c: usize) -> usize {
+        self.grid.vertex[r * (self.grid.cols + 1) + c]
+    }
+
+    /// The net of level `k` at positions `pos(full_vertex)`; the finest level is the designer's
+    /// mesh with its own vertex and face order.
+    fn net(&self, k: usize, pos: impl Fn(usize) -> Vec3) -> PolyMesh {
+        if k + 1 == self.levels.len() {
+            let mut mesh = self.fine.clone();
+            for (v, p) in mesh.vertices.iter_mut().enumerate() {
+                *p = pos(v);
+            }
+            return mesh;
+        }
+        let l = &self.levels[k];
+        let (rows, cols) = (l.row_lines.len() - 1, l.col_lines.len() - 1);
+        let mut mesh = PolyMesh::from_grid(rows, cols, |r, c| {
+            pos(self.full_vertex(l.row_lines[r], l.col_lines[c]))
+        });
+        if !self.grid.forward {
+            for f in &mut mesh.faces {
+                f.reverse();
+            }
+        }
+        mesh.grid = None;
+        mesh
+    }
+
+    /// The coarsest net, at the designer's positions.
+    pub fn coarsest(&self) -> PolyMesh {
+        self.net(0, |v| self.fine.vertices[v])
+    }
+
+    /// The net of level `k + 1` started from the solved net of level `k`: its own lines moved by
+    /// the solution's displacement, interpolated bilinearly across the coarse cells.
+    pub fn refine(&self, k: usize, solved: &PolyMesh) -> PolyMesh {
+        let l = &self.levels[k];
+        let cc = l.col_lines.len();
+        let moved = |i: usize, j: usize| {
+            solved.vertices[i * cc + j]
+                - self.fine.vertices[self.full_vertex(l.row_lines[i], l.col_lines[j])]
+        };
+        // Coarse cell and fraction of a full-grid line index.
+        let locate = |lines: &[usize], x: usize| -> (usize, Real) {
+            let i = lines.partition_point(|&y| y <= x).clamp(1, lines.len() - 1) - 1;
+            let (a, b) = (lines[i], lines[i + 1]);
+            (i, (x - a) as Real / (b - a) as Real)
+        };
+        let mut displacement = vec![Vec3::zeros(); self.fine.vertices.len()];
+        for r in 0..=self.grid.rows {
+            let (i, s) = locate(&l.row_lines, r);
+            for c in 0..=self.grid.cols {
+                let (j, t) = locate(&l.col_lines, c);
+                displacement[self.full_vertex(r, c)] = moved(i, j) * ((1.0 - s) * (1.0 - t))
+                    + moved(i, j + 1) * ((1.0 - s) * t)
+                    + moved(i + 1, j) * (s * (1.0 - t))
+                    + moved(i + 1, j + 1) * (s * t);
+            }
+        }
+        self.net(k + 1, |v| self.fine.vertices[v] + displacement[v])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grid in shuffled vertex and face order.
+    fn shuffled_grid(rows: usize, cols: usize) -> PolyMesh {
+        let g = PolyMesh::from_grid(rows, cols, |r, c| Vec3::new(c as Real, r as Real, 0.0));
+        let n = g.vertices.len();
+        let perm: Vec<usize> = (0..n).map(|i| (i * 7919 + 3) % n).collect();
+        let mut inv = vec![0; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old] = new;
+        }
+        let vertices = perm.iter().map(|&old| g.vertices[old]).collect();
+        let mut faces: Vec<Vec<usize>> = g
+            .faces
+            .iter()
+            .map(|f| f.iter().map(|&v| inv[v]).collect())
+            .collect();
+        faces.reverse();
+        PolyMesh::new(vertices, faces)
+    }
+
+    #[test]
+    fn grid_structure_is_recovered_in_any_order() {
+        for (rows, cols) in [(3, 5), (40, 40), (17, 9)] {
+            let m = shuffled_grid(rows, cols);
+            let g = GridIndex::of(&m).expect("a grid");
+            assert_eq!((g.rows * g.cols), rows * cols);
+            for r in 0..g.rows {
+                for c in 0..g.cols {
+                    let (a, b) = (
+                        g.vertex[r * (g.cols + 1) + c],
+                        g.vertex[r * (g.cols + 1) + c + 1],
+                    );
+                    assert!(((m.vertices[a] - m.vertices[b]).norm() - 1.0).abs() < 1e-12);
+                }
+            }
+        }
+        // Not a grid: a triangle, or an L-shaped quad mesh.
+        let tri = PolyMesh::new(
+            vec![Vec3::zeros(), Vec3::x(), Vec3::y()],
+            vec![vec![0, 1, 2]],
+        );
+        assert!(GridIndex::of(&tri).is_none());
+        let mut l = PolyMesh::from_grid(4, 4, |r, c| Vec3::new(c as Real, r as Real, 0.0));
+        l.faces.truncate(14);
+        assert!(GridIndex::of(&l).is_none());
+    }
+
+    #[test]
+    fn levels_halve_down_to_the_coarsest_and_refine_moves_with_the_solution() {
+        let m = shuffled_grid(40, 25);
+        let h = Hierarchy::new(&m).unwrap();
+        assert_eq!(h.len(), 2, "40 × 25 → 20 × 13 (next would have 7 columns)");
+        let coarse = h.coarsest();
+        assert_eq!(coarse.faces.len(), 20 * 13);
+        // A rigid shift of the coarse net shifts the whole fine grid.
+        let shift = Vec3::new(0.5, -0.25, 2.0);
+        let mut solved = coarse.clone();
+        solved.vertices.iter_mut().for_each(|p| *p += shift);
+        let fine = h.refine(0, &solved);
+        assert_eq!(fine.faces, m.faces);
+        for (a, b) in fine.vertices.iter().zip(&m.vertices) {
+            assert!((a - b - shift).norm() < 1e-12);
+        }
+        // Orientation follows the designer's faces: same normals as the given grid.
+        let n = |m: &PolyMesh| {
+            let f = &m.faces[0];
+            let (a, b, c) = (m.vertices[f[0]], m.vertices[f[1]], m.vertices[f[2]]);
+            (b - a).cross(&(c - a)).z.signum()
+        };
+        let given = PolyMesh::from_grid(40, 25, |r, c| Vec3::new(c as Real, r as Real, 0.0));
+        assert_eq!(n(&Hierarchy::new(&given).unwrap().coarsest()), n(&given));
+    }
+}
