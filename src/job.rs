@@ -220,6 +220,9 @@ pub struct Tolerances {
     /// Max beam twist in degrees over beams between interior nodes (conical default 0.001;
     /// other models: no check unless given).
     pub beam_twist_deg: Option<Real>,
+    /// Max overlap in mm of a beam end, as cut, with another beam at its node (models with
+    /// beams; default: no overlap, to within 1 µm).
+    pub beam_clash_mm: Option<Real>,
 }
 
 impl Default for Tolerances {
@@ -233,6 +236,7 @@ impl Default for Tolerances {
             offset_error: Some(1e-6),
             offset_normal_angle_deg: Some(1e-6 * 180.0 / std::f64::consts::PI),
             beam_twist_deg: None,
+            beam_clash_mm: Some(crate::fabricate::clash::CLASH_TOLERANCE_MM),
         }
     }
 }
@@ -441,6 +445,7 @@ impl Job {
                 t.offset_normal_angle_deg,
             ),
             ("tolerances.beam_twist_deg", t.beam_twist_deg),
+            ("tolerances.beam_clash_mm", t.beam_clash_mm),
         ] {
             if let Some(v) = v
                 && !(v.is_finite() && v > 0.0)

@@ -395,6 +395,9 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
             irregular.iter().take(20).cloned().collect::<Vec<_>>().join(", ")
         ));
     }
+    let clash_tolerance = job.tolerances.beam_clash_mm;
+    let clash_tolerance = clash_tolerance.unwrap_or(fabricate::clash::CLASH_TOLERANCE_MM);
+    notes.extend(fabricate::clash::clash_note(&beams, clash_tolerance));
     let (mut offset, mut curvature, mut webs) = (None, None, None);
     if conical {
         let d = job.model.offset;
@@ -479,6 +482,7 @@ fn check_tolerances(job: &Job, report: &mut Report) {
             "beam_twist_deg",
             t.beam_twist_deg.or(twist_default),
         ),
+        ("beam_clash_mm", "max", "beam_clash_mm", t.beam_clash_mm),
     ];
     for (figure, statistic, key, tolerance) in checks {
         let Some(tolerance) = tolerance else { continue };

@@ -186,6 +186,58 @@ pub fn node_axis_angle(vi: &Vec3, vj: &Vec3, ai: &Vec3) -> Real {
     e.cross(ai).norm().atan2(e.dot(ai))
 }
 
+/// A convex solid for clash checks: its corners, the outward normals of its faces and the
+/// directions of its edges (the candidate separating axes of two such solids).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConvexSolid {
+    /// Corner points.
+    pub corners: Vec<Vec3>,
+    /// Face normals (any length, either sign).
+    pub normals: Vec<Vec3>,
+    /// Edge directions (any length, either sign).
+    pub edges: Vec<Vec3>,
+}
+
+/// Candidate axes shorter than this (after normalising the inputs) are parallel edge pairs:
+/// they separate nothing that the face normals do not.
+const PARALLEL_AXIS: Real = 1e-9;
+
+/// Depth of the overlap of two convex solids: the shortest distance one must be moved to
+/// separate them (the penetration depth), found among the face normals and the cross products
+/// of edge pairs (separating axis theorem). Zero when they are apart or only touch.
+pub fn overlap_depth(a: &ConvexSolid, b: &ConvexSolid) -> Real {
+    let unit = |v: &Vec3| {
+        let n = v.norm();
+        (n > 0.0 && n.is_finite()).then(|| v / n)
+    };
+    let ea: Vec<Vec3> = a.edges.iter().filter_map(unit).collect();
+    let eb: Vec<Vec3> = b.edges.iter().filter_map(unit).collect();
+    let faces = a.normals.iter().chain(&b.normals).filter_map(unit);
+    let crossed = ea.iter().flat_map(|x| {
+        eb.iter().filter_map(move |y| {
+            let c = x.cross(y);
+            (c.norm() > PARALLEL_AXIS).then(|| c.normalize())
+        })
+    });
+    let span = |s: &ConvexSolid, axis: &Vec3| {
+        s.corners
+            .iter()
+            .fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), p| {
+                let x = p.dot(axis);
+                (lo.min(x), hi.max(x))
+            })
+    };
+    let mut depth = Real::INFINITY;
+    for axis in faces.chain(crossed) {
+        let ((a0, a1), (b0, b1)) = (span(a, &axis), span(b, &axis));
+        depth = depth.min(a1.min(b1) - a0.max(b0));
+        if depth <= 0.0 {
+            return 0.0;
+        }
+    }
+    if depth.is_finite() { depth } else { 0.0 }
+}
+
 /// Offset error of every face pair of a base mesh and its offset at face distance `d`
 /// (same topology): `(|dist - |d|| / |d|, normal angle in radians)`, where `dist` is the distance
 /// from the offset face's centroid to the base face's least-squares plane and the angle is
@@ -291,6 +343,57 @@ mod tests {
         let expect = (w(1, 2) - w(2, 3) + w(3, 4) - w(4, 1)).abs();
         assert!(expect > 0.05);
         assert!((conical_defects(&m)[0].1 - expect).abs() < 1e-15);
+    }
+
+    /// An axis-aligned box as a convex solid.
+    fn cuboid(lo: Vec3, hi: Vec3) -> ConvexSolid {
+        let corners = (0..8)
+            .map(|k| {
+                Vec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let axes = vec![Vec3::x(), Vec3::y(), Vec3::z()];
+        ConvexSolid {
+            corners,
+            normals: axes.clone(),
+            edges: axes,
+        }
+    }
+
+    #[test]
+    fn overlap_depth_of_boxes_and_a_turned_box() {
+        let a = cuboid(Vec3::zeros(), Vec3::new(10., 10., 10.));
+        // Overlapping 3 along x (and more along y, z): moving 3 apart separates them.
+        let b = cuboid(Vec3::new(7., 2., 1.), Vec3::new(20., 8., 9.));
+        assert!((overlap_depth(&a, &b) - 3.0).abs() < 1e-12);
+        assert!((overlap_depth(&b, &a) - 3.0).abs() < 1e-12);
+        // Touching faces and a gap: no overlap.
+        let touch = cuboid(Vec3::new(10., 0., 0.), Vec3::new(12., 10., 10.));
+        assert_eq!(overlap_depth(&a, &touch), 0.0);
+        let apart = cuboid(Vec3::new(11., 0., 0.), Vec3::new(12., 1., 1.));
+        assert_eq!(overlap_depth(&a, &apart), 0.0);
+        // A unit cube turned 45° about z, its centre 10 + √2/2 - 0.25 from a's x = 0 face:
+        // its edge reaches 0.25 into a, and only the turned face normals see that.
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        let (u, v) = (Vec3::new(r, r, 0.), Vec3::new(-r, r, 0.));
+        let c = Vec3::new(10.0 + r - 0.25, 5.0, 5.0);
+        let corners = (0..8)
+            .map(|k| {
+                let s = |bit: usize| if k & bit == 0 { -0.5 } else { 0.5 };
+                c + u * s(1) + v * s(2) + Vec3::z() * s(4)
+            })
+            .collect();
+        let turned = ConvexSolid {
+            corners,
+            normals: vec![u, v, Vec3::z()],
+            edges: vec![u, v, Vec3::z()],
+        };
+        // Along x it overlaps 0.25, along every other axis at least 1.
+        assert!((overlap_depth(&a, &turned) - 0.25).abs() < 1e-12);
     }
 
     #[test]

@@ -13,7 +13,7 @@ pub const NODE_COLUMNS: [&str; 9] = [
 ];
 
 /// Columns of `beams.csv` (design reference section 7).
-pub const BEAM_COLUMNS: [&str; 11] = [
+pub const BEAM_COLUMNS: [&str; 13] = [
     "id",
     "node_start",
     "node_end",
@@ -25,6 +25,8 @@ pub const BEAM_COLUMNS: [&str; 11] = [
     "start_miter_deg",
     "end_miter_deg",
     "twist_deg",
+    "start_setback_mm",
+    "end_setback_mm",
 ];
 
 /// A CSV writer over a buffer that starts with the not-for-fabrication line when needed.
@@ -83,6 +85,8 @@ pub fn beams_csv(layout: &BeamLayout, for_fabrication: bool) -> Vec<u8> {
             b.start_miter.to_degrees().to_string(),
             b.end_miter.to_degrees().to_string(),
             b.twist.to_degrees().to_string(),
+            b.start_setback.to_string(),
+            b.end_setback.to_string(),
         ]);
     }
     w.into_inner().unwrap_or_default()
@@ -189,7 +193,13 @@ mod tests {
             let mj = (-aj.dot(&t) / aj.dot(&up)).atan();
             assert!(deg_close(num(r, &bh, "start_miter_deg"), mi.to_degrees()));
             assert!(deg_close(num(r, &bh, "end_miter_deg"), mj.to_degrees()));
-            let edge = |u: Real| length - 2.0 * settings.clearance - u * (mi.tan() + mj.tan());
+            // Each end set back at least the clearance; the cuts sit at the written setbacks.
+            let (si, sj) = (
+                num(r, &bh, "start_setback_mm"),
+                num(r, &bh, "end_setback_mm"),
+            );
+            assert!(si >= settings.clearance && sj >= settings.clearance);
+            let edge = |u: Real| length - si - sj - u * (mi.tan() + mj.tan());
             let cut = edge(lo).max(edge(hi));
             assert!((num(r, &bh, "cut_length_mm") - cut).abs() <= 1e-6 * cut);
         }

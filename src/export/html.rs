@@ -502,6 +502,13 @@ fn figure_note(name: &str) -> Option<&'static str> {
             "as beam_twist_boundary_deg with the area-weighted vertex normals as node axes"
         }
         "node_axis_angle_deg" => "angle between a beam's centreline and the node axis, degrees",
+        "beam_setback_mm" => {
+            "distance of a beam end's cut from its node axis along the edge line, mm"
+        }
+        "beam_clash_mm" => {
+            "depth of the overlap of a beam end, as cut, with another beam at its node, mm; \
+             0 where the sections stay apart"
+        }
         "mean_curvature_per_mm" => {
             "mean curvature H per face from the offset pair, 1/mm; signed (positive where the \
              surface bends toward its normals), so max is the largest value, not the largest \

@@ -201,6 +201,13 @@ mod tests {
     }
 
     fn tilted() -> BeamLayout {
+        tilted_with(&BeamSettings {
+            setback: crate::fabricate::SetbackRule::Clearance,
+            ..Default::default()
+        })
+    }
+
+    fn tilted_with(settings: &BeamSettings) -> BeamLayout {
         let lean = Vec3::new(
             -(30.0_f64).to_radians().sin(),
             0.0,
@@ -208,7 +215,7 @@ mod tests {
         );
         let m = flat_grid(1, 1, 1000.0, 800.0);
         let axes = vec![lean, Vec3::z(), Vec3::z(), Vec3::z()];
-        layout_beams(&m, &axes, &BeamSettings::default()).unwrap()
+        layout_beams(&m, &axes, settings).unwrap()
     }
 
     #[test]
@@ -239,6 +246,13 @@ mod tests {
         assert_eq!(f[15], format!("{:.3}", s.paint_surface_per_m()));
         assert_eq!(&f[16..20], ["-30.000", "0.000", "0.000", "0.000"]);
         assert_eq!(&f[20..], ["N-0/N-1", "", "", "", "EN"]);
+        // Set back clear of the neighbouring beams, the part is shorter by both setbacks.
+        let clear = tilted_with(&BeamSettings::default());
+        let b = &clear.beams[0];
+        assert!(b.start_setback > 30.0 && b.end_setback > 30.0);
+        let text = beam_nc1(&clear, b, &Nc1Options::default(), true).unwrap();
+        let shorter = expect_len - b.start_setback - b.end_setback;
+        assert_eq!(fields(&text)[8], format!("{shorter:.2}"));
     }
 
     #[test]

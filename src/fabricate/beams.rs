@@ -2,6 +2,7 @@
 //! through the node axes (conventions in `docs/beams.md`), and the web plates between the base
 //! layer and its offset.
 
+use super::clash;
 use super::panels::{FlattenFailure, Panel, flatten_part};
 use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
@@ -31,6 +32,19 @@ pub enum SectionSide {
     Centred,
 }
 
+/// How far each beam end is set back from its node axis (along the edge line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SetbackRule {
+    /// At least `clearance`, and as far as the other beams at the node need for the sections
+    /// not to overlap.
+    #[default]
+    ClashFree,
+    /// Exactly `clearance` at every end (when a node connector fixes it); overlapping
+    /// neighbours are only measured and reported (`beam_clash_mm`).
+    Clearance,
+}
+
 /// Beam settings: the job file's `[beams]` table. Lengths in the job's unit (mm).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -41,9 +55,11 @@ pub struct BeamSettings {
     pub w: Real,
     /// Where the section lies relative to the edge line.
     pub section_side: SectionSide,
-    /// Distance along the beam from the node centre to the end cut, measured on the edge line
-    /// (room for the node connector); 0 cuts through the node axis itself.
+    /// Least distance along the beam from the node centre to the end cut, measured on the edge
+    /// line (room for the node connector); 0 lets the cut pass through the node axis itself.
     pub clearance: Real,
+    /// How each end's setback is chosen: clash-free (at least `clearance`) or `clearance` only.
+    pub setback: SetbackRule,
     /// Wall thickness of the rectangular hollow section (NC1 files, weight per metre).
     pub wall_thickness: Real,
     /// Outer corner radius of the hollow section (NC1 files, weight and paint surface).
@@ -61,6 +77,7 @@ impl Default for BeamSettings {
             w: 60.0,
             section_side: SectionSide::AxisSide,
             clearance: 0.0,
+            setback: SetbackRule::ClashFree,
             wall_thickness: 5.0,
             corner_radius: 10.0,
             steel_grade: "S355".to_string(),
@@ -213,13 +230,27 @@ pub enum BeamError {
     },
     /// The two end cuts meet inside the section: nothing is left of the beam.
     #[error(
-        "beam {beam} ({start} to {end}): the end cuts overlap (shortest edge after cutting {shortest_mm:.3}); shorten the clearance or the section height"
+        "beam {beam} ({start} to {end}, {length_mm:.1} long): the end cuts overlap (setback {start_setback_mm:.1} at {start}, {end_setback_mm:.1} at {end}, shortest edge after cutting {shortest_mm:.3}); shorten the clearance or the section height, or, where the setback clears beams meeting at a small angle, use a narrower section or a layout with wider angles between beams"
     )]
     CutsOverlap {
         beam: String,
         start: String,
         end: String,
+        length_mm: Real,
+        start_setback_mm: Real,
+        end_setback_mm: Real,
         shortest_mm: Real,
+    },
+    /// Two beams at a node overlap however far they are set back.
+    #[error(
+        "node {node}: beams {beam} and {other} meet at {angle_deg:.2}° and their {section} sections overlap whatever the setback, up to the length of the shorter one; use a narrower section or a layout without such sharp angles between beams"
+    )]
+    NoClearSetback {
+        node: String,
+        beam: String,
+        other: String,
+        angle_deg: Real,
+        section: String,
     },
     /// The offset mesh does not match the base mesh vertex for vertex.
     #[error("the offset mesh has {offset} vertices but the base mesh has {base}")]
@@ -274,6 +305,10 @@ pub struct Beam {
     pub start_miter: Real,
     /// Saw angle of the end cut, same sign rule as `start_miter`.
     pub end_miter: Real,
+    /// Distance along the beam from the start node's centre to the start cut, on the edge line.
+    pub start_setback: Real,
+    /// Distance along the beam from the end node's centre to the end cut, on the edge line.
+    pub end_setback: Real,
     /// Beam twist (design reference section 4), in `[0, π/2]`.
     pub twist: Real,
     /// Unit direction from start to end node.
@@ -295,17 +330,38 @@ pub struct BeamLayout {
     pub settings: BeamSettings,
 }
 
+impl Beam {
+    /// Where the long edge at height offset `u` (from the edge line along `up`) starts and ends
+    /// after both end cuts, measured along the beam from the start node.
+    pub fn edge_span(&self, u: Real) -> (Real, Real) {
+        (
+            self.start_setback + u * self.start_miter.tan(),
+            self.length - self.end_setback - u * self.end_miter.tan(),
+        )
+    }
+}
+
 impl BeamLayout {
-    /// Beam twist in degrees as two figures: `beam_twist_deg` over beams whose two nodes are
-    /// interior, `beam_twist_boundary_deg` over beams touching a boundary node.
+    /// Beam twist in degrees as two figures, `beam_twist_deg` over beams whose two nodes are
+    /// interior and `beam_twist_boundary_deg` over beams touching a boundary node; each end's
+    /// setback (`beam_setback_mm`) and the overlap of its section with the other beams at its
+    /// node, as cut (`beam_clash_mm`, see [`clash::end_clashes`]).
     pub fn figures(&self) -> Vec<(&'static str, Stats)> {
         let (inner, boundary) = split_twist(self.beams.iter().map(|b| {
             let touches = self.nodes[b.start].boundary || self.nodes[b.end].boundary;
             (touches, b.twist.to_degrees())
         }));
+        let setbacks: Vec<Real> = self
+            .beams
+            .iter()
+            .flat_map(|b| [b.start_setback, b.end_setback])
+            .collect();
+        let clashes: Vec<Real> = clash::end_clashes(self).iter().map(|c| c.depth).collect();
         vec![
             ("beam_twist_deg", inner),
             ("beam_twist_boundary_deg", boundary),
+            ("beam_setback_mm", Stats::of(&setbacks)),
+            ("beam_clash_mm", Stats::of(&clashes)),
         ]
     }
 }
@@ -384,11 +440,18 @@ pub fn layout_beams(
             boundary: boundary[v],
         });
     }
-    let beams = edges
+    let mut beams = edges
         .iter()
         .enumerate()
-        .map(|(k, &(i, j))| make_beam(format!("B-{k}"), &nodes[i], &nodes[j], settings))
+        .map(|(k, &(i, j))| make_beam(format!("B-{k}"), &nodes[i], &nodes[j]))
         .collect::<Result<Vec<Beam>, BeamError>>()?;
+    let setbacks = match settings.setback {
+        SetbackRule::ClashFree => clash::clash_free_setbacks(&nodes, &beams, settings)?,
+        SetbackRule::Clearance => vec![(settings.clearance, settings.clearance); beams.len()],
+    };
+    for (beam, (start, end)) in beams.iter_mut().zip(setbacks) {
+        cut_to_length(beam, start, end, &nodes, settings)?;
+    }
     Ok(BeamLayout {
         nodes,
         beams,
@@ -412,7 +475,9 @@ fn miter(a: &Vec3, into: &Vec3, up: &Vec3) -> Real {
     }
 }
 
-fn make_beam(id: String, a: &Node, b: &Node, s: &BeamSettings) -> Result<Beam, BeamError> {
+/// The beam's frame, angles and twist; its lengths follow from the setbacks
+/// ([`cut_to_length`]).
+fn make_beam(id: String, a: &Node, b: &Node) -> Result<Beam, BeamError> {
     let (vi, vj) = (a.position, b.position);
     let e = vj - vi;
     let length = e.norm();
@@ -461,35 +526,20 @@ fn make_beam(id: String, a: &Node, b: &Node, s: &BeamSettings) -> Result<Beam, B
             });
         }
     }
-    // Along the beam from the start node, a long edge at height offset u starts at
-    // c + u·tan(start miter) and ends at L - c - u·tan(end miter).
-    let (ti, tj) = (start_miter.tan(), end_miter.tan());
-    let start_at = |u: Real| s.clearance + u * ti;
-    let end_at = |u: Real| length - s.clearance - u * tj;
-    let (lo, hi) = s.face_offsets();
-    let (len_lo, len_hi) = (end_at(lo) - start_at(lo), end_at(hi) - start_at(hi));
-    let short_length = len_lo.min(len_hi);
-    if short_length <= 0.0 {
-        return Err(BeamError::CutsOverlap {
-            beam: id,
-            start: a.id.clone(),
-            end: b.id.clone(),
-            shortest_mm: short_length,
-        });
-    }
-    let overall_length = end_at(lo).max(end_at(hi)) - start_at(lo).min(start_at(hi));
     Ok(Beam {
         id,
         start: a.vertex,
         end: b.vertex,
         length,
-        cut_length: len_lo.max(len_hi),
-        short_length,
-        overall_length,
+        cut_length: length,
+        short_length: length,
+        overall_length: length,
         start_axis_angle,
         end_axis_angle,
         start_miter,
         end_miter,
+        start_setback: 0.0,
+        end_setback: 0.0,
         twist,
         direction: t,
         up,
@@ -497,10 +547,42 @@ fn make_beam(id: String, a: &Node, b: &Node, s: &BeamSettings) -> Result<Beam, B
     })
 }
 
+/// Sets the beam's two setbacks and the lengths that follow from them (`docs/beams.md`,
+/// Lengths); an error when the end cuts meet inside the section.
+fn cut_to_length(
+    beam: &mut Beam,
+    start_setback: Real,
+    end_setback: Real,
+    nodes: &[Node],
+    s: &BeamSettings,
+) -> Result<(), BeamError> {
+    beam.start_setback = start_setback;
+    beam.end_setback = end_setback;
+    let (lo, hi) = s.face_offsets();
+    let ((start_lo, end_lo), (start_hi, end_hi)) = (beam.edge_span(lo), beam.edge_span(hi));
+    let (len_lo, len_hi) = (end_lo - start_lo, end_hi - start_hi);
+    let short_length = len_lo.min(len_hi);
+    if short_length.is_nan() || short_length <= 0.0 {
+        return Err(BeamError::CutsOverlap {
+            beam: beam.id.clone(),
+            start: nodes[beam.start].id.clone(),
+            end: nodes[beam.end].id.clone(),
+            length_mm: beam.length,
+            start_setback_mm: start_setback,
+            end_setback_mm: end_setback,
+            shortest_mm: short_length,
+        });
+    }
+    beam.short_length = short_length;
+    beam.cut_length = len_lo.max(len_hi);
+    beam.overall_length = end_lo.max(end_hi) - start_lo.min(start_hi);
+    Ok(())
+}
+
 /// The web plate of every beam: the quadrilateral `(v_i, v_j, v'_j, v'_i)` between the base
-/// edge and the offset edge (same vertex indices in `offset`), laid flat in its own plane as a
-/// [`Panel`] with the beam's ID and `face` = beam index, cut on its nominal outline (no
-/// inset). Its `planarity` and `flatten_deviation` say how far the 3D quad is from flat (zero
+/// edge and the offset edge (same vertex indices in `offset`), each end edge moved into the
+/// beam by that end's setback, laid flat in its own plane as a [`Panel`] with the beam's ID and
+/// `face` = beam index (no joint-gap inset). Its `planarity` and `flatten_deviation` say how far the 3D quad is from flat (zero
 /// on a torsion-free layout). Nest them with [`nest_panels`](super::nest_panels).
 pub fn beam_webs(
     base: &PolyMesh,
@@ -524,11 +606,16 @@ pub fn beam_webs(
                     reason: "it refers to a vertex that does not exist",
                 })
             };
+            // Each end edge moved into the beam by its setback, onto the end cut.
+            let (start, end) = (
+                beam.direction * beam.start_setback,
+                beam.direction * beam.end_setback,
+            );
             let quad = [
-                corner(base, beam.start)?,
-                corner(base, beam.end)?,
-                corner(offset, beam.end)?,
-                corner(offset, beam.start)?,
+                corner(base, beam.start)? + start,
+                corner(base, beam.end)? - end,
+                corner(offset, beam.end)? - end,
+                corner(offset, beam.start)? + start,
             ];
             flatten_part(&quad, beam.id.clone(), k, 0.0).map_err(|f| BeamError::BadWeb {
                 beam: beam.id.clone(),
@@ -578,6 +665,16 @@ pub(crate) mod tests {
         (m, axes)
     }
 
+    /// Settings that cut every end at exactly `clearance` (the known-answer tests of miters and
+    /// lengths).
+    fn fixed(clearance: Real) -> BeamSettings {
+        BeamSettings {
+            clearance,
+            setback: SetbackRule::Clearance,
+            ..Default::default()
+        }
+    }
+
     fn one_quad(axes: [Vec3; 4]) -> (PolyMesh, Vec<Vec3>) {
         (flat_grid(1, 1, 1000.0, 800.0), axes.to_vec())
     }
@@ -586,12 +683,15 @@ pub(crate) mod tests {
     fn flat_grid_vertical_axes() {
         let m = flat_grid(3, 4, 1000.0, 800.0);
         let axes = vec![Vec3::z(); m.vertices.len()];
-        for clearance in [0.0, 25.0] {
+        // Beams of width 60 meet at 90°: clear of each other 30 from the node axis, so the
+        // setback is 30 unless the clearance asks for more.
+        for (clearance, setback) in [(0.0, 30.0), (25.0, 30.0), (40.0, 40.0)] {
             let s = BeamSettings {
                 clearance,
                 ..Default::default()
             };
             let l = layout_beams(&m, &axes, &s).unwrap();
+            let res = clash::SETBACK_RESOLUTION_MM;
             assert_eq!(l.nodes.len(), 20);
             assert_eq!(l.beams.len(), 3 * 5 + 4 * 4);
             for b in &l.beams {
@@ -602,8 +702,11 @@ pub(crate) mod tests {
                 assert!((b.start_axis_angle - 90.0 * DEG).abs() < 1e-15);
                 assert!((b.end_axis_angle - 90.0 * DEG).abs() < 1e-15);
                 assert!(b.start_miter.abs() < 1e-15 && b.end_miter.abs() < 1e-15);
+                for x in [b.start_setback, b.end_setback] {
+                    assert!(x >= setback && x <= setback + res, "{} {x}", b.id);
+                }
                 for len in [b.cut_length, b.short_length, b.overall_length] {
-                    assert!((len - (expect - 2.0 * clearance)).abs() < 1e-9);
+                    assert!((len - (expect - 2.0 * setback)).abs() <= 2.0 * res);
                 }
                 assert!((b.up - Vec3::z()).norm() < 1e-15);
             }
@@ -645,8 +748,7 @@ pub(crate) mod tests {
         for (side, clearance, longest, shortest) in cases {
             let s = BeamSettings {
                 section_side: side,
-                clearance,
-                ..Default::default()
+                ..fixed(clearance)
             };
             let l = layout_beams(&m, &axes, &s).unwrap();
             let b = &l.beams[0];
@@ -672,9 +774,7 @@ pub(crate) mod tests {
         // Leaning into the beam: positive miter, the axis-side face is the short one.
         let inward = Vec3::new((30.0 * DEG).sin(), 0.0, (30.0 * DEG).cos());
         let (m, axes) = one_quad([inward, Vec3::z(), Vec3::z(), Vec3::z()]);
-        let b = &layout_beams(&m, &axes, &BeamSettings::default())
-            .unwrap()
-            .beams[0];
+        let b = &layout_beams(&m, &axes, &fixed(0.0)).unwrap().beams[0];
         assert!((b.start_axis_angle - 60.0 * DEG).abs() < 1e-12);
         assert!((b.start_miter - 30.0 * DEG).abs() < 1e-12);
         assert!((b.cut_length - 1000.0).abs() < 1e-9);
@@ -682,9 +782,7 @@ pub(crate) mod tests {
         // The same axis at both ends (a parallelogram part): both edges equal, and the part
         // spans more than either.
         let (m, axes) = one_quad([inward, inward, Vec3::z(), Vec3::z()]);
-        let b = &layout_beams(&m, &axes, &BeamSettings::default())
-            .unwrap()
-            .beams[0];
+        let b = &layout_beams(&m, &axes, &fixed(0.0)).unwrap().beams[0];
         assert!((b.end_miter + 30.0 * DEG).abs() < 1e-12);
         assert!((b.cut_length - 1000.0).abs() < 1e-9);
         assert!((b.short_length - 1000.0).abs() < 1e-9);
@@ -696,7 +794,7 @@ pub(crate) mod tests {
         // Beam (0, 2) runs along y; its start axis leans 30° about y, its end axis is vertical.
         let lean = Vec3::new(-(30.0 * DEG).sin(), 0.0, (30.0 * DEG).cos());
         let (m, axes) = one_quad([lean, Vec3::z(), Vec3::z(), Vec3::z()]);
-        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        let l = layout_beams(&m, &axes, &fixed(0.0)).unwrap();
         let b = l.beams.iter().find(|b| (b.start, b.end) == (0, 2)).unwrap();
         assert!((b.twist - 30.0 * DEG).abs() < 1e-12);
         assert!(b.start_miter.abs() < 1e-12 && b.end_miter.abs() < 1e-12);
@@ -710,7 +808,7 @@ pub(crate) mod tests {
     fn cylinder_is_torsion_free_with_known_chord_cuts() {
         let (r, h) = (5000.0, 120.0);
         let (m, axes) = cylinder(4, 6, r, 3000.0, 60.0);
-        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        let l = layout_beams(&m, &axes, &fixed(0.0)).unwrap();
         assert_eq!(l.beams.len(), 4 * 7 + 5 * 6);
         let half = 5.0 * DEG; // half the 10° between columns
         let (mut max_twist, mut chords) = (0.0, 0);
@@ -749,11 +847,19 @@ pub(crate) mod tests {
         assert_eq!(webs.len(), l.beams.len());
         for (k, (web, beam)) in webs.iter().zip(&l.beams).enumerate() {
             assert_eq!((web.id.as_str(), web.face), (beam.id.as_str(), k));
+            // Generators and parallels meet at 90°: every end is set back at least w/2.
+            assert!(beam.start_setback >= 30.0 && beam.end_setback >= 30.0);
+            // The web ends on the end cuts: its edge on the base layer is the edge line
+            // between the two setbacks.
+            let (s0, s1) = (beam.start_setback, beam.end_setback);
+            let flat_base = (web.outline[1] - web.outline[0]).norm();
+            assert!((flat_base - (beam.length - s0 - s1)).abs() < 1e-9);
+            let (t0, t1) = (beam.direction * s0, beam.direction * s1);
             let quad = [
-                m.vertices[beam.start],
-                m.vertices[beam.end],
-                offset.vertices[beam.end],
-                offset.vertices[beam.start],
+                m.vertices[beam.start] + t0,
+                m.vertices[beam.end] - t1,
+                offset.vertices[beam.end] - t1,
+                offset.vertices[beam.start] + t0,
             ];
             assert!(web.planarity < 1e-9 && polygon_planarity(&quad) < 1e-9);
             assert!(web.flatten_deviation < 1e-9);
@@ -836,12 +942,13 @@ pub(crate) mod tests {
         let short = flat_grid(1, 1, 100.0, 800.0);
         let lean = |x: Real| Vec3::new(x * (60.0 * DEG).sin(), 0.0, (60.0 * DEG).cos());
         let axes = vec![lean(1.0), lean(-1.0), lean(1.0), lean(-1.0)];
-        match layout_beams(&short, &axes, &s) {
+        match layout_beams(&short, &axes, &fixed(0.0)) {
             Err(BeamError::CutsOverlap {
                 beam,
                 start,
                 end,
                 shortest_mm,
+                ..
             }) => {
                 assert_eq!(
                     (beam.as_str(), start.as_str(), end.as_str()),

@@ -3,12 +3,14 @@
 
 pub mod axes;
 pub mod beams;
+pub mod clash;
 pub mod geometry;
 pub mod nesting;
 pub mod panels;
 
 pub use beams::{
-    Beam, BeamError, BeamLayout, BeamSettings, Node, SectionSide, beam_webs, layout_beams,
+    Beam, BeamError, BeamLayout, BeamSettings, Node, SectionSide, SetbackRule, beam_webs,
+    layout_beams,
 };
 pub use nesting::{PanelLayout, Placement, Sheet, layout_panels, nest_panels, verify_layout};
 pub use panels::{FabricationError, FabricationSettings, Panel, make_panels, panel_ids};
