@@ -202,10 +202,9 @@ pub struct ConvexSolid {
 /// they separate nothing that the face normals do not.
 const PARALLEL_AXIS: Real = 1e-9;
 
-/// Depth of the overlap of two convex solids: the shortest distance one must be moved to
-/// separate them (the penetration depth), found among the face normals and the cross products
-/// of edge pairs (separating axis theorem). Zero when they are apart or only touch.
-pub fn overlap_depth(a: &ConvexSolid, b: &ConvexSolid) -> Real {
+/// The candidate separating axes of two convex solids, unit length: the face normals of both,
+/// then the cross products of their edge directions (separating axis theorem).
+pub fn separating_axes(a: &ConvexSolid, b: &ConvexSolid) -> Vec<Vec3> {
     let unit = |v: &Vec3| {
         let n = v.norm();
         (n > 0.0 && n.is_finite()).then(|| v / n)
@@ -219,23 +218,35 @@ pub fn overlap_depth(a: &ConvexSolid, b: &ConvexSolid) -> Real {
             (c.norm() > PARALLEL_AXIS).then(|| c.normalize())
         })
     });
-    let span = |s: &ConvexSolid, axis: &Vec3| {
-        s.corners
-            .iter()
+    faces.chain(crossed).collect()
+}
+
+/// The least overlap of the spans of two corner sets along unit `axes`; 0 when an axis
+/// separates them (or they only touch).
+pub fn overlap_along(a: &[Vec3], b: &[Vec3], axes: &[Vec3]) -> Real {
+    let span = |s: &[Vec3], axis: &Vec3| {
+        s.iter()
             .fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), p| {
                 let x = p.dot(axis);
                 (lo.min(x), hi.max(x))
             })
     };
     let mut depth = Real::INFINITY;
-    for axis in faces.chain(crossed) {
-        let ((a0, a1), (b0, b1)) = (span(a, &axis), span(b, &axis));
+    for axis in axes {
+        let ((a0, a1), (b0, b1)) = (span(a, axis), span(b, axis));
         depth = depth.min(a1.min(b1) - a0.max(b0));
         if depth <= 0.0 {
             return 0.0;
         }
     }
     if depth.is_finite() { depth } else { 0.0 }
+}
+
+/// Depth of the overlap of two convex solids: the shortest distance one must be moved to
+/// separate them (the penetration depth), found among the face normals and the cross products
+/// of edge pairs (separating axis theorem). Zero when they are apart or only touch.
+pub fn overlap_depth(a: &ConvexSolid, b: &ConvexSolid) -> Real {
+    overlap_along(&a.corners, &b.corners, &separating_axes(a, b))
 }
 
 /// Offset error of every face pair of a base mesh and its offset at face distance `d`

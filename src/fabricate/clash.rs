@@ -4,7 +4,7 @@
 
 use super::beams::{Beam, BeamError, BeamLayout, BeamSettings, Node};
 use crate::math::{Real, Vec3};
-use crate::quality::{ConvexSolid, overlap_depth};
+use crate::quality::{ConvexSolid, overlap_along, overlap_depth, separating_axes};
 
 /// Setbacks are found to within this (mm), rounded to the safe side: far below sawing
 /// precision, so the rounding adds nothing a fabricator could measure.
@@ -89,33 +89,68 @@ fn pair_setback(
     b: (usize, bool),
 ) -> Result<Real, BeamError> {
     let trial = |(k, at_start): (usize, bool), x: Real| {
-        let mut beam = beams[k].clone();
+        let beam = &beams[k];
         let past = -beam.length;
-        (beam.start_setback, beam.end_setback) = if at_start { (x, past) } else { (past, x) };
-        beam_solid(&beam, &nodes[beam.start].position, s)
+        let (start, end) = if at_start { (x, past) } else { (past, x) };
+        let cut = Beam {
+            id: String::new(),
+            start_setback: start,
+            end_setback: end,
+            ..*beam
+        };
+        beam_solid(&cut, &nodes[beam.start].position, s)
     };
-    let clash = |x: Real| overlap_depth(&trial(a, x), &trial(b, x)) > 0.0;
+    // The faces and edges of the solids keep their directions whatever the setback.
+    let axes = separating_axes(&trial(a, 0.0), &trial(b, 0.0));
+    let clash = |x: Real| overlap_along(&trial(a, x).corners, &trial(b, x).corners, &axes) > 0.0;
     if !clash(0.0) {
         return Ok(0.0);
     }
-    let mut hi = free_length(&beams[a.0], s).min(free_length(&beams[b.0], s));
-    if hi.is_nan() || hi <= 0.0 {
+    let into = |(k, at_start): (usize, bool)| {
+        let t = beams[k].direction;
+        if at_start { t } else { -t }
+    };
+    let angle = into(a).dot(&into(b)).clamp(-1.0, 1.0).acos();
+    let free = free_length(&beams[a.0], s).min(free_length(&beams[b.0], s));
+    if free.is_nan() || free <= 0.0 {
         // No setback fits: the length check names the beam.
         return Ok(0.0);
     }
-    if clash(hi) {
-        let into = |(k, at_start): (usize, bool)| {
-            let t = beams[k].direction;
-            if at_start { t } else { -t }
-        };
-        let cos = into(a).dot(&into(b)).clamp(-1.0, 1.0);
+    // Beyond `reach` every point of either solid lies within `rho` of its beam's line at
+    // least `setback - reach` from the node, and the two lines are 2·x·sin(angle/2) apart
+    // there: past `apart` the solids cannot meet, so the search starts below it.
+    let (lo, hi) = s.face_offsets();
+    let height = lo.abs().max(hi.abs());
+    let rho = height.hypot(0.5 * s.w);
+    let miter = |(k, at_start): (usize, bool)| {
+        let b = &beams[k];
+        if at_start { b.start_miter } else { b.end_miter }
+    };
+    let reach = height * miter(a).tan().abs().max(miter(b).tan().abs());
+    let apart = reach + rho / (0.5 * angle).sin();
+    let mut hi = if apart.is_finite() {
+        free.min(apart)
+    } else {
+        free
+    };
+    if hi == free && clash(hi) {
         return Err(BeamError::NoClearSetback {
             node: nodes[node].id.clone(),
             beam: beams[a.0].id.clone(),
             other: beams[b.0].id.clone(),
-            angle_deg: cos.acos().to_degrees(),
+            angle_deg: angle.to_degrees(),
             section: s.section(),
         });
+    }
+    // Exact along the candidate axes; kept once the solids test apart just beyond it, else
+    // (rounding) found by bisection.
+    let exact = first_separation(
+        (&trial(a, 0.0), a.1, into(a)),
+        (&trial(b, 0.0), b.1, into(b)),
+        &axes,
+    ) + 0.1 * SETBACK_RESOLUTION_MM;
+    if exact <= hi && !clash(exact) {
+        return Ok(exact);
     }
     let mut lo = 0.0;
     while hi - lo > SETBACK_RESOLUTION_MM {
@@ -127,6 +162,66 @@ fn pair_setback(
         }
     }
     Ok(hi)
+}
+
+/// The least setback at which one of `axes` separates two solids whose cut ends at the node
+/// move into their beams along `into` (unit) as the setback grows: along an axis, the corners
+/// of the cut end shift linearly with the setback and the far corners stay, so each axis
+/// separates the solids from the root of linear inequalities on. `(solid at setback 0, cut
+/// end is the start, into)` for each; infinite when no axis ever separates them.
+fn first_separation(
+    a: (&ConvexSolid, bool, Vec3),
+    b: (&ConvexSolid, bool, Vec3),
+    axes: &[Vec3],
+) -> Real {
+    // (min, max) of the projections of the cut end's corners and of the far corners;
+    // `beam_solid` lists the corners by height, then end (start first), then width.
+    let spans = |(solid, at_start, _): (&ConvexSolid, bool, Vec3), axis: &Vec3| {
+        let (mut cut, mut far) = (
+            (Real::INFINITY, Real::NEG_INFINITY),
+            (Real::INFINITY, Real::NEG_INFINITY),
+        );
+        for (i, p) in solid.corners.iter().enumerate() {
+            let x = p.dot(axis);
+            let span = if ((i / 2) % 2 == 0) == at_start {
+                &mut cut
+            } else {
+                &mut far
+            };
+            *span = (span.0.min(x), span.1.max(x));
+        }
+        (cut, far)
+    };
+    let mut best = Real::INFINITY;
+    for axis in axes {
+        let (pa, pb) = (
+            (spans(a, axis), a.2.dot(axis)),
+            (spans(b, axis), b.2.dot(axis)),
+        );
+        // One solid wholly below the other along the axis: every corner of `p` at or below
+        // every corner of `q`, each inequality `c0 + c1·s <= 0` in the setback `s`.
+        for (((p_cut, p_far), dp), ((q_cut, q_far), dq)) in [(pa, pb), (pb, pa)] {
+            let (mut lo, mut hi) = (0.0, Real::INFINITY);
+            for (c0, c1) in [
+                (p_cut.1 - q_cut.0, dp - dq),
+                (p_cut.1 - q_far.0, dp),
+                (p_far.1 - q_cut.0, -dq),
+                (p_far.1 - q_far.0, 0.0),
+            ] {
+                if c1 > 0.0 {
+                    hi = Real::min(hi, -c0 / c1);
+                } else if c1 < 0.0 {
+                    lo = Real::max(lo, -c0 / c1);
+                } else if c0 > 0.0 {
+                    hi = Real::NEG_INFINITY;
+                }
+            }
+            if lo <= hi {
+                best = best.min(lo);
+            }
+        }
+    }
+    best
 }
 
 /// Setbacks `(start, end)` of every beam such that no two beams meeting at a node overlap:
@@ -404,5 +499,22 @@ mod tests {
                 .fold(0.0, Real::max);
             assert!(worst > 0.1, "{worst}");
         }
+    }
+
+    #[test]
+    #[ignore = "timing at 10,000 nodes; run with --ignored --nocapture"]
+    fn timing_10k_nodes() {
+        let (m, axes) = cylinder(100, 100, 50_000.0, 100_000.0, 90.0);
+        let t = std::time::Instant::now();
+        let l = layout_beams(&m, &axes, &BeamSettings::default()).unwrap();
+        let layout = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let worst = end_clashes(&l).iter().map(|c| c.depth).fold(0.0, Real::max);
+        println!(
+            "{} nodes, {} beams: layout with clash-free setbacks {layout:.2} s, clash figure {:.2} s (max {worst:.1e} mm)",
+            l.nodes.len(),
+            l.beams.len(),
+            t.elapsed().as_secs_f64()
+        );
     }
 }
