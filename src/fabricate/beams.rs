@@ -1007,6 +1007,10 @@ pub(crate) mod tests {
                 ..Default::default()
             }
         );
+        assert_eq!(s.setback, SetbackRule::ClashFree);
+        let s: BeamSettings = toml::from_str("setback = \"clearance\"").unwrap();
+        assert_eq!(s.setback, SetbackRule::Clearance);
+        assert!(toml::from_str::<BeamSettings>("setback = \"none\"").is_err());
         assert!(toml::from_str::<BeamSettings>("height = 1.0").is_err());
         assert_eq!(BeamSettings::default().section(), "120x60");
         assert_eq!(

@@ -76,10 +76,11 @@ fn free_length(b: &Beam, s: &BeamSettings) -> Real {
 }
 
 /// The setback, the same for both, at which the sections of beams `a` and `b` meeting at
-/// `node` stop overlapping; bisection on the overlap of the two solids, which only shrinks as
-/// the setback grows. The beams are taken on past their other ends (by their own length), so a
-/// trial setback near the length of a beam still tests a solid, not a sliver; two beams that
-/// leave a node diverge, so the longer solids meet nowhere else.
+/// `node` stop overlapping: exact along the separating axes ([`first_separation`]), checked,
+/// with bisection on the overlap (which only shrinks as the setback grows) as the fallback.
+/// The beams are taken on past their other ends (by their own length), so a trial setback
+/// near the length of a beam still tests a solid, not a sliver; two beams that leave a node
+/// diverge, so the longer solids meet nowhere else.
 fn pair_setback(
     nodes: &[Node],
     beams: &[Beam],
@@ -498,6 +499,30 @@ mod tests {
                 .map(|c| c.depth)
                 .fold(0.0, Real::max);
             assert!(worst > 0.1, "{worst}");
+        }
+    }
+
+    #[test]
+    fn setbacks_do_not_depend_on_where_the_structure_stands() {
+        let flat = flat_grid(3, 3, 900.0, 700.0);
+        let lean: Vec<Vec3> = flat
+            .vertices
+            .iter()
+            .map(|p| Vec3::new(2e-4 * p.y, -3e-4 * p.x, 1.0).normalize())
+            .collect();
+        let turn = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+        let shift = Vec3::new(12_000.0, -3_000.0, 700.0);
+        let mut moved = flat.clone();
+        for p in &mut moved.vertices {
+            *p = turn * *p + shift;
+        }
+        let moved_axes: Vec<Vec3> = lean.iter().map(|a| turn * a).collect();
+        let s = BeamSettings::default();
+        let here = layout_beams(&flat, &lean, &s).unwrap();
+        let there = layout_beams(&moved, &moved_axes, &s).unwrap();
+        for (a, b) in here.beams.iter().zip(&there.beams) {
+            assert!((a.start_setback - b.start_setback).abs() <= SETBACK_RESOLUTION_MM);
+            assert!((a.end_setback - b.end_setback).abs() <= SETBACK_RESOLUTION_MM);
         }
     }
 
