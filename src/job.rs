@@ -5,6 +5,7 @@
 
 use crate::export::dxf::DxfVersion;
 use crate::fabricate::FabricationSettings;
+use crate::input::text::{ReadError, excerpt, read_text_file};
 use crate::math::Real;
 use crate::solver::SolverSettings;
 use crate::surfaces::{DomeParams, HyparParams, RevolutionParams, TorusParams, WaveParams};
@@ -14,16 +15,20 @@ use std::path::{Path, PathBuf};
 /// The job run when `panelize run` is given no job file.
 pub const DEFAULT_JOB: &str = include_str!("../samples/default.toml");
 
+/// Largest job file read, in bytes (1 MiB): a job is a few dozen keys, and the longest
+/// sensible value (a revolution profile) has hundreds of points, not hundreds of thousands.
+pub const MAX_JOB_BYTES: u64 = 1 << 20;
+
 /// A problem with a job file.
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
-    /// The job file could not be read.
-    #[error("{file}: cannot read job file: {source}")]
-    Io {
+    /// The job file could not be read: missing, not a regular file, too large or not text.
+    #[error("{file}: job file {source}")]
+    Read {
         /// Job file.
         file: PathBuf,
-        /// Underlying error.
-        source: std::io::Error,
+        /// What went wrong.
+        source: ReadError,
     },
     /// TOML syntax error, unknown key or wrong type.
     #[error("{file}:{line}:{column}: {message}")]
@@ -304,10 +309,11 @@ pub struct Job {
 impl Job {
     /// Reads and validates a job file.
     pub fn load(path: &Path) -> Result<Job, JobError> {
-        let text = std::fs::read_to_string(path).map_err(|source| JobError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let text = read_text_file(path, MAX_JOB_BYTES, "a job file", "is this the right file?")
+            .map_err(|source| JobError::Read {
+                file: path.to_path_buf(),
+                source,
+            })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut job = Job::parse(&text, path, &base)?;
         if job.name.is_none() {
@@ -325,14 +331,25 @@ impl Job {
     }
 
     /// Parses and validates job text; `file` names it in messages, `base_dir` resolves paths.
+    /// A leading byte order mark is skipped, and lines may end with `\n`, `\r\n` or a lone
+    /// `\r` (which TOML itself does not allow).
     pub fn parse(text: &str, file: &Path, base_dir: &Path) -> Result<Job, JobError> {
+        let text = crate::input::text::strip_bom(text);
+        // A lone CR becomes LF: same length, so byte offsets (and lines) stay right.
+        let unix;
+        let text = if text.contains('\r') {
+            unix = lone_cr_to_lf(text);
+            unix.as_str()
+        } else {
+            text
+        };
         let mut job: Job = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
             JobError::Parse {
                 file: file.to_path_buf(),
                 line,
                 column,
-                message: e.message().trim().to_string(),
+                message: short_quotes(e.message().trim()),
             }
         })?;
         job.base_dir = base_dir.to_path_buf();
@@ -484,6 +501,42 @@ impl Job {
         }
         Ok(())
     }
+}
+
+/// `text` with every `\r` not followed by `\n` replaced by `\n`.
+fn lone_cr_to_lf(text: &str) -> String {
+    let b = text.as_bytes();
+    text.char_indices()
+        .map(|(i, c)| {
+            if c == '\r' && b.get(i + 1) != Some(&b'\n') {
+                '\n'
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
+/// A parser message with every quoted piece of the file (between backticks or double quotes)
+/// cut to a short printable excerpt, and any other control characters escaped.
+fn short_quotes(message: &str) -> String {
+    let plain = |s: &str| s.replace(|c: char| c.is_control() && c != '\n', "?");
+    let mut out = String::new();
+    let mut rest = message;
+    while let Some(open) = rest.find(['`', '"']) {
+        let q = rest.as_bytes()[open] as char;
+        let after = &rest[open + 1..];
+        let Some(close) = after.find(q) else {
+            break;
+        };
+        out.push_str(&plain(&rest[..open]));
+        out.push(q);
+        out.push_str(&excerpt(&after[..close]));
+        out.push(q);
+        rest = &after[close + 1..];
+    }
+    out.push_str(&plain(rest));
+    out
 }
 
 /// 1-based line and column of a byte offset.

@@ -2,6 +2,7 @@
 
 mod obj;
 mod off;
+pub mod text;
 
 use crate::math::{Real, Vec3};
 use crate::mesh::{MeshError, PolyMesh};
@@ -9,17 +10,23 @@ use std::path::{Path, PathBuf};
 
 pub use obj::parse_obj;
 pub use off::parse_off;
+pub use text::{ReadError, excerpt};
+
+/// Largest mesh file read, in bytes (1 GiB): an OBJ of about ten million triangles with
+/// normals and texture coordinates, far beyond any panel layout the solver can optimise
+/// (`model::MAX_LAYOUT_FACES`), while the whole text still fits in memory next to the mesh.
+pub const MAX_MESH_BYTES: u64 = 1 << 30;
 
 /// A problem with an input file, located as precisely as possible.
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
-    /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
-    Io {
+    /// The file could not be read: missing, not a regular file, too large or not text.
+    #[error("{file}: {source}")]
+    Read {
         /// File path as given.
         file: PathBuf,
-        /// Underlying error.
-        source: std::io::Error,
+        /// What went wrong.
+        source: ReadError,
     },
     /// A line could not be parsed.
     #[error("{file}:{line}: {message}")]
@@ -90,25 +97,55 @@ impl ParsedMesh {
     }
 }
 
+/// Mesh file formats, chosen by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// Wavefront OBJ (`.obj`).
+    Obj,
+    /// Object File Format (`.off`).
+    Off,
+}
+
+impl MeshFormat {
+    /// The format of `path` by its extension (any case).
+    pub fn of(path: &Path) -> Result<MeshFormat, InputError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        match ext.as_deref() {
+            Some("obj") => Ok(MeshFormat::Obj),
+            Some("off") => Ok(MeshFormat::Off),
+            _ => Err(InputError::UnknownFormat {
+                file: path.to_path_buf(),
+            }),
+        }
+    }
+
+    /// Parses mesh text of this format; `file` is only used in messages.
+    pub fn parse(self, text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
+        match self {
+            MeshFormat::Obj => parse_obj(text, file),
+            MeshFormat::Off => parse_off(text, file),
+        }
+    }
+}
+
 /// Reads an OBJ or OFF mesh (by extension), scaling coordinates by `scale`, and validates it.
+/// Only regular files of at most [`MAX_MESH_BYTES`] are read.
 pub fn read_mesh(path: &Path, scale: Real, quads: bool) -> Result<PolyMesh, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+    let format = MeshFormat::of(path)?;
+    let text = text::read_text_file(
+        path,
+        MAX_MESH_BYTES,
+        "a mesh file",
+        "simplify or split the mesh",
+    )
+    .map_err(|source| InputError::Read {
         file: path.to_path_buf(),
         source,
     })?;
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase());
-    let mut parsed = match ext.as_deref() {
-        Some("obj") => parse_obj(&text, path)?,
-        Some("off") => parse_off(&text, path)?,
-        _ => {
-            return Err(InputError::UnknownFormat {
-                file: path.to_path_buf(),
-            });
-        }
-    };
+    let mut parsed = format.parse(&text, path)?;
     for v in &mut parsed.mesh.vertices {
         *v *= scale;
     }
@@ -131,10 +168,11 @@ fn coordinate(
         token.ok_or_else(|| syntax(format!("{what} has too few coordinates; expected x y z")))?;
     let x: Real = t
         .parse()
-        .map_err(|_| syntax(format!("{what}: '{t}' is not a number")))?;
+        .map_err(|_| syntax(format!("{what}: '{}' is not a number", excerpt(t))))?;
     if !x.is_finite() {
         return Err(syntax(format!(
-            "{what}: coordinate '{t}' is not finite; every coordinate must be a real number"
+            "{what}: coordinate '{}' is not finite; every coordinate must be a real number",
+            excerpt(t)
         )));
     }
     Ok(x)

@@ -1,16 +1,19 @@
 //! Wavefront OBJ: `v` and `f` statements; texture, normal, group and material statements are
 //! accepted and ignored.
 
+use super::text::{excerpt, lines, strip_bom};
 use super::{InputError, ParsedMesh, point};
 use crate::mesh::PolyMesh;
 use std::path::Path;
 
-/// Parses OBJ text; `file` is only used in error messages.
+/// Parses OBJ text; `file` is only used in error messages. A leading byte order mark is
+/// skipped, and lines may end with `\n`, `\r\n` or `\r`.
 pub fn parse_obj(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
+    let text = strip_bom(text);
     let mut vertices = Vec::new();
     let mut faces = Vec::new();
     let mut face_lines = Vec::new();
-    for (k, raw) in text.lines().enumerate() {
+    for (k, raw) in lines(text).enumerate() {
         let line = k + 1;
         let syntax = |message: String| InputError::Syntax {
             file: file.to_path_buf(),
@@ -28,9 +31,12 @@ pub fn parse_obj(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
                 let mut face = Vec::new();
                 for t in tokens {
                     let index_text = t.split('/').next().unwrap_or("");
-                    let i: i64 = index_text
-                        .parse()
-                        .map_err(|_| syntax(format!("face corner '{t}' is not a vertex index")))?;
+                    let i: i64 = index_text.parse().map_err(|_| {
+                        syntax(format!(
+                            "face corner '{}' is not a vertex index",
+                            excerpt(t)
+                        ))
+                    })?;
                     let n = vertices.len() as i64;
                     let resolved = match i {
                         0 => {
@@ -60,7 +66,8 @@ pub fn parse_obj(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
             "vt" | "vn" | "vp" | "g" | "o" | "s" | "usemtl" | "mtllib" | "l" | "p" => {}
             other => {
                 return Err(syntax(format!(
-                    "unknown statement '{other}'; expected v, f, vt, vn, g, o, s, usemtl or mtllib"
+                    "unknown statement '{}'; expected v, f, vt, vn, g, o, s, usemtl or mtllib",
+                    excerpt(other)
                 )));
             }
         }
@@ -68,7 +75,7 @@ pub fn parse_obj(text: &str, file: &Path) -> Result<ParsedMesh, InputError> {
     if faces.is_empty() {
         return Err(InputError::Syntax {
             file: file.to_path_buf(),
-            line: text.lines().count().max(1),
+            line: lines(text).count().max(1),
             message: "the file defines no faces".into(),
         });
     }
@@ -112,6 +119,36 @@ mod tests {
         assert!(e.contains("t.obj:1:"), "{e}");
         let e = parse("vx 0 0 0\n").unwrap_err().to_string();
         assert!(e.contains("unknown statement"), "{e}");
+    }
+
+    #[test]
+    fn bom_and_any_line_ending() {
+        let body = "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n";
+        for text in [
+            format!("\u{feff}{body}"),
+            body.replace('\n', "\r"),
+            body.replace('\n', "\r\n"),
+        ] {
+            let p = parse(&text).unwrap();
+            assert_eq!(p.mesh.faces, vec![vec![0, 1, 2]], "{text:?}");
+            assert_eq!(p.face_lines, vec![4], "{text:?}");
+        }
+        let e = parse("v 0 0 0\rv 1 0 0\rv 1 x 0\r")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("t.obj:3:"), "{e}");
+    }
+
+    #[test]
+    fn messages_quote_short_printable_excerpts() {
+        let junk = format!("\u{1}{}", "A".repeat(5000));
+        let e = parse(&junk).unwrap_err().to_string();
+        assert!(e.len() < 200, "{e}");
+        assert!(!e.chars().any(char::is_control), "{e}");
+        let e = parse(&format!("v 0 0 0\nf 1 {}\n", "9".repeat(300)))
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 200, "{e}");
     }
 
     #[test]
