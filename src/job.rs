@@ -7,6 +7,7 @@ use crate::export::dxf::DxfVersion;
 use crate::fabricate::FabricationSettings;
 use crate::input::text::{ReadError, excerpt, read_text_file};
 use crate::math::Real;
+use crate::model::init::MAX_LEVELS;
 use crate::solver::SolverSettings;
 use crate::surfaces::{DomeParams, HyparParams, RevolutionParams, TorusParams, WaveParams};
 use serde::{Deserialize, Serialize};
@@ -14,6 +15,11 @@ use std::path::{Path, PathBuf};
 
 /// The job run when `panelize run` is given no job file.
 pub const DEFAULT_JOB: &str = include_str!("../samples/default.toml");
+
+/// Most iterations of one solve (`solver.max_iterations`, `axes.iterations`) and the longest
+/// stall window: converging runs take tens of iterations, and a stalled one is stopped by the
+/// stall rule long before this; beyond it a run could only spin.
+pub const MAX_ITERATIONS: usize = 10_000;
 
 /// Largest job file read, in bytes (1 MiB): a job is a few dozen keys, and the longest
 /// sensible value (a revolution profile) has hundreds of points, not hundreds of thousands.
@@ -418,33 +424,17 @@ impl Job {
         if !(m.panel_size.is_finite() && m.panel_size > 0.0) {
             return Err(self.invalid("model.panel_size", "must be a positive length in mm"));
         }
-        if m.rows == Some(0) || m.cols == Some(0) {
-            return Err(self.invalid("model.rows", "rows and cols must be at least 1"));
+        if !(1..=MAX_LEVELS).contains(&m.levels) {
+            return Err(self.invalid(
+                "model.levels",
+                format!(
+                    "is {}, but must be between 1 and {MAX_LEVELS} (each level quadruples the faces)",
+                    m.levels
+                ),
+            ));
         }
-        if !(1..=6).contains(&m.levels) {
-            return Err(self.invalid("model.levels", "must be between 1 and 6"));
-        }
-        let so = &self.solver;
-        for (key, v) in [
-            ("solver.closeness_weight", so.closeness_weight),
-            ("solver.fairness_weight", so.fairness_weight),
-            ("solver.damping", so.damping),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(self.invalid(key, "must be a non-negative number"));
-            }
-        }
-        if !(so.fairness_decay.is_finite() && so.fairness_decay > 0.0 && so.fairness_decay <= 1.0) {
-            return Err(self.invalid("solver.fairness_decay", "must be in (0, 1]"));
-        }
-        for (key, v) in [
-            ("solver.planarity_target", so.planarity_target),
-            ("solver.conical_target", so.conical_target),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(self.invalid(key, "must be a positive number"));
-            }
-        }
+        self.validate_layout_keys()?;
+        self.validate_solver()?;
         let t = &self.tolerances;
         for (key, v) in [
             ("tolerances.planarity", t.planarity),
@@ -485,19 +475,242 @@ impl Job {
                 ));
             }
         }
-        let a = &self.axes;
-        for (key, v) in [
-            ("axes.power", a.power),
-            ("axes.smoothness_weight", a.smoothness_weight),
-            ("axes.normal_weight", a.normal_weight),
-            ("axes.damping", a.damping),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(self.invalid(key, "must be a non-negative number"));
+        self.validate_axes()?;
+        if let Some(name) = s.builtin {
+            let params = crate::surfaces::BuiltinParams {
+                dome: s.dome.clone().unwrap_or_default(),
+                torus: s.torus.clone().unwrap_or_default(),
+                hypar: s.hypar.clone().unwrap_or_default(),
+                revolution: s.revolution.clone().unwrap_or_default(),
+                wave: s.wave.clone().unwrap_or_default(),
+            };
+            crate::surfaces::Builtin::from_name(name.name(), &params)
+                .map_err(|e| self.invalid(&format!("surface.{}", name.name()), e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// `model.rows`, `model.cols` and `model.layout` only where they shape the layout: the
+    /// parameter grid of a built-in surface without `model.init`.
+    fn validate_layout_keys(&self) -> Result<(), JobError> {
+        let m = &self.model;
+        let key = match (m.rows, m.cols) {
+            (Some(_), _) => "model.rows",
+            (None, Some(_)) => "model.cols",
+            (None, None) => "",
+        };
+        if m.rows == Some(0) || m.cols == Some(0) {
+            return Err(self.invalid(key, "rows and cols must be at least 1"));
+        }
+        let given = if m.init.is_some() {
+            Some("`model.init` is the layout")
+        } else if self.surface.mesh.is_some() {
+            Some(
+                "a mesh design surface is its own layout (quads) or gets a plan grid spaced by \
+                 `model.panel_size` (triangles, polygons)",
+            )
+        } else {
+            None
+        };
+        if let Some(why) = given {
+            if !key.is_empty() {
+                return Err(self.invalid(
+                    key,
+                    format!("{why}; rows and cols set only the parameter grid of a built-in surface: remove them"),
+                ));
+            }
+            if m.layout == Layout::Parameter {
+                return Err(self.invalid(
+                    "model.layout",
+                    format!(
+                        "{why}; `layout` chooses only how a built-in surface is laid out: remove it"
+                    ),
+                ));
+            }
+        } else if !key.is_empty() && m.layout == Layout::Principal {
+            return Err(self.invalid(
+                key,
+                "rows and cols set the grid of `layout = \"parameter\"`; the principal layout (the \
+                 default) is spaced by `model.panel_size`: add `layout = \"parameter\"` or remove them",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[solver]`: every weight, factor and count in its range.
+    fn validate_solver(&self) -> Result<(), JobError> {
+        let so = &self.solver;
+        let non_negative = "must be zero or a positive number";
+        let checks: [(&str, Real, bool, &str); 14] = [
+            (
+                "solver.planarity_target",
+                so.planarity_target,
+                so.planarity_target > 0.0,
+                "must be a positive number",
+            ),
+            (
+                "solver.conical_target",
+                so.conical_target,
+                so.conical_target > 0.0,
+                "must be a positive number",
+            ),
+            (
+                "solver.polish_below",
+                so.polish_below,
+                so.polish_below >= 0.0,
+                "must be zero (no polish) or a positive planarity",
+            ),
+            (
+                "solver.closeness_weight",
+                so.closeness_weight,
+                so.closeness_weight >= 0.0,
+                non_negative,
+            ),
+            (
+                "solver.closeness_decay",
+                so.closeness_decay,
+                so.closeness_decay > 0.0 && so.closeness_decay <= 1.0,
+                "must be in (0, 1] (1: no decay)",
+            ),
+            (
+                "solver.closeness_floor",
+                so.closeness_floor,
+                so.closeness_floor >= 0.0 && so.closeness_floor <= so.closeness_weight,
+                "must be between 0 and `closeness_weight` (the weight decays down to it)",
+            ),
+            (
+                "solver.fairness_weight",
+                so.fairness_weight,
+                so.fairness_weight >= 0.0,
+                non_negative,
+            ),
+            (
+                "solver.fairness_decay",
+                so.fairness_decay,
+                so.fairness_decay > 0.0 && so.fairness_decay <= 1.0,
+                "must be in (0, 1] (1: no decay)",
+            ),
+            (
+                "solver.fairness_floor",
+                so.fairness_floor,
+                so.fairness_floor >= 0.0 && so.fairness_floor <= so.fairness_weight,
+                "must be between 0 and `fairness_weight` (the weight decays down to it)",
+            ),
+            (
+                "solver.damping",
+                so.damping,
+                so.damping > 0.0,
+                "must be a positive number: without damping vertices may slide freely along the surface and the linearised system is singular",
+            ),
+            (
+                "solver.max_step",
+                so.max_step,
+                so.max_step > 0.0,
+                "must be a positive number of mean edge lengths (a large value lifts the limit)",
+            ),
+            (
+                "solver.convexity_weight",
+                so.convexity_weight,
+                so.convexity_weight >= 0.0,
+                "must be zero (off) or a positive number",
+            ),
+            (
+                "solver.boundary_weight",
+                so.boundary_weight,
+                so.boundary_weight > 0.0,
+                "must be a positive number",
+            ),
+            (
+                "solver.stall_improvement",
+                so.stall_improvement,
+                (0.0..1.0).contains(&so.stall_improvement),
+                "must be in [0, 1): the relative drop of max planarity needed per `stall_window`",
+            ),
+        ];
+        for (key, v, ok, what) in checks {
+            if !(v.is_finite() && ok) {
+                return Err(self.invalid(key, format!("is {v}, but {what}")));
             }
         }
-        if a.power < 2.0 {
-            return Err(self.invalid("axes.power", "must be at least 2 (2 = least squares)"));
+        self.validate_counts(
+            "solver",
+            so.max_iterations,
+            "max_iterations",
+            so.stall_window,
+        )
+    }
+
+    /// `[axes]`: every weight, target and count in its range.
+    fn validate_axes(&self) -> Result<(), JobError> {
+        let a = &self.axes;
+        let checks: [(&str, Real, bool, &str); 6] = [
+            (
+                "axes.power",
+                a.power,
+                a.power >= 2.0,
+                "must be at least 2 (2 = least squares)",
+            ),
+            (
+                "axes.smoothness_weight",
+                a.smoothness_weight,
+                a.smoothness_weight >= 0.0,
+                "must be zero or a positive number",
+            ),
+            (
+                "axes.normal_weight",
+                a.normal_weight,
+                a.normal_weight > 0.0,
+                "must be a positive number: without the pull toward the normals, parallel axes would be a twist-free but useless answer",
+            ),
+            (
+                "axes.damping",
+                a.damping,
+                a.damping > 0.0,
+                "must be a positive number: it keeps the linearised system definite",
+            ),
+            (
+                "axes.twist_target",
+                a.twist_target,
+                a.twist_target > 0.0,
+                "must be a positive angle in radians",
+            ),
+            (
+                "axes.stall_improvement",
+                a.stall_improvement,
+                (0.0..1.0).contains(&a.stall_improvement),
+                "must be in [0, 1): the relative drop of the largest twist needed per `stall_window`",
+            ),
+        ];
+        for (key, v, ok, what) in checks {
+            if !(v.is_finite() && ok) {
+                return Err(self.invalid(key, format!("is {v}, but {what}")));
+            }
+        }
+        self.validate_counts("axes", a.iterations, "iterations", a.stall_window)
+    }
+
+    /// An iteration limit of a `[table]` up to [`MAX_ITERATIONS`] and its stall window,
+    /// at least 1 and at most the limit's range.
+    fn validate_counts(
+        &self,
+        table: &str,
+        iterations: usize,
+        iterations_key: &str,
+        stall_window: usize,
+    ) -> Result<(), JobError> {
+        if iterations > MAX_ITERATIONS {
+            return Err(self.invalid(
+                &format!("{table}.{iterations_key}"),
+                format!(
+                    "is {iterations}, but at most {MAX_ITERATIONS} iterations are run (converging runs need tens; the stall rule stops the others)"
+                ),
+            ));
+        }
+        if !(1..=MAX_ITERATIONS).contains(&stall_window) {
+            return Err(self.invalid(
+                &format!("{table}.stall_window"),
+                format!("is {stall_window}, but must be between 1 and {MAX_ITERATIONS} iterations"),
+            ));
         }
         Ok(())
     }

@@ -114,38 +114,29 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
     if let Some(init) = &job.model.init {
         let path = job.resolve(init);
         let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
+        model::check_layout_faces(mesh.faces.len())
+            .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
         return Ok((mesh, 1));
     }
+    let design_mesh_error = |e: &dyn std::fmt::Display| {
+        let file = job.surface.mesh.as_deref().map(|m| job.resolve(m));
+        Error::Model(format!("{}: {e}", file.unwrap_or_default().display()))
+    };
     let gridshell = job.model.kind == ModelKind::Gridshell;
     if gridshell && let Some(mesh) = &design.mesh {
+        model::check_layout_faces(mesh.faces.len()).map_err(|e| design_mesh_error(&e))?;
         return Ok((mesh.clone(), 0));
     }
     let levels = if gridshell { 1 } else { job.model.levels };
-    let coarsen = 1usize << (levels - 1);
-    let coarse_size = job.model.panel_size * coarsen as Real;
+    let m = &job.model;
     if let Some(param) = design.surface.parametric() {
-        let mesh = match job.model.layout {
+        let mesh = match m.layout {
             Layout::Parameter => {
-                let (rows, cols) = match (job.model.rows, job.model.cols) {
-                    (Some(r), Some(c)) => (r, c),
-                    (r, c) => {
-                        let (pr, pc) = model::grid_size_for_panel(param, job.model.panel_size)
-                            .map_err(|e| model_error(&e))?;
-                        (r.unwrap_or(pr), c.unwrap_or(pc))
-                    }
-                };
-                model::param_grid(
-                    param,
-                    rows.div_ceil(coarsen).max(1),
-                    cols.div_ceil(coarsen).max(1),
-                )
+                model::parameter_layout(param, m.rows, m.cols, m.panel_size, levels)
+                    .map_err(|e| model_error(&e))?
             }
             Layout::Principal => {
-                let opts = model::PrincipalOptions {
-                    edge_length: coarse_size,
-                    ..Default::default()
-                };
-                model::principal_grid(param, &opts)
+                model::principal_layout(param, m.panel_size, levels)
                     .map_err(|e| model_error(&e))?
                     .mesh
             }
@@ -157,10 +148,11 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
         .as_ref()
         .expect("a surface without parametrisation is a mesh");
     if mesh.is_quad() {
+        model::check_layout_faces(mesh.faces.len()).map_err(|e| design_mesh_error(&e))?;
         return Ok((mesh.clone(), 1));
     }
     // A triangle or polygon design mesh: lay a plan grid over it, coarse-to-fine.
-    let grid = model::plan::plan_grid(mesh, coarse_size).map_err(|e| model_error(&e))?;
+    let grid = model::plan::plan_grid(mesh, m.panel_size, levels).map_err(|e| model_error(&e))?;
     Ok((grid, levels))
 }
 

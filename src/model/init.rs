@@ -1,6 +1,6 @@
 //! Initial meshes from a parametrisation: the parameter-line grid.
 
-use super::InitError;
+use super::{InitError, MAX_LAYOUT_FACES, check_panel_layout, finest_faces};
 use crate::math::{Real, Vec3};
 use crate::mesh::{Grid, PolyMesh};
 use crate::surfaces::ParametricSurface;
@@ -9,8 +9,8 @@ use crate::surfaces::ParametricSurface;
 const LENGTH_SAMPLES: usize = 256;
 /// Parameter lines measured per direction.
 const LINES_MEASURED: usize = 9;
-/// Largest grid per direction `grid_size_for_panel` will return.
-pub const MAX_GRID: usize = 2000;
+/// Most levels of a coarse-to-fine layout (`model.levels`); more would only overflow counts.
+pub const MAX_LEVELS: usize = 6;
 
 /// Quad grid of `rows × cols` faces along the parameter lines: column `c` runs along `u`, row
 /// `r` along `v`, so face normals agree with `du × dv`. Zero counts are raised to 1.
@@ -31,11 +31,23 @@ pub(crate) fn grid_faces(rows: usize, cols: usize) -> Vec<Vec<usize>> {
 
 /// Grid size `(rows, cols)` whose edges are at most about `panel_size` long: the longest of
 /// several measured `u` lines sets `cols`, the longest `v` line sets `rows` (panel size is a
-/// stock limit, so the largest panel decides).
+/// stock limit, so the largest panel decides). Refuses grids over
+/// [`MAX_LAYOUT_FACES`](super::MAX_LAYOUT_FACES), naming `model.panel_size`.
 pub fn grid_size_for_panel(
     surface: &dyn ParametricSurface,
     panel_size: Real,
 ) -> Result<(usize, usize), InitError> {
+    let (rows, cols, area) = grid_size_unchecked(surface, panel_size)?;
+    check_panel_layout(rows * cols, area)?;
+    Ok((rows as usize, cols as usize))
+}
+
+/// Rows, columns (as reals: they may be astronomically large) and the `lv · lu` area they
+/// were found from.
+fn grid_size_unchecked(
+    surface: &dyn ParametricSurface,
+    panel_size: Real,
+) -> Result<(Real, Real, Real), InitError> {
     if !(panel_size.is_finite() && panel_size > 0.0) {
         return Err(InitError::BadLength {
             param: "panel_size",
@@ -63,14 +75,70 @@ pub fn grid_size_for_panel(
         lv = lv.max(length(&|t| surface.eval(u, v0 + (v1 - v0) * t)));
     }
     let n = |l: Real| (l / panel_size).ceil().max(1.0);
-    let (rows, cols) = (n(lv), n(lu));
-    if rows > MAX_GRID as Real || cols > MAX_GRID as Real {
+    Ok((n(lv), n(lu), lu * lv))
+}
+
+/// Samples per direction of [`surface_area`]: within a few per cent on the built-in surfaces,
+/// which is all a size estimate needs.
+const AREA_SAMPLES: usize = 32;
+
+/// Area of a parametric surface (mm²), by the midpoint rule on `|∂u f × ∂v f|`.
+pub fn surface_area(surface: &dyn ParametricSurface) -> Real {
+    let ([u0, u1], [v0, v1]) = surface.domain();
+    let n = AREA_SAMPLES;
+    let (du, dv) = ((u1 - u0) / n as Real, (v1 - v0) / n as Real);
+    let mut area = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            let (u, v) = (u0 + (i as Real + 0.5) * du, v0 + (j as Real + 0.5) * dv);
+            area += surface.du(u, v).cross(&surface.dv(u, v)).norm();
+        }
+    }
+    (area * du * dv).abs()
+}
+
+/// The coarsest level of a `levels`-level parameter-line layout (`1 ≤ levels ≤`
+/// [`MAX_LEVELS`]): `rows × cols` faces at the finest level, each taken from `panel_size`
+/// when not given. Refuses layouts whose finest level would exceed [`MAX_LAYOUT_FACES`],
+/// naming the key that sets the size.
+pub fn parameter_layout(
+    surface: &dyn ParametricSurface,
+    rows: Option<usize>,
+    cols: Option<usize>,
+    panel_size: Real,
+    levels: usize,
+) -> Result<PolyMesh, InitError> {
+    let levels = levels.clamp(1, MAX_LEVELS);
+    let coarsen = 1usize << (levels - 1);
+    let (r, c) = match (rows, cols) {
+        (Some(r), Some(c)) => (r as Real, c as Real),
+        _ => {
+            let (pr, pc, area) = grid_size_unchecked(surface, panel_size)?;
+            if rows.is_none() && cols.is_none() {
+                check_panel_layout(pr * pc, area)?;
+            }
+            (
+                rows.map_or(pr, |r| r as Real),
+                cols.map_or(pc, |c| c as Real),
+            )
+        }
+    };
+    let coarse = |n: Real| (n / coarsen as Real).ceil().max(1.0);
+    let (cr, cc) = (coarse(r), coarse(c));
+    let faces = finest_faces(cr * cc, levels);
+    if faces > MAX_LAYOUT_FACES as Real {
+        let what = match (rows, cols) {
+            (Some(_), Some(_)) => format!("model.rows × model.cols = {r} × {c}"),
+            (Some(_), None) => format!("model.rows = {r} (with {c} columns from model.panel_size)"),
+            _ => format!("model.cols = {c} (with {r} rows from model.panel_size)"),
+        };
         return Err(InitError::TooLarge {
-            what: "parameter grid",
-            count: (rows * cols) as usize,
+            what,
+            faces,
+            advice: format!("give fewer rows and columns (rows × cols at most {MAX_LAYOUT_FACES})"),
         });
     }
-    Ok((rows as usize, cols as usize))
+    Ok(param_grid(surface, cr as usize, cc as usize))
 }
 
 #[cfg(test)]
@@ -125,5 +193,42 @@ mod tests {
             grid_size_for_panel(&h, 1.0),
             Err(InitError::TooLarge { .. })
         ));
+    }
+
+    #[test]
+    fn layouts_are_bounded_before_they_are_built() {
+        let h = Hypar::new(HyparParams::default()).unwrap();
+        // 17 × 17 at the finest level, built as 9 × 9 and subdivided once.
+        let m = parameter_layout(&h, None, None, 1500.0, 2).unwrap();
+        assert_eq!(m.grid, Some(Grid { rows: 9, cols: 9 }));
+        let m = parameter_layout(&h, Some(12), None, 1500.0, 1).unwrap();
+        assert_eq!(m.grid, Some(Grid { rows: 12, cols: 17 }));
+        let e = parameter_layout(&h, None, None, 1e-3, 2).unwrap_err();
+        let text = e.to_string();
+        assert!(text.starts_with("model.panel_size:"), "{text}");
+        // At least the size the message asks for fits.
+        let at_least: Real = text
+            .rsplit("at least ")
+            .next()
+            .and_then(|t| t.trim_end_matches(" mm").parse().ok())
+            .unwrap();
+        assert!(
+            parameter_layout(&h, None, None, at_least, 1).is_ok(),
+            "{text}"
+        );
+        let e = parameter_layout(&h, Some(1_000_000_000), None, 1500.0, 2)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("model.rows = 1000000000") && e.contains("17 columns"),
+            "{e}"
+        );
+        let e = parameter_layout(&h, Some(usize::MAX), Some(usize::MAX), 1500.0, 6)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("model.rows × model.cols"), "{e}");
+        // Exactly at the limit is fine (a strip, cheap to build).
+        assert!(parameter_layout(&h, Some(1), Some(MAX_LAYOUT_FACES), 1500.0, 1).is_ok());
+        assert!(parameter_layout(&h, Some(1), Some(MAX_LAYOUT_FACES + 1), 1500.0, 1).is_err());
     }
 }

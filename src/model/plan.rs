@@ -2,6 +2,8 @@
 //! (the xy bounding box) lifted vertically onto the surface, as for a roof seen from above.
 //! Cells whose four corners do not all land on the surface are dropped.
 
+use super::init::MAX_LEVELS;
+use super::{InitError, check_panel_layout, finest_faces};
 use crate::math::{Real, Vec3};
 use crate::mesh::{Grid, PolyMesh};
 
@@ -86,19 +88,32 @@ impl<'a> PlanIndex<'a> {
     }
 }
 
-/// Grid of roughly `panel_size` cells over the plan of `surface`, lifted onto it. Keeps the
-/// grid structure when every corner lands on the surface; otherwise drops the cells that do not.
-pub fn plan_grid(surface: &PolyMesh, panel_size: Real) -> Result<PolyMesh, String> {
+/// The coarsest level of a `levels`-level plan grid (`1 ≤ levels ≤` [`MAX_LEVELS`]) with cells
+/// of roughly `panel_size` at the finest level, lifted onto `surface`. Keeps the grid
+/// structure when every corner lands on the surface; otherwise drops the cells that do not.
+/// A finest level over [`MAX_LAYOUT_FACES`](super::MAX_LAYOUT_FACES) is refused before
+/// anything is built, naming `model.panel_size`.
+pub fn plan_grid(
+    surface: &PolyMesh,
+    panel_size: Real,
+    levels: usize,
+) -> Result<PolyMesh, InitError> {
+    if !(panel_size.is_finite() && panel_size > 0.0) {
+        return Err(InitError::BadLength {
+            param: "panel_size",
+            value: panel_size,
+        });
+    }
     let b = surface.bbox();
     let (w, h) = (b.max.x - b.min.x, b.max.y - b.min.y);
     if !(w > 0.0 && h > 0.0) {
-        return Err(
-            "the design surface has no extent in plan (x/y); give a quad layout as `model.init`"
-                .into(),
-        );
+        return Err(InitError::NoPlanExtent);
     }
-    let cols = ((w / panel_size).round() as usize).max(1);
-    let rows = ((h / panel_size).round() as usize).max(1);
+    let levels = levels.clamp(1, MAX_LEVELS);
+    let cell = panel_size * (1usize << (levels - 1)) as Real;
+    let count = |l: Real| (l / cell).round().max(1.0);
+    check_panel_layout(finest_faces(count(w) * count(h), levels), w * h)?;
+    let (cols, rows) = (count(w) as usize, count(h) as usize);
     let index = PlanIndex::new(surface);
     // Pull sample points a hair inside the plan box so boundary rows still hit.
     let inset = 1e-7 * (w + h);
@@ -123,7 +138,7 @@ pub fn plan_grid(surface: &PolyMesh, panel_size: Real) -> Result<PolyMesh, Strin
         }
     }
     if faces.is_empty() {
-        return Err("no grid cell of the plan lies fully on the design surface; reduce `model.panel_size` or give `model.init`".into());
+        return Err(InitError::PlanMissesSurface);
     }
     if faces.len() == rows * cols {
         let vertices = lifted
@@ -164,10 +179,33 @@ mod tests {
             Vec3::new(0., 10., 0.),
         ];
         let m = PolyMesh::new(v, vec![vec![0, 1, 2], vec![0, 2, 3]]);
-        let g = plan_grid(&m, 2.5).unwrap();
+        let g = plan_grid(&m, 2.5, 1).unwrap();
         assert_eq!(g.grid, Some(Grid { rows: 4, cols: 4 }));
         for p in &g.vertices {
             assert!((p.z - 0.5 * p.x).abs() < 1e-6);
         }
+        // Two levels: built at twice the cell size.
+        let g = plan_grid(&m, 2.5, 2).unwrap();
+        assert_eq!(g.grid, Some(Grid { rows: 2, cols: 2 }));
+    }
+
+    #[test]
+    fn size_is_bounded_before_anything_is_built() {
+        let m = PolyMesh::new(
+            vec![
+                Vec3::new(0., 0., 0.),
+                Vec3::new(30000., 0., 0.),
+                Vec3::new(0., 20000., 0.),
+            ],
+            vec![vec![0, 1, 2]],
+        );
+        for (size, levels) in [(1e-3, 2), (1e-300, 1), (10.0, 6)] {
+            let e = plan_grid(&m, size, levels).unwrap_err().to_string();
+            assert!(
+                e.starts_with("model.panel_size:") && e.contains("at least"),
+                "{e}"
+            );
+        }
+        assert!(plan_grid(&m, 1000.0, 2).is_ok());
     }
 }

@@ -1,8 +1,8 @@
 //! Initial meshes along principal curvature lines: their quads are nearly planar from the
 //! start, because a principal net is a conjugate net (the paper's section on PQ meshes).
 
-use super::InitError;
-use super::init::{grid_faces, grid_size_for_panel, param_grid};
+use super::init::{MAX_LEVELS, grid_faces, grid_size_for_panel, param_grid, surface_area};
+use super::{InitError, MAX_LAYOUT_FACES, check_panel_layout, finest_faces};
 use crate::math::{Real, Vec3};
 use crate::mesh::{Grid, PolyMesh};
 use crate::surfaces::ParametricSurface;
@@ -20,8 +20,11 @@ pub struct PrincipalOptions {
     pub umbilic_tolerance: Real,
     /// Integration steps per target edge length.
     pub steps_per_edge: usize,
-    /// Largest number of faces accepted.
+    /// Largest number of faces accepted at the finest level.
     pub max_faces: usize,
+    /// Faces of the finest level per face of this net: 4^(levels − 1) when the net is the
+    /// coarsest level of a coarse-to-fine run.
+    pub finest_factor: usize,
 }
 
 impl Default for PrincipalOptions {
@@ -31,7 +34,8 @@ impl Default for PrincipalOptions {
             seed: None,
             umbilic_tolerance: 1e-3,
             steps_per_edge: 16,
-            max_faces: 1_000_000,
+            max_faces: MAX_LAYOUT_FACES,
+            finest_factor: 1,
         }
     }
 }
@@ -355,6 +359,33 @@ const MAX_CORNER_COS: Real = 0.5;
 /// Umbilic test grid per direction, for the totally-umbilic check and the seed search.
 const UMBILIC_SAMPLES: usize = 12;
 
+/// The coarsest level of a `levels`-level layout along principal curvature lines with panels
+/// of about `panel_size` at the finest level (`1 ≤ levels ≤` [`MAX_LEVELS`]). The surface's
+/// area bounds the size before any line is traced: a finest level over [`MAX_LAYOUT_FACES`]
+/// is refused, naming `model.panel_size`.
+pub fn principal_layout(
+    surface: &dyn ParametricSurface,
+    panel_size: Real,
+    levels: usize,
+) -> Result<PrincipalInit, InitError> {
+    if !(panel_size.is_finite() && panel_size > 0.0) {
+        return Err(InitError::BadLength {
+            param: "panel_size",
+            value: panel_size,
+        });
+    }
+    let levels = levels.clamp(1, MAX_LEVELS);
+    let area = surface_area(surface);
+    check_panel_layout(area / (panel_size * panel_size), area)?;
+    let coarsen = (1usize << (levels - 1)) as Real;
+    let opts = PrincipalOptions {
+        edge_length: panel_size * coarsen,
+        finest_factor: finest_faces(1.0, levels) as usize,
+        ..Default::default()
+    };
+    principal_grid(surface, &opts)
+}
+
 /// Quad mesh along the principal curvature lines of `surface` with edges of about
 /// `opts.edge_length`: lines of the second family are traced through the seed, lines of the
 /// first family through stations spaced along it (and vice versa), and the net's vertices are
@@ -478,11 +509,14 @@ pub fn principal_grid(
     // Rows are first-family lines through stations on the second-family seed line.
     let rows_st = c2.stations(h, edge_follows(Family::First));
     let cols_st = c1.stations(h, edge_follows(Family::Second));
-    let estimate = rows_st.len() * cols_st.len();
-    if estimate > opts.max_faces {
+    // The stations along the seed lines bound the net; the area check of
+    // `principal_layout` usually refuses an oversized one before any tracing.
+    let estimate = (rows_st.len() * cols_st.len()) as Real * opts.finest_factor.max(1) as Real;
+    if estimate > opts.max_faces as Real {
         return Err(InitError::TooLarge {
-            what: "principal net",
-            count: estimate,
+            what: "model.panel_size".into(),
+            faces: estimate,
+            advice: "give a larger model.panel_size".into(),
         });
     }
     // Row lines (fixed k) follow the first family, column lines (fixed m) the second.

@@ -424,10 +424,12 @@ fn drive(
     stop: &Stop,
     damping: Real,
     measure: &dyn Fn(&[Vec3]) -> Real,
+    advice: &'static str,
 ) -> Result<Run, SolverError> {
     let fail = |iteration: usize, e: StepError| SolverError::Factorization {
         iteration,
         reason: e.0,
+        advice,
     };
     let base = if damping.is_finite() && damping > 0.0 {
         damping
@@ -557,6 +559,7 @@ pub fn optimise_node_axes(
         Engine::new(families, Vec::new(), &[]).map_err(|e| SolverError::Factorization {
             iteration: 0,
             reason: e.0,
+            advice: AXES_ADVICE,
         })?;
     let pos = &mesh.vertices;
     let measure = |aux: &[Vec3]| max_twist(pos, &edges, |v| aux[v]);
@@ -571,6 +574,7 @@ pub fn optimise_node_axes(
         &stop,
         settings.damping * settings.damping,
         &measure,
+        AXES_ADVICE,
     )?;
     let axes: Vec<Vec3> = run
         .best
@@ -599,6 +603,13 @@ pub enum AxisFreedom {
     /// Free in every direction.
     Free,
 }
+
+/// What to change when the node-axis system cannot be factored.
+const AXES_ADVICE: &str =
+    "raise `axes.damping` or `axes.normal_weight` (both keep the system definite)";
+/// What to do when the boundary-axis system cannot be factored (no job key sets it).
+const TWIST_ADVICE: &str =
+    "the layout's boundary leaves the axes undetermined; check it for degenerate faces or edges";
 
 /// Iteration limit of [`minimise_twist`].
 pub const TWIST_ITERATIONS: usize = 40;
@@ -669,6 +680,7 @@ pub fn minimise_twist(
         Engine::new(families, Vec::new(), &[]).map_err(|e| SolverError::Factorization {
             iteration: 0,
             reason: e.0,
+            advice: TWIST_ADVICE,
         })?;
     let touched: Vec<(usize, usize)> = edges
         .iter()
@@ -688,7 +700,7 @@ pub fn minimise_twist(
         stall_window: TWIST_ITERATIONS,
         stall_improvement: 0.0,
     };
-    let run = drive(&mut eng, &stop, TWIST_DAMPING, &measure)?;
+    let run = drive(&mut eng, &stop, TWIST_DAMPING, &measure, TWIST_ADVICE)?;
     for (k, &v) in owner.iter().enumerate() {
         let y = run.best[k];
         let a = match map.plane[k] {

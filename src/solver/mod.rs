@@ -49,6 +49,10 @@ pub const POLISH_DAMPING: Real = 1e-4;
 /// corner and is held fixed: the boundary curve has no single direction there.
 pub const SLIDING_CORNER_ANGLE: Real = std::f64::consts::PI / 6.0;
 
+/// What to change when the shape system cannot be factored or a step leaves the reals.
+const SOLVER_ADVICE: &str = "raise `solver.damping` (it keeps the system definite), or lower \
+    `solver.max_step` if the layout folds; a layout along a conjugate network needs less of both";
+
 /// How boundary vertices may move.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -208,8 +212,17 @@ impl Observer for Silent {
 #[derive(Debug, thiserror::Error)]
 pub enum SolverError {
     /// The linear system could not be factored (e.g. not positive definite).
-    #[error("the linearised system could not be factored at iteration {iteration}: {reason}")]
-    Factorization { iteration: usize, reason: String },
+    #[error(
+        "the linearised system could not be factored at iteration {iteration} ({reason}); {advice}"
+    )]
+    Factorization {
+        /// 1-based iteration (0: while setting up).
+        iteration: usize,
+        /// What the factorisation reported.
+        reason: String,
+        /// Which setting to change.
+        advice: &'static str,
+    },
     /// The mesh is unusable for this solver.
     #[error("{0}")]
     BadMesh(#[from] crate::mesh::MeshError),
@@ -375,6 +388,7 @@ pub fn optimise(
     let fail = |iteration: usize, e: engine::StepError| SolverError::Factorization {
         iteration,
         reason: e.0,
+        advice: SOLVER_ADVICE,
     };
     let mut eng = Engine::new(families, pos, &fixed).map_err(|e| fail(0, e))?;
     eng.max_step = if settings.max_step > 0.0 {

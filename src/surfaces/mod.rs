@@ -152,6 +152,20 @@ pub enum SurfaceError {
          every radius must stay > 0 (move the points further from the axis or add points)"
     )]
     ProfileCrossesAxis { index: usize, radius: Real },
+    /// The profile points do not rise from the base up.
+    #[error(
+        "revolution.profile point {index} (z = {z} mm) is not above point {prev} (z = {z_prev} mm); \
+         list the points from the base upward with z rising, so every height has one parallel",
+        prev = index - 1
+    )]
+    ProfileNotRising { index: usize, z: Real, z_prev: Real },
+    /// The spline through rising points still turns downward between them.
+    #[error(
+        "revolution.profile: the spline through the points turns downward between points {index} \
+         and {next}; add points there or space them more evenly",
+        next = index + 1
+    )]
+    ProfileTurnsDown { index: usize },
     /// The named built-in surface does not exist.
     #[error(
         "unknown built-in surface `{name}`; choose one of: dome, torus, hypar, revolution, wave"

@@ -5,7 +5,8 @@ use super::{ParametricSurface, SurfaceError, angle_range, finite};
 use crate::math::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 
-/// Samples per spline segment when checking that the radius stays positive.
+/// Samples per spline segment when checking that the radius stays positive and the height
+/// keeps rising.
 const RADIUS_CHECK_SAMPLES: usize = 32;
 
 /// `[surface.revolution]`: the profile `(radius_mm, z_mm)` points, interpolated by a natural C2
@@ -14,7 +15,9 @@ const RADIUS_CHECK_SAMPLES: usize = 32;
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RevolutionParams {
-    /// Profile points `[radius_mm, z_mm]`, at least 2; every radius > 0.
+    /// Profile points `[radius_mm, z_mm]`, at least 2; every radius > 0, z rising from point
+    /// to point (and along the spline between them): then every height has one parallel, so
+    /// the surface cannot fold onto itself and its normal points outward.
     pub profile: Vec<[Real; 2]>,
     /// Start of the azimuth range, degrees from the x axis.
     pub azimuth_min_deg: Real,
@@ -133,6 +136,15 @@ impl Revolution {
             }
             t.push(t[i] + d);
         }
+        for (i, w) in pts.windows(2).enumerate() {
+            if w[1][1] <= w[0][1] {
+                return Err(SurfaceError::ProfileNotRising {
+                    index: i + 1,
+                    z: w[1][1],
+                    z_prev: w[0][1],
+                });
+            }
+        }
         let rs: Vec<Real> = pts.iter().map(|p| p[0]).collect();
         let zs: Vec<Real> = pts.iter().map(|p| p[1]).collect();
         let radius = Spline::natural(&t, &rs);
@@ -146,6 +158,9 @@ impl Revolution {
                         index: i,
                         radius: r,
                     });
+                }
+                if height.eval(s).1 <= 0.0 {
+                    return Err(SurfaceError::ProfileTurnsDown { index: i });
                 }
             }
         }
@@ -272,6 +287,29 @@ mod tests {
         assert!(matches!(
             Revolution::new(p),
             Err(SurfaceError::ProfileCrossesAxis { .. })
+        ));
+        // z going back down: the meridian would fold over itself.
+        let p = RevolutionParams {
+            profile: vec![[10000.0, 0.0], [12000.0, 5000.0], [9000.0, 3000.0]],
+            ..Default::default()
+        };
+        assert!(matches!(
+            Revolution::new(p),
+            Err(SurfaceError::ProfileNotRising { index: 2, .. })
+        ));
+        // Rising points whose spline overshoots downward between them.
+        let p = RevolutionParams {
+            profile: vec![
+                [10000.0, 0.0],
+                [30000.0, 1.0],
+                [10000.0, 2.0],
+                [10000.0, 8000.0],
+            ],
+            ..Default::default()
+        };
+        assert!(matches!(
+            Revolution::new(p),
+            Err(SurfaceError::ProfileTurnsDown { .. })
         ));
         let p = RevolutionParams {
             azimuth_min_deg: 10.0,
