@@ -811,6 +811,50 @@ mod tests {
     }
 
     #[test]
+    fn bom_and_lone_cr_keep_lines_and_quotes_stay_short() {
+        let e = parse("\u{feff}[surface]\rbuiltin = \"wave\"\r\r[model]\rpanel_sise = 3\r")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("job.toml:5:") && e.contains("panel_sise"),
+            "{e}"
+        );
+        // CRLF stays CRLF (a lone CR only becomes LF).
+        assert!(parse("[surface]\r\nbuiltin = \"wave\"\r\n").is_ok());
+        let key = "k".repeat(5000);
+        let e = parse(&format!("[surface]\nbuiltin = \"wave\"\n{key} = 1\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 400 && e.contains('…'), "{e}");
+        assert_eq!(short_quotes("a `b\u{7}c` d"), "a `b\\u{7}c` d");
+    }
+
+    #[test]
+    fn ranges_and_combinations_name_the_key() {
+        for (body, key) in [
+            ("[solver]\ndamping = 0\n", "solver.damping"),
+            (
+                "[solver]\ncloseness_floor = 0.5\n",
+                "solver.closeness_floor",
+            ),
+            ("[solver]\nstall_window = 0\n", "solver.stall_window"),
+            ("[axes]\ntwist_target = nan\n", "axes.twist_target"),
+            ("[model]\nrows = 4\n", "model.rows"),
+            ("[model]\nlayout = \"parameter\"\ncols = 0\n", "model.cols"),
+            ("[model]\nlevels = 0\n", "model.levels"),
+        ] {
+            let e = parse(&format!("[surface]\nbuiltin = \"wave\"\n{body}"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with(&format!("job.toml: {key}:")), "{e}");
+        }
+        assert!(
+            parse("[surface]\nbuiltin = \"wave\"\n[model]\nlayout = \"parameter\"\nrows = 4\n")
+                .is_ok()
+        );
+    }
+
+    #[test]
     fn default_job_is_valid() {
         let j = Job::default_job();
         assert_eq!(j.name.as_deref(), Some("default"));
