@@ -17,8 +17,8 @@ use crate::math::Real;
 
 /// Largest layout a run builds and optimises, in faces at the finest level: fifty times the
 /// 40,000-panel benchmark job (about 5 s). The sparse factorisation grows as n^1.5, so this is
-/// already hours of work and gigabytes of memory; far beyond it a run could only end by
-/// exhausting the machine's memory. Every generated layout (from `model.panel_size`,
+/// already tens of minutes per level; far beyond it a run could only end by exhausting the
+/// machine's memory. Every generated layout (from `model.panel_size`,
 /// `model.rows`/`model.cols` or a plan grid) and every given one is checked against it
 /// before anything is allocated.
 pub const MAX_LAYOUT_FACES: usize = 2_000_000;
