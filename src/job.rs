@@ -5,7 +5,9 @@
 
 use crate::export::dxf::DxfVersion;
 use crate::fabricate::FabricationSettings;
+use crate::input::text::{ReadError, excerpt, read_text_file};
 use crate::math::Real;
+use crate::model::init::MAX_LEVELS;
 use crate::solver::SolverSettings;
 use crate::surfaces::{DomeParams, HyparParams, RevolutionParams, TorusParams, WaveParams};
 use serde::{Deserialize, Serialize};
@@ -14,16 +16,25 @@ use std::path::{Path, PathBuf};
 /// The job run when `panelize run` is given no job file.
 pub const DEFAULT_JOB: &str = include_str!("../samples/default.toml");
 
+/// Most iterations of one solve (`solver.max_iterations`, `axes.iterations`) and the longest
+/// stall window: converging runs take tens of iterations, and a stalled one is stopped by the
+/// stall rule long before this; beyond it a run could only spin.
+pub const MAX_ITERATIONS: usize = 10_000;
+
+/// Largest job file read, in bytes (1 MiB): a job is a few dozen keys, and the longest
+/// sensible value (a revolution profile) has hundreds of points, not hundreds of thousands.
+pub const MAX_JOB_BYTES: u64 = 1 << 20;
+
 /// A problem with a job file.
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
-    /// The job file could not be read.
-    #[error("{file}: cannot read job file: {source}")]
-    Io {
+    /// The job file could not be read: missing, not a regular file, too large or not text.
+    #[error("{file}: job file {source}")]
+    Read {
         /// Job file.
         file: PathBuf,
-        /// Underlying error.
-        source: std::io::Error,
+        /// What went wrong.
+        source: ReadError,
     },
     /// TOML syntax error, unknown key or wrong type.
     #[error("{file}:{line}:{column}: {message}")]
@@ -308,10 +319,11 @@ pub struct Job {
 impl Job {
     /// Reads and validates a job file.
     pub fn load(path: &Path) -> Result<Job, JobError> {
-        let text = std::fs::read_to_string(path).map_err(|source| JobError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let text = read_text_file(path, MAX_JOB_BYTES, "a job file", "is this the right file?")
+            .map_err(|source| JobError::Read {
+                file: path.to_path_buf(),
+                source,
+            })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut job = Job::parse(&text, path, &base)?;
         if job.name.is_none() {
@@ -329,14 +341,25 @@ impl Job {
     }
 
     /// Parses and validates job text; `file` names it in messages, `base_dir` resolves paths.
+    /// A leading byte order mark is skipped, and lines may end with `\n`, `\r\n` or a lone
+    /// `\r` (which TOML itself does not allow).
     pub fn parse(text: &str, file: &Path, base_dir: &Path) -> Result<Job, JobError> {
+        let text = crate::input::text::strip_bom(text);
+        // A lone CR becomes LF: same length, so byte offsets (and lines) stay right.
+        let unix;
+        let text = if text.contains('\r') {
+            unix = lone_cr_to_lf(text);
+            unix.as_str()
+        } else {
+            text
+        };
         let mut job: Job = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
             JobError::Parse {
                 file: file.to_path_buf(),
                 line,
                 column,
-                message: e.message().trim().to_string(),
+                message: short_quotes(e.message().trim()),
             }
         })?;
         job.base_dir = base_dir.to_path_buf();
@@ -414,33 +437,17 @@ impl Job {
         if !(m.panel_size.is_finite() && m.panel_size > 0.0) {
             return Err(self.invalid("model.panel_size", "must be a positive length in mm"));
         }
-        if m.rows == Some(0) || m.cols == Some(0) {
-            return Err(self.invalid("model.rows", "rows and cols must be at least 1"));
+        if !(1..=MAX_LEVELS).contains(&m.levels) {
+            return Err(self.invalid(
+                "model.levels",
+                format!(
+                    "is {}, but must be between 1 and {MAX_LEVELS} (each level quadruples the faces)",
+                    m.levels
+                ),
+            ));
         }
-        if !(1..=6).contains(&m.levels) {
-            return Err(self.invalid("model.levels", "must be between 1 and 6"));
-        }
-        let so = &self.solver;
-        for (key, v) in [
-            ("solver.closeness_weight", so.closeness_weight),
-            ("solver.fairness_weight", so.fairness_weight),
-            ("solver.damping", so.damping),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(self.invalid(key, "must be a non-negative number"));
-            }
-        }
-        if !(so.fairness_decay.is_finite() && so.fairness_decay > 0.0 && so.fairness_decay <= 1.0) {
-            return Err(self.invalid("solver.fairness_decay", "must be in (0, 1]"));
-        }
-        for (key, v) in [
-            ("solver.planarity_target", so.planarity_target),
-            ("solver.conical_target", so.conical_target),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(self.invalid(key, "must be a positive number"));
-            }
-        }
+        self.validate_layout_keys()?;
+        self.validate_solver()?;
         let t = &self.tolerances;
         for (key, v) in [
             ("tolerances.planarity", t.planarity),
@@ -482,22 +489,293 @@ impl Job {
                 ));
             }
         }
-        let a = &self.axes;
-        for (key, v) in [
-            ("axes.power", a.power),
-            ("axes.smoothness_weight", a.smoothness_weight),
-            ("axes.normal_weight", a.normal_weight),
-            ("axes.damping", a.damping),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(self.invalid(key, "must be a non-negative number"));
-            }
-        }
-        if a.power < 2.0 {
-            return Err(self.invalid("axes.power", "must be at least 2 (2 = least squares)"));
+        self.validate_axes()?;
+        if let Some(name) = s.builtin {
+            let params = crate::surfaces::BuiltinParams {
+                dome: s.dome.clone().unwrap_or_default(),
+                torus: s.torus.clone().unwrap_or_default(),
+                hypar: s.hypar.clone().unwrap_or_default(),
+                revolution: s.revolution.clone().unwrap_or_default(),
+                wave: s.wave.clone().unwrap_or_default(),
+            };
+            crate::surfaces::Builtin::from_name(name.name(), &params)
+                .map_err(|e| self.invalid(&format!("surface.{}", name.name()), e.to_string()))?;
         }
         Ok(())
     }
+
+    /// `model.rows`, `model.cols` and `model.layout` only where they shape the layout: the
+    /// parameter grid of a built-in surface without `model.init`.
+    fn validate_layout_keys(&self) -> Result<(), JobError> {
+        let m = &self.model;
+        let key = match (m.rows, m.cols) {
+            (Some(_), _) => "model.rows",
+            (None, Some(_)) => "model.cols",
+            (None, None) => "",
+        };
+        if m.rows == Some(0) || m.cols == Some(0) {
+            return Err(self.invalid(key, "rows and cols must be at least 1"));
+        }
+        let given = if m.init.is_some() {
+            Some("`model.init` is the layout")
+        } else if self.surface.mesh.is_some() {
+            Some(
+                "a mesh design surface is its own layout (quads) or gets a plan grid spaced by \
+                 `model.panel_size` (triangles, polygons)",
+            )
+        } else {
+            None
+        };
+        if let Some(why) = given {
+            if !key.is_empty() {
+                return Err(self.invalid(
+                    key,
+                    format!("{why}; rows and cols set only the parameter grid of a built-in surface: remove them"),
+                ));
+            }
+            if m.layout == Layout::Parameter {
+                return Err(self.invalid(
+                    "model.layout",
+                    format!(
+                        "{why}; `layout` chooses only how a built-in surface is laid out: remove it"
+                    ),
+                ));
+            }
+        } else if !key.is_empty() && m.layout == Layout::Principal {
+            return Err(self.invalid(
+                key,
+                "rows and cols set the grid of `layout = \"parameter\"`; the principal layout (the \
+                 default) is spaced by `model.panel_size`: add `layout = \"parameter\"` or remove them",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[solver]`: every weight, factor and count in its range.
+    fn validate_solver(&self) -> Result<(), JobError> {
+        let so = &self.solver;
+        let non_negative = "must be zero or a positive number";
+        let checks: [(&str, Real, bool, &str); 16] = [
+            (
+                "solver.planarity_target",
+                so.planarity_target,
+                so.planarity_target > 0.0,
+                "must be a positive number",
+            ),
+            (
+                "solver.conical_target",
+                so.conical_target,
+                so.conical_target > 0.0,
+                "must be a positive number",
+            ),
+            (
+                "solver.polish_below",
+                so.polish_below,
+                so.polish_below >= 0.0,
+                "must be zero (no polish) or a positive planarity",
+            ),
+            (
+                "solver.closeness_weight",
+                so.closeness_weight,
+                so.closeness_weight >= 0.0,
+                non_negative,
+            ),
+            (
+                "solver.closeness_decay",
+                so.closeness_decay,
+                so.closeness_decay > 0.0 && so.closeness_decay <= 1.0,
+                "must be in (0, 1] (1: no decay)",
+            ),
+            (
+                "solver.closeness_floor",
+                so.closeness_floor,
+                so.closeness_floor >= 0.0 && so.closeness_floor <= so.closeness_weight,
+                "must be between 0 and `closeness_weight` (the weight decays down to it)",
+            ),
+            (
+                "solver.closeness_band",
+                so.closeness_band,
+                so.closeness_band >= 0.0 && so.closeness_band < 1.0,
+                "must be in [0, 1) (a fraction of the surface's bbox diagonal)",
+            ),
+            (
+                "solver.closeness_boundary_band",
+                so.closeness_boundary_band,
+                so.closeness_boundary_band >= 0.0 && so.closeness_boundary_band < 1.0,
+                "must be in [0, 1) (a fraction of the surface's bbox diagonal)",
+            ),
+            (
+                "solver.fairness_weight",
+                so.fairness_weight,
+                so.fairness_weight >= 0.0,
+                non_negative,
+            ),
+            (
+                "solver.fairness_decay",
+                so.fairness_decay,
+                so.fairness_decay > 0.0 && so.fairness_decay <= 1.0,
+                "must be in (0, 1] (1: no decay)",
+            ),
+            (
+                "solver.fairness_floor",
+                so.fairness_floor,
+                so.fairness_floor >= 0.0 && so.fairness_floor <= so.fairness_weight,
+                "must be between 0 and `fairness_weight` (the weight decays down to it)",
+            ),
+            (
+                "solver.damping",
+                so.damping,
+                so.damping > 0.0,
+                "must be a positive number: without damping vertices may slide freely along the surface and the linearised system is singular",
+            ),
+            (
+                "solver.max_step",
+                so.max_step,
+                so.max_step > 0.0,
+                "must be a positive number of mean edge lengths (a large value lifts the limit)",
+            ),
+            (
+                "solver.convexity_weight",
+                so.convexity_weight,
+                so.convexity_weight >= 0.0,
+                "must be zero (off) or a positive number",
+            ),
+            (
+                "solver.boundary_weight",
+                so.boundary_weight,
+                so.boundary_weight > 0.0,
+                "must be a positive number",
+            ),
+            (
+                "solver.stall_improvement",
+                so.stall_improvement,
+                (0.0..1.0).contains(&so.stall_improvement),
+                "must be in [0, 1): the relative drop of max planarity needed per `stall_window`",
+            ),
+        ];
+        for (key, v, ok, what) in checks {
+            if !(v.is_finite() && ok) {
+                return Err(self.invalid(key, format!("is {v}, but {what}")));
+            }
+        }
+        self.validate_counts(
+            "solver",
+            so.max_iterations,
+            "max_iterations",
+            so.stall_window,
+        )
+    }
+
+    /// `[axes]`: every weight, target and count in its range.
+    fn validate_axes(&self) -> Result<(), JobError> {
+        let a = &self.axes;
+        let checks: [(&str, Real, bool, &str); 6] = [
+            (
+                "axes.power",
+                a.power,
+                a.power >= 2.0,
+                "must be at least 2 (2 = least squares)",
+            ),
+            (
+                "axes.smoothness_weight",
+                a.smoothness_weight,
+                a.smoothness_weight >= 0.0,
+                "must be zero or a positive number",
+            ),
+            (
+                "axes.normal_weight",
+                a.normal_weight,
+                a.normal_weight > 0.0,
+                "must be a positive number: without the pull toward the normals, parallel axes would be a twist-free but useless answer",
+            ),
+            (
+                "axes.damping",
+                a.damping,
+                a.damping > 0.0,
+                "must be a positive number: it keeps the linearised system definite",
+            ),
+            (
+                "axes.twist_target",
+                a.twist_target,
+                a.twist_target > 0.0,
+                "must be a positive angle in radians",
+            ),
+            (
+                "axes.stall_improvement",
+                a.stall_improvement,
+                (0.0..1.0).contains(&a.stall_improvement),
+                "must be in [0, 1): the relative drop of the largest twist needed per `stall_window`",
+            ),
+        ];
+        for (key, v, ok, what) in checks {
+            if !(v.is_finite() && ok) {
+                return Err(self.invalid(key, format!("is {v}, but {what}")));
+            }
+        }
+        self.validate_counts("axes", a.iterations, "iterations", a.stall_window)
+    }
+
+    /// An iteration limit of a `[table]` up to [`MAX_ITERATIONS`] and its stall window,
+    /// at least 1 and at most the limit's range.
+    fn validate_counts(
+        &self,
+        table: &str,
+        iterations: usize,
+        iterations_key: &str,
+        stall_window: usize,
+    ) -> Result<(), JobError> {
+        if iterations > MAX_ITERATIONS {
+            return Err(self.invalid(
+                &format!("{table}.{iterations_key}"),
+                format!(
+                    "is {iterations}, but at most {MAX_ITERATIONS} iterations are run (converging runs need tens; the stall rule stops the others)"
+                ),
+            ));
+        }
+        if !(1..=MAX_ITERATIONS).contains(&stall_window) {
+            return Err(self.invalid(
+                &format!("{table}.stall_window"),
+                format!("is {stall_window}, but must be between 1 and {MAX_ITERATIONS} iterations"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `text` with every `\r` not followed by `\n` replaced by `\n`.
+fn lone_cr_to_lf(text: &str) -> String {
+    let b = text.as_bytes();
+    text.char_indices()
+        .map(|(i, c)| {
+            if c == '\r' && b.get(i + 1) != Some(&b'\n') {
+                '\n'
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
+/// A parser message with every quoted piece of the file (between backticks or double quotes)
+/// cut to a short printable excerpt, and any other control characters escaped.
+fn short_quotes(message: &str) -> String {
+    let plain = |s: &str| s.replace(|c: char| c.is_control() && c != '\n', "?");
+    let mut out = String::new();
+    let mut rest = message;
+    while let Some(open) = rest.find(['`', '"']) {
+        let q = rest.as_bytes()[open] as char;
+        let after = &rest[open + 1..];
+        let Some(close) = after.find(q) else {
+            break;
+        };
+        out.push_str(&plain(&rest[..open]));
+        out.push(q);
+        out.push_str(&excerpt(&after[..close]));
+        out.push(q);
+        rest = &after[close + 1..];
+    }
+    out.push_str(&plain(rest));
+    out
 }
 
 /// 1-based line and column of a byte offset.
@@ -556,6 +834,50 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("surface.torus"), "{e}");
+    }
+
+    #[test]
+    fn bom_and_lone_cr_keep_lines_and_quotes_stay_short() {
+        let e = parse("\u{feff}[surface]\rbuiltin = \"wave\"\r\r[model]\rpanel_sise = 3\r")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("job.toml:5:") && e.contains("panel_sise"),
+            "{e}"
+        );
+        // CRLF stays CRLF (a lone CR only becomes LF).
+        assert!(parse("[surface]\r\nbuiltin = \"wave\"\r\n").is_ok());
+        let key = "k".repeat(5000);
+        let e = parse(&format!("[surface]\nbuiltin = \"wave\"\n{key} = 1\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 400 && e.contains('…'), "{e}");
+        assert_eq!(short_quotes("a `b\u{7}c` d"), "a `b\\u{7}c` d");
+    }
+
+    #[test]
+    fn ranges_and_combinations_name_the_key() {
+        for (body, key) in [
+            ("[solver]\ndamping = 0\n", "solver.damping"),
+            (
+                "[solver]\ncloseness_floor = 0.5\n",
+                "solver.closeness_floor",
+            ),
+            ("[solver]\nstall_window = 0\n", "solver.stall_window"),
+            ("[axes]\ntwist_target = nan\n", "axes.twist_target"),
+            ("[model]\nrows = 4\n", "model.rows"),
+            ("[model]\nlayout = \"parameter\"\ncols = 0\n", "model.cols"),
+            ("[model]\nlevels = 0\n", "model.levels"),
+        ] {
+            let e = parse(&format!("[surface]\nbuiltin = \"wave\"\n{body}"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with(&format!("job.toml: {key}:")), "{e}");
+        }
+        assert!(
+            parse("[surface]\nbuiltin = \"wave\"\n[model]\nlayout = \"parameter\"\nrows = 4\n")
+                .is_ok()
+        );
     }
 
     #[test]

@@ -27,6 +27,21 @@ fn conical_job(dir: &Path, name: &str, panel_size: f64, planarity_tol: f64) -> P
     path
 }
 
+/// A panels-only job on the wave canopy with about `panels` panels (no beams): slower than the
+/// conical roof, so a second run or a kill finds it mid-way.
+fn panels_job(dir: &Path, name: &str, panel_size: f64) -> PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"{name}\"\n[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"pq\"\n\
+             panel_size = {panel_size}\nlevels = 1\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
 /// Every file below `dir`, relative, with `/` separators.
 fn files_below(dir: &Path) -> BTreeSet<String> {
     fn walk(base: &Path, dir: &Path, out: &mut BTreeSet<String>) {
@@ -129,12 +144,12 @@ fn kill_at_random_moments(jobs: [&Path; 2], kills: usize, seed: u64) {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("out");
     // Complete runs of both first, timed, so kills fall anywhere from start to finish.
-    let mut full = f64::INFINITY;
-    for job in [jobs[1], jobs[0]] {
+    let mut full = [0.0; 2];
+    for k in [1, 0] {
         let t = Instant::now();
-        let o = run_job(d.path(), job, &out);
+        let o = run_job(d.path(), jobs[k], &out);
         assert_eq!(code(&o), 0, "{}", text(&o));
-        full = full.min(t.elapsed().as_secs_f64());
+        full[k] = t.elapsed().as_secs_f64();
     }
     let mut state = seed;
     let mut seen = BTreeSet::new();
@@ -150,13 +165,14 @@ fn kill_at_random_moments(jobs: [&Path; 2], kills: usize, seed: u64) {
         state = state
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        // Up to a quarter past the shorter full run, so some kills fall around the swap and
-        // some runs finish, replacing the set the later kills must keep.
-        let at = (state >> 11) as f64 / (1u64 << 53) as f64 * full * 1.25;
+        // Up to a quarter past the job's full run, so some kills fall around the swap and some
+        // runs finish, replacing the set the later kills must keep.
+        let job = (k + 1) % 2;
+        let at = (state >> 11) as f64 / (1u64 << 53) as f64 * full[job] * 1.25;
         let mut child = Command::new(env!("CARGO_BIN_EXE_panelize"))
             .current_dir(d.path())
             .arg("run")
-            .arg(jobs[(k + 1) % 2])
+            .arg(jobs[job])
             .arg("--out")
             .arg(&out)
             .arg("--quiet")
@@ -175,7 +191,7 @@ fn kill_at_random_moments(jobs: [&Path; 2], kills: usize, seed: u64) {
         seen.insert(assert_one_complete_run(&out));
     }
     eprintln!(
-        "{killed} runs killed, {finished} finished; sets seen: {seen:?}; shorter full run {full:.2} s"
+        "{killed} runs killed, {finished} finished; sets seen: {seen:?}; full runs {full:.2?} s"
     );
     // The next run cleans what killed runs left beside the folder.
     let o = run_job(d.path(), jobs[0], &out);
@@ -191,8 +207,9 @@ fn kill_at_random_moments(jobs: [&Path; 2], kills: usize, seed: u64) {
 #[test]
 fn kills_at_random_moments_leave_one_complete_run() {
     let d = tempfile::tempdir().unwrap();
-    let a = conical_job(d.path(), "a", 700.0, 1e-5);
-    let b = conical_job(d.path(), "b", 900.0, 1e-5);
+    // One job with an NC1 file per beam, one without beams: a mix of the two cannot hide.
+    let a = conical_job(d.path(), "a", 1500.0, 1e-5);
+    let b = panels_job(d.path(), "b", 300.0);
     kill_at_random_moments([&a, &b], 24, 7);
 }
 
@@ -217,7 +234,7 @@ fn forty_kills_of_a_40k_panel_run() {
 fn a_second_run_into_a_folder_in_use_exits_2() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("out");
-    let job = conical_job(d.path(), "first", 700.0, 1e-5);
+    let job = panels_job(d.path(), "first", 250.0);
     let first = Command::new(env!("CARGO_BIN_EXE_panelize"))
         .current_dir(d.path())
         .arg("run")
@@ -240,7 +257,7 @@ fn a_second_run_into_a_folder_in_use_exits_2() {
         );
         std::thread::sleep(Duration::from_millis(2));
     }
-    let other = conical_job(d.path(), "second", 900.0, 1e-5);
+    let other = conical_job(d.path(), "second", 1800.0, 1e-5);
     let o = run_job(d.path(), &other, &out);
     let first = first.wait_with_output().unwrap();
     assert_eq!(code(&o), 2, "{}", text(&o));
