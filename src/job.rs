@@ -7,7 +7,9 @@ use crate::export::dxf::DxfVersion;
 use crate::fabricate::FabricationSettings;
 use crate::math::Real;
 use crate::solver::SolverSettings;
-use crate::surfaces::{DomeParams, HyparParams, RevolutionParams, TorusParams, WaveParams};
+use crate::surfaces::{
+    DomeParams, FitOptions, HyparParams, RevolutionParams, TorusParams, WaveParams,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -158,6 +160,8 @@ pub struct SurfaceSection {
     pub revolution: Option<RevolutionParams>,
     /// Parameters of `builtin = "wave"`.
     pub wave: Option<WaveParams>,
+    /// `[surface.fit]`: how a design mesh becomes a smooth surface for the layout.
+    pub fit: Option<FitOptions>,
 }
 
 /// `[model]`: what to build and at which resolution.
@@ -376,6 +380,29 @@ impl Job {
         for (name, present, kind) in given {
             if present && s.builtin != Some(kind) {
                 return Err(self.invalid(&format!("surface.{name}"), format!("parameters for `{name}` are given but the surface is not `builtin = \"{name}\"`")));
+            }
+        }
+        if let Some(fit) = &s.fit {
+            if s.mesh.is_none() {
+                return Err(self.invalid("surface.fit", "only a design mesh is fitted; remove `[surface.fit]` or give `mesh = \"file.obj\"`"));
+            }
+            if !(fit.tolerance.is_finite() && fit.tolerance > 0.0) {
+                return Err(self.invalid(
+                    "surface.fit.tolerance",
+                    "must be a positive fraction of the bbox diagonal (default 1e-4)",
+                ));
+            }
+            if !(fit.fairness.is_finite() && fit.fairness >= 0.0) {
+                return Err(self.invalid(
+                    "surface.fit.fairness",
+                    "must be zero or a positive weight (default 1e-3)",
+                ));
+            }
+            if fit.max_control_points < 49 {
+                return Err(self.invalid(
+                    "surface.fit.max_control_points",
+                    "must be at least 49 (a 4 × 4-span grid)",
+                ));
             }
         }
         let m = &self.model;

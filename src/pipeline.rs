@@ -11,7 +11,9 @@ use crate::model;
 use crate::quality::{self, Stats};
 use crate::report::{Level, Miss, Report, StructureSummary};
 use crate::solver::{self, IterationRecord, Observer};
-use crate::surfaces::{self, BuiltinParams, DesignSurface, MeshSurface, Surface};
+use crate::surfaces::{
+    self, Analytic, BuiltinParams, DesignSurface, FitSummary, FittedSurface, MeshSurface, Surface,
+};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::Path;
@@ -70,14 +72,30 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         let mesh = input::read_mesh(&path, s.unit.to_mm(), false)?;
         let surface = MeshSurface::new(&mesh)
             .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+        let mut description = format!(
+            "mesh {} ({} vertices, {} faces)",
+            given.display(),
+            mesh.vertices.len(),
+            mesh.faces.len()
+        );
+        // A layout is generated on the mesh (rather than given, or the mesh itself): it is
+        // traced on a smooth surface fitted to the mesh.
+        let generated =
+            job.model.init.is_none() && job.model.kind != ModelKind::Gridshell && !mesh.is_quad();
+        let surface = if generated {
+            let fit = FittedSurface::fit(&mesh, &s.fit.clone().unwrap_or_default())
+                .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+            description.push_str(&fit_description(fit.summary(), given));
+            DesignSurface::Fitted {
+                mesh: Box::new(surface),
+                fit: Box::new(Analytic::new(fit)),
+            }
+        } else {
+            DesignSurface::Mesh(Box::new(surface))
+        };
         return Ok(Design {
-            description: format!(
-                "mesh {} ({} vertices, {} faces)",
-                given.display(),
-                mesh.vertices.len(),
-                mesh.faces.len()
-            ),
-            surface: DesignSurface::Mesh(Box::new(surface)),
+            description,
+            surface,
             mesh: Some(mesh),
         });
     }
@@ -105,6 +123,49 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         mesh: None,
         description,
     })
+}
+
+/// What the report says about a fit: how it was made, how close it is, why it missed.
+fn fit_description(f: &FitSummary, mesh: &Path) -> String {
+    let mut d = format!(
+        "; layout traced on a smooth surface fitted to {} over its {}: cubic B-spline with \
+         {}×{} control spans, deviation from the mesh's {} vertices max {:.3} mm ({:.1e} of the \
+         bbox diagonal), mean {:.3} mm ({:.1e})",
+        mesh.display(),
+        f.projection,
+        f.spans[0],
+        f.spans[1],
+        f.samples,
+        f.max_mm,
+        f.max_relative(),
+        f.mean_mm,
+        f.mean_relative()
+    );
+    if let Some(miss) = &f.miss {
+        let _ = write!(
+            d,
+            "; the fit misses its tolerance {:.1e}: {miss}",
+            f.tolerance
+        );
+    }
+    d
+}
+
+/// The fit deviation as a figure (relative to the bbox diagonal) with its tolerance.
+fn add_fit_figure(report: &mut Report, f: &FitSummary) {
+    let stats = Stats::of(&f.relative);
+    report.figures.insert("fit_deviation".into(), stats);
+    report
+        .tolerances
+        .insert("fit_deviation".into(), f.tolerance);
+    if stats.max.is_nan() || stats.max > f.tolerance {
+        report.misses.push(Miss {
+            figure: "fit_deviation".into(),
+            statistic: "max".into(),
+            value: stats.max,
+            tolerance: f.tolerance,
+        });
+    }
 }
 
 /// The initial mesh at the coarsest level and how many levels to run.
@@ -150,6 +211,16 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
                     .mesh
             }
         };
+        // A fit spans the rectangle around the mesh; only faces over the mesh are kept.
+        let mesh = match design.surface.fitted() {
+            Some(fit) => fit.trim(&mesh),
+            None => mesh,
+        };
+        if mesh.faces.is_empty() {
+            return Err(model_error(
+                &"no face of the layout lies over the design mesh; use a smaller `model.panel_size`",
+            ));
+        }
         return Ok((mesh, levels));
     }
     let mesh = design
@@ -280,6 +351,9 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     if let Some(st) = &structure {
         report.figures.extend(st.figures.clone());
         report.structure = Some(st.summary.clone());
+    }
+    if let Some(fit) = design.surface.fitted() {
+        add_fit_figure(&mut report, fit.summary());
     }
     check_tolerances(job, &mut report);
     fill_fabrication(&mut report, &layout);

@@ -50,81 +50,8 @@ pub struct PrincipalInit {
     pub notes: Vec<String>,
 }
 
-/// Principal curvatures `k1 >= k2` and their directions in parameter space.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PrincipalFrame {
-    /// Larger principal curvature (sign relative to `du × dv`), 1/mm.
-    pub k1: Real,
-    /// Smaller principal curvature, 1/mm.
-    pub k2: Real,
-    /// Parameter-space direction of `k1`, scaled to unit length on the surface.
-    pub d1: [Real; 2],
-    /// Parameter-space direction of `k2`, scaled to unit length on the surface.
-    pub d2: [Real; 2],
-    /// The tangents `∂u f` and `∂v f` the directions refer to.
-    pub tangents: [Vec3; 2],
-}
-
-impl PrincipalFrame {
-    /// `|k1 - k2| / (|k1| + |k2|)`: 0 at an umbilic (and on a plane), 1 where `k2 = -k1`.
-    pub fn anisotropy(&self) -> Real {
-        let s = self.k1.abs() + self.k2.abs();
-        if s > 0.0 {
-            (self.k1 - self.k2) / s
-        } else {
-            0.0
-        }
-    }
-}
-
-/// Principal curvatures and directions from the fundamental forms at `(u, v)`; `None` where the
-/// parametrisation is singular.
-pub fn principal_frame(s: &dyn ParametricSurface, u: Real, v: Real) -> Option<PrincipalFrame> {
-    let [fu, fv, fuu, fuv, fvv] = s.derivatives(u, v);
-    let n = fu.cross(&fv).try_normalize(1e-300)?;
-    let (e, f, g) = (fu.norm_squared(), fu.dot(&fv), fv.norm_squared());
-    let (l, m, nn) = (fuu.dot(&n), fuv.dot(&n), fvv.dot(&n));
-    let det = e * g - f * f;
-    if det.is_nan() || det <= 0.0 {
-        return None;
-    }
-    // Shape operator I⁻¹ II.
-    let a11 = (g * l - f * m) / det;
-    let a12 = (g * m - f * nn) / det;
-    let a21 = (e * m - f * l) / det;
-    let a22 = (e * nn - f * m) / det;
-    let h = 0.5 * (a11 + a22);
-    let disc = (0.25 * (a11 - a22) * (a11 - a22) + a12 * a21)
-        .max(0.0)
-        .sqrt();
-    let (k1, k2) = (h + disc, h - disc);
-    // Eigenvector of k1: the better conditioned of the two rows of (A - k1 I).
-    let c1 = [a12, k1 - a11];
-    let c2 = [k1 - a22, a21];
-    let w = if c1[0].hypot(c1[1]) >= c2[0].hypot(c2[1]) {
-        c1
-    } else {
-        c2
-    };
-    let w = if w[0] == 0.0 && w[1] == 0.0 {
-        [1.0, 0.0]
-    } else {
-        w
-    };
-    // The other direction is I-orthogonal to the first.
-    let w2 = [-(f * w[0] + g * w[1]), e * w[0] + f * w[1]];
-    let unit = |w: [Real; 2]| {
-        let len = (fu * w[0] + fv * w[1]).norm();
-        [w[0] / len, w[1] / len]
-    };
-    Some(PrincipalFrame {
-        k1,
-        k2,
-        d1: unit(w),
-        d2: unit(w2),
-        tangents: [fu, fv],
-    })
-}
+/// Re-exported: the principal frame lives with the rest of the curvature analysis.
+pub use crate::surfaces::curvature::{PrincipalFrame, principal_frame};
 
 /// Which of the two principal families a line follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -57,8 +57,11 @@ pub trait ParametricSurface: Send + Sync {
 }
 
 mod analytic;
+pub mod bspline;
 mod bvh;
+pub mod curvature;
 pub mod dome;
+pub mod fitted;
 pub mod hypar;
 pub mod mesh_surface;
 pub mod revolution;
@@ -66,7 +69,9 @@ pub mod torus;
 pub mod wave;
 
 pub use analytic::{Analytic, AnalyticOptions};
+pub use curvature::Curvature;
 pub use dome::{Dome, DomeParams};
+pub use fitted::{FitError, FitOptions, FitSummary, FittedSurface};
 pub use hypar::{Hypar, HyparParams};
 pub use mesh_surface::{MeshSurface, MeshSurfaceError};
 pub use revolution::{Revolution, RevolutionParams};
@@ -325,6 +330,14 @@ pub enum DesignSurface {
     Analytic(Box<Analytic<Builtin>>),
     /// A triangle/polygon mesh.
     Mesh(Box<MeshSurface>),
+    /// A design mesh with a smooth surface fitted to it: closeness is measured against the
+    /// mesh, layouts are traced on the fit.
+    Fitted {
+        /// The mesh as given.
+        mesh: Box<MeshSurface>,
+        /// The fit with its closest-point machinery.
+        fit: Box<Analytic<FittedSurface>>,
+    },
 }
 
 impl DesignSurface {
@@ -338,15 +351,25 @@ impl DesignSurface {
     pub fn surface(&self) -> &dyn Surface {
         match self {
             DesignSurface::Analytic(a) => a.as_ref(),
-            DesignSurface::Mesh(m) => m.as_ref(),
+            DesignSurface::Mesh(m) | DesignSurface::Fitted { mesh: m, .. } => m.as_ref(),
         }
     }
 
-    /// The parametrisation, for analytic surfaces only (grid and principal-line initialisation).
+    /// The parametrisation, for analytic and fitted surfaces (grid and principal-line
+    /// initialisation).
     pub fn parametric(&self) -> Option<&dyn ParametricSurface> {
         match self {
             DesignSurface::Analytic(a) => Some(a.parametric()),
             DesignSurface::Mesh(_) => None,
+            DesignSurface::Fitted { fit, .. } => Some(fit.parametric()),
+        }
+    }
+
+    /// The fitted surface, when the design surface is a mesh with a fit.
+    pub fn fitted(&self) -> Option<&FittedSurface> {
+        match self {
+            DesignSurface::Fitted { fit, .. } => Some(fit.parametric()),
+            _ => None,
         }
     }
 }

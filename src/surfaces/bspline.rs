@@ -1,0 +1,292 @@
+//! Uniform cubic B-splines: the 1D basis (values and derivatives, Gram matrices for fairness)
+//! and scalar tensor-product patches built from two of them. Fitted design surfaces use the
+//! patch; curves of strip models can use the 1D basis alone.
+
+use crate::math::Real;
+
+/// Uniform cubic B-spline basis on `[t0, t1]` cut into `spans` equal spans, with the knots
+/// continued uniformly past both ends (no end multiplicity): `spans + 3` functions, four of
+/// them non-zero on every span, C2 everywhere. Beyond the interval the end spans' polynomials
+/// continue, so evaluation just outside the domain (clamping round-off) stays smooth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UniformCubic {
+    t0: Real,
+    spans: usize,
+    h: Real,
+}
+
+/// Gauss-Legendre nodes on `[0, 1]` with four points: exact for the degree-6 products of two
+/// cubic pieces that the Gram matrices integrate.
+const GAUSS4: [(Real, Real); 4] = [
+    (0.069_431_844_202_973_71, 0.173_927_422_568_726_93),
+    (0.330_009_478_207_571_9, 0.326_072_577_431_273_07),
+    (0.669_990_521_792_428_1, 0.326_072_577_431_273_07),
+    (0.930_568_155_797_026_3, 0.173_927_422_568_726_93),
+];
+
+impl UniformCubic {
+    /// Basis on `[t0, t1]` (`t1 > t0`) with `spans >= 1` spans.
+    pub fn new(t0: Real, t1: Real, spans: usize) -> UniformCubic {
+        let spans = spans.max(1);
+        UniformCubic {
+            t0,
+            spans,
+            h: (t1 - t0) / spans as Real,
+        }
+    }
+
+    /// Number of basis functions (control points along this direction).
+    pub fn count(&self) -> usize {
+        self.spans + 3
+    }
+
+    /// Number of spans.
+    pub fn spans(&self) -> usize {
+        self.spans
+    }
+
+    /// Span length.
+    pub fn span_length(&self) -> Real {
+        self.h
+    }
+
+    /// Index of the first of the four functions non-zero at `t`, and their values, first and
+    /// second derivatives (`[values, d/dt, d²/dt²]`).
+    pub fn eval(&self, t: Real) -> (usize, [[Real; 4]; 3]) {
+        let x = (t - self.t0) / self.h;
+        let j = (x.floor().max(0.0) as usize).min(self.spans - 1);
+        let s = x - j as Real;
+        let r = 1.0 - s;
+        let (s2, s3) = (s * s, s * s * s);
+        let values = [
+            r * r * r / 6.0,
+            (3.0 * s3 - 6.0 * s2 + 4.0) / 6.0,
+            (-3.0 * s3 + 3.0 * s2 + 3.0 * s + 1.0) / 6.0,
+            s3 / 6.0,
+        ];
+        let ih = 1.0 / self.h;
+        let first = [
+            -0.5 * r * r * ih,
+            (1.5 * s2 - 2.0 * s) * ih,
+            (-1.5 * s2 + s + 0.5) * ih,
+            0.5 * s2 * ih,
+        ];
+        let ih2 = ih * ih;
+        let second = [
+            r * ih2,
+            (3.0 * s - 2.0) * ih2,
+            (1.0 - 3.0 * s) * ih2,
+            s * ih2,
+        ];
+        (j, [values, first, second])
+    }
+
+    /// Gram matrix of the `d`-th derivatives (`d` ≤ 2), `G[i][k] = ∫ N_i^(d) N_{i+k}^(d) dt`
+    /// over `[t0, t1]` for `k = 0..=3` (the band: functions further apart do not overlap).
+    pub fn gram(&self, d: usize) -> Vec<[Real; 4]> {
+        let d = d.min(2);
+        let mut g = vec![[0.0; 4]; self.count()];
+        for j in 0..self.spans {
+            for &(s, w) in &GAUSS4 {
+                let t = self.t0 + (j as Real + s) * self.h;
+                let (first, b) = self.eval(t);
+                for a in 0..4 {
+                    for c in a..4 {
+                        g[first + a][c - a] += w * self.h * b[d][a] * b[d][c];
+                    }
+                }
+            }
+        }
+        g
+    }
+}
+
+/// A scalar tensor-product cubic B-spline `s(u, v) = Σ c_ij N_i(u) M_j(v)`; coefficient
+/// `(i, j)` is stored at `j · bu.count() + i`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Patch {
+    /// Basis along `u`.
+    pub bu: UniformCubic,
+    /// Basis along `v`.
+    pub bv: UniformCubic,
+    /// Coefficients, `u` fastest.
+    pub coef: Vec<Real>,
+}
+
+impl Patch {
+    /// `[s, s_u, s_v, s_uu, s_uv, s_vv]` at `(u, v)`.
+    pub fn derivatives(&self, u: Real, v: Real) -> [Real; 6] {
+        let (iu, a) = self.bu.eval(u);
+        let (iv, b) = self.bv.eval(v);
+        let n = self.bu.count();
+        let mut out = [0.0; 6];
+        for (q, bq) in (0..4).map(|q| (q, [b[0][q], b[1][q], b[2][q]])) {
+            let row = &self.coef[(iv + q) * n + iu..(iv + q) * n + iu + 4];
+            // Contract along u first: value, first and second u-derivatives of this row.
+            let mut r = [0.0; 3];
+            for (p, c) in row.iter().enumerate() {
+                r[0] += c * a[0][p];
+                r[1] += c * a[1][p];
+                r[2] += c * a[2][p];
+            }
+            out[0] += r[0] * bq[0];
+            out[1] += r[1] * bq[0];
+            out[2] += r[0] * bq[1];
+            out[3] += r[2] * bq[0];
+            out[4] += r[1] * bq[1];
+            out[5] += r[0] * bq[2];
+        }
+        out
+    }
+
+    /// Value at `(u, v)`.
+    pub fn value(&self, u: Real, v: Real) -> Real {
+        let (iu, a) = self.bu.eval(u);
+        let (iv, b) = self.bv.eval(v);
+        let n = self.bu.count();
+        let mut s = 0.0;
+        for (q, bq) in b[0].iter().enumerate() {
+            let row = &self.coef[(iv + q) * n + iu..(iv + q) * n + iu + 4];
+            let r: Real = row.iter().zip(&a[0]).map(|(c, w)| c * w).sum();
+            s += r * bq;
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn partition_of_unity_and_exact_derivatives() {
+        let b = UniformCubic::new(-2.0, 3.0, 7);
+        assert_eq!(b.count(), 10);
+        for k in 0..=500 {
+            let t = -2.0 + 5.0 * k as Real / 500.0;
+            let (_, w) = b.eval(t);
+            assert!((w[0].iter().sum::<Real>() - 1.0).abs() < 1e-14);
+            assert!(w[1].iter().sum::<Real>().abs() < 1e-12);
+            assert!(w[2].iter().sum::<Real>().abs() < 1e-10);
+            // Derivatives against central differences of the whole function set.
+            let dt = 1e-6;
+            let full = |t: Real, d: usize| {
+                let (i, w) = b.eval(t);
+                let mut f = vec![0.0; b.count()];
+                f[i..i + 4].copy_from_slice(&w[d]);
+                f
+            };
+            let (p, m) = (full(t + dt, 0), full(t - dt, 0));
+            let (p1, m1) = (full(t + dt, 1), full(t - dt, 1));
+            let (d1, d2) = (full(t, 1), full(t, 2));
+            for i in 0..b.count() {
+                assert!((d1[i] - (p[i] - m[i]) / (2.0 * dt)).abs() < 1e-7);
+                assert!((d2[i] - (p1[i] - m1[i]) / (2.0 * dt)).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn reproduces_cubics_exactly() {
+        // Quasi-interpolation coefficients of t³ (Marsden): a cubic lies in the spline space,
+        // so a least-squares fit through many samples must return it to round-off.
+        let (t0, t1, spans) = (0.0, 2.0, 5);
+        let b = UniformCubic::new(t0, t1, spans);
+        let f = |t: Real| 1.0 - 2.0 * t + 0.5 * t * t * t;
+        let n = b.count();
+        let mut a = vec![vec![0.0; n]; n];
+        let mut rhs = vec![0.0; n];
+        for k in 0..=200 {
+            let t = t1 * k as Real / 200.0;
+            let (i, w) = b.eval(t);
+            for p in 0..4 {
+                rhs[i + p] += w[0][p] * f(t);
+                for q in 0..4 {
+                    a[i + p][i + q] += w[0][p] * w[0][q];
+                }
+            }
+        }
+        // Gaussian elimination (dense, tiny).
+        for c in 0..n {
+            let piv = a[c][c];
+            let pivot_row = a[c].clone();
+            for r in c + 1..n {
+                let m = a[r][c] / piv;
+                for (x, y) in a[r][c..].iter_mut().zip(&pivot_row[c..]) {
+                    *x -= m * y;
+                }
+                rhs[r] -= m * rhs[c];
+            }
+        }
+        let mut x = vec![0.0; n];
+        for c in (0..n).rev() {
+            let s: Real = (c + 1..n).map(|k| a[c][k] * x[k]).sum();
+            x[c] = (rhs[c] - s) / a[c][c];
+        }
+        for k in 0..=37 {
+            let t = t1 * k as Real / 37.0;
+            let (i, w) = b.eval(t);
+            let v: Real = (0..4).map(|p| x[i + p] * w[0][p]).sum();
+            let d2: Real = (0..4).map(|p| x[i + p] * w[2][p]).sum();
+            assert!((v - f(t)).abs() < 1e-10, "{t}: {v} vs {}", f(t));
+            assert!((d2 - 3.0 * t).abs() < 1e-8);
+        }
+    }
+
+    #[test]
+    fn gram_matrices_integrate_known_functions() {
+        // With all coefficients 1 the spline is 1: Σ_ik G0 = length; derivatives vanish.
+        let b = UniformCubic::new(1.0, 4.0, 6);
+        for d in 0..3 {
+            let g = b.gram(d);
+            let total: Real = g
+                .iter()
+                .map(|row| row[0] + 2.0 * row[1..].iter().sum::<Real>())
+                .sum();
+            let want = if d == 0 { 3.0 } else { 0.0 };
+            assert!((total - want).abs() < 1e-12, "d = {d}: {total}");
+        }
+        // Coefficients i·h reproduce t (up to a shift): ∫ (t')² = length.
+        let h = b.span_length();
+        let c: Vec<Real> = (0..b.count()).map(|i| i as Real * h).collect();
+        let g = b.gram(1);
+        let mut e = 0.0;
+        for i in 0..b.count() {
+            for k in 0..4 {
+                if i + k < b.count() {
+                    let m = if k == 0 { 1.0 } else { 2.0 };
+                    e += m * g[i][k] * c[i] * c[i + k];
+                }
+            }
+        }
+        assert!((e - 3.0).abs() < 1e-12, "{e}");
+    }
+
+    #[test]
+    fn patch_derivatives_match_differences() {
+        let (bu, bv) = (
+            UniformCubic::new(0.0, 10.0, 4),
+            UniformCubic::new(-5.0, 5.0, 3),
+        );
+        let coef: Vec<Real> = (0..bu.count() * bv.count())
+            .map(|k| ((k * 7919) % 13) as Real - 6.0)
+            .collect();
+        let p = Patch { bu, bv, coef };
+        let h = 1e-5;
+        for &(u, v) in &[(1.3, -4.1), (5.0, 0.2), (9.7, 3.3), (2.5, 1.25)] {
+            let d = p.derivatives(u, v);
+            assert!((d[0] - p.value(u, v)).abs() < 1e-12);
+            let du = |u: Real, v: Real| p.derivatives(u, v)[1];
+            let fd = [
+                (p.value(u + h, v) - p.value(u - h, v)) / (2.0 * h),
+                (p.value(u, v + h) - p.value(u, v - h)) / (2.0 * h),
+                (du(u + h, v) - du(u - h, v)) / (2.0 * h),
+                (du(u, v + h) - du(u, v - h)) / (2.0 * h),
+                (p.derivatives(u, v + h)[2] - p.derivatives(u, v - h)[2]) / (2.0 * h),
+            ];
+            for (k, f) in fd.iter().enumerate() {
+                assert!((d[k + 1] - f).abs() < 1e-5, "{k}: {} vs {f}", d[k + 1]);
+            }
+        }
+    }
+}
