@@ -204,6 +204,7 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
             Layout::Principal => {
                 let opts = model::PrincipalOptions {
                     edge_length: coarse_size,
+                    seed: design.surface.fitted().map(|f| f.seed()),
                     ..Default::default()
                 };
                 model::principal_grid(param, &opts)

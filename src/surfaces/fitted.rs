@@ -19,9 +19,11 @@ pub struct FitOptions {
     /// the layout traced on the fit lies on the design mesh to fabrication accuracy.
     pub tolerance: Real,
     /// Weight of the thin-plate term `∫∫ (h² s_uu)² + 2 (h² s_uv)² + (h² s_vv)²` (`h` the
-    /// control spacing) against the area-weighted mean squared vertex distance. 1e-3 biases a
-    /// smooth surface by about 1e-3 · (h/wavelength)⁴ of its amplitude, far below the
-    /// tolerance, but keeps the fit calm over holes and between noisy vertices.
+    /// control spacing) against the area-weighted mean squared vertex distance. It keeps the
+    /// fit calm over holes in the mesh and outside its footprint. 1e-5: larger weights pull the
+    /// curvature toward zero along the boundary (the thin plate's natural boundary condition);
+    /// at 1e-3 a wave's Gaussian curvature near its edges was 20 % of its range off, at 1e-5
+    /// 0.4 %.
     pub fairness: Real,
     /// Largest number of control points; the refinement stops there.
     pub max_control_points: usize,
@@ -31,7 +33,7 @@ impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
             tolerance: 1e-4,
-            fairness: 1e-3,
+            fairness: 1e-5,
             max_control_points: 250_000,
         }
     }
@@ -54,6 +56,10 @@ const STALL_MIN_SPANS: usize = 16;
 /// Cosine of the steepest slope a triangle may have over the projection plane; steeper (or
 /// facing away) means the mesh is no height field over that plane.
 const MIN_PROJECTION_COS: Real = 1e-2;
+/// Slopes above this (degrees over the projection plane) are named as the likely cause when
+/// the fit misses its tolerance: height fields resolve steep parts poorly (their derivatives
+/// grow without bound toward vertical).
+const STEEP_SLOPE_DEG: Real = 60.0;
 /// Relative ridge added to the normal equations so that a control point no sample and no
 /// fairness reaches (impossible with the thin-plate term, but cheap insurance) stays at zero.
 const RIDGE: Real = 1e-12;
@@ -209,6 +215,7 @@ pub struct FittedSurface {
     height: Patch,
     dom: ([Real; 2], [Real; 2]),
     footprint: Footprint,
+    seed: (Real, Real),
     summary: FitSummary,
 }
 
@@ -222,10 +229,12 @@ struct Samples {
 }
 
 impl FittedSurface {
-    /// Fits a height field to `mesh` (any polygons, fan-triangulated), refining the control
-    /// grid until the vertex deviation meets `opts.tolerance`, the control spacing reaches
-    /// the vertex spacing, the refinement stalls (noise) or the control-point limit is hit.
-    /// A missed tolerance is recorded in the summary, not an error.
+    /// Fits a height field to `mesh` (any polygons, fan-triangulated), doubling the control
+    /// grid until the control spacing reaches the vertex spacing, the refinement stalls (noise)
+    /// or the control-point limit is hit. It does not stop once the vertex deviation meets
+    /// `opts.tolerance`: curvature converges only as h² where positions converge as h⁴, so a
+    /// fit that barely meets the tolerance can still turn principal directions by 15°. A missed
+    /// tolerance is recorded in the summary, not an error.
     pub fn fit(mesh: &PolyMesh, opts: &FitOptions) -> Result<FittedSurface, FitError> {
         let tris: Vec<[usize; 3]> = mesh
             .faces
@@ -248,6 +257,17 @@ impl FittedSurface {
         }
         let (frame, projection) = choose_frame(mesh, &tris)?;
         let samples = project(mesh, &tris, &frame);
+        let steepest = tris
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| mesh.vertices[i]);
+                let an = (b - a).cross(&(c - a));
+                (an.dot(&frame.e[2]) / an.norm())
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees()
+            })
+            .fold(0.0, Real::max);
         let tol_mm = opts.tolerance * diagonal;
 
         let ([u0, u1], [v0, v1]) = samples.dom;
@@ -263,7 +283,8 @@ impl FittedSurface {
         };
         let mut hc = long / COARSEST_SPANS as Real;
         let mut best: Option<(Patch, Vec<Real>)> = None;
-        let mut miss = None;
+        // Why the refinement stopped, in words for a miss.
+        let stop;
         loop {
             let spans = spans_for(hc);
             let patch = solve(&samples, spans, opts.fairness)?;
@@ -274,50 +295,58 @@ impl FittedSurface {
                 .filter(|(_, w)| **w > 0.0)
                 .map(|(p, _)| (patch.value(p[0], p[1]) - p[2]).abs())
                 .collect();
-            let (max, mean) = stats(&dev);
+            let (_, mean) = stats(&dev);
             if let Some((_, prev)) = &best {
                 let (_, prev_mean) = stats(prev);
                 if spans[0].max(spans[1]) >= 2 * STALL_MIN_SPANS && mean > STALL_RATIO * prev_mean {
-                    miss = Some(format!(
+                    stop = format!(
                         "doubling the control grid to {}×{} spans lowered the mean deviation only \
                          from {prev_mean:.3} mm to {mean:.3} mm: the mesh is noisy or has creases \
                          finer than its vertex spacing, which a smooth surface does not follow; \
                          smooth the mesh, or raise `surface.fit.tolerance` if the noise is \
                          acceptable",
                         spans[0], spans[1]
-                    ));
+                    );
                     break;
                 }
             }
+            let (max, _) = stats(&dev);
             best = Some((patch, dev));
-            if max <= tol_mm {
-                break;
-            }
             let next = spans_for(0.5 * hc);
             if 0.5 * hc < finest {
-                miss = Some(format!(
+                stop = format!(
                     "the control grid reached twice the mean vertex spacing ({spacing:.0} mm) \
                      with the largest deviation still at {max:.3} mm: the mesh is too coarse or \
                      too bumpy for the tolerance; give a finer mesh, or raise \
                      `surface.fit.tolerance`"
-                ));
+                );
                 break;
             }
             if (next[0] + 3) * (next[1] + 3) > opts.max_control_points {
-                miss = Some(format!(
+                stop = format!(
                     "{} control points would be needed for the next refinement, over \
                      `surface.fit.max_control_points` = {}; raise it, or raise \
                      `surface.fit.tolerance`",
                     (next[0] + 3) * (next[1] + 3),
                     opts.max_control_points
-                ));
+                );
                 break;
             }
             hc *= 0.5;
         }
         let (patch, dev) = best.expect("at least one fit");
         let (max, mean) = stats(&dev);
-        let miss = if max <= tol_mm { None } else { miss };
+        let miss = (max > tol_mm).then(|| {
+            if steepest > STEEP_SLOPE_DEG {
+                format!(
+                    "the mesh is steep over its {projection} (up to {steepest:.0}°), which a \
+                     height field resolves poorly (a fit over a parametrisation of the mesh is \
+                     not available yet); {stop}"
+                )
+            } else {
+                stop
+            }
+        });
         let tris2: Vec<[[Real; 2]; 3]> = tris
             .iter()
             .map(|t| {
@@ -329,6 +358,18 @@ impl FittedSurface {
             })
             .collect();
         let footprint = Footprint::new(tris2, samples.dom, FOOTPRINT_TOLERANCE * diagonal);
+        let centre = [0.5 * (u0 + u1), 0.5 * (v0 + v1)];
+        let seed = samples
+            .uvh
+            .iter()
+            .zip(&samples.weight)
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(p, _)| (p[0], p[1]))
+            .min_by(|a, b| {
+                let d = |p: &(Real, Real)| (p.0 - centre[0]).hypot(p.1 - centre[1]);
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or((centre[0], centre[1]));
         Ok(FittedSurface {
             frame,
             dom: samples.dom,
@@ -345,6 +386,7 @@ impl FittedSurface {
             },
             height: patch,
             footprint,
+            seed,
         })
     }
 
@@ -363,6 +405,13 @@ impl FittedSurface {
     /// the mesh, where it only continues smoothly).
     pub fn covers(&self, u: Real, v: Real) -> bool {
         self.footprint.covers(u, v)
+    }
+
+    /// Seed for a principal-line trace: the mesh vertex nearest the middle of the domain, so
+    /// that the seed lies on the mesh even where the middle is a hole (the opening of a dome,
+    /// which is also an umbilic of it).
+    pub fn seed(&self) -> (Real, Real) {
+        self.seed
     }
 
     /// The faces of `layout` whose every vertex lies over the mesh, unused vertices dropped;

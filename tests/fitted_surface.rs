@@ -1,0 +1,347 @@
+//! Design meshes become smooth surfaces: fits of irregular (jittered, randomly triangulated)
+//! tessellations of the built-ins reproduce their curvature and their principal-line layouts,
+//! noise is smoothed, and a triangle canopy mesh runs end to end with the default layout.
+
+mod common;
+use common::*;
+use panelize::math::{Real, Vec3};
+use panelize::mesh::PolyMesh;
+use panelize::model::{PrincipalOptions, principal_grid};
+use panelize::quality::{self, Stats};
+use panelize::surfaces::{
+    self, Builtin, BuiltinParams, FitOptions, FittedSurface, MeshSurface, ParametricSurface,
+    Surface, curvature,
+};
+
+fn rnd(seed: &mut u64) -> Real {
+    *seed = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (*seed >> 11) as Real / (1u64 << 53) as Real
+}
+
+/// Largest jitter of a grid point, in cells: below 1/4 neither diagonal of a cell can flip a
+/// triangle.
+const JITTER: Real = 0.2;
+
+/// An irregular triangle mesh of `s`: an `n × m` grid of parameter points, every interior
+/// point jittered by up to `jitter` of a cell in both directions, each cell split along a
+/// random diagonal. Not the project's own tessellation.
+fn irregular(s: &dyn ParametricSurface, n: usize, m: usize, jitter: Real, seed: u64) -> PolyMesh {
+    let mut seed = seed;
+    let ([u0, u1], [v0, v1]) = s.domain();
+    let mut vertices = Vec::with_capacity((n + 1) * (m + 1));
+    for j in 0..=m {
+        for i in 0..=n {
+            let mut a = i as Real;
+            let mut b = j as Real;
+            if i > 0 && i < n {
+                a += jitter * (2.0 * rnd(&mut seed) - 1.0);
+            }
+            if j > 0 && j < m {
+                b += jitter * (2.0 * rnd(&mut seed) - 1.0);
+            }
+            let u = u0 + (u1 - u0) * a / n as Real;
+            let v = v0 + (v1 - v0) * b / m as Real;
+            vertices.push(s.eval(u, v));
+        }
+    }
+    let id = |i: usize, j: usize| j * (n + 1) + i;
+    let mut faces = Vec::with_capacity(2 * n * m);
+    for j in 0..m {
+        for i in 0..n {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            if rnd(&mut seed) < 0.5 {
+                faces.push(vec![a, b, c]);
+                faces.push(vec![a, c, d]);
+            } else {
+                faces.push(vec![a, b, d]);
+                faces.push(vec![b, c, d]);
+            }
+        }
+    }
+    PolyMesh::new(vertices, faces)
+}
+
+fn builtin(name: &str) -> Builtin {
+    Builtin::from_name(name, &BuiltinParams::default()).unwrap()
+}
+
+/// Angle in degrees between two lines.
+fn line_angle_deg(a: Vec3, b: Vec3) -> Real {
+    a.normalize()
+        .dot(&b.normalize())
+        .abs()
+        .min(1.0)
+        .acos()
+        .to_degrees()
+}
+
+/// Curvature of the fit against the true surface at random interior points (`inset` of each
+/// side left out): worst principal-direction angle where the principal curvatures differ by
+/// more than 10 %, and worst Gaussian-curvature error over the Gaussian curvature's range.
+fn curvature_errors(
+    truth: &dyn ParametricSurface,
+    fit: &FittedSurface,
+    inset: Real,
+) -> (Real, Real) {
+    let ([u0, u1], [v0, v1]) = truth.domain();
+    let mut seed = 17;
+    let mut pairs = Vec::new();
+    for _ in 0..3000 {
+        let u = u0 + (u1 - u0) * (inset + (1.0 - 2.0 * inset) * rnd(&mut seed));
+        let v = v0 + (v1 - v0) * (inset + (1.0 - 2.0 * inset) * rnd(&mut seed));
+        let t = curvature::at(truth, u, v).unwrap();
+        let (fu, fv) = fit.uv_of(&t.point);
+        let f = curvature::at(fit, fu, fv).unwrap();
+        pairs.push((t, f));
+    }
+    let kmin = pairs
+        .iter()
+        .map(|p| p.0.gaussian)
+        .fold(Real::INFINITY, Real::min);
+    let kmax = pairs
+        .iter()
+        .map(|p| p.0.gaussian)
+        .fold(Real::NEG_INFINITY, Real::max);
+    let range = (kmax - kmin).max(1e-300);
+    let mut worst_angle: Real = 0.0;
+    let mut worst_k: Real = 0.0;
+    for (t, f) in &pairs {
+        worst_k = worst_k.max((t.gaussian - f.gaussian).abs() / range);
+        // With opposite normals the labels of k1 and k2 swap.
+        let flipped = t.normal.dot(&f.normal) < 0.0;
+        let fd = if flipped {
+            f.principal[1]
+        } else {
+            f.principal[0]
+        };
+        if (t.k1 - t.k2).abs() > 0.1 * t.k1.abs().max(t.k2.abs()) {
+            worst_angle = worst_angle.max(line_angle_deg(t.principal[0], fd));
+        }
+    }
+    (worst_angle, worst_k)
+}
+
+fn max_planarity(m: &PolyMesh) -> Real {
+    Stats::of(&quality::planarity(m)).max
+}
+
+/// Fits irregular tessellations of the built-ins that are moderately sloped height fields over
+/// their plan and checks the issue's bars: vertex deviation ≤ 1e-4 of the diagonal, principal
+/// directions within 1° (where the principal curvatures differ by more than 10 %), Gaussian
+/// curvature within 1 % of its range, both outside a 2 % margin along the edges, and the
+/// fit's principal net before optimisation within a factor 2 of the built-in's own planarity.
+/// (The dome and the torus patch are too steep for a height field: see
+/// `steep_meshes_report_their_miss`.)
+#[test]
+fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
+    // (name, grid size, edge length of the principal nets, inset of the checked region)
+    let cases = [
+        ("wave", (150, 100), 1500.0, 0.02),
+        ("hypar", (120, 120), 1500.0, 0.02),
+    ];
+    for (name, (n, m), edge, inset) in cases {
+        let truth = builtin(name);
+        let mesh = irregular(&truth, n, m, JITTER, 5);
+        let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
+        let s = fit.summary();
+        let (angle, dk) = curvature_errors(&truth, &fit, inset);
+        let opts = PrincipalOptions {
+            edge_length: edge,
+            ..Default::default()
+        };
+        let own = principal_grid(&truth, &opts).unwrap().mesh;
+        let on_mesh = PrincipalOptions {
+            seed: Some(fit.seed()),
+            ..opts.clone()
+        };
+        let fitted = fit.trim(&principal_grid(&fit, &on_mesh).unwrap().mesh);
+        let (p_own, p_fit) = (max_planarity(&own), max_planarity(&fitted));
+        eprintln!(
+            "{name}: {} triangles, fit over its {} with {}x{} spans, deviation max {:.2e} mean \
+             {:.2e} of the diagonal; principal directions within {angle:.3}°, Gaussian \
+             curvature within {:.3} % of its range; principal net planarity before \
+             optimisation {p_fit:.2e} ({} faces) vs the built-in's {p_own:.2e} ({} faces)",
+            mesh.faces.len(),
+            s.projection,
+            s.spans[0],
+            s.spans[1],
+            s.max_relative(),
+            s.mean_relative(),
+            100.0 * dk,
+            fitted.faces.len(),
+            own.faces.len()
+        );
+        assert!(s.miss.is_none(), "{name}: {:?}", s.miss);
+        assert!(s.max_relative() <= 1e-4, "{name}");
+        assert!(angle <= 1.0, "{name}: principal directions off by {angle}°");
+        assert!(
+            dk <= 0.01,
+            "{name}: Gaussian curvature off by {dk} of its range"
+        );
+        assert!(
+            p_fit <= 2.0 * p_own.max(1e-12),
+            "{name}: {p_fit:e} vs {p_own:e}"
+        );
+    }
+}
+
+/// Noise of 5e-4 of the diagonal on every vertex: the fit does not follow it (it stays closer
+/// to the true surface than the noise, also between vertices), and it reports that it misses
+/// the default tolerance with the cause.
+#[test]
+fn noisy_mesh_is_smoothed_and_the_miss_is_reported() {
+    let truth = builtin("wave");
+    let mut mesh = irregular(&truth, 150, 100, JITTER, 9);
+    let diag = mesh.bbox().diagonal();
+    let noise = 5e-4 * diag;
+    let mut seed = 3;
+    for p in &mut mesh.vertices {
+        p.z += noise * (2.0 * rnd(&mut seed) - 1.0);
+    }
+    let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
+    let s = fit.summary();
+    let miss = s.miss.clone().expect("noise above the tolerance is a miss");
+    assert!(miss.contains("noisy"), "{miss}");
+    // Against the noise-free surface, at points between the vertices.
+    let exact = surfaces::Analytic::new(truth.clone());
+    let ([u0, u1], [v0, v1]) = truth.domain();
+    let mut worst: Real = 0.0;
+    let mut sum = 0.0;
+    let k = 4000;
+    for _ in 0..k {
+        let u = u0 + (u1 - u0) * (0.02 + 0.96 * rnd(&mut seed));
+        let v = v0 + (v1 - v0) * (0.02 + 0.96 * rnd(&mut seed));
+        let p = truth.eval(u, v);
+        let (a, b) = fit.uv_of(&p);
+        let d = (exact.closest_point(&fit.eval(a, b)).point - fit.eval(a, b)).norm();
+        worst = worst.max(d);
+        sum += d;
+    }
+    eprintln!(
+        "noisy wave: noise ±{noise:.1} mm, fit {}x{} spans, vertex deviation max {:.1} mm; \
+         fit vs true surface max {worst:.2} mm, mean {:.2} mm",
+        s.spans[0],
+        s.spans[1],
+        s.max_mm,
+        sum / k as Real
+    );
+    assert!(
+        worst < 0.5 * noise,
+        "fit follows the noise: {worst} vs {noise}"
+    );
+    assert!(sum / (k as Real) < 0.2 * noise);
+}
+
+/// Steep design meshes: the torus patch (vertical along its outer equator) misses the fit
+/// tolerance over its mean plane, and says why.
+#[test]
+fn steep_meshes_report_their_miss() {
+    let truth = builtin("torus");
+    let mesh = irregular(&truth, 120, 120, JITTER, 5);
+    let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
+    let s = fit.summary();
+    eprintln!(
+        "torus: fit over its {} with {}x{} spans, deviation max {:.2e} of the diagonal: {:?}",
+        s.projection,
+        s.spans[0],
+        s.spans[1],
+        s.max_relative(),
+        s.miss
+    );
+    assert!(s.max_relative() > s.tolerance);
+    let miss = s.miss.clone().expect("a miss");
+    assert!(miss.contains("steep"), "{miss}");
+}
+
+/// A mesh that folds over itself seen from every plane (a full cylinder) is refused with
+/// the triangle named and what to do.
+#[test]
+fn non_height_field_is_refused_with_advice() {
+    let tube = PolyMesh::from_grid(8, 24, |r, c| {
+        let a = std::f64::consts::TAU * c as Real / 24.0;
+        Vec3::new(5000.0 * a.cos(), 5000.0 * a.sin(), 1000.0 * r as Real)
+    });
+    let e = FittedSurface::fit(&tube, &FitOptions::default()).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("triangle") && text.contains("model.init"),
+        "{text}"
+    );
+}
+
+/// A freeform canopy with bumps and saddles (mixed curvature) given as an irregular triangle
+/// mesh, nothing but the mesh in the job: exit 0, planar, unfolded, close to the given mesh.
+#[test]
+fn canopy_mesh_with_default_layout_meets_the_bars() {
+    struct Canopy;
+    impl ParametricSurface for Canopy {
+        fn domain(&self) -> ([Real; 2], [Real; 2]) {
+            ([0.0, 28000.0], [0.0, 18000.0])
+        }
+        fn eval(&self, x: Real, y: Real) -> Vec3 {
+            let bump = 1800.0 * (-((x - 9000.0).powi(2) + (y - 9000.0).powi(2)) / 4.0e7).exp();
+            let saddle = 1.2e-5 * (x - 19000.0) * (y - 9000.0) * 0.5;
+            let wave = 600.0 * (x / 7000.0).sin() * (y / 9000.0).cos();
+            Vec3::new(x, y, 5000.0 + bump + saddle + wave)
+        }
+        fn du(&self, _: Real, _: Real) -> Vec3 {
+            unimplemented!("only sampled")
+        }
+        fn dv(&self, _: Real, _: Real) -> Vec3 {
+            unimplemented!("only sampled")
+        }
+        fn duu(&self, _: Real, _: Real) -> Vec3 {
+            unimplemented!("only sampled")
+        }
+        fn duv(&self, _: Real, _: Real) -> Vec3 {
+            unimplemented!("only sampled")
+        }
+        fn dvv(&self, _: Real, _: Real) -> Vec3 {
+            unimplemented!("only sampled")
+        }
+    }
+    let mesh = irregular(&Canopy, 140, 90, JITTER, 21);
+    let dir = tempfile::tempdir().unwrap();
+    let mut obj = String::from("# canopy with a bump, a saddle and a wave, irregular triangles\n");
+    for p in &mesh.vertices {
+        obj.push_str(&format!("v {:.4} {:.4} {:.4}\n", p.x, p.y, p.z));
+    }
+    for f in &mesh.faces {
+        obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+    }
+    std::fs::write(dir.path().join("canopy.obj"), obj).unwrap();
+    let job = dir.path().join("canopy.toml");
+    std::fs::write(&job, "[surface]\nmesh = \"canopy.obj\"\n").unwrap();
+    let out = dir.path().join("out");
+    let o = run_job(dir.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let report = read_report(&out);
+    let model = read_obj(&out.join("model.obj"));
+    let planarity = Stats::of(&quality::planarity(&model));
+    let folded = Stats::of(&quality::angle_defects(&model));
+    let given = MeshSurface::new(&mesh).unwrap();
+    let closeness = Stats::of(&quality::closeness(&model, &given));
+    eprintln!(
+        "canopy: {} faces, coverage {:.2}, planarity {:.2e}, angle-sum defect {:.2e}, closeness \
+         to the given mesh mean {:.2e} max {:.2e}; {}",
+        model.faces.len(),
+        report["coverage"].as_f64().unwrap(),
+        planarity.max,
+        folded.max,
+        closeness.mean,
+        closeness.max,
+        report["surface"]
+    );
+    assert!(
+        report["surface"]
+            .as_str()
+            .unwrap()
+            .contains("fitted to canopy.obj")
+    );
+    assert!(report["figures"]["fit_deviation"]["max"].as_f64().unwrap() <= 1e-4);
+    assert!(planarity.max <= 1e-5);
+    assert!(folded.max <= 1e-2, "a folded panel");
+    assert!(closeness.mean <= 1e-3 && closeness.max <= 5e-3);
+}
