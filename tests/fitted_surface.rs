@@ -345,3 +345,41 @@ fn canopy_mesh_with_default_layout_meets_the_bars() {
     assert!(folded.max <= 1e-2, "a folded panel");
     assert!(closeness.mean <= 1e-3 && closeness.max <= 5e-3);
 }
+
+/// Meshes not made by the project's surface code: the sample roof (a triangulated
+/// translational surface) and the real architectural quad mesh of a freeform roof, each
+/// fitted as a height field over its plan.
+#[test]
+fn sample_meshes_fit_within_tolerance() {
+    for (file, unit) in [
+        ("samples/roof.obj", 1.0),
+        ("samples/inspired-roof.off", 1000.0),
+    ] {
+        let mesh = panelize::input::read_mesh(&root().join(file), unit, false).unwrap();
+        let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
+        let s = fit.summary();
+        eprintln!(
+            "{file}: {} vertices, fit over its {} with {}x{} spans, deviation max {:.3} mm \
+             ({:.2e}) mean {:.3} mm ({:.2e}); {:?}",
+            mesh.vertices.len(),
+            s.projection,
+            s.spans[0],
+            s.spans[1],
+            s.max_mm,
+            s.max_relative(),
+            s.mean_mm,
+            s.mean_relative(),
+            s.miss
+        );
+        if file.ends_with("roof.obj") {
+            assert!(s.miss.is_none() && s.max_relative() <= 1e-4);
+        } else {
+            // 1,749 vertices 0.75 m apart: the finest grid the vertices support leaves 8 mm
+            // (1.7e-4 of the diagonal), reported as a miss with its cause; the mean is far
+            // below the tolerance, so the fit is not wild anywhere.
+            let miss = s.miss.clone().expect("coarse mesh");
+            assert!(miss.contains("too coarse"), "{miss}");
+            assert!(s.max_relative() < 5e-4 && s.mean_relative() < 1e-4);
+        }
+    }
+}
