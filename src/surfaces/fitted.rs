@@ -1,7 +1,8 @@
 //! A smooth surface fitted to a design mesh: a height field over a plane (the plan for roofs
-//! and canopies, the mesh's mean plane for a facade), least-squares cubic B-spline with a
-//! thin-plate fairness term, so a triangle mesh from CAD gets the exact derivatives that
-//! principal-line layouts and curvature analysis need.
+//! and canopies, the mesh's mean plane for a facade) or, for steep or overhanging disc-shaped
+//! meshes, a map over a harmonic parametrisation of the mesh onto a rectangle; least-squares
+//! cubic B-splines with a thin-plate fairness term, so a triangle mesh from CAD gets the exact
+//! derivatives that principal-line layouts and curvature analysis need.
 
 use super::ParametricSurface;
 use super::bspline::{Patch, UniformCubic};
@@ -60,6 +61,18 @@ const MIN_PROJECTION_COS: Real = 1e-2;
 /// the fit misses its tolerance: height fields resolve steep parts poorly (their derivatives
 /// grow without bound toward vertical).
 const STEEP_SLOPE_DEG: Real = 60.0;
+/// Parameter-correction passes per refinement level of a map fit (each: foot points, refit).
+const PARAMETER_CORRECTIONS: usize = 2;
+/// Gauss-Newton steps of an inverse lookup on a map (from the nearest mesh vertex, a few
+/// suffice: the start is within a vertex spacing).
+const INVERSE_STEPS: usize = 8;
+/// Smallest cotangent weight of the harmonic parametrisation: obtuse triangles give negative
+/// weights, which could fold the map; clamped, every weight is positive and the map of a
+/// disc onto a convex rectangle is an embedding (Tutte).
+const MIN_COTAN_WEIGHT: Real = 1e-3;
+/// A boundary vertex whose interior angle is below this (radians, 135°) can be a corner of the
+/// rectangle the harmonic parametrisation maps the boundary onto.
+const MAX_CORNER_ANGLE: Real = 0.75 * std::f64::consts::PI;
 /// Relative ridge added to the normal equations so that a control point no sample and no
 /// fairness reaches (impossible with the thin-plate term, but cheap insurance) stays at zero.
 const RIDGE: Real = 1e-12;
@@ -73,11 +86,13 @@ pub enum FitError {
     /// The mesh has no triangle of positive area.
     #[error("the mesh has no triangle of positive area to fit a surface to")]
     Empty,
-    /// No plane over which every triangle faces the same way: the mesh overhangs or folds.
+    /// No plane over which every triangle faces the same way (the mesh overhangs or folds), and
+    /// no disc with four corners.
     #[error(
         "the mesh is no height field over its plan or its mean plane (triangle {triangle} \
-         {how}); a fit over such a mesh (a tube, an overhang, a vault past vertical) is not \
-         available yet: give the designer's quad layout as `model.init`"
+         {how}), nor a disc with four boundary corners that a harmonic parametrisation maps \
+         onto a rectangle (a closed tube, a vault with an opening, a mesh with holes): give the \
+         designer's quad layout as `model.init`, or split the mesh into such discs"
     )]
     NotHeightField {
         /// A triangle (after fan triangulation) that faces away or stands vertical.
@@ -207,21 +222,37 @@ impl Footprint {
     }
 }
 
-/// A design mesh as a smooth parametric surface: `f(u, v) = origin + u e1 + v e2 + s(u, v) e3`
-/// with `s` a cubic B-spline over the rectangle that holds the projected mesh.
+/// How the fit's parameters relate to space.
+#[derive(Debug, Clone, PartialEq)]
+enum Shape {
+    /// `f(u, v) = origin + u e1 + v e2 + s(u, v) e3`.
+    Height { frame: Frame, height: Patch },
+    /// `f(u, v) = (x(u, v), y(u, v), z(u, v))` over a harmonic parametrisation of the mesh.
+    Map { coords: [Patch; 3] },
+}
+
+/// A design mesh as a smooth parametric surface: a height field `f(u, v) = origin + u e1 +
+/// v e2 + s(u, v) e3` with `s` a cubic B-spline over the rectangle that holds the projected
+/// mesh, or, for a steep or overhanging disc-shaped mesh, three cubic B-splines over a
+/// harmonic parametrisation of the mesh onto a rectangle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FittedSurface {
-    frame: Frame,
-    height: Patch,
+    shape: Shape,
+    /// Parameters of the mesh vertices (for inverse lookups of the map).
+    sample_uv: Vec<[Real; 2]>,
+    sample_pt: Vec<Vec3>,
     dom: ([Real; 2], [Real; 2]),
     footprint: Footprint,
     seed: (Real, Real),
     summary: FitSummary,
 }
 
-/// The projected mesh: triangles, per-vertex local coordinates and area weights.
+/// The mesh in parameter space: per-vertex parameters, values to fit (the height, or x, y, z)
+/// and area weights.
 struct Samples {
-    uvh: Vec<[Real; 3]>,
+    uv: Vec<[Real; 2]>,
+    values: Vec<[Real; 3]>,
+    components: usize,
     weight: Vec<Real>,
     dom: ([Real; 2], [Real; 2]),
     area: Real,
@@ -255,20 +286,50 @@ impl FittedSurface {
         if tris.is_empty() || diagonal.is_nan() || diagonal <= 0.0 {
             return Err(FitError::Empty);
         }
-        let (frame, projection) = choose_frame(mesh, &tris)?;
-        let samples = project(mesh, &tris, &frame);
-        let steepest = tris
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| mesh.vertices[i]);
-                let an = (b - a).cross(&(c - a));
-                (an.dot(&frame.e[2]) / an.norm())
-                    .clamp(-1.0, 1.0)
-                    .acos()
-                    .to_degrees()
-            })
-            .fold(0.0, Real::max);
+        let height = choose_frame(mesh, &tris);
+        let steepest = height.as_ref().map_or(90.0, |(frame, _)| {
+            tris.iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|i| mesh.vertices[i]);
+                    let an = (b - a).cross(&(c - a));
+                    (an.dot(&frame.e[2]) / an.norm())
+                        .clamp(-1.0, 1.0)
+                        .acos()
+                        .to_degrees()
+                })
+                .fold(0.0, Real::max)
+        });
+        // Steep or overhanging: a parametrisation of the mesh itself, when it is a disc with
+        // four corners.
+        let harmonic = if steepest > STEEP_SLOPE_DEG {
+            disc_parametrisation(mesh, &tris)
+        } else {
+            None
+        };
+        let (frame, projection, mut samples) = match (harmonic, height) {
+            (Some(uv), _) => (
+                None,
+                "harmonic parametrisation",
+                map_samples(mesh, &tris, uv),
+            ),
+            (None, Ok((frame, name))) => (Some(frame), name, project(mesh, &tris, &frame)),
+            (None, Err(e)) => return Err(e),
+        };
         let tol_mm = opts.tolerance * diagonal;
+        let deviation = |samples: &Samples, patches: &[Patch], k: usize| {
+            let [u, v] = samples.uv[k];
+            if frame.is_some() {
+                (patches[0].value(u, v) - samples.values[k][0]).abs()
+            } else {
+                let d: Vec<[Real; 6]> = patches.iter().map(|p| p.derivatives(u, v)).collect();
+                let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
+                let fu = Vec3::new(d[0][1], d[1][1], d[2][1]);
+                let fv = Vec3::new(d[0][2], d[1][2], d[2][2]);
+                let n = fu.cross(&fv).normalize();
+                let p = samples.values[k];
+                (f - Vec3::new(p[0], p[1], p[2])).dot(&n).abs()
+            }
+        };
 
         let ([u0, u1], [v0, v1]) = samples.dom;
         let (w, h) = (u1 - u0, v1 - v0);
@@ -282,18 +343,24 @@ impl FittedSurface {
             ]
         };
         let mut hc = long / COARSEST_SPANS as Real;
-        let mut best: Option<(Patch, Vec<Real>)> = None;
+        let mut best: Option<(Vec<Patch>, Vec<Real>)> = None;
         // Why the refinement stopped, in words for a miss.
         let stop;
         loop {
             let spans = spans_for(hc);
-            let patch = solve(&samples, spans, opts.fairness)?;
-            let dev: Vec<Real> = samples
-                .uvh
-                .iter()
-                .zip(&samples.weight)
-                .filter(|(_, w)| **w > 0.0)
-                .map(|(p, _)| (patch.value(p[0], p[1]) - p[2]).abs())
+            let mut patch = solve(&samples, spans, opts.fairness)?;
+            if frame.is_none() {
+                // Parameter correction: each vertex moves to the parameters of its foot point
+                // on the fit, so the map's parameters follow a smooth parametrisation rather
+                // than the irregular discrete harmonic map, then the fit is repeated.
+                for _ in 0..PARAMETER_CORRECTIONS {
+                    correct_parameters(&mut samples, &patch);
+                    patch = solve(&samples, spans, opts.fairness)?;
+                }
+            }
+            let dev: Vec<Real> = (0..samples.uv.len())
+                .filter(|&k| samples.weight[k] > 0.0)
+                .map(|k| deviation(&samples, &patch, k))
                 .collect();
             let (_, mean) = stats(&dev);
             if let Some((_, prev)) = &best {
@@ -337,11 +404,11 @@ impl FittedSurface {
         let (patch, dev) = best.expect("at least one fit");
         let (max, mean) = stats(&dev);
         let miss = (max > tol_mm).then(|| {
-            if steepest > STEEP_SLOPE_DEG {
+            if frame.is_some() && steepest > STEEP_SLOPE_DEG {
                 format!(
                     "the mesh is steep over its {projection} (up to {steepest:.0}°), which a \
-                     height field resolves poorly (a fit over a parametrisation of the mesh is \
-                     not available yet); {stop}"
+                     height field resolves poorly (the fit over a harmonic parametrisation \
+                     needs a disc-shaped mesh with four corners); {stop}"
                 )
             } else {
                 stop
@@ -350,8 +417,7 @@ impl FittedSurface {
         let tris2: Vec<[[Real; 2]; 3]> = tris
             .iter()
             .map(|t| {
-                let p = t.map(|i| samples.uvh[i]);
-                let q = [[p[0][0], p[0][1]], [p[1][0], p[1][1]], [p[2][0], p[2][1]]];
+                let q = t.map(|i| samples.uv[i]);
                 let cross = (q[1][0] - q[0][0]) * (q[2][1] - q[0][1])
                     - (q[2][0] - q[0][0]) * (q[1][1] - q[0][1]);
                 if cross < 0.0 { [q[0], q[2], q[1]] } else { q }
@@ -360,7 +426,7 @@ impl FittedSurface {
         let footprint = Footprint::new(tris2, samples.dom, FOOTPRINT_TOLERANCE * diagonal);
         let centre = [0.5 * (u0 + u1), 0.5 * (v0 + v1)];
         let seed = samples
-            .uvh
+            .uv
             .iter()
             .zip(&samples.weight)
             .filter(|(_, w)| **w > 0.0)
@@ -370,12 +436,31 @@ impl FittedSurface {
                 d(a).total_cmp(&d(b))
             })
             .unwrap_or((centre[0], centre[1]));
+        let spans = [patch[0].bu.spans(), patch[0].bv.spans()];
+        let shape = match frame {
+            Some(frame) => Shape::Height {
+                frame,
+                height: patch.into_iter().next().expect("one component"),
+            },
+            None => {
+                let mut it = patch.into_iter();
+                let mut next = || it.next().expect("three components");
+                Shape::Map {
+                    coords: [next(), next(), next()],
+                }
+            }
+        };
+        let used: Vec<usize> = (0..samples.uv.len())
+            .filter(|&k| samples.weight[k] > 0.0)
+            .collect();
         Ok(FittedSurface {
-            frame,
+            shape,
+            sample_uv: used.iter().map(|&k| samples.uv[k]).collect(),
+            sample_pt: used.iter().map(|&k| mesh.vertices[k]).collect(),
             dom: samples.dom,
             summary: FitSummary {
                 projection: projection.to_string(),
-                spans: [patch.bu.spans(), patch.bv.spans()],
+                spans,
                 samples: dev.len(),
                 max_mm: max,
                 mean_mm: mean,
@@ -384,7 +469,6 @@ impl FittedSurface {
                 relative: dev.iter().map(|d| d / diagonal).collect(),
                 miss,
             },
-            height: patch,
             footprint,
             seed,
         })
@@ -395,10 +479,41 @@ impl FittedSurface {
         &self.summary
     }
 
-    /// Parameters of a point (its projection onto the plane).
+    /// Parameters of a point: its projection onto the plane of a height field; on a map, the
+    /// parameters of its closest fit point near the nearest mesh vertex (Gauss-Newton).
     pub fn uv_of(&self, p: &Vec3) -> (Real, Real) {
-        let l = self.frame.local(p);
-        (l[0], l[1])
+        let coords = match &self.shape {
+            Shape::Height { frame, .. } => {
+                let l = frame.local(p);
+                return (l[0], l[1]);
+            }
+            Shape::Map { coords } => coords,
+        };
+        let k = (0..self.sample_pt.len())
+            .min_by(|&a, &b| {
+                (self.sample_pt[a] - p)
+                    .norm_squared()
+                    .total_cmp(&(self.sample_pt[b] - p).norm_squared())
+            })
+            .unwrap_or(0);
+        let [mut u, mut v] = self.sample_uv.get(k).copied().unwrap_or([0.0, 0.0]);
+        let ([u0, u1], [v0, v1]) = self.dom;
+        for _ in 0..INVERSE_STEPS {
+            let d = coords.each_ref().map(|c| c.derivatives(u, v));
+            let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
+            let fu = Vec3::new(d[0][1], d[1][1], d[2][1]);
+            let fv = Vec3::new(d[0][2], d[1][2], d[2][2]);
+            let r = f - p;
+            let (e, ff, g) = (fu.norm_squared(), fu.dot(&fv), fv.norm_squared());
+            let det = e * g - ff * ff;
+            if det.is_nan() || det <= 0.0 {
+                break;
+            }
+            let (a, b) = (fu.dot(&r), fv.dot(&r));
+            u = (u - (g * a - ff * b) / det).clamp(u0, u1);
+            v = (v - (e * b - ff * a) / det).clamp(v0, v1);
+        }
+        (u, v)
     }
 
     /// Whether the parameter point lies over the mesh (the fit's rectangle may reach beyond
@@ -417,6 +532,10 @@ impl FittedSurface {
     /// The faces of `layout` whose every vertex lies over the mesh, unused vertices dropped;
     /// the grid structure is kept only when no face was dropped.
     pub fn trim(&self, layout: &PolyMesh) -> PolyMesh {
+        if matches!(self.shape, Shape::Map { .. }) {
+            // The parametrisation maps the mesh onto the whole rectangle.
+            return layout.clone();
+        }
         let inside: Vec<bool> = layout
             .vertices
             .iter()
@@ -458,19 +577,36 @@ impl ParametricSurface for FittedSurface {
         self.dom
     }
     fn eval(&self, u: Real, v: Real) -> Vec3 {
-        let [e1, e2, e3] = self.frame.e;
-        self.frame.origin + u * e1 + v * e2 + self.height.value(u, v) * e3
+        match &self.shape {
+            Shape::Height { frame, height } => {
+                let [e1, e2, e3] = frame.e;
+                frame.origin + u * e1 + v * e2 + height.value(u, v) * e3
+            }
+            Shape::Map { coords } => Vec3::new(
+                coords[0].value(u, v),
+                coords[1].value(u, v),
+                coords[2].value(u, v),
+            ),
+        }
     }
     fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
-        let [e1, e2, e3] = self.frame.e;
-        let d = self.height.derivatives(u, v);
-        [
-            e1 + d[1] * e3,
-            e2 + d[2] * e3,
-            d[3] * e3,
-            d[4] * e3,
-            d[5] * e3,
-        ]
+        match &self.shape {
+            Shape::Height { frame, height } => {
+                let [e1, e2, e3] = frame.e;
+                let d = height.derivatives(u, v);
+                [
+                    e1 + d[1] * e3,
+                    e2 + d[2] * e3,
+                    d[3] * e3,
+                    d[4] * e3,
+                    d[5] * e3,
+                ]
+            }
+            Shape::Map { coords } => {
+                let d = coords.each_ref().map(|c| c.derivatives(u, v));
+                [1, 2, 3, 4, 5].map(|k| Vec3::new(d[0][k], d[1][k], d[2][k]))
+            }
+        }
     }
     fn du(&self, u: Real, v: Real) -> Vec3 {
         self.derivatives(u, v)[0]
@@ -582,6 +718,8 @@ fn choose_frame(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Result<(Frame, &'static
 /// triangle) and the domain.
 fn project(mesh: &PolyMesh, tris: &[[usize; 3]], frame: &Frame) -> Samples {
     let uvh: Vec<[Real; 3]> = mesh.vertices.iter().map(|p| frame.local(p)).collect();
+    let uv: Vec<[Real; 2]> = uvh.iter().map(|p| [p[0], p[1]]).collect();
+    let values: Vec<[Real; 3]> = uvh.iter().map(|p| [p[2], 0.0, 0.0]).collect();
     let mut weight = vec![0.0; uvh.len()];
     let mut area = 0.0;
     for t in tris {
@@ -607,7 +745,9 @@ fn project(mesh: &PolyMesh, tris: &[[usize; 3]], frame: &Frame) -> Samples {
         *w /= area;
     }
     Samples {
-        uvh,
+        uv,
+        values,
+        components: 1,
         weight,
         dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
         area,
@@ -618,7 +758,7 @@ fn project(mesh: &PolyMesh, tris: &[[usize; 3]], frame: &Frame) -> Samples {
 /// Least-squares spline with `spans` control spans: minimises the area-weighted mean squared
 /// height residual plus `fairness` times the thin-plate energy (scaled by the control spacing
 /// to be dimensionless, per unit domain area).
-fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Patch, FitError> {
+fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Vec<Patch>, FitError> {
     let ([u0, u1], [v0, v1]) = s.dom;
     let bu = UniformCubic::new(u0, u1, spans[0]);
     let bv = UniformCubic::new(v0, v1, spans[1]);
@@ -657,14 +797,15 @@ fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Patch, FitErr
         col_ptr[c] + block[c][dj] + ii - lo_i(i, dj)
     };
     let mut values = vec![0.0; row_idx.len()];
-    let mut rhs = vec![0.0; n];
-    let mean_h: Real = s
-        .uvh
-        .iter()
-        .zip(&s.weight)
-        .map(|(p, w)| p[2] * w)
-        .sum::<Real>();
-    for (p, &w) in s.uvh.iter().zip(&s.weight) {
+    let m = s.components;
+    let mut rhs = vec![vec![0.0; n]; m];
+    let mut mean_h = [0.0; 3];
+    for (p, w) in s.values.iter().zip(&s.weight) {
+        for c in 0..m {
+            mean_h[c] += p[c] * w;
+        }
+    }
+    for ((p, val_k), &w) in s.uv.iter().zip(&s.values).zip(&s.weight) {
         if w <= 0.0 {
             continue;
         }
@@ -678,9 +819,10 @@ fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Patch, FitErr
                 val[4 * q + k] = a[0][k] * b[0][q];
             }
         }
-        let h = p[2] - mean_h;
         for x in 0..16 {
-            rhs[idx[x]] += w * val[x] * h;
+            for c in 0..m {
+                rhs[c][idx[x]] += w * val[x] * (val_k[c] - mean_h[c]);
+            }
             for y in 0..16 {
                 if idx[y] >= idx[x] {
                     values[pos(idx[x], idx[y])] += w * val[x] * val[y];
@@ -718,11 +860,251 @@ fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Patch, FitErr
     }
     let mut solver = SpdSolver::new(n, col_ptr, row_idx).map_err(FitError::Solve)?;
     solver.factor(&values).map_err(FitError::Solve)?;
-    if !solver.solve(&mut rhs) {
-        return Err(FitError::Solve("no factorisation".into()));
+    let mut out = Vec::with_capacity(m);
+    for (c, mut coef) in rhs.into_iter().enumerate() {
+        if !solver.solve(&mut coef) {
+            return Err(FitError::Solve("no factorisation".into()));
+        }
+        for x in &mut coef {
+            *x += mean_h[c];
+        }
+        out.push(Patch { bu, bv, coef });
     }
-    for c in &mut rhs {
-        *c += mean_h;
+    Ok(out)
+}
+
+/// Samples of a map: the parameters of every vertex, its coordinates as the three values to
+/// fit, and a third of the 3D area of its triangles as weight.
+fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], uv: Vec<[Real; 2]>) -> Samples {
+    let mut weight = vec![0.0; uv.len()];
+    let (mut area3, mut area) = (0.0, 0.0);
+    for t in tris {
+        let [a, b, c] = t.map(|i| mesh.vertices[i]);
+        let ar = 0.5 * (b - a).cross(&(c - a)).norm();
+        area3 += ar;
+        for &i in t {
+            weight[i] += ar / 3.0;
+        }
+        let [p, q, r] = t.map(|i| uv[i]);
+        area += 0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1])).abs();
     }
-    Ok(Patch { bu, bv, coef: rhs })
+    for w in &mut weight {
+        *w /= area3;
+    }
+    let mut lo = [Real::INFINITY; 2];
+    let mut hi = [Real::NEG_INFINITY; 2];
+    for (p, w) in uv.iter().zip(&weight) {
+        if *w > 0.0 {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    let count = weight.iter().filter(|w| **w > 0.0).count();
+    Samples {
+        values: mesh.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        uv,
+        components: 3,
+        weight,
+        dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
+        area,
+        count,
+    }
+}
+
+/// Harmonic parametrisation of a disc-shaped mesh onto a rectangle: the boundary loop, split
+/// at its four sharpest corners, goes onto the rectangle's sides by arc length (the rectangle's
+/// sides the mean lengths of opposite boundary sides), the interior solves the Laplace
+/// equation with clamped cotangent weights. `None` when the mesh is no disc, has fewer than
+/// four corners, or the map folds.
+fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Real; 2]>> {
+    use std::collections::{HashMap, HashSet};
+    let pts = &mesh.vertices;
+    let nv = pts.len();
+    let directed: HashSet<(usize, usize)> = tris
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .collect();
+    let mut next: HashMap<usize, usize> = HashMap::new();
+    for &(a, b) in &directed {
+        if !directed.contains(&(b, a)) && next.insert(a, b).is_some() {
+            return None; // a vertex with two outgoing boundary edges: not a disc
+        }
+    }
+    let start = *next.keys().min()?;
+    let mut lp = vec![start];
+    let mut cur = next[&start];
+    while cur != start {
+        lp.push(cur);
+        cur = *next.get(&cur)?;
+        if lp.len() > next.len() {
+            return None;
+        }
+    }
+    let used: HashSet<usize> = tris.iter().flatten().copied().collect();
+    let edges = directed.len() - (directed.len() - next.len()) / 2;
+    if lp.len() != next.len() || used.len() + tris.len() != edges + 1 {
+        return None; // more than one boundary loop, or not of disc topology
+    }
+    // Interior angles at boundary vertices.
+    let mut angle = vec![0.0; nv];
+    let mut w: HashMap<(usize, usize), Real> = HashMap::new();
+    for t in tris {
+        for k in 0..3 {
+            let (i, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            let (ea, eb) = (pts[a] - pts[i], pts[b] - pts[i]);
+            let ang = ea.angle(&eb);
+            angle[i] += ang;
+            let cot = ea.dot(&eb) / ea.cross(&eb).norm().max(Real::MIN_POSITIVE);
+            *w.entry((a.min(b), a.max(b))).or_default() += 0.5 * cot;
+        }
+    }
+    let mut cand: Vec<usize> = (0..lp.len())
+        .filter(|&k| angle[lp[k]] < MAX_CORNER_ANGLE)
+        .collect();
+    if cand.len() < 4 {
+        return None;
+    }
+    cand.sort_by(|&a, &b| angle[lp[a]].total_cmp(&angle[lp[b]]));
+    let mut corners: Vec<usize> = cand[..4].to_vec();
+    corners.sort_unstable();
+    // Arc length along the loop from the first corner.
+    let n = lp.len();
+    let at = |k: usize| lp[(corners[0] + k) % n];
+    let mut arc = vec![0.0; n + 1];
+    for k in 0..n {
+        arc[k + 1] = arc[k] + (pts[at(k + 1)] - pts[at(k)]).norm();
+    }
+    let c: Vec<usize> = corners
+        .iter()
+        .map(|&k| (k + n - corners[0]) % n)
+        .chain([n])
+        .collect();
+    let side = |s: usize| arc[c[s + 1]] - arc[c[s]];
+    let (wd, ht) = (0.5 * (side(0) + side(2)), 0.5 * (side(1) + side(3)));
+    let rect = [[0.0, 0.0], [wd, 0.0], [wd, ht], [0.0, ht], [0.0, 0.0]];
+    let mut uv = vec![[Real::NAN; 2]; nv];
+    for s in 0..4 {
+        for k in c[s]..c[s + 1] {
+            let t = (arc[k] - arc[c[s]]) / side(s).max(Real::MIN_POSITIVE);
+            let (p, q) = (rect[s], rect[s + 1]);
+            uv[at(k)] = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+        }
+    }
+    // Interior unknowns.
+    let on_boundary: HashSet<usize> = lp.iter().copied().collect();
+    let mut index = vec![usize::MAX; nv];
+    let mut interior = Vec::new();
+    for (v, slot) in index.iter_mut().enumerate() {
+        if used.contains(&v) && !on_boundary.contains(&v) {
+            *slot = interior.len();
+            interior.push(v);
+        }
+    }
+    let m = interior.len();
+    if m > 0 {
+        let mut entries: Vec<(usize, usize, Real)> = Vec::with_capacity(4 * w.len() + m);
+        let mut diag = vec![0.0; m];
+        let mut rhs = [vec![0.0; m], vec![0.0; m]];
+        for (&(a, b), &wab) in &w {
+            let wab = wab.max(MIN_COTAN_WEIGHT);
+            for (x, y) in [(a, b), (b, a)] {
+                if index[x] == usize::MAX {
+                    continue;
+                }
+                diag[index[x]] += wab;
+                if index[y] == usize::MAX {
+                    rhs[0][index[x]] += wab * uv[y][0];
+                    rhs[1][index[x]] += wab * uv[y][1];
+                } else if index[y] > index[x] {
+                    entries.push((index[x], index[y], -wab));
+                }
+            }
+        }
+        for (k, d) in diag.iter().enumerate() {
+            entries.push((k, k, *d));
+        }
+        entries.sort_unstable_by_key(|&(col, row, _)| (col, row));
+        let mut col_ptr = vec![0usize; m + 1];
+        let mut row_idx = Vec::with_capacity(entries.len());
+        let mut values = Vec::with_capacity(entries.len());
+        for &(col, row, val) in &entries {
+            col_ptr[col + 1] += 1;
+            row_idx.push(row);
+            values.push(val);
+        }
+        for k in 0..m {
+            col_ptr[k + 1] += col_ptr[k];
+        }
+        let mut solver = SpdSolver::new(m, col_ptr, row_idx).ok()?;
+        solver.factor(&values).ok()?;
+        for r in &mut rhs {
+            if !solver.solve(r) {
+                return None;
+            }
+        }
+        for (k, &v) in interior.iter().enumerate() {
+            uv[v] = [rhs[0][k], rhs[1][k]];
+        }
+    }
+    // Every triangle must keep its orientation: the map is an embedding.
+    let folded = tris.iter().any(|t| {
+        let [p, q, r] = t.map(|i| uv[i]);
+        (q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]) <= 0.0
+    });
+    if folded {
+        return None;
+    }
+    for p in &mut uv {
+        if p[0].is_nan() {
+            *p = [0.0, 0.0];
+        }
+    }
+    Some(uv)
+}
+
+/// Moves every sample's parameters to its foot point on the fit `coords` (Gauss-Newton from
+/// the current parameters, clamped to the domain; boundary vertices stay on their side).
+fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
+    let ([u0, u1], [v0, v1]) = s.dom;
+    let edge = 1e-12 * ((u1 - u0) + (v1 - v0));
+    for k in 0..s.uv.len() {
+        if s.weight[k] <= 0.0 {
+            continue;
+        }
+        let p = Vec3::new(s.values[k][0], s.values[k][1], s.values[k][2]);
+        let [mut u, mut v] = s.uv[k];
+        let (fix_u, fix_v) = (
+            (u - u0).abs() <= edge || (u1 - u).abs() <= edge,
+            (v - v0).abs() <= edge || (v1 - v).abs() <= edge,
+        );
+        for _ in 0..INVERSE_STEPS {
+            let d: Vec<[Real; 6]> = coords.iter().map(|c| c.derivatives(u, v)).collect();
+            let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
+            let fu = Vec3::new(d[0][1], d[1][1], d[2][1]);
+            let fv = Vec3::new(d[0][2], d[1][2], d[2][2]);
+            let r = f - p;
+            let (e, ff, g) = (fu.norm_squared(), fu.dot(&fv), fv.norm_squared());
+            let (a, b) = (fu.dot(&r), fv.dot(&r));
+            let (du, dv) = match (fix_u, fix_v) {
+                (true, true) => break,
+                (true, false) => (0.0, -b / g),
+                (false, true) => (-a / e, 0.0),
+                (false, false) => {
+                    let det = e * g - ff * ff;
+                    if det.is_nan() || det <= 0.0 {
+                        break;
+                    }
+                    (-(g * a - ff * b) / det, -(e * b - ff * a) / det)
+                }
+            };
+            if !(du.is_finite() && dv.is_finite()) {
+                break;
+            }
+            u = (u + du).clamp(u0, u1);
+            v = (v + dv).clamp(v0, v1);
+        }
+        s.uv[k] = [u, v];
+    }
 }
