@@ -5,7 +5,7 @@
 //! canopy wave with about 200,000 triangles; the net is traced at 240 mm for about 10,000
 //! panels. `-- --faces N` changes the triangle count.
 
-use panelize::math::{Real, Vec3};
+use panelize::math::Real;
 use panelize::mesh::PolyMesh;
 use panelize::model::{PrincipalOptions, principal_grid};
 use panelize::quality::{self, Stats};
@@ -116,7 +116,6 @@ fn main() {
             worst = worst.max(c.acos().to_degrees());
         }
     }
-    let _ = Vec3::zeros();
     println!(
         "fit: mesh V={} F={} -> {}x{} control spans over its {}, deviation max {:.2e} mean {:.2e} \
          of the diagonal, principal directions within {worst:.3}°; fit {t_fit:.3}s",

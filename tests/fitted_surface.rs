@@ -380,17 +380,34 @@ fn canopy_mesh_with_default_layout_meets_the_bars() {
         }
     }
     let mesh = irregular(&Canopy, 140, 90, JITTER, 21);
+    run_default_layout(&mesh, "canopy");
+}
+
+/// A torus-patch facade (vertical at its outer equator) as an irregular triangle mesh, nothing
+/// but the mesh in the job: fitted over its harmonic parametrisation, principal lines traced,
+/// exit 0 with the bars met against the given mesh.
+#[test]
+fn steep_facade_mesh_with_default_layout_meets_the_bars() {
+    let mesh = irregular(&builtin("torus"), 120, 120, JITTER, 23);
+    let report = run_default_layout(&mesh, "facade");
+    let surface = report["surface"].as_str().unwrap();
+    assert!(surface.contains("harmonic parametrisation"), "{surface}");
+}
+
+/// Writes `mesh` as `<name>.obj`, runs a job naming only it, checks exit 0, planarity, no
+/// folded panel and closeness to the given mesh; returns the report.
+fn run_default_layout(mesh: &PolyMesh, name: &str) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
-    let mut obj = String::from("# canopy with a bump, a saddle and a wave, irregular triangles\n");
+    let mut obj = format!("# {name}: irregular triangles\n");
     for p in &mesh.vertices {
         obj.push_str(&format!("v {:.4} {:.4} {:.4}\n", p.x, p.y, p.z));
     }
     for f in &mesh.faces {
         obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
     }
-    std::fs::write(dir.path().join("canopy.obj"), obj).unwrap();
-    let job = dir.path().join("canopy.toml");
-    std::fs::write(&job, "[surface]\nmesh = \"canopy.obj\"\n").unwrap();
+    std::fs::write(dir.path().join(format!("{name}.obj")), obj).unwrap();
+    let job = dir.path().join(format!("{name}.toml"));
+    std::fs::write(&job, format!("[surface]\nmesh = \"{name}.obj\"\n")).unwrap();
     let out = dir.path().join("out");
     let o = run_job(dir.path(), &job, &out);
     assert_eq!(code(&o), 0, "{}", text(&o));
@@ -398,10 +415,10 @@ fn canopy_mesh_with_default_layout_meets_the_bars() {
     let model = read_obj(&out.join("model.obj"));
     let planarity = Stats::of(&quality::planarity(&model));
     let folded = Stats::of(&quality::angle_defects(&model));
-    let given = MeshSurface::new(&mesh).unwrap();
+    let given = MeshSurface::new(mesh).unwrap();
     let closeness = Stats::of(&quality::closeness(&model, &given));
     eprintln!(
-        "canopy: {} faces, coverage {:.2}, planarity {:.2e}, angle-sum defect {:.2e}, closeness \
+        "{name}: {} faces, coverage {:.2}, planarity {:.2e}, angle-sum defect {:.2e}, closeness \
          to the given mesh mean {:.2e} max {:.2e}; {}",
         model.faces.len(),
         report["coverage"].as_f64().unwrap(),
@@ -411,16 +428,16 @@ fn canopy_mesh_with_default_layout_meets_the_bars() {
         closeness.max,
         report["surface"]
     );
+    let surface = report["surface"].as_str().unwrap();
     assert!(
-        report["surface"]
-            .as_str()
-            .unwrap()
-            .contains("fitted to canopy.obj")
+        surface.contains(&format!("fitted to {name}.obj")),
+        "{surface}"
     );
     assert!(report["figures"]["fit_deviation"]["max"].as_f64().unwrap() <= 1e-4);
     assert!(planarity.max <= 1e-5);
     assert!(folded.max <= 1e-2, "a folded panel");
     assert!(closeness.mean <= 1e-3 && closeness.max <= 5e-3);
+    report
 }
 
 /// Meshes not made by the project's surface code: the sample roof (a triangulated
