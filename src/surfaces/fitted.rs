@@ -1108,3 +1108,119 @@ fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
         s.uv[k] = [u, v];
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Triangulated `n × m` grid over `[0, w] × [0, h]` with heights `z(x, y)`.
+    fn grid(n: usize, m: usize, w: Real, h: Real, z: impl Fn(Real, Real) -> Real) -> PolyMesh {
+        let mut mesh = PolyMesh::from_grid(m, n, |r, c| {
+            let (x, y) = (w * c as Real / n as Real, h * r as Real / m as Real);
+            Vec3::new(x, y, z(x, y))
+        });
+        mesh.faces = mesh
+            .faces
+            .iter()
+            .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
+            .collect();
+        mesh.grid = None;
+        mesh
+    }
+
+    #[test]
+    fn bicubic_height_field_is_reproduced() {
+        // Bicubic polynomials lie in the spline space; only the tiny fairness term biases them.
+        let z = |x: Real, y: Real| {
+            let (a, b) = (x / 10000.0, y / 8000.0);
+            3000.0 + 500.0 * a * a * a - 800.0 * a * b * b + 300.0 * b * b * b * a
+        };
+        let mesh = grid(60, 40, 10000.0, 8000.0, z);
+        // Without fairness the fit is exact; the default fairness biases it by micrometres.
+        for (fairness, bar_rel, bar_mm) in [(0.0, 1e-9, 1e-5), (1e-5, 1e-6, 0.05)] {
+            let opts = FitOptions {
+                fairness,
+                ..Default::default()
+            };
+            let fit = FittedSurface::fit(&mesh, &opts).unwrap();
+            let s = fit.summary();
+            assert_eq!(s.projection, "plan");
+            assert!(s.miss.is_none());
+            assert!(
+                s.max_relative() < bar_rel,
+                "{fairness}: {:e}",
+                s.max_relative()
+            );
+            for &(x, y) in &[(1234.0, 567.0), (5000.0, 4000.0), (9876.0, 7777.0)] {
+                let p = fit.eval(x, y);
+                assert!((p.x - x).abs() < 1e-9 && (p.y - y).abs() < 1e-9);
+                assert!((p.z - z(x, y)).abs() < bar_mm, "{} vs {}", p.z, z(x, y));
+            }
+            crate::surfaces::test_util::check_derivatives(&fit, 1e-5);
+        }
+    }
+
+    #[test]
+    fn footprint_and_trim_follow_the_mesh_outline() {
+        // An L-shaped plan: the fit spans the square, the footprint only the L.
+        let mut mesh = grid(20, 20, 2000.0, 2000.0, |x, y| 0.1 * x + 0.05 * y);
+        let keep = |f: &Vec<usize>, m: &PolyMesh| {
+            f.iter()
+                .all(|&v| m.vertices[v].x <= 1000.0 + 1e-9 || m.vertices[v].y <= 1000.0 + 1e-9)
+        };
+        let faces: Vec<Vec<usize>> = mesh
+            .faces
+            .iter()
+            .filter(|f| keep(f, &mesh))
+            .cloned()
+            .collect();
+        mesh.faces = faces;
+        let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
+        assert!(fit.covers(500.0, 1900.0) && fit.covers(1900.0, 500.0));
+        assert!(
+            fit.covers(2000.0, 0.0) && fit.covers(0.0, 2000.0),
+            "far corners"
+        );
+        assert!(!fit.covers(1500.0, 1500.0));
+        let layout =
+            PolyMesh::from_grid(4, 4, |r, c| fit.eval(500.0 * c as Real, 500.0 * r as Real));
+        let trimmed = fit.trim(&layout);
+        assert_eq!(trimmed.faces.len(), 12);
+        assert!(trimmed.grid.is_none());
+        assert_eq!(
+            fit.trim(&PolyMesh::from_grid(2, 2, |r, c| {
+                fit.eval(500.0 * c as Real, 500.0 * r as Real)
+            }))
+            .faces
+            .len(),
+            4
+        );
+    }
+
+    #[test]
+    fn harmonic_map_of_a_flat_rectangle_is_its_plan() {
+        // Linear functions are discrete harmonic for cotangent weights; the diagonals' zero
+        // weights (right triangles) are clamped to MIN_COTAN_WEIGHT, which costs a little.
+        let mesh = grid(30, 20, 3000.0, 2000.0, |_, _| 0.0);
+        let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let uv = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
+        for (p, q) in mesh.vertices.iter().zip(&uv) {
+            assert!(
+                (q[0] - p.x).abs() < 1.0 && (q[1] - p.y).abs() < 1.0,
+                "{p:?} -> {q:?}"
+            );
+        }
+        // A closed tube has two boundary loops: no disc.
+        let tube = PolyMesh::from_grid(4, 12, |r, c| {
+            let a = std::f64::consts::TAU * c as Real / 12.0;
+            Vec3::new(a.cos(), a.sin(), r as Real)
+        })
+        .weld(1e-9);
+        let tris: Vec<[usize; 3]> = tube
+            .faces
+            .iter()
+            .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
+            .collect();
+        assert!(disc_parametrisation(&tube, &tris).is_none());
+    }
+}
