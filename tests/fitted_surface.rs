@@ -477,3 +477,40 @@ fn sample_meshes_fit_within_tolerance() {
         }
     }
 }
+
+/// `[surface.fit]` keys: read with their defaults, checked, and only for design meshes.
+#[test]
+fn fit_keys_are_read_and_checked() {
+    use panelize::job::Job;
+    use std::path::Path;
+    let parse = |t: &str| Job::parse(t, Path::new("j.toml"), Path::new("."));
+    let job = parse("[surface]\nmesh = \"m.obj\"\n[surface.fit]\ntolerance = 2e-4\n").unwrap();
+    let fit = job.surface.fit.unwrap();
+    assert_eq!(fit.tolerance, 2e-4);
+    assert_eq!(fit.fairness, FitOptions::default().fairness);
+    for (text, key) in [
+        (
+            "[surface]\nmesh = \"m.obj\"\n[surface.fit]\ntolerance = 0.0\n",
+            "surface.fit.tolerance",
+        ),
+        (
+            "[surface]\nmesh = \"m.obj\"\n[surface.fit]\nfairness = -1.0\n",
+            "surface.fit.fairness",
+        ),
+        (
+            "[surface]\nmesh = \"m.obj\"\n[surface.fit]\nmax_control_points = 10\n",
+            "surface.fit.max_control_points",
+        ),
+        (
+            "[surface]\nbuiltin = \"wave\"\n[surface.fit]\n",
+            "surface.fit",
+        ),
+    ] {
+        let e = parse(text).unwrap_err().to_string();
+        assert!(e.contains(key), "{e}");
+    }
+    let e = parse("[surface]\nmesh = \"m.obj\"\n[surface.fit]\nsmoothness = 1.0\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("smoothness"), "{e}");
+}
