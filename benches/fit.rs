@@ -3,14 +3,15 @@
 //!
 //! The mesh is an irregular tessellation (jittered grid, random diagonals) of the default
 //! canopy wave with about 200,000 triangles; the net is traced at 240 mm for about 10,000
-//! panels. `-- --faces N` changes the triangle count.
+//! panels. `-- --faces N` changes the triangle count; `-- --facade` fits the torus patch
+//! instead (steep, so over a harmonic parametrisation of the mesh).
 
 use panelize::math::Real;
 use panelize::mesh::PolyMesh;
 use panelize::model::{PrincipalOptions, principal_grid};
 use panelize::quality::{self, Stats};
 use panelize::surfaces::{
-    FitOptions, FittedSurface, ParametricSurface, Wave, WaveParams, curvature,
+    FitOptions, FittedSurface, ParametricSurface, Torus, TorusParams, Wave, WaveParams, curvature,
 };
 use std::time::Instant;
 
@@ -75,17 +76,25 @@ fn main() {
         .position(|a| a == "--faces")
         .and_then(|k| args.get(k + 1)?.parse().ok())
         .unwrap_or(200_000);
-    let wave = Wave::new(WaveParams {
-        amplitude: 2500.0,
-        wavelength_x: 40000.0,
-        wavelength_y: 80000.0,
-        ..Default::default()
-    })
-    .unwrap();
+    // `--facade`: the torus patch instead, steep enough for the harmonic parametrisation.
+    let facade = args.iter().any(|a| a == "--facade");
+    let wave: Box<dyn ParametricSurface> = if facade {
+        Box::new(Torus::new(TorusParams::default()).unwrap())
+    } else {
+        Box::new(
+            Wave::new(WaveParams {
+                amplitude: 2500.0,
+                wavelength_x: 40000.0,
+                wavelength_y: 80000.0,
+                ..Default::default()
+            })
+            .unwrap(),
+        )
+    };
     // 30 m × 20 m: cells in the same ratio.
     let m = ((faces as Real / 3.0).sqrt()).round() as usize;
     let n = (1.5 * m as Real).round() as usize;
-    let mesh = irregular(&wave, n, m);
+    let mesh = irregular(wave.as_ref(), n, m);
 
     let t0 = Instant::now();
     let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
@@ -104,15 +113,21 @@ fn main() {
     let mut worst: Real = 0.0;
     let mut seed = 7;
     for _ in 0..1000 {
+        let ([u0, u1], [v0, v1]) = wave.domain();
         let (u, v) = (
-            30000.0 * (0.02 + 0.96 * rnd(&mut seed)),
-            20000.0 * (0.02 + 0.96 * rnd(&mut seed)),
+            u0 + (u1 - u0) * (0.02 + 0.96 * rnd(&mut seed)),
+            v0 + (v1 - v0) * (0.02 + 0.96 * rnd(&mut seed)),
         );
-        let t = curvature::at(&wave, u, v).unwrap();
+        let t = curvature::at(wave.as_ref(), u, v).unwrap();
         let (a, b) = fit.uv_of(&t.point);
         let f = curvature::at(&fit, a, b).unwrap();
         if (t.k1 - t.k2).abs() > 0.1 * t.k1.abs().max(t.k2.abs()) {
-            let c = t.principal[0].dot(&f.principal[0]).abs().min(1.0);
+            let fd = if t.normal.dot(&f.normal) < 0.0 {
+                f.principal[1]
+            } else {
+                f.principal[0]
+            };
+            let c = t.principal[0].dot(&fd).abs().min(1.0);
             worst = worst.max(c.acos().to_degrees());
         }
     }

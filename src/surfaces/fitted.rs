@@ -63,6 +63,9 @@ const MIN_PROJECTION_COS: Real = 1e-2;
 const STEEP_SLOPE_DEG: Real = 60.0;
 /// Parameter-correction passes per refinement level of a map fit (each: foot points, refit).
 const PARAMETER_CORRECTIONS: usize = 2;
+/// A foot-point search stops once a step moves the parameters by less than this fraction of
+/// the domain's size (far below the vertex spacing, so the parameters are exact for the fit).
+const FOOT_POINT_STEP: Real = 1e-9;
 /// Gauss-Newton steps of an inverse lookup on a map (from the nearest mesh vertex, a few
 /// suffice: the start is within a vertex spacing).
 const INVERSE_STEPS: usize = 8;
@@ -1069,6 +1072,7 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Rea
 fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
     let ([u0, u1], [v0, v1]) = s.dom;
     let edge = 1e-12 * ((u1 - u0) + (v1 - v0));
+    let converged = FOOT_POINT_STEP * ((u1 - u0) + (v1 - v0));
     for k in 0..s.uv.len() {
         if s.weight[k] <= 0.0 {
             continue;
@@ -1104,6 +1108,9 @@ fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
             }
             u = (u + du).clamp(u0, u1);
             v = (v + dv).clamp(v0, v1);
+            if du.abs() + dv.abs() <= converged {
+                break;
+            }
         }
         s.uv[k] = [u, v];
     }
