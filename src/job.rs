@@ -9,7 +9,9 @@ use crate::input::text::{ReadError, excerpt, read_text_file};
 use crate::math::Real;
 use crate::model::init::MAX_LEVELS;
 use crate::solver::SolverSettings;
-use crate::surfaces::{DomeParams, HyparParams, RevolutionParams, TorusParams, WaveParams};
+use crate::surfaces::{
+    DomeParams, FitOptions, HyparParams, RevolutionParams, TorusParams, WaveParams,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -169,6 +171,8 @@ pub struct SurfaceSection {
     pub revolution: Option<RevolutionParams>,
     /// Parameters of `builtin = "wave"`.
     pub wave: Option<WaveParams>,
+    /// `[surface.fit]`: how a design mesh becomes a smooth surface for the layout.
+    pub fit: Option<FitOptions>,
 }
 
 /// `[model]`: what to build and at which resolution.
@@ -414,6 +418,29 @@ impl Job {
                 return Err(self.invalid(&format!("surface.{name}"), format!("parameters for `{name}` are given but the surface is not `builtin = \"{name}\"`")));
             }
         }
+        if let Some(fit) = &s.fit {
+            if s.mesh.is_none() {
+                return Err(self.invalid("surface.fit", "only a design mesh is fitted; remove `[surface.fit]` or give `mesh = \"file.obj\"`"));
+            }
+            if !(fit.tolerance.is_finite() && fit.tolerance > 0.0) {
+                return Err(self.invalid(
+                    "surface.fit.tolerance",
+                    "must be a positive fraction of the bbox diagonal (default 1e-4)",
+                ));
+            }
+            if !(fit.fairness.is_finite() && fit.fairness >= 0.0) {
+                return Err(self.invalid(
+                    "surface.fit.fairness",
+                    "must be zero or a positive weight (default 1e-3)",
+                ));
+            }
+            if fit.max_control_points < 49 {
+                return Err(self.invalid(
+                    "surface.fit.max_control_points",
+                    "must be at least 49 (a 4 × 4-span grid)",
+                ));
+            }
+        }
         let m = &self.model;
         if !matches!(
             m.kind,
@@ -505,7 +532,7 @@ impl Job {
     }
 
     /// `model.rows`, `model.cols` and `model.layout` only where they shape the layout: the
-    /// parameter grid of a built-in surface without `model.init`.
+    /// parameter grid of a built-in surface or of a design mesh's fit, without `model.init`.
     fn validate_layout_keys(&self) -> Result<(), JobError> {
         let m = &self.model;
         let key = match (m.rows, m.cols) {
@@ -516,28 +543,20 @@ impl Job {
         if m.rows == Some(0) || m.cols == Some(0) {
             return Err(self.invalid(key, "rows and cols must be at least 1"));
         }
-        let given = if m.init.is_some() {
-            Some("`model.init` is the layout")
-        } else if self.surface.mesh.is_some() {
-            Some(
-                "a mesh design surface is its own layout (quads) or gets a plan grid spaced by \
-                 `model.panel_size` (triangles, polygons)",
-            )
-        } else {
-            None
-        };
+        // A triangle design mesh is laid out on its fitted surface like a built-in one.
+        let given = m.init.is_some().then_some("`model.init` is the layout");
         if let Some(why) = given {
             if !key.is_empty() {
                 return Err(self.invalid(
                     key,
-                    format!("{why}; rows and cols set only the parameter grid of a built-in surface: remove them"),
+                    format!("{why}; rows and cols set only the parameter grid of a generated layout: remove them"),
                 ));
             }
             if m.layout == Layout::Parameter {
                 return Err(self.invalid(
                     "model.layout",
                     format!(
-                        "{why}; `layout` chooses only how a built-in surface is laid out: remove it"
+                        "{why}; `layout` chooses only how a generated layout is made: remove it"
                     ),
                 ));
             }

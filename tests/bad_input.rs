@@ -231,8 +231,8 @@ fn keys_that_do_not_shape_the_layout_are_refused() {
     refused(
         "rows with a design mesh",
         quad,
-        "[surface]\nmesh = \"q.obj\"\n[model]\nrows = 3\ncols = 3\n",
-        &["j.toml", "model.rows", "mesh"],
+        "[surface]\nmesh = \"q.obj\"\n[model]\nlayout = \"parameter\"\nrows = 3\ncols = 3\n",
+        &["j.toml", "model.rows", "mesh is quads"],
     );
     refused(
         "rows with model.init",
@@ -241,7 +241,7 @@ fn keys_that_do_not_shape_the_layout_are_refused() {
         &["j.toml", "model.rows", "model.init"],
     );
     refused(
-        "parameter layout of a design mesh",
+        "parameter layout of a quad design mesh",
         quad,
         "[surface]\nmesh = \"q.obj\"\n[model]\nlayout = \"parameter\"\n",
         &["j.toml", "model.layout"],

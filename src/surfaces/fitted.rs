@@ -1,0 +1,1233 @@
+//! A smooth surface fitted to a design mesh: a height field over a plane (the plan for roofs
+//! and canopies, the mesh's mean plane for a facade) or, for steep or overhanging disc-shaped
+//! meshes, a map over a harmonic parametrisation of the mesh onto a rectangle; least-squares
+//! cubic B-splines with a thin-plate fairness term, so a triangle mesh from CAD gets the exact
+//! derivatives that principal-line layouts and curvature analysis need.
+
+use super::ParametricSurface;
+use super::bspline::{Patch, UniformCubic};
+use crate::math::{Real, Vec3};
+use crate::mesh::PolyMesh;
+use crate::solver::linsolve::SpdSolver;
+use serde::{Deserialize, Serialize};
+
+/// `[surface.fit]`: how a design mesh becomes a smooth surface.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FitOptions {
+    /// Largest distance of a mesh vertex from the fit, as a fraction of the mesh's bbox
+    /// diagonal: 1e-4 (3.6 mm on a 36 m canopy) is well below the closeness tolerances, so
+    /// the layout traced on the fit lies on the design mesh to fabrication accuracy.
+    pub tolerance: Real,
+    /// Weight of the thin-plate term `∫∫ (h² s_uu)² + 2 (h² s_uv)² + (h² s_vv)²` (`h` the
+    /// control spacing) against the area-weighted mean squared vertex distance. It keeps the
+    /// fit calm over holes in the mesh and outside its footprint. 1e-5: larger weights pull the
+    /// curvature toward zero along the boundary (the thin plate's natural boundary condition);
+    /// at 1e-3 a wave's Gaussian curvature near its edges was 20 % of its range off, at 1e-5
+    /// 0.4 %.
+    pub fairness: Real,
+    /// Largest number of control points; the refinement stops there.
+    pub max_control_points: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            tolerance: 1e-4,
+            fairness: 1e-5,
+            max_control_points: 250_000,
+        }
+    }
+}
+
+/// Spans along the longer side of the plan on the first (coarsest) fit; the refinement doubles
+/// them. Four spans resolve one bump; coarser is never enough for a design surface.
+const COARSEST_SPANS: usize = 4;
+/// The control spacing never drops below this many times the mean vertex spacing: with at
+/// least about four vertices per control cell the least-squares problem stays overdetermined
+/// everywhere the mesh is, so the fit cannot swing between vertices.
+const MIN_SPACING_PER_SAMPLE: Real = 2.0;
+/// Refinement counts as stalled when a doubling lowers the mean deviation by less than this
+/// factor: a smooth surface gains about 16× per doubling (cubic splines converge as h⁴), a
+/// noisy mesh hardly anything, and the finer fit would only follow the noise.
+const STALL_RATIO: Real = 0.7;
+/// The stall test applies only from this many spans on the longer side: coarser fits are not
+/// yet in the h⁴ regime and can improve slowly on a wavy surface.
+const STALL_MIN_SPANS: usize = 16;
+/// Cosine of the steepest slope a triangle may have over the projection plane; steeper (or
+/// facing away) means the mesh is no height field over that plane.
+const MIN_PROJECTION_COS: Real = 1e-2;
+/// Slopes above this (degrees over the projection plane) are named as the likely cause when
+/// the fit misses its tolerance: height fields resolve steep parts poorly (their derivatives
+/// grow without bound toward vertical).
+const STEEP_SLOPE_DEG: Real = 60.0;
+/// Parameter-correction passes per refinement level of a map fit (each: foot points, refit).
+const PARAMETER_CORRECTIONS: usize = 2;
+/// A foot-point search stops once a step moves the parameters by less than this fraction of
+/// the domain's size (far below the vertex spacing, so the parameters are exact for the fit).
+const FOOT_POINT_STEP: Real = 1e-9;
+/// Gauss-Newton steps of an inverse lookup on a map (from the nearest mesh vertex, a few
+/// suffice: the start is within a vertex spacing).
+const INVERSE_STEPS: usize = 8;
+/// Smallest cotangent weight of the harmonic parametrisation: obtuse triangles give negative
+/// weights, which could fold the map; clamped, every weight is positive and the map of a
+/// disc onto a convex rectangle is an embedding (Tutte).
+const MIN_COTAN_WEIGHT: Real = 1e-3;
+/// A boundary vertex whose interior angle is below this (radians, 135°) can be a corner of the
+/// rectangle the harmonic parametrisation maps the boundary onto.
+const MAX_CORNER_ANGLE: Real = 0.75 * std::f64::consts::PI;
+/// Relative ridge added to the normal equations so that a control point no sample and no
+/// fairness reaches (impossible with the thin-plate term, but cheap insurance) stays at zero.
+const RIDGE: Real = 1e-12;
+/// Points count as over the mesh when within this fraction of the bbox diagonal of a
+/// projected triangle (layout vertices on the boundary land there up to round-off).
+const FOOTPRINT_TOLERANCE: Real = 1e-6;
+
+/// Why a mesh could not be fitted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    /// The mesh has no triangle of positive area.
+    #[error("the mesh has no triangle of positive area to fit a surface to")]
+    Empty,
+    /// No plane over which every triangle faces the same way (the mesh overhangs or folds), and
+    /// no disc with four corners.
+    #[error(
+        "the mesh is no height field over its plan or its mean plane (triangle {triangle} \
+         {how}), nor a disc with four boundary corners that a harmonic parametrisation maps \
+         onto a rectangle (a closed tube, a vault with an opening, a mesh with holes): give the \
+         designer's quad layout as `model.init`, or split the mesh into such discs"
+    )]
+    NotHeightField {
+        /// A triangle (after fan triangulation) that faces away or stands vertical.
+        triangle: usize,
+        /// What is wrong with it over the best plane tried.
+        how: &'static str,
+    },
+    /// The sparse solve failed (should not happen: the system is positive definite).
+    #[error("the least-squares system of the fit could not be solved: {0}")]
+    Solve(String),
+}
+
+/// Orthonormal frame of the projection: `p = origin + u e1 + v e2 + h e3`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Frame {
+    origin: Vec3,
+    e: [Vec3; 3],
+}
+
+impl Frame {
+    fn local(&self, p: &Vec3) -> [Real; 3] {
+        let d = p - self.origin;
+        [d.dot(&self.e[0]), d.dot(&self.e[1]), d.dot(&self.e[2])]
+    }
+}
+
+/// How well the fit matches the mesh, and how it was made; for the report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitSummary {
+    /// `plan` (height over x/y) or `mean plane` (height over the mesh's least-squares plane).
+    pub projection: String,
+    /// Control spans along `u` and `v`.
+    pub spans: [usize; 2],
+    /// Mesh vertices fitted.
+    pub samples: usize,
+    /// Largest vertex distance from the fit along the projection direction (an upper bound
+    /// of the true distance), mm.
+    pub max_mm: Real,
+    /// Mean of those distances, mm.
+    pub mean_mm: Real,
+    /// Bounding-box diagonal of the mesh, mm.
+    pub diagonal: Real,
+    /// Tolerance on `max_mm / diagonal`.
+    pub tolerance: Real,
+    /// Per-vertex distances over the diagonal (for max/mean/p95 in the report).
+    #[serde(skip)]
+    pub relative: Vec<Real>,
+    /// Why the tolerance was missed and what to do, when it was.
+    pub miss: Option<String>,
+}
+
+impl FitSummary {
+    /// `max_mm / diagonal`.
+    pub fn max_relative(&self) -> Real {
+        self.max_mm / self.diagonal
+    }
+    /// `mean_mm / diagonal`.
+    pub fn mean_relative(&self) -> Real {
+        self.mean_mm / self.diagonal
+    }
+}
+
+/// Projected triangles bucketed over the domain, to tell whether a parameter point lies over
+/// the mesh (the fit extends over the whole rectangle, the mesh may not).
+#[derive(Debug, Clone, PartialEq)]
+struct Footprint {
+    tris: Vec<[[Real; 2]; 3]>,
+    min: [Real; 2],
+    cell: Real,
+    n: [usize; 2],
+    buckets: Vec<Vec<u32>>,
+    tol: Real,
+}
+
+impl Footprint {
+    fn new(tris: Vec<[[Real; 2]; 3]>, dom: ([Real; 2], [Real; 2]), tol: Real) -> Footprint {
+        let (w, h) = (dom.0[1] - dom.0[0], dom.1[1] - dom.1[0]);
+        let k = (tris.len() as Real).sqrt().ceil().max(1.0);
+        let cell = (w.max(h) / k)
+            .max(w.max(h) / 4096.0)
+            .max(Real::MIN_POSITIVE);
+        let n = [
+            ((w / cell).ceil() as usize).max(1),
+            ((h / cell).ceil() as usize).max(1),
+        ];
+        let min = [dom.0[0], dom.1[0]];
+        let mut buckets = vec![Vec::new(); n[0] * n[1]];
+        let c = |x: Real, k: usize| (((x - min[k]) / cell).floor().max(0.0) as usize).min(n[k] - 1);
+        for (t, p) in tris.iter().enumerate() {
+            let lo = [0, 1].map(|k| p.iter().map(|q| q[k]).fold(Real::INFINITY, Real::min));
+            let hi = [0, 1].map(|k| p.iter().map(|q| q[k]).fold(Real::NEG_INFINITY, Real::max));
+            for j in c(lo[1] - tol, 1)..=c(hi[1] + tol, 1) {
+                for i in c(lo[0] - tol, 0)..=c(hi[0] + tol, 0) {
+                    buckets[j * n[0] + i].push(t as u32);
+                }
+            }
+        }
+        Footprint {
+            tris,
+            min,
+            cell,
+            n,
+            buckets,
+            tol,
+        }
+    }
+
+    fn covers(&self, u: Real, v: Real) -> bool {
+        // Cells are clamped: a point on the far edge of the domain falls just past the last.
+        let cell = |x: Real, k: usize| {
+            let c = ((x - self.min[k]) / self.cell).floor();
+            (c >= -1.0 && c <= self.n[k] as Real).then(|| (c.max(0.0) as usize).min(self.n[k] - 1))
+        };
+        let (Some(i), Some(j)) = (cell(u, 0), cell(v, 1)) else {
+            return false;
+        };
+        self.buckets[j * self.n[0] + i].iter().any(|&t| {
+            let [a, b, c] = self.tris[t as usize];
+            // Signed distances to the three edges (counter-clockwise triangles).
+            let side = |p: [Real; 2], q: [Real; 2]| {
+                let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                let len = dx.hypot(dy);
+                ((u - p[0]) * dy - (v - p[1]) * dx) / len
+            };
+            side(a, b) <= self.tol && side(b, c) <= self.tol && side(c, a) <= self.tol
+        })
+    }
+}
+
+/// How the fit's parameters relate to space.
+#[derive(Debug, Clone, PartialEq)]
+enum Shape {
+    /// `f(u, v) = origin + u e1 + v e2 + s(u, v) e3`.
+    Height { frame: Frame, height: Patch },
+    /// `f(u, v) = (x(u, v), y(u, v), z(u, v))` over a harmonic parametrisation of the mesh.
+    Map { coords: [Patch; 3] },
+}
+
+/// A design mesh as a smooth parametric surface: a height field `f(u, v) = origin + u e1 +
+/// v e2 + s(u, v) e3` with `s` a cubic B-spline over the rectangle that holds the projected
+/// mesh, or, for a steep or overhanging disc-shaped mesh, three cubic B-splines over a
+/// harmonic parametrisation of the mesh onto a rectangle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedSurface {
+    shape: Shape,
+    /// Parameters of the mesh vertices (for inverse lookups of the map).
+    sample_uv: Vec<[Real; 2]>,
+    sample_pt: Vec<Vec3>,
+    dom: ([Real; 2], [Real; 2]),
+    footprint: Footprint,
+    seed: (Real, Real),
+    summary: FitSummary,
+}
+
+/// The mesh in parameter space: per-vertex parameters, values to fit (the height, or x, y, z)
+/// and area weights.
+struct Samples {
+    uv: Vec<[Real; 2]>,
+    values: Vec<[Real; 3]>,
+    components: usize,
+    weight: Vec<Real>,
+    dom: ([Real; 2], [Real; 2]),
+    area: Real,
+    count: usize,
+}
+
+impl FittedSurface {
+    /// Fits a height field to `mesh` (any polygons, fan-triangulated), doubling the control
+    /// grid until the control spacing reaches the vertex spacing, the refinement stalls (noise)
+    /// or the control-point limit is hit. It does not stop once the vertex deviation meets
+    /// `opts.tolerance`: curvature converges only as h² where positions converge as h⁴, so a
+    /// fit that barely meets the tolerance can still turn principal directions by 15°. A missed
+    /// tolerance is recorded in the summary, not an error.
+    pub fn fit(mesh: &PolyMesh, opts: &FitOptions) -> Result<FittedSurface, FitError> {
+        let tris: Vec<[usize; 3]> = mesh
+            .faces
+            .iter()
+            .filter(|f| f.len() >= 3 && f.iter().all(|&v| v < mesh.vertices.len()))
+            .flat_map(|f| (1..f.len() - 1).map(move |k| [f[0], f[k], f[k + 1]]))
+            .collect();
+        let bbox = mesh.bbox();
+        let diagonal = bbox.diagonal();
+        let min_area = 1e-15 * diagonal * diagonal;
+        let tris: Vec<[usize; 3]> = tris
+            .into_iter()
+            .filter(|t| {
+                let [a, b, c] = t.map(|i| mesh.vertices[i]);
+                (b - a).cross(&(c - a)).norm() > min_area
+            })
+            .collect();
+        if tris.is_empty() || diagonal.is_nan() || diagonal <= 0.0 {
+            return Err(FitError::Empty);
+        }
+        let height = choose_frame(mesh, &tris);
+        let steepest = height.as_ref().map_or(90.0, |(frame, _)| {
+            tris.iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|i| mesh.vertices[i]);
+                    let an = (b - a).cross(&(c - a));
+                    (an.dot(&frame.e[2]) / an.norm())
+                        .clamp(-1.0, 1.0)
+                        .acos()
+                        .to_degrees()
+                })
+                .fold(0.0, Real::max)
+        });
+        // Steep or overhanging: a parametrisation of the mesh itself, when it is a disc with
+        // four corners.
+        let harmonic = if steepest > STEEP_SLOPE_DEG {
+            disc_parametrisation(mesh, &tris)
+        } else {
+            None
+        };
+        let (frame, projection, mut samples) = match (harmonic, height) {
+            (Some(uv), _) => (
+                None,
+                "harmonic parametrisation",
+                map_samples(mesh, &tris, uv),
+            ),
+            (None, Ok((frame, name))) => (Some(frame), name, project(mesh, &tris, &frame)),
+            (None, Err(e)) => return Err(e),
+        };
+        let tol_mm = opts.tolerance * diagonal;
+        let deviation = |samples: &Samples, patches: &[Patch], k: usize| {
+            let [u, v] = samples.uv[k];
+            if frame.is_some() {
+                (patches[0].value(u, v) - samples.values[k][0]).abs()
+            } else {
+                let d: Vec<[Real; 6]> = patches.iter().map(|p| p.derivatives(u, v)).collect();
+                let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
+                let fu = Vec3::new(d[0][1], d[1][1], d[2][1]);
+                let fv = Vec3::new(d[0][2], d[1][2], d[2][2]);
+                let n = fu.cross(&fv).normalize();
+                let p = samples.values[k];
+                (f - Vec3::new(p[0], p[1], p[2])).dot(&n).abs()
+            }
+        };
+
+        let ([u0, u1], [v0, v1]) = samples.dom;
+        let (w, h) = (u1 - u0, v1 - v0);
+        let long = w.max(h);
+        let spacing = (samples.area / samples.count as Real).sqrt();
+        let finest = MIN_SPACING_PER_SAMPLE * spacing;
+        let spans_for = |hc: Real| {
+            [
+                ((w / hc).round() as usize).max(1),
+                ((h / hc).round() as usize).max(1),
+            ]
+        };
+        let mut hc = long / COARSEST_SPANS as Real;
+        let mut best: Option<(Vec<Patch>, Vec<Real>)> = None;
+        // Why the refinement stopped, in words for a miss.
+        let stop;
+        loop {
+            let spans = spans_for(hc);
+            let mut patch = solve(&samples, spans, opts.fairness)?;
+            if frame.is_none() {
+                // Parameter correction: each vertex moves to the parameters of its foot point
+                // on the fit, so the map's parameters follow a smooth parametrisation rather
+                // than the irregular discrete harmonic map, then the fit is repeated.
+                for _ in 0..PARAMETER_CORRECTIONS {
+                    correct_parameters(&mut samples, &patch);
+                    patch = solve(&samples, spans, opts.fairness)?;
+                }
+            }
+            let dev: Vec<Real> = (0..samples.uv.len())
+                .filter(|&k| samples.weight[k] > 0.0)
+                .map(|k| deviation(&samples, &patch, k))
+                .collect();
+            let (_, mean) = stats(&dev);
+            if let Some((_, prev)) = &best {
+                let (_, prev_mean) = stats(prev);
+                if spans[0].max(spans[1]) >= 2 * STALL_MIN_SPANS && mean > STALL_RATIO * prev_mean {
+                    stop = format!(
+                        "doubling the control grid to {}×{} spans lowered the mean deviation only \
+                         from {prev_mean:.3} mm to {mean:.3} mm: the mesh is noisy or has creases \
+                         finer than its vertex spacing, which a smooth surface does not follow; \
+                         smooth the mesh, or raise `surface.fit.tolerance` if the noise is \
+                         acceptable",
+                        spans[0], spans[1]
+                    );
+                    break;
+                }
+            }
+            let (max, _) = stats(&dev);
+            best = Some((patch, dev));
+            let next = spans_for(0.5 * hc);
+            if 0.5 * hc < finest {
+                stop = format!(
+                    "the control grid reached twice the mean vertex spacing ({spacing:.0} mm) \
+                     with the largest deviation still at {max:.3} mm: the mesh is too coarse or \
+                     too bumpy for the tolerance; give a finer mesh, or raise \
+                     `surface.fit.tolerance`"
+                );
+                break;
+            }
+            if (next[0] + 3) * (next[1] + 3) > opts.max_control_points {
+                stop = format!(
+                    "{} control points would be needed for the next refinement, over \
+                     `surface.fit.max_control_points` = {}; raise it, or raise \
+                     `surface.fit.tolerance`",
+                    (next[0] + 3) * (next[1] + 3),
+                    opts.max_control_points
+                );
+                break;
+            }
+            hc *= 0.5;
+        }
+        let (patch, dev) = best.expect("at least one fit");
+        let (max, mean) = stats(&dev);
+        let miss = (max > tol_mm).then(|| {
+            if frame.is_some() && steepest > STEEP_SLOPE_DEG {
+                format!(
+                    "the mesh is steep over its {projection} (up to {steepest:.0}°), which a \
+                     height field resolves poorly (the fit over a harmonic parametrisation \
+                     needs a disc-shaped mesh with four corners); {stop}"
+                )
+            } else {
+                stop
+            }
+        });
+        let tris2: Vec<[[Real; 2]; 3]> = tris
+            .iter()
+            .map(|t| {
+                let q = t.map(|i| samples.uv[i]);
+                let cross = (q[1][0] - q[0][0]) * (q[2][1] - q[0][1])
+                    - (q[2][0] - q[0][0]) * (q[1][1] - q[0][1]);
+                if cross < 0.0 { [q[0], q[2], q[1]] } else { q }
+            })
+            .collect();
+        let footprint = Footprint::new(tris2, samples.dom, FOOTPRINT_TOLERANCE * diagonal);
+        let centre = [0.5 * (u0 + u1), 0.5 * (v0 + v1)];
+        let seed = samples
+            .uv
+            .iter()
+            .zip(&samples.weight)
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(p, _)| (p[0], p[1]))
+            .min_by(|a, b| {
+                let d = |p: &(Real, Real)| (p.0 - centre[0]).hypot(p.1 - centre[1]);
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or((centre[0], centre[1]));
+        let spans = [patch[0].bu.spans(), patch[0].bv.spans()];
+        let shape = match frame {
+            Some(frame) => Shape::Height {
+                frame,
+                height: patch.into_iter().next().expect("one component"),
+            },
+            None => {
+                let mut it = patch.into_iter();
+                let mut next = || it.next().expect("three components");
+                Shape::Map {
+                    coords: [next(), next(), next()],
+                }
+            }
+        };
+        let used: Vec<usize> = (0..samples.uv.len())
+            .filter(|&k| samples.weight[k] > 0.0)
+            .collect();
+        Ok(FittedSurface {
+            shape,
+            sample_uv: used.iter().map(|&k| samples.uv[k]).collect(),
+            sample_pt: used.iter().map(|&k| mesh.vertices[k]).collect(),
+            dom: samples.dom,
+            summary: FitSummary {
+                projection: projection.to_string(),
+                spans,
+                samples: dev.len(),
+                max_mm: max,
+                mean_mm: mean,
+                diagonal,
+                tolerance: opts.tolerance,
+                relative: dev.iter().map(|d| d / diagonal).collect(),
+                miss,
+            },
+            footprint,
+            seed,
+        })
+    }
+
+    /// How the fit was made and how close it is.
+    pub fn summary(&self) -> &FitSummary {
+        &self.summary
+    }
+
+    /// Parameters of a point: its projection onto the plane of a height field; on a map, the
+    /// parameters of its closest fit point near the nearest mesh vertex (Gauss-Newton).
+    pub fn uv_of(&self, p: &Vec3) -> (Real, Real) {
+        let coords = match &self.shape {
+            Shape::Height { frame, .. } => {
+                let l = frame.local(p);
+                return (l[0], l[1]);
+            }
+            Shape::Map { coords } => coords,
+        };
+        let k = (0..self.sample_pt.len())
+            .min_by(|&a, &b| {
+                (self.sample_pt[a] - p)
+                    .norm_squared()
+                    .total_cmp(&(self.sample_pt[b] - p).norm_squared())
+            })
+            .unwrap_or(0);
+        let [mut u, mut v] = self.sample_uv.get(k).copied().unwrap_or([0.0, 0.0]);
+        let ([u0, u1], [v0, v1]) = self.dom;
+        for _ in 0..INVERSE_STEPS {
+            let d = coords.each_ref().map(|c| c.derivatives(u, v));
+            let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
+            let fu = Vec3::new(d[0][1], d[1][1], d[2][1]);
+            let fv = Vec3::new(d[0][2], d[1][2], d[2][2]);
+            let r = f - p;
+            let (e, ff, g) = (fu.norm_squared(), fu.dot(&fv), fv.norm_squared());
+            let det = e * g - ff * ff;
+            if det.is_nan() || det <= 0.0 {
+                break;
+            }
+            let (a, b) = (fu.dot(&r), fv.dot(&r));
+            u = (u - (g * a - ff * b) / det).clamp(u0, u1);
+            v = (v - (e * b - ff * a) / det).clamp(v0, v1);
+        }
+        (u, v)
+    }
+
+    /// Whether the parameter point lies over the mesh (the fit's rectangle may reach beyond
+    /// the mesh, where it only continues smoothly).
+    pub fn covers(&self, u: Real, v: Real) -> bool {
+        self.footprint.covers(u, v)
+    }
+
+    /// Seed for a principal-line trace: the mesh vertex nearest the middle of the domain, so
+    /// that the seed lies on the mesh even where the middle is a hole (the opening of a dome,
+    /// which is also an umbilic of it).
+    pub fn seed(&self) -> (Real, Real) {
+        self.seed
+    }
+
+    /// The faces of `layout` whose every vertex lies over the mesh, unused vertices dropped;
+    /// the grid structure is kept only when no face was dropped.
+    pub fn trim(&self, layout: &PolyMesh) -> PolyMesh {
+        if matches!(self.shape, Shape::Map { .. }) {
+            // The parametrisation maps the mesh onto the whole rectangle.
+            return layout.clone();
+        }
+        let inside: Vec<bool> = layout
+            .vertices
+            .iter()
+            .map(|p| {
+                let (u, v) = self.uv_of(p);
+                self.covers(u, v)
+            })
+            .collect();
+        let keep: Vec<&Vec<usize>> = layout
+            .faces
+            .iter()
+            .filter(|f| f.iter().all(|&v| inside[v]))
+            .collect();
+        if keep.len() == layout.faces.len() {
+            return layout.clone();
+        }
+        let mut remap = vec![usize::MAX; layout.vertices.len()];
+        let mut vertices = Vec::new();
+        let faces = keep
+            .into_iter()
+            .map(|f| {
+                f.iter()
+                    .map(|&v| {
+                        if remap[v] == usize::MAX {
+                            remap[v] = vertices.len();
+                            vertices.push(layout.vertices[v]);
+                        }
+                        remap[v]
+                    })
+                    .collect()
+            })
+            .collect();
+        PolyMesh::new(vertices, faces)
+    }
+}
+
+impl ParametricSurface for FittedSurface {
+    fn domain(&self) -> ([Real; 2], [Real; 2]) {
+        self.dom
+    }
+    fn eval(&self, u: Real, v: Real) -> Vec3 {
+        match &self.shape {
+            Shape::Height { frame, height } => {
+                let [e1, e2, e3] = frame.e;
+                frame.origin + u * e1 + v * e2 + height.value(u, v) * e3
+            }
+            Shape::Map { coords } => Vec3::new(
+                coords[0].value(u, v),
+                coords[1].value(u, v),
+                coords[2].value(u, v),
+            ),
+        }
+    }
+    fn derivatives(&self, u: Real, v: Real) -> [Vec3; 5] {
+        match &self.shape {
+            Shape::Height { frame, height } => {
+                let [e1, e2, e3] = frame.e;
+                let d = height.derivatives(u, v);
+                [
+                    e1 + d[1] * e3,
+                    e2 + d[2] * e3,
+                    d[3] * e3,
+                    d[4] * e3,
+                    d[5] * e3,
+                ]
+            }
+            Shape::Map { coords } => {
+                let d = coords.each_ref().map(|c| c.derivatives(u, v));
+                [1, 2, 3, 4, 5].map(|k| Vec3::new(d[0][k], d[1][k], d[2][k]))
+            }
+        }
+    }
+    fn du(&self, u: Real, v: Real) -> Vec3 {
+        self.derivatives(u, v)[0]
+    }
+    fn dv(&self, u: Real, v: Real) -> Vec3 {
+        self.derivatives(u, v)[1]
+    }
+    fn duu(&self, u: Real, v: Real) -> Vec3 {
+        self.derivatives(u, v)[2]
+    }
+    fn duv(&self, u: Real, v: Real) -> Vec3 {
+        self.derivatives(u, v)[3]
+    }
+    fn dvv(&self, u: Real, v: Real) -> Vec3 {
+        self.derivatives(u, v)[4]
+    }
+}
+
+/// Max and mean of non-negative values (0 for none).
+fn stats(d: &[Real]) -> (Real, Real) {
+    let max = d.iter().copied().fold(0.0, Real::max);
+    let mean = if d.is_empty() {
+        0.0
+    } else {
+        d.iter().sum::<Real>() / d.len() as Real
+    };
+    (max, mean)
+}
+
+/// The plan (z up, or down for a mesh whose faces point down) when the mesh is a height field
+/// over it, else the least-squares plane of the vertices; the first frame over which every
+/// triangle faces the same way, not too steeply.
+fn choose_frame(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Result<(Frame, &'static str), FitError> {
+    let pts = &mesh.vertices;
+    let n = pts.len() as Real;
+    let centre: Vec3 = pts.iter().sum::<Vec3>() / n;
+    let mut cov = nalgebra::Matrix3::<Real>::zeros();
+    for p in pts {
+        let d = p - centre;
+        cov += d * d.transpose();
+    }
+    let eig = nalgebra::SymmetricEigen::new(cov);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let pca = [0, 1, 2].map(|k| Vec3::from(eig.eigenvectors.column(order[k])));
+    let area_vec: Vec3 = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| pts[i]);
+            (b - a).cross(&(c - a))
+        })
+        .sum();
+    let orient = |e1: Vec3, e3: Vec3| {
+        // Normal along the faces' mean orientation; e2 completes a right-handed frame.
+        let (e1, e3) = if e3.dot(&area_vec) < 0.0 {
+            (e1, -e3)
+        } else {
+            (e1, e3)
+        };
+        Frame {
+            origin: Vec3::zeros(),
+            e: [e1, e3.cross(&e1), e3],
+        }
+    };
+    let plan = if area_vec.z < 0.0 {
+        Frame {
+            origin: Vec3::zeros(),
+            e: [Vec3::y(), Vec3::x(), -Vec3::z()],
+        }
+    } else {
+        Frame {
+            origin: Vec3::zeros(),
+            e: [Vec3::x(), Vec3::y(), Vec3::z()],
+        }
+    };
+    let candidates = [(plan, "plan"), (orient(pca[0], pca[2]), "mean plane")];
+    let mut worst = (0, "faces away from the projection");
+    for (frame, name) in candidates {
+        let bad = tris.iter().position(|t| {
+            let [a, b, c] = t.map(|i| pts[i]);
+            let an = (b - a).cross(&(c - a));
+            an.dot(&frame.e[2]) <= MIN_PROJECTION_COS * an.norm()
+        });
+        match bad {
+            None => return Ok((frame, name)),
+            Some(t) => {
+                let an = {
+                    let [a, b, c] = tris[t].map(|i| pts[i]);
+                    (b - a).cross(&(c - a))
+                };
+                let how = if an.dot(&frame.e[2]) < 0.0 {
+                    "faces away from the projection"
+                } else {
+                    "stands vertical over the projection"
+                };
+                if name == "mean plane" {
+                    worst = (t, how);
+                }
+            }
+        }
+    }
+    Err(FitError::NotHeightField {
+        triangle: worst.0,
+        how: worst.1,
+    })
+}
+
+/// Local coordinates of every vertex, area weights (a third of each adjacent projected
+/// triangle) and the domain.
+fn project(mesh: &PolyMesh, tris: &[[usize; 3]], frame: &Frame) -> Samples {
+    let uvh: Vec<[Real; 3]> = mesh.vertices.iter().map(|p| frame.local(p)).collect();
+    let uv: Vec<[Real; 2]> = uvh.iter().map(|p| [p[0], p[1]]).collect();
+    let values: Vec<[Real; 3]> = uvh.iter().map(|p| [p[2], 0.0, 0.0]).collect();
+    let mut weight = vec![0.0; uvh.len()];
+    let mut area = 0.0;
+    for t in tris {
+        let [a, b, c] = t.map(|i| uvh[i]);
+        let ar = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])).abs();
+        area += ar;
+        for &i in t {
+            weight[i] += ar / 3.0;
+        }
+    }
+    let mut lo = [Real::INFINITY; 2];
+    let mut hi = [Real::NEG_INFINITY; 2];
+    for (p, w) in uvh.iter().zip(&weight) {
+        if *w > 0.0 {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    let count = weight.iter().filter(|w| **w > 0.0).count();
+    for w in &mut weight {
+        *w /= area;
+    }
+    Samples {
+        uv,
+        values,
+        components: 1,
+        weight,
+        dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
+        area,
+        count,
+    }
+}
+
+/// Least-squares spline with `spans` control spans: minimises the area-weighted mean squared
+/// height residual plus `fairness` times the thin-plate energy (scaled by the control spacing
+/// to be dimensionless, per unit domain area).
+fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Vec<Patch>, FitError> {
+    let ([u0, u1], [v0, v1]) = s.dom;
+    let bu = UniformCubic::new(u0, u1, spans[0]);
+    let bv = UniformCubic::new(v0, v1, spans[1]);
+    let (nu, nv) = (bu.count(), bv.count());
+    let n = nu * nv;
+    // Lower-triangular pattern: column (i, j) holds rows (i', j') with j ≤ j' ≤ j + 3,
+    // |i' - i| ≤ 3, and i' ≥ i when j' = j, in increasing row order.
+    let lo_i = |i: usize, dj: usize| if dj == 0 { i } else { i.saturating_sub(3) };
+    let hi_i = |i: usize| (i + 3).min(nu - 1);
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::with_capacity(n * 25);
+    // Offset of block dj inside column c.
+    let mut block = vec![[0usize; 4]; n];
+    col_ptr.push(0);
+    for j in 0..nv {
+        for i in 0..nu {
+            let c = j * nu + i;
+            let start = row_idx.len();
+            for (dj, offset) in block[c].iter_mut().enumerate() {
+                if j + dj >= nv {
+                    break;
+                }
+                *offset = row_idx.len() - start;
+                for ii in lo_i(i, dj)..=hi_i(i) {
+                    row_idx.push((j + dj) * nu + ii);
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+    }
+    let pos = |c: usize, r: usize| {
+        // r >= c in the band.
+        let (i, j) = (c % nu, c / nu);
+        let (ii, jj) = (r % nu, r / nu);
+        let dj = jj - j;
+        col_ptr[c] + block[c][dj] + ii - lo_i(i, dj)
+    };
+    let mut values = vec![0.0; row_idx.len()];
+    let m = s.components;
+    let mut rhs = vec![vec![0.0; n]; m];
+    let mut mean_h = [0.0; 3];
+    for (p, w) in s.values.iter().zip(&s.weight) {
+        for c in 0..m {
+            mean_h[c] += p[c] * w;
+        }
+    }
+    for ((p, val_k), &w) in s.uv.iter().zip(&s.values).zip(&s.weight) {
+        if w <= 0.0 {
+            continue;
+        }
+        let (iu, a) = bu.eval(p[0]);
+        let (iv, b) = bv.eval(p[1]);
+        let mut idx = [0usize; 16];
+        let mut val = [0.0; 16];
+        for q in 0..4 {
+            for k in 0..4 {
+                idx[4 * q + k] = (iv + q) * nu + iu + k;
+                val[4 * q + k] = a[0][k] * b[0][q];
+            }
+        }
+        for x in 0..16 {
+            for c in 0..m {
+                rhs[c][idx[x]] += w * val[x] * (val_k[c] - mean_h[c]);
+            }
+            for y in 0..16 {
+                if idx[y] >= idx[x] {
+                    values[pos(idx[x], idx[y])] += w * val[x] * val[y];
+                }
+            }
+        }
+    }
+    // Thin-plate term: (hu⁴ G2u ⊗ G0v + 2 hu² hv² G1u ⊗ G1v + hv⁴ G0u ⊗ G2v) / area.
+    let (hu, hv) = (bu.span_length(), bv.span_length());
+    let gu = [bu.gram(0), bu.gram(1), bu.gram(2)];
+    let gv = [bv.gram(0), bv.gram(1), bv.gram(2)];
+    let g = |m: &Vec<[Real; 4]>, a: usize, b: usize| {
+        let (lo, hi) = (a.min(b), a.max(b));
+        if hi - lo > 3 { 0.0 } else { m[lo][hi - lo] }
+    };
+    let scale = fairness / ((u1 - u0) * (v1 - v0)).max(Real::MIN_POSITIVE);
+    let (cu, cuv, cv) = (
+        hu.powi(4) * scale,
+        2.0 * hu * hu * hv * hv * scale,
+        hv.powi(4) * scale,
+    );
+    for c in 0..n {
+        let (i, j) = (c % nu, c / nu);
+        for k in col_ptr[c]..col_ptr[c + 1] {
+            let r = row_idx[k];
+            let (ii, jj) = (r % nu, r / nu);
+            values[k] += cu * g(&gu[2], i, ii) * g(&gv[0], j, jj)
+                + cuv * g(&gu[1], i, ii) * g(&gv[1], j, jj)
+                + cv * g(&gu[0], i, ii) * g(&gv[2], j, jj);
+        }
+    }
+    let max_diag = (0..n).map(|c| values[col_ptr[c]]).fold(0.0, Real::max);
+    for c in 0..n {
+        values[col_ptr[c]] += RIDGE * max_diag;
+    }
+    let mut solver = SpdSolver::new(n, col_ptr, row_idx).map_err(FitError::Solve)?;
+    solver.factor(&values).map_err(FitError::Solve)?;
+    let mut out = Vec::with_capacity(m);
+    for (c, mut coef) in rhs.into_iter().enumerate() {
+        if !solver.solve(&mut coef) {
+            return Err(FitError::Solve("no factorisation".into()));
+        }
+        for x in &mut coef {
+            *x += mean_h[c];
+        }
+        out.push(Patch { bu, bv, coef });
+    }
+    Ok(out)
+}
+
+/// Samples of a map: the parameters of every vertex, its coordinates as the three values to
+/// fit, and a third of the 3D area of its triangles as weight.
+fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], uv: Vec<[Real; 2]>) -> Samples {
+    let mut weight = vec![0.0; uv.len()];
+    let (mut area3, mut area) = (0.0, 0.0);
+    for t in tris {
+        let [a, b, c] = t.map(|i| mesh.vertices[i]);
+        let ar = 0.5 * (b - a).cross(&(c - a)).norm();
+        area3 += ar;
+        for &i in t {
+            weight[i] += ar / 3.0;
+        }
+        let [p, q, r] = t.map(|i| uv[i]);
+        area += 0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1])).abs();
+    }
+    for w in &mut weight {
+        *w /= area3;
+    }
+    let mut lo = [Real::INFINITY; 2];
+    let mut hi = [Real::NEG_INFINITY; 2];
+    for (p, w) in uv.iter().zip(&weight) {
+        if *w > 0.0 {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    let count = weight.iter().filter(|w| **w > 0.0).count();
+    Samples {
+        values: mesh.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        uv,
+        components: 3,
+        weight,
+        dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
+        area,
+        count,
+    }
+}
+
+/// Harmonic parametrisation of a disc-shaped mesh onto a rectangle: the boundary loop, split
+/// at its four sharpest corners, goes onto the rectangle's sides by arc length (the rectangle's
+/// sides the mean lengths of opposite boundary sides), the interior solves the Laplace
+/// equation with clamped cotangent weights. `None` when the mesh is no disc, has fewer than
+/// four corners, or the map folds.
+fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Real; 2]>> {
+    use std::collections::{HashMap, HashSet};
+    let pts = &mesh.vertices;
+    let nv = pts.len();
+    let directed: HashSet<(usize, usize)> = tris
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .collect();
+    let mut next: HashMap<usize, usize> = HashMap::new();
+    for &(a, b) in &directed {
+        if !directed.contains(&(b, a)) && next.insert(a, b).is_some() {
+            return None; // a vertex with two outgoing boundary edges: not a disc
+        }
+    }
+    let start = *next.keys().min()?;
+    let mut lp = vec![start];
+    let mut cur = next[&start];
+    while cur != start {
+        lp.push(cur);
+        cur = *next.get(&cur)?;
+        if lp.len() > next.len() {
+            return None;
+        }
+    }
+    let used: HashSet<usize> = tris.iter().flatten().copied().collect();
+    let edges = directed.len() - (directed.len() - next.len()) / 2;
+    if lp.len() != next.len() || used.len() + tris.len() != edges + 1 {
+        return None; // more than one boundary loop, or not of disc topology
+    }
+    // Interior angles at boundary vertices.
+    let mut angle = vec![0.0; nv];
+    let mut w: HashMap<(usize, usize), Real> = HashMap::new();
+    for t in tris {
+        for k in 0..3 {
+            let (i, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            let (ea, eb) = (pts[a] - pts[i], pts[b] - pts[i]);
+            let ang = ea.angle(&eb);
+            angle[i] += ang;
+            let cot = ea.dot(&eb) / ea.cross(&eb).norm().max(Real::MIN_POSITIVE);
+            *w.entry((a.min(b), a.max(b))).or_default() += 0.5 * cot;
+        }
+    }
+    let mut cand: Vec<usize> = (0..lp.len())
+        .filter(|&k| angle[lp[k]] < MAX_CORNER_ANGLE)
+        .collect();
+    if cand.len() < 4 {
+        return None;
+    }
+    cand.sort_by(|&a, &b| angle[lp[a]].total_cmp(&angle[lp[b]]));
+    let mut corners: Vec<usize> = cand[..4].to_vec();
+    corners.sort_unstable();
+    // Arc length along the loop from the first corner.
+    let n = lp.len();
+    let at = |k: usize| lp[(corners[0] + k) % n];
+    let mut arc = vec![0.0; n + 1];
+    for k in 0..n {
+        arc[k + 1] = arc[k] + (pts[at(k + 1)] - pts[at(k)]).norm();
+    }
+    let c: Vec<usize> = corners
+        .iter()
+        .map(|&k| (k + n - corners[0]) % n)
+        .chain([n])
+        .collect();
+    let side = |s: usize| arc[c[s + 1]] - arc[c[s]];
+    let (wd, ht) = (0.5 * (side(0) + side(2)), 0.5 * (side(1) + side(3)));
+    let rect = [[0.0, 0.0], [wd, 0.0], [wd, ht], [0.0, ht], [0.0, 0.0]];
+    let mut uv = vec![[Real::NAN; 2]; nv];
+    for s in 0..4 {
+        for k in c[s]..c[s + 1] {
+            let t = (arc[k] - arc[c[s]]) / side(s).max(Real::MIN_POSITIVE);
+            let (p, q) = (rect[s], rect[s + 1]);
+            uv[at(k)] = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+        }
+    }
+    // Interior unknowns.
+    let on_boundary: HashSet<usize> = lp.iter().copied().collect();
+    let mut index = vec![usize::MAX; nv];
+    let mut interior = Vec::new();
+    for (v, slot) in index.iter_mut().enumerate() {
+        if used.contains(&v) && !on_boundary.contains(&v) {
+            *slot = interior.len();
+            interior.push(v);
+        }
+    }
+    let m = interior.len();
+    if m > 0 {
+        let mut entries: Vec<(usize, usize, Real)> = Vec::with_capacity(4 * w.len() + m);
+        let mut diag = vec![0.0; m];
+        let mut rhs = [vec![0.0; m], vec![0.0; m]];
+        for (&(a, b), &wab) in &w {
+            let wab = wab.max(MIN_COTAN_WEIGHT);
+            for (x, y) in [(a, b), (b, a)] {
+                if index[x] == usize::MAX {
+                    continue;
+                }
+                diag[index[x]] += wab;
+                if index[y] == usize::MAX {
+                    rhs[0][index[x]] += wab * uv[y][0];
+                    rhs[1][index[x]] += wab * uv[y][1];
+                } else if index[y] > index[x] {
+                    entries.push((index[x], index[y], -wab));
+                }
+            }
+        }
+        for (k, d) in diag.iter().enumerate() {
+            entries.push((k, k, *d));
+        }
+        entries.sort_unstable_by_key(|&(col, row, _)| (col, row));
+        let mut col_ptr = vec![0usize; m + 1];
+        let mut row_idx = Vec::with_capacity(entries.len());
+        let mut values = Vec::with_capacity(entries.len());
+        for &(col, row, val) in &entries {
+            col_ptr[col + 1] += 1;
+            row_idx.push(row);
+            values.push(val);
+        }
+        for k in 0..m {
+            col_ptr[k + 1] += col_ptr[k];
+        }
+        let mut solver = SpdSolver::new(m, col_ptr, row_idx).ok()?;
+        solver.factor(&values).ok()?;
+        for r in &mut rhs {
+            if !solver.solve(r) {
+                return None;
+            }
+        }
+        for (k, &v) in interior.iter().enumerate() {
+            uv[v] = [rhs[0][k], rhs[1][k]];
+        }
+    }
+    // Every triangle must keep its orientation: the map is an embedding.
+    let folded = tris.iter().any(|t| {
+        let [p, q, r] = t.map(|i| uv[i]);
+        (q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]) <= 0.0
+    });
+    if folded {
+        return None;
+    }
+    for p in &mut uv {
+        if p[0].is_nan() {
+            *p = [0.0, 0.0];
+        }
+    }
+    Some(uv)
+}
+
+/// Moves every sample's parameters to its foot point on the fit `coords` (Gauss-Newton from
+/// the current parameters, clamped to the domain; boundary vertices stay on their side).
+fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
+    let ([u0, u1], [v0, v1]) = s.dom;
+    let edge = 1e-12 * ((u1 - u0) + (v1 - v0));
+    let converged = FOOT_POINT_STEP * ((u1 - u0) + (v1 - v0));
+    for k in 0..s.uv.len() {
+        if s.weight[k] <= 0.0 {
+            continue;
+        }
+        let p = Vec3::new(s.values[k][0], s.values[k][1], s.values[k][2]);
+        let [mut u, mut v] = s.uv[k];
+        let (fix_u, fix_v) = (
+            (u - u0).abs() <= edge || (u1 - u).abs() <= edge,
+            (v - v0).abs() <= edge || (v1 - v).abs() <= edge,
+        );
+        for _ in 0..INVERSE_STEPS {
+            let d: Vec<[Real; 6]> = coords.iter().map(|c| c.derivatives(u, v)).collect();
+            let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
+            let fu = Vec3::new(d[0][1], d[1][1], d[2][1]);
+            let fv = Vec3::new(d[0][2], d[1][2], d[2][2]);
+            let r = f - p;
+            let (e, ff, g) = (fu.norm_squared(), fu.dot(&fv), fv.norm_squared());
+            let (a, b) = (fu.dot(&r), fv.dot(&r));
+            let (du, dv) = match (fix_u, fix_v) {
+                (true, true) => break,
+                (true, false) => (0.0, -b / g),
+                (false, true) => (-a / e, 0.0),
+                (false, false) => {
+                    let det = e * g - ff * ff;
+                    if det.is_nan() || det <= 0.0 {
+                        break;
+                    }
+                    (-(g * a - ff * b) / det, -(e * b - ff * a) / det)
+                }
+            };
+            if !(du.is_finite() && dv.is_finite()) {
+                break;
+            }
+            u = (u + du).clamp(u0, u1);
+            v = (v + dv).clamp(v0, v1);
+            if du.abs() + dv.abs() <= converged {
+                break;
+            }
+        }
+        s.uv[k] = [u, v];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Triangulated `n × m` grid over `[0, w] × [0, h]` with heights `z(x, y)`.
+    fn grid(n: usize, m: usize, w: Real, h: Real, z: impl Fn(Real, Real) -> Real) -> PolyMesh {
+        let mut mesh = PolyMesh::from_grid(m, n, |r, c| {
+            let (x, y) = (w * c as Real / n as Real, h * r as Real / m as Real);
+            Vec3::new(x, y, z(x, y))
+        });
+        mesh.faces = mesh
+            .faces
+            .iter()
+            .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
+            .collect();
+        mesh.grid = None;
+        mesh
+    }
+
+    #[test]
+    fn bicubic_height_field_is_reproduced() {
+        // Bicubic polynomials lie in the spline space; only the tiny fairness term biases them.
+        let z = |x: Real, y: Real| {
+            let (a, b) = (x / 10000.0, y / 8000.0);
+            3000.0 + 500.0 * a * a * a - 800.0 * a * b * b + 300.0 * b * b * b * a
+        };
+        let mesh = grid(60, 40, 10000.0, 8000.0, z);
+        // Without fairness the fit is exact; the default fairness biases it by micrometres.
+        for (fairness, bar_rel, bar_mm) in [(0.0, 1e-9, 1e-5), (1e-5, 1e-6, 0.05)] {
+            let opts = FitOptions {
+                fairness,
+                ..Default::default()
+            };
+            let fit = FittedSurface::fit(&mesh, &opts).unwrap();
+            let s = fit.summary();
+            assert_eq!(s.projection, "plan");
+            assert!(s.miss.is_none());
+            assert!(
+                s.max_relative() < bar_rel,
+                "{fairness}: {:e}",
+                s.max_relative()
+            );
+            for &(x, y) in &[(1234.0, 567.0), (5000.0, 4000.0), (9876.0, 7777.0)] {
+                let p = fit.eval(x, y);
+                assert!((p.x - x).abs() < 1e-9 && (p.y - y).abs() < 1e-9);
+                assert!((p.z - z(x, y)).abs() < bar_mm, "{} vs {}", p.z, z(x, y));
+            }
+            crate::surfaces::test_util::check_derivatives(&fit, 1e-5);
+        }
+    }
+
+    #[test]
+    fn footprint_and_trim_follow_the_mesh_outline() {
+        // An L-shaped plan: the fit spans the square, the footprint only the L.
+        let mut mesh = grid(20, 20, 2000.0, 2000.0, |x, y| 0.1 * x + 0.05 * y);
+        let keep = |f: &Vec<usize>, m: &PolyMesh| {
+            f.iter()
+                .all(|&v| m.vertices[v].x <= 1000.0 + 1e-9 || m.vertices[v].y <= 1000.0 + 1e-9)
+        };
+        let faces: Vec<Vec<usize>> = mesh
+            .faces
+            .iter()
+            .filter(|f| keep(f, &mesh))
+            .cloned()
+            .collect();
+        mesh.faces = faces;
+        let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
+        assert!(fit.covers(500.0, 1900.0) && fit.covers(1900.0, 500.0));
+        assert!(
+            fit.covers(2000.0, 0.0) && fit.covers(0.0, 2000.0),
+            "far corners"
+        );
+        assert!(!fit.covers(1500.0, 1500.0));
+        let layout =
+            PolyMesh::from_grid(4, 4, |r, c| fit.eval(500.0 * c as Real, 500.0 * r as Real));
+        let trimmed = fit.trim(&layout);
+        assert_eq!(trimmed.faces.len(), 12);
+        assert!(trimmed.grid.is_none());
+        assert_eq!(
+            fit.trim(&PolyMesh::from_grid(2, 2, |r, c| {
+                fit.eval(500.0 * c as Real, 500.0 * r as Real)
+            }))
+            .faces
+            .len(),
+            4
+        );
+    }
+
+    #[test]
+    fn harmonic_map_of_a_flat_rectangle_is_its_plan() {
+        // Linear functions are discrete harmonic for cotangent weights; the diagonals' zero
+        // weights (right triangles) are clamped to MIN_COTAN_WEIGHT, which costs a little.
+        let mesh = grid(30, 20, 3000.0, 2000.0, |_, _| 0.0);
+        let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let uv = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
+        for (p, q) in mesh.vertices.iter().zip(&uv) {
+            assert!(
+                (q[0] - p.x).abs() < 1.0 && (q[1] - p.y).abs() < 1.0,
+                "{p:?} -> {q:?}"
+            );
+        }
+        // A closed tube has two boundary loops: no disc.
+        let tube = PolyMesh::from_grid(4, 12, |r, c| {
+            let a = std::f64::consts::TAU * c as Real / 12.0;
+            Vec3::new(a.cos(), a.sin(), r as Real)
+        })
+        .weld(1e-9);
+        let tris: Vec<[usize; 3]> = tube
+            .faces
+            .iter()
+            .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
+            .collect();
+        assert!(disc_parametrisation(&tube, &tris).is_none());
+    }
+}
