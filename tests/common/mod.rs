@@ -279,14 +279,24 @@ pub fn python_with(packages: &[&str]) -> Option<Command> {
             String::from_utf8_lossy(&out.stderr)
         );
     };
+    // Made aside and renamed into place, so a half-made environment (a Python without its
+    // `venv` module leaves one) is never taken for a working one.
     let made_venv = venv_python.exists()
-        || (!site.exists()
-            && Command::new("python3")
+        || (!site.exists() && {
+            let tmp = base.join("venv-new");
+            let _ = std::fs::remove_dir_all(&tmp);
+            let ok = Command::new("python3")
                 .args(["-m", "venv"])
-                .arg(&venv)
+                .arg(&tmp)
                 .output()
-                .is_ok_and(|o| o.status.success())
-            && venv_python.exists());
+                .is_ok_and(|o| o.status.success());
+            if ok {
+                std::fs::rename(&tmp, &venv).expect("move the environment into place");
+            } else {
+                let _ = std::fs::remove_dir_all(&tmp);
+            }
+            ok && venv_python.exists()
+        });
     let command = || {
         if made_venv {
             Command::new(&venv_python)
@@ -307,29 +317,17 @@ pub fn python_with(packages: &[&str]) -> Option<Command> {
         })
         .collect();
     if !missing.is_empty() {
-        let mut pip = if made_venv {
-            let mut c = Command::new(&venv_python);
-            c.args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-            ]);
-            c
-        } else {
-            let mut c = Command::new("python3");
-            c.args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-            ])
-            .arg("--target")
-            .arg(&site);
-            c
-        };
+        let mut pip = command();
+        pip.args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ]);
+        if !made_venv {
+            pip.arg("--target").arg(&site);
+        }
         pip.args(&missing);
         run(&mut pip, &format!("pip install {missing:?} for the tests"));
     }
