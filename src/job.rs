@@ -181,6 +181,9 @@ pub struct ModelSection {
     /// Face distance of the offset layer in mm (conical models): positive along the node axes
     /// (the side the faces' normals point to), negative against them.
     pub offset: Real,
+    /// Trimmed boundary pieces smaller than this fraction of `panel_size²` are left out: a
+    /// sliver costs as much handling as a whole panel and breaks easily.
+    pub min_panel_fraction: Real,
 }
 
 impl Default for ModelSection {
@@ -194,6 +197,7 @@ impl Default for ModelSection {
             cols: None,
             levels: 2,
             offset: 100.0,
+            min_panel_fraction: 0.02,
         }
     }
 }
@@ -220,6 +224,10 @@ pub struct Tolerances {
     /// Max beam twist in degrees over beams between interior nodes (conical default 0.001;
     /// other models: no check unless given).
     pub beam_twist_deg: Option<Real>,
+    /// Least coverage (model area over design-surface area). Default 0.995 for layouts
+    /// generated on a `pq` model (trimmed to the boundary); a designer's own layout and
+    /// conical or gridshell models are checked only when the job sets it.
+    pub coverage: Option<Real>,
 }
 
 impl Default for Tolerances {
@@ -233,6 +241,7 @@ impl Default for Tolerances {
             offset_error: Some(1e-6),
             offset_normal_angle_deg: Some(1e-6 * 180.0 / std::f64::consts::PI),
             beam_twist_deg: None,
+            coverage: None,
         }
     }
 }
@@ -416,6 +425,12 @@ impl Job {
         if !(1..=6).contains(&m.levels) {
             return Err(self.invalid("model.levels", "must be between 1 and 6"));
         }
+        if !(m.min_panel_fraction.is_finite() && (0.0..1.0).contains(&m.min_panel_fraction)) {
+            return Err(self.invalid(
+                "model.min_panel_fraction",
+                "must be at least 0 and below 1 (a fraction of panel_size²)",
+            ));
+        }
         let so = &self.solver;
         for (key, v) in [
             ("solver.closeness_weight", so.closeness_weight),
@@ -459,6 +474,14 @@ impl Job {
                     "an impossible tolerance: must be a positive number (a large value relaxes the check)",
                 ));
             }
+        }
+        if let Some(c) = t.coverage
+            && !(c.is_finite() && (0.0..=1.0).contains(&c))
+        {
+            return Err(self.invalid(
+                "tolerances.coverage",
+                "must be a fraction between 0 and 1 (0 turns the check off)",
+            ));
         }
         self.fabrication
             .validate()

@@ -11,7 +11,9 @@ use crate::model;
 use crate::quality::{self, Stats};
 use crate::report::{Level, Miss, Report, StructureSummary};
 use crate::solver::{self, IterationRecord, Observer};
-use crate::surfaces::{self, BuiltinParams, DesignSurface, MeshSurface, Surface};
+use crate::surfaces::{
+    self, BuiltinParams, DesignSurface, MeshSurface, ParametricSurface, Surface,
+};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::Path;
@@ -107,8 +109,13 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
     })
 }
 
-/// The initial mesh at the coarsest level and how many levels to run.
-fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> {
+/// The initial mesh at the coarsest level and how many levels to run; a generated layout is
+/// laid out on `extended` when given (the design surface grown past its boundary).
+fn initial_mesh(
+    job: &Job,
+    design: &Design,
+    extended: Option<&dyn surfaces::ParametricSurface>,
+) -> Result<(PolyMesh, usize), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
     if let Some(init) = &job.model.init {
@@ -123,7 +130,7 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
     let levels = if gridshell { 1 } else { job.model.levels };
     let coarsen = 1usize << (levels - 1);
     let coarse_size = job.model.panel_size * coarsen as Real;
-    if let Some(param) = design.surface.parametric() {
+    if let Some(param) = extended.or(design.surface.parametric()) {
         let mesh = match job.model.layout {
             Layout::Parameter => {
                 let (rows, cols) = match (job.model.rows, job.model.cols) {
@@ -133,6 +140,15 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize), Error> 
                             .map_err(|e| model_error(&e))?;
                         (r.unwrap_or(pr), c.unwrap_or(pc))
                     }
+                };
+                let (rows, cols) = match (extended, design.surface.parametric()) {
+                    (Some(e), Some(d)) => model::trim::grown_counts(
+                        (rows, cols),
+                        (job.model.rows, job.model.cols),
+                        d.domain(),
+                        e.domain(),
+                    ),
+                    _ => (rows, cols),
                 };
                 model::param_grid(
                     param,
@@ -174,7 +190,14 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
     let gridshell = job.model.kind == ModelKind::Gridshell;
-    let (mesh, levels) = initial_mesh(job, &design)?;
+    let extended = extended_surface(job, &design);
+    let (mesh, levels) = initial_mesh(
+        job,
+        &design,
+        extended
+            .as_ref()
+            .map(|e| e.parametric() as &dyn surfaces::ParametricSurface),
+    )?;
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
     if gridshell {
@@ -190,6 +213,12 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         t_start.elapsed().as_secs_f64(),
     );
     let surface = design.surface.surface();
+    // A trimmed layout is optimised on the extended surface, so vertices past the boundary
+    // stay on the surface's continuation instead of being pulled back onto its edge.
+    let work_surface: &dyn Surface = match &extended {
+        Some(e) => e,
+        None => surface,
+    };
     let initial_mesh = mesh.clone();
 
     let t_solve = Instant::now();
@@ -203,7 +232,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
         let conical = job.model.kind == ModelKind::Conical;
-        let outcome = solver::optimise(&mesh, surface, &job.solver, conical, &mut observer)?;
+        let outcome = solver::optimise(&mesh, work_surface, &job.solver, conical, &mut observer)?;
         timings.insert(
             format!("level_{}_solve_s", level + 1),
             t_level.elapsed().as_secs_f64(),
@@ -218,7 +247,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         if level + 1 < levels {
             // Subdivision shrinks the mesh off the surface; start the next level on it.
             mesh = model::subdivide(&mesh).map_err(|e| Error::Model(e.to_string()))?;
-            let on_surface = surfaces::closest_points(surface, &mesh.vertices);
+            let on_surface = surfaces::closest_points(work_surface, &mesh.vertices);
             for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
                 *v = c.point;
             }
@@ -226,9 +255,69 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     }
     timings.insert("solve_s".to_string(), t_solve.elapsed().as_secs_f64());
 
+    // Boundary panels are cut by the boundary curtain after the last level.
+    let mut ids = None;
+    let mut trim_summary = None;
+    if let (Some(ext), DesignSurface::Analytic(design_analytic)) = (&extended, &design.surface) {
+        progress.stage("trimming boundary panels to the design boundary");
+        let t_trim = Instant::now();
+        let builtin = design_analytic.parametric();
+        let curtain = model::trim::design_curtain(builtin, ext, design_analytic.periodic());
+        let min_area = job.model.min_panel_fraction * job.model.panel_size.powi(2);
+        let trimmed = model::trim::trim(&mesh, &curtain, min_area);
+        if trimmed.mesh.faces.is_empty() {
+            return Err(Error::Model(format!(
+                "{}: no panel of the layout lies inside the design boundary; use a smaller model.panel_size",
+                job.source.display()
+            )));
+        }
+        let grid_ids = fabricate::panel_ids(&mesh);
+        let cut_faces = trimmed.mesh.faces.len();
+        let (trimmed_mesh, filled) = if builtin.plan_parameters() {
+            let f = model::fill::fill_pockets(
+                &trimmed.mesh,
+                builtin.domain(),
+                &|x, y| builtin.eval(x, y),
+                job.model.panel_size,
+                min_area,
+            );
+            (f.mesh, (f.triangles, f.area))
+        } else {
+            (trimmed.mesh, (0, 0.0))
+        };
+        // Grid layouts keep their grid IDs (fill triangles are numbered by face); other
+        // layouts number the trimmed faces.
+        ids = mesh.grid.is_some().then(|| {
+            let mut ids: Vec<String> = trimmed
+                .source
+                .iter()
+                .map(|&f| grid_ids[f].clone())
+                .collect();
+            ids.extend((cut_faces..trimmed_mesh.faces.len()).map(|f| format!("P-{f}")));
+            ids
+        });
+        trim_summary = Some(crate::report::TrimSummary {
+            curtain: if builtin.plan_parameters() {
+                "vertical".into()
+            } else {
+                "surface normals".into()
+            },
+            cut: trimmed.cut.iter().filter(|&&c| c).count(),
+            outside: trimmed.outside,
+            slivers: trimmed.slivers,
+            sliver_area_mm2: trimmed.sliver_area,
+            fill_triangles: filled.0,
+            fill_area_mm2: filled.1,
+        });
+        mesh = trimmed_mesh;
+        timings.insert("trim_s".to_string(), t_trim.elapsed().as_secs_f64());
+    }
+
     progress.stage("making panels and nesting them on sheets");
     let t_fab = Instant::now();
-    let layout = fabricate::layout_panels(&mesh, &job.fabrication).map_err(|e| match e {
+    let ids = ids.unwrap_or_else(|| fabricate::panel_ids(&mesh));
+    let layout = fabricate::nesting::layout_panels_with_ids(&mesh, ids, &job.fabrication)
+        .map_err(|e| match e {
         // The input faces were valid, so a folded panel is the optimisation's doing.
         fabricate::FabricationError::SelfIntersecting { .. } => Error::Model(format!(
             "{e} after optimisation: the layout folded while being made planar; \
@@ -254,9 +343,10 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         vertices: mesh.vertices.len(),
         faces: mesh.faces.len(),
         figures: figure_map(&mesh, Some(surface)),
-        initial_figures: figure_map(&initial_mesh, Some(surface)),
+        initial_figures: figure_map(&initial_mesh, Some(work_surface)),
         levels: level_reports,
         coverage: coverage(&mesh, &surface_mesh),
+        trim: trim_summary,
         ..Report::default()
     };
     if job.model.kind == ModelKind::Conical {
@@ -302,6 +392,36 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         t_start,
     )?;
     Ok(report)
+}
+
+/// The design surface grown past its boundary by [`model::trim::GROWTH`] panel sizes, for
+/// layouts whose boundary panels are trimmed: generated layouts of `pq` models on built-in
+/// surfaces. Not for a designer's layout (`model.init`, kept as drawn), a sliding boundary
+/// (it already ends on the boundary curve), conical models (a trimmed panel has no cone at
+/// its new corners, so the exact offset and the torsion-free beams would be lost there) and
+/// gridshells (built as given).
+fn extended_surface(
+    job: &Job,
+    design: &Design,
+) -> Option<surfaces::Analytic<surfaces::Grown<surfaces::Builtin>>> {
+    let DesignSurface::Analytic(a) = &design.surface else {
+        return None;
+    };
+    if job.model.kind != ModelKind::Pq
+        || job.model.init.is_some()
+        || job.solver.boundary == solver::BoundaryMode::Sliding
+    {
+        return None;
+    }
+    let builtin = a.parametric().clone();
+    let limits = builtin.regular_limits();
+    let grown = surfaces::Grown::new(
+        builtin,
+        model::trim::GROWTH * job.model.panel_size,
+        a.periodic(),
+        limits,
+    );
+    Some(surfaces::Analytic::new(grown))
 }
 
 /// Model area over the area of the design surface's tessellation (0 for a surface of no area).

@@ -85,6 +85,26 @@ pub struct StructureSummary {
     pub notes: Vec<String>,
 }
 
+/// What trimming the boundary panels did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct TrimSummary {
+    /// The curtain the panels were cut by (`vertical` or `surface normals`).
+    pub curtain: String,
+    /// Panels cut by the boundary (their `n_vertices` may differ from 4).
+    pub cut: usize,
+    /// Panels of the extended net left out because they lay outside the boundary.
+    pub outside: usize,
+    /// Cut pieces left out because their area was below `model.min_panel_fraction`.
+    pub slivers: usize,
+    /// Total area of those pieces, mm².
+    pub sliver_area_mm2: Real,
+    /// Flat triangles added over pockets the net left bare inside the boundary (around
+    /// umbilics, where a principal net cannot be regular).
+    pub fill_triangles: usize,
+    /// Their total area, mm².
+    pub fill_area_mm2: Real,
+}
+
 /// Everything a run reports.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct Report {
@@ -124,6 +144,8 @@ pub struct Report {
     /// (about 1 for a layout over the whole surface; a principal-line net may leave the
     /// corners of a domain bare).
     pub coverage: Real,
+    /// How boundary panels were trimmed to the design boundary (`None`: not trimmed).
+    pub trim: Option<TrimSummary>,
     /// Panel table.
     pub panels: Vec<PanelSummary>,
     /// Node axes, offset layer and beams, for models that lay out beams.

@@ -115,6 +115,16 @@ pub fn layout_panels(
     nest_panels(panels, settings)
 }
 
+/// [`layout_panels`] with the panel IDs given, one per face.
+pub fn layout_panels_with_ids(
+    mesh: &PolyMesh,
+    ids: Vec<String>,
+    settings: &FabricationSettings,
+) -> Result<PanelLayout, FabricationError> {
+    let panels = super::panels::make_panels_with_ids(mesh, ids, settings)?;
+    nest_panels(panels, settings)
+}
+
 /// An oriented part waiting to be placed: the rotation and its bounding-box size.
 struct Part {
     panel: usize,

@@ -187,7 +187,19 @@ pub fn make_panels(
     if mesh.faces.is_empty() {
         return Err(FabricationError::NoFaces);
     }
-    let ids = panel_ids(mesh);
+    make_panels_with_ids(mesh, panel_ids(mesh), settings)
+}
+
+/// [`make_panels`] with the IDs given (one per face), e.g. the grid IDs trimmed panels keep.
+pub fn make_panels_with_ids(
+    mesh: &PolyMesh,
+    ids: Vec<String>,
+    settings: &FabricationSettings,
+) -> Result<Vec<Panel>, FabricationError> {
+    settings.validate()?;
+    if mesh.faces.is_empty() || ids.len() != mesh.faces.len() {
+        return Err(FabricationError::NoFaces);
+    }
     mesh.faces
         .iter()
         .enumerate()

@@ -1,10 +1,12 @@
 //! Model initialisation: initial meshes from parametrisations and principal curvature lines,
 //! and subdivision for coarse-to-fine optimisation.
 
+pub mod fill;
 pub mod init;
 pub mod plan;
 pub mod principal;
 pub mod subdivide;
+pub mod trim;
 
 pub use init::{grid_size_for_panel, param_grid};
 pub use principal::{

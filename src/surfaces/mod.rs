@@ -59,6 +59,7 @@ pub trait ParametricSurface: Send + Sync {
 mod analytic;
 mod bvh;
 pub mod dome;
+pub mod grown;
 pub mod hypar;
 pub mod mesh_surface;
 pub mod revolution;
@@ -67,6 +68,7 @@ pub mod wave;
 
 pub use analytic::{Analytic, AnalyticOptions};
 pub use dome::{Dome, DomeParams};
+pub use grown::Grown;
 pub use hypar::{Hypar, HyparParams};
 pub use mesh_surface::{MeshSurface, MeshSurfaceError};
 pub use revolution::{Revolution, RevolutionParams};
@@ -259,6 +261,10 @@ pub enum Builtin {
     Wave(Wave),
 }
 
+/// Closest a grown dome domain comes to a pole, radians of polar angle: past the pole the
+/// parametrisation folds back over itself.
+const DOME_POLE_MARGIN: Real = 0.02;
+
 /// Names accepted by [`Builtin::from_name`].
 pub const BUILTIN_NAMES: [&str; 5] = ["dome", "torus", "hypar", "revolution", "wave"];
 
@@ -278,6 +284,26 @@ impl Builtin {
                 });
             }
         })
+    }
+
+    /// Parameter range over which the parametrisation stays regular, for growing the domain
+    /// past the boundary: a dome's polar angle stays short of its poles, the others have no
+    /// limit.
+    pub fn regular_limits(&self) -> ([Real; 2], [Real; 2]) {
+        let inf = [Real::NEG_INFINITY, Real::INFINITY];
+        match self {
+            Builtin::Dome(_) => (
+                [DOME_POLE_MARGIN, std::f64::consts::PI - DOME_POLE_MARGIN],
+                inf,
+            ),
+            _ => (inf, inf),
+        }
+    }
+
+    /// Whether the parameters are plan x and y (a height field over a rectangle): its
+    /// boundary curtain is then vertical.
+    pub fn plan_parameters(&self) -> bool {
+        matches!(self, Builtin::Wave(_) | Builtin::Hypar(_))
     }
 
     fn inner(&self) -> &dyn ParametricSurface {
