@@ -624,9 +624,28 @@ fn check_tolerances(job: &Job, report: &mut Report) {
             });
         }
     }
+    // Coverage: a least value. Generated pq layouts are trimmed to the boundary, so they
+    // must cover it; a designer's layout, a conical net and a gridshell only when asked.
+    let generated = job.model.kind == ModelKind::Pq && job.model.init.is_none();
+    if let Some(least) = t.coverage.or(generated.then_some(COVERAGE_DEFAULT)) {
+        report.tolerances.insert("coverage".into(), least);
+        if report.coverage.is_nan() || report.coverage < least {
+            report.misses.push(Miss {
+                figure: "coverage".into(),
+                statistic: "min".into(),
+                value: report.coverage,
+                tolerance: least,
+            });
+        }
+    }
     report.ok = report.misses.is_empty();
     report.for_fabrication = report.ok;
 }
+
+/// Least coverage of a generated `pq` layout when the job sets none: trimmed boundary
+/// panels leave only the slivers below `model.min_panel_fraction` and the chord-versus-arc
+/// difference of the panels bare.
+const COVERAGE_DEFAULT: Real = 0.995;
 
 fn fill_fabrication(report: &mut Report, layout: &PanelLayout) {
     report.sheets = layout.sheet_summaries();
@@ -715,6 +734,7 @@ fn text_outputs(
 /// Preview images: the mesh coloured by planarity before and after, and the first sheets.
 fn preview_outputs(
     job: &Job,
+    outline: &[[Vec3; 2]],
     initial: &PolyMesh,
     mesh: &PolyMesh,
     layout: &PanelLayout,
@@ -743,6 +763,7 @@ fn preview_outputs(
         let top = worst.iter().copied().fold(0.0, Real::max);
         let options = export::png::MeshPreviewOptions {
             title: "LARGEST BEAM TWIST AROUND EACH PANEL (DEG)".into(),
+            outline: outline.to_vec(),
             ..Default::default()
         };
         let scale = export::png::ColorScale::Linear {
@@ -758,6 +779,7 @@ fn preview_outputs(
         let h: Vec<Real> = curvature.iter().map(|c| c.0 * 1000.0).collect();
         let options = export::png::MeshPreviewOptions {
             title: "MEAN CURVATURE FROM THE OFFSET (1/M)".into(),
+            outline: outline.to_vec(),
             ..Default::default()
         };
         // Linear between the 2nd and 98th percentiles, so a few boundary faces cannot wash
@@ -803,6 +825,7 @@ fn preview_outputs(
     for (name, m, title) in meshes {
         let options = export::png::MeshPreviewOptions {
             title: title.into(),
+            outline: outline.to_vec(),
             ..Default::default()
         };
         let png = export::png::mesh_preview(
@@ -880,7 +903,19 @@ fn write_outputs(
                 .map(|f| (f, t.elapsed().as_secs_f64()))
         });
         let t = Instant::now();
-        let previews = preview_outputs(job, initial, mesh, layout, structure)
+        // The design outline: boundary edges of surface.obj, in a fixed order.
+        let mut edges: Vec<(usize, usize)> = surface_mesh
+            .edge_faces()
+            .into_iter()
+            .filter(|(_, f)| f.len() == 1)
+            .map(|(e, _)| e)
+            .collect();
+        edges.sort_unstable();
+        let outline: Vec<[Vec3; 2]> = edges
+            .into_iter()
+            .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
+            .collect();
+        let previews = preview_outputs(job, &outline, initial, mesh, layout, structure)
             .map(|f| (f, t.elapsed().as_secs_f64()));
         (
             text.join()
@@ -973,14 +1008,15 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
         let _ = writeln!(s, "all tolerances met; outputs in {}", out_dir.display());
     } else {
         for m in &report.misses {
+            let (op, factor) = if m.statistic == "min" {
+                ("<", m.tolerance / m.value)
+            } else {
+                (">", m.value / m.tolerance)
+            };
             let _ = writeln!(
                 s,
-                "MISSED {} {} = {:.3e} > tolerance {:.3e} ({:.1}x)",
-                m.statistic,
-                m.figure,
-                m.value,
-                m.tolerance,
-                m.value / m.tolerance
+                "MISSED {} {} = {:.3e} {op} tolerance {:.3e} ({factor:.1}x)",
+                m.statistic, m.figure, m.value, m.tolerance,
             );
         }
         let _ = writeln!(

@@ -339,7 +339,10 @@ impl Page {
                 .collect(),
             total_parts: r.sheets.iter().map(|s| s.parts).sum(),
             utilisation: fmt_percent(r.utilisation),
-            coverage: fmt_percent(r.coverage),
+            coverage: match r.tolerances.get("coverage") {
+                Some(&t) => format!("{} (at least {})", fmt_percent(r.coverage), fmt_percent(t)),
+                None => fmt_percent(r.coverage),
+            },
             panel_area_unit: area_unit,
             panels,
             panels_total: r.panels.len(),
@@ -398,7 +401,12 @@ fn figure_rows(r: &Report) -> Vec<FigureRow> {
     let mut names: BTreeSet<String> = known.iter().map(|s| s.to_string()).collect();
     let mut max_tol = std::collections::BTreeMap::new();
     let mut mean_tol = std::collections::BTreeMap::new();
-    for (k, &v) in &r.tolerances {
+    // Coverage is one number, not a figure with statistics: shown with the surface.
+    for (k, &v) in r
+        .tolerances
+        .iter()
+        .filter(|(k, _)| k.as_str() != "coverage")
+    {
         match k.strip_suffix("_mean") {
             Some(base) if known.contains(base) || !known.contains(k.as_str()) => {
                 mean_tol.insert(base.to_string(), v);

@@ -171,6 +171,9 @@ pub struct MeshPreviewOptions {
     pub azimuth_deg: Real,
     /// Camera elevation above the horizon in degrees.
     pub elevation_deg: Real,
+    /// Segments of the design surface's outline, drawn over the mesh so that area the
+    /// mesh leaves uncovered shows.
+    pub outline: Vec<[Vec3; 2]>,
 }
 
 impl Default for MeshPreviewOptions {
@@ -181,9 +184,13 @@ impl Default for MeshPreviewOptions {
             title: String::new(),
             azimuth_deg: -60.0,
             elevation_deg: 35.0,
+            outline: Vec::new(),
         }
     }
 }
+
+/// Colour of the design outline on mesh previews: magenta, apart from every colour scale.
+const OUTLINE: [u8; 3] = [200, 0, 160];
 
 /// Width of the colour-bar column at the right of a mesh preview.
 const BAR_COLUMN: f32 = 170.0;
@@ -247,7 +254,15 @@ pub fn mesh_preview(
         (w as f32 - BAR_COLUMN - MARGIN).max(MARGIN + 1.0),
         (h as f32 - MARGIN).max(MARGIN + title_band + 1.0),
     );
-    if let (Some(area), Some(fit)) = (area, Fit::of(polys.iter().flat_map(|p| p.2.iter()))) {
+    let outline: Vec<[Real; 2]> = options
+        .outline
+        .iter()
+        .flatten()
+        .filter(|p| p.iter().all(|c| c.is_finite()))
+        .map(|p| [p.dot(&right), p.dot(&up)])
+        .collect();
+    let fit = Fit::of(polys.iter().flat_map(|p| p.2.iter()).chain(outline.iter()));
+    if let (Some(area), Some(fit)) = (area, fit) {
         let fit = fit.into_rect(area);
         // Edges would blacken dense meshes: thin them out with the on-screen face size.
         let mean_side = fit.scale * mean_projected_edge(&polys);
@@ -294,6 +309,25 @@ pub fn mesh_preview(
             if edge_alpha > 0.0 {
                 pixmap.stroke_path(&path, &edge, &stroke, Transform::identity(), None);
             }
+        }
+        let mut pb = PathBuilder::new();
+        for seg in outline.chunks_exact(2) {
+            let (a, b) = (fit.map(&seg[0]), fit.map(&seg[1]));
+            pb.move_to(a.0, a.1);
+            pb.line_to(b.0, b.1);
+        }
+        if let Some(path) = pb.finish() {
+            let mut paint = Paint {
+                anti_alias: true,
+                ..Paint::default()
+            };
+            paint.set_color_rgba8(OUTLINE[0], OUTLINE[1], OUTLINE[2], 255);
+            let line = Stroke {
+                width: 1.6,
+                line_cap: tiny_skia::LineCap::Round,
+                ..Stroke::default()
+            };
+            pixmap.stroke_path(&path, &paint, &line, Transform::identity(), None);
         }
     }
     if !options.title.is_empty() {
