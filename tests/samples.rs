@@ -25,7 +25,14 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
         (coverage - reported).abs() <= 1e-6,
         "{label}: coverage {coverage} from the files, {reported} in the report"
     );
+    // Trimmed boundary panels are n-gons: planarity by the n-gon definition, and none folded.
     let planarity = Stats::of(&quality::planarity(&model));
+    let defect = Stats::of(&quality::angle_defects(&model));
+    assert!(
+        defect.max <= 1e-2,
+        "{label}: max angle-sum defect {:.3e} from model.obj",
+        defect.max
+    );
     assert!(
         planarity.max <= 1e-5,
         "{label}: max planarity {:.3e} from model.obj",
@@ -103,6 +110,12 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
         let cut = holding[0];
         let flat = outline_edge_lengths(&cut.points);
         let expect = projected_edge_lengths(&model.face_points(face));
+        let n_vertices: usize = row[col("n_vertices")].parse().unwrap();
+        assert_eq!(
+            n_vertices,
+            model.faces[face].len(),
+            "{label}: {id} n_vertices"
+        );
         assert_eq!(flat.len(), expect.len(), "{label}: {id} corner count");
         let expect = if joint_gap == 0.0 {
             expect
@@ -197,6 +210,25 @@ fn bbox(p: &[panelize::math::Vec2]) -> (panelize::math::Vec2, panelize::math::Ve
     (lo, hi)
 }
 
+/// Least coverage of a generated layout, re-measured from `model.obj` against `surface.obj`,
+/// and that boundary panels were cut to reach it (their DXF outlines and `n_vertices` are
+/// matched face by face in `assert_pq_bars`).
+fn assert_covers(out: &Path, label: &str) {
+    let model = read_obj(&out.join("model.obj"));
+    let surface = read_obj(&out.join("surface.obj"));
+    let coverage = model.area() / surface.area();
+    assert!(
+        coverage >= 0.995,
+        "{label}: covers {:.2} % of surface.obj",
+        100.0 * coverage
+    );
+    let report = read_report(out);
+    if report["trim"].is_object() {
+        let cut = report["trim"]["cut"].as_u64().unwrap();
+        assert!(cut > 0, "{label}: trimmed, but no panel was cut");
+    }
+}
+
 #[test]
 fn default_run_meets_the_bars() {
     let dir = tempfile::tempdir().unwrap();
@@ -205,6 +237,7 @@ fn default_run_meets_the_bars() {
     // The principal-line net leaves the canopy's corners bare; the summary says how much.
     assert!(text(&o).contains("% of the design surface"), "{}", text(&o));
     assert_pq_bars(&dir.path().join("out"), "default", 0.0);
+    assert_covers(&dir.path().join("out"), "default");
 }
 
 #[test]
@@ -222,11 +255,15 @@ fn every_sample_job_meets_the_bars() {
         let out = dir.path().join(&name);
         let o = run_job(dir.path(), &job, &out);
         assert_eq!(code(&o), 0, "{name}: {}", text(&o));
-        let gap = panelize::job::Job::load(&job)
-            .unwrap()
-            .fabrication
-            .joint_gap;
-        assert_pq_bars(&out, &name, gap);
+        let loaded = panelize::job::Job::load(&job).unwrap();
+        assert_pq_bars(&out, &name, loaded.fabrication.joint_gap);
+        // Generated pq layouts cover their surface; a designer's layout, a conical net
+        // (not trimmed) and a gridshell (built as given) are only reported.
+        let generated =
+            loaded.model.kind == panelize::job::ModelKind::Pq && loaded.model.init.is_none();
+        if generated {
+            assert_covers(&out, &name);
+        }
     }
 }
 
@@ -319,4 +356,24 @@ fn sliding_boundary_ends_on_the_patch_edges() {
         worst <= 1e-4 * diag,
         "boundary vertex {worst} mm off the patch edge"
     );
+}
+
+#[test]
+fn coverage_below_its_tolerance_is_a_miss() {
+    // The conical roof is not trimmed: with a coverage tolerance set it misses, exits 1 and
+    // says by how much.
+    let dir = tempfile::tempdir().unwrap();
+    let text_of = std::fs::read_to_string(root().join("samples/conical-roof.toml")).unwrap();
+    let job = dir.path().join("conical-roof.toml");
+    std::fs::write(&job, format!("{text_of}\n[tolerances]\ncoverage = 0.995\n")).unwrap();
+    let out = dir.path().join("out");
+    let o = panelize(
+        dir.path(),
+        &["run", job.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert!(text(&o).contains("MISSED min coverage"), "{}", text(&o));
+    let report = read_report(&out);
+    assert_eq!(report["misses"][0]["figure"], "coverage");
+    assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
 }
