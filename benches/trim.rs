@@ -89,17 +89,17 @@ fn main() {
     let wave = Builtin::Wave(Wave::new(WaveParams::default()).expect("default wave"));
     let dome = Builtin::Dome(Dome::new(DomeParams::default()).expect("default dome"));
     if run("wave") {
-        // 120 mm cells over the 30 m x 20 m canopy: about 1,000 cross its edge.
+        // Cells of about 150 mm over the 30 m x 20 m canopy: about 1,000 cross its edge.
         case(
             "wave, vertical curtain",
             wave,
             180.0,
-            (280, 380),
+            (215, 292),
             20f64.to_radians(),
         );
     }
     if run("dome") {
-        // 500 panels round each of the two rims.
-        case("dome, normal curtain", dome, 1500.0, (40, 500), 0.0);
+        // 500 azimuth columns: 500 panels cross each of the two rims.
+        case("dome, normal curtain", dome, 1500.0, (500, 40), 0.0);
     }
 }
