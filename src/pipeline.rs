@@ -373,7 +373,11 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         report.figures.extend(st.figures.clone());
         report.structure = Some(st.summary.clone());
     }
-    check_tolerances(job, &mut report);
+    // A quad design mesh is its own layout: the designer's, like `model.init`.
+    let generated = job.model.kind == ModelKind::Pq
+        && job.model.init.is_none()
+        && !design.mesh.as_ref().is_some_and(|m| m.is_quad());
+    check_tolerances(job, generated, &mut report);
     fill_fabrication(&mut report, &layout);
 
     progress.stage("writing outputs");
@@ -573,8 +577,9 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
 /// Beam twist tolerance of conical models when the job sets none (design bar: 0.001°).
 const CONICAL_TWIST_DEG: Real = 1e-3;
 
-/// Compares figures with the job's tolerances and records every miss.
-fn check_tolerances(job: &Job, report: &mut Report) {
+/// Compares figures with the job's tolerances and records every miss; `generated`: the
+/// layout was generated (not the designer's), so coverage is checked by default.
+fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
     let t = &job.tolerances;
     let twist_default = (job.model.kind == ModelKind::Conical).then_some(CONICAL_TWIST_DEG);
     let checks = [
@@ -626,7 +631,6 @@ fn check_tolerances(job: &Job, report: &mut Report) {
     }
     // Coverage: a least value. Generated pq layouts are trimmed to the boundary, so they
     // must cover it; a designer's layout, a conical net and a gridshell only when asked.
-    let generated = job.model.kind == ModelKind::Pq && job.model.init.is_none();
     if let Some(least) = t.coverage.or(generated.then_some(COVERAGE_DEFAULT)) {
         report.tolerances.insert("coverage".into(), least);
         if report.coverage.is_nan() || report.coverage < least {

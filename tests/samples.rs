@@ -234,7 +234,7 @@ fn default_run_meets_the_bars() {
     let dir = tempfile::tempdir().unwrap();
     let o = panelize(dir.path(), &["run"]);
     assert_eq!(code(&o), 0, "{}", text(&o));
-    // The principal-line net leaves the canopy's corners bare; the summary says how much.
+    // The summary says how much of the canopy the panels cover.
     assert!(text(&o).contains("% of the design surface"), "{}", text(&o));
     assert_pq_bars(&dir.path().join("out"), "default", 0.0);
     assert_covers(&dir.path().join("out"), "default");
