@@ -890,6 +890,35 @@ mod tests {
     }
 
     #[test]
+    fn design_outline_shows_beyond_the_mesh() {
+        // A 1 x 1 mesh inside a 3 x 3 outline: the outline is drawn, also where no face is.
+        let mesh = flat_grid(1, 1);
+        let corners = [(0.0, 0.0), (3.0, 0.0), (3.0, 3.0), (0.0, 3.0)];
+        let outline = (0..4)
+            .map(|k| {
+                let (a, b) = (corners[k], corners[(k + 1) % 4]);
+                [Vec3::new(a.0, a.1, 0.0), Vec3::new(b.0, b.1, 0.0)]
+            })
+            .collect();
+        let opts = MeshPreviewOptions {
+            width: 600,
+            height: 400,
+            outline,
+            ..Default::default()
+        };
+        let png = mesh_preview(&mesh, &[1e-5], ColorScale::PLANARITY, &opts).unwrap();
+        let p = Pixmap::decode_png(&png).unwrap();
+        assert!(count_in_area(&p, OUTLINE) > 500, "outline pixels");
+        let without = MeshPreviewOptions {
+            outline: Vec::new(),
+            ..opts
+        };
+        let png = mesh_preview(&mesh, &[1e-5], ColorScale::PLANARITY, &without).unwrap();
+        let p = Pixmap::decode_png(&png).unwrap();
+        assert_eq!(count_in_area(&p, OUTLINE), 0);
+    }
+
+    #[test]
     fn nan_values_are_grey_and_missing_values_too() {
         let mesh = flat_grid(2, 2);
         let opts = MeshPreviewOptions {
