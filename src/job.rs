@@ -196,6 +196,9 @@ pub struct ModelSection {
     /// Face distance of the offset layer in mm (conical models): positive along the node axes
     /// (the side the faces' normals point to), negative against them.
     pub offset: Real,
+    /// Trimmed boundary pieces smaller than this fraction of `panel_size²` are left out: a
+    /// sliver costs as much handling as a whole panel and breaks easily.
+    pub min_panel_fraction: Real,
 }
 
 impl Default for ModelSection {
@@ -209,6 +212,7 @@ impl Default for ModelSection {
             cols: None,
             levels: 2,
             offset: 100.0,
+            min_panel_fraction: 0.02,
         }
     }
 }
@@ -238,6 +242,10 @@ pub struct Tolerances {
     /// Max overlap in mm of a beam end, as cut, with another beam at its node (models with
     /// beams; default: no overlap, to within 1 µm).
     pub beam_clash_mm: Option<Real>,
+    /// Least coverage (model area over design-surface area). Default 0.995 for layouts
+    /// generated on a `pq` model (trimmed to the boundary); a designer's own layout and
+    /// conical or gridshell models are checked only when the job sets it.
+    pub coverage: Option<Real>,
 }
 
 impl Default for Tolerances {
@@ -252,6 +260,7 @@ impl Default for Tolerances {
             offset_normal_angle_deg: Some(1e-6 * 180.0 / std::f64::consts::PI),
             beam_twist_deg: None,
             beam_clash_mm: Some(crate::fabricate::clash::CLASH_TOLERANCE_MM),
+            coverage: None,
         }
     }
 }
@@ -473,6 +482,12 @@ impl Job {
                 ),
             ));
         }
+        if !(m.min_panel_fraction.is_finite() && (0.0..1.0).contains(&m.min_panel_fraction)) {
+            return Err(self.invalid(
+                "model.min_panel_fraction",
+                "must be at least 0 and below 1 (a fraction of panel_size²)",
+            ));
+        }
         self.validate_layout_keys()?;
         self.validate_solver()?;
         let t = &self.tolerances;
@@ -498,6 +513,14 @@ impl Job {
                     "an impossible tolerance: must be a positive number (a large value relaxes the check)",
                 ));
             }
+        }
+        if let Some(c) = t.coverage
+            && !(c.is_finite() && (0.0..=1.0).contains(&c))
+        {
+            return Err(self.invalid(
+                "tolerances.coverage",
+                "must be a fraction between 0 and 1 (0 turns the check off)",
+            ));
         }
         self.fabrication
             .validate()

@@ -12,7 +12,8 @@ use crate::quality::{self, Stats};
 use crate::report::{Level, Miss, Report, StructureSummary};
 use crate::solver::{self, IterationRecord, Observer};
 use crate::surfaces::{
-    self, Analytic, BuiltinParams, DesignSurface, FitSummary, FittedSurface, MeshSurface, Surface,
+    self, Analytic, BuiltinParams, DesignSurface, FitSummary, FittedSurface, MeshSurface,
+    ParametricSurface, Surface,
 };
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -209,8 +210,14 @@ fn designer_start(mesh: PolyMesh) -> (PolyMesh, usize, Refine) {
 }
 
 /// The initial mesh at the coarsest level, how many levels to run, how each level is refined,
-/// and whether closeness is held by default (a designer's layout given in `model.init`).
-fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize, Refine, bool), Error> {
+/// and whether closeness is held by default (a designer's layout given in `model.init`); a
+/// generated layout is laid out on `extended` when given (the design surface grown past its
+/// boundary).
+fn initial_mesh(
+    job: &Job,
+    design: &Design,
+    extended: Option<&dyn ParametricSurface>,
+) -> Result<(PolyMesh, usize, Refine, bool), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
     if let Some(init) = &job.model.init {
@@ -232,10 +239,32 @@ fn initial_mesh(job: &Job, design: &Design) -> Result<(PolyMesh, usize, Refine, 
     }
     let levels = if gridshell { 1 } else { job.model.levels };
     let m = &job.model;
-    if let Some(param) = design.surface.parametric() {
+    if let Some(param) = extended.or(design.surface.parametric()) {
         let mesh = match m.layout {
             Layout::Parameter => {
-                model::parameter_layout(param, m.rows, m.cols, m.panel_size, levels)
+                // Counts the job gives for the design domain are scaled to the grown one, so
+                // panels keep their size.
+                let (rows, cols) = match (extended, design.surface.parametric()) {
+                    (Some(e), Some(d)) if m.rows.is_some() || m.cols.is_some() => {
+                        let (pr, pc) = model::grid_size_for_panel(d, m.panel_size)
+                            .map_err(|e| model_error(&e))?;
+                        // Too many as given: the message names the job's own counts.
+                        let given = m.rows.unwrap_or(pr) as Real * m.cols.unwrap_or(pc) as Real;
+                        if given * 4f64.powi(levels as i32 - 1) > model::MAX_LAYOUT_FACES as Real {
+                            model::parameter_layout(d, m.rows, m.cols, m.panel_size, levels)
+                                .map_err(|e| model_error(&e))?;
+                        }
+                        let (r, c) = model::trim::grown_counts(
+                            (m.rows.unwrap_or(pr), m.cols.unwrap_or(pc)),
+                            (m.rows, m.cols),
+                            d.domain(),
+                            e.domain(),
+                        );
+                        (Some(r), Some(c))
+                    }
+                    _ => (m.rows, m.cols),
+                };
+                model::parameter_layout(param, rows, cols, m.panel_size, levels)
                     .map_err(|e| model_error(&e))?
             }
             Layout::Principal => {
@@ -299,7 +328,14 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
     let gridshell = job.model.kind == ModelKind::Gridshell;
-    let (mesh, levels, refine, hold) = initial_mesh(job, &design)?;
+    let extended = extended_surface(job, &design);
+    let (mesh, levels, refine, hold) = initial_mesh(
+        job,
+        &design,
+        extended
+            .as_ref()
+            .map(|e| e.parametric() as &dyn ParametricSurface),
+    )?;
     // A designer's layout must slide along the surface to become planar: closeness is held.
     let settings = solver::SolverSettings {
         hold_closeness: job.solver.hold_closeness.or(Some(hold)),
@@ -320,6 +356,12 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         t_start.elapsed().as_secs_f64(),
     );
     let surface = design.surface.surface();
+    // A trimmed layout is optimised on the extended surface, so vertices past the boundary
+    // stay on the surface's continuation instead of being pulled back onto its edge.
+    let work_surface: &dyn Surface = match &extended {
+        Some(e) => e,
+        None => surface,
+    };
     let initial_mesh = mesh.clone();
 
     let t_solve = Instant::now();
@@ -333,7 +375,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
         let conical = job.model.kind == ModelKind::Conical;
-        let outcome = solver::optimise(&mesh, surface, &settings, conical, &mut observer)?;
+        let outcome = solver::optimise(&mesh, work_surface, &settings, conical, &mut observer)?;
         timings.insert(
             format!("level_{}_solve_s", level + 1),
             t_level.elapsed().as_secs_f64(),
@@ -346,14 +388,74 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         });
         mesh = outcome.mesh;
         if level + 1 < levels {
-            mesh = refine.next(level, &mesh, surface)?;
+            mesh = refine.next(level, &mesh, work_surface)?;
         }
     }
     timings.insert("solve_s".to_string(), t_solve.elapsed().as_secs_f64());
 
+    // Boundary panels are cut by the boundary curtain after the last level.
+    let mut ids = None;
+    let mut trim_summary = None;
+    if let (Some(ext), DesignSurface::Analytic(design_analytic)) = (&extended, &design.surface) {
+        progress.stage("trimming boundary panels to the design boundary");
+        let t_trim = Instant::now();
+        let builtin = design_analytic.parametric();
+        let curtain = model::trim::design_curtain(builtin, ext, design_analytic.periodic());
+        let min_area = job.model.min_panel_fraction * job.model.panel_size.powi(2);
+        let trimmed = model::trim::trim(&mesh, &curtain, min_area);
+        if trimmed.mesh.faces.is_empty() {
+            return Err(Error::Model(format!(
+                "{}: no panel of the layout lies inside the design boundary; use a smaller model.panel_size",
+                job.source.display()
+            )));
+        }
+        let grid_ids = fabricate::panel_ids(&mesh);
+        let cut_faces = trimmed.mesh.faces.len();
+        let (trimmed_mesh, filled) = if builtin.plan_parameters() {
+            let f = model::fill::fill_pockets(
+                &trimmed.mesh,
+                builtin.domain(),
+                &|x, y| builtin.eval(x, y),
+                job.model.panel_size,
+                min_area,
+            );
+            (f.mesh, (f.triangles, f.area))
+        } else {
+            (trimmed.mesh, (0, 0.0))
+        };
+        // Grid layouts keep their grid IDs (fill triangles are numbered by face); other
+        // layouts number the trimmed faces.
+        ids = mesh.grid.is_some().then(|| {
+            let mut ids: Vec<String> = trimmed
+                .source
+                .iter()
+                .map(|&f| grid_ids[f].clone())
+                .collect();
+            ids.extend((cut_faces..trimmed_mesh.faces.len()).map(|f| format!("P-{f}")));
+            ids
+        });
+        trim_summary = Some(crate::report::TrimSummary {
+            curtain: if builtin.plan_parameters() {
+                "vertical".into()
+            } else {
+                "surface normals".into()
+            },
+            cut: trimmed.cut.iter().filter(|&&c| c).count(),
+            outside: trimmed.outside,
+            slivers: trimmed.slivers,
+            sliver_area_mm2: trimmed.sliver_area,
+            fill_triangles: filled.0,
+            fill_area_mm2: filled.1,
+        });
+        mesh = trimmed_mesh;
+        timings.insert("trim_s".to_string(), t_trim.elapsed().as_secs_f64());
+    }
+
     progress.stage("making panels and nesting them on sheets");
     let t_fab = Instant::now();
-    let layout = fabricate::layout_panels(&mesh, &job.fabrication).map_err(|e| match e {
+    let ids = ids.unwrap_or_else(|| fabricate::panel_ids(&mesh));
+    let layout = fabricate::nesting::layout_panels_with_ids(&mesh, ids, &job.fabrication)
+        .map_err(|e| match e {
         // The input faces were valid, so a folded panel is the optimisation's doing.
         fabricate::FabricationError::SelfIntersecting { .. } => Error::Model(format!(
             "{e} after optimisation: the layout folded while being made planar; \
@@ -379,9 +481,10 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         vertices: mesh.vertices.len(),
         faces: mesh.faces.len(),
         figures: figure_map(&mesh, Some(surface)),
-        initial_figures: figure_map(&initial_mesh, Some(surface)),
+        initial_figures: figure_map(&initial_mesh, Some(work_surface)),
         levels: level_reports,
         coverage: coverage(&mesh, &surface_mesh),
+        trim: trim_summary,
         ..Report::default()
     };
     if job.model.kind == ModelKind::Conical {
@@ -411,7 +514,12 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     if let Some(fit) = design.surface.fitted() {
         add_fit_figure(&mut report, fit.summary());
     }
-    check_tolerances(job, &mut report);
+    // Coverage is checked by default where boundary panels are trimmed: layouts generated on a
+    // built-in surface. A designer's layout (`model.init`, a quad design mesh) is kept as drawn,
+    // and a layout on a design mesh's fit is not trimmed yet, so theirs is only reported.
+    let generated =
+        job.model.kind == ModelKind::Pq && job.model.init.is_none() && design.mesh.is_none();
+    check_tolerances(job, generated, &mut report);
     fill_fabrication(&mut report, &layout);
 
     progress.stage("writing outputs");
@@ -430,6 +538,36 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         t_start,
     )?;
     Ok(report)
+}
+
+/// The design surface grown past its boundary by [`model::trim::GROWTH`] panel sizes, for
+/// layouts whose boundary panels are trimmed: generated layouts of `pq` models on built-in
+/// surfaces. Not for a designer's layout (`model.init`, kept as drawn), a sliding boundary
+/// (it already ends on the boundary curve), conical models (a trimmed panel has no cone at
+/// its new corners, so the exact offset and the torsion-free beams would be lost there) and
+/// gridshells (built as given).
+fn extended_surface(
+    job: &Job,
+    design: &Design,
+) -> Option<surfaces::Analytic<surfaces::Grown<surfaces::Builtin>>> {
+    let DesignSurface::Analytic(a) = &design.surface else {
+        return None;
+    };
+    if job.model.kind != ModelKind::Pq
+        || job.model.init.is_some()
+        || job.solver.boundary == solver::BoundaryMode::Sliding
+    {
+        return None;
+    }
+    let builtin = a.parametric().clone();
+    let limits = builtin.regular_limits();
+    let grown = surfaces::Grown::new(
+        builtin,
+        model::trim::GROWTH * job.model.panel_size,
+        a.periodic(),
+        limits,
+    );
+    Some(surfaces::Analytic::new(grown))
 }
 
 /// Model area over the area of the design surface's tessellation (0 for a surface of no area).
@@ -584,8 +722,9 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
 /// Beam twist tolerance of conical models when the job sets none (design bar: 0.001°).
 const CONICAL_TWIST_DEG: Real = 1e-3;
 
-/// Compares figures with the job's tolerances and records every miss.
-fn check_tolerances(job: &Job, report: &mut Report) {
+/// Compares figures with the job's tolerances and records every miss; `generated`: the
+/// layout was generated (not the designer's), so coverage is checked by default.
+fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
     let t = &job.tolerances;
     let twist_default = (job.model.kind == ModelKind::Conical).then_some(CONICAL_TWIST_DEG);
     let checks = [
@@ -636,9 +775,27 @@ fn check_tolerances(job: &Job, report: &mut Report) {
             });
         }
     }
+    // Coverage: a least value. Generated pq layouts are trimmed to the boundary, so they
+    // must cover it; a designer's layout, a conical net and a gridshell only when asked.
+    if let Some(least) = t.coverage.or(generated.then_some(COVERAGE_DEFAULT)) {
+        report.tolerances.insert("coverage".into(), least);
+        if report.coverage.is_nan() || report.coverage < least {
+            report.misses.push(Miss {
+                figure: "coverage".into(),
+                statistic: "min".into(),
+                value: report.coverage,
+                tolerance: least,
+            });
+        }
+    }
     report.ok = report.misses.is_empty();
     report.for_fabrication = report.ok;
 }
+
+/// Least coverage of a generated `pq` layout when the job sets none: trimmed boundary
+/// panels leave only the slivers below `model.min_panel_fraction` and the chord-versus-arc
+/// difference of the panels bare.
+const COVERAGE_DEFAULT: Real = 0.995;
 
 fn fill_fabrication(report: &mut Report, layout: &PanelLayout) {
     report.sheets = layout.sheet_summaries();
@@ -727,6 +884,7 @@ fn text_outputs(
 /// Preview images: the mesh coloured by planarity before and after, and the first sheets.
 fn preview_outputs(
     job: &Job,
+    outline: &[[Vec3; 2]],
     initial: &PolyMesh,
     mesh: &PolyMesh,
     layout: &PanelLayout,
@@ -755,6 +913,7 @@ fn preview_outputs(
         let top = worst.iter().copied().fold(0.0, Real::max);
         let options = export::png::MeshPreviewOptions {
             title: "LARGEST BEAM TWIST AROUND EACH PANEL (DEG)".into(),
+            outline: outline.to_vec(),
             ..Default::default()
         };
         let scale = export::png::ColorScale::Linear {
@@ -770,6 +929,7 @@ fn preview_outputs(
         let h: Vec<Real> = curvature.iter().map(|c| c.0 * 1000.0).collect();
         let options = export::png::MeshPreviewOptions {
             title: "MEAN CURVATURE FROM THE OFFSET (1/M)".into(),
+            outline: outline.to_vec(),
             ..Default::default()
         };
         // Linear between the 2nd and 98th percentiles, so a few boundary faces cannot wash
@@ -815,6 +975,7 @@ fn preview_outputs(
     for (name, m, title) in meshes {
         let options = export::png::MeshPreviewOptions {
             title: title.into(),
+            outline: outline.to_vec(),
             ..Default::default()
         };
         let png = export::png::mesh_preview(
@@ -892,7 +1053,19 @@ fn write_outputs(
                 .map(|f| (f, t.elapsed().as_secs_f64()))
         });
         let t = Instant::now();
-        let previews = preview_outputs(job, initial, mesh, layout, structure)
+        // The design outline: boundary edges of surface.obj, in a fixed order.
+        let mut edges: Vec<(usize, usize)> = surface_mesh
+            .edge_faces()
+            .into_iter()
+            .filter(|(_, f)| f.len() == 1)
+            .map(|(e, _)| e)
+            .collect();
+        edges.sort_unstable();
+        let outline: Vec<[Vec3; 2]> = edges
+            .into_iter()
+            .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
+            .collect();
+        let previews = preview_outputs(job, &outline, initial, mesh, layout, structure)
             .map(|f| (f, t.elapsed().as_secs_f64()));
         (
             text.join()
@@ -985,14 +1158,15 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
         let _ = writeln!(s, "all tolerances met; outputs in {}", out_dir.display());
     } else {
         for m in &report.misses {
+            let (op, factor) = if m.statistic == "min" {
+                ("<", m.tolerance / m.value)
+            } else {
+                (">", m.value / m.tolerance)
+            };
             let _ = writeln!(
                 s,
-                "MISSED {} {} = {:.3e} > tolerance {:.3e} ({:.1}x)",
-                m.statistic,
-                m.figure,
-                m.value,
-                m.tolerance,
-                m.value / m.tolerance
+                "MISSED {} {} = {:.3e} {op} tolerance {:.3e} ({factor:.1}x)",
+                m.statistic, m.figure, m.value, m.tolerance,
             );
         }
         let _ = writeln!(

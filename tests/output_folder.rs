@@ -27,15 +27,15 @@ fn conical_job(dir: &Path, name: &str, panel_size: f64, planarity_tol: f64) -> P
     path
 }
 
-/// A panels-only job on the wave canopy with about `panels` panels (no beams): slower than the
-/// conical roof, so a second run or a kill finds it mid-way.
+/// A panels-only job on the wave canopy (no beams): slower than the conical roof, so a second
+/// run or a kill finds it mid-way. Its coverage bar is relaxed: this test is about folders.
 fn panels_job(dir: &Path, name: &str, panel_size: f64) -> PathBuf {
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(
         &path,
         format!(
             "name = \"{name}\"\n[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"pq\"\n\
-             panel_size = {panel_size}\nlevels = 1\n"
+             panel_size = {panel_size}\nlevels = 1\n[tolerances]\ncoverage = 0.9\n"
         ),
     )
     .unwrap();
@@ -209,7 +209,7 @@ fn kills_at_random_moments_leave_one_complete_run() {
     let d = tempfile::tempdir().unwrap();
     // One job with an NC1 file per beam, one without beams: a mix of the two cannot hide.
     let a = conical_job(d.path(), "a", 1500.0, 1e-5);
-    let b = panels_job(d.path(), "b", 300.0);
+    let b = panels_job(d.path(), "b", 450.0);
     kill_at_random_moments([&a, &b], 24, 7);
 }
 
@@ -234,7 +234,7 @@ fn forty_kills_of_a_40k_panel_run() {
 fn a_second_run_into_a_folder_in_use_exits_2() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("out");
-    let job = panels_job(d.path(), "first", 250.0);
+    let job = panels_job(d.path(), "first", 400.0);
     let first = Command::new(env!("CARGO_BIN_EXE_panelize"))
         .current_dir(d.path())
         .arg("run")
