@@ -173,6 +173,19 @@ impl PolyMesh {
         m
     }
 
+    /// Boundary edges (edges with one face) as `(smaller, larger)` vertex pairs, sorted, so
+    /// whatever is built from them comes out in the same order every run.
+    pub fn boundary_edges(&self) -> Vec<(usize, usize)> {
+        let mut edges: Vec<(usize, usize)> = self
+            .edge_faces()
+            .into_iter()
+            .filter(|(_, f)| f.len() == 1)
+            .map(|(e, _)| e)
+            .collect();
+        edges.sort_unstable();
+        edges
+    }
+
     /// Per vertex: true when it lies on a boundary edge (an edge with one face).
     pub fn boundary_vertices(&self) -> Vec<bool> {
         let mut on = vec![false; self.vertices.len()];

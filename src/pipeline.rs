@@ -1054,14 +1054,8 @@ fn write_outputs(
         });
         let t = Instant::now();
         // The design outline: boundary edges of surface.obj, in a fixed order.
-        let mut edges: Vec<(usize, usize)> = surface_mesh
-            .edge_faces()
-            .into_iter()
-            .filter(|(_, f)| f.len() == 1)
-            .map(|(e, _)| e)
-            .collect();
-        edges.sort_unstable();
-        let outline: Vec<[Vec3; 2]> = edges
+        let outline: Vec<[Vec3; 2]> = surface_mesh
+            .boundary_edges()
             .into_iter()
             .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
             .collect();

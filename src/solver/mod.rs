@@ -275,14 +275,7 @@ fn max_planarity(mesh: &PolyMesh, pos: &[Vec3]) -> Real {
 /// irregular boundaries are returned as `None` (to be held fixed).
 fn sliding_boundary(mesh: &PolyMesh) -> Vec<Option<(usize, usize, usize)>> {
     let mut nb: Vec<Vec<usize>> = vec![Vec::new(); mesh.vertices.len()];
-    let mut edges: Vec<(usize, usize)> = mesh
-        .edge_faces()
-        .into_iter()
-        .filter(|(_, f)| f.len() == 1)
-        .map(|(e, _)| e)
-        .collect();
-    edges.sort_unstable();
-    for (a, b) in edges {
+    for (a, b) in mesh.boundary_edges() {
         nb[a].push(b);
         nb[b].push(a);
     }
