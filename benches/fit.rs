@@ -6,6 +6,8 @@
 //! panels. `-- --faces N` changes the triangle count; `-- --facade` fits the torus patch
 //! instead (steep, so over a harmonic parametrisation of the mesh).
 
+mod common;
+use common::peak_memory_mb;
 use panelize::math::Real;
 use panelize::mesh::PolyMesh;
 use panelize::model::{PrincipalOptions, principal_grid};
@@ -14,16 +16,6 @@ use panelize::surfaces::{
     FitOptions, FittedSurface, ParametricSurface, Torus, TorusParams, Wave, WaveParams, curvature,
 };
 use std::time::Instant;
-
-fn peak_memory_mb() -> Real {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?.to_string();
-            line.split_whitespace().nth(1)?.parse::<Real>().ok()
-        })
-        .map_or(Real::NAN, |kb| kb / 1024.0)
-}
 
 fn rnd(seed: &mut u64) -> Real {
     *seed = seed

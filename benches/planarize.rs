@@ -1,6 +1,8 @@
 //! Planarisation benchmark: damped Gauss-Newton (guided projection) against a local-global
 //! baseline on the same inputs. Prints size, iterations, residuals, time and peak memory.
 
+mod common;
+use common::peak_memory_mb;
 use panelize::math::Real;
 use panelize::mesh::PolyMesh;
 use panelize::model::{PrincipalOptions, principal_grid};
@@ -23,13 +25,6 @@ const BASELINE_MAX_ITERATIONS: usize = 300;
 const JITTER: Real = 0.02;
 /// Edge length of the synthetic grids (mm).
 const EDGE_MM: Real = 1500.0;
-
-fn peak_memory_mb() -> Option<Real> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: Real = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
-}
 
 /// Wall time from the solver call (setup and symbolic analysis included) to the first iteration
 /// whose max planarity is within each bar.
@@ -86,7 +81,7 @@ fn run(name: &str, mesh: &PolyMesh, surface: &dyn Surface, settings: &SolverSett
         to_bar.map(|s| format!("{s:.3}s")).unwrap_or("-".into()),
         secs - iterating,
         iterating / iters.max(1) as Real,
-        peak_memory_mb().unwrap_or(Real::NAN),
+        peak_memory_mb(),
         defects.iter().copied().fold(0.0, Real::max),
     );
     if std::env::args().any(|a| a == "--no-baseline") {

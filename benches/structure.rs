@@ -5,6 +5,8 @@
 //!   followed by cone axes, the exact offset and the beam layout.
 //! - Node-axis optimisation of a 20,000-triangle mesh.
 
+mod common;
+use common::peak_memory_mb;
 use panelize::fabricate::{self, axes};
 use panelize::job::Job;
 use panelize::math::{Real, Vec3};
@@ -20,16 +22,6 @@ use std::time::Instant;
 
 /// Face distance of the offsets (mm).
 const OFFSET_MM: Real = 150.0;
-
-fn peak_memory_mb() -> Real {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?.to_string();
-            line.split_whitespace().nth(1)?.parse::<Real>().ok()
-        })
-        .map_or(Real::NAN, |kb| kb / 1024.0)
-}
 
 fn max_of(v: impl IntoIterator<Item = Real>) -> Real {
     v.into_iter().fold(0.0, Real::max)

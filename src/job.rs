@@ -695,11 +695,7 @@ impl Job {
                 "must be in [0, 1): the relative drop of max planarity needed per `stall_window`",
             ),
         ];
-        for (key, v, ok, what) in checks {
-            if !(v.is_finite() && ok) {
-                return Err(self.invalid(key, format!("is {v}, but {what}")));
-            }
-        }
+        self.check_ranges(&checks)?;
         self.validate_counts(
             "solver",
             so.max_iterations,
@@ -749,12 +745,19 @@ impl Job {
                 "must be in [0, 1): the relative drop of the largest twist needed per `stall_window`",
             ),
         ];
-        for (key, v, ok, what) in checks {
+        self.check_ranges(&checks)?;
+        self.validate_counts("axes", a.iterations, "iterations", a.stall_window)
+    }
+
+    /// Each `(key, value, in range, what the range is)`: the value finite and in range, else an
+    /// error naming the key, the value and the range.
+    fn check_ranges(&self, checks: &[(&str, Real, bool, &str)]) -> Result<(), JobError> {
+        for &(key, v, ok, what) in checks {
             if !(v.is_finite() && ok) {
                 return Err(self.invalid(key, format!("is {v}, but {what}")));
             }
         }
-        self.validate_counts("axes", a.iterations, "iterations", a.stall_window)
+        Ok(())
     }
 
     /// An iteration limit of a `[table]` up to [`MAX_ITERATIONS`] and its stall window,
