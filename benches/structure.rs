@@ -45,7 +45,13 @@ fn conical(name: &str, mesh: &PolyMesh, surface: &dyn Surface) {
     let offset = axes::offset_mesh(m, &a, OFFSET_MM);
     let layers = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let beams = fabricate::layout_beams(m, &a, &Default::default());
+    // Cut at the clearance: this benchmark times the layout and measures twist; whether the
+    // default section fits this mesh's shortest boundary beams is the clash figure's business.
+    let settings = fabricate::BeamSettings {
+        setback: fabricate::SetbackRule::Clearance,
+        ..Default::default()
+    };
+    let beams = fabricate::layout_beams(m, &a, &settings);
     let beam_s = t.elapsed().as_secs_f64();
     let planarity = max_of(quality::planarity(m));
     let cone = max_of(quality::conical_defects(m).iter().map(|d| d.1));
@@ -57,13 +63,17 @@ fn conical(name: &str, mesh: &PolyMesh, surface: &dyn Surface) {
         }
         Err(_) => (Real::NAN, Real::NAN),
     };
-    let twist = beams
-        .as_ref()
-        .ok()
-        .and_then(|b| b.figures().first().map(|f| f.1.max))
-        .unwrap_or(Real::NAN);
+    // A layout the beams do not fit (setbacks longer than a short boundary beam) is said, not
+    // printed as a NaN twist.
+    let twist = match &beams {
+        Ok(b) => b
+            .figures()
+            .first()
+            .map_or("none".to_string(), |f| format!("{:.2e}deg", f.1.max)),
+        Err(e) => format!("(no beam layout: {e})"),
+    };
     println!(
-        "{name}: V={} F={} start_conical={c0:.2e} iterations={} termination={:?} max_planarity={planarity:.2e} max_conical={cone:.2e}rad closeness mean={:.2e} max={:.2e} offset_error={off_err:.2e} normal_angle={off_angle:.2e}rad beam_twist_interior={twist:.2e}deg solve={solve:.3}s axes+offset={layers:.3}s beams={beam_s:.3}s total={:.3}s peak_mem={:.0}MB",
+        "{name}: V={} F={} start_conical={c0:.2e} iterations={} termination={:?} max_planarity={planarity:.2e} max_conical={cone:.2e}rad closeness mean={:.2e} max={:.2e} offset_error={off_err:.2e} normal_angle={off_angle:.2e}rad beam_twist_interior={twist} solve={solve:.3}s axes+offset={layers:.3}s beams={beam_s:.3}s total={:.3}s peak_mem={:.0}MB",
         m.vertices.len(),
         m.faces.len(),
         out.history.len(),
