@@ -327,6 +327,10 @@ pub struct Job {
     /// Where the job came from, for messages.
     #[serde(skip)]
     pub source: PathBuf,
+    /// The `[solver]` keys the job file sets itself, so a default the pipeline chooses from the
+    /// input never overrides what a user wrote.
+    #[serde(skip)]
+    pub solver_keys: std::collections::BTreeSet<String>,
 }
 
 impl Job {
@@ -377,6 +381,11 @@ impl Job {
         })?;
         job.base_dir = base_dir.to_path_buf();
         job.source = file.to_path_buf();
+        if let Ok(table) = text.parse::<toml::Table>()
+            && let Some(toml::Value::Table(solver)) = table.get("solver")
+        {
+            job.solver_keys = solver.keys().cloned().collect();
+        }
         job.validate()?;
         Ok(job)
     }

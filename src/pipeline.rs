@@ -200,6 +200,47 @@ impl Refine {
     }
 }
 
+/// How closeness to the design surface is weighted by default, chosen from the input; a
+/// `[solver]` key the job sets itself always wins.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Closeness {
+    /// A generated layout lies on the surface already: the pull decays as panels flatten.
+    Decayed,
+    /// A designer's layout (`model.init`) must slide along the surface as a whole: closeness
+    /// is held within its band throughout.
+    Held,
+    /// A quad design mesh that is its own layout must leave its own facets to become planar
+    /// (held closeness stalls the real roof mesh at planarity 6e-3): the pull keeps a floor
+    /// of [`OWN_FACETS_CLOSENESS_FLOOR`] so the mesh stays near its design, and convexity rows
+    /// keep boundary panels from folding under that pull.
+    OwnFacets,
+}
+
+/// Closeness weight floor for a quad design mesh that is its own layout.
+const OWN_FACETS_CLOSENESS_FLOOR: Real = 1e-3;
+/// Convexity weight for a quad design mesh that is its own layout.
+const OWN_FACETS_CONVEXITY_WEIGHT: Real = 1.0;
+
+impl Closeness {
+    /// The job's solver settings with this input's defaults filled in.
+    fn settings(self, job: &Job) -> solver::SolverSettings {
+        let mut s = job.solver.clone();
+        let unset = |key: &str| !job.solver_keys.contains(key);
+        if unset("hold_closeness") {
+            s.hold_closeness = Some(self == Closeness::Held);
+        }
+        if self == Closeness::OwnFacets {
+            if unset("closeness_floor") {
+                s.closeness_floor = OWN_FACETS_CLOSENESS_FLOOR.min(s.closeness_weight);
+            }
+            if unset("convexity_weight") {
+                s.convexity_weight = OWN_FACETS_CONVEXITY_WEIGHT;
+            }
+        }
+        s
+    }
+}
+
 /// A designer's layout (`model.init`, or a quad design mesh that is its own layout): a grid
 /// is optimised coarse-to-fine on its own lines, anything else in one level.
 fn designer_start(mesh: PolyMesh) -> (PolyMesh, usize, Refine) {
@@ -217,7 +258,7 @@ fn initial_mesh(
     job: &Job,
     design: &Design,
     extended: Option<&dyn ParametricSurface>,
-) -> Result<(PolyMesh, usize, Refine, bool), Error> {
+) -> Result<(PolyMesh, usize, Refine, Closeness), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
     if let Some(init) = &job.model.init {
@@ -226,7 +267,7 @@ fn initial_mesh(
         model::check_layout_faces(mesh.faces.len())
             .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
         let (mesh, levels, refine) = designer_start(mesh);
-        return Ok((mesh, levels, refine, true));
+        return Ok((mesh, levels, refine, Closeness::Held));
     }
     let design_mesh_error = |e: &dyn std::fmt::Display| {
         let file = job.surface.mesh.as_deref().map(|m| job.resolve(m));
@@ -235,7 +276,7 @@ fn initial_mesh(
     let gridshell = job.model.kind == ModelKind::Gridshell;
     if gridshell && let Some(mesh) = &design.mesh {
         model::check_layout_faces(mesh.faces.len()).map_err(|e| design_mesh_error(&e))?;
-        return Ok((mesh.clone(), 0, Refine::Subdivide, false));
+        return Ok((mesh.clone(), 0, Refine::Subdivide, Closeness::Decayed));
     }
     let levels = if gridshell { 1 } else { job.model.levels };
     let m = &job.model;
@@ -288,7 +329,7 @@ fn initial_mesh(
                 &"no face of the layout lies over the design mesh; use a smaller `model.panel_size`",
             ));
         }
-        return Ok((mesh, levels, Refine::Subdivide, false));
+        return Ok((mesh, levels, Refine::Subdivide, Closeness::Decayed));
     }
     let mesh = design
         .mesh
@@ -308,14 +349,12 @@ fn initial_mesh(
                  `layout` shape only generated layouts (on a triangle design mesh's fit): remove it"
             )));
         }
-        // A quad design mesh that is its own layout must leave its own facets to become planar:
-        // closeness is not held there (it stalls the real roof mesh at planarity 6e-3).
         let (mesh, levels, refine) = designer_start(mesh.clone());
-        return Ok((mesh, levels, refine, false));
+        return Ok((mesh, levels, refine, Closeness::OwnFacets));
     }
     // A triangle or polygon design mesh: lay a plan grid over it, coarse-to-fine.
     let grid = model::plan::plan_grid(mesh, m.panel_size, levels).map_err(|e| model_error(&e))?;
-    Ok((grid, levels, Refine::Subdivide, false))
+    Ok((grid, levels, Refine::Subdivide, Closeness::Decayed))
 }
 
 /// Runs a job and writes its outputs into `out_dir`. Returns the report; `report.ok` is false
@@ -329,18 +368,14 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let design = design_surface(job)?;
     let gridshell = job.model.kind == ModelKind::Gridshell;
     let extended = extended_surface(job, &design);
-    let (mesh, levels, refine, hold) = initial_mesh(
+    let (mesh, levels, refine, closeness) = initial_mesh(
         job,
         &design,
         extended
             .as_ref()
             .map(|e| e.parametric() as &dyn ParametricSurface),
     )?;
-    // A designer's layout must slide along the surface to become planar: closeness is held.
-    let settings = solver::SolverSettings {
-        hold_closeness: job.solver.hold_closeness.or(Some(hold)),
-        ..job.solver.clone()
-    };
+    let settings = closeness.settings(job);
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
     if gridshell {
@@ -520,6 +555,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let generated =
         job.model.kind == ModelKind::Pq && job.model.init.is_none() && design.mesh.is_none();
     check_tolerances(job, generated, &mut report);
+    let conjugacy = diagnose(&mut report, &mesh, &layout);
     fill_fabrication(&mut report, &layout);
 
     progress.stage("writing outputs");
@@ -532,12 +568,32 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         &mesh,
         &layout,
         structure.as_ref(),
+        conjugacy.as_deref(),
         &mut report,
         &mut timings,
         t_out,
         t_start,
     )?;
     Ok(report)
+}
+
+/// When planarity or the angle-sum defect missed: which panels, where, the
+/// cause (asymptotic or merely non-conjugate lines) and what to do, into the report; returns
+/// the conjugacy defect per face for its preview.
+fn diagnose(report: &mut Report, mesh: &PolyMesh, layout: &PanelLayout) -> Option<Vec<Real>> {
+    let missed = |f: &str| report.misses.iter().any(|m| m.figure == f);
+    if !(missed("planarity") || missed("angle_sum_defect")) {
+        return None;
+    }
+    let tol = |k: &str, d: Real| report.tolerances.get(k).copied().unwrap_or(d);
+    let d = model::conjugacy::Diagnosis::of(
+        mesh,
+        tol("planarity", Real::INFINITY),
+        tol("angle_sum_defect", Real::INFINITY),
+    )?;
+    let ids: Vec<String> = layout.panels.iter().map(|p| p.id.clone()).collect();
+    report.diagnosis = Some(d.message(&ids, mesh.faces.len()));
+    Some(d.defects)
 }
 
 /// The design surface grown past its boundary by [`model::trim::GROWTH`] panel sizes, for
@@ -1024,6 +1080,25 @@ fn output_error(name: &str, e: impl std::fmt::Display) -> Error {
     }
 }
 
+/// The layout's conjugacy defect per face (0 conjugate, 1 asymptotic), drawn when the run
+/// could not make every panel flat.
+fn conjugacy_preview(
+    outline: &[[Vec3; 2]],
+    mesh: &PolyMesh,
+    defects: &[Real],
+) -> Result<OutputFile, Error> {
+    let name = "previews/conjugacy.png";
+    let options = export::png::MeshPreviewOptions {
+        title: "WHERE THE LAYOUT IS NOT CONJUGATE (0 CONJUGATE, 1 ASYMPTOTIC)".into(),
+        outline: outline.to_vec(),
+        ..Default::default()
+    };
+    let scale = export::png::ColorScale::Linear { min: 0.0, max: 1.0 };
+    let png = export::png::mesh_preview(mesh, defects, scale, &options)
+        .map_err(|e| output_error(name, e))?;
+    Ok((name.to_string(), png))
+}
+
 /// Formats every output (text files and images on two threads), then stages and commits them.
 #[allow(clippy::too_many_arguments)]
 fn write_outputs(
@@ -1034,6 +1109,7 @@ fn write_outputs(
     mesh: &PolyMesh,
     layout: &PanelLayout,
     structure: Option<&Structure>,
+    conjugacy: Option<&[Real]>,
     report: &mut Report,
     timings: &mut BTreeMap<String, Real>,
     t_out: Instant,
@@ -1060,6 +1136,12 @@ fn write_outputs(
             .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
             .collect();
         let previews = preview_outputs(job, &outline, initial, mesh, layout, structure)
+            .and_then(|mut files| {
+                if let Some(defects) = conjugacy {
+                    files.push(conjugacy_preview(&outline, mesh, defects)?);
+                }
+                Ok(files)
+            })
             .map(|f| (f, t.elapsed().as_secs_f64()));
         (
             text.join()
@@ -1162,6 +1244,9 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
                 "MISSED {} {} = {:.3e} {op} tolerance {:.3e} ({factor:.1}x)",
                 m.statistic, m.figure, m.value, m.tolerance,
             );
+        }
+        if let Some(d) = &report.diagnosis {
+            let _ = writeln!(s, "{d}");
         }
         let _ = writeln!(
             s,

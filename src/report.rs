@@ -130,6 +130,10 @@ pub struct Report {
     pub tolerances: BTreeMap<String, Real>,
     /// Figures that missed a tolerance.
     pub misses: Vec<Miss>,
+    /// Why the layout could not become a fabricable planar-quad mesh, where, and what to do
+    /// (only when planarity or the angle-sum defect missed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diagnosis: Option<String>,
     /// True when no tolerance was missed.
     pub ok: bool,
     /// Same as `ok`: outputs of a failed run are marked not for fabrication.

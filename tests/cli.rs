@@ -332,23 +332,40 @@ fn same_input_gives_byte_identical_outputs() {
     assert_eq!(strip("a"), strip("b"));
 }
 
+/// A layout far from conjugate: the solver must not make it flat by folding panels (every
+/// step that folds one is undone), so the run ends with exit 1, planarity missed, no folded
+/// panel in `model.obj`, and a diagnosis that says why and what to do.
 #[test]
-fn panels_made_flat_by_folding_are_not_for_fabrication() {
-    let dir = tempfile::tempdir().unwrap();
-    let job = root().join("tests/fixtures/folded.toml");
-    let o = panelize(
-        dir.path(),
-        &["run", job.to_str().unwrap(), "--out", "out", "--quiet"],
-    );
-    assert_eq!(code(&o), 1, "{}", text(&o));
-    let report: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(dir.path().join("out/report.json")).unwrap())
-            .unwrap();
-    assert!(report["figures"]["planarity"]["max"].as_f64().unwrap() <= 1e-5);
-    let misses = report["misses"].as_array().unwrap();
-    assert!(
-        misses.iter().any(|m| m["figure"] == "angle_sum_defect"),
-        "{misses:?}"
-    );
-    assert_eq!(report["for_fabrication"], false);
+fn layouts_far_from_conjugate_exit_1_unfolded_with_the_cause() {
+    for (fixture, cause) in [
+        ("folded.toml", "not conjugate"),
+        ("asymptotic.toml", "asymptotic directions"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let job = root().join("tests/fixtures").join(fixture);
+        let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", "out"]);
+        assert_eq!(code(&o), 1, "{fixture}: {}", text(&o));
+        assert!(text(&o).contains(cause), "{fixture}: {}", text(&o));
+        let out = dir.path().join("out");
+        let report = read_report(&out);
+        let misses = report["misses"].as_array().unwrap();
+        assert!(
+            misses.iter().any(|m| m["figure"] == "planarity"),
+            "{fixture}: {misses:?}"
+        );
+        assert_eq!(report["for_fabrication"], false);
+        let diagnosis = report["diagnosis"].as_str().unwrap();
+        assert!(
+            diagnosis.contains(cause) && diagnosis.contains("P-"),
+            "{diagnosis}"
+        );
+        assert!(out.join("previews/conjugacy.png").is_file(), "{fixture}");
+        // No panel folded: every corner of every face turns the same way as its face.
+        let model = read_obj(&out.join("model.obj"));
+        assert_eq!(
+            panelize::solver::convexity::folded_faces(&model.faces, &model.vertices),
+            0,
+            "{fixture}: folded panels were written"
+        );
+    }
 }

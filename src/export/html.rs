@@ -117,6 +117,8 @@ struct Page {
     faces: usize,
     fabrication_ok: bool,
     misses: Vec<MissRow>,
+    /// Why the layout could not be made flat, where, and what to do.
+    diagnosis: Option<String>,
     figures: Vec<FigureRow>,
     /// `(figure, what it measures)` for the figures in the table that have a description.
     figure_notes: Vec<(String, String)>,
@@ -315,6 +317,7 @@ impl Page {
             faces: r.faces,
             fabrication_ok,
             misses,
+            diagnosis: r.diagnosis.clone(),
             figures,
             figure_notes,
             structure: r.structure.as_ref().map(|s| StructureView::of(s, r)),

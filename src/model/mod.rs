@@ -1,6 +1,7 @@
 //! Model initialisation: initial meshes from parametrisations and principal curvature lines,
 //! and subdivision for coarse-to-fine optimisation.
 
+pub mod conjugacy;
 pub mod fill;
 pub mod hierarchy;
 pub mod init;

@@ -86,6 +86,24 @@ impl Convexity {
     }
 }
 
+/// Number of faces (four or more vertices) with a reflex or straight corner: a panel folded
+/// shut or inside out, which cannot be cut. Measured with each face's own vector-area normal,
+/// so a skew but unfolded quad of an unfinished iterate counts as unfolded.
+pub fn folded_faces(faces: &[Vec<usize>], pos: &[Vec3]) -> usize {
+    faces
+        .iter()
+        .filter(|f| f.len() >= 4)
+        .filter(|f| {
+            let n = face_normal(pos, f);
+            let m = f.len();
+            (0..m).any(|k| {
+                let (p, v, q) = (f[(k + m - 1) % m], f[k], f[(k + 1) % m]);
+                corner_measure(&pos[p], &pos[v], &pos[q], &n).0 <= 0.0
+            })
+        })
+        .count()
+}
+
 impl ResidualFamily for Convexity {
     fn name(&self) -> &'static str {
         "convexity"

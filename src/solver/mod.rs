@@ -452,13 +452,27 @@ pub fn optimise(
         let mut energy = eng.linearize(0);
         let mut k = 0;
         let mut rejected = 0;
+        let mut folded = convexity::folded_faces(&mesh.faces, &eng.vars.pos);
         while k < settings.max_iterations {
             let forced = rejected >= MAX_REJECTED_STEPS;
             match eng
                 .safeguarded_step(damping, energy, k, forced)
                 .map_err(|e| fail(k + 1, e))?
             {
-                engine::Safeguarded::Accepted(_) => {}
+                // A step that folds a panel is undone like one that raises the energy: no
+                // iterate that is written may hold a panel folded on the way.
+                engine::Safeguarded::Accepted(saved)
+                    if !forced && convexity::folded_faces(&mesh.faces, &eng.vars.pos) > folded =>
+                {
+                    eng.vars = saved;
+                    eng.evaluate(k);
+                    damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
+                    rejected += 1;
+                    continue;
+                }
+                engine::Safeguarded::Accepted(_) => {
+                    folded = convexity::folded_faces(&mesh.faces, &eng.vars.pos);
+                }
                 engine::Safeguarded::Rejected => {
                     damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
                     rejected += 1;
