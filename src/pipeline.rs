@@ -185,18 +185,19 @@ impl Refine {
         solved: &PolyMesh,
         surface: &dyn Surface,
     ) -> Result<PolyMesh, Error> {
-        match self {
-            Refine::Designer(h) => Ok(h.refine(level, solved)),
+        // Either way the finer net starts off the surface (subdivision shrinks it, bilinear
+        // points sit on the coarse faces' chords): it starts the next level on it.
+        let mut mesh = match self {
+            Refine::Designer(h) => h.refine(level, solved),
             Refine::Subdivide => {
-                // Subdivision shrinks the mesh off the surface; start the next level on it.
-                let mut mesh = model::subdivide(solved).map_err(|e| Error::Model(e.to_string()))?;
-                let on_surface = surfaces::closest_points(surface, &mesh.vertices);
-                for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
-                    *v = c.point;
-                }
-                Ok(mesh)
+                model::subdivide(solved).map_err(|e| Error::Model(e.to_string()))?
             }
+        };
+        let on_surface = surfaces::closest_points(surface, &mesh.vertices);
+        for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
+            *v = c.point;
         }
+        Ok(mesh)
     }
 }
 

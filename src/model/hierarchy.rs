@@ -3,8 +3,8 @@
 //! A grid that is not conjugate must slide along the surface as a whole to become planar; local
 //! Gauss-Newton steps on the fine grid do that slowly, or fold panels on the way. Solving on
 //! every 2nd, 4th, … line first makes the global move with few unknowns, and each finer level
-//! starts from its own lines moved by the coarse solution's displacement, interpolated across
-//! the coarse cells, so it only needs local corrections.
+//! starts from the coarse solution, its vertices placed bilinearly in the solved coarse cells,
+//! so it only needs local corrections.
 
 use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
@@ -213,33 +213,35 @@ impl Hierarchy {
         self.net(0, |v| self.fine.vertices[v])
     }
 
-    /// The net of level `k + 1` started from the solved net of level `k`: its own lines moved by
-    /// the solution's displacement, interpolated bilinearly across the coarse cells.
+    /// The net of level `k + 1` started from the solved net of level `k`: every finer vertex
+    /// placed bilinearly in the solved coarse cell around it, at the fractions of its own line
+    /// indices. The sub-quads of a planar coarse quad then lie in its plane, so the finer
+    /// level starts flat and only the sagitta of the coarse cells is left to correct (moved
+    /// instead by the coarse displacement, the designer's own finer points keep the local
+    /// twist of a non-conjugate grid, planarity 2e-3 at the start of the finest level of a
+    /// 200 × 200 grid over a spherical cap).
     pub fn refine(&self, k: usize, solved: &PolyMesh) -> PolyMesh {
         let l = &self.levels[k];
         let cc = l.col_lines.len();
-        let moved = |i: usize, j: usize| {
-            solved.vertices[i * cc + j]
-                - self.fine.vertices[self.full_vertex(l.row_lines[i], l.col_lines[j])]
-        };
+        let at = |i: usize, j: usize| solved.vertices[i * cc + j];
         // Coarse cell and fraction of a full-grid line index.
         let locate = |lines: &[usize], x: usize| -> (usize, Real) {
             let i = lines.partition_point(|&y| y <= x).clamp(1, lines.len() - 1) - 1;
             let (a, b) = (lines[i], lines[i + 1]);
             (i, (x - a) as Real / (b - a) as Real)
         };
-        let mut displacement = vec![Vec3::zeros(); self.fine.vertices.len()];
+        let mut position = vec![Vec3::zeros(); self.fine.vertices.len()];
         for r in 0..=self.grid.rows {
             let (i, s) = locate(&l.row_lines, r);
             for c in 0..=self.grid.cols {
                 let (j, t) = locate(&l.col_lines, c);
-                displacement[self.full_vertex(r, c)] = moved(i, j) * ((1.0 - s) * (1.0 - t))
-                    + moved(i, j + 1) * ((1.0 - s) * t)
-                    + moved(i + 1, j) * (s * (1.0 - t))
-                    + moved(i + 1, j + 1) * (s * t);
+                position[self.full_vertex(r, c)] = at(i, j) * ((1.0 - s) * (1.0 - t))
+                    + at(i, j + 1) * ((1.0 - s) * t)
+                    + at(i + 1, j) * (s * (1.0 - t))
+                    + at(i + 1, j + 1) * (s * t);
             }
         }
-        self.net(k + 1, |v| self.fine.vertices[v] + displacement[v])
+        self.net(k + 1, |v| position[v])
     }
 }
 
