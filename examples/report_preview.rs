@@ -130,13 +130,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         });
     }
     r.levels.push(Level {
-        level: 0,
+        level: 1,
         faces: 150,
         history: history(15, 1.2e-2, 6e-5),
         termination: "max_iterations".into(),
     });
     r.levels.push(Level {
-        level: 1,
+        level: 2,
         faces: 600,
         history: history(15, 2e-3, 8e-7),
         termination: "converged".into(),

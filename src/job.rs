@@ -236,9 +236,12 @@ pub struct Tolerances {
     pub offset_error: Option<Real>,
     /// Max angle between corresponding base and offset face normals, in degrees.
     pub offset_normal_angle_deg: Option<Real>,
-    /// Max beam twist in degrees over beams between interior nodes (conical default 0.001;
-    /// other models: no check unless given).
+    /// Max beam twist in degrees over beams between interior nodes (conical default 0.001,
+    /// gridshell default 2; `pq` with beams: no check unless given).
     pub beam_twist_deg: Option<Real>,
+    /// Max angle in degrees between a node axis and the surface normal at its node (the
+    /// area-weighted vertex normal); gridshell default 15, other models: no check unless given.
+    pub node_axis_normal_angle_deg: Option<Real>,
     /// Max overlap in mm of a beam end, as cut, with another beam at its node (models with
     /// beams; default: no overlap, to within 1 µm).
     pub beam_clash_mm: Option<Real>,
@@ -259,6 +262,7 @@ impl Default for Tolerances {
             offset_error: Some(1e-6),
             offset_normal_angle_deg: Some(1e-6 * 180.0 / std::f64::consts::PI),
             beam_twist_deg: None,
+            node_axis_normal_angle_deg: None,
             beam_clash_mm: Some(crate::fabricate::clash::CLASH_TOLERANCE_MM),
             coverage: None,
         }
@@ -503,6 +507,10 @@ impl Job {
                 t.offset_normal_angle_deg,
             ),
             ("tolerances.beam_twist_deg", t.beam_twist_deg),
+            (
+                "tolerances.node_axis_normal_angle_deg",
+                t.node_axis_normal_angle_deg,
+            ),
             ("tolerances.beam_clash_mm", t.beam_clash_mm),
         ] {
             if let Some(v) = v

@@ -318,15 +318,68 @@ fn initial_mesh(
     Ok((grid, levels, Refine::Subdivide, false))
 }
 
+/// Smallest plausible size (largest bounding-box side, mm) of a design surface: below it the
+/// unit is probably wrong (a mesh in metres read as millimetres).
+pub const PLAUSIBLE_MIN_MM: Real = 500.0;
+
+/// Largest plausible size (largest bounding-box side, mm) of a design surface: 2 km.
+pub const PLAUSIBLE_MAX_MM: Real = 2.0e6;
+
+/// A warning when the design surface's size is implausible for its stated unit, naming the
+/// size and the `surface.unit` key.
+fn size_warning(job: &Job, design: &Design) -> Option<String> {
+    let b = design.surface.surface().bbox();
+    let d = b.max - b.min;
+    let size = d.x.max(d.y).max(d.z);
+    if !size.is_finite() || (PLAUSIBLE_MIN_MM..=PLAUSIBLE_MAX_MM).contains(&size) {
+        return None;
+    }
+    let unit = format!("{:?}", job.surface.unit).to_lowercase();
+    let what = if size < PLAUSIBLE_MIN_MM {
+        "under 0.5 m"
+    } else {
+        "over 2 km"
+    };
+    Some(format!(
+        "{}: the design surface is {:.4} × {:.4} × {:.4} mm ({what} across) with surface.unit = \"{unit}\"; \
+         is `surface.unit` right (mm, cm, m, in, ft)?",
+        job.source.display(),
+        d.x,
+        d.y,
+        d.z
+    ))
+}
+
 /// Runs a job and writes its outputs into `out_dir`. Returns the report; `report.ok` is false
 /// when tolerances were missed (outputs are then written but marked not for fabrication).
+/// A design surface of implausible size for its unit is a warning in the report, and is named
+/// in the message of any error that follows.
 pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Report, Error> {
-    let t_start = Instant::now();
+    let mut warning = None;
+    run_stages(job, out_dir, progress, &mut warning).map_err(|e| match warning {
+        Some(w) => Error::Model(match e {
+            Error::Model(m) => format!("{m}\nwarning: {w}"),
+            other => format!("{other}\nwarning: {w}"),
+        }),
+        None => e,
+    })
+}
+
+fn run_stages(
+    job: &Job,
+    out_dir: &Path,
+    progress: &mut dyn Progress,
+    warning: &mut Option<String>,
+) -> Result<Report, Error> {
+    let mut laps = Laps::start();
     // Claimed before any work: a second run into the same folder stops here, at once.
     let out_lock = OutputLock::acquire(out_dir, &job.input_paths())?;
-    let mut timings = BTreeMap::new();
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
+    *warning = size_warning(job, &design);
+    if let Some(w) = warning.as_deref() {
+        progress.stage(&format!("warning: {w}"));
+    }
     let gridshell = job.model.kind == ModelKind::Gridshell;
     let extended = extended_surface(job, &design);
     let (mesh, levels, refine, hold) = initial_mesh(
@@ -351,10 +404,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     .map_err(|e| Error::Model(format!("initial layout: {e}")))?;
     // A gridshell is built as laid out: no shape optimisation.
     let levels = if gridshell { 0 } else { levels };
-    timings.insert(
-        "surface_and_init_s".to_string(),
-        t_start.elapsed().as_secs_f64(),
-    );
+    laps.lap("surface_and_init_s");
     let surface = design.surface.surface();
     // A trimmed layout is optimised on the extended surface, so vertices past the boundary
     // stay on the surface's continuation instead of being pulled back onto its edge.
@@ -364,7 +414,6 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     };
     let initial_mesh = mesh.clone();
 
-    let t_solve = Instant::now();
     let mut level_reports = Vec::new();
     for level in 0..levels {
         progress.stage(&format!(
@@ -376,12 +425,12 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         let t_level = Instant::now();
         let conical = job.model.kind == ModelKind::Conical;
         let outcome = solver::optimise(&mesh, work_surface, &settings, conical, &mut observer)?;
-        timings.insert(
+        laps.within(
             format!("level_{}_solve_s", level + 1),
             t_level.elapsed().as_secs_f64(),
         );
         level_reports.push(Level {
-            level,
+            level: level + 1,
             faces: outcome.mesh.faces.len(),
             history: outcome.history,
             termination: outcome.termination.as_str().to_string(),
@@ -391,14 +440,13 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
             mesh = refine.next(level, &mesh, work_surface)?;
         }
     }
-    timings.insert("solve_s".to_string(), t_solve.elapsed().as_secs_f64());
+    laps.lap("solve_s");
 
     // Boundary panels are cut by the boundary curtain after the last level.
     let mut ids = None;
     let mut trim_summary = None;
     if let (Some(ext), DesignSurface::Analytic(design_analytic)) = (&extended, &design.surface) {
         progress.stage("trimming boundary panels to the design boundary");
-        let t_trim = Instant::now();
         let builtin = design_analytic.parametric();
         let curtain = model::trim::design_curtain(builtin, ext, design_analytic.periodic());
         let min_area = job.model.min_panel_fraction * job.model.panel_size.powi(2);
@@ -448,11 +496,10 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
             fill_area_mm2: filled.1,
         });
         mesh = trimmed_mesh;
-        timings.insert("trim_s".to_string(), t_trim.elapsed().as_secs_f64());
+        laps.lap("trim_s");
     }
 
     progress.stage("making panels and nesting them on sheets");
-    let t_fab = Instant::now();
     let ids = ids.unwrap_or_else(|| fabricate::panel_ids(&mesh));
     let layout = fabricate::nesting::layout_panels_with_ids(&mesh, ids, &job.fabrication)
         .map_err(|e| match e {
@@ -469,7 +516,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     } else {
         None
     };
-    timings.insert("fabrication_s".to_string(), t_fab.elapsed().as_secs_f64());
+    laps.lap("fabrication_s");
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
 
     let mut report = Report {
@@ -485,6 +532,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         levels: level_reports,
         coverage: coverage(&mesh, &surface_mesh),
         trim: trim_summary,
+        warnings: warning.iter().cloned().collect(),
         ..Report::default()
     };
     if job.model.kind == ModelKind::Conical {
@@ -522,8 +570,8 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     check_tolerances(job, generated, &mut report);
     fill_fabrication(&mut report, &layout);
 
+    laps.lap("figures_s");
     progress.stage("writing outputs");
-    let t_out = Instant::now();
     write_outputs(
         job,
         out_lock,
@@ -533,9 +581,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         &layout,
         structure.as_ref(),
         &mut report,
-        &mut timings,
-        t_out,
-        t_start,
+        laps,
     )?;
     Ok(report)
 }
@@ -583,6 +629,8 @@ fn coverage(mesh: &PolyMesh, surface_mesh: &PolyMesh) -> Real {
 /// Node axes, offset layer, beams and web plates of a run: plain data for the exporters.
 struct Structure {
     beams: fabricate::BeamLayout,
+    /// Identical beams grouped.
+    groups: Vec<fabricate::beams::BeamGroup>,
     offset: Option<PolyMesh>,
     /// Mean and Gaussian curvature per face from the offset (1/mm, 1/mm²).
     curvature: Option<Vec<(Real, Real)>>,
@@ -646,6 +694,12 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
         .map(|a| a.to_degrees())
         .collect();
     figures.insert("node_axis_angle_deg".into(), Stats::of(&angles));
+    let from_normal: Vec<Real> = axes
+        .iter()
+        .zip(&naive)
+        .map(|(a, n)| a.angle(n).to_degrees())
+        .collect();
+    figures.insert("node_axis_normal_angle_deg".into(), Stats::of(&from_normal));
 
     let mut notes = Vec::new();
     let boundary = mesh.boundary_vertices();
@@ -685,17 +739,38 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
             .map_err(|e| Error::Model(format!("beam web plates: {e}")))?;
         let web_planarity: Vec<Real> = plates.iter().map(|p| p.planarity).collect();
         figures.insert("web_planarity".into(), Stats::of(&web_planarity));
-        let nested = fabricate::nest_panels(plates, &job.fabrication)?;
+        // Web plates are steel: nested on their own stock plates, not on the panel sheets.
+        let stock = fabricate::FabricationSettings {
+            sheet_width: settings.web_sheet_width,
+            sheet_height: settings.web_sheet_height,
+            ..job.fabrication.clone()
+        };
+        let nested = fabricate::nest_panels(plates, &stock)?;
         fabricate::verify_layout(&nested)?;
         offset = Some(off);
         curvature = Some(curv);
         webs = Some(nested);
     }
+    let groups = beams.groups();
+    let tonnage = export::beam_csv::Tonnage::of(&beams, webs.as_ref().map(|w| w.panels.as_slice()));
     let summary = StructureSummary {
         axes: how,
         nodes: beams.nodes.len(),
         beams: beams.beams.len(),
         section: settings.section(),
+        profile: settings.profile(),
+        steel_grade: settings.steel_grade.trim().to_string(),
+        beam_groups: groups.len(),
+        beam_weight_kg: tonnage.beams_kg,
+        web_weight_kg: tonnage.webs_kg,
+        total_weight_kg: tonnage.total_kg(),
+        web_plates: webs.as_ref().map(|_| crate::report::WebPlates {
+            thickness_mm: settings.web_thickness,
+            material: settings.web_material.trim().to_string(),
+            sheet_width_mm: settings.web_sheet_width,
+            sheet_height_mm: settings.web_sheet_height,
+            area_m2: tonnage.webs_m2,
+        }),
         offset_mm: offset.as_ref().map(|_| job.model.offset),
         web_sheets: webs.as_ref().map_or(0, |w| w.sheets.len()),
         web_utilisation: webs.as_ref().map_or(0.0, |w| w.utilisation()),
@@ -703,6 +778,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
     };
     Ok(Structure {
         beams,
+        groups,
         offset,
         curvature,
         webs,
@@ -722,11 +798,26 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
 /// Beam twist tolerance of conical models when the job sets none (design bar: 0.001°).
 const CONICAL_TWIST_DEG: Real = 1e-3;
 
+/// Beam twist tolerance of gridshells when the job sets none: a standard node connector (a
+/// hub with fin plates in the planes of its beams' end cuts, see `docs/beams.md`) meets each
+/// beam's web with half the twist; at 2° a 120 mm web stands 2.1 mm off its fin at the far
+/// edge, the gap EN 1090-2 allows in a bolted contact without packs.
+pub const GRIDSHELL_TWIST_DEG: Real = 2.0;
+
+/// Largest angle between a gridshell's node axes and the surface normals when the job sets
+/// none: the hub, its cap and the cladding seat on it are detailed square to the surface.
+pub const GRIDSHELL_AXIS_NORMAL_DEG: Real = 15.0;
+
 /// Compares figures with the job's tolerances and records every miss; `generated`: the
 /// layout was generated (not the designer's), so coverage is checked by default.
 fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
     let t = &job.tolerances;
-    let twist_default = (job.model.kind == ModelKind::Conical).then_some(CONICAL_TWIST_DEG);
+    let gridshell = job.model.kind == ModelKind::Gridshell;
+    let twist_default = match job.model.kind {
+        ModelKind::Conical => Some(CONICAL_TWIST_DEG),
+        ModelKind::Gridshell => Some(GRIDSHELL_TWIST_DEG),
+        _ => None,
+    };
     let checks = [
         ("planarity", "max", "planarity", t.planarity),
         ("closeness", "mean", "closeness_mean", t.closeness_mean),
@@ -752,7 +843,15 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
             t.beam_twist_deg.or(twist_default),
         ),
         ("beam_clash_mm", "max", "beam_clash_mm", t.beam_clash_mm),
+        (
+            "node_axis_normal_angle_deg",
+            "max",
+            "node_axis_normal_angle_deg",
+            t.node_axis_normal_angle_deg
+                .or(gridshell.then_some(GRIDSHELL_AXIS_NORMAL_DEG)),
+        ),
     ];
+    let mut checked = std::collections::BTreeSet::new();
     for (figure, statistic, key, tolerance) in checks {
         let Some(tolerance) = tolerance else { continue };
         // A figure the model does not produce is not checked.
@@ -760,6 +859,7 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
             continue;
         };
         report.tolerances.insert(key.to_string(), tolerance);
+        checked.insert(figure);
         let value = if statistic == "max" {
             stats.max
         } else {
@@ -788,6 +888,16 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
             });
         }
     }
+    // The fit deviation is checked where it is made (`add_fit_figure`).
+    if report.tolerances.contains_key("fit_deviation") {
+        checked.insert("fit_deviation");
+    }
+    report.unchecked = report
+        .figures
+        .keys()
+        .filter(|f| !checked.contains(f.as_str()))
+        .cloned()
+        .collect();
     report.ok = report.misses.is_empty();
     report.for_fabrication = report.ok;
 }
@@ -858,7 +968,19 @@ fn text_outputs(
     ));
     files.push((
         "beams.csv".into(),
-        export::beam_csv::beams_csv(&st.beams, fab),
+        export::beam_csv::beams_csv(&st.beams, &st.groups, fab),
+    ));
+    files.push((
+        "beam_groups.csv".into(),
+        export::beam_csv::beam_groups_csv(&st.beams, &st.groups, fab),
+    ));
+    files.push((
+        "tonnage.csv".into(),
+        export::beam_csv::tonnage_csv(
+            &st.beams,
+            st.webs.as_ref().map(|w| w.panels.as_slice()),
+            fab,
+        ),
     ));
     if let Some(offset) = &st.offset {
         files.push((
@@ -872,8 +994,8 @@ fn text_outputs(
         files.push(("beam-webs.dxf".into(), dxf.into_bytes()));
     }
     if let Some(nc1) = &job.nc1 {
-        for (name, bytes) in
-            export::nc1::nc1_files(&st.beams, nc1, fab).map_err(|e| output_error("nc1", e))?
+        for (name, bytes) in export::nc1::nc1_files(&st.beams, &st.groups, nc1, fab)
+            .map_err(|e| output_error("nc1", e))?
         {
             files.push((format!("nc1/{name}"), bytes));
         }
@@ -972,19 +1094,19 @@ fn preview_outputs(
     } else {
         meshes.to_vec()
     };
-    for (name, m, title) in meshes {
+    // One scale for the before and after images, so they compare: the fixed decades of
+    // `ColorScale::PLANARITY`, widened to whole decades around the data where it reaches past
+    // them (an optimised mesh flat to 1e-13 gets its own colours, not the floor's).
+    let values: Vec<Vec<Real>> = meshes.iter().map(|m| quality::planarity(m.1)).collect();
+    let scale = planarity_scale(values.iter().flatten().copied());
+    for ((name, m, title), planarity) in meshes.into_iter().zip(&values) {
         let options = export::png::MeshPreviewOptions {
             title: title.into(),
             outline: outline.to_vec(),
             ..Default::default()
         };
-        let png = export::png::mesh_preview(
-            m,
-            &quality::planarity(m),
-            export::png::ColorScale::PLANARITY,
-            &options,
-        )
-        .map_err(|e| output_error(name, e))?;
+        let png = export::png::mesh_preview(m, planarity, scale, &options)
+            .map_err(|e| output_error(name, e))?;
         files.push((name.to_string(), png));
     }
     for sheet in layout.sheets.iter().take(job.output.sheet_previews) {
@@ -1017,10 +1139,62 @@ fn preview_outputs(
     Ok(files)
 }
 
+/// The planarity colour scale: 1e-8…1e-2, widened to the whole decades around the smallest
+/// positive and the largest finite value.
+fn planarity_scale(values: impl Iterator<Item = Real>) -> export::png::ColorScale {
+    let export::png::ColorScale::Log { mut min, mut max } = export::png::ColorScale::PLANARITY
+    else {
+        unreachable!("the planarity scale is logarithmic")
+    };
+    for v in values.filter(|v| v.is_finite() && *v > 0.0) {
+        min = min.min(10f64.powf(v.log10().floor()));
+        max = max.max(10f64.powf(v.log10().ceil()));
+    }
+    export::png::ColorScale::Log { min, max }
+}
+
 fn output_error(name: &str, e: impl std::fmt::Display) -> Error {
     Error::Output {
         path: name.into(),
         source: std::io::Error::other(e.to_string()),
+    }
+}
+
+/// Wall-clock time of a run as consecutive laps: each stage runs from the end of the one
+/// before, so the stages never overlap and add up to the total (up to rounding).
+struct Laps {
+    start: Instant,
+    last: Instant,
+    timings: crate::report::Timings,
+}
+
+impl Laps {
+    fn start() -> Laps {
+        let now = Instant::now();
+        Laps {
+            start: now,
+            last: now,
+            timings: Default::default(),
+        }
+    }
+
+    /// Ends the stage `name` now.
+    fn lap(&mut self, name: &str) {
+        let now = Instant::now();
+        let seconds = now.duration_since(self.last).as_secs_f64();
+        self.timings.stages.push((name.to_string(), seconds));
+        self.last = now;
+    }
+
+    /// A part of a stage (it may overlap others, e.g. the two output threads).
+    fn within(&mut self, name: String, seconds: Real) {
+        self.timings.within.insert(name, seconds);
+    }
+
+    /// The timings, with the total up to the last lap.
+    fn finish(mut self) -> crate::report::Timings {
+        self.timings.total_s = self.last.duration_since(self.start).as_secs_f64();
+        self.timings
     }
 }
 
@@ -1035,9 +1209,7 @@ fn write_outputs(
     layout: &PanelLayout,
     structure: Option<&Structure>,
     report: &mut Report,
-    timings: &mut BTreeMap<String, Real>,
-    t_out: Instant,
-    t_start: Instant,
+    mut laps: Laps,
 ) -> Result<(), Error> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
@@ -1069,8 +1241,8 @@ fn write_outputs(
     });
     let (text, text_s) = text?;
     let (previews, previews_s) = previews?;
-    timings.insert("output_text_files_s".into(), text_s);
-    timings.insert("output_previews_s".into(), previews_s);
+    laps.within("output_text_files_s".into(), text_s);
+    laps.within("output_previews_s".into(), previews_s);
 
     let out_dir = &out_lock.dir().to_path_buf();
     let mut stage = out_lock.stage()?;
@@ -1082,9 +1254,8 @@ fn write_outputs(
     report
         .files
         .extend(["report.json".to_string(), "report.html".to_string()]);
-    timings.insert("output_s".to_string(), t_out.elapsed().as_secs_f64());
-    timings.insert("total_s".to_string(), t_start.elapsed().as_secs_f64());
-    report.timings = timings.clone();
+    laps.lap("output_s");
+    report.timings = laps.finish();
     let json = serde_json::to_string_pretty(report).expect("report serialises");
     stage.write("report.json", json).map_err(io(out_dir))?;
     let html =
@@ -1118,7 +1289,8 @@ pub fn check(
     Ok(figures)
 }
 
-/// A plain-text table of figures.
+/// A plain-text table of figures. Angles (`_deg`) and lengths (`_mm`) are printed with fixed
+/// decimals in their unit; ratios and other figures in scientific notation.
 pub fn figures_table(figures: &BTreeMap<String, Stats>) -> String {
     let w = figures.keys().map(|k| k.len()).max().unwrap_or(0).max(6);
     let mut s = format!(
@@ -1126,13 +1298,28 @@ pub fn figures_table(figures: &BTreeMap<String, Stats>) -> String {
         "figure", "max", "mean", "p95"
     );
     for (name, st) in figures {
+        let cell = |v: Real| format!("{:>12}", figure_value(name, v));
         let _ = writeln!(
             s,
-            "{name:<w$} {:>12.3e} {:>12.3e} {:>12.3e}",
-            st.max, st.mean, st.p95
+            "{name:<w$} {} {} {}",
+            cell(st.max),
+            cell(st.mean),
+            cell(st.p95)
         );
     }
     s
+}
+
+/// A figure's value as printed: degrees and millimetres with fixed decimals, others in
+/// scientific notation.
+fn figure_value(name: &str, v: Real) -> String {
+    if name.ends_with("_deg") {
+        format!("{v:.3}°")
+    } else if name.ends_with("_mm") {
+        format!("{v:.3} mm")
+    } else {
+        format!("{v:.3e}")
+    }
 }
 
 /// What the command line prints after a run.
@@ -1148,6 +1335,35 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
         100.0 * report.utilisation
     );
     s.push_str(&figures_table(&report.figures));
+    if let Some(st) = &report.structure {
+        let webs = match &st.web_plates {
+            Some(w) => format!(
+                "; web plates PL {} {} {:.1} kg",
+                w.thickness_mm, w.material, st.web_weight_kg
+            ),
+            None => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "steel: {} beams {} {} in {} groups of identical beams, {:.1} kg{webs}; total {:.3} t",
+            st.beams,
+            st.profile,
+            st.steel_grade,
+            st.beam_groups,
+            st.beam_weight_kg,
+            st.total_weight_kg * 1e-3
+        );
+    }
+    for w in &report.warnings {
+        let _ = writeln!(s, "WARNING {w}");
+    }
+    if !report.unchecked.is_empty() {
+        let _ = writeln!(
+            s,
+            "unchecked (no tolerance): {}",
+            report.unchecked.join(", ")
+        );
+    }
     if report.ok {
         let _ = writeln!(s, "all tolerances met; outputs in {}", out_dir.display());
     } else {
@@ -1159,8 +1375,11 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
             };
             let _ = writeln!(
                 s,
-                "MISSED {} {} = {:.3e} {op} tolerance {:.3e} ({factor:.1}x)",
-                m.statistic, m.figure, m.value, m.tolerance,
+                "MISSED {} {} = {} {op} tolerance {} ({factor:.1}x)",
+                m.statistic,
+                m.figure,
+                figure_value(&m.figure, m.value),
+                figure_value(&m.figure, m.tolerance),
             );
         }
         let _ = writeln!(

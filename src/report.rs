@@ -22,7 +22,8 @@ pub struct Miss {
 /// One optimisation level (coarse-to-fine).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Level {
-    /// 0-based level (0 = coarsest).
+    /// 1-based level (1 = coarsest), as in the timings (`level_1_solve_s`) and on the
+    /// command line.
     pub level: usize,
     /// Faces at this level.
     pub faces: usize,
@@ -75,6 +76,20 @@ pub struct StructureSummary {
     pub beams: usize,
     /// Beam section `h x w` in mm.
     pub section: String,
+    /// Profile designation, `RHS <h>x<w>x<wall>`.
+    pub profile: String,
+    /// Steel grade of the beams.
+    pub steel_grade: String,
+    /// Groups of identical beams (`beam_groups.csv`).
+    pub beam_groups: usize,
+    /// Weight of the beams as cut, kg.
+    pub beam_weight_kg: Real,
+    /// Weight of the web plates, kg (0 without them).
+    pub web_weight_kg: Real,
+    /// Beams and web plates, kg.
+    pub total_weight_kg: Real,
+    /// The web plates' stock and material, when they were made.
+    pub web_plates: Option<WebPlates>,
     /// Face distance of the offset layer in mm, when one was made.
     pub offset_mm: Option<Real>,
     /// Stock sheets used by the beam web plates.
@@ -83,6 +98,21 @@ pub struct StructureSummary {
     pub web_utilisation: Real,
     /// Things the engineer should know (unconstrained vertices and the like).
     pub notes: Vec<String>,
+}
+
+/// Web plates: stock, thickness and material (conical models).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct WebPlates {
+    /// Plate thickness, mm.
+    pub thickness_mm: Real,
+    /// Plate material.
+    pub material: String,
+    /// Stock plate width, mm.
+    pub sheet_width_mm: Real,
+    /// Stock plate height, mm.
+    pub sheet_height_mm: Real,
+    /// Total area of the web plates, m².
+    pub area_m2: Real,
 }
 
 /// What trimming the boundary panels did.
@@ -130,6 +160,11 @@ pub struct Report {
     pub tolerances: BTreeMap<String, Real>,
     /// Figures that missed a tolerance.
     pub misses: Vec<Miss>,
+    /// What the engineer should look at before trusting the run (e.g. a design surface whose
+    /// size is implausible for its unit).
+    pub warnings: Vec<String>,
+    /// Figures of `figures` that no tolerance checks: reported only, not for acceptance.
+    pub unchecked: Vec<String>,
     /// True when no tolerance was missed.
     pub ok: bool,
     /// Same as `ok`: outputs of a failed run are marked not for fabrication.
@@ -155,5 +190,85 @@ pub struct Report {
     /// Preview images relative to the output folder.
     pub previews: Vec<String>,
     /// Wall-clock seconds per stage; the only non-deterministic part of the outputs.
-    pub timings: BTreeMap<String, Real>,
+    pub timings: Timings,
 }
+
+/// Wall-clock seconds of a run: the stages in run order, which do not overlap and add up to
+/// `total_s`, and parts within stages. Serialised flat: `{"surface_and_init_s": .., ...,
+/// "total_s": .., "within": {"level_1_solve_s": .., ...}}`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Timings {
+    /// `(name, seconds)` of each stage, in run order.
+    pub stages: Vec<(String, Real)>,
+    /// From the start of the run to the end of the last stage.
+    pub total_s: Real,
+    /// Parts of stages (solver levels, the two output threads), by name.
+    pub within: BTreeMap<String, Real>,
+}
+
+impl Timings {
+    /// Seconds of the stage `name`, if it ran.
+    pub fn stage(&self, name: &str) -> Option<Real> {
+        self.stages.iter().find(|(n, _)| n == name).map(|s| s.1)
+    }
+}
+
+/// Stages in the given order; the total is their sum.
+impl FromIterator<(String, Real)> for Timings {
+    fn from_iter<I: IntoIterator<Item = (String, Real)>>(iter: I) -> Self {
+        let stages: Vec<(String, Real)> = iter.into_iter().collect();
+        Timings {
+            total_s: stages.iter().map(|s| s.1).sum(),
+            stages,
+            within: BTreeMap::new(),
+        }
+    }
+}
+
+impl Serialize for Timings {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(self.stages.len() + 2))?;
+        for (name, seconds) in &self.stages {
+            m.serialize_entry(name, seconds)?;
+        }
+        m.serialize_entry("total_s", &self.total_s)?;
+        m.serialize_entry("within", &self.within)?;
+        m.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Timings {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Value {
+            Seconds(Real),
+            Within(BTreeMap<String, Real>),
+        }
+        // serde_json keeps the order of the file only with its `preserve_order` feature: the
+        // stages are put back in run order by name.
+        let map: BTreeMap<String, Value> = BTreeMap::deserialize(d)?;
+        let mut t = Timings::default();
+        for (name, value) in map {
+            match (name.as_str(), value) {
+                ("total_s", Value::Seconds(v)) => t.total_s = v,
+                (_, Value::Within(w)) => t.within = w,
+                (_, Value::Seconds(v)) => t.stages.push((name, v)),
+            }
+        }
+        let rank = |n: &str| STAGES.iter().position(|s| *s == n).unwrap_or(STAGES.len());
+        t.stages.sort_by_key(|(n, _)| rank(n));
+        Ok(t)
+    }
+}
+
+/// The stages of a run, in run order (`trim_s` only where boundary panels are trimmed).
+pub const STAGES: [&str; 6] = [
+    "surface_and_init_s",
+    "solve_s",
+    "trim_s",
+    "fabrication_s",
+    "figures_s",
+    "output_s",
+];

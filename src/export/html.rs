@@ -118,6 +118,10 @@ struct Page {
     fabrication_ok: bool,
     misses: Vec<MissRow>,
     figures: Vec<FigureRow>,
+    /// Figures no tolerance checks (reported only).
+    unchecked: Vec<String>,
+    /// Warnings of the run (e.g. an implausible surface size for its unit).
+    warnings: Vec<String>,
     /// `(figure, what it measures)` for the figures in the table that have a description.
     figure_notes: Vec<(String, String)>,
     structure: Option<StructureView>,
@@ -165,6 +169,13 @@ struct StructureView {
     offset: Option<String>,
     web_sheets: usize,
     web_utilisation: String,
+    profile: String,
+    steel_grade: String,
+    beam_groups: usize,
+    beam_weight: String,
+    web_weight: Option<String>,
+    web_plates: Option<String>,
+    total_weight: String,
     notes: Vec<String>,
     twist: Vec<TwistRow>,
 }
@@ -293,12 +304,27 @@ impl Page {
                 fail: planarity_tol.is_some_and(|t| exceeds(p.planarity, t)),
             })
             .collect();
-        let timings: Vec<(String, String)> = r
-            .timings
-            .iter()
-            .map(|(k, v)| (k.clone(), format!("{} s", fmt_seconds(*v))))
-            .collect();
-        let total: Real = r.timings.values().filter(|v| v.is_finite()).sum();
+        // The stages in run order (they do not overlap, so they add up to the total), each
+        // followed by the parts measured within it.
+        let mut timings: Vec<(String, String)> = Vec::new();
+        for (k, v) in &r.timings.stages {
+            timings.push((k.clone(), format!("{} s", fmt_seconds(*v))));
+            let stem = k.trim_end_matches("_s");
+            for (part, w) in &r.timings.within {
+                let of_stage = match stem {
+                    "solve" => part.starts_with("level_"),
+                    "output" => part.starts_with("output_"),
+                    _ => false,
+                };
+                if of_stage {
+                    timings.push((
+                        format!("\u{a0}\u{a0}within: {part}"),
+                        format!("{} s", fmt_seconds(*w)),
+                    ));
+                }
+            }
+        }
+        let total: Real = r.timings.total_s;
         let job = if r.job.is_empty() {
             "unnamed job".to_string()
         } else {
@@ -316,6 +342,8 @@ impl Page {
             fabrication_ok,
             misses,
             figures,
+            unchecked: r.unchecked.clone(),
+            warnings: r.warnings.clone(),
             figure_notes,
             structure: r.structure.as_ref().map(|s| StructureView::of(s, r)),
             levels,
@@ -556,6 +584,25 @@ impl StructureView {
             offset: s.offset_mm.map(|d| format!("{} mm", fmt_num(d))),
             web_sheets: s.web_sheets,
             web_utilisation: fmt_percent(s.web_utilisation),
+            profile: s.profile.clone(),
+            steel_grade: s.steel_grade.clone(),
+            beam_groups: s.beam_groups,
+            beam_weight: format!("{:.1} kg", s.beam_weight_kg),
+            web_weight: s
+                .web_plates
+                .as_ref()
+                .map(|_| format!("{:.1} kg", s.web_weight_kg)),
+            web_plates: s.web_plates.as_ref().map(|w| {
+                format!(
+                    "PL {} {}, {:.3} m² on {} × {} mm plates",
+                    fmt_num(w.thickness_mm),
+                    w.material,
+                    w.area_m2,
+                    fmt_num(w.sheet_width_mm),
+                    fmt_num(w.sheet_height_mm)
+                )
+            }),
+            total_weight: format!("{:.3} t", s.total_weight_kg * 1e-3),
             notes: s.notes.clone(),
             twist,
         }
@@ -1006,13 +1053,13 @@ mod tests {
             });
         }
         r.levels.push(Level {
-            level: 0,
+            level: 1,
             faces: 100,
             history: history(15, 1e-2, 1e-4),
             termination: "max_iterations".into(),
         });
         r.levels.push(Level {
-            level: 1,
+            level: 2,
             faces: 400,
             history: history(15, 2e-3, 8e-7),
             termination: "converged".into(),
@@ -1036,8 +1083,19 @@ mod tests {
         }
         r.files = vec!["report.json".into(), "panels.csv".into()];
         r.previews = vec!["previews/model-planarity.png".into()];
-        r.timings.insert("solve".into(), 1.25);
+        r.timings.stages = vec![("solve_s".into(), 1.25), ("output_s".into(), 0.5)];
+        r.timings.within.insert("level_1_solve_s".into(), 1.0);
+        r.timings.total_s = 1.75;
         r
+    }
+
+    #[test]
+    fn timings_add_up_and_levels_count_from_one() {
+        let html = render_report_html(&sample(true)).unwrap();
+        assert!(html.contains("Level 1 · 100 faces") && html.contains("Level 2 · 400 faces"));
+        assert!(html.contains("within: level_1_solve_s"));
+        // The total is the run's, not a sum over overlapping parts.
+        assert!(html.contains("<th>1.750 s</th>"), "total shown");
     }
 
     #[test]
@@ -1070,7 +1128,7 @@ mod tests {
         for l in &mut r.levels {
             l.history.clear();
         }
-        r.timings.clear();
+        r.timings = Default::default();
         let html = render_report_html(&r).unwrap();
         assert!(html.contains("No stock sheets"));
         assert!(html.contains("No iterations recorded"));
@@ -1119,6 +1177,19 @@ mod tests {
             web_sheets: 6,
             web_utilisation: 0.7563,
             notes: vec!["2 interior node(s) of valence other than 4 may twist: N-7, N-9".into()],
+            profile: "RHS 160x80x5".into(),
+            steel_grade: "S355".into(),
+            beam_groups: 400,
+            beam_weight_kg: 9618.7,
+            web_weight_kg: 6454.6,
+            total_weight_kg: 16073.3,
+            web_plates: Some(crate::report::WebPlates {
+                thickness_mm: 10.0,
+                material: "S355".into(),
+                sheet_width_mm: 6000.0,
+                sheet_height_mm: 2000.0,
+                area_m2: 82.2,
+            }),
         });
         let st = |max, mean, p95| Stats { max, mean, p95 };
         r.figures

@@ -1,10 +1,13 @@
-//! DSTV NC1 files for CNC beam lines: one file per beam, header block (`ST`) only.
+//! DSTV NC1 files for CNC beam lines: one file per beam (or per group of identical beams), a
+//! header block (`ST`) and a marking block (`SI`) with the piece mark.
 //!
 //! Each beam is a rectangular hollow section (profile code `M`) cut to length with a skew cut
 //! at each end in the web view; the part is fully described by the header, so no contour block
-//! is written (DSTV: AK must not be used when the header describes the part). Field meanings
-//! and the sign convention are in `docs/beams.md`.
+//! is written (DSTV: AK must not be used when the header describes the part). Every data line
+//! starts with two spaces, empty text fields included. Field meanings and the sign convention
+//! are in `docs/beams.md`.
 
+use crate::fabricate::beams::BeamGroup;
 use crate::fabricate::{Beam, BeamLayout};
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
@@ -20,6 +23,21 @@ pub struct Nc1Options {
     pub drawing: String,
     /// Phase (assembly stage) identification.
     pub phase: String,
+    /// One file per beam (`beam`, quantity 1, marked with the beam ID) or one per group of
+    /// identical beams (`group`, the group's quantity, marked with the group mark).
+    pub grouping: Nc1Grouping,
+}
+
+/// What one NC1 file describes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Nc1Grouping {
+    /// One file per beam, `nc1/B-<k>.nc1`, quantity 1, piece mark the beam ID.
+    #[default]
+    Beam,
+    /// One file per group of identical beams, `nc1/G-<k>.nc1`, quantity the group's size,
+    /// piece mark the group mark (`beam_groups.csv` lists its beams).
+    Group,
 }
 
 impl Default for Nc1Options {
@@ -28,6 +46,7 @@ impl Default for Nc1Options {
             order: "1".to_string(),
             drawing: String::new(),
             phase: "1".to_string(),
+            grouping: Nc1Grouping::Beam,
         }
     }
 }
@@ -80,16 +99,85 @@ pub fn nc1_file_name(beam: &Beam) -> String {
     format!("{}.nc1", beam.id)
 }
 
-/// The NC1 text of one beam of `layout`.
+/// Letter height (mm) of the piece mark in the `SI` block, at most a third of the web.
+pub const MARK_HEIGHT_MM: Real = 10.0;
+
+/// One piece as an NC1 file: what is written into its identification fields.
+struct Piece<'a> {
+    beam: &'a Beam,
+    mark: &'a str,
+    quantity: usize,
+    text: String,
+}
+
+/// The NC1 text of one beam of `layout` (one file per beam: quantity 1, marked with its ID).
 pub fn beam_nc1(
     layout: &BeamLayout,
     beam: &Beam,
     options: &Nc1Options,
     for_fabrication: bool,
 ) -> Result<String, Nc1Error> {
-    options.validate()?;
-    let s = &layout.settings;
     let node = |v: usize| layout.nodes.get(v).map(|n| n.id.as_str()).unwrap_or("");
+    let piece = Piece {
+        beam,
+        mark: &beam.id,
+        quantity: 1,
+        text: format!("{}/{}", node(beam.start), node(beam.end)),
+    };
+    piece_nc1(layout, &piece, options, for_fabrication)
+}
+
+/// The NC1 text of a group of identical beams: the group's first beam, its quantity, marked
+/// with the group mark; the first text field lists the beams (shortened past 60 characters).
+pub fn group_nc1(
+    layout: &BeamLayout,
+    group: &BeamGroup,
+    options: &Nc1Options,
+    for_fabrication: bool,
+) -> Result<String, Nc1Error> {
+    let mut text = String::new();
+    for &k in &group.beams {
+        let id = &layout.beams[k].id;
+        if text.len() + id.len() > 60 {
+            text.push_str("/...");
+            break;
+        }
+        if !text.is_empty() {
+            text.push('/');
+        }
+        text.push_str(id);
+    }
+    let piece = Piece {
+        beam: &layout.beams[group.beams[0]],
+        mark: &group.mark,
+        quantity: group.beams.len(),
+        text,
+    };
+    piece_nc1(layout, &piece, options, for_fabrication)
+}
+
+/// A number cell: `decimals` places, right-aligned in 10, never `-0.000`.
+fn number(value: Real, decimals: usize) -> String {
+    let mut cell = String::new();
+    let _ = write!(cell, "{value:.decimals$}");
+    if cell
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        cell = cell.trim_start_matches('-').to_string();
+    }
+    format!("{cell:>10}")
+}
+
+fn piece_nc1(
+    layout: &BeamLayout,
+    piece: &Piece,
+    options: &Nc1Options,
+    for_fabrication: bool,
+) -> Result<String, Nc1Error> {
+    options.validate()?;
+    let (s, beam) = (&layout.settings, piece.beam);
     let numbers: [(&'static str, Real, usize); 12] = [
         ("length", beam.overall_length, 2),
         ("profile height", s.h, 2),
@@ -105,7 +193,7 @@ pub fn beam_nc1(
         ("flange end cut", 0.0, 3),
     ];
     let drawing = if options.drawing.is_empty() {
-        beam.id.as_str()
+        piece.mark
     } else {
         options.drawing.as_str()
     };
@@ -115,18 +203,19 @@ pub fn beam_nc1(
         out.push('\n');
     };
     line("ST");
-    line(&format!("** {}", nc1_file_name(beam)));
+    line(&format!("** {}.nc1", piece.mark));
     if !for_fabrication {
         line(NOT_FOR_FABRICATION_COMMENT);
     }
-    let profile = format!("RHS{}x{}x{}", s.h, s.w, s.wall_thickness);
+    let profile = nc1_profile(s);
+    let quantity = piece.quantity.to_string();
     for text in [
         options.order.as_str(),
         drawing,
         options.phase.as_str(),
-        beam.id.as_str(),
+        piece.mark,
         s.steel_grade.trim(),
-        "1",
+        quantity.as_str(),
         profile.as_str(),
         "M",
     ] {
@@ -139,49 +228,63 @@ pub fn beam_nc1(
                 field,
             });
         }
-        // Avoid writing "-0.000" for a square cut.
-        let mut cell = String::new();
-        let _ = write!(cell, "{value:.decimals$}");
-        if cell
-            .trim_start_matches('-')
-            .chars()
-            .all(|c| c == '0' || c == '.')
-        {
-            cell = cell.trim_start_matches('-').to_string();
-        }
-        line(&format!("  {cell:>10}"));
+        line(&format!("  {}", number(value, decimals)));
     }
-    let nodes = format!("{}/{}", node(beam.start), node(beam.end));
     let warning = if for_fabrication {
         ""
     } else {
         NOT_FOR_FABRICATION_TEXT
     };
-    for text in [nodes.as_str(), warning, "", ""] {
-        if text.is_empty() {
-            line("");
-        } else {
-            line(&format!("  {text}"));
-        }
+    // Empty text fields too start with the two spaces of every data line.
+    for text in [piece.text.as_str(), warning, "", ""] {
+        line(&format!("  {text}"));
     }
+    // The piece mark on the web (side face `v`), half-way along the part at mid-height.
+    let height = MARK_HEIGHT_MM.min(s.h / 3.0);
+    line("SI");
+    line(&format!(
+        "  v{}{}{}{}r{}",
+        number(0.5 * beam.overall_length, 2),
+        number(0.5 * s.h, 2),
+        number(0.0, 2),
+        number(height, 2),
+        piece.mark
+    ));
     line("EN");
     Ok(out)
 }
 
-/// One NC1 file per beam, in beam order: `(file name, contents)`.
+/// The profile as written in field 7: [`BeamSettings::profile`](crate::fabricate::BeamSettings::profile)
+/// without its space, `RHS120x60x5`.
+pub fn nc1_profile(s: &crate::fabricate::BeamSettings) -> String {
+    s.profile().replace(' ', "")
+}
+
+/// The NC1 files of a layout, `(file name, contents)`: one per beam in beam order, or one per
+/// group in group order (`options.grouping`).
 pub fn nc1_files(
     layout: &BeamLayout,
+    groups: &[BeamGroup],
     options: &Nc1Options,
     for_fabrication: bool,
 ) -> Result<Vec<(String, Vec<u8>)>, Nc1Error> {
-    layout
-        .beams
-        .iter()
-        .map(|b| {
-            beam_nc1(layout, b, options, for_fabrication)
-                .map(|text| (nc1_file_name(b), text.into_bytes()))
-        })
-        .collect()
+    match options.grouping {
+        Nc1Grouping::Beam => layout
+            .beams
+            .iter()
+            .map(|b| {
+                beam_nc1(layout, b, options, for_fabrication)
+                    .map(|text| (nc1_file_name(b), text.into_bytes()))
+            })
+            .collect(),
+        Nc1Grouping::Group => groups
+            .iter()
+            .map(|g| {
+                group_nc1(layout, g, options, for_fabrication)
+                    .map(|text| (format!("{}.nc1", g.mark), text.into_bytes()))
+            })
+            .collect(),
+    }
 }
 
 #[cfg(test)]
@@ -227,13 +330,14 @@ mod tests {
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!((lines[0], lines[1]), ("ST", "** B-0.nc1"));
         assert_eq!(lines.last(), Some(&"EN"));
+        // Every data line, empty text fields included, starts with two spaces.
         assert!(
             lines[2..lines.len() - 1]
                 .iter()
-                .all(|l| l.is_empty() || l.starts_with("  "))
+                .all(|l| *l == "SI" || l.starts_with("  "))
         );
         let f = fields(&text);
-        assert_eq!(f.len(), 25);
+        assert_eq!(f.len(), 27);
         assert_eq!(
             &f[..8],
             ["1", "B-0", "1", "B-0", "S355", "1", "RHS120x60x5", "M"]
@@ -245,7 +349,11 @@ mod tests {
         assert_eq!(f[14], format!("{:.3}", s.weight_per_m()));
         assert_eq!(f[15], format!("{:.3}", s.paint_surface_per_m()));
         assert_eq!(&f[16..20], ["-30.000", "0.000", "0.000", "0.000"]);
-        assert_eq!(&f[20..], ["N-0/N-1", "", "", "", "EN"]);
+        assert_eq!(&f[20..25], ["N-0/N-1", "", "", "", "SI"]);
+        let mark: Vec<&str> = f[25].split_whitespace().collect();
+        let half = format!("{:.2}", 0.5 * expect_len);
+        assert_eq!(mark, ["v", half.as_str(), "60.00", "0.00", "10.00rB-0"]);
+        assert_eq!(f[26], "EN");
         // Set back clear of the neighbouring beams, the part is shorter by both setbacks.
         let clear = tilted_with(&BeamSettings::default());
         let b = &clear.beams[0];
@@ -258,13 +366,31 @@ mod tests {
     #[test]
     fn one_file_per_beam_and_fabrication_mark() {
         let layout = tilted();
-        let files = nc1_files(&layout, &Nc1Options::default(), true).unwrap();
+        let groups = layout.groups();
+        let files = nc1_files(&layout, &groups, &Nc1Options::default(), true).unwrap();
         assert_eq!(files.len(), 4);
         assert_eq!(files[3].0, "B-3.nc1");
+        // Grouped, the quantities add up to the beam count.
+        let by_group = Nc1Options {
+            grouping: Nc1Grouping::Group,
+            ..Default::default()
+        };
+        let files = nc1_files(&layout, &groups, &by_group, true).unwrap();
+        let quantities: usize = files
+            .iter()
+            .map(|(_, b)| {
+                fields(std::str::from_utf8(b).unwrap())[5]
+                    .parse::<usize>()
+                    .unwrap()
+            })
+            .sum();
+        assert_eq!(quantities, 4);
+        assert_eq!(files[0].0, "G-0.nc1");
         let opts = Nc1Options {
             order: "P-2031".into(),
             drawing: "D7".into(),
             phase: "2".into(),
+            ..Default::default()
         };
         let text = beam_nc1(&layout, &layout.beams[1], &opts, false).unwrap();
         assert!(text.contains(NOT_FOR_FABRICATION_COMMENT));
@@ -286,7 +412,7 @@ mod tests {
             },
         ] {
             assert!(matches!(
-                nc1_files(&layout, &bad, true),
+                nc1_files(&layout, &groups, &bad, true),
                 Err(Nc1Error::InvalidText { .. })
             ));
         }

@@ -341,7 +341,9 @@ pub fn mesh_preview(
             DARK,
         );
     }
-    draw_color_bar(&mut pixmap, &scale);
+    // The "no value" swatch only when some face has none.
+    let missing = (0..mesh.faces.len()).any(|f| face_values.get(f).is_none_or(|v| v.is_nan()));
+    draw_color_bar(&mut pixmap, &scale, missing);
     encode(&pixmap)
 }
 
@@ -359,7 +361,7 @@ fn mean_projected_edge(polys: &[(Real, usize, Vec<[Real; 2]>)]) -> Real {
 }
 
 /// Colour bar in the right column, with tick labels.
-fn draw_color_bar(pixmap: &mut Pixmap, scale: &ColorScale) {
+fn draw_color_bar(pixmap: &mut Pixmap, scale: &ColorScale, missing: bool) {
     let (w, h) = (pixmap.width() as f32, pixmap.height() as f32);
     let x0 = w - BAR_COLUMN + 30.0;
     let bar_w = 26.0;
@@ -411,7 +413,7 @@ fn draw_color_bar(pixmap: &mut Pixmap, scale: &ColorScale) {
     }
     // Swatch for faces without a value.
     let sy = bottom + 24.0;
-    if sy + 14.0 < h {
+    if missing && sy + 14.0 < h {
         let [r, g, b] = NO_VALUE_RGB;
         paint.set_color_rgba8(r, g, b, 255);
         if let Some(rect) = Rect::from_xywh(x0, sy, bar_w, 14.0) {

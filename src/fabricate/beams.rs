@@ -17,6 +17,13 @@ pub const MIN_CUT_ANGLE_DEG: Real = 1.0;
 /// Density of structural steel (kg/m³), for the weight per metre in NC1 files.
 pub const STEEL_DENSITY: Real = 7850.0;
 
+/// Shop precision of lengths in the cut lists (mm): `beams.csv` writes lengths to 0.01 mm, and
+/// clash-free setbacks are rounded up to it, so the written setbacks are the ones cut.
+pub const SHOP_LENGTH_MM: Real = 0.01;
+
+/// Shop precision of angles in the cut lists (degrees).
+pub const SHOP_ANGLE_DEG: Real = 0.001;
+
 /// Where the section lies relative to the mesh edge, along the beam's height direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -64,8 +71,16 @@ pub struct BeamSettings {
     pub wall_thickness: Real,
     /// Outer corner radius of the hollow section (NC1 files, weight and paint surface).
     pub corner_radius: Real,
-    /// Steel grade written into NC1 files.
+    /// Steel grade of the beams (`beams.csv`, NC1 files, the tonnage summary).
     pub steel_grade: String,
+    /// Web plate thickness (conical models: `beam-webs.dxf`, weight in the tonnage summary).
+    pub web_thickness: Real,
+    /// Web plate material (steel grade of the plates).
+    pub web_material: String,
+    /// Width of the stock plates the web plates are nested on (x on the drawing).
+    pub web_sheet_width: Real,
+    /// Height of the stock plates the web plates are nested on (y on the drawing).
+    pub web_sheet_height: Real,
 }
 
 impl Default for BeamSettings {
@@ -81,6 +96,10 @@ impl Default for BeamSettings {
             wall_thickness: 5.0,
             corner_radius: 10.0,
             steel_grade: "S355".to_string(),
+            web_thickness: 10.0,
+            web_material: "S355".to_string(),
+            web_sheet_width: 6000.0,
+            web_sheet_height: 2000.0,
         }
     }
 }
@@ -95,6 +114,9 @@ impl BeamSettings {
             ("h", self.h),
             ("w", self.w),
             ("wall_thickness", self.wall_thickness),
+            ("web_thickness", self.web_thickness),
+            ("web_sheet_width", self.web_sheet_width),
+            ("web_sheet_height", self.web_sheet_height),
         ] {
             if !value.is_finite() || value <= 0.0 {
                 return bad(key, value, "must be a positive number");
@@ -123,12 +145,17 @@ impl BeamSettings {
                 "is more than half the smaller side of the section",
             );
         }
-        let grade = self.steel_grade.trim();
-        if grade.is_empty() || !grade.chars().all(|c| c.is_ascii_graphic()) {
-            return Err(BeamError::InvalidText {
-                key: "steel_grade",
-                value: self.steel_grade.clone(),
-            });
+        for (key, value) in [
+            ("steel_grade", &self.steel_grade),
+            ("web_material", &self.web_material),
+        ] {
+            let text = value.trim();
+            if text.is_empty() || !text.chars().all(|c| c.is_ascii_graphic()) {
+                return Err(BeamError::InvalidText {
+                    key,
+                    value: value.clone(),
+                });
+            }
         }
         Ok(())
     }
@@ -136,6 +163,18 @@ impl BeamSettings {
     /// The section as written in the beam schedule, height × width: `"120x60"`.
     pub fn section(&self) -> String {
         format!("{}x{}", self.h, self.w)
+    }
+
+    /// The profile designation of EN 10219 in ASCII, height × width × wall:
+    /// `"RHS 120x60x5"`.
+    pub fn profile(&self) -> String {
+        format!("RHS {}x{}x{}", self.h, self.w, self.wall_thickness)
+    }
+
+    /// Offset of the section's centre line from the edge line along `up`.
+    pub fn centre_offset(&self) -> Real {
+        let (lo, hi) = self.face_offsets();
+        0.5 * (lo + hi)
     }
 
     /// Offsets of the section's two wide faces from the edge line along the beam's height
@@ -366,6 +405,89 @@ impl BeamLayout {
     }
 }
 
+/// Beams that are one and the same part at shop precision: equal overall length, cut length
+/// and shortest edge to [`SHOP_LENGTH_MM`] and equal miters to [`SHOP_ANGLE_DEG`], either way
+/// round (a part turned end for end, its axis-side face still up). All beams of a layout share
+/// the section and the steel grade.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeamGroup {
+    /// `G-<k>`, numbered in the order of each group's first beam.
+    pub mark: String,
+    /// Indices into [`BeamLayout::beams`], in beam order; the first is the group's model.
+    pub beams: Vec<usize>,
+    /// For each beam: true when it is the model turned end for end, so that the part's start
+    /// (the start of its NC1 file) lies at the beam's end node.
+    pub reversed: Vec<bool>,
+}
+
+impl Beam {
+    /// Length of the section's centre line between the two end cuts: the steel volume is the
+    /// section area times this length, since both cuts are planes.
+    pub fn centreline_length(&self, s: &BeamSettings) -> Real {
+        let (a, b) = self.edge_span(s.centre_offset());
+        b - a
+    }
+
+    /// Weight of the part as cut, kg: steel area × centre-line length × [`STEEL_DENSITY`].
+    pub fn weight_kg(&self, s: &BeamSettings) -> Real {
+        s.weight_per_m() * self.centreline_length(s) * 1e-3
+    }
+}
+
+/// Number of whole shop steps of `x` (`step` in the same unit), for comparing parts.
+fn shop_steps(x: Real, step: Real) -> i64 {
+    (x / step).round() as i64
+}
+
+impl BeamLayout {
+    /// Identical beams grouped ([`BeamGroup`]); every beam is in exactly one group.
+    pub fn groups(&self) -> Vec<BeamGroup> {
+        let mut index: std::collections::HashMap<[i64; 5], usize> = Default::default();
+        let mut groups: Vec<(BeamGroup, bool)> = Vec::new();
+        for (k, b) in self.beams.iter().enumerate() {
+            let len = |x| shop_steps(x, SHOP_LENGTH_MM);
+            let deg = |x: Real| shop_steps(x.to_degrees(), SHOP_ANGLE_DEG);
+            let ends = (deg(b.start_miter), deg(b.end_miter));
+            let turned = (ends.1, ends.0) < ends;
+            let (m0, m1) = if turned { (ends.1, ends.0) } else { ends };
+            let key = [
+                len(b.overall_length),
+                len(b.cut_length),
+                len(b.short_length),
+                m0,
+                m1,
+            ];
+            match index.get(&key) {
+                Some(&g) => {
+                    let (group, first_turned) = &mut groups[g];
+                    group.beams.push(k);
+                    group
+                        .reversed
+                        .push(ends.0 != ends.1 && turned != *first_turned);
+                }
+                None => {
+                    index.insert(key, groups.len());
+                    let mark = format!("G-{}", groups.len());
+                    groups.push((
+                        BeamGroup {
+                            mark,
+                            beams: vec![k],
+                            reversed: vec![false],
+                        },
+                        turned,
+                    ));
+                }
+            }
+        }
+        groups.into_iter().map(|(g, _)| g).collect()
+    }
+
+    /// Total weight of the beams as cut, kg.
+    pub fn weight_kg(&self) -> Real {
+        self.beams.iter().map(|b| b.weight_kg(&self.settings)).sum()
+    }
+}
+
 /// Twist statistics of beams between interior nodes and of beams touching a boundary node,
 /// from `(touches the boundary, twist)` pairs.
 pub fn split_twist(beams: impl IntoIterator<Item = (bool, Real)>) -> (Stats, Stats) {
@@ -446,7 +568,12 @@ pub fn layout_beams(
         .map(|(k, &(i, j))| make_beam(format!("B-{k}"), &nodes[i], &nodes[j]))
         .collect::<Result<Vec<Beam>, BeamError>>()?;
     let setbacks = match settings.setback {
-        SetbackRule::ClashFree => clash::clash_free_setbacks(&nodes, &beams, settings)?,
+        // Rounded up to the shop precision: a larger setback never brings back an overlap,
+        // and the setbacks written in `beams.csv` are then exactly the ones cut.
+        SetbackRule::ClashFree => clash::clash_free_setbacks(&nodes, &beams, settings)?
+            .into_iter()
+            .map(|(a, b)| (shop_round_up(a), shop_round_up(b)))
+            .collect(),
         SetbackRule::Clearance => vec![(settings.clearance, settings.clearance); beams.len()],
     };
     for (beam, (start, end)) in beams.iter_mut().zip(setbacks) {
@@ -457,6 +584,12 @@ pub fn layout_beams(
         beams,
         settings: settings.clone(),
     })
+}
+
+/// `x` rounded up to a whole number of [`SHOP_LENGTH_MM`] (a value already on the grid, to
+/// within 1e-9 mm, stays).
+fn shop_round_up(x: Real) -> Real {
+    ((x / SHOP_LENGTH_MM) - 1e-7).ceil() * SHOP_LENGTH_MM
 }
 
 /// Miter (radians, in `(-π/2, π/2)`) of an end cut whose plane contains the axis `a` and the
