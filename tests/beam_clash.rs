@@ -10,8 +10,10 @@ use panelize::math::Vec3;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-/// A point counts as inside another beam only this deep (mm): touching faces are not a clash.
-const DEPTH: f64 = 1e-6;
+/// A point counts as inside another beam only this deep (mm): touching faces are not a clash,
+/// and the files give node centres to 0.01 mm and axes to 1e-6, so beam ends re-made from them
+/// lie up to about 0.01 mm from the ends as cut (`docs/beams.md`, Shop precision).
+const DEPTH: f64 = 0.02;
 
 /// Surface area (mm²) inside another beam above which an end clashes: rounding of the clipped
 /// polygons is far below it, any real overlap of 80 mm sections far above.
@@ -159,7 +161,8 @@ fn read_layout(job: &Path, out: &Path) -> Layout {
             let (pi, ai) = nodes[&r["node_start"]];
             let (pj, aj) = nodes[&r["node_end"]];
             let length = (pj - pi).norm();
-            assert!((num(r, "length_mm") - length).abs() <= 1e-6 * length);
+            // Written to 0.01 mm, from node centres written to 0.01 mm.
+            assert!((num(r, "length_mm") - length).abs() <= 0.02);
             let t = (pj - pi) / length;
             let (ni, mut nj) = (t.cross(&ai).normalize(), t.cross(&aj).normalize());
             if ni.dot(&nj) < 0.0 {
@@ -184,7 +187,7 @@ fn read_layout(job: &Path, out: &Path) -> Layout {
                 |u: f64| length - b.setbacks[0] - b.setbacks[1] - u * (tan_miter[0] + tan_miter[1]);
             let cut = edge(faces.0).max(edge(faces.1));
             assert!(
-                (num(r, "cut_length_mm") - cut).abs() <= 1e-6 * length,
+                (num(r, "cut_length_mm") - cut).abs() <= 0.03,
                 "{}: cut length {} vs {cut}",
                 b.id,
                 r["cut_length_mm"]

@@ -352,3 +352,63 @@ fn panels_made_flat_by_folding_are_not_for_fabrication() {
     );
     assert_eq!(report["for_fabrication"], false);
 }
+
+#[test]
+fn timings_add_up_and_levels_are_numbered_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = root().join("samples/minimal.toml");
+    let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", "out"]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let report = read_report(&dir.path().join("out"));
+    let t = report["timings"].as_object().unwrap();
+    let total = t["total_s"].as_f64().unwrap();
+    let stages: f64 = t
+        .iter()
+        .filter(|(k, _)| *k != "total_s" && *k != "within")
+        .map(|(_, v)| v.as_f64().unwrap())
+        .sum();
+    eprintln!("stages {stages:.4} s, total {total:.4} s");
+    assert!(total > 0.0 && (stages - total).abs() <= 0.05 * total);
+    // Levels: 1-based in the report, the timings and the HTML alike.
+    let levels = report["levels"].as_array().unwrap();
+    let within = t["within"].as_object().unwrap();
+    for (k, l) in levels.iter().enumerate() {
+        assert_eq!(l["level"].as_u64().unwrap() as usize, k + 1);
+        assert!(within.contains_key(&format!("level_{}_solve_s", k + 1)));
+    }
+    let html = fs::read_to_string(dir.path().join("out/report.html")).unwrap();
+    assert!(html.contains("Level 1 ·") && !html.contains("Level 0 ·"));
+    // Angles in degrees with fixed decimals, never in scientific notation.
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for line in stdout.lines().filter(|l| l.contains("_deg ")) {
+        assert!(
+            line.contains('°') && !line.contains("e1") && !line.contains("e-"),
+            "{line}"
+        );
+    }
+}
+
+#[test]
+fn a_surface_of_implausible_size_is_named_with_its_unit_key() {
+    let dir = tempfile::tempdir().unwrap();
+    // The gridshell mesh is in metres: read as millimetres, it is 24 mm across.
+    let mesh = root().join("samples/gridshell.obj");
+    let job = format!(
+        "[surface]\nmesh = {mesh:?}\n[model]\nkind = \"gridshell\"\n[beams]\nh = 140.0\nw = 70.0\n"
+    );
+    write_all(dir.path(), &[("job.toml", &job)]);
+    let o = panelize(dir.path(), &["run", "job.toml", "--out", "out"]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("surface.unit") && t.contains("24.0000"), "{t}");
+    assert!(!dir.path().join("out").exists());
+    // A run that goes through says it in its report and on the command line.
+    let job = "[surface]\nmesh = \"tiny.obj\"\n[model]\ninit = \"tiny.obj\"\n";
+    let tiny = "v 0 0 0\nv 100 0 0\nv 100 100 0\nv 0 100 0\nf 1 2 3 4\n";
+    write_all(dir.path(), &[("tiny.toml", job), ("tiny.obj", tiny)]);
+    let o = panelize(dir.path(), &["run", "tiny.toml", "--out", "tiny"]);
+    assert!(code(&o) <= 1, "{}", text(&o));
+    assert!(text(&o).contains("WARNING") && text(&o).contains("surface.unit"));
+    let report = read_report(&dir.path().join("tiny"));
+    assert!(report["warnings"][0].as_str().unwrap().contains("100.0000"));
+}

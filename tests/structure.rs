@@ -25,11 +25,37 @@ struct BeamRow {
     start_angle: f64,
     end_angle: f64,
     twist: f64,
+    /// Every column by name, as written.
+    cells: HashMap<String, String>,
+}
+
+impl BeamRow {
+    fn num(&self, column: &str) -> f64 {
+        self.cells[column]
+            .parse()
+            .unwrap_or_else(|_| panic!("{}: {column} = {:?}", self.id, self.cells[column]))
+    }
 }
 
 fn records(path: &Path) -> Vec<csv::StringRecord> {
     let mut r = csv::Reader::from_path(path).unwrap();
     r.records().map(|x| x.unwrap()).collect()
+}
+
+/// A CSV file as rows of `column → cell`.
+fn table(path: &Path) -> Vec<HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
+    r.records()
+        .map(|x| {
+            let rec = x.unwrap();
+            header
+                .iter()
+                .cloned()
+                .zip(rec.iter().map(str::to_string))
+                .collect()
+        })
+        .collect()
 }
 
 fn read_nodes(path: &Path) -> HashMap<String, NodeRow> {
@@ -51,18 +77,21 @@ fn read_nodes(path: &Path) -> HashMap<String, NodeRow> {
 }
 
 fn read_beams(path: &Path) -> Vec<BeamRow> {
-    let f = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
-    records(path)
-        .iter()
-        .map(|r| BeamRow {
-            id: r[0].to_string(),
-            start: r[1].to_string(),
-            end: r[2].to_string(),
-            length: f(r, 3),
-            cut_length: f(r, 4),
-            start_angle: f(r, 6),
-            end_angle: f(r, 7),
-            twist: f(r, 10),
+    table(path)
+        .into_iter()
+        .map(|cells| {
+            let f = |c: &str| cells[c].parse::<f64>().unwrap();
+            BeamRow {
+                id: cells["id"].clone(),
+                start: cells["node_start"].clone(),
+                end: cells["node_end"].clone(),
+                length: f("length_mm"),
+                cut_length: f("cut_length_mm"),
+                start_angle: f("start_axis_angle_deg"),
+                end_angle: f("end_axis_angle_deg"),
+                twist: f("twist_deg"),
+                cells,
+            }
         })
         .collect()
 }
@@ -75,8 +104,9 @@ fn run_sample(name: &str, dir: &Path) -> std::path::PathBuf {
     out
 }
 
-/// Every beams.csv row agrees with nodes.csv and model.obj: lengths within 1e-6 relative,
-/// angles and twist within 1e-4°. Returns the recomputed twists (degrees) of the beams
+/// Every beams.csv row agrees with nodes.csv and model.obj. The files are written at the shop
+/// precision (0.01 mm, 0.001°, unit vectors to 1e-6), so lengths recomputed from the node rows
+/// agree within 0.02 mm and angles within 0.003° (half a step of each, carried through). Returns the recomputed twists (degrees) of the beams
 /// between interior nodes and of those touching the boundary.
 fn check_beams_against_geometry(out: &Path, model: &PolyMesh) -> (Vec<f64>, Vec<f64>) {
     let nodes = read_nodes(&out.join("nodes.csv"));
@@ -92,7 +122,7 @@ fn check_beams_against_geometry(out: &Path, model: &PolyMesh) -> (Vec<f64>, Vec<
     }
     for n in nodes.values() {
         assert!((n.position - model.vertices[n.vertex]).norm() <= 1e-6 * scale);
-        assert!((n.axis.norm() - 1.0).abs() < 1e-9);
+        assert!((n.axis.norm() - 1.0).abs() < 2e-6);
         assert_eq!(n.valence, valence[n.vertex]);
     }
     let (mut inner, mut outer) = (Vec::new(), Vec::new());
@@ -100,7 +130,7 @@ fn check_beams_against_geometry(out: &Path, model: &PolyMesh) -> (Vec<f64>, Vec<
         let (s, e) = (&nodes[&b.start], &nodes[&b.end]);
         let length = (e.position - s.position).norm();
         assert!(
-            (b.length - length).abs() <= 1e-6 * length,
+            (b.length - length).abs() <= 0.02,
             "{}: length {} vs {}",
             b.id,
             b.length,
@@ -109,10 +139,10 @@ fn check_beams_against_geometry(out: &Path, model: &PolyMesh) -> (Vec<f64>, Vec<
         assert!(b.cut_length > 0.0 && b.cut_length.is_finite(), "{}", b.id);
         let a0 = quality::node_axis_angle(&s.position, &e.position, &s.axis).to_degrees();
         let a1 = quality::node_axis_angle(&e.position, &s.position, &e.axis).to_degrees();
-        assert!((b.start_angle - a0).abs() < 1e-4, "{}: {a0}", b.id);
-        assert!((b.end_angle - a1).abs() < 1e-4, "{}: {a1}", b.id);
+        assert!((b.start_angle - a0).abs() < 3e-3, "{}: {a0}", b.id);
+        assert!((b.end_angle - a1).abs() < 3e-3, "{}: {a1}", b.id);
         let twist = quality::beam_twist(&s.position, &e.position, &s.axis, &e.axis).to_degrees();
-        assert!((b.twist - twist).abs() < 1e-4, "{}: twist {twist}", b.id);
+        assert!((b.twist - twist).abs() < 3e-3, "{}: twist {twist}", b.id);
         if boundary[s.vertex] || boundary[e.vertex] {
             outer.push(twist);
         } else {
@@ -265,4 +295,332 @@ fn an_offset_that_folds_panels_is_reported_not_written() {
     let t = text(&o);
     assert!(t.contains("offset") && t.contains("P-"), "{t}");
     assert!(!dir.path().join("out").exists());
+}
+
+/// A DSTV NC1 file as the standard lays it out: `ST`, the 24 header fields one per line, then
+/// blocks (two-letter name on its own line, data lines), the file closed by `EN`. Every data
+/// line starts with two spaces; comment lines start with `**`. This reader is strict: a data
+/// line without its two spaces, a missing field or anything after `EN` is an error.
+struct Dstv {
+    /// Header fields 1–24, the two leading spaces removed and the rest trimmed.
+    header: Vec<String>,
+    /// Data lines of each block after the header, by block name, the two spaces removed.
+    blocks: Vec<(String, Vec<String>)>,
+}
+
+/// Header fields of the `ST` block in the order of the DSTV standard description.
+const DSTV_FIELDS: [&str; 24] = [
+    "order",
+    "drawing",
+    "phase",
+    "piece",
+    "steel quality",
+    "quantity",
+    "profile",
+    "profile code",
+    "length",
+    "profile height",
+    "flange width",
+    "flange thickness",
+    "web thickness",
+    "radius",
+    "weight per metre",
+    "painting surface per metre",
+    "web start cut",
+    "web end cut",
+    "flange start cut",
+    "flange end cut",
+    "text 1",
+    "text 2",
+    "text 3",
+    "text 4",
+];
+
+fn read_dstv(text: &str) -> Result<Dstv, String> {
+    let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with("**")).collect();
+    if lines.first() != Some(&"ST") {
+        return Err(format!("first line {:?}, not ST", lines.first()));
+    }
+    let data = |k: usize, what: &str| -> Result<String, String> {
+        let l = lines
+            .get(k)
+            .ok_or(format!("file ends before {what} (line {k})"))?;
+        let rest = l
+            .strip_prefix("  ")
+            .ok_or(format!("{what}: {l:?} does not start with two spaces"))?;
+        Ok(rest.trim().to_string())
+    };
+    let mut header = Vec::new();
+    for (k, what) in DSTV_FIELDS.iter().enumerate() {
+        header.push(data(1 + k, what)?);
+    }
+    let mut blocks: Vec<(String, Vec<String>)> = Vec::new();
+    let mut k = 1 + DSTV_FIELDS.len();
+    loop {
+        let name = *lines.get(k).ok_or("no EN at the end")?;
+        k += 1;
+        if name == "EN" {
+            break;
+        }
+        if name.len() != 2 || !name.chars().all(|c| c.is_ascii_uppercase()) {
+            return Err(format!("line {k}: {name:?} is not a block name"));
+        }
+        let mut rows = Vec::new();
+        while let Some(l) = lines.get(k).filter(|l| l.starts_with("  ")) {
+            rows.push(l[2..].to_string());
+            k += 1;
+        }
+        blocks.push((name.to_string(), rows));
+    }
+    if k != lines.len() {
+        return Err(format!("{} lines after EN", lines.len() - k));
+    }
+    Ok(Dstv { header, blocks })
+}
+
+/// `RHS <h>x<w>x<t>` → (h, w, t).
+fn parse_profile(p: &str) -> (f64, f64, f64) {
+    let dims: Vec<f64> = p
+        .strip_prefix("RHS ")
+        .unwrap_or_else(|| panic!("profile {p:?}"))
+        .split('x')
+        .map(|d| d.parse().unwrap())
+        .collect();
+    (dims[0], dims[1], dims[2])
+}
+
+/// Steel area (mm²) of a rectangular hollow section with outer corner radius `r`.
+fn rhs_area(h: f64, w: f64, t: f64, r: f64) -> f64 {
+    let ri = (r - t).max(0.0);
+    let corners = 4.0 - std::f64::consts::PI;
+    h * w - corners * r * r - ((h - 2.0 * t) * (w - 2.0 * t) - corners * ri * ri)
+}
+
+/// The steel files of a run with beams, checked against each other and the design of
+/// `docs/beams.md`: groups, weights and tonnage; with `nc1`, every NC1 file read back.
+/// `centre` is the section centre's offset from the edge line along the height, in units of h
+/// (0.5 on the axis side, 0 centred); `radius` the outer corner radius.
+fn check_steel_files(out: &Path, centre: f64, radius: f64, nc1: Option<(&str, &str)>) {
+    let beams = read_beams(&out.join("beams.csv"));
+    let groups = table(&out.join("beam_groups.csv"));
+    // Quantities add up to the beam count, and every beam is in the group that names it.
+    let quantity: usize = groups
+        .iter()
+        .map(|g| g["quantity"].parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(quantity, beams.len(), "beam_groups.csv quantities");
+    let by_id: HashMap<&str, &BeamRow> = beams.iter().map(|b| (b.id.as_str(), b)).collect();
+    for g in &groups {
+        let ids: Vec<&str> = g["beams"].split(' ').collect();
+        assert_eq!(ids.len(), g["quantity"].parse::<usize>().unwrap());
+        for id in ids {
+            let b = by_id[id];
+            assert_eq!(b.cells["group"], g["group"], "{id}");
+            assert_eq!(b.cells["nc1_length_mm"], g["nc1_length_mm"], "{id}");
+        }
+    }
+    // Weight per piece: profile × centre-line length × 7850 kg/m³, within 0.1 %.
+    let mut worst: f64 = 0.0;
+    let mut sum = 0.0;
+    for b in &beams {
+        let (h, w, t) = parse_profile(&b.cells["profile"]);
+        let tan = |c: &str| b.num(c).to_radians().tan();
+        let centreline = b.length
+            - b.num("start_setback_mm")
+            - b.num("end_setback_mm")
+            - centre * h * (tan("start_miter_deg") + tan("end_miter_deg"));
+        let kg = rhs_area(h, w, t, radius) * 1e-6 * 7850.0 * centreline * 1e-3;
+        let rel = (b.num("weight_kg") - kg).abs() / kg;
+        worst = worst.max(rel);
+        sum += b.num("weight_kg");
+        // The NC1 length is the stock length: never shorter than the cut length.
+        assert!(b.num("nc1_length_mm") >= b.cut_length, "{}", b.id);
+        // The orientation vector is a unit vector across the beam.
+        let up = Vec3::new(b.num("up_x"), b.num("up_y"), b.num("up_z"));
+        assert!((up.norm() - 1.0).abs() < 2e-6, "{}", b.id);
+    }
+    eprintln!(
+        "{}: {} beams in {} groups, weights within {:.2e} of profile × length",
+        out.display(),
+        beams.len(),
+        groups.len(),
+        worst
+    );
+    assert!(worst <= 1e-3, "weight off by {worst:e}");
+    let tonnage = table(&out.join("tonnage.csv"));
+    let row = |item: &str| tonnage.iter().find(|r| r["item"] == item).cloned();
+    let kg = |r: &HashMap<String, String>| r["weight_kg"].parse::<f64>().unwrap();
+    let beams_row = row("beams").unwrap();
+    assert!((kg(&beams_row) - sum).abs() <= 0.005 * beams.len() as f64 + 0.01);
+    let webs = row("web plates").map(|r| kg(&r)).unwrap_or(0.0);
+    assert!((kg(&row("total").unwrap()) - kg(&beams_row) - webs).abs() <= 0.011);
+
+    let Some((order, phase)) = nc1 else { return };
+    let mut files = 0;
+    for entry in std::fs::read_dir(out.join("nc1")).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let d = read_dstv(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let id = path.file_stem().unwrap().to_str().unwrap();
+        let b = by_id[id];
+        let f = &d.header;
+        let n = |k: usize| -> f64 {
+            f[k - 1]
+                .parse()
+                .unwrap_or_else(|_| panic!("{id}: field {k} {:?}", f[k - 1]))
+        };
+        assert_eq!(&f[..3], [order, id, phase], "{id}: fields 1-3");
+        assert_eq!(f[3], id, "{id}: piece");
+        assert_eq!(f[4], b.cells["steel_grade"]);
+        assert_eq!(f[5], "1", "{id}: quantity");
+        assert_eq!(f[6], b.cells["profile"].replace(' ', ""));
+        assert_eq!(f[7], "M");
+        assert!(
+            (n(9) - b.num("nc1_length_mm")).abs() <= 0.0051,
+            "{id}: length"
+        );
+        let (h, w, t) = parse_profile(&b.cells["profile"]);
+        assert_eq!([n(10), n(11), n(12), n(13), n(14)], [h, w, t, t, radius]);
+        let per_m = rhs_area(h, w, t, radius) * 1e-6 * 7850.0;
+        assert!((n(15) - per_m).abs() <= 0.0005, "{id}: weight per metre");
+        let paint = (2.0 * (h + w) - (8.0 - 2.0 * std::f64::consts::PI) * radius) * 1e-3;
+        assert!((n(16) - paint).abs() <= 0.0005, "{id}: painting surface");
+        assert!((n(17) - b.num("start_miter_deg")).abs() <= 0.0011, "{id}");
+        assert!((n(18) - b.num("end_miter_deg")).abs() <= 0.0011, "{id}");
+        assert_eq!((n(19), n(20)), (0.0, 0.0));
+        assert_eq!(f[20], format!("{}/{}", b.start, b.end));
+        assert_eq!(&f[21..], ["", "", ""], "{id}: empty text fields");
+        // The SI block marks the piece ID on the web, on the part.
+        let (name, rows) = &d.blocks[0];
+        assert_eq!((name.as_str(), rows.len(), d.blocks.len()), ("SI", 1, 1));
+        let cells: Vec<&str> = rows[0].split_whitespace().collect();
+        assert_eq!(cells[0], "v", "{id}: marked on the web");
+        let (x, y): (f64, f64) = (cells[1].parse().unwrap(), cells[2].parse().unwrap());
+        assert!(
+            x > 0.0 && x < n(9) && y > 0.0 && y < h,
+            "{id}: mark at {x}, {y}"
+        );
+        let (height, mark) = cells[4].split_once('r').unwrap();
+        assert!(height.parse::<f64>().unwrap() <= h / 3.0);
+        assert_eq!(mark, id);
+        files += 1;
+    }
+    assert_eq!(files, beams.len(), "one NC1 file per beam");
+}
+
+#[test]
+fn steel_schedules_and_nc1_files_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_sample("conical-roof", dir.path());
+    // Axis-side sections (centre at h/2), EN 10219 corner radius 2t = 10 mm.
+    check_steel_files(&out, 0.5, 10.0, Some(("ROOF-1", "1")));
+    // Web plates: between the two setbacks, on their own steel stock.
+    let beams = read_beams(&out.join("beams.csv"));
+    let labels = read_dxf_texts(&out.join("beam-webs.dxf"), "LABEL");
+    let cuts: Vec<_> = read_dxf_polylines(&out.join("beam-webs.dxf"))
+        .into_iter()
+        .filter(|p| p.layer == "CUT")
+        .collect();
+    let mut worst: f64 = 0.0;
+    for b in &beams {
+        let (_, at) = labels.iter().find(|(t, _)| *t == b.id).unwrap();
+        let web = cuts
+            .iter()
+            .find(|c| point_in_polygon(at, &c.points))
+            .unwrap_or_else(|| panic!("{}: no web outline around its label", b.id));
+        let base = b.length - b.num("start_setback_mm") - b.num("end_setback_mm");
+        let longest = outline_edge_lengths(&web.points)
+            .into_iter()
+            .fold(0.0, f64::max);
+        // The base edge runs between the setbacks; the offset edge differs by the miters.
+        let edges = outline_edge_lengths(&web.points);
+        let closest = edges
+            .iter()
+            .map(|e| (e - base).abs())
+            .fold(f64::INFINITY, f64::min);
+        worst = worst.max(closest);
+        assert!(
+            longest < b.length - 20.0,
+            "{}: web {longest} of {}",
+            b.id,
+            b.length
+        );
+    }
+    eprintln!("web plates: base edge within {worst:.4} mm of length minus setbacks");
+    assert!(worst <= 0.02);
+    let report = read_report(&out);
+    let plates = &report["structure"]["web_plates"];
+    assert_eq!(plates["thickness_mm"], 10.0);
+    assert_eq!(plates["material"], "S355");
+    let sheets: Vec<_> = read_dxf_polylines(&out.join("beam-webs.dxf"))
+        .into_iter()
+        .filter(|p| p.layer == "SHEET" && p.closed && p.points.len() == 4)
+        .collect();
+    assert!(!sheets.is_empty());
+    for s in &sheets {
+        let e = outline_edge_lengths(&s.points);
+        let (a, b) = (e[0].max(e[1]), e[0].min(e[1]));
+        assert!(
+            (a - 6000.0).abs() < 1e-6 && (b - 2000.0).abs() < 1e-6,
+            "{e:?}"
+        );
+    }
+}
+
+#[test]
+fn gridshell_twist_and_axes_are_checked_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_sample("gridshell", dir.path());
+    check_steel_files(&out, 0.0, 10.0, None);
+    let report = read_report(&out);
+    let t = &report["tolerances"];
+    assert_eq!(t["beam_twist_deg"], 2.0);
+    assert_eq!(t["node_axis_normal_angle_deg"], 15.0);
+    let f = &report["figures"];
+    let twist = f["beam_twist_deg"]["max"].as_f64().unwrap();
+    let tilt = f["node_axis_normal_angle_deg"]["max"].as_f64().unwrap();
+    eprintln!("gridshell: twist {twist:.3}°, axes up to {tilt:.3}° from the normals");
+    assert!(twist <= 2.0 && tilt <= 15.0);
+    // The axes' tilt re-measured from nodes.csv and model.obj.
+    let model = read_obj(&out.join("model.obj"));
+    let normals = panelize::fabricate::axes::area_weighted_normals(&model);
+    let nodes = read_nodes(&out.join("nodes.csv"));
+    let measured = nodes
+        .values()
+        .map(|n| n.axis.angle(&normals[n.vertex]).to_degrees())
+        .fold(0.0, f64::max);
+    assert!((measured - tilt).abs() < 1e-3, "{measured} vs {tilt}");
+    // Figures without a tolerance are named as unchecked, in the JSON and the HTML.
+    let unchecked: Vec<&str> = report["unchecked"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert!(
+        unchecked.contains(&"beam_twist_boundary_deg"),
+        "{unchecked:?}"
+    );
+    assert!(!unchecked.contains(&"beam_twist_deg"));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Unchecked (no tolerance"));
+    // With the default normal weight the axes twist the beams past the default: a miss.
+    let body = std::fs::read_to_string(root().join("samples/gridshell.toml"))
+        .unwrap()
+        .replace("normal_weight = 0.32", "normal_weight = 0.5")
+        .replace(
+            "mesh = \"gridshell.obj\"",
+            &format!("mesh = {:?}", root().join("samples/gridshell.obj")),
+        );
+    let job = job_in(dir.path(), &body);
+    let o = panelize(
+        dir.path(),
+        &["run", job.to_str().unwrap(), "--out", "loose"],
+    );
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert!(
+        text(&o).contains("MISSED max beam_twist_deg = 2.343°"),
+        "{}",
+        text(&o)
+    );
 }

@@ -1237,6 +1237,7 @@ mod tests {
         let st = r.structure.as_mut().unwrap();
         st.offset_mm = None;
         st.web_sheets = 0;
+        st.web_plates = None;
         st.notes.clear();
         let html = render_report_html(&r).unwrap();
         assert!(!html.contains("Offset distance") && !html.contains("Web plates"));

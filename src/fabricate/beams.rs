@@ -824,7 +824,8 @@ pub(crate) mod tests {
                 ..Default::default()
             };
             let l = layout_beams(&m, &axes, &s).unwrap();
-            let res = clash::SETBACK_RESOLUTION_MM;
+            // Clash-free setbacks are rounded up to the shop precision.
+            let res = clash::SETBACK_RESOLUTION_MM + SHOP_LENGTH_MM;
             assert_eq!(l.nodes.len(), 20);
             assert_eq!(l.beams.len(), 3 * 5 + 4 * 4);
             for b in &l.beams {

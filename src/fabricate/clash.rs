@@ -326,6 +326,7 @@ pub fn clash_note(layout: &BeamLayout, tolerance: Real) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fabricate::beams::SHOP_LENGTH_MM;
     use crate::fabricate::beams::tests::cylinder;
     use crate::fabricate::panels::tests::flat_grid;
     use crate::fabricate::{SectionSide, SetbackRule, layout_beams};
@@ -369,7 +370,7 @@ mod tests {
                     assert_eq!(b.start, 0);
                     let got = b.start_setback;
                     assert!(
-                        got >= expect && got <= expect + SETBACK_RESOLUTION_MM,
+                        got >= expect && got <= expect + SETBACK_RESOLUTION_MM + SHOP_LENGTH_MM,
                         "w {w} at {angle}°: {got} vs {expect}"
                     );
                 }
@@ -421,7 +422,11 @@ mod tests {
             .collect();
         assert_eq!(at_node.len(), 2);
         for d in at_node {
-            assert!((d - 2.0).abs() < 2.0 * SETBACK_RESOLUTION_MM, "{d}");
+            // The clash-free setback was rounded up by less than the shop precision.
+            assert!(
+                d <= 2.0 && d > 2.0 - SHOP_LENGTH_MM - 2.0 * SETBACK_RESOLUTION_MM,
+                "{d}"
+            );
         }
     }
 
@@ -461,7 +466,10 @@ mod tests {
                     ("B-0", "N-0", "N-1")
                 );
                 let expect = 30.0 / (5.0 * DEG).tan();
-                assert!((start_setback_mm - expect).abs() <= SETBACK_RESOLUTION_MM);
+                assert!(
+                    start_setback_mm >= expect
+                        && start_setback_mm <= expect + SETBACK_RESOLUTION_MM + SHOP_LENGTH_MM
+                );
                 assert!(end_setback_mm > 2.1 && shortest_mm < 0.0);
             }
             other => panic!("{other:?}"),
