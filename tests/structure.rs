@@ -451,9 +451,9 @@ fn check_steel_files(out: &Path, centre: f64, radius: f64, nc1: Option<(&str, &s
     let row = |item: &str| tonnage.iter().find(|r| r["item"] == item).cloned();
     let kg = |r: &HashMap<String, String>| r["weight_kg"].parse::<f64>().unwrap();
     let beams_row = row("beams").unwrap();
-    assert!((kg(&beams_row) - sum).abs() <= 0.005 * beams.len() as f64 + 0.01);
+    assert!((kg(&beams_row) - sum).abs() <= 0.0005 * beams.len() as f64 + 0.001);
     let webs = row("web plates").map(|r| kg(&r)).unwrap_or(0.0);
-    assert!((kg(&row("total").unwrap()) - kg(&beams_row) - webs).abs() <= 0.011);
+    assert!((kg(&row("total").unwrap()) - kg(&beams_row) - webs).abs() <= 0.0011);
 
     let Some((order, phase)) = nc1 else { return };
     let mut files = 0;
@@ -623,4 +623,65 @@ fn gridshell_twist_and_axes_are_checked_by_default() {
         "{}",
         text(&o)
     );
+}
+
+#[test]
+fn identical_beams_share_one_nc1_file_with_their_quantity() {
+    // A surface of revolution on its parameter grid: every ring repeats one beam all round.
+    let dir = tempfile::tempdir().unwrap();
+    let job = job_in(
+        dir.path(),
+        "[surface]\nbuiltin = \"revolution\"\n[model]\nlayout = \"parameter\"\nlevels = 1\n\
+         [beams]\nh = 120.0\nw = 60.0\n[nc1]\norder = \"R\"\ngrouping = \"group\"\n",
+    );
+    let out = dir.path().join("out");
+    let o = run_job(dir.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    check_steel_files(&out, 0.5, 10.0, None);
+    let beams = read_beams(&out.join("beams.csv"));
+    let groups = table(&out.join("beam_groups.csv"));
+    assert!(groups.len() * 4 < beams.len(), "{} groups", groups.len());
+    let by_id: HashMap<&str, &BeamRow> = beams.iter().map(|b| (b.id.as_str(), b)).collect();
+    let mut quantity = 0;
+    for g in &groups {
+        let mark = &g["group"];
+        let text = std::fs::read_to_string(out.join(format!("nc1/{mark}.nc1"))).unwrap();
+        let d = read_dstv(&text).unwrap_or_else(|e| panic!("{mark}: {e}"));
+        let f = &d.header;
+        assert_eq!((f[0].as_str(), f[3].as_str()), ("R", mark.as_str()));
+        assert_eq!(f[5], g["quantity"], "{mark}: quantity field");
+        quantity += f[5].parse::<usize>().unwrap();
+        assert_eq!(
+            f[8].parse::<f64>().unwrap(),
+            g["nc1_length_mm"].parse::<f64>().unwrap()
+        );
+        assert!(
+            d.blocks[0].1[0].ends_with(&format!("r{mark}")),
+            "{mark}: SI mark"
+        );
+        // Every beam of the group is the same part, turned round where its row says so.
+        let model = by_id[g["beams"].split(' ').next().unwrap()];
+        let ends = |b: &BeamRow| {
+            let m = [b.num("start_miter_deg"), b.num("end_miter_deg")];
+            if b.cells["group_start_node"] == b.start {
+                m
+            } else {
+                assert_eq!(b.cells["group_start_node"], b.end);
+                [m[1], m[0]]
+            }
+        };
+        for id in g["beams"].split(' ') {
+            let b = by_id[id];
+            assert_eq!(ends(b), ends(model), "{id} in {mark}");
+            assert_eq!(b.cut_length, model.cut_length, "{id} in {mark}");
+        }
+    }
+    assert_eq!(quantity, beams.len());
+    let files = std::fs::read_dir(out.join("nc1")).unwrap().count();
+    eprintln!(
+        "revolution grid: {} beams, {} groups, {files} NC1 files",
+        beams.len(),
+        groups.len()
+    );
+    assert_eq!(files, groups.len());
 }

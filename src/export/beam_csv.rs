@@ -2,7 +2,7 @@
 //! `beam_groups.csv`, `tonnage.csv`): a header row, one row per part.
 //!
 //! Numbers are rounded to the shop precision (`docs/beams.md`): lengths and coordinates to
-//! 0.01 mm, angles to 0.001°, unit vectors to 1e-6, weights to 0.01 kg. `report.json` keeps
+//! 0.01 mm, angles to 0.001°, unit vectors to 1e-6, weights to 0.001 kg. `report.json` keeps
 //! the figures at full precision.
 
 use super::csv::NOT_FOR_FABRICATION;
@@ -82,9 +82,9 @@ fn unit(x: Real) -> String {
     clean(format!("{x:.6}"))
 }
 
-/// A weight (kg) to 0.01 kg.
+/// A weight (kg) to 0.001 kg: a light piece (a 3 kg stub) still within 0.02 % of its weight.
 fn kg(x: Real) -> String {
-    clean(format!("{x:.2}"))
+    clean(format!("{x:.3}"))
 }
 
 /// `-0.00` and the like written without the sign.
@@ -410,10 +410,10 @@ mod tests {
             let last = (length - sj - lo * mj.tan()).max(length - sj - hi * mj.tan());
             assert!(mm_close(num(r, &bh, "nc1_length_mm"), last - first));
             assert!(num(r, &bh, "nc1_length_mm") >= num(r, &bh, "cut_length_mm"));
-            // Weight: steel area × centre-line length, 0.01 kg.
+            // Weight: steel area × centre-line length, 0.001 kg.
             let centre = edge(0.5 * (lo + hi));
             let kg = settings.weight_per_m() * centre * 1e-3;
-            assert!((num(r, &bh, "weight_kg") - kg).abs() <= 0.006);
+            assert!((num(r, &bh, "weight_kg") - kg).abs() <= 0.0006);
             assert_eq!(&r[14], "RHS 120x60x5");
             assert_eq!(&r[15], "S355");
         }
@@ -486,7 +486,7 @@ mod tests {
         let (th, t) = parse(&tonnage_csv(&layout, None, true));
         assert_eq!(th, TONNAGE_COLUMNS);
         let pieces: Real = beams.iter().map(|b| num(b, &bh, "weight_kg")).sum();
-        assert!((num(&t[0], &th, "weight_kg") - pieces).abs() <= 0.01 * beams.len() as Real);
+        assert!((num(&t[0], &th, "weight_kg") - pieces).abs() <= 0.001 * beams.len() as Real);
         assert_eq!(&t[1][0], "total");
     }
 }
