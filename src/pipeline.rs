@@ -801,7 +801,8 @@ const CONICAL_TWIST_DEG: Real = 1e-3;
 /// Beam twist tolerance of gridshells when the job sets none: a standard node connector (a
 /// hub with fin plates in the planes of its beams' end cuts, see `docs/beams.md`) meets each
 /// beam's web with half the twist; at 2° a 120 mm web stands 2.1 mm off its fin at the far
-/// edge, the gap EN 1090-2 allows in a bolted contact without packs.
+/// edge, about the step between plies EN 1090-2 accepts in a non-preloaded bolted joint
+/// without packing plates (2 mm).
 pub const GRIDSHELL_TWIST_DEG: Real = 2.0;
 
 /// Largest angle between a gridshell's node axes and the surface normals when the job sets
