@@ -8,4 +8,5 @@ pub mod nc1;
 pub mod obj;
 pub mod png;
 pub mod stage;
+pub mod strips;
 pub mod stroke_font;

@@ -1051,3 +1051,137 @@ mod tests {
         sheet_preview(1.0, 1e9, &[], &[], &o).unwrap();
     }
 }
+
+/// One strip piece on a sheet preview, in sheet coordinates (see [`strip_sheet_preview`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StripPreviewPart {
+    /// Cut outline.
+    pub outline: Vec<Vec2>,
+    /// Triangles filling the development (its constrained Delaunay triangulation).
+    pub triangles: Vec<[Vec2; 3]>,
+    /// Mark lines; `true` for bend lines (drawn dashed).
+    pub lines: Vec<([Vec2; 2], bool)>,
+    /// Piece ID, drawn at the piece's widest triangle when it fits.
+    pub label: String,
+}
+
+/// A stock sheet of `width` × `height` (origin bottom left, y up) with strip pieces: each
+/// filled with its triangles in two alternating shades (so the triangulation shows), its cut
+/// outline, its mark lines and its ID. `img_width` pixels wide; the height follows the sheet.
+pub fn strip_sheet_preview(
+    width: Real,
+    height: Real,
+    parts: &[StripPreviewPart],
+    img_width: u32,
+    title: &str,
+) -> Result<Vec<u8>, PngError> {
+    let (sw, sh) = if width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0 {
+        (width, height)
+    } else {
+        (1.0, 1.0)
+    };
+    let title_band = if title.is_empty() { 0.0 } else { TITLE_BAND };
+    let inner_w = (img_width as Real - 2.0 * MARGIN as Real).max(1.0);
+    let img_h_real = inner_w * sh / sw + 2.0 * MARGIN as Real + title_band as Real;
+    let img_h = img_h_real.clamp(1.0, MAX_SIDE as Real).round() as u32;
+    let mut pixmap = new_pixmap(img_width, img_h)?;
+    let area = Rect::from_ltrb(
+        MARGIN,
+        MARGIN + title_band,
+        (img_width as f32 - MARGIN).max(MARGIN + 1.0),
+        (img_h as f32 - MARGIN).max(MARGIN + title_band + 1.0),
+    );
+    let Some(area) = area else {
+        return encode(&pixmap);
+    };
+    let Some(fit) = Fit::of([[0.0, 0.0], [sw, sh]].iter()).map(|f| f.into_rect(area)) else {
+        return encode(&pixmap);
+    };
+    let px = |p: &Vec2| fit.map(&[p.x, p.y]);
+    let sheet = [(0.0, 0.0), (sw, 0.0), (sw, sh), (0.0, sh)].map(|(x, y)| fit.map(&[x, y]));
+    fill_polygon(&mut pixmap, &sheet, [246, 246, 242]);
+    stroke_polyline(&mut pixmap, &sheet, true, 2.0, DARK);
+    for part in parts {
+        if part
+            .outline
+            .iter()
+            .chain(part.triangles.iter().flatten())
+            .any(|p| !p.x.is_finite() || !p.y.is_finite())
+        {
+            continue;
+        }
+        for (k, t) in part.triangles.iter().enumerate() {
+            let shade = if k % 2 == 0 {
+                [200, 222, 240]
+            } else {
+                [186, 210, 232]
+            };
+            fill_polygon(&mut pixmap, &t.iter().map(px).collect::<Vec<_>>(), shade);
+        }
+        let outline: Vec<(f32, f32)> = part.outline.iter().map(px).collect();
+        stroke_polyline(&mut pixmap, &outline, true, 1.2, [200, 30, 30]);
+        for (line, dashed) in &part.lines {
+            let (p, q) = (px(&line[0]), px(&line[1]));
+            if *dashed {
+                // Dashes of about 6 px with 4 px gaps.
+                let len = ((q.0 - p.0).powi(2) + (q.1 - p.1).powi(2)).sqrt();
+                let steps = (len / 10.0).ceil().max(1.0) as usize;
+                for s in 0..steps {
+                    let (t0, t1) = (s as f32 / steps as f32, (s as f32 + 0.6) / steps as f32);
+                    let at = |t: f32| (p.0 + (q.0 - p.0) * t, p.1 + (q.1 - p.1) * t);
+                    stroke_polyline(&mut pixmap, &[at(t0), at(t1)], false, 1.0, [40, 60, 200]);
+                }
+            } else {
+                stroke_polyline(&mut pixmap, &[p, q], false, 1.0, [40, 60, 200]);
+            }
+        }
+        // The ID centred on the triangle with the largest inscribed size, when it fits there.
+        let best = part.triangles.iter().max_by(|a, b| {
+            let r = |t: &[Vec2; 3]| {
+                let (l0, l1, l2) = (
+                    (t[1] - t[0]).norm(),
+                    (t[2] - t[1]).norm(),
+                    (t[0] - t[2]).norm(),
+                );
+                let a2 = ((t[1] - t[0]).perp(&(t[2] - t[0]))).abs();
+                a2 / (l0 + l1 + l2).max(Real::MIN_POSITIVE)
+            };
+            r(a).total_cmp(&r(b))
+        });
+        if let (Some(t), false) = (best, part.label.is_empty()) {
+            let c = (t[0] + t[1] + t[2]) / 3.0;
+            let (l0, l1, l2) = (
+                (t[1] - t[0]).norm(),
+                (t[2] - t[1]).norm(),
+                (t[0] - t[2]).norm(),
+            );
+            let inradius = ((t[1] - t[0]).perp(&(t[2] - t[0]))).abs() / (l0 + l1 + l2);
+            let size = (inradius * fit.scale) as f32;
+            let size = size.min(28.0);
+            if size >= 7.0 {
+                let (cx, cy) = px(&c);
+                let tw = text_width(&part.label, size);
+                draw_text(
+                    &mut pixmap,
+                    &part.label,
+                    cx - tw / 2.0,
+                    cy - size / 2.0,
+                    size,
+                    [20, 40, 80],
+                );
+            }
+        }
+    }
+    if !title.is_empty() {
+        let room = img_width as f32 - 2.0 * MARGIN;
+        draw_text(
+            &mut pixmap,
+            title,
+            MARGIN,
+            MARGIN,
+            title_size(title, room),
+            DARK,
+        );
+    }
+    encode(&pixmap)
+}

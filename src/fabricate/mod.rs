@@ -7,6 +7,7 @@ pub mod clash;
 pub mod geometry;
 pub mod nesting;
 pub mod panels;
+pub mod unroll;
 
 pub use beams::{
     Beam, BeamError, BeamLayout, BeamSettings, Node, SectionSide, SetbackRule, beam_webs,

@@ -155,12 +155,44 @@ const SLIDE_STEPS: usize = 14;
 
 /// Clearance between two closed outlines: 0 when they overlap or one holds the other, else the
 /// smallest distance between their edges.
+///
+/// Exact, and fast on long outlines (developed strips have hundreds of edges): the edges of
+/// `pb` are sorted by their smallest x, and an edge pair is measured only when their bounding
+/// boxes are closer than the smallest distance found so far (a pair farther apart cannot be
+/// closer, and crossing edges always have overlapping boxes).
 fn clearance(pa: &[Vec2], pb: &[Vec2]) -> Real {
-    let mut closest = Real::INFINITY;
+    if pa.is_empty() || pb.is_empty() {
+        return Real::INFINITY;
+    }
+    let seg_box = |p: &[Vec2], k: usize| {
+        let (a, b) = (&p[k], &p[(k + 1) % p.len()]);
+        (a.inf(b), a.sup(b))
+    };
+    let mut edges_b: Vec<(Vec2, Vec2, usize)> = (0..pb.len())
+        .map(|j| {
+            let (lo, hi) = seg_box(pb, j);
+            (lo, hi, j)
+        })
+        .collect();
+    edges_b.sort_by(|x, y| x.0.x.total_cmp(&y.0.x).then(x.2.cmp(&y.2)));
+    let widest = edges_b
+        .iter()
+        .map(|(lo, hi, _)| hi.x - lo.x)
+        .fold(0.0, Real::max);
+    let mut closest = (pa[0] - pb[0]).norm();
     for i in 0..pa.len() {
         let (a0, a1) = (&pa[i], &pa[(i + 1) % pa.len()]);
-        for j in 0..pb.len() {
-            let (b0, b1) = (&pb[j], &pb[(j + 1) % pb.len()]);
+        let (alo, ahi) = seg_box(pa, i);
+        let first = edges_b.partition_point(|e| e.0.x < alo.x - closest - widest);
+        for (blo, bhi, j) in &edges_b[first..] {
+            if blo.x > ahi.x + closest {
+                break;
+            }
+            let gap = (blo - ahi).sup(&(alo - bhi)).max();
+            if gap > closest {
+                continue;
+            }
+            let (b0, b1) = (&pb[*j], &pb[(*j + 1) % pb.len()]);
             if segments_intersect(a0, a1, b0, b1) {
                 return 0.0;
             }
