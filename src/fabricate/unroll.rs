@@ -179,7 +179,7 @@ pub struct Mark {
 /// One piece of a strip: the rulings `start..=end` of its development.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StripPiece {
-    /// `S-<k>` when the strip is one piece, else `S-<k>.<j>` with `j` from 1.
+    /// `S-<k>` when the strip is one piece, else `S-<k>-<j>` with `j` from 1 (the engraving font has no full stop).
     pub id: String,
     /// Index into [`StripFabrication::strips`].
     pub strip: usize,
@@ -375,6 +375,10 @@ fn validate_strip(s: &StripInput) -> Result<(), UnrollError> {
 
 /// Places the third corner of a triangle with side lengths `|PX| = d1`, `|QX| = d2` to the left
 /// of `P → Q`; `None` when the lengths break the triangle inequality beyond rounding.
+///
+/// The height comes from the area by Kahan's stable form of Heron's formula and the foot from
+/// `((d1 - d2)(d1 + d2) + L²) / 2L`: strip triangles are needles (a short curve segment against
+/// a long ruling), where `sqrt(d1² - t²)` would lose most of its digits.
 fn place(p: Vec2, q: Vec2, d1: Real, d2: Real) -> Option<Vec2> {
     let e = q - p;
     let l = e.norm();
@@ -382,12 +386,15 @@ fn place(p: Vec2, q: Vec2, d1: Real, d2: Real) -> Option<Vec2> {
         return None;
     }
     let u = e / l;
-    let t = (d1 * d1 - d2 * d2 + l * l) / (2.0 * l);
-    let h2 = d1 * d1 - t * t;
-    if h2 < -1e-9 * d1 * d1 {
+    let t = ((d1 - d2) * (d1 + d2) + l * l) / (2.0 * l);
+    let mut s = [l, d1, d2];
+    s.sort_by(|x, y| y.total_cmp(x));
+    let [a, b, c] = s;
+    let f = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c));
+    if f < -1e-9 * a.powi(4) {
         return None;
     }
-    let h = h2.max(0.0).sqrt();
+    let h = 0.5 * f.max(0.0).sqrt() / l;
     Some(p + u * t + Vec2::new(-u.y, u.x) * h)
 }
 
@@ -803,7 +810,7 @@ pub fn fabricate_strips(
         let many = parts.len() > 1;
         for (j, (start, end, tris, cut)) in parts.into_iter().enumerate() {
             let id = if many {
-                format!("{}.{}", strip.id, j + 1)
+                format!("{}-{}", strip.id, j + 1)
             } else {
                 strip.id.clone()
             };
@@ -967,7 +974,7 @@ mod tests {
         let f = fabricate_strips(&[s], &StripSettings::default()).unwrap();
         assert_eq!(f.pieces.len(), 3);
         assert_eq!(f.strips[0].pieces, vec![0, 1, 2]);
-        assert_eq!(f.pieces[1].id, "S-0.2");
+        assert_eq!(f.pieces[1].id, "S-0-2");
         for (p, q) in f.pieces.iter().zip(&f.pieces[1..]) {
             assert_eq!(p.end, q.start);
             let cuts = |x: &StripPiece| {
