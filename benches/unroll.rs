@@ -1,7 +1,7 @@
 //! Unrolling, certifying, splitting and nesting 1,000 strips with 101 rulings each (half on
 //! cylinders, half on cones, a tenth of them longer than the sheet so they are split), then
 //! writing `strips.dxf` and `strips.csv` into memory. Prints the size, the best time of a few
-//! runs (the machine is shared), the figures and the peak memory. The bar: under 1 s for the
+//! runs (the machine is shared) as wall and CPU time, the figures and the peak memory. The bar: under 1 s for the
 //! fabrication stage.
 
 use panelize::export::dxf::DxfOptions;
@@ -16,6 +16,18 @@ mod common;
 const STRIPS: usize = 1000;
 const RULINGS: usize = 101;
 const RUNS: usize = 3;
+
+/// CPU time of this process so far (user + system), seconds: on a shared machine the wall
+/// time also counts the time other processes held the cores.
+fn cpu_seconds() -> Real {
+    // SAFETY: getrusage only writes into the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return Real::NAN;
+    }
+    let t = |v: libc::timeval| v.tv_sec as Real + v.tv_usec as Real * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
 
 /// Strip `k`: on a cylinder (even `k`) or a cone (odd `k`), 250-400 mm wide, 1.5-3.5 m long;
 /// every tenth one 7 m long, more than the 4 m sheet.
@@ -57,12 +69,13 @@ fn strip(k: usize) -> StripInput {
 fn main() {
     let strips: Vec<StripInput> = (0..STRIPS).map(strip).collect();
     let settings = StripSettings::default();
-    let mut best = Real::INFINITY;
+    let (mut best, mut best_cpu) = (Real::INFINITY, Real::INFINITY);
     let mut fab = None;
     for _ in 0..RUNS {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), cpu_seconds());
         let f = fabricate_strips(&strips, &settings).expect("strips fabricate");
         best = best.min(t.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(cpu_seconds() - c);
         fab = Some(f);
     }
     let fab = fab.expect("at least one run");
@@ -82,7 +95,7 @@ fn main() {
         100.0 * fab.layout.utilisation()
     );
     println!(
-        "unroll + certify + split + nest: {best:.3} s (best of {RUNS}; bar 1 s); write DXF {:.1} MB + CSV {:.1} kB: {write:.3} s",
+        "unroll + certify + split + nest: {best:.3} s wall, {best_cpu:.3} s CPU (best of {RUNS}; bar 1 s); write DXF {:.1} MB + CSV {:.1} kB: {write:.3} s",
         dxf.len() as Real / 1e6,
         csv.len() as Real / 1e3
     );

@@ -205,6 +205,48 @@ fn clearance(pa: &[Vec2], pb: &[Vec2]) -> Real {
     closest
 }
 
+/// Whether two closed outlines keep at least `gap` apart: the same as
+/// `clearance(pa, pb) >= gap`, but only edge pairs whose bounding boxes come closer than `gap`
+/// are measured, and the first pair closer than that decides.
+fn keeps_clear(pa: &[Vec2], pb: &[Vec2], gap: Real) -> bool {
+    if pa.is_empty() || pb.is_empty() {
+        return true;
+    }
+    let seg_box = |p: &[Vec2], k: usize| {
+        let (a, b) = (&p[k], &p[(k + 1) % p.len()]);
+        (a.inf(b), a.sup(b))
+    };
+    let mut edges_b: Vec<(Vec2, Vec2, usize)> = (0..pb.len())
+        .map(|j| {
+            let (lo, hi) = seg_box(pb, j);
+            (lo, hi, j)
+        })
+        .collect();
+    edges_b.sort_unstable_by(|x, y| x.0.x.total_cmp(&y.0.x).then(x.2.cmp(&y.2)));
+    let widest = edges_b
+        .iter()
+        .map(|(lo, hi, _)| hi.x - lo.x)
+        .fold(0.0, Real::max);
+    for i in 0..pa.len() {
+        let (a0, a1) = (&pa[i], &pa[(i + 1) % pa.len()]);
+        let (alo, ahi) = seg_box(pa, i);
+        let first = edges_b.partition_point(|e| e.0.x < alo.x - gap - widest);
+        for (blo, bhi, j) in &edges_b[first..] {
+            if blo.x > ahi.x + gap {
+                break;
+            }
+            if (blo - ahi).sup(&(alo - bhi)).max() >= gap {
+                continue;
+            }
+            let (b0, b1) = (&pb[*j], &pb[(*j + 1) % pb.len()]);
+            if segment_distance(a0, a1, b0, b1) < gap {
+                return false;
+            }
+        }
+    }
+    !(point_in_polygon(&pa[0], pb) || point_in_polygon(&pb[0], pa))
+}
+
 /// Where on `shelf` an outline (already turned, lower-left bounding corner at the origin, size
 /// `w`) goes: slid from the end of the shelf toward its start while it keeps `gap` from every
 /// part placed there. Returns its x and the outline moved there.
@@ -213,7 +255,7 @@ fn slide_into(shelf: &Shelf, outline: &[Vec2], w: Real, gap: Real) -> (Real, Vec
     let fits = |x: Real| {
         let moved = at(x);
         shelf.placed.iter().all(|(q, (lo, hi))| {
-            hi.x + gap <= x || lo.x >= x + w + gap || clearance(&moved, q) >= gap
+            hi.x + gap <= x || lo.x >= x + w + gap || keeps_clear(&moved, q, gap)
         })
     };
     // Overlapping boxes can gain at most one part width: earlier parts block the rest.
