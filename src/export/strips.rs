@@ -119,7 +119,8 @@ pub fn place_label(
         };
         let nrm = Vec2::new(-t.y, t.x);
         let width = 0.5 * ((b0 - a0).norm() + (b1 - a1).norm());
-        let run = strip.length.max(1e-9);
+        let run =
+            0.5 * ((strip.arc_a[e] - strip.arc_a[s]) + (strip.arc_b[e] - strip.arc_b[s])).max(1e-9);
         let mut h = max_height
             .min(LABEL_WIDTH_SHARE * width)
             .min(0.8 * run / (unit * TEXT_ROOM));
