@@ -648,3 +648,47 @@ fn bad_strips_are_named() {
         "{e}"
     );
 }
+
+#[test]
+fn r12_and_not_for_fabrication_read_clean() {
+    use panelize::export::dxf::{DxfVersion, NOT_FOR_FABRICATION};
+    let inputs = stack();
+    let f = fabricate_strips(&inputs, &StripSettings::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for (name, version, for_fabrication) in [
+        ("r12.dxf", DxfVersion::R12, true),
+        ("marked.dxf", DxfVersion::R2000, false),
+    ] {
+        let path = dir.path().join(name);
+        let options = DxfOptions {
+            version,
+            for_fabrication,
+            ..Default::default()
+        };
+        write_strips_dxf(&f, &options, &path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.contains(NOT_FOR_FABRICATION), !for_fabrication);
+        let Some(r) = ezdxf(&path) else {
+            return;
+        };
+        assert_eq!(
+            r["errors"].as_array().unwrap().len(),
+            0,
+            "{name}: {}",
+            r["errors"]
+        );
+        assert_eq!(
+            r["fixes"].as_array().unwrap().len(),
+            0,
+            "{name}: {}",
+            r["fixes"]
+        );
+        let cuts = layer(&r, "CUT").len();
+        assert_eq!(cuts, f.pieces.len(), "{name}");
+        let dashed = layer(&r, "MARK")
+            .iter()
+            .filter(|e| e["linetype"] == "DASHED")
+            .count();
+        assert!(dashed > 0, "{name}");
+    }
+}
