@@ -149,10 +149,13 @@ enum PlanarityBar {
 /// curvatures differ by more than 10 %, Gaussian curvature within 1 % of its range, the fit's
 /// principal net within a factor 2 of the built-in's planarity) hold for the height fields
 /// (wave, hypar) and, but for the planarity factor, for the torus patch fitted over its
-/// harmonic parametrisation. The surface of revolution and the dome (cut open along its seam)
-/// reach the direction bar but not the Gaussian one; their bars here are the measured levels
-/// with a margin. The surfaces of revolution have exact principal nets (planarity 1e-15), so
-/// their fits get an absolute planarity bar. Checked outside a 2 % margin along the edges.
+/// conformal parametrisation. The surface of revolution misses the Gaussian bar by a hair
+/// (1.09 %, right at a knot of its C2 profile spline, where its curvature has a kink); the dome
+/// (cut open along its seam) reaches 2.5 %, within one row of vertices of its opening, where
+/// the mesh's cells have an aspect of 3.4 and the parametrisation is sparsest (0.5 % elsewhere);
+/// their bars here are the measured levels with a margin. The surfaces of revolution have
+/// exact principal nets (planarity 1e-15), so their fits get an absolute planarity bar.
+/// Checked outside a 2 % margin along the edges.
 #[test]
 fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
     use PlanarityBar::*;
@@ -188,8 +191,8 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             1500.0,
             Bars {
                 angle_deg: 1.0,
-                gaussian: 0.05,
-                planarity: Absolute(5e-5),
+                gaussian: 0.012,
+                planarity: Absolute(1e-5),
             },
         ),
         (
@@ -198,8 +201,8 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             1800.0,
             Bars {
                 angle_deg: 1.0,
-                gaussian: 0.3,
-                planarity: Absolute(1e-3),
+                gaussian: 0.03,
+                planarity: Absolute(6e-4),
             },
         ),
     ];

@@ -61,7 +61,8 @@ const MIN_PROJECTION_COS: Real = 1e-2;
 /// the fit misses its tolerance: height fields resolve steep parts poorly (their derivatives
 /// grow without bound toward vertical).
 const STEEP_SLOPE_DEG: Real = 60.0;
-/// Parameter-correction passes per refinement level of a map fit (each: foot points, refit).
+/// Parameter-correction passes per refinement level of a map fit (each: foot points, refit),
+/// every level starting again from the mesh's own parametrisation.
 const PARAMETER_CORRECTIONS: usize = 2;
 /// A foot-point search stops once a step moves the parameters by less than this fraction of
 /// the domain's size (far below the vertex spacing, so the parameters are exact for the fit).
@@ -69,9 +70,12 @@ const FOOT_POINT_STEP: Real = 1e-9;
 /// Gauss-Newton steps of an inverse lookup on a map (from the nearest mesh vertex, a few
 /// suffice: the start is within a vertex spacing).
 const INVERSE_STEPS: usize = 8;
-/// Smallest cotangent weight of the harmonic parametrisation: obtuse triangles give negative
-/// weights, which could fold the map; clamped, every weight is positive and the map of a
-/// disc onto a convex rectangle is an embedding (Tutte).
+/// Smallest cotangent weight of the fallback parametrisations: obtuse triangles give negative
+/// weights, which can fold a map; clamped, every weight is positive and the map of a disc
+/// with its boundary fixed on a convex rectangle is an embedding (Tutte). Clamping costs
+/// accuracy (a jittered dome's Gaussian curvature was 23 % of its range off with clamped
+/// weights and the boundary fixed by arc length, 2.5 % with the exact weights and sliding
+/// sides), so the exact weights come first.
 const MIN_COTAN_WEIGHT: Real = 1e-3;
 /// A boundary vertex whose interior angle is below this (radians, 135°) can be a corner of the
 /// rectangle the harmonic parametrisation maps the boundary onto.
@@ -260,6 +264,9 @@ struct Samples {
     dom: ([Real; 2], [Real; 2]),
     area: Real,
     count: usize,
+    /// Per sample of a map, whether its `u` and its `v` stay fixed in parameter corrections
+    /// (boundary vertices slide along their side of the rectangle); empty for height fields.
+    fixed: Vec<[bool; 2]>,
 }
 
 impl FittedSurface {
@@ -310,10 +317,10 @@ impl FittedSurface {
             None
         };
         let (frame, projection, mut samples) = match (harmonic, height) {
-            (Some(uv), _) => (
+            (Some(map), _) => (
                 None,
                 "harmonic parametrisation",
-                map_samples(mesh, &tris, uv),
+                map_samples(mesh, &tris, map),
             ),
             (None, Ok((frame, name))) => (Some(frame), name, project(mesh, &tris, &frame)),
             (None, Err(e)) => return Err(e),
@@ -346,11 +353,18 @@ impl FittedSurface {
             ]
         };
         let mut hc = long / COARSEST_SPANS as Real;
-        let mut best: Option<(Vec<Patch>, Vec<Real>)> = None;
+        // The best level so far: its patches, vertex deviations and sample parameters.
+        type Level = (Vec<Patch>, Vec<Real>, Vec<[Real; 2]>);
+        let mut best: Option<Level> = None;
+        // Parameter corrections start from the mesh's own parametrisation on every level: the
+        // foot points on a coarse fit are far off (hundreds of mm on a dome's four spans) and
+        // would carry that distortion into the finer fits.
+        let uv0 = samples.uv.clone();
         // Why the refinement stopped, in words for a miss.
         let stop;
         loop {
             let spans = spans_for(hc);
+            samples.uv.clone_from(&uv0);
             let mut patch = solve(&samples, spans, opts.fairness)?;
             if frame.is_none() {
                 // Parameter correction: each vertex moves to the parameters of its foot point
@@ -366,7 +380,7 @@ impl FittedSurface {
                 .map(|k| deviation(&samples, &patch, k))
                 .collect();
             let (_, mean) = stats(&dev);
-            if let Some((_, prev)) = &best {
+            if let Some((_, prev, _)) = &best {
                 let (_, prev_mean) = stats(prev);
                 if spans[0].max(spans[1]) >= 2 * STALL_MIN_SPANS && mean > STALL_RATIO * prev_mean {
                     stop = format!(
@@ -381,7 +395,7 @@ impl FittedSurface {
                 }
             }
             let (max, _) = stats(&dev);
-            best = Some((patch, dev));
+            best = Some((patch, dev, samples.uv.clone()));
             let next = spans_for(0.5 * hc);
             if 0.5 * hc < finest {
                 stop = format!(
@@ -404,7 +418,8 @@ impl FittedSurface {
             }
             hc *= 0.5;
         }
-        let (patch, dev) = best.expect("at least one fit");
+        let (patch, dev, uv) = best.expect("at least one fit");
+        samples.uv = uv;
         let (max, mean) = stats(&dev);
         let miss = (max > tol_mm).then(|| {
             if frame.is_some() && steepest > STEEP_SLOPE_DEG {
@@ -755,6 +770,7 @@ fn project(mesh: &PolyMesh, tris: &[[usize; 3]], frame: &Frame) -> Samples {
         dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
         area,
         count,
+        fixed: Vec::new(),
     }
 }
 
@@ -878,7 +894,8 @@ fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Vec<Patch>, F
 
 /// Samples of a map: the parameters of every vertex, its coordinates as the three values to
 /// fit, and a third of the 3D area of its triangles as weight.
-fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], uv: Vec<[Real; 2]>) -> Samples {
+fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], map: DiscMap) -> Samples {
+    let DiscMap { uv, fixed } = map;
     let mut weight = vec![0.0; uv.len()];
     let (mut area3, mut area) = (0.0, 0.0);
     for t in tris {
@@ -913,15 +930,101 @@ fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], uv: Vec<[Real; 2]>) -> Samp
         dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
         area,
         count,
+        fixed,
     }
 }
 
-/// Harmonic parametrisation of a disc-shaped mesh onto a rectangle: the boundary loop, split
-/// at its four sharpest corners, goes onto the rectangle's sides by arc length (the rectangle's
-/// sides the mean lengths of opposite boundary sides), the interior solves the Laplace
-/// equation with clamped cotangent weights. `None` when the mesh is no disc, has fewer than
-/// four corners, or the map folds.
-fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Real; 2]>> {
+/// A parametrisation of a disc-shaped mesh onto a rectangle: per-vertex parameters and, per
+/// vertex, whether its `u` and its `v` stay fixed (a boundary vertex keeps the side of the
+/// rectangle it lies on while parameter corrections slide it along that side).
+struct DiscMap {
+    uv: Vec<[Real; 2]>,
+    fixed: Vec<[bool; 2]>,
+}
+
+/// Minimises `Σ w_ab (x_a - x_b)²` over the edges `(a, b, w_ab)` with `x` given where
+/// `fixed` holds a value; returns `x` (0 at vertices in no edge) and the minimum. `None` when
+/// the system cannot be factored (negative weights that make it indefinite).
+fn harmonic_solve(
+    nv: usize,
+    edges: &[(usize, usize, Real)],
+    fixed: &[Option<Real>],
+) -> Option<(Vec<Real>, Real)> {
+    let mut index = vec![usize::MAX; nv];
+    let mut m = 0;
+    for &(a, b, _) in edges {
+        for v in [a, b] {
+            if fixed[v].is_none() && index[v] == usize::MAX {
+                index[v] = m;
+                m += 1;
+            }
+        }
+    }
+    let mut x: Vec<Real> = fixed.iter().map(|f| f.unwrap_or(0.0)).collect();
+    if m > 0 {
+        let mut entries: Vec<(usize, usize, Real)> = Vec::with_capacity(2 * edges.len() + m);
+        let mut diag = vec![0.0; m];
+        let mut rhs = vec![0.0; m];
+        for &(a, b, w) in edges {
+            for (p, q) in [(a, b), (b, a)] {
+                if index[p] == usize::MAX {
+                    continue;
+                }
+                diag[index[p]] += w;
+                if index[q] == usize::MAX {
+                    rhs[index[p]] += w * x[q];
+                } else if index[q] > index[p] {
+                    entries.push((index[p], index[q], -w));
+                }
+            }
+        }
+        for (k, d) in diag.iter().enumerate() {
+            entries.push((k, k, *d));
+        }
+        entries.sort_unstable_by_key(|&(col, row, _)| (col, row));
+        let mut col_ptr = vec![0usize; m + 1];
+        let mut row_idx = Vec::with_capacity(entries.len());
+        let mut values = Vec::with_capacity(entries.len());
+        for &(col, row, val) in &entries {
+            col_ptr[col + 1] += 1;
+            row_idx.push(row);
+            values.push(val);
+        }
+        for k in 0..m {
+            col_ptr[k + 1] += col_ptr[k];
+        }
+        let mut solver = SpdSolver::new(m, col_ptr, row_idx).ok()?;
+        solver.factor(&values).ok()?;
+        if !solver.solve(&mut rhs) {
+            return None;
+        }
+        for v in 0..nv {
+            if index[v] != usize::MAX {
+                x[v] = rhs[index[v]];
+            }
+        }
+    }
+    if x.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let energy = edges
+        .iter()
+        .map(|&(a, b, w)| w * (x[a] - x[b]).powi(2))
+        .sum();
+    Some((x, energy))
+}
+
+/// Parametrisation of a disc-shaped mesh onto a rectangle. The boundary loop is split at its
+/// four sharpest corners into the rectangle's sides. First choice: the discrete conformal map
+/// onto a rectangle, `u` and `v` each harmonic for the cotangent weights (the mesh's exact
+/// piecewise-linear Dirichlet energy) with `u` fixed only on the two sides it is constant on
+/// and free to slide along the other two (and `v` likewise), the rectangle's proportions from
+/// the two energies: it has no corner singularities and follows the surface's own shape
+/// (a dome's parallels stay parallels). Fallbacks, where that map folds: the same with
+/// clamped weights, then every boundary vertex placed on its side by arc length (the sides
+/// the mean lengths of opposite boundary sides) with clamped weights (Tutte: an embedding).
+/// `None` when the mesh is no disc, has fewer than four corners, or every map folds.
+fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<DiscMap> {
     use std::collections::{HashMap, HashSet};
     let pts = &mesh.vertices;
     let nv = pts.len();
@@ -950,10 +1053,13 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Rea
     if lp.len() != next.len() || used.len() + tris.len() != edges + 1 {
         return None; // more than one boundary loop, or not of disc topology
     }
-    // Interior angles at boundary vertices.
+    // Interior angles at boundary vertices; cotangent weights per edge.
     let mut angle = vec![0.0; nv];
     let mut w: HashMap<(usize, usize), Real> = HashMap::new();
+    let mut area = 0.0;
     for t in tris {
+        let [a, b, c] = t.map(|i| pts[i]);
+        area += 0.5 * (b - a).cross(&(c - a)).norm();
         for k in 0..3 {
             let (i, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
             let (ea, eb) = (pts[a] - pts[i], pts[b] - pts[i]);
@@ -972,7 +1078,8 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Rea
     cand.sort_by(|&a, &b| angle[lp[a]].total_cmp(&angle[lp[b]]));
     let mut corners: Vec<usize> = cand[..4].to_vec();
     corners.sort_unstable();
-    // Arc length along the loop from the first corner.
+    // Arc length along the loop from the first corner; `c[s]..=c[s + 1]` is side `s` (0: v = 0,
+    // 1: u = width, 2: v = height, 3: u = 0).
     let n = lp.len();
     let at = |k: usize| lp[(corners[0] + k) % n];
     let mut arc = vec![0.0; n + 1];
@@ -984,94 +1091,90 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Rea
         .map(|&k| (k + n - corners[0]) % n)
         .chain([n])
         .collect();
-    let side = |s: usize| arc[c[s + 1]] - arc[c[s]];
-    let (wd, ht) = (0.5 * (side(0) + side(2)), 0.5 * (side(1) + side(3)));
-    let rect = [[0.0, 0.0], [wd, 0.0], [wd, ht], [0.0, ht], [0.0, 0.0]];
-    let mut uv = vec![[Real::NAN; 2]; nv];
+    let mut fixed = vec![[false; 2]; nv];
     for s in 0..4 {
-        for k in c[s]..c[s + 1] {
-            let t = (arc[k] - arc[c[s]]) / side(s).max(Real::MIN_POSITIVE);
-            let (p, q) = (rect[s], rect[s + 1]);
-            uv[at(k)] = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+        for k in c[s]..=c[s + 1] {
+            fixed[at(k)][1 - s % 2] = true;
         }
     }
-    // Interior unknowns.
-    let on_boundary: HashSet<usize> = lp.iter().copied().collect();
-    let mut index = vec![usize::MAX; nv];
-    let mut interior = Vec::new();
-    for (v, slot) in index.iter_mut().enumerate() {
-        if used.contains(&v) && !on_boundary.contains(&v) {
-            *slot = interior.len();
-            interior.push(v);
-        }
-    }
-    let m = interior.len();
-    if m > 0 {
-        let mut entries: Vec<(usize, usize, Real)> = Vec::with_capacity(4 * w.len() + m);
-        let mut diag = vec![0.0; m];
-        let mut rhs = [vec![0.0; m], vec![0.0; m]];
-        for (&(a, b), &wab) in &w {
-            let wab = wab.max(MIN_COTAN_WEIGHT);
-            for (x, y) in [(a, b), (b, a)] {
-                if index[x] == usize::MAX {
-                    continue;
-                }
-                diag[index[x]] += wab;
-                if index[y] == usize::MAX {
-                    rhs[0][index[x]] += wab * uv[y][0];
-                    rhs[1][index[x]] += wab * uv[y][1];
-                } else if index[y] > index[x] {
-                    entries.push((index[x], index[y], -wab));
+    let mut edge_list: Vec<(usize, usize, Real)> =
+        w.iter().map(|(&(a, b), &x)| (a, b, x)).collect();
+    edge_list.sort_unstable_by_key(|e| (e.0, e.1));
+    let clamped: Vec<(usize, usize, Real)> = edge_list
+        .iter()
+        .map(|&(a, b, x)| (a, b, x.max(MIN_COTAN_WEIGHT)))
+        .collect();
+    let embedded = |uv: &[[Real; 2]]| {
+        tris.iter().all(|t| {
+            let [p, q, r] = t.map(|i| uv[i]);
+            (q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]) > 0.0
+        })
+    };
+    // The conformal map onto a rectangle: u is 0 on side 3 and 1 on side 1, free on sides 0
+    // and 2 (natural boundary condition: the parameter lines meet those sides at right
+    // angles); v likewise.
+    let conformal = |weights: &[(usize, usize, Real)]| -> Option<Vec<[Real; 2]>> {
+        let mut fu = vec![None; nv];
+        let mut fv = vec![None; nv];
+        for s in 0..4 {
+            for k in c[s]..=c[s + 1] {
+                let v = at(k);
+                match s {
+                    0 => fv[v] = Some(0.0),
+                    1 => fu[v] = Some(1.0),
+                    2 => fv[v] = Some(1.0),
+                    _ => fu[v] = Some(0.0),
                 }
             }
         }
-        for (k, d) in diag.iter().enumerate() {
-            entries.push((k, k, *d));
+        let (x, ex) = harmonic_solve(nv, weights, &fu)?;
+        let (y, ey) = harmonic_solve(nv, weights, &fv)?;
+        if ex.is_nan() || ey.is_nan() || ex <= 0.0 || ey <= 0.0 {
+            return None;
         }
-        entries.sort_unstable_by_key(|&(col, row, _)| (col, row));
-        let mut col_ptr = vec![0usize; m + 1];
-        let mut row_idx = Vec::with_capacity(entries.len());
-        let mut values = Vec::with_capacity(entries.len());
-        for &(col, row, val) in &entries {
-            col_ptr[col + 1] += 1;
-            row_idx.push(row);
-            values.push(val);
-        }
-        for k in 0..m {
-            col_ptr[k + 1] += col_ptr[k];
-        }
-        let mut solver = SpdSolver::new(m, col_ptr, row_idx).ok()?;
-        solver.factor(&values).ok()?;
-        for r in &mut rhs {
-            if !solver.solve(r) {
-                return None;
+        // Equal Dirichlet energies of width·x and height·y (a conformal map), and the
+        // rectangle's area that of the mesh.
+        let ratio = (ex / ey).sqrt();
+        let (wd, ht) = ((area / ratio).sqrt(), (area * ratio).sqrt());
+        let inside = used
+            .iter()
+            .all(|&v| (-1e-9..=1.0 + 1e-9).contains(&x[v]) && (-1e-9..=1.0 + 1e-9).contains(&y[v]));
+        let uv: Vec<[Real; 2]> = (0..nv).map(|v| [wd * x[v], ht * y[v]]).collect();
+        (inside && embedded(&uv)).then_some(uv)
+    };
+    // Fallback: the boundary on the rectangle by arc length.
+    let fixed_boundary = || -> Option<Vec<[Real; 2]>> {
+        let side = |s: usize| arc[c[s + 1]] - arc[c[s]];
+        let (wd, ht) = (0.5 * (side(0) + side(2)), 0.5 * (side(1) + side(3)));
+        let rect = [[0.0, 0.0], [wd, 0.0], [wd, ht], [0.0, ht], [0.0, 0.0]];
+        let mut fu = vec![None; nv];
+        let mut fv = vec![None; nv];
+        for s in 0..4 {
+            for k in c[s]..c[s + 1] {
+                let t = (arc[k] - arc[c[s]]) / side(s).max(Real::MIN_POSITIVE);
+                let (p, q) = (rect[s], rect[s + 1]);
+                fu[at(k)] = Some(p[0] + t * (q[0] - p[0]));
+                fv[at(k)] = Some(p[1] + t * (q[1] - p[1]));
             }
         }
-        for (k, &v) in interior.iter().enumerate() {
-            uv[v] = [rhs[0][k], rhs[1][k]];
-        }
-    }
-    // Every triangle must keep its orientation: the map is an embedding.
-    let folded = tris.iter().any(|t| {
-        let [p, q, r] = t.map(|i| uv[i]);
-        (q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]) <= 0.0
-    });
-    if folded {
-        return None;
-    }
-    for p in &mut uv {
-        if p[0].is_nan() {
-            *p = [0.0, 0.0];
-        }
-    }
-    Some(uv)
+        let (x, _) = harmonic_solve(nv, &clamped, &fu)?;
+        let (y, _) = harmonic_solve(nv, &clamped, &fv)?;
+        let uv: Vec<[Real; 2]> = (0..nv).map(|v| [x[v], y[v]]).collect();
+        embedded(&uv).then_some(uv)
+    };
+    let uv = conformal(&edge_list)
+        .or_else(|| conformal(&clamped))
+        .or_else(fixed_boundary)?;
+    let uv = (0..nv)
+        .map(|v| if used.contains(&v) { uv[v] } else { [0.0, 0.0] })
+        .collect();
+    Some(DiscMap { uv, fixed })
 }
 
 /// Moves every sample's parameters to its foot point on the fit `coords` (Gauss-Newton from
 /// the current parameters, clamped to the domain; boundary vertices stay on their side).
 fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
     let ([u0, u1], [v0, v1]) = s.dom;
-    let edge = 1e-12 * ((u1 - u0) + (v1 - v0));
     let converged = FOOT_POINT_STEP * ((u1 - u0) + (v1 - v0));
     for k in 0..s.uv.len() {
         if s.weight[k] <= 0.0 {
@@ -1079,10 +1182,7 @@ fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
         }
         let p = Vec3::new(s.values[k][0], s.values[k][1], s.values[k][2]);
         let [mut u, mut v] = s.uv[k];
-        let (fix_u, fix_v) = (
-            (u - u0).abs() <= edge || (u1 - u).abs() <= edge,
-            (v - v0).abs() <= edge || (v1 - v).abs() <= edge,
-        );
+        let [fix_u, fix_v] = s.fixed[k];
         for _ in 0..INVERSE_STEPS {
             let d: Vec<[Real; 6]> = coords.iter().map(|c| c.derivatives(u, v)).collect();
             let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
@@ -1206,17 +1306,24 @@ mod tests {
 
     #[test]
     fn harmonic_map_of_a_flat_rectangle_is_its_plan() {
-        // Linear functions are discrete harmonic for cotangent weights; the diagonals' zero
-        // weights (right triangles) are clamped to MIN_COTAN_WEIGHT, which costs a little.
+        // Linear functions are discrete harmonic for cotangent weights, and the rectangle's
+        // proportions and area come out as the mesh's.
         let mesh = grid(30, 20, 3000.0, 2000.0, |_, _| 0.0);
         let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
-        let uv = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
-        for (p, q) in mesh.vertices.iter().zip(&uv) {
+        let map = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
+        for (p, q) in mesh.vertices.iter().zip(&map.uv) {
             assert!(
-                (q[0] - p.x).abs() < 1.0 && (q[1] - p.y).abs() < 1.0,
+                (q[0] - p.x).abs() < 1e-6 && (q[1] - p.y).abs() < 1e-6,
                 "{p:?} -> {q:?}"
             );
         }
+        // Corners are fixed in both parameters, side vertices in one.
+        let fixed = map.fixed.iter().filter(|f| f[0] && f[1]).count();
+        assert_eq!(fixed, 4);
+        assert_eq!(
+            map.fixed.iter().filter(|f| f[0] != f[1]).count(),
+            2 * (30 + 20 - 2)
+        );
         // A closed tube has two boundary loops: no disc.
         let tube = PolyMesh::from_grid(4, 12, |r, c| {
             let a = std::f64::consts::TAU * c as Real / 12.0;
@@ -1229,5 +1336,64 @@ mod tests {
             .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
             .collect();
         assert!(disc_parametrisation(&tube, &tris).is_none());
+    }
+
+    #[test]
+    fn harmonic_map_of_a_flat_annular_sector_is_log_polar() {
+        // The conformal map of a sector of an annulus onto a rectangle is (angle, log radius):
+        // circles map to lines of constant v even though the boundary vertices are spaced by
+        // arc length along them (a map with the boundary fixed by arc length bends them).
+        let (nr, nt) = (20, 30);
+        let mut mesh = PolyMesh::from_grid(nr, nt, |r, c| {
+            let rad = 1000.0 * 3.0f64.powf(r as Real / nr as Real);
+            let a = std::f64::consts::FRAC_PI_2 * c as Real / nt as Real;
+            Vec3::new(rad * a.cos(), rad * a.sin(), 0.0)
+        });
+        mesh.faces = mesh
+            .faces
+            .iter()
+            .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
+            .collect();
+        mesh.grid = None;
+        let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let map = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
+        let (mut spread_v, mut spread_u): (Real, Real) = (0.0, 0.0);
+        // Ring r: same coordinate across the ring; ray c: same other coordinate.
+        let ring = |r: usize, k: usize| (0..=nt).map(move |c| (r * (nt + 1) + c, k));
+        let k_ring = {
+            let a = map.uv[0];
+            let b = map.uv[nt];
+            if (a[0] - b[0]).abs() < (a[1] - b[1]).abs() {
+                0
+            } else {
+                1
+            }
+        };
+        for r in 0..=nr {
+            let vals: Vec<Real> = ring(r, k_ring).map(|(i, k)| map.uv[i][k]).collect();
+            let (lo, hi) = vals
+                .iter()
+                .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            spread_v = spread_v.max(hi - lo);
+        }
+        for c in 0..=nt {
+            let vals: Vec<Real> = (0..=nr)
+                .map(|r| map.uv[r * (nt + 1) + c][1 - k_ring])
+                .collect();
+            let (lo, hi) = vals
+                .iter()
+                .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            spread_u = spread_u.max(hi - lo);
+        }
+        // Rings are equally spaced in log radius, so in the map too.
+        let step = map.uv[nt + 1][k_ring] - map.uv[0][k_ring];
+        let last = map.uv[nr * (nt + 1)][k_ring] - map.uv[(nr - 1) * (nt + 1)][k_ring];
+        assert!(spread_v < 1e-6 * step.abs(), "rings bend: {spread_v}");
+        assert!(spread_u < 1e-6 * step.abs(), "rays bend: {spread_u}");
+        assert!((last / step - 1.0).abs() < 0.02, "{step} vs {last}");
     }
 }
