@@ -278,10 +278,11 @@ fn initial_mesh(
                 .mesh
             }
         };
-        // A fit spans the rectangle around the mesh; only faces over the mesh are kept.
+        // A fit spans the rectangle around the mesh; only faces over the mesh are kept
+        // (unless the layout was laid on the grown fit, to be trimmed to the outline).
         let mesh = match design.surface.fitted() {
-            Some(fit) => fit.trim(&mesh),
-            None => mesh,
+            Some(fit) if extended.is_none() => fit.trim(&mesh),
+            _ => mesh,
         };
         if mesh.faces.is_empty() {
             return Err(model_error(
@@ -396,11 +397,24 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     // Boundary panels are cut by the boundary curtain after the last level.
     let mut ids = None;
     let mut trim_summary = None;
-    if let (Some(ext), DesignSurface::Analytic(design_analytic)) = (&extended, &design.surface) {
+    if let Some(ext) = &extended {
         progress.stage("trimming boundary panels to the design boundary");
         let t_trim = Instant::now();
-        let builtin = design_analytic.parametric();
-        let curtain = model::trim::design_curtain(builtin, ext, design_analytic.periodic());
+        // The boundary: a built-in's domain, or the outline of a design mesh's fit; `plan`
+        // is the surface over plan x and y (pockets at the corners are filled then).
+        let (curtain, plan): (_, Option<(_, &dyn ParametricSurface)>) = match &design.surface {
+            DesignSurface::Analytic(a) => {
+                let b = a.parametric();
+                let c = model::trim::design_curtain(b, ext, a.periodic());
+                (c, b.plan_parameters().then_some((b.domain(), b as _)))
+            }
+            DesignSurface::Fitted { fit, .. } => {
+                let f = fit.parametric();
+                let c = model::trim::fit_curtain(f, ext, fit.periodic());
+                (c, f.plan_parameters().then_some((f.domain(), f as _)))
+            }
+            DesignSurface::Mesh(_) => unreachable!("no extended surface without a parametrisation"),
+        };
         let min_area = job.model.min_panel_fraction * job.model.panel_size.powi(2);
         let trimmed = model::trim::trim(&mesh, &curtain, min_area);
         if trimmed.mesh.faces.is_empty() {
@@ -411,11 +425,11 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         }
         let grid_ids = fabricate::panel_ids(&mesh);
         let cut_faces = trimmed.mesh.faces.len();
-        let (trimmed_mesh, filled) = if builtin.plan_parameters() {
+        let (trimmed_mesh, filled) = if let Some((domain, s)) = plan {
             let f = model::fill::fill_pockets(
                 &trimmed.mesh,
-                builtin.domain(),
-                &|x, y| builtin.eval(x, y),
+                domain,
+                &|x, y| s.eval(x, y),
                 job.model.panel_size,
                 min_area,
             );
@@ -435,7 +449,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
             ids
         });
         trim_summary = Some(crate::report::TrimSummary {
-            curtain: if builtin.plan_parameters() {
+            curtain: if curtain.linear {
                 "vertical".into()
             } else {
                 "surface normals".into()
@@ -515,10 +529,12 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         add_fit_figure(&mut report, fit.summary());
     }
     // Coverage is checked by default where boundary panels are trimmed: layouts generated on a
-    // built-in surface. A designer's layout (`model.init`, a quad design mesh) is kept as drawn,
-    // and a layout on a design mesh's fit is not trimmed yet, so theirs is only reported.
-    let generated =
-        job.model.kind == ModelKind::Pq && job.model.init.is_none() && design.mesh.is_none();
+    // built-in surface or on a design mesh's fit over a parametrisation. A designer's layout
+    // (`model.init`, a quad design mesh) is kept as drawn, and a layout on a height-field fit
+    // is not trimmed yet, so theirs is only reported.
+    let generated = job.model.kind == ModelKind::Pq
+        && job.model.init.is_none()
+        && (design.mesh.is_none() || report.trim.is_some());
     check_tolerances(job, generated, &mut report);
     fill_fabrication(&mut report, &layout);
 
@@ -542,31 +558,35 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
 
 /// The design surface grown past its boundary by [`model::trim::GROWTH`] panel sizes, for
 /// layouts whose boundary panels are trimmed: generated layouts of `pq` models on built-in
-/// surfaces. Not for a designer's layout (`model.init`, kept as drawn), a sliding boundary
-/// (it already ends on the boundary curve), conical models (a trimmed panel has no cone at
-/// its new corners, so the exact offset and the torsion-free beams would be lost there) and
-/// gridshells (built as given).
+/// surfaces and on the fits of design meshes over a parametrisation (the mesh's outline is
+/// the parameter rectangle). Not yet on height-field fits: a principal net on a freeform
+/// canopy can stop short of the outline (lines that fan out), and the pockets would then be
+/// far larger than corner pockets. Not for a designer's
+/// layout (`model.init`, kept as drawn), a sliding boundary (it already ends on the boundary
+/// curve), conical models (a trimmed panel has no cone at its new corners, so the exact
+/// offset and the torsion-free beams would be lost there) and gridshells (built as given).
 fn extended_surface(
     job: &Job,
     design: &Design,
-) -> Option<surfaces::Analytic<surfaces::Grown<surfaces::Builtin>>> {
-    let DesignSurface::Analytic(a) = &design.surface else {
-        return None;
-    };
+) -> Option<surfaces::Analytic<Box<dyn ParametricSurface>>> {
     if job.model.kind != ModelKind::Pq
         || job.model.init.is_some()
         || job.solver.boundary == solver::BoundaryMode::Sliding
     {
         return None;
     }
-    let builtin = a.parametric().clone();
-    let limits = builtin.regular_limits();
-    let grown = surfaces::Grown::new(
-        builtin,
-        model::trim::GROWTH * job.model.panel_size,
-        a.periodic(),
-        limits,
-    );
+    let length = model::trim::GROWTH * job.model.panel_size;
+    let grown: Box<dyn ParametricSurface> = match &design.surface {
+        DesignSurface::Analytic(a) => {
+            let builtin = a.parametric().clone();
+            let limits = builtin.regular_limits();
+            Box::new(surfaces::Grown::new(builtin, length, a.periodic(), limits))
+        }
+        DesignSurface::Fitted { fit, .. } if fit.parametric().is_map() => {
+            Box::new(fit.parametric().grown(length, fit.periodic()))
+        }
+        _ => return None,
+    };
     Some(surfaces::Analytic::new(grown))
 }
 

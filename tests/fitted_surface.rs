@@ -387,14 +387,18 @@ fn canopy_mesh_with_default_layout_meets_the_bars() {
 }
 
 /// A torus-patch facade (vertical at its outer equator) as an irregular triangle mesh, nothing
-/// but the mesh in the job: fitted over its harmonic parametrisation, principal lines traced,
-/// exit 0 with the bars met against the given mesh.
+/// but the mesh in the job: fitted over its harmonic parametrisation, principal lines traced
+/// on the fit grown past the mesh's outline and boundary panels trimmed to it, exit 0 with
+/// the bars met against the given mesh and coverage checked by default.
 #[test]
 fn steep_facade_mesh_with_default_layout_meets_the_bars() {
     let mesh = irregular(&builtin("torus"), 120, 120, JITTER, 23);
     let report = run_default_layout(&mesh, "facade");
     let surface = report["surface"].as_str().unwrap();
     assert!(surface.contains("harmonic parametrisation"), "{surface}");
+    assert!(report["trim"]["cut"].as_u64().unwrap() > 0);
+    assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+    assert!(report["coverage"].as_f64().unwrap() >= 0.995);
 }
 
 /// Writes `mesh` as `<name>.obj`, runs a job naming only it, checks exit 0, planarity, no

@@ -5,7 +5,7 @@
 mod common;
 use common::*;
 use panelize::quality::{self, Stats};
-use panelize::surfaces::MeshSurface;
+use panelize::surfaces::{MeshSurface, Surface};
 use std::path::Path;
 
 /// Checks one finished run in `out` against the issue's bars.
@@ -258,9 +258,14 @@ fn every_sample_job_meets_the_bars() {
         let loaded = panelize::job::Job::load(&job).unwrap();
         assert_pq_bars(&out, &name, loaded.fabrication.joint_gap);
         // Generated pq layouts cover their surface; a designer's layout, a conical net
-        // (not trimmed) and a gridshell (built as given) are only reported.
-        let generated =
-            loaded.model.kind == panelize::job::ModelKind::Pq && loaded.model.init.is_none();
+        // (not trimmed), a gridshell (built as given) and a layout on a height-field fit of a
+        // design mesh (not trimmed yet) are only reported.
+        let report = read_report(&out);
+        let surface = report["surface"].as_str().unwrap_or_default();
+        let height_field_fit = surface.contains("fitted to") && surface.contains(" over its plan");
+        let generated = loaded.model.kind == panelize::job::ModelKind::Pq
+            && loaded.model.init.is_none()
+            && !height_field_fit;
         if generated {
             assert_covers(&out, &name);
         }
@@ -376,4 +381,56 @@ fn coverage_below_its_tolerance_is_a_miss() {
     let report = read_report(&out);
     assert_eq!(report["misses"][0]["figure"], "coverage");
     assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+}
+
+/// The samples given only as triangle meshes (a canopy, and a facade that is no height field)
+/// meet every tolerance with the defaults, re-measured from the written files against the
+/// given mesh: planarity, no folded panel, closeness, and the fit's deviation in the report.
+#[test]
+fn mesh_only_samples_meet_the_bars_against_the_given_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, over) in [
+        ("canopy-mesh", "over its plan"),
+        ("facade-mesh", "over its harmonic parametrisation"),
+    ] {
+        let out = dir.path().join(name);
+        let job = root().join(format!("samples/{name}.toml"));
+        let o = run_job(dir.path(), &job, &out);
+        assert_eq!(code(&o), 0, "{name}: {}", text(&o));
+        let report = read_report(&out);
+        let surface = report["surface"].as_str().unwrap();
+        assert!(
+            surface.contains(&format!("fitted to {name}.obj {over}")),
+            "{name}: {surface}"
+        );
+        assert!(report["figures"]["fit_deviation"]["max"].as_f64().unwrap() <= 1e-4);
+        let model = read_obj(&out.join("model.obj"));
+        let given =
+            panelize::input::read_mesh(&root().join(format!("samples/{name}.obj")), 1.0, false)
+                .unwrap();
+        let given = MeshSurface::new(&given).unwrap();
+        let planarity = Stats::of(&quality::planarity(&model));
+        let defect = Stats::of(&quality::angle_defects(&model));
+        let closeness = Stats::of(&quality::closeness(&model, &given));
+        let coverage = model.area() / given.tessellate(1e-4).area();
+        eprintln!(
+            "{name}: {} faces, planarity {:.2e}, angle-sum defect {:.2e}, closeness to the \
+             given mesh mean {:.2e} max {:.2e}, coverage {:.4}",
+            model.faces.len(),
+            planarity.max,
+            defect.max,
+            closeness.mean,
+            closeness.max,
+            coverage
+        );
+        assert!(planarity.max <= 1e-5, "{name}");
+        assert!(defect.max <= 1e-2, "{name}: a folded panel");
+        assert!(closeness.mean <= 1e-3 && closeness.max <= 5e-3, "{name}");
+        if name == "facade-mesh" {
+            // Trimmed to the facade's edges: coverage is checked by default.
+            assert!(report["trim"].is_object(), "{name}");
+            assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+            assert!(coverage >= 0.995, "{name}: {coverage}");
+        }
+    }
 }

@@ -15,7 +15,7 @@
 
 use crate::math::{Real, Vec3};
 use crate::mesh::{PolyMesh, vector_area};
-use crate::surfaces::{Analytic, Builtin, Grown, ParametricSurface};
+use crate::surfaces::{Analytic, Builtin, FittedSurface, ParametricSurface};
 use std::collections::HashMap;
 
 /// How far a trimmed layout's net reaches past the design boundary, in target panel sizes:
@@ -98,14 +98,44 @@ impl<'a> Curtain<'a> {
 /// The curtain of a built-in surface's boundary: vertical through the plan rectangle when
 /// its parameters are plan x and y, else the surface swept by the normals along the
 /// boundary, found through closest points on the extended surface `extended`.
-pub fn design_curtain<'a>(
+pub fn design_curtain<'a, S: ParametricSurface>(
     design: &Builtin,
-    extended: &'a Analytic<Grown<Builtin>>,
+    extended: &'a Analytic<S>,
     closed: [bool; 2],
 ) -> Curtain<'a> {
     let domain = design.domain();
     if design.plan_parameters() {
         Curtain::rectangle(domain, closed, Box::new(|p: &Vec3| [p.x, p.y]), true)
+    } else {
+        Curtain::rectangle(
+            domain,
+            closed,
+            Box::new(move |p: &Vec3| {
+                let (u, v) = extended.closest_uv(p);
+                [u, v]
+            }),
+            false,
+        )
+    }
+}
+
+/// The curtain of a design mesh's outline, for a fit whose outline is its parameter
+/// rectangle ([`FittedSurface::outline_is_rectangle`]): vertical through the rectangle in the
+/// projection plane for a height field, else swept by the normals along the rectangle's
+/// sides, through closest points on the grown fit `extended`.
+pub fn fit_curtain<'a, S: ParametricSurface>(
+    fit: &'a FittedSurface,
+    extended: &'a Analytic<S>,
+    closed: [bool; 2],
+) -> Curtain<'a> {
+    let domain = fit.domain();
+    if fit.plan_uv(&Vec3::zeros()).is_some() {
+        Curtain::rectangle(
+            domain,
+            closed,
+            Box::new(move |p: &Vec3| fit.plan_uv(p).unwrap_or([0.0, 0.0])),
+            true,
+        )
     } else {
         Curtain::rectangle(
             domain,

@@ -6,8 +6,10 @@ use crate::math::Real;
 
 /// Uniform cubic B-spline basis on `[t0, t1]` cut into `spans` equal spans, with the knots
 /// continued uniformly past both ends (no end multiplicity): `spans + 3` functions, four of
-/// them non-zero on every span, C2 everywhere. Beyond the interval the end spans' polynomials
-/// continue, so evaluation just outside the domain (clamping round-off) stays smooth.
+/// them non-zero on every span, C2 everywhere. Beyond the interval every function continues
+/// as its second-order Taylor polynomial at the end (value, slope and second derivative of
+/// the end kept, C2 across the end): a fit evaluated past its data bends on as it ended
+/// instead of following the cubic term of its last span, which grows without bound.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UniformCubic {
     t0: Real,
@@ -53,6 +55,30 @@ impl UniformCubic {
     /// Index of the first of the four functions non-zero at `t`, and their values, first and
     /// second derivatives (`[values, d/dt, d²/dt²]`).
     pub fn eval(&self, t: Real) -> (usize, [[Real; 4]; 3]) {
+        let t1 = self.t0 + self.spans as Real * self.h;
+        let end = if t < self.t0 {
+            Some(self.t0)
+        } else if t > t1 {
+            Some(t1)
+        } else {
+            None
+        };
+        if let Some(e) = end {
+            let (j, [v, d1, d2]) = self.eval_inside(e);
+            let d = t - e;
+            let mut out = [[0.0; 4]; 3];
+            for k in 0..4 {
+                out[0][k] = v[k] + d * d1[k] + 0.5 * d * d * d2[k];
+                out[1][k] = d1[k] + d * d2[k];
+                out[2][k] = d2[k];
+            }
+            return (j, out);
+        }
+        self.eval_inside(t)
+    }
+
+    /// [`Self::eval`] by the span polynomials (the end spans' continued past the ends).
+    fn eval_inside(&self, t: Real) -> (usize, [[Real; 4]; 3]) {
         let x = (t - self.t0) / self.h;
         let j = (x.floor().max(0.0) as usize).min(self.spans - 1);
         let s = x - j as Real;
@@ -162,7 +188,9 @@ mod tests {
     fn partition_of_unity_and_exact_derivatives() {
         let b = UniformCubic::new(-2.0, 3.0, 7);
         assert_eq!(b.count(), 10);
-        for k in 0..=500 {
+        // Inside the ends: there the third derivative jumps (to the Taylor continuation), which
+        // the central differences below would see.
+        for k in 1..500 {
             let t = -2.0 + 5.0 * k as Real / 500.0;
             let (_, w) = b.eval(t);
             assert!((w[0].iter().sum::<Real>() - 1.0).abs() < 1e-14);
@@ -182,6 +210,31 @@ mod tests {
             for i in 0..b.count() {
                 assert!((d1[i] - (p[i] - m[i]) / (2.0 * dt)).abs() < 1e-7);
                 assert!((d2[i] - (p1[i] - m1[i]) / (2.0 * dt)).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn continues_past_the_ends_as_taylor_polynomials() {
+        let b = UniformCubic::new(-2.0, 3.0, 7);
+        for &(end, dir) in &[(-2.0, -1.0), (3.0, 1.0)] {
+            // C2 across the end.
+            let (i0, a) = b.eval(end - dir * 1e-9);
+            let (i1, c) = b.eval(end + dir * 1e-9);
+            assert_eq!(i0, i1);
+            for d in 0..3 {
+                for k in 0..4 {
+                    assert!((a[d][k] - c[d][k]).abs() < 1e-6, "{end} {d} {k}");
+                }
+            }
+            for step in 1..=20 {
+                let t = end + dir * 0.1 * step as Real;
+                let (_, w) = b.eval(t);
+                // Still a partition of unity; second derivatives frozen at the end's.
+                assert!((w[0].iter().sum::<Real>() - 1.0).abs() < 1e-12);
+                assert!(w[1].iter().sum::<Real>().abs() < 1e-12);
+                let (_, e) = b.eval(end);
+                assert_eq!(w[2], e[2]);
             }
         }
     }

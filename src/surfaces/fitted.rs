@@ -87,6 +87,12 @@ const RIDGE: Real = 1e-12;
 /// projected triangle (layout vertices on the boundary land there up to round-off).
 const FOOTPRINT_TOLERANCE: Real = 1e-6;
 
+/// A projected height-field mesh counts as filling its bounding rectangle when it leaves at
+/// most this fraction of it bare (round-off of the projected areas).
+const RECTANGLE_FILL: Real = 1e-6;
+/// Samples along a side when measuring the slowest parameter speed for growing the domain.
+const GROWTH_SPEED_SAMPLES: usize = 32;
+
 /// Why a mesh could not be fitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
@@ -538,6 +544,90 @@ impl FittedSurface {
     /// the mesh, where it only continues smoothly).
     pub fn covers(&self, u: Real, v: Real) -> bool {
         self.footprint.covers(u, v)
+    }
+
+    /// Whether the mesh's outline is the boundary of the fit's parameter rectangle, so that a
+    /// layout laid past it can be trimmed to it: always for a map (the parametrisation maps
+    /// the mesh onto the rectangle), for a height field when the projected mesh fills its
+    /// bounding rectangle (a canopy with a rectangular plan, not an L-shaped or round one).
+    pub fn outline_is_rectangle(&self) -> bool {
+        match &self.shape {
+            Shape::Map { .. } => true,
+            Shape::Height { .. } => {
+                let ([u0, u1], [v0, v1]) = self.dom;
+                let rect = (u1 - u0) * (v1 - v0);
+                let area: Real = self
+                    .footprint
+                    .tris
+                    .iter()
+                    .map(|[a, b, c]| {
+                        0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+                    })
+                    .sum();
+                rect > 0.0 && area >= (1.0 - RECTANGLE_FILL) * rect
+            }
+        }
+    }
+
+    /// The plan coordinates of a point over a height field's projection plane (its
+    /// parameters); `None` on a map.
+    pub fn plan_uv(&self, p: &Vec3) -> Option<[Real; 2]> {
+        match &self.shape {
+            Shape::Height { frame, .. } => {
+                let l = frame.local(p);
+                Some([l[0], l[1]])
+            }
+            Shape::Map { .. } => None,
+        }
+    }
+
+    /// Whether the fit is a map over a parametrisation of the mesh (not a height field).
+    pub fn is_map(&self) -> bool {
+        matches!(self.shape, Shape::Map { .. })
+    }
+
+    /// Whether the parameters are plan x and y (a height field over the plan, faces up).
+    pub fn plan_parameters(&self) -> bool {
+        matches!(&self.shape, Shape::Height { frame, .. }
+            if frame.e[0] == Vec3::x() && frame.e[1] == Vec3::y())
+    }
+
+    /// The fit on its domain grown by about `length` (mm, on the surface) past every side
+    /// that is not `closed`; past the mesh the splines continue as their second-order Taylor
+    /// polynomials (see [`UniformCubic`]). Each side grows by `length` over the slowest
+    /// parameter speed along it, so the grown band is at least `length` wide.
+    pub fn grown(&self, length: Real, closed: [bool; 2]) -> FittedSurface {
+        let ([u0, u1], [v0, v1]) = self.dom;
+        let slowest = |u_side: bool, at: Real| {
+            let (a, b) = if u_side { (v0, v1) } else { (u0, u1) };
+            (0..=GROWTH_SPEED_SAMPLES)
+                .map(|k| {
+                    let t = a + (b - a) * k as Real / GROWTH_SPEED_SAMPLES as Real;
+                    let d = if u_side {
+                        self.derivatives(at, t)[0]
+                    } else {
+                        self.derivatives(t, at)[1]
+                    };
+                    d.norm()
+                })
+                .fold(Real::INFINITY, Real::min)
+        };
+        let margin = |u_side: bool, at: Real| {
+            let s = slowest(u_side, at);
+            if s.is_finite() && s > 0.0 && length.is_finite() && length > 0.0 {
+                length / s
+            } else {
+                0.0
+            }
+        };
+        let mut out = self.clone();
+        if !closed[0] {
+            out.dom.0 = [u0 - margin(true, u0), u1 + margin(true, u1)];
+        }
+        if !closed[1] {
+            out.dom.1 = [v0 - margin(false, v0), v1 + margin(false, v1)];
+        }
+        out
     }
 
     /// Seed for a principal-line trace: the mesh vertex nearest the middle of the domain, so
