@@ -521,3 +521,70 @@ fn fit_keys_are_read_and_checked() {
         .to_string();
     assert!(e.contains("smoothness"), "{e}");
 }
+
+/// Meshes with holes or openings have no parametrisation onto a rectangle, and the run says
+/// so, naming the mesh, the cause (how many boundary loops) and what to do. A steep facade
+/// with a window cut out is still a height field over its mean plane: fitted as one, it
+/// misses the tolerance near vertical (exit 1, the miss in the report names the loops). A
+/// vertical tube is neither: exit 2, nothing written.
+#[test]
+fn meshes_with_holes_are_reported_naming_the_cause() {
+    let write = |dir: &std::path::Path, name: &str, mesh: &PolyMesh| {
+        let mut obj = format!("# {name}\n");
+        for p in &mesh.vertices {
+            obj.push_str(&format!("v {:.4} {:.4} {:.4}\n", p.x, p.y, p.z));
+        }
+        for f in &mesh.faces {
+            let ids: Vec<String> = f.iter().map(|v| (v + 1).to_string()).collect();
+            obj.push_str(&format!("f {}\n", ids.join(" ")));
+        }
+        std::fs::write(dir.join(format!("{name}.obj")), obj).unwrap();
+        let job = dir.join(format!("{name}.toml"));
+        std::fs::write(&job, format!("[surface]\nmesh = \"{name}.obj\"\n")).unwrap();
+        job
+    };
+    let (n, m) = (60, 60);
+    let mut facade = irregular(&builtin("torus"), n, m, JITTER, 31);
+    // Two triangles per cell, cells row by row: drop a 10 × 10 block of cells in the middle.
+    let window = |f: usize| {
+        let (i, j) = ((f / 2) % n, (f / 2) / n);
+        (25..35).contains(&i) && (25..35).contains(&j)
+    };
+    facade.faces = facade
+        .faces
+        .iter()
+        .enumerate()
+        .filter(|(f, _)| !window(*f))
+        .map(|(_, f)| f.clone())
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(dir.path(), "window", &facade);
+    let out = dir.path().join("out-window");
+    let o = run_job(dir.path(), &job, &out);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
+    for needle in ["steep", "2 loops", "holes"] {
+        assert!(report.contains(needle), "{needle}: {report}");
+    }
+    let mut tube = PolyMesh::from_grid(8, 24, |r, c| {
+        let a = std::f64::consts::TAU * c as Real / 24.0;
+        Vec3::new(5000.0 * a.cos(), 5000.0 * a.sin(), 1000.0 * r as Real)
+    })
+    .weld(1e-6);
+    // Triangles: a quad design mesh would be its own layout.
+    tube.faces = tube
+        .faces
+        .iter()
+        .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
+        .collect();
+    tube.grid = None;
+    let job = write(dir.path(), "tube", &tube);
+    let out = dir.path().join("out-tube");
+    let o = run_job(dir.path(), &job, &out);
+    let t = text(&o);
+    assert_eq!(code(&o), 2, "{t}");
+    for needle in ["tube.obj", "2 loops", "holes or openings", "model.init"] {
+        assert!(t.contains(needle), "{needle}: {t}");
+    }
+    assert!(!out.exists());
+}

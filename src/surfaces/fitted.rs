@@ -104,18 +104,56 @@ pub enum FitError {
     #[error(
         "the mesh is no height field over its plan or its mean plane (triangle {triangle} \
          {how}), nor a disc with four boundary corners that a harmonic parametrisation maps \
-         onto a rectangle (a closed tube, a vault with an opening, a mesh with holes): give the \
-         designer's quad layout as `model.init`, or split the mesh into such discs"
+         onto a rectangle ({disc}): give the designer's quad layout as `model.init`, or split \
+         the mesh into such discs (cut a tube or a vault with an opening open along a line, \
+         fill or cut around holes)"
     )]
     NotHeightField {
         /// A triangle (after fan triangulation) that faces away or stands vertical.
         triangle: usize,
         /// What is wrong with it over the best plane tried.
         how: &'static str,
+        /// Why the mesh is no disc with four corners.
+        disc: NoDisc,
     },
     /// The sparse solve failed (should not happen: the system is positive definite).
     #[error("the least-squares system of the fit could not be solved: {0}")]
     Solve(String),
+}
+
+/// Why a mesh has no parametrisation onto a rectangle.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NoDisc {
+    /// Not tried: the mesh is not steep.
+    #[error("not tried: the mesh is not steep")]
+    NotTried,
+    /// No boundary edge at all.
+    #[error("it has no boundary: a closed surface")]
+    Closed,
+    /// More than one boundary loop.
+    #[error("its boundary is {loops} loops, so it has holes or openings; a disc has one")]
+    Loops {
+        /// Number of boundary loops.
+        loops: usize,
+    },
+    /// A vertex where two boundary loops touch, or handles.
+    #[error(
+        "it is not of disc topology (boundary vertex {vertex} is on two boundary loops, or the \
+         mesh has handles)"
+    )]
+    Topology {
+        /// A boundary vertex where the boundary is not a simple loop (or the first one).
+        vertex: usize,
+    },
+    /// Fewer than four corners.
+    #[error("its boundary has {corners} corners sharper than 135°; a rectangle needs four")]
+    Corners {
+        /// Corners found.
+        corners: usize,
+    },
+    /// Every parametrisation tried folds.
+    #[error("every parametrisation of it onto a rectangle folds")]
+    Folds,
 }
 
 /// Orthonormal frame of the projection: `p = origin + u e1 + v e2 + h e3`.
@@ -320,16 +358,26 @@ impl FittedSurface {
         let harmonic = if steepest > STEEP_SLOPE_DEG {
             disc_parametrisation(mesh, &tris)
         } else {
-            None
+            Err(NoDisc::NotTried)
         };
+        let no_disc = harmonic.as_ref().err().cloned();
         let (frame, projection, mut samples) = match (harmonic, height) {
-            (Some(map), _) => (
+            (Ok(map), _) => (
                 None,
                 "harmonic parametrisation",
                 map_samples(mesh, &tris, map),
             ),
-            (None, Ok((frame, name))) => (Some(frame), name, project(mesh, &tris, &frame)),
-            (None, Err(e)) => return Err(e),
+            (Err(_), Ok((frame, name))) => (Some(frame), name, project(mesh, &tris, &frame)),
+            (Err(disc), Err(e)) => {
+                return Err(match e {
+                    FitError::NotHeightField { triangle, how, .. } => FitError::NotHeightField {
+                        triangle,
+                        how,
+                        disc,
+                    },
+                    other => other,
+                });
+            }
         };
         let tol_mm = opts.tolerance * diagonal;
         let deviation = |samples: &Samples, patches: &[Patch], k: usize| {
@@ -429,10 +477,11 @@ impl FittedSurface {
         let (max, mean) = stats(&dev);
         let miss = (max > tol_mm).then(|| {
             if frame.is_some() && steepest > STEEP_SLOPE_DEG {
+                let why = no_disc.as_ref().map_or(String::new(), |d| format!(": {d}"));
                 format!(
                     "the mesh is steep over its {projection} (up to {steepest:.0}°), which a \
                      height field resolves poorly (the fit over a harmonic parametrisation \
-                     needs a disc-shaped mesh with four corners); {stop}"
+                     needs a disc-shaped mesh with four corners{why}); {stop}"
                 )
             } else {
                 stop
@@ -819,6 +868,7 @@ fn choose_frame(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Result<(Frame, &'static
     Err(FitError::NotHeightField {
         triangle: worst.0,
         how: worst.1,
+        disc: NoDisc::NotTried,
     })
 }
 
@@ -1114,7 +1164,7 @@ fn harmonic_solve(
 /// clamped weights, then every boundary vertex placed on its side by arc length (the sides
 /// the mean lengths of opposite boundary sides) with clamped weights (Tutte: an embedding).
 /// `None` when the mesh is no disc, has fewer than four corners, or every map folds.
-fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<DiscMap> {
+fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Result<DiscMap, NoDisc> {
     use std::collections::{HashMap, HashSet};
     let pts = &mesh.vertices;
     let nv = pts.len();
@@ -1123,25 +1173,49 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<DiscMap>
         .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
         .collect();
     let mut next: HashMap<usize, usize> = HashMap::new();
+    let mut pinched = None;
     for &(a, b) in &directed {
         if !directed.contains(&(b, a)) && next.insert(a, b).is_some() {
-            return None; // a vertex with two outgoing boundary edges: not a disc
+            // A vertex with two outgoing boundary edges: not a disc.
+            pinched = Some(pinched.map_or(a, |p: usize| p.min(a)));
         }
     }
-    let start = *next.keys().min()?;
+    if let Some(vertex) = pinched {
+        return Err(NoDisc::Topology { vertex });
+    }
+    let start = *next.keys().min().ok_or(NoDisc::Closed)?;
+    // Every boundary loop, to name how many there are.
+    let mut seen: HashSet<usize> = HashSet::new();
+    let mut loops = 0;
+    let mut starts: Vec<usize> = next.keys().copied().collect();
+    starts.sort_unstable();
+    for &s0 in &starts {
+        if seen.contains(&s0) {
+            continue;
+        }
+        loops += 1;
+        let mut cur = s0;
+        while seen.insert(cur) {
+            cur = *next.get(&cur).ok_or(NoDisc::Topology { vertex: cur })?;
+        }
+    }
+    if loops > 1 {
+        return Err(NoDisc::Loops { loops });
+    }
     let mut lp = vec![start];
     let mut cur = next[&start];
     while cur != start {
         lp.push(cur);
-        cur = *next.get(&cur)?;
+        cur = *next.get(&cur).ok_or(NoDisc::Topology { vertex: cur })?;
         if lp.len() > next.len() {
-            return None;
+            return Err(NoDisc::Topology { vertex: cur });
         }
     }
     let used: HashSet<usize> = tris.iter().flatten().copied().collect();
     let edges = directed.len() - (directed.len() - next.len()) / 2;
     if lp.len() != next.len() || used.len() + tris.len() != edges + 1 {
-        return None; // more than one boundary loop, or not of disc topology
+        // More than one boundary loop, or not of disc topology.
+        return Err(NoDisc::Topology { vertex: start });
     }
     // Interior angles at boundary vertices; cotangent weights per edge.
     let mut angle = vec![0.0; nv];
@@ -1163,7 +1237,9 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<DiscMap>
         .filter(|&k| angle[lp[k]] < MAX_CORNER_ANGLE)
         .collect();
     if cand.len() < 4 {
-        return None;
+        return Err(NoDisc::Corners {
+            corners: cand.len(),
+        });
     }
     cand.sort_by(|&a, &b| angle[lp[a]].total_cmp(&angle[lp[b]]));
     let mut corners: Vec<usize> = cand[..4].to_vec();
@@ -1254,11 +1330,12 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<DiscMap>
     };
     let uv = conformal(&edge_list)
         .or_else(|| conformal(&clamped))
-        .or_else(fixed_boundary)?;
+        .or_else(fixed_boundary)
+        .ok_or(NoDisc::Folds)?;
     let uv = (0..nv)
         .map(|v| if used.contains(&v) { uv[v] } else { [0.0, 0.0] })
         .collect();
-    Some(DiscMap { uv, fixed })
+    Ok(DiscMap { uv, fixed })
 }
 
 /// Moves every sample's parameters to its foot point on the fit `coords` (Gauss-Newton from
@@ -1425,7 +1502,10 @@ mod tests {
             .iter()
             .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
             .collect();
-        assert!(disc_parametrisation(&tube, &tris).is_none());
+        assert_eq!(
+            disc_parametrisation(&tube, &tris).err(),
+            Some(NoDisc::Loops { loops: 2 })
+        );
     }
 
     #[test]

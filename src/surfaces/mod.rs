@@ -72,7 +72,7 @@ pub mod wave;
 pub use analytic::{Analytic, AnalyticOptions};
 pub use curvature::Curvature;
 pub use dome::{Dome, DomeParams};
-pub use fitted::{FitError, FitOptions, FitSummary, FittedSurface};
+pub use fitted::{FitError, FitOptions, FitSummary, FittedSurface, NoDisc};
 pub use grown::Grown;
 pub use hypar::{Hypar, HyparParams};
 pub use mesh_surface::{MeshSurface, MeshSurfaceError};
