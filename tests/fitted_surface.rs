@@ -149,10 +149,13 @@ enum PlanarityBar {
 /// curvatures differ by more than 10 %, Gaussian curvature within 1 % of its range, the fit's
 /// principal net within a factor 2 of the built-in's planarity) hold for the height fields
 /// (wave, hypar) and, but for the planarity factor, for the torus patch fitted over its
-/// harmonic parametrisation. The surface of revolution and the dome (cut open along its seam)
-/// reach the direction bar but not the Gaussian one; their bars here are the measured levels
-/// with a margin. The surfaces of revolution have exact principal nets (planarity 1e-15), so
-/// their fits get an absolute planarity bar. Checked outside a 2 % margin along the edges.
+/// conformal parametrisation. The surface of revolution misses the Gaussian bar by a hair
+/// (1.09 %, right at a knot of its C2 profile spline, where its curvature has a kink); the dome
+/// (cut open along its seam) reaches 2.5 %, within one row of vertices of its opening, where
+/// the mesh's cells have an aspect of 3.4 and the parametrisation is sparsest (0.5 % elsewhere);
+/// their bars here are the measured levels with a margin. The surfaces of revolution have
+/// exact principal nets (planarity 1e-15), so their fits get an absolute planarity bar.
+/// Checked outside a 2 % margin along the edges.
 #[test]
 fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
     use PlanarityBar::*;
@@ -188,8 +191,8 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             1500.0,
             Bars {
                 angle_deg: 1.0,
-                gaussian: 0.05,
-                planarity: Absolute(5e-5),
+                gaussian: 0.012,
+                planarity: Absolute(1e-5),
             },
         ),
         (
@@ -198,8 +201,8 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             1800.0,
             Bars {
                 angle_deg: 1.0,
-                gaussian: 0.3,
-                planarity: Absolute(1e-3),
+                gaussian: 0.03,
+                planarity: Absolute(6e-4),
             },
         ),
     ];
@@ -384,14 +387,18 @@ fn canopy_mesh_with_default_layout_meets_the_bars() {
 }
 
 /// A torus-patch facade (vertical at its outer equator) as an irregular triangle mesh, nothing
-/// but the mesh in the job: fitted over its harmonic parametrisation, principal lines traced,
-/// exit 0 with the bars met against the given mesh.
+/// but the mesh in the job: fitted over its harmonic parametrisation, principal lines traced
+/// on the fit grown past the mesh's outline and boundary panels trimmed to it, exit 0 with
+/// the bars met against the given mesh and coverage checked by default.
 #[test]
 fn steep_facade_mesh_with_default_layout_meets_the_bars() {
     let mesh = irregular(&builtin("torus"), 120, 120, JITTER, 23);
     let report = run_default_layout(&mesh, "facade");
     let surface = report["surface"].as_str().unwrap();
     assert!(surface.contains("harmonic parametrisation"), "{surface}");
+    assert!(report["trim"]["cut"].as_u64().unwrap() > 0);
+    assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+    assert!(report["coverage"].as_f64().unwrap() >= 0.995);
 }
 
 /// Writes `mesh` as `<name>.obj`, runs a job naming only it, checks exit 0, planarity, no
@@ -513,4 +520,71 @@ fn fit_keys_are_read_and_checked() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("smoothness"), "{e}");
+}
+
+/// Meshes with holes or openings have no parametrisation onto a rectangle, and the run says
+/// so, naming the mesh, the cause (how many boundary loops) and what to do. A steep facade
+/// with a window cut out is still a height field over its mean plane: fitted as one, it
+/// misses the tolerance near vertical (exit 1, the miss in the report names the loops). A
+/// vertical tube is neither: exit 2, nothing written.
+#[test]
+fn meshes_with_holes_are_reported_naming_the_cause() {
+    let write = |dir: &std::path::Path, name: &str, mesh: &PolyMesh| {
+        let mut obj = format!("# {name}\n");
+        for p in &mesh.vertices {
+            obj.push_str(&format!("v {:.4} {:.4} {:.4}\n", p.x, p.y, p.z));
+        }
+        for f in &mesh.faces {
+            let ids: Vec<String> = f.iter().map(|v| (v + 1).to_string()).collect();
+            obj.push_str(&format!("f {}\n", ids.join(" ")));
+        }
+        std::fs::write(dir.join(format!("{name}.obj")), obj).unwrap();
+        let job = dir.join(format!("{name}.toml"));
+        std::fs::write(&job, format!("[surface]\nmesh = \"{name}.obj\"\n")).unwrap();
+        job
+    };
+    let (n, m) = (60, 60);
+    let mut facade = irregular(&builtin("torus"), n, m, JITTER, 31);
+    // Two triangles per cell, cells row by row: drop a 10 × 10 block of cells in the middle.
+    let window = |f: usize| {
+        let (i, j) = ((f / 2) % n, (f / 2) / n);
+        (25..35).contains(&i) && (25..35).contains(&j)
+    };
+    facade.faces = facade
+        .faces
+        .iter()
+        .enumerate()
+        .filter(|(f, _)| !window(*f))
+        .map(|(_, f)| f.clone())
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(dir.path(), "window", &facade);
+    let out = dir.path().join("out-window");
+    let o = run_job(dir.path(), &job, &out);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
+    for needle in ["steep", "2 loops", "holes"] {
+        assert!(report.contains(needle), "{needle}: {report}");
+    }
+    let mut tube = PolyMesh::from_grid(8, 24, |r, c| {
+        let a = std::f64::consts::TAU * c as Real / 24.0;
+        Vec3::new(5000.0 * a.cos(), 5000.0 * a.sin(), 1000.0 * r as Real)
+    })
+    .weld(1e-6);
+    // Triangles: a quad design mesh would be its own layout.
+    tube.faces = tube
+        .faces
+        .iter()
+        .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
+        .collect();
+    tube.grid = None;
+    let job = write(dir.path(), "tube", &tube);
+    let out = dir.path().join("out-tube");
+    let o = run_job(dir.path(), &job, &out);
+    let t = text(&o);
+    assert_eq!(code(&o), 2, "{t}");
+    for needle in ["tube.obj", "2 loops", "holes or openings", "model.init"] {
+        assert!(t.contains(needle), "{needle}: {t}");
+    }
+    assert!(!out.exists());
 }

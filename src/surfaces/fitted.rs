@@ -61,7 +61,8 @@ const MIN_PROJECTION_COS: Real = 1e-2;
 /// the fit misses its tolerance: height fields resolve steep parts poorly (their derivatives
 /// grow without bound toward vertical).
 const STEEP_SLOPE_DEG: Real = 60.0;
-/// Parameter-correction passes per refinement level of a map fit (each: foot points, refit).
+/// Parameter-correction passes per refinement level of a map fit (each: foot points, refit),
+/// every level starting again from the mesh's own parametrisation.
 const PARAMETER_CORRECTIONS: usize = 2;
 /// A foot-point search stops once a step moves the parameters by less than this fraction of
 /// the domain's size (far below the vertex spacing, so the parameters are exact for the fit).
@@ -69,9 +70,12 @@ const FOOT_POINT_STEP: Real = 1e-9;
 /// Gauss-Newton steps of an inverse lookup on a map (from the nearest mesh vertex, a few
 /// suffice: the start is within a vertex spacing).
 const INVERSE_STEPS: usize = 8;
-/// Smallest cotangent weight of the harmonic parametrisation: obtuse triangles give negative
-/// weights, which could fold the map; clamped, every weight is positive and the map of a
-/// disc onto a convex rectangle is an embedding (Tutte).
+/// Smallest cotangent weight of the fallback parametrisations: obtuse triangles give negative
+/// weights, which can fold a map; clamped, every weight is positive and the map of a disc
+/// with its boundary fixed on a convex rectangle is an embedding (Tutte). Clamping costs
+/// accuracy (a jittered dome's Gaussian curvature was 23 % of its range off with clamped
+/// weights and the boundary fixed by arc length, 2.5 % with the exact weights and sliding
+/// sides), so the exact weights come first.
 const MIN_COTAN_WEIGHT: Real = 1e-3;
 /// A boundary vertex whose interior angle is below this (radians, 135°) can be a corner of the
 /// rectangle the harmonic parametrisation maps the boundary onto.
@@ -82,6 +86,12 @@ const RIDGE: Real = 1e-12;
 /// Points count as over the mesh when within this fraction of the bbox diagonal of a
 /// projected triangle (layout vertices on the boundary land there up to round-off).
 const FOOTPRINT_TOLERANCE: Real = 1e-6;
+
+/// A projected height-field mesh counts as filling its bounding rectangle when it leaves at
+/// most this fraction of it bare (round-off of the projected areas).
+const RECTANGLE_FILL: Real = 1e-6;
+/// Samples along a side when measuring the slowest parameter speed for growing the domain.
+const GROWTH_SPEED_SAMPLES: usize = 32;
 
 /// Why a mesh could not be fitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -94,18 +104,56 @@ pub enum FitError {
     #[error(
         "the mesh is no height field over its plan or its mean plane (triangle {triangle} \
          {how}), nor a disc with four boundary corners that a harmonic parametrisation maps \
-         onto a rectangle (a closed tube, a vault with an opening, a mesh with holes): give the \
-         designer's quad layout as `model.init`, or split the mesh into such discs"
+         onto a rectangle ({disc}): give the designer's quad layout as `model.init`, or split \
+         the mesh into such discs (cut a tube or a vault with an opening open along a line, \
+         fill or cut around holes)"
     )]
     NotHeightField {
         /// A triangle (after fan triangulation) that faces away or stands vertical.
         triangle: usize,
         /// What is wrong with it over the best plane tried.
         how: &'static str,
+        /// Why the mesh is no disc with four corners.
+        disc: NoDisc,
     },
     /// The sparse solve failed (should not happen: the system is positive definite).
     #[error("the least-squares system of the fit could not be solved: {0}")]
     Solve(String),
+}
+
+/// Why a mesh has no parametrisation onto a rectangle.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NoDisc {
+    /// Not tried: the mesh is not steep.
+    #[error("not tried: the mesh is not steep")]
+    NotTried,
+    /// No boundary edge at all.
+    #[error("it has no boundary: a closed surface")]
+    Closed,
+    /// More than one boundary loop.
+    #[error("its boundary is {loops} loops, so it has holes or openings; a disc has one")]
+    Loops {
+        /// Number of boundary loops.
+        loops: usize,
+    },
+    /// A vertex where two boundary loops touch, or handles.
+    #[error(
+        "it is not of disc topology (boundary vertex {vertex} is on two boundary loops, or the \
+         mesh has handles)"
+    )]
+    Topology {
+        /// A boundary vertex where the boundary is not a simple loop (or the first one).
+        vertex: usize,
+    },
+    /// Fewer than four corners.
+    #[error("its boundary has {corners} corners sharper than 135°; a rectangle needs four")]
+    Corners {
+        /// Corners found.
+        corners: usize,
+    },
+    /// Every parametrisation tried folds.
+    #[error("every parametrisation of it onto a rectangle folds")]
+    Folds,
 }
 
 /// Orthonormal frame of the projection: `p = origin + u e1 + v e2 + h e3`.
@@ -260,6 +308,9 @@ struct Samples {
     dom: ([Real; 2], [Real; 2]),
     area: Real,
     count: usize,
+    /// Per sample of a map, whether its `u` and its `v` stay fixed in parameter corrections
+    /// (boundary vertices slide along their side of the rectangle); empty for height fields.
+    fixed: Vec<[bool; 2]>,
 }
 
 impl FittedSurface {
@@ -307,16 +358,26 @@ impl FittedSurface {
         let harmonic = if steepest > STEEP_SLOPE_DEG {
             disc_parametrisation(mesh, &tris)
         } else {
-            None
+            Err(NoDisc::NotTried)
         };
+        let no_disc = harmonic.as_ref().err().cloned();
         let (frame, projection, mut samples) = match (harmonic, height) {
-            (Some(uv), _) => (
+            (Ok(map), _) => (
                 None,
                 "harmonic parametrisation",
-                map_samples(mesh, &tris, uv),
+                map_samples(mesh, &tris, map),
             ),
-            (None, Ok((frame, name))) => (Some(frame), name, project(mesh, &tris, &frame)),
-            (None, Err(e)) => return Err(e),
+            (Err(_), Ok((frame, name))) => (Some(frame), name, project(mesh, &tris, &frame)),
+            (Err(disc), Err(e)) => {
+                return Err(match e {
+                    FitError::NotHeightField { triangle, how, .. } => FitError::NotHeightField {
+                        triangle,
+                        how,
+                        disc,
+                    },
+                    other => other,
+                });
+            }
         };
         let tol_mm = opts.tolerance * diagonal;
         let deviation = |samples: &Samples, patches: &[Patch], k: usize| {
@@ -346,11 +407,18 @@ impl FittedSurface {
             ]
         };
         let mut hc = long / COARSEST_SPANS as Real;
-        let mut best: Option<(Vec<Patch>, Vec<Real>)> = None;
+        // The best level so far: its patches, vertex deviations and sample parameters.
+        type Level = (Vec<Patch>, Vec<Real>, Vec<[Real; 2]>);
+        let mut best: Option<Level> = None;
+        // Parameter corrections start from the mesh's own parametrisation on every level: the
+        // foot points on a coarse fit are far off (hundreds of mm on a dome's four spans) and
+        // would carry that distortion into the finer fits.
+        let uv0 = samples.uv.clone();
         // Why the refinement stopped, in words for a miss.
         let stop;
         loop {
             let spans = spans_for(hc);
+            samples.uv.clone_from(&uv0);
             let mut patch = solve(&samples, spans, opts.fairness)?;
             if frame.is_none() {
                 // Parameter correction: each vertex moves to the parameters of its foot point
@@ -366,7 +434,7 @@ impl FittedSurface {
                 .map(|k| deviation(&samples, &patch, k))
                 .collect();
             let (_, mean) = stats(&dev);
-            if let Some((_, prev)) = &best {
+            if let Some((_, prev, _)) = &best {
                 let (_, prev_mean) = stats(prev);
                 if spans[0].max(spans[1]) >= 2 * STALL_MIN_SPANS && mean > STALL_RATIO * prev_mean {
                     stop = format!(
@@ -381,7 +449,7 @@ impl FittedSurface {
                 }
             }
             let (max, _) = stats(&dev);
-            best = Some((patch, dev));
+            best = Some((patch, dev, samples.uv.clone()));
             let next = spans_for(0.5 * hc);
             if 0.5 * hc < finest {
                 stop = format!(
@@ -404,14 +472,16 @@ impl FittedSurface {
             }
             hc *= 0.5;
         }
-        let (patch, dev) = best.expect("at least one fit");
+        let (patch, dev, uv) = best.expect("at least one fit");
+        samples.uv = uv;
         let (max, mean) = stats(&dev);
         let miss = (max > tol_mm).then(|| {
             if frame.is_some() && steepest > STEEP_SLOPE_DEG {
+                let why = no_disc.as_ref().map_or(String::new(), |d| format!(": {d}"));
                 format!(
                     "the mesh is steep over its {projection} (up to {steepest:.0}°), which a \
                      height field resolves poorly (the fit over a harmonic parametrisation \
-                     needs a disc-shaped mesh with four corners); {stop}"
+                     needs a disc-shaped mesh with four corners{why}); {stop}"
                 )
             } else {
                 stop
@@ -523,6 +593,90 @@ impl FittedSurface {
     /// the mesh, where it only continues smoothly).
     pub fn covers(&self, u: Real, v: Real) -> bool {
         self.footprint.covers(u, v)
+    }
+
+    /// Whether the mesh's outline is the boundary of the fit's parameter rectangle, so that a
+    /// layout laid past it can be trimmed to it: always for a map (the parametrisation maps
+    /// the mesh onto the rectangle), for a height field when the projected mesh fills its
+    /// bounding rectangle (a canopy with a rectangular plan, not an L-shaped or round one).
+    pub fn outline_is_rectangle(&self) -> bool {
+        match &self.shape {
+            Shape::Map { .. } => true,
+            Shape::Height { .. } => {
+                let ([u0, u1], [v0, v1]) = self.dom;
+                let rect = (u1 - u0) * (v1 - v0);
+                let area: Real = self
+                    .footprint
+                    .tris
+                    .iter()
+                    .map(|[a, b, c]| {
+                        0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+                    })
+                    .sum();
+                rect > 0.0 && area >= (1.0 - RECTANGLE_FILL) * rect
+            }
+        }
+    }
+
+    /// The plan coordinates of a point over a height field's projection plane (its
+    /// parameters); `None` on a map.
+    pub fn plan_uv(&self, p: &Vec3) -> Option<[Real; 2]> {
+        match &self.shape {
+            Shape::Height { frame, .. } => {
+                let l = frame.local(p);
+                Some([l[0], l[1]])
+            }
+            Shape::Map { .. } => None,
+        }
+    }
+
+    /// Whether the fit is a map over a parametrisation of the mesh (not a height field).
+    pub fn is_map(&self) -> bool {
+        matches!(self.shape, Shape::Map { .. })
+    }
+
+    /// Whether the parameters are plan x and y (a height field over the plan, faces up).
+    pub fn plan_parameters(&self) -> bool {
+        matches!(&self.shape, Shape::Height { frame, .. }
+            if frame.e[0] == Vec3::x() && frame.e[1] == Vec3::y())
+    }
+
+    /// The fit on its domain grown by about `length` (mm, on the surface) past every side
+    /// that is not `closed`; past the mesh the splines continue as their second-order Taylor
+    /// polynomials (see [`UniformCubic`]). Each side grows by `length` over the slowest
+    /// parameter speed along it, so the grown band is at least `length` wide.
+    pub fn grown(&self, length: Real, closed: [bool; 2]) -> FittedSurface {
+        let ([u0, u1], [v0, v1]) = self.dom;
+        let slowest = |u_side: bool, at: Real| {
+            let (a, b) = if u_side { (v0, v1) } else { (u0, u1) };
+            (0..=GROWTH_SPEED_SAMPLES)
+                .map(|k| {
+                    let t = a + (b - a) * k as Real / GROWTH_SPEED_SAMPLES as Real;
+                    let d = if u_side {
+                        self.derivatives(at, t)[0]
+                    } else {
+                        self.derivatives(t, at)[1]
+                    };
+                    d.norm()
+                })
+                .fold(Real::INFINITY, Real::min)
+        };
+        let margin = |u_side: bool, at: Real| {
+            let s = slowest(u_side, at);
+            if s.is_finite() && s > 0.0 && length.is_finite() && length > 0.0 {
+                length / s
+            } else {
+                0.0
+            }
+        };
+        let mut out = self.clone();
+        if !closed[0] {
+            out.dom.0 = [u0 - margin(true, u0), u1 + margin(true, u1)];
+        }
+        if !closed[1] {
+            out.dom.1 = [v0 - margin(false, v0), v1 + margin(false, v1)];
+        }
+        out
     }
 
     /// Seed for a principal-line trace: the mesh vertex nearest the middle of the domain, so
@@ -714,6 +868,7 @@ fn choose_frame(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Result<(Frame, &'static
     Err(FitError::NotHeightField {
         triangle: worst.0,
         how: worst.1,
+        disc: NoDisc::NotTried,
     })
 }
 
@@ -755,6 +910,7 @@ fn project(mesh: &PolyMesh, tris: &[[usize; 3]], frame: &Frame) -> Samples {
         dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
         area,
         count,
+        fixed: Vec::new(),
     }
 }
 
@@ -878,7 +1034,8 @@ fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Vec<Patch>, F
 
 /// Samples of a map: the parameters of every vertex, its coordinates as the three values to
 /// fit, and a third of the 3D area of its triangles as weight.
-fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], uv: Vec<[Real; 2]>) -> Samples {
+fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], map: DiscMap) -> Samples {
+    let DiscMap { uv, fixed } = map;
     let mut weight = vec![0.0; uv.len()];
     let (mut area3, mut area) = (0.0, 0.0);
     for t in tris {
@@ -913,115 +1070,51 @@ fn map_samples(mesh: &PolyMesh, tris: &[[usize; 3]], uv: Vec<[Real; 2]>) -> Samp
         dom: ([lo[0], hi[0]], [lo[1], hi[1]]),
         area,
         count,
+        fixed,
     }
 }
 
-/// Harmonic parametrisation of a disc-shaped mesh onto a rectangle: the boundary loop, split
-/// at its four sharpest corners, goes onto the rectangle's sides by arc length (the rectangle's
-/// sides the mean lengths of opposite boundary sides), the interior solves the Laplace
-/// equation with clamped cotangent weights. `None` when the mesh is no disc, has fewer than
-/// four corners, or the map folds.
-fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Real; 2]>> {
-    use std::collections::{HashMap, HashSet};
-    let pts = &mesh.vertices;
-    let nv = pts.len();
-    let directed: HashSet<(usize, usize)> = tris
-        .iter()
-        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .collect();
-    let mut next: HashMap<usize, usize> = HashMap::new();
-    for &(a, b) in &directed {
-        if !directed.contains(&(b, a)) && next.insert(a, b).is_some() {
-            return None; // a vertex with two outgoing boundary edges: not a disc
-        }
-    }
-    let start = *next.keys().min()?;
-    let mut lp = vec![start];
-    let mut cur = next[&start];
-    while cur != start {
-        lp.push(cur);
-        cur = *next.get(&cur)?;
-        if lp.len() > next.len() {
-            return None;
-        }
-    }
-    let used: HashSet<usize> = tris.iter().flatten().copied().collect();
-    let edges = directed.len() - (directed.len() - next.len()) / 2;
-    if lp.len() != next.len() || used.len() + tris.len() != edges + 1 {
-        return None; // more than one boundary loop, or not of disc topology
-    }
-    // Interior angles at boundary vertices.
-    let mut angle = vec![0.0; nv];
-    let mut w: HashMap<(usize, usize), Real> = HashMap::new();
-    for t in tris {
-        for k in 0..3 {
-            let (i, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-            let (ea, eb) = (pts[a] - pts[i], pts[b] - pts[i]);
-            let ang = ea.angle(&eb);
-            angle[i] += ang;
-            let cot = ea.dot(&eb) / ea.cross(&eb).norm().max(Real::MIN_POSITIVE);
-            *w.entry((a.min(b), a.max(b))).or_default() += 0.5 * cot;
-        }
-    }
-    let mut cand: Vec<usize> = (0..lp.len())
-        .filter(|&k| angle[lp[k]] < MAX_CORNER_ANGLE)
-        .collect();
-    if cand.len() < 4 {
-        return None;
-    }
-    cand.sort_by(|&a, &b| angle[lp[a]].total_cmp(&angle[lp[b]]));
-    let mut corners: Vec<usize> = cand[..4].to_vec();
-    corners.sort_unstable();
-    // Arc length along the loop from the first corner.
-    let n = lp.len();
-    let at = |k: usize| lp[(corners[0] + k) % n];
-    let mut arc = vec![0.0; n + 1];
-    for k in 0..n {
-        arc[k + 1] = arc[k] + (pts[at(k + 1)] - pts[at(k)]).norm();
-    }
-    let c: Vec<usize> = corners
-        .iter()
-        .map(|&k| (k + n - corners[0]) % n)
-        .chain([n])
-        .collect();
-    let side = |s: usize| arc[c[s + 1]] - arc[c[s]];
-    let (wd, ht) = (0.5 * (side(0) + side(2)), 0.5 * (side(1) + side(3)));
-    let rect = [[0.0, 0.0], [wd, 0.0], [wd, ht], [0.0, ht], [0.0, 0.0]];
-    let mut uv = vec![[Real::NAN; 2]; nv];
-    for s in 0..4 {
-        for k in c[s]..c[s + 1] {
-            let t = (arc[k] - arc[c[s]]) / side(s).max(Real::MIN_POSITIVE);
-            let (p, q) = (rect[s], rect[s + 1]);
-            uv[at(k)] = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
-        }
-    }
-    // Interior unknowns.
-    let on_boundary: HashSet<usize> = lp.iter().copied().collect();
+/// A parametrisation of a disc-shaped mesh onto a rectangle: per-vertex parameters and, per
+/// vertex, whether its `u` and its `v` stay fixed (a boundary vertex keeps the side of the
+/// rectangle it lies on while parameter corrections slide it along that side).
+struct DiscMap {
+    uv: Vec<[Real; 2]>,
+    fixed: Vec<[bool; 2]>,
+}
+
+/// Minimises `Σ w_ab (x_a - x_b)²` over the edges `(a, b, w_ab)` with `x` given where
+/// `fixed` holds a value; returns `x` (0 at vertices in no edge) and the minimum. `None` when
+/// the system cannot be factored (negative weights that make it indefinite).
+fn harmonic_solve(
+    nv: usize,
+    edges: &[(usize, usize, Real)],
+    fixed: &[Option<Real>],
+) -> Option<(Vec<Real>, Real)> {
     let mut index = vec![usize::MAX; nv];
-    let mut interior = Vec::new();
-    for (v, slot) in index.iter_mut().enumerate() {
-        if used.contains(&v) && !on_boundary.contains(&v) {
-            *slot = interior.len();
-            interior.push(v);
+    let mut m = 0;
+    for &(a, b, _) in edges {
+        for v in [a, b] {
+            if fixed[v].is_none() && index[v] == usize::MAX {
+                index[v] = m;
+                m += 1;
+            }
         }
     }
-    let m = interior.len();
+    let mut x: Vec<Real> = fixed.iter().map(|f| f.unwrap_or(0.0)).collect();
     if m > 0 {
-        let mut entries: Vec<(usize, usize, Real)> = Vec::with_capacity(4 * w.len() + m);
+        let mut entries: Vec<(usize, usize, Real)> = Vec::with_capacity(2 * edges.len() + m);
         let mut diag = vec![0.0; m];
-        let mut rhs = [vec![0.0; m], vec![0.0; m]];
-        for (&(a, b), &wab) in &w {
-            let wab = wab.max(MIN_COTAN_WEIGHT);
-            for (x, y) in [(a, b), (b, a)] {
-                if index[x] == usize::MAX {
+        let mut rhs = vec![0.0; m];
+        for &(a, b, w) in edges {
+            for (p, q) in [(a, b), (b, a)] {
+                if index[p] == usize::MAX {
                     continue;
                 }
-                diag[index[x]] += wab;
-                if index[y] == usize::MAX {
-                    rhs[0][index[x]] += wab * uv[y][0];
-                    rhs[1][index[x]] += wab * uv[y][1];
-                } else if index[y] > index[x] {
-                    entries.push((index[x], index[y], -wab));
+                diag[index[p]] += w;
+                if index[q] == usize::MAX {
+                    rhs[index[p]] += w * x[q];
+                } else if index[q] > index[p] {
+                    entries.push((index[p], index[q], -w));
                 }
             }
         }
@@ -1042,36 +1135,213 @@ fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Option<Vec<[Rea
         }
         let mut solver = SpdSolver::new(m, col_ptr, row_idx).ok()?;
         solver.factor(&values).ok()?;
-        for r in &mut rhs {
-            if !solver.solve(r) {
-                return None;
+        if !solver.solve(&mut rhs) {
+            return None;
+        }
+        for v in 0..nv {
+            if index[v] != usize::MAX {
+                x[v] = rhs[index[v]];
             }
         }
-        for (k, &v) in interior.iter().enumerate() {
-            uv[v] = [rhs[0][k], rhs[1][k]];
-        }
     }
-    // Every triangle must keep its orientation: the map is an embedding.
-    let folded = tris.iter().any(|t| {
-        let [p, q, r] = t.map(|i| uv[i]);
-        (q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]) <= 0.0
-    });
-    if folded {
+    if x.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    for p in &mut uv {
-        if p[0].is_nan() {
-            *p = [0.0, 0.0];
+    let energy = edges
+        .iter()
+        .map(|&(a, b, w)| w * (x[a] - x[b]).powi(2))
+        .sum();
+    Some((x, energy))
+}
+
+/// Parametrisation of a disc-shaped mesh onto a rectangle. The boundary loop is split at its
+/// four sharpest corners into the rectangle's sides. First choice: the discrete conformal map
+/// onto a rectangle, `u` and `v` each harmonic for the cotangent weights (the mesh's exact
+/// piecewise-linear Dirichlet energy) with `u` fixed only on the two sides it is constant on
+/// and free to slide along the other two (and `v` likewise), the rectangle's proportions from
+/// the two energies: it has no corner singularities and follows the surface's own shape
+/// (a dome's parallels stay parallels). Fallbacks, where that map folds: the same with
+/// clamped weights, then every boundary vertex placed on its side by arc length (the sides
+/// the mean lengths of opposite boundary sides) with clamped weights (Tutte: an embedding).
+/// `None` when the mesh is no disc, has fewer than four corners, or every map folds.
+fn disc_parametrisation(mesh: &PolyMesh, tris: &[[usize; 3]]) -> Result<DiscMap, NoDisc> {
+    use std::collections::{HashMap, HashSet};
+    let pts = &mesh.vertices;
+    let nv = pts.len();
+    let directed: HashSet<(usize, usize)> = tris
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .collect();
+    let mut next: HashMap<usize, usize> = HashMap::new();
+    let mut pinched = None;
+    for &(a, b) in &directed {
+        if !directed.contains(&(b, a)) && next.insert(a, b).is_some() {
+            // A vertex with two outgoing boundary edges: not a disc.
+            pinched = Some(pinched.map_or(a, |p: usize| p.min(a)));
         }
     }
-    Some(uv)
+    if let Some(vertex) = pinched {
+        return Err(NoDisc::Topology { vertex });
+    }
+    let start = *next.keys().min().ok_or(NoDisc::Closed)?;
+    // Every boundary loop, to name how many there are.
+    let mut seen: HashSet<usize> = HashSet::new();
+    let mut loops = 0;
+    let mut starts: Vec<usize> = next.keys().copied().collect();
+    starts.sort_unstable();
+    for &s0 in &starts {
+        if seen.contains(&s0) {
+            continue;
+        }
+        loops += 1;
+        let mut cur = s0;
+        while seen.insert(cur) {
+            cur = *next.get(&cur).ok_or(NoDisc::Topology { vertex: cur })?;
+        }
+    }
+    if loops > 1 {
+        return Err(NoDisc::Loops { loops });
+    }
+    let mut lp = vec![start];
+    let mut cur = next[&start];
+    while cur != start {
+        lp.push(cur);
+        cur = *next.get(&cur).ok_or(NoDisc::Topology { vertex: cur })?;
+        if lp.len() > next.len() {
+            return Err(NoDisc::Topology { vertex: cur });
+        }
+    }
+    let used: HashSet<usize> = tris.iter().flatten().copied().collect();
+    let edges = directed.len() - (directed.len() - next.len()) / 2;
+    if lp.len() != next.len() || used.len() + tris.len() != edges + 1 {
+        // More than one boundary loop, or not of disc topology.
+        return Err(NoDisc::Topology { vertex: start });
+    }
+    // Interior angles at boundary vertices; cotangent weights per edge.
+    let mut angle = vec![0.0; nv];
+    let mut w: HashMap<(usize, usize), Real> = HashMap::new();
+    let mut area = 0.0;
+    for t in tris {
+        let [a, b, c] = t.map(|i| pts[i]);
+        area += 0.5 * (b - a).cross(&(c - a)).norm();
+        for k in 0..3 {
+            let (i, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            let (ea, eb) = (pts[a] - pts[i], pts[b] - pts[i]);
+            let ang = ea.angle(&eb);
+            angle[i] += ang;
+            let cot = ea.dot(&eb) / ea.cross(&eb).norm().max(Real::MIN_POSITIVE);
+            *w.entry((a.min(b), a.max(b))).or_default() += 0.5 * cot;
+        }
+    }
+    let mut cand: Vec<usize> = (0..lp.len())
+        .filter(|&k| angle[lp[k]] < MAX_CORNER_ANGLE)
+        .collect();
+    if cand.len() < 4 {
+        return Err(NoDisc::Corners {
+            corners: cand.len(),
+        });
+    }
+    cand.sort_by(|&a, &b| angle[lp[a]].total_cmp(&angle[lp[b]]));
+    let mut corners: Vec<usize> = cand[..4].to_vec();
+    corners.sort_unstable();
+    // Arc length along the loop from the first corner; `c[s]..=c[s + 1]` is side `s` (0: v = 0,
+    // 1: u = width, 2: v = height, 3: u = 0).
+    let n = lp.len();
+    let at = |k: usize| lp[(corners[0] + k) % n];
+    let mut arc = vec![0.0; n + 1];
+    for k in 0..n {
+        arc[k + 1] = arc[k] + (pts[at(k + 1)] - pts[at(k)]).norm();
+    }
+    let c: Vec<usize> = corners
+        .iter()
+        .map(|&k| (k + n - corners[0]) % n)
+        .chain([n])
+        .collect();
+    let mut fixed = vec![[false; 2]; nv];
+    for s in 0..4 {
+        for k in c[s]..=c[s + 1] {
+            fixed[at(k)][1 - s % 2] = true;
+        }
+    }
+    let mut edge_list: Vec<(usize, usize, Real)> =
+        w.iter().map(|(&(a, b), &x)| (a, b, x)).collect();
+    edge_list.sort_unstable_by_key(|e| (e.0, e.1));
+    let clamped: Vec<(usize, usize, Real)> = edge_list
+        .iter()
+        .map(|&(a, b, x)| (a, b, x.max(MIN_COTAN_WEIGHT)))
+        .collect();
+    let embedded = |uv: &[[Real; 2]]| {
+        tris.iter().all(|t| {
+            let [p, q, r] = t.map(|i| uv[i]);
+            (q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]) > 0.0
+        })
+    };
+    // The conformal map onto a rectangle: u is 0 on side 3 and 1 on side 1, free on sides 0
+    // and 2 (natural boundary condition: the parameter lines meet those sides at right
+    // angles); v likewise.
+    let conformal = |weights: &[(usize, usize, Real)]| -> Option<Vec<[Real; 2]>> {
+        let mut fu = vec![None; nv];
+        let mut fv = vec![None; nv];
+        for s in 0..4 {
+            for k in c[s]..=c[s + 1] {
+                let v = at(k);
+                match s {
+                    0 => fv[v] = Some(0.0),
+                    1 => fu[v] = Some(1.0),
+                    2 => fv[v] = Some(1.0),
+                    _ => fu[v] = Some(0.0),
+                }
+            }
+        }
+        let (x, ex) = harmonic_solve(nv, weights, &fu)?;
+        let (y, ey) = harmonic_solve(nv, weights, &fv)?;
+        if ex.is_nan() || ey.is_nan() || ex <= 0.0 || ey <= 0.0 {
+            return None;
+        }
+        // Equal Dirichlet energies of width·x and height·y (a conformal map), and the
+        // rectangle's area that of the mesh.
+        let ratio = (ex / ey).sqrt();
+        let (wd, ht) = ((area / ratio).sqrt(), (area * ratio).sqrt());
+        let inside = used
+            .iter()
+            .all(|&v| (-1e-9..=1.0 + 1e-9).contains(&x[v]) && (-1e-9..=1.0 + 1e-9).contains(&y[v]));
+        let uv: Vec<[Real; 2]> = (0..nv).map(|v| [wd * x[v], ht * y[v]]).collect();
+        (inside && embedded(&uv)).then_some(uv)
+    };
+    // Fallback: the boundary on the rectangle by arc length.
+    let fixed_boundary = || -> Option<Vec<[Real; 2]>> {
+        let side = |s: usize| arc[c[s + 1]] - arc[c[s]];
+        let (wd, ht) = (0.5 * (side(0) + side(2)), 0.5 * (side(1) + side(3)));
+        let rect = [[0.0, 0.0], [wd, 0.0], [wd, ht], [0.0, ht], [0.0, 0.0]];
+        let mut fu = vec![None; nv];
+        let mut fv = vec![None; nv];
+        for s in 0..4 {
+            for k in c[s]..c[s + 1] {
+                let t = (arc[k] - arc[c[s]]) / side(s).max(Real::MIN_POSITIVE);
+                let (p, q) = (rect[s], rect[s + 1]);
+                fu[at(k)] = Some(p[0] + t * (q[0] - p[0]));
+                fv[at(k)] = Some(p[1] + t * (q[1] - p[1]));
+            }
+        }
+        let (x, _) = harmonic_solve(nv, &clamped, &fu)?;
+        let (y, _) = harmonic_solve(nv, &clamped, &fv)?;
+        let uv: Vec<[Real; 2]> = (0..nv).map(|v| [x[v], y[v]]).collect();
+        embedded(&uv).then_some(uv)
+    };
+    let uv = conformal(&edge_list)
+        .or_else(|| conformal(&clamped))
+        .or_else(fixed_boundary)
+        .ok_or(NoDisc::Folds)?;
+    let uv = (0..nv)
+        .map(|v| if used.contains(&v) { uv[v] } else { [0.0, 0.0] })
+        .collect();
+    Ok(DiscMap { uv, fixed })
 }
 
 /// Moves every sample's parameters to its foot point on the fit `coords` (Gauss-Newton from
 /// the current parameters, clamped to the domain; boundary vertices stay on their side).
 fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
     let ([u0, u1], [v0, v1]) = s.dom;
-    let edge = 1e-12 * ((u1 - u0) + (v1 - v0));
     let converged = FOOT_POINT_STEP * ((u1 - u0) + (v1 - v0));
     for k in 0..s.uv.len() {
         if s.weight[k] <= 0.0 {
@@ -1079,10 +1349,7 @@ fn correct_parameters(s: &mut Samples, coords: &[Patch]) {
         }
         let p = Vec3::new(s.values[k][0], s.values[k][1], s.values[k][2]);
         let [mut u, mut v] = s.uv[k];
-        let (fix_u, fix_v) = (
-            (u - u0).abs() <= edge || (u1 - u).abs() <= edge,
-            (v - v0).abs() <= edge || (v1 - v).abs() <= edge,
-        );
+        let [fix_u, fix_v] = s.fixed[k];
         for _ in 0..INVERSE_STEPS {
             let d: Vec<[Real; 6]> = coords.iter().map(|c| c.derivatives(u, v)).collect();
             let f = Vec3::new(d[0][0], d[1][0], d[2][0]);
@@ -1206,17 +1473,24 @@ mod tests {
 
     #[test]
     fn harmonic_map_of_a_flat_rectangle_is_its_plan() {
-        // Linear functions are discrete harmonic for cotangent weights; the diagonals' zero
-        // weights (right triangles) are clamped to MIN_COTAN_WEIGHT, which costs a little.
+        // Linear functions are discrete harmonic for cotangent weights, and the rectangle's
+        // proportions and area come out as the mesh's.
         let mesh = grid(30, 20, 3000.0, 2000.0, |_, _| 0.0);
         let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
-        let uv = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
-        for (p, q) in mesh.vertices.iter().zip(&uv) {
+        let map = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
+        for (p, q) in mesh.vertices.iter().zip(&map.uv) {
             assert!(
-                (q[0] - p.x).abs() < 1.0 && (q[1] - p.y).abs() < 1.0,
+                (q[0] - p.x).abs() < 1e-6 && (q[1] - p.y).abs() < 1e-6,
                 "{p:?} -> {q:?}"
             );
         }
+        // Corners are fixed in both parameters, side vertices in one.
+        let fixed = map.fixed.iter().filter(|f| f[0] && f[1]).count();
+        assert_eq!(fixed, 4);
+        assert_eq!(
+            map.fixed.iter().filter(|f| f[0] != f[1]).count(),
+            2 * (30 + 20 - 2)
+        );
         // A closed tube has two boundary loops: no disc.
         let tube = PolyMesh::from_grid(4, 12, |r, c| {
             let a = std::f64::consts::TAU * c as Real / 12.0;
@@ -1228,6 +1502,68 @@ mod tests {
             .iter()
             .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
             .collect();
-        assert!(disc_parametrisation(&tube, &tris).is_none());
+        assert_eq!(
+            disc_parametrisation(&tube, &tris).err(),
+            Some(NoDisc::Loops { loops: 2 })
+        );
+    }
+
+    #[test]
+    fn harmonic_map_of_a_flat_annular_sector_is_log_polar() {
+        // The conformal map of a sector of an annulus onto a rectangle is (angle, log radius):
+        // circles map to lines of constant v even though the boundary vertices are spaced by
+        // arc length along them (a map with the boundary fixed by arc length bends them).
+        let (nr, nt) = (20, 30);
+        let mut mesh = PolyMesh::from_grid(nr, nt, |r, c| {
+            let rad = 1000.0 * 3.0f64.powf(r as Real / nr as Real);
+            let a = std::f64::consts::FRAC_PI_2 * c as Real / nt as Real;
+            Vec3::new(rad * a.cos(), rad * a.sin(), 0.0)
+        });
+        mesh.faces = mesh
+            .faces
+            .iter()
+            .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
+            .collect();
+        mesh.grid = None;
+        let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let map = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
+        let (mut spread_v, mut spread_u): (Real, Real) = (0.0, 0.0);
+        // Ring r: same coordinate across the ring; ray c: same other coordinate.
+        let ring = |r: usize, k: usize| (0..=nt).map(move |c| (r * (nt + 1) + c, k));
+        let k_ring = {
+            let a = map.uv[0];
+            let b = map.uv[nt];
+            if (a[0] - b[0]).abs() < (a[1] - b[1]).abs() {
+                0
+            } else {
+                1
+            }
+        };
+        for r in 0..=nr {
+            let vals: Vec<Real> = ring(r, k_ring).map(|(i, k)| map.uv[i][k]).collect();
+            let (lo, hi) = vals
+                .iter()
+                .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            spread_v = spread_v.max(hi - lo);
+        }
+        for c in 0..=nt {
+            let vals: Vec<Real> = (0..=nr)
+                .map(|r| map.uv[r * (nt + 1) + c][1 - k_ring])
+                .collect();
+            let (lo, hi) = vals
+                .iter()
+                .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            spread_u = spread_u.max(hi - lo);
+        }
+        // Rings are equally spaced in log radius, so in the map too.
+        let step = map.uv[nt + 1][k_ring] - map.uv[0][k_ring];
+        let last = map.uv[nr * (nt + 1)][k_ring] - map.uv[(nr - 1) * (nt + 1)][k_ring];
+        assert!(spread_v < 1e-6 * step.abs(), "rings bend: {spread_v}");
+        assert!(spread_u < 1e-6 * step.abs(), "rays bend: {spread_u}");
+        assert!((last / step - 1.0).abs() < 0.02, "{step} vs {last}");
     }
 }
