@@ -37,7 +37,7 @@ struct BarClock<const N: usize> {
 impl<const N: usize> Observer for BarClock<N> {
     fn on_iteration(&mut self, record: &IterationRecord) {
         for (bar, reached) in self.bars.iter().zip(&mut self.reached) {
-            if reached.is_none() && record.max_planarity <= *bar {
+            if reached.is_none() && record.max_planarity() <= *bar {
                 *reached = Some(self.start.elapsed().as_secs_f64());
             }
         }

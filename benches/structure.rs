@@ -31,7 +31,13 @@ fn conical(name: &str, mesh: &PolyMesh, surface: &dyn Surface) {
     let settings = SolverSettings::default();
     let c0 = max_of(quality::conical_defects(mesh).iter().map(|d| d.1));
     let t = Instant::now();
-    let out = match optimise(mesh, surface, &settings, true, &mut Silent) {
+    let out = match optimise(
+        mesh,
+        surface,
+        &settings,
+        panelize::solver::conical::conical_problem(mesh, &settings),
+        &mut Silent,
+    ) {
         Ok(o) => o,
         Err(e) => {
             println!("{name}: solver error: {e}");

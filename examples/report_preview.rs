@@ -28,8 +28,7 @@ fn history(n: usize, from: f64, to: f64) -> Vec<IterationRecord> {
             let p = 10f64.powf(from.log10() + (to.log10() - from.log10()) * t.powf(0.8));
             IterationRecord {
                 iteration: i,
-                max_planarity: p,
-                max_conical: None,
+                figures: [("planarity".to_string(), p)].into(),
                 energy: 40.0 * p.sqrt() + 0.02,
                 seconds: 0.05,
             }

@@ -199,6 +199,27 @@ pub struct ModelSection {
     /// Trimmed boundary pieces smaller than this fraction of `panel_size²` are left out: a
     /// sliver costs as much handling as a whole panel and breaks easily.
     pub min_panel_fraction: Real,
+    /// `[model.conical]`: keys of conical models only.
+    pub conical: Option<ConicalSection>,
+}
+
+/// `[model.conical]`: keys of `kind = "conical"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ConicalSection {
+    /// Face distance of the offset layer in mm (the same as `model.offset`, which it replaces;
+    /// give one of the two).
+    pub offset: Option<Real>,
+}
+
+impl ModelSection {
+    /// Face distance of the offset layer (mm): `model.conical.offset`, else `model.offset`.
+    pub fn offset_mm(&self) -> Real {
+        self.conical
+            .as_ref()
+            .and_then(|c| c.offset)
+            .unwrap_or(self.offset)
+    }
 }
 
 impl Default for ModelSection {
@@ -213,6 +234,7 @@ impl Default for ModelSection {
             levels: 2,
             offset: 100.0,
             min_panel_fraction: 0.02,
+            conical: None,
         }
     }
 }
@@ -246,6 +268,28 @@ pub struct Tolerances {
     /// generated on a `pq` model (trimmed to the boundary); a designer's own layout and
     /// conical or gridshell models are checked only when the job sets it.
     pub coverage: Option<Real>,
+    /// Max strip developability in degrees (strip models).
+    pub strip_developability_deg: Option<Real>,
+}
+
+impl Tolerances {
+    /// The value of the `[tolerances]` key `key` (`None`: not set and no default), for the keys
+    /// of the figures declared in [`crate::quality::FIGURES`].
+    pub fn get(&self, key: &str) -> Option<Real> {
+        match key {
+            "planarity" => self.planarity,
+            "closeness_mean" => self.closeness_mean,
+            "closeness_max" => self.closeness_max,
+            "angle_sum_defect" => self.angle_sum_defect,
+            "conical_defect" => self.conical_defect,
+            "offset_error" => self.offset_error,
+            "offset_normal_angle_deg" => self.offset_normal_angle_deg,
+            "beam_twist_deg" => self.beam_twist_deg,
+            "beam_clash_mm" => self.beam_clash_mm,
+            "strip_developability_deg" => self.strip_developability_deg,
+            _ => None,
+        }
+    }
 }
 
 impl Default for Tolerances {
@@ -261,6 +305,7 @@ impl Default for Tolerances {
             beam_twist_deg: None,
             beam_clash_mm: Some(crate::fabricate::clash::CLASH_TOLERANCE_MM),
             coverage: None,
+            strip_developability_deg: Some(0.01),
         }
     }
 }
@@ -327,6 +372,10 @@ pub struct Job {
     /// Where the job came from, for messages.
     #[serde(skip)]
     pub source: PathBuf,
+    /// The keys the job file sets itself (not defaults), dotted (`tolerances.planarity`,
+    /// `model.offset`): every key of the top-level tables.
+    #[serde(skip)]
+    pub given_keys: Vec<String>,
 }
 
 impl Job {
@@ -377,6 +426,15 @@ impl Job {
         })?;
         job.base_dir = base_dir.to_path_buf();
         job.source = file.to_path_buf();
+        // Parsed once more as plain TOML: which keys the file sets itself.
+        if let Ok(toml::Value::Table(t)) = toml::from_str::<toml::Value>(text) {
+            for (table, v) in &t {
+                if let toml::Value::Table(keys) = v {
+                    job.given_keys
+                        .extend(keys.keys().map(|k| format!("{table}.{k}")));
+                }
+            }
+        }
         job.validate()?;
         Ok(job)
     }
@@ -397,6 +455,16 @@ impl Job {
         } else {
             self.base_dir.join(p)
         }
+    }
+
+    /// Whether the job file sets the dotted key `key` itself.
+    pub fn given(&self, key: &str) -> bool {
+        self.given_keys.iter().any(|k| k == key)
+    }
+
+    /// The model kind of `model.kind` (validated: available).
+    pub fn kind(&self) -> &'static dyn crate::model::Kind {
+        crate::model::kind::of(self.model.kind).expect("validated: an available model kind")
     }
 
     fn invalid(&self, key: &str, message: impl Into<String>) -> JobError {
@@ -451,10 +519,7 @@ impl Job {
             }
         }
         let m = &self.model;
-        if !matches!(
-            m.kind,
-            ModelKind::Pq | ModelKind::Conical | ModelKind::Gridshell
-        ) {
+        if crate::model::kind::of(m.kind).is_none() {
             return Err(self.invalid(
                 "model.kind",
                 format!(
@@ -464,9 +529,28 @@ impl Job {
                 .to_lowercase(),
             ));
         }
-        if !(m.offset.is_finite() && m.offset != 0.0) {
+        if let Some(c) = &m.conical {
+            if m.kind != ModelKind::Conical {
+                return Err(self.invalid(
+                    "model.conical",
+                    "keys of conical models, but `model.kind` is not \"conical\"; remove the table",
+                ));
+            }
+            if c.offset.is_some() && self.given("model.offset") {
+                return Err(self.invalid(
+                    "model.conical.offset",
+                    "`model.offset` is given too; keep one of the two",
+                ));
+            }
+        }
+        let offset_key = if m.conical.as_ref().is_some_and(|c| c.offset.is_some()) {
+            "model.conical.offset"
+        } else {
+            "model.offset"
+        };
+        if !(m.offset_mm().is_finite() && m.offset_mm() != 0.0) {
             return Err(self.invalid(
-                "model.offset",
+                offset_key,
                 "must be a non-zero face distance in mm (negative: against the face normals)",
             ));
         }
@@ -504,6 +588,10 @@ impl Job {
             ),
             ("tolerances.beam_twist_deg", t.beam_twist_deg),
             ("tolerances.beam_clash_mm", t.beam_clash_mm),
+            (
+                "tolerances.strip_developability_deg",
+                t.strip_developability_deg,
+            ),
         ] {
             if let Some(v) = v
                 && !(v.is_finite() && v > 0.0)
@@ -511,6 +599,32 @@ impl Job {
                 return Err(self.invalid(
                     key,
                     "an impossible tolerance: must be a positive number (a large value relaxes the check)",
+                ));
+            }
+        }
+        // A tolerance the job sets for a figure its model does not report could never be
+        // checked: refused rather than silently ignored.
+        let kind = self.kind();
+        for key in self
+            .given_keys
+            .iter()
+            .filter_map(|k| k.strip_prefix("tolerances."))
+        {
+            if let Some(f) = crate::quality::tolerance_figure(key)
+                && !kind.reports(f.name, self)
+            {
+                return Err(self.invalid(
+                    &format!("tolerances.{key}"),
+                    format!(
+                        "a `{}` model does not report the figure `{}`{}; remove the key",
+                        kind.name(),
+                        f.name,
+                        if f.name.starts_with("beam_") {
+                            " (a `pq` job lays out beams only with a [beams] table)"
+                        } else {
+                            ""
+                        }
+                    ),
                 ));
             }
         }
@@ -842,6 +956,44 @@ mod tests {
 
     fn parse(s: &str) -> Result<Job, JobError> {
         Job::parse(s, Path::new("job.toml"), Path::new("."))
+    }
+
+    #[test]
+    fn a_tolerance_for_a_figure_the_model_does_not_report_is_refused() {
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[tolerances]\nconical_defect = 1e-6\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("tolerances.conical_defect") && e.contains("`pq`"),
+            "{e}"
+        );
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[tolerances]\nbeam_twist_deg = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("[beams]"), "{e}");
+        // The same keys are fine where the figure exists; defaults never trip the check.
+        parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n[tolerances]\nconical_defect = 1e-6\n")
+            .unwrap();
+        parse("[surface]\nbuiltin = \"wave\"\n[beams]\n[tolerances]\nbeam_twist_deg = 1\n")
+            .unwrap();
+    }
+
+    #[test]
+    fn conical_table_gives_the_offset() {
+        let j = parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n[model.conical]\noffset = 150\n")
+            .unwrap();
+        assert_eq!(j.model.offset_mm(), 150.0);
+        let j = parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\noffset = 120\n")
+            .unwrap();
+        assert_eq!(j.model.offset_mm(), 120.0);
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\noffset = 120\n[model.conical]\noffset = 150\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.conical.offset"), "{e}");
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[model.conical]\noffset = 150\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.conical:"), "{e}");
     }
 
     #[test]

@@ -61,10 +61,15 @@ impl Progress for Bar {
         if let Some(b) = &self.bar {
             b.inc(1);
             b.set_message(format!(
-                "level {} iteration {:>3}  max planarity {:.2e}",
+                "level {} iteration {:>3}  {}",
                 level + 1,
                 record.iteration,
-                record.max_planarity
+                record
+                    .figures
+                    .iter()
+                    .map(|(name, v)| format!("max {} {v:.2e}", name.replace('_', " ")))
+                    .collect::<Vec<_>>()
+                    .join("  ")
             ));
         }
     }

@@ -4,10 +4,11 @@ use crate::error::Error;
 use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
 use crate::fabricate::{self, PanelLayout};
 use crate::input;
-use crate::job::{Builtin, Job, Layout, ModelKind};
+use crate::job::{Builtin, Job, Layout};
 use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
 use crate::model;
+use crate::model::kind::PreviewMesh;
 use crate::quality::{self, Stats};
 use crate::report::{Level, Miss, Report, StructureSummary};
 use crate::solver::{self, IterationRecord, Observer};
@@ -82,7 +83,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         // A layout is generated on the mesh (rather than given, or the mesh itself): it is
         // traced on a smooth surface fitted to the mesh.
         let generated =
-            job.model.init.is_none() && job.model.kind != ModelKind::Gridshell && !mesh.is_quad();
+            job.model.init.is_none() && !job.kind().design_mesh_is_layout() && !mesh.is_quad();
         let surface = if generated {
             let fit = FittedSurface::fit(&mesh, &s.fit.clone().unwrap_or_default())
                 .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
@@ -232,12 +233,14 @@ fn initial_mesh(
         let file = job.surface.mesh.as_deref().map(|m| job.resolve(m));
         Error::Model(format!("{}: {e}", file.unwrap_or_default().display()))
     };
-    let gridshell = job.model.kind == ModelKind::Gridshell;
-    if gridshell && let Some(mesh) = &design.mesh {
+    // A kind built as given (a gridshell) takes the design mesh as it is, and one level of a
+    // generated layout.
+    let as_given = job.kind().design_mesh_is_layout();
+    if as_given && let Some(mesh) = &design.mesh {
         model::check_layout_faces(mesh.faces.len()).map_err(|e| design_mesh_error(&e))?;
         return Ok((mesh.clone(), 0, Refine::Subdivide, false));
     }
-    let levels = if gridshell { 1 } else { job.model.levels };
+    let levels = if as_given { 1 } else { job.model.levels };
     let m = &job.model;
     if let Some(param) = extended.or(design.surface.parametric()) {
         let mesh = match m.layout {
@@ -327,7 +330,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let mut timings = BTreeMap::new();
     progress.stage("reading the design surface");
     let design = design_surface(job)?;
-    let gridshell = job.model.kind == ModelKind::Gridshell;
+    let kind = job.kind();
     let extended = extended_surface(job, &design);
     let (mesh, levels, refine, hold) = initial_mesh(
         job,
@@ -343,14 +346,14 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     };
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
-    if gridshell {
-        mesh.validate()
-    } else {
+    if kind.optimises_shape() {
         mesh.validate_quads()
+    } else {
+        mesh.validate()
     }
     .map_err(|e| Error::Model(format!("initial layout: {e}")))?;
-    // A gridshell is built as laid out: no shape optimisation.
-    let levels = if gridshell { 0 } else { levels };
+    // A kind built as laid out (a gridshell): no shape optimisation.
+    let levels = if kind.optimises_shape() { levels } else { 0 };
     timings.insert(
         "surface_and_init_s".to_string(),
         t_start.elapsed().as_secs_f64(),
@@ -374,8 +377,8 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         ));
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
-        let conical = job.model.kind == ModelKind::Conical;
-        let outcome = solver::optimise(&mesh, work_surface, &settings, conical, &mut observer)?;
+        let problem = kind.problem(&mesh, &settings);
+        let outcome = solver::optimise(&mesh, work_surface, &settings, problem, &mut observer)?;
         timings.insert(
             format!("level_{}_solve_s", level + 1),
             t_level.elapsed().as_secs_f64(),
@@ -463,7 +466,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         )),
         other => Error::Fabrication(other),
     })?;
-    let structure = if job.beams.is_some() || job.model.kind != ModelKind::Pq {
+    let structure = if job.beams.is_some() || kind.always_beams() {
         progress.stage("choosing node axes and laying out beams");
         Some(build_structure(job, &mesh)?)
     } else {
@@ -475,7 +478,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     let mut report = Report {
         tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
         job: job.name.clone().unwrap_or_else(|| "job".into()),
-        model: format!("{:?}", job.model.kind).to_lowercase(),
+        model: kind.name().to_string(),
         units: "mm".into(),
         surface: design.description.clone(),
         vertices: mesh.vertices.len(),
@@ -487,15 +490,11 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
         trim: trim_summary,
         ..Report::default()
     };
-    if job.model.kind == ModelKind::Conical {
-        report.figures.insert(
-            "conical_defect".into(),
-            conical_stats(&mesh).unwrap_or_default(),
-        );
-        report.initial_figures.insert(
-            "conical_defect".into(),
-            conical_stats(&initial_mesh).unwrap_or_default(),
-        );
+    for (name, stats) in kind.model_figures(&mesh) {
+        report.figures.insert(name.into(), stats);
+    }
+    for (name, stats) in kind.model_figures(&initial_mesh) {
+        report.initial_figures.insert(name.into(), stats);
     }
     report.figures.insert(
         "flatten_deviation_mm".into(),
@@ -517,8 +516,7 @@ pub fn run(job: &Job, out_dir: &Path, progress: &mut dyn Progress) -> Result<Rep
     // Coverage is checked by default where boundary panels are trimmed: layouts generated on a
     // built-in surface. A designer's layout (`model.init`, a quad design mesh) is kept as drawn,
     // and a layout on a design mesh's fit is not trimmed yet, so theirs is only reported.
-    let generated =
-        job.model.kind == ModelKind::Pq && job.model.init.is_none() && design.mesh.is_none();
+    let generated = kind.trims_boundary() && job.model.init.is_none() && design.mesh.is_none();
     check_tolerances(job, generated, &mut report);
     fill_fabrication(&mut report, &layout);
 
@@ -553,7 +551,7 @@ fn extended_surface(
     let DesignSurface::Analytic(a) = &design.surface else {
         return None;
     };
-    if job.model.kind != ModelKind::Pq
+    if !job.kind().trims_boundary()
         || job.model.init.is_some()
         || job.solver.boundary == solver::BoundaryMode::Sliding
     {
@@ -593,12 +591,6 @@ struct Structure {
 
 /// Beam twist in degrees over the beams between interior nodes and over those touching the
 /// boundary, for axes `axes`.
-/// Conical defect statistics over the interior vertices of valence 4 (`None` without any).
-fn conical_stats(mesh: &PolyMesh) -> Option<Stats> {
-    let d: Vec<Real> = quality::conical_defects(mesh).iter().map(|d| d.1).collect();
-    (!d.is_empty()).then(|| Stats::of(&d))
-}
-
 fn twist_split(mesh: &PolyMesh, axes: &[Vec3]) -> (Stats, Stats) {
     let boundary = mesh.boundary_vertices();
     let p = &mesh.vertices;
@@ -611,7 +603,8 @@ fn twist_split(mesh: &PolyMesh, axes: &[Vec3]) -> (Stats, Stats) {
 /// Chooses node axes (cone axes on conical meshes, optimised ones otherwise), lays out the
 /// beams, and for conical meshes makes the exact offset, its curvature and the web plates.
 fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
-    let conical = job.model.kind == ModelKind::Conical;
+    // Cone axes and the exact offset layer: kinds with an offset (conical).
+    let conical = job.kind().has_offset();
     let settings = job.beams.clone().unwrap_or_default();
     let naive = fabricate::axes::area_weighted_normals(mesh);
     let (axes, how) = if conical {
@@ -668,7 +661,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
     notes.extend(fabricate::clash::clash_note(&beams, clash_tolerance));
     let (mut offset, mut curvature, mut webs) = (None, None, None);
     if conical {
-        let d = job.model.offset;
+        let d = job.model.offset_mm();
         let off = fabricate::axes::offset_mesh(mesh, &axes, d)
             .map_err(|e| Error::Model(format!("offset layer (model.offset = {d} mm): {e}")))?;
         let errors = quality::offset_errors(mesh, &off, d);
@@ -696,7 +689,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
         nodes: beams.nodes.len(),
         beams: beams.beams.len(),
         section: settings.section(),
-        offset_mm: offset.as_ref().map(|_| job.model.offset),
+        offset_mm: offset.as_ref().map(|_| job.model.offset_mm()),
         web_sheets: webs.as_ref().map_or(0, |w| w.sheets.len()),
         web_utilisation: webs.as_ref().map_or(0.0, |w| w.utilisation()),
         notes,
@@ -719,45 +712,30 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
         .collect()
 }
 
-/// Beam twist tolerance of conical models when the job sets none (design bar: 0.001°).
-const CONICAL_TWIST_DEG: Real = 1e-3;
-
 /// Compares figures with the job's tolerances and records every miss; `generated`: the
 /// layout was generated (not the designer's), so coverage is checked by default.
 fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
     let t = &job.tolerances;
-    let twist_default = (job.model.kind == ModelKind::Conical).then_some(CONICAL_TWIST_DEG);
-    let checks = [
-        ("planarity", "max", "planarity", t.planarity),
-        ("closeness", "mean", "closeness_mean", t.closeness_mean),
-        ("closeness", "max", "closeness", t.closeness_max),
-        (
-            "angle_sum_defect",
-            "max",
-            "angle_sum_defect",
-            t.angle_sum_defect,
-        ),
-        ("conical_defect", "max", "conical_defect", t.conical_defect),
-        ("offset_error", "max", "offset_error", t.offset_error),
-        (
-            "offset_normal_angle_deg",
-            "max",
-            "offset_normal_angle_deg",
-            t.offset_normal_angle_deg,
-        ),
-        (
-            "beam_twist_deg",
-            "max",
-            "beam_twist_deg",
-            t.beam_twist_deg.or(twist_default),
-        ),
-        ("beam_clash_mm", "max", "beam_clash_mm", t.beam_clash_mm),
-    ];
+    let kind = job.kind();
+    // Every declared figure with its tolerance keys, in declaration order.
+    let checks = quality::FIGURES.iter().flat_map(|f| {
+        f.tolerances.iter().map(|&(key, job_key, statistic)| {
+            let tolerance = t.get(job_key).or(kind.default_tolerance(job_key));
+            (f.name, statistic.as_str(), key, tolerance)
+        })
+    });
     for (figure, statistic, key, tolerance) in checks {
         let Some(tolerance) = tolerance else { continue };
-        // A figure the model does not produce is not checked.
-        let Some(stats) = report.figures.get(figure).copied() else {
-            continue;
+        // A figure the model does not report is not checked (a tolerance the job sets for one
+        // was refused when the job was read); one it reports but did not produce is a miss.
+        let stats = match report.figures.get(figure).copied() {
+            Some(stats) => stats,
+            None if kind.reports(figure, job) => Stats {
+                max: Real::NAN,
+                mean: Real::NAN,
+                p95: Real::NAN,
+            },
+            None => continue,
         };
         report.tolerances.insert(key.to_string(), tolerance);
         let value = if statistic == "max" {
@@ -949,30 +927,12 @@ fn preview_outputs(
             .map_err(|e| output_error(name, e))?;
         files.push((name.to_string(), png));
     }
-    let meshes = [
-        (
-            "previews/planarity-before.png",
-            initial,
-            "PLANARITY BEFORE OPTIMISATION",
-        ),
-        (
-            "previews/planarity-after.png",
-            mesh,
-            "PLANARITY AFTER OPTIMISATION",
-        ),
-    ];
-    // A gridshell is built as given: one planarity preview, no before and after.
-    let gridshell = job.model.kind == ModelKind::Gridshell;
-    let meshes: Vec<_> = if gridshell {
-        vec![(
-            "previews/planarity.png",
-            mesh,
-            "PLANARITY OF THE MESH AS BUILT",
-        )]
-    } else {
-        meshes.to_vec()
-    };
-    for (name, m, title) in meshes {
+    // Before and after, or only the mesh as built (a gridshell): the kind says which.
+    for &(name, which, title) in job.kind().planarity_previews() {
+        let m = match which {
+            PreviewMesh::Initial => initial,
+            PreviewMesh::Result => mesh,
+        };
         let options = export::png::MeshPreviewOptions {
             title: title.into(),
             outline: outline.to_vec(),
@@ -1109,7 +1069,7 @@ pub fn check(
     };
     let mut figures = figure_map(&mesh, surface.as_ref().map(|s| s as &dyn Surface));
     // Whether the mesh has exact offsets, and how much its beams twist about vertex normals.
-    if let Some(c) = conical_stats(&mesh) {
+    if let Some(c) = model::conical::conical_stats(&mesh) {
         figures.insert("conical_defect".into(), c);
     }
     let (inner, outer) = twist_split(&mesh, &fabricate::axes::area_weighted_normals(&mesh));

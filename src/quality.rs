@@ -278,6 +278,131 @@ pub fn mesh_figures(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> Vec<(&'st
     out
 }
 
+/// Which statistic of a figure a tolerance bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Statistic {
+    /// The largest value.
+    Max,
+    /// The mean.
+    Mean,
+}
+
+impl Statistic {
+    /// The name used in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Statistic::Max => "max",
+            Statistic::Mean => "mean",
+        }
+    }
+}
+
+/// One reported figure, declared once: its report name, unit, definition (DESIGN section 4),
+/// and the `[tolerances]` keys that bound it.
+#[derive(Debug, Clone, Copy)]
+pub struct FigureDef {
+    /// Name in `report.json` and the iteration record (snake case).
+    pub name: &'static str,
+    /// Unit of its values (`1` for dimensionless ratios).
+    pub unit: &'static str,
+    /// What it measures, in one line.
+    pub definition: &'static str,
+    /// `(key in report.json's tolerances, key in the job's [tolerances], statistic it bounds)`.
+    pub tolerances: &'static [(&'static str, &'static str, Statistic)],
+}
+
+/// Every figure a tolerance can bound, in the order misses are reported.
+pub const FIGURES: &[FigureDef] = &[
+    FigureDef {
+        name: "planarity",
+        unit: "1",
+        definition: "quad: distance of the diagonal lines over their mean length; n-gon: largest \
+            distance from the least-squares plane over the mean edge length",
+        tolerances: &[("planarity", "planarity", Statistic::Max)],
+    },
+    FigureDef {
+        name: "closeness",
+        unit: "1",
+        definition: "distance of a vertex or curve sample to the design surface over its bbox \
+            diagonal",
+        tolerances: &[
+            ("closeness_mean", "closeness_mean", Statistic::Mean),
+            ("closeness", "closeness_max", Statistic::Max),
+        ],
+    },
+    FigureDef {
+        name: "angle_sum_defect",
+        unit: "rad",
+        definition: "|sum of interior angles - (n-2)π| of a face",
+        tolerances: &[("angle_sum_defect", "angle_sum_defect", Statistic::Max)],
+    },
+    FigureDef {
+        name: "conical_defect",
+        unit: "rad",
+        definition: "|ω1 - ω2 + ω3 - ω4| at an interior vertex of valence 4",
+        tolerances: &[("conical_defect", "conical_defect", Statistic::Max)],
+    },
+    FigureDef {
+        name: "offset_error",
+        unit: "1",
+        definition: "|distance of a face plane to its offset plane - d| / d",
+        tolerances: &[("offset_error", "offset_error", Statistic::Max)],
+    },
+    FigureDef {
+        name: "offset_normal_angle_deg",
+        unit: "deg",
+        definition: "angle between a face normal and its offset face normal",
+        tolerances: &[(
+            "offset_normal_angle_deg",
+            "offset_normal_angle_deg",
+            Statistic::Max,
+        )],
+    },
+    FigureDef {
+        name: "beam_twist_deg",
+        unit: "deg",
+        definition: "angle between the planes (e, a_i) and (e, a_j) of a beam between interior \
+            nodes",
+        tolerances: &[("beam_twist_deg", "beam_twist_deg", Statistic::Max)],
+    },
+    FigureDef {
+        name: "beam_clash_mm",
+        unit: "mm",
+        definition: "overlap depth of a beam end, as cut, with another beam at its node",
+        tolerances: &[("beam_clash_mm", "beam_clash_mm", Statistic::Max)],
+    },
+    FigureDef {
+        name: "strip_developability_deg",
+        unit: "deg",
+        definition: "angle between r × p_i'(u) and r × p_{i+1}'(u), r = p_{i+1}(u) - p_i(u), \
+            at the samples of a strip",
+        tolerances: &[(
+            "strip_developability_deg",
+            "strip_developability_deg",
+            Statistic::Max,
+        )],
+    },
+    FigureDef {
+        name: "strip_fairness",
+        unit: "1",
+        definition: "|a - 2b + c| over the mean sample spacing, along and across the curves of \
+            a strip model",
+        tolerances: &[],
+    },
+];
+
+/// The declaration of figure `name`.
+pub fn figure_def(name: &str) -> Option<&'static FigureDef> {
+    FIGURES.iter().find(|f| f.name == name)
+}
+
+/// The figure a job's `[tolerances]` key bounds.
+pub fn tolerance_figure(job_key: &str) -> Option<&'static FigureDef> {
+    FIGURES
+        .iter()
+        .find(|f| f.tolerances.iter().any(|(_, k, _)| *k == job_key))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -706,8 +706,8 @@ impl LevelView {
             faces: l.faces,
             iterations: l.history.len(),
             termination: l.termination.replace('_', " "),
-            final_planarity: last.map_or("—".into(), |h| fmt_num(h.max_planarity)),
-            final_conical: last.and_then(|h| h.max_conical).map(fmt_num),
+            final_planarity: last.map_or("—".into(), |h| fmt_num(h.max_planarity())),
+            final_conical: last.and_then(|h| h.figure("conical_defect")).map(fmt_num),
             seconds: fmt_seconds(
                 l.history
                     .iter()
@@ -872,23 +872,23 @@ impl Plot {
             p1: Self::RIGHT,
         };
         let tol = planarity_tol.filter(|t| t.is_finite() && *t > 0.0);
-        let conical = h.iter().any(|r| r.max_conical.is_some());
+        let conical = h.iter().any(|r| r.figure("conical_defect").is_some());
         let ctol = conical_tol.filter(|t| conical && t.is_finite() && *t > 0.0);
         // Planarity decides between a log and a linear axis; on a log axis conical defects of
         // zero are left out (a gap in the line) rather than turning the axis linear.
         let log = h
             .iter()
-            .map(|r| r.max_planarity)
+            .map(|r| r.max_planarity())
             .filter(|v| v.is_finite())
             .all(|v| v > 0.0);
         let cone_values = h
             .iter()
-            .filter_map(|r| r.max_conical)
+            .filter_map(|r| r.figure("conical_defect"))
             .chain(ctol)
             .filter(|v| !log || *v > 0.0);
         let y = Axis::fit(
             h.iter()
-                .map(|r| r.max_planarity)
+                .map(|r| r.max_planarity())
                 .chain(tol)
                 .chain(cone_values),
             true,
@@ -901,12 +901,12 @@ impl Plot {
         };
         let pl: Vec<Option<[f64; 2]>> = h
             .iter()
-            .map(|r| pt(&y, r.iteration, r.max_planarity))
+            .map(|r| pt(&y, r.iteration, r.max_planarity()))
             .collect();
         let en: Vec<Option<[f64; 2]>> = h.iter().map(|r| pt(&y2, r.iteration, r.energy)).collect();
         let co: Vec<Option<[f64; 2]>> = h
             .iter()
-            .map(|r| pt(&y, r.iteration, r.max_conical?))
+            .map(|r| pt(&y, r.iteration, r.figure("conical_defect")?))
             .collect();
         let points = |ps: &[Option<[f64; 2]>]| -> Vec<[f64; 2]> {
             ps.iter()
@@ -963,8 +963,7 @@ mod tests {
                 let p = 10f64.powf(from.log10() + (to.log10() - from.log10()) * t);
                 IterationRecord {
                     iteration: i,
-                    max_planarity: p,
-                    max_conical: None,
+                    figures: [("planarity".to_string(), p)].into(),
                     energy: 50.0 * p.sqrt(),
                     seconds: 0.04,
                 }
@@ -1084,7 +1083,9 @@ mod tests {
         r.job = "<script>alert(1)</script>".into();
         r.previews.push("https://example.com/x.png".into());
         r.files.push("http://example.com/y".into());
-        r.levels[0].history[3].max_planarity = f64::NAN;
+        r.levels[0].history[3]
+            .figures
+            .insert("planarity".into(), f64::NAN);
         r.levels[1].history[2].energy = -1.0;
         let html = render_report_html(&r).unwrap();
         assert!(!html.contains("http://") && !html.contains("https://"));
@@ -1201,11 +1202,14 @@ mod tests {
         r.tolerances.insert("conical_defect".into(), 1e-6);
         for l in &mut r.levels {
             for h in &mut l.history {
-                h.max_conical = Some(h.max_planarity * 0.03);
+                let c = h.max_planarity() * 0.03;
+                h.figures.insert("conical_defect".into(), c);
             }
         }
         // A defect of exactly zero leaves a gap; it does not make the axis linear.
-        r.levels[1].history[14].max_conical = Some(0.0);
+        r.levels[1].history[14]
+            .figures
+            .insert("conical_defect".into(), 0.0);
         let html = render_report_html(&r).unwrap();
         assert_eq!(html.matches("<path class=\"conical\"").count(), 2);
         assert!(html.contains("max conical defect (rad)"), "legend entry");

@@ -1,16 +1,21 @@
 //! Model initialisation: initial meshes from parametrisations and principal curvature lines,
 //! and subdivision for coarse-to-fine optimisation.
 
+pub mod conical;
 pub mod fill;
+pub mod gridshell;
 pub mod hierarchy;
 pub mod init;
+pub mod kind;
 pub mod plan;
+pub mod pq;
 pub mod principal;
 pub mod subdivide;
 pub mod trim;
 
 pub use hierarchy::Hierarchy;
 pub use init::{grid_size_for_panel, param_grid, parameter_layout};
+pub use kind::Kind;
 pub use principal::{
     PrincipalFrame, PrincipalInit, PrincipalOptions, principal_frame, principal_grid,
     principal_layout,

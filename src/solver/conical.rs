@@ -94,9 +94,34 @@ fn star_residual(pos: &[Vec3], s: &[usize; 5]) -> Real {
     r
 }
 
+/// The conical problem of `mesh`: the conical condition at every interior vertex of valence
+/// 4, converged once the max conical defect (radians) and the max planarity are both at or
+/// below `solver.conical_target` (and the planarity at or below `solver.planarity_target`).
+pub fn conical_problem(
+    mesh: &PolyMesh,
+    settings: &super::SolverSettings,
+) -> super::MeshProblem<'static> {
+    super::MeshProblem {
+        constraints: vec![Box::new(Conical::new(mesh))],
+        targets: vec![
+            super::Target {
+                figure: "planarity",
+                value: settings.planarity_target.min(settings.conical_target),
+            },
+            super::Target {
+                figure: "conical_defect",
+                value: settings.conical_target,
+            },
+        ],
+    }
+}
+
 impl ResidualFamily for Conical {
     fn name(&self) -> &'static str {
         "conical"
+    }
+    fn figure(&self, vars: &Vars) -> Option<(&'static str, Real)> {
+        Some(("conical_defect", self.max_defect(&vars.pos)))
     }
     fn is_constraint(&self) -> bool {
         true

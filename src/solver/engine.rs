@@ -105,6 +105,13 @@ pub trait ResidualFamily: Send + Sync {
     fn is_constraint(&self) -> bool {
         false
     }
+    /// The named figure this family measures at the current unknowns, under its DESIGN
+    /// definition (largest value over the family's parts; NaN counts as infinite): what a
+    /// convergence target of that name is compared with. `None` for families that only shape
+    /// (fairness, closeness).
+    fn figure(&self, _vars: &Vars) -> Option<(&'static str, Real)> {
+        None
+    }
     /// Weight of every row of this family at the 0-based `iteration`.
     fn weight(&self, iteration: usize) -> Real;
     /// Residuals (one per row) and Jacobian entries (three per block of every row, rows in

@@ -19,11 +19,11 @@ use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
 use crate::surfaces::Surface;
 use closeness::{BoundarySlide, Closeness, Frame};
-use conical::Conical;
 use engine::{Engine, ResidualFamily};
 use fairness::Fairness;
 use planarity::Planarity;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// A step may raise the energy by this relative amount before it is rejected (absorbs
 /// round-off and the change from re-estimating normals and closest points).
@@ -168,21 +168,89 @@ impl Default for SolverSettings {
 }
 
 /// One line of the convergence history.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IterationRecord {
     /// 1-based iteration number within its level.
     pub iteration: usize,
-    /// Largest planarity residual after the iteration (DESIGN.md definition).
-    pub max_planarity: Real,
-    /// Largest conical defect (radians) after the iteration, for conical models.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_conical: Option<Real>,
+    /// The largest value of every figure the problem's constraint families measure after the
+    /// iteration, by figure name (`planarity`, `conical_defect`, ...). Written to `report.json`
+    /// as `max_<name>` next to `iteration` and `energy`.
+    #[serde(flatten, with = "max_prefixed")]
+    pub figures: BTreeMap<String, Real>,
     /// Total weighted energy after the iteration.
     pub energy: Real,
     /// Wall time of the iteration in seconds. Not written to `report.json`, whose only
     /// non-deterministic part is `timings`.
     #[serde(skip_serializing, default)]
     pub seconds: Real,
+}
+
+impl IterationRecord {
+    /// The largest value of figure `name` after the iteration, if the problem measures it.
+    pub fn figure(&self, name: &str) -> Option<Real> {
+        self.figures.get(name).copied()
+    }
+    /// The largest planarity after the iteration (NaN when the problem does not measure it).
+    pub fn max_planarity(&self) -> Real {
+        self.figure("planarity").unwrap_or(Real::NAN)
+    }
+}
+
+/// `figures` as `max_<name>` keys of the record itself.
+mod max_prefixed {
+    use super::Real;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+    use std::collections::BTreeMap;
+
+    pub fn serialize<S: Serializer>(m: &BTreeMap<String, Real>, s: S) -> Result<S::Ok, S::Error> {
+        let prefixed: BTreeMap<String, Real> =
+            m.iter().map(|(k, v)| (format!("max_{k}"), *v)).collect();
+        prefixed.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<BTreeMap<String, Real>, D::Error> {
+        let raw = BTreeMap::<String, serde_json::Value>::deserialize(d)?;
+        Ok(raw
+            .into_iter()
+            .filter_map(|(k, v)| Some((k.strip_prefix("max_")?.to_string(), v.as_f64()?)))
+            .collect())
+    }
+}
+
+/// A named convergence target: a solve converges once the figure `figure` (as measured by
+/// the constraint family that declares it, [`ResidualFamily::figure`]) is at or below `value`
+/// for every target of the problem.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// Figure name, as in the report (`planarity`, `conical_defect`, ...).
+    pub figure: &'static str,
+    /// Largest value that counts as met.
+    pub value: Real,
+}
+
+/// What a model kind adds to the mesh solver: its constraint families (beyond planarity,
+/// closeness, fairness and the optional convexity and boundary rows) and its named
+/// convergence targets.
+pub struct MeshProblem<'a> {
+    /// Extra constraint families, built for the mesh being solved.
+    pub constraints: Vec<Box<dyn ResidualFamily + 'a>>,
+    /// Convergence targets; every one must name a figure some family measures.
+    pub targets: Vec<Target>,
+}
+
+impl MeshProblem<'_> {
+    /// Planar faces only: the target `planarity ≤ solver.planarity_target`.
+    pub fn planar(settings: &SolverSettings) -> Self {
+        MeshProblem {
+            constraints: Vec::new(),
+            targets: vec![Target {
+                figure: "planarity",
+                value: settings.planarity_target,
+            }],
+        }
+    }
 }
 
 /// Why the iteration stopped.
@@ -254,10 +322,11 @@ pub enum SolverError {
     BadInput(String),
 }
 
-fn max_planarity(mesh: &PolyMesh, pos: &[Vec3]) -> Real {
+/// Largest planarity of `faces` at `pos` (NaN counts as infinite, so it never meets a target).
+pub(crate) fn max_planarity(faces: &[Vec<usize>], pos: &[Vec3]) -> Real {
     let mut worst: Real = 0.0;
     let mut pts = Vec::with_capacity(8);
-    for f in &mesh.faces {
+    for f in faces {
         pts.clear();
         pts.extend(f.iter().map(|&i| pos[i]));
         let p = crate::quality::polygon_planarity(&pts);
@@ -305,16 +374,23 @@ pub fn planarize(
     settings: &SolverSettings,
     observer: &mut dyn Observer,
 ) -> Result<SolveOutcome, SolverError> {
-    optimise(mesh, surface, settings, false, observer)
+    optimise(
+        mesh,
+        surface,
+        settings,
+        MeshProblem::planar(settings),
+        observer,
+    )
 }
 
-/// [`planarize`], plus the conical condition at every interior vertex of valence 4 when
-/// `conical` is set (then the run converges only once the conical target is met as well).
-pub fn optimise(
+/// [`planarize`] with a model kind's own constraint families and convergence targets: the
+/// run converges once every target is met, and stalls when the largest targeted figure stops
+/// falling. A target whose figure no family measures is an error.
+pub fn optimise<'a>(
     mesh: &PolyMesh,
-    surface: &dyn Surface,
+    surface: &'a dyn Surface,
     settings: &SolverSettings,
-    conical: bool,
+    problem: MeshProblem<'a>,
     observer: &mut dyn Observer,
 ) -> Result<SolveOutcome, SolverError> {
     mesh.validate()?;
@@ -359,7 +435,7 @@ pub fn optimise(
         }
     }
     let pos_for_convexity = pos.clone();
-    let mut families: Vec<Box<dyn ResidualFamily + '_>> = vec![
+    let mut families: Vec<Box<dyn ResidualFamily + 'a>> = vec![
         Box::new(Planarity::new(&mesh.faces)),
         Box::new({
             let mut c = Closeness::new(
@@ -396,10 +472,11 @@ pub fn optimise(
             settings.convexity_weight,
         )));
     }
-    let cone = conical.then(|| Conical::new(mesh));
-    if let Some(c) = &cone {
-        families.push(Box::new(c.clone()));
-    }
+    let MeshProblem {
+        constraints,
+        targets,
+    } = problem;
+    families.extend(constraints);
     if !slide.is_empty() {
         families.push(Box::new(BoundarySlide::new(
             surface,
@@ -426,19 +503,35 @@ pub fn optimise(
     };
 
     let mut history = Vec::new();
-    let conical_defect = |pos: &[Vec3]| cone.as_ref().map(|c| c.max_defect(pos));
-    let met = |p: Real, c: Option<Real>| {
-        p <= settings.planarity_target
-            && c.is_none_or(|c| c <= settings.conical_target && p <= settings.conical_target)
+    let measure = |eng: &Engine| -> BTreeMap<String, Real> {
+        eng.families
+            .iter()
+            .filter_map(|f| f.figure(&eng.vars))
+            .map(|(k, v)| (k.to_string(), v))
+            .collect()
     };
-    // Progress measure for stall detection: both constraints are dimensionless.
-    let progress = |p: Real, c: Option<Real>| c.map_or(p, |c| p.max(c));
-    let mut current = max_planarity(mesh, &eng.vars.pos);
-    let mut current_conical = conical_defect(&eng.vars.pos);
-    let mut best_trace = vec![progress(current, current_conical)];
+    if let Some(t) = targets.iter().find(|t| {
+        !eng.families
+            .iter()
+            .any(|f| f.figure(&eng.vars).is_some_and(|(k, _)| k == t.figure))
+    }) {
+        return Err(SolverError::BadInput(format!(
+            "convergence target `{}` names a figure no residual family of the problem measures",
+            t.figure
+        )));
+    }
+    // The targeted figures, in target order.
+    let targeted = |figures: &BTreeMap<String, Real>| -> Vec<Real> {
+        targets.iter().map(|t| figures[t.figure]).collect()
+    };
+    let met = |values: &[Real]| targets.iter().zip(values).all(|(t, v)| *v <= t.value);
+    // Progress measure for stall detection: the targeted figures are dimensionless.
+    let progress = |values: &[Real]| values.iter().copied().fold(Real::NEG_INFINITY, Real::max);
+    let mut current = measure(&eng);
+    let mut best_trace = vec![progress(&targeted(&current))];
     let mut energy_trace = vec![Real::INFINITY];
     let mut termination = Termination::MaxIterations;
-    if met(current, current_conical) {
+    if met(&targeted(&current)) {
         termination = Termination::Converged;
     } else {
         let mut t = std::time::Instant::now();
@@ -476,10 +569,10 @@ pub fn optimise(
             damping = (damping / DAMPING_DECREASE).max(base);
             energy = next_energy;
             k += 1;
-            current = max_planarity(mesh, &eng.vars.pos);
-            current_conical = conical_defect(&eng.vars.pos);
+            current = measure(&eng);
+            let values = targeted(&current);
             let polish = settings.polish_below;
-            if eng.soft_terms && current <= polish && current_conical.is_none_or(|c| c <= polish) {
+            if eng.soft_terms && values.iter().all(|v| *v <= polish) {
                 eng.soft_terms = false;
                 energy = eng.evaluate(k);
                 base *= POLISH_DAMPING;
@@ -487,8 +580,7 @@ pub fn optimise(
             }
             let record = IterationRecord {
                 iteration: k,
-                max_planarity: current,
-                max_conical: current_conical,
+                figures: current.clone(),
                 energy,
                 seconds: t.elapsed().as_secs_f64(),
             };
@@ -499,15 +591,16 @@ pub fn optimise(
                 .last()
                 .copied()
                 .unwrap_or(Real::INFINITY)
-                .min(progress(current, current_conical));
+                .min(progress(&values));
             best_trace.push(best);
-            if met(current, current_conical) {
+            if met(&values) {
                 termination = Termination::Converged;
                 break;
             }
             energy_trace.push(energy);
-            // Stalled only when neither the planarity nor the energy moves: on far-from-conjugate
-            // layouts the planarity may plateau for a while as the energy keeps falling.
+            // Stalled only when neither the targeted figures nor the energy move: on
+            // far-from-conjugate layouts the planarity may plateau for a while as the energy
+            // keeps falling.
             let w = settings.stall_window.max(1);
             let keep = 1.0 - settings.stall_improvement;
             if best_trace.len() > w
@@ -568,14 +661,15 @@ mod tests {
         let before = quality::conical_defects(&m);
         let worst = |d: &[(usize, Real)]| d.iter().map(|d| d.1).fold(0.0, Real::max);
         assert!(worst(&before) > 1e-3);
-        let out = optimise(&m, &s, &SolverSettings::default(), true, &mut Silent).unwrap();
+        let st = SolverSettings::default();
+        let out = optimise(&m, &s, &st, conical::conical_problem(&m, &st), &mut Silent).unwrap();
         assert_eq!(out.termination, Termination::Converged, "{:?}", out.history);
         let after = quality::conical_defects(&out.mesh);
         assert_eq!(after.len(), before.len());
         assert!(worst(&after) <= 1e-9, "{}", worst(&after));
         assert!(maxp(&out.mesh) <= 2e-6, "{}", maxp(&out.mesh));
         let last = out.history.last().unwrap();
-        assert!(last.max_conical.is_some_and(|c| c <= 1e-9));
+        assert!(last.figure("conical_defect").is_some_and(|c| c <= 1e-9));
         // Conical needs principal-like directions, which this grid is not: it must move.
         let c = quality::Stats::of(&quality::closeness(&out.mesh, &s));
         assert!(c.mean < 3e-3, "{c:?}");
@@ -587,7 +681,8 @@ mod tests {
         let s = Torus::patch(10.0, 4.0, 1.5);
         let mut m = s.grid(16, 16);
         jitter(&mut m, 0.01, 18);
-        let out = optimise(&m, &s, &SolverSettings::default(), true, &mut Silent).unwrap();
+        let st = SolverSettings::default();
+        let out = optimise(&m, &s, &st, conical::conical_problem(&m, &st), &mut Silent).unwrap();
         assert_eq!(out.termination, Termination::Converged, "{:?}", out.history);
         let worst = quality::conical_defects(&out.mesh)
             .iter()
@@ -597,6 +692,36 @@ mod tests {
         assert!(maxp(&out.mesh) <= 2e-6);
         let c = quality::Stats::of(&quality::closeness(&out.mesh, &s));
         assert!(c.mean < 1e-3 && c.max < 5e-3, "{c:?}");
+    }
+
+    #[test]
+    fn a_target_without_its_figure_fails_loudly() {
+        let s = HeightField::translational(30.0, 30.0, 3.0);
+        let m = s.grid(6, 6);
+        let st = SolverSettings::default();
+        let problem = MeshProblem {
+            constraints: Vec::new(),
+            targets: vec![Target {
+                figure: "conical_defect",
+                value: 1e-9,
+            }],
+        };
+        let e = optimise(&m, &s, &st, problem, &mut Silent).unwrap_err();
+        assert!(e.to_string().contains("conical_defect"), "{e}");
+    }
+
+    #[test]
+    fn iteration_records_keep_their_report_keys() {
+        let r = IterationRecord {
+            iteration: 3,
+            figures: [("planarity".to_string(), 0.5)].into(),
+            energy: 2.0,
+            seconds: 1.0,
+        };
+        let json = serde_json::to_string(&r).unwrap();
+        assert_eq!(json, r#"{"iteration":3,"max_planarity":0.5,"energy":2.0}"#);
+        let back: IterationRecord = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.max_planarity(), 0.5);
     }
 
     #[test]
@@ -692,7 +817,7 @@ mod tests {
         assert!(
             out.history
                 .iter()
-                .all(|r| r.max_planarity.is_finite() && r.energy.is_finite())
+                .all(|r| r.max_planarity().is_finite() && r.energy.is_finite())
         );
     }
 
@@ -721,7 +846,7 @@ mod tests {
                         .iter()
                         .all(|p| p.iter().all(|c| c.is_finite()))
                 );
-                assert!(o.history.iter().all(|r| !r.max_planarity.is_nan()));
+                assert!(o.history.iter().all(|r| !r.max_planarity().is_nan()));
             }
             Err(e) => assert!(
                 matches!(

@@ -72,6 +72,9 @@ impl ResidualFamily for Planarity {
     fn name(&self) -> &'static str {
         "planarity"
     }
+    fn figure(&self, vars: &Vars) -> Option<(&'static str, Real)> {
+        Some(("planarity", super::max_planarity(&self.faces, &vars.pos)))
+    }
     fn is_constraint(&self) -> bool {
         true
     }

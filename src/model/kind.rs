@@ -1,0 +1,113 @@
+//! Model kinds: what each `model.kind` builds, declared in one place.
+//!
+//! Every kind lives in its own module (`model::pq`, `model::conical`, `model::gridshell`) and
+//! implements [`Kind`]: how its layout is made, which problem the solver solves (constraint
+//! families and named convergence targets), which figures it reports, and what is fabricated
+//! from it. The pipeline asks [`of`] once for the job's kind and drives it through this trait;
+//! it never compares kinds itself.
+
+use crate::job::{Job, ModelKind};
+use crate::math::Real;
+use crate::mesh::PolyMesh;
+use crate::quality::Stats;
+use crate::solver::{MeshProblem, SolverSettings};
+
+/// Which mesh a planarity preview shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PreviewMesh {
+    /// The layout before optimisation.
+    Initial,
+    /// The result.
+    Result,
+}
+
+/// A model kind built as a polygon mesh (planar panels, beams on its edges).
+pub trait Kind: Sync {
+    /// The name in job files and the report (`pq`, `conical`, ...).
+    fn name(&self) -> &'static str;
+
+    // Layout.
+
+    /// `true`: a design mesh is the layout as given (no fit, no generated layout); a built-in
+    /// surface gets one level of the generated layout.
+    fn design_mesh_is_layout(&self) -> bool {
+        false
+    }
+    /// `true`: generated layouts on built-in surfaces reach past the design boundary and are
+    /// trimmed to it (so coverage is checked by default).
+    fn trims_boundary(&self) -> bool {
+        false
+    }
+
+    // Problem.
+
+    /// `false`: the layout is built as laid out, without shape optimisation (any polygons).
+    fn optimises_shape(&self) -> bool {
+        true
+    }
+    /// The solver problem of `mesh`: constraint families beyond planarity, closeness and
+    /// fairness, and the named convergence targets.
+    fn problem(&self, mesh: &PolyMesh, settings: &SolverSettings) -> MeshProblem<'static>;
+    /// Figures of a mesh of this kind beyond the common mesh figures (planarity, angle-sum
+    /// defect, fairness, closeness).
+    fn model_figures(&self, _mesh: &PolyMesh) -> Vec<(&'static str, Stats)> {
+        Vec::new()
+    }
+    /// Names of the figures [`Kind::model_figures`] gives.
+    fn model_figure_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// Tolerance of the job key `key` when the job sets none (beyond the job's own defaults).
+    fn default_tolerance(&self, _key: &str) -> Option<Real> {
+        None
+    }
+
+    // Fabrication.
+
+    /// `true`: beams are laid out even without a `[beams]` table.
+    fn always_beams(&self) -> bool {
+        false
+    }
+    /// `true`: node axes are cone axes and an exact offset layer with web plates is made.
+    fn has_offset(&self) -> bool {
+        false
+    }
+    /// The planarity previews: file name, which mesh, title.
+    fn planarity_previews(&self) -> &'static [(&'static str, PreviewMesh, &'static str)] {
+        &[
+            (
+                "previews/planarity-before.png",
+                PreviewMesh::Initial,
+                "PLANARITY BEFORE OPTIMISATION",
+            ),
+            (
+                "previews/planarity-after.png",
+                PreviewMesh::Result,
+                "PLANARITY AFTER OPTIMISATION",
+            ),
+        ]
+    }
+
+    /// Whether a run of `job` reports figure `name` (a tolerance the job sets for a figure it
+    /// does not report is an error).
+    fn reports(&self, name: &str, job: &Job) -> bool {
+        let beams = job.beams.is_some() || self.always_beams();
+        match name {
+            "planarity" | "closeness" | "angle_sum_defect" | "fairness" => true,
+            "beam_twist_deg" | "beam_clash_mm" => beams,
+            "offset_error" | "offset_normal_angle_deg" => self.has_offset(),
+            other => self.model_figure_names().contains(&other),
+        }
+    }
+}
+
+/// The kind of a job's `model.kind` (`None`: not available in this version). The one place
+/// that maps kinds to their modules.
+pub fn of(kind: ModelKind) -> Option<&'static dyn Kind> {
+    match kind {
+        ModelKind::Pq => Some(&super::pq::Pq),
+        ModelKind::Conical => Some(&super::conical::Conical),
+        ModelKind::Gridshell => Some(&super::gridshell::Gridshell),
+        ModelKind::Dstrip | ModelKind::Ruled => None,
+    }
+}
