@@ -2,6 +2,7 @@
 //! and subdivision for coarse-to-fine optimisation.
 
 pub mod conical;
+pub mod dstrip;
 pub mod fill;
 pub mod gridshell;
 pub mod hierarchy;

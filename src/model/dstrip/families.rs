@@ -1,0 +1,265 @@
+//! Residual families of D-strip models on the solver engine: the unknowns are the control
+//! points `b_ij`, vertex `i · n + j` of the engine (curve `i`, `n` control points per curve).
+//! Fairness reuses the mesh solver's second-difference family on control-point triples.
+
+use crate::math::{Real, Vec3};
+use crate::solver::engine::{ResidualFamily, Rows, Var, Vars};
+use crate::surfaces::Surface;
+use crate::surfaces::bspline::UniformCubic;
+
+pub use super::CurvePlane;
+
+/// Basis weights at one sample: first control index, values and first derivatives.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    first: usize,
+    n: [Real; 4],
+    d: [Real; 4],
+}
+
+fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
+    us.iter()
+        .map(|&u| {
+            let (first, w) = basis.eval(u);
+            Sample {
+                first,
+                n: w[0],
+                d: w[1],
+            }
+        })
+        .collect()
+}
+
+fn point(vars: &Vars, base: usize, s: &Sample) -> (Vec3, Vec3) {
+    let mut p = Vec3::zeros();
+    let mut d = Vec3::zeros();
+    for k in 0..4 {
+        let c = vars.pos[base + s.first + k];
+        p += s.n[k] * c;
+        d += s.d[k] * c;
+    }
+    (p, d)
+}
+
+/// Developability: at every sample `u` of strip `i`, with `a = p(i, u)`, `c = p(i + 1, u)`,
+/// `r = c − a`, the residual `det[a', r, c'] · |r| / (|r × a'| |r × c'|)`: the sine of the angle
+/// between the tangent planes `r × a'` and `r × c'` at the ruling's two ends (DESIGN's strip
+/// developability), zero exactly when `∂u p`, `Δ_i p` and `Δ_i ∂u p` are dependent. The
+/// normalising factor is taken from the current iterate (frozen in the Jacobian), so the rows
+/// are trilinear in the control points.
+pub struct Developability {
+    n: usize,
+    strips: usize,
+    samples: Vec<Sample>,
+}
+
+impl Developability {
+    /// Rows for `curves − 1` strips of curves with `n` control points, at the samples `us`.
+    pub fn new(basis: UniformCubic, curves: usize, n: usize, us: &[Real]) -> Self {
+        Developability {
+            n,
+            strips: curves.saturating_sub(1),
+            samples: samples(&basis, us),
+        }
+    }
+}
+
+impl ResidualFamily for Developability {
+    fn name(&self) -> &'static str {
+        "developability"
+    }
+    fn is_constraint(&self) -> bool {
+        true
+    }
+    fn rows(&self) -> Rows {
+        let mut r = Rows::new();
+        for i in 0..self.strips {
+            for s in &self.samples {
+                let mut blocks = [Var::Vertex(0); 8];
+                for k in 0..4 {
+                    blocks[k] = Var::Vertex((i * self.n + s.first + k) as u32);
+                    blocks[4 + k] = Var::Vertex(((i + 1) * self.n + s.first + k) as u32);
+                }
+                r.push(&blocks);
+            }
+        }
+        r
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        1.0
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        let ns = self.samples.len();
+        for i in 0..self.strips {
+            for (t, s) in self.samples.iter().enumerate() {
+                let row = i * ns + t;
+                let (a, da) = point(vars, i * self.n, s);
+                let (c, dc) = point(vars, (i + 1) * self.n, s);
+                let r = c - a;
+                let scale = r.norm() / (r.cross(&da).norm() * r.cross(&dc).norm());
+                let scale = if scale.is_finite() { scale } else { 0.0 };
+                // det[x, y, z] with x = a', y = r, z = c'.
+                let (x, y, z) = (da, r, dc);
+                res[row] = scale * x.dot(&y.cross(&z));
+                let (yz, zx, xy) = (y.cross(&z), z.cross(&x), x.cross(&y));
+                let j = &mut jac[24 * row..24 * row + 24];
+                for k in 0..4 {
+                    // Curve i: x = Σ d_k b, y = −Σ n_k b.
+                    let g = scale * (s.d[k] * yz - s.n[k] * zx);
+                    // Curve i + 1: y = Σ n_k b, z = Σ d_k b.
+                    let h = scale * (s.n[k] * zx + s.d[k] * xy);
+                    j[3 * k..3 * k + 3].copy_from_slice(g.as_slice());
+                    j[12 + 3 * k..15 + 3 * k].copy_from_slice(h.as_slice());
+                }
+            }
+        }
+    }
+}
+
+/// Closeness of the curve samples to the design surface: the tangent-plane distance
+/// `n_q · (p(i, u) − q)` to the closest surface point `q`, re-projected before every
+/// linearisation (so the curves may slide along the surface).
+pub struct Closeness<'a> {
+    surface: &'a dyn Surface,
+    origin: Vec3,
+    scale: Real,
+    n: usize,
+    curves: usize,
+    samples: Vec<Sample>,
+    /// Closest point (solver units) and unit normal per curve sample.
+    foot: Vec<(Vec3, Vec3)>,
+    weight: Real,
+}
+
+impl<'a> Closeness<'a> {
+    /// Rows at the samples `us` of every curve; positions are solver units
+    /// (`world = origin + scale · local`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        surface: &'a dyn Surface,
+        origin: Vec3,
+        scale: Real,
+        basis: UniformCubic,
+        curves: usize,
+        n: usize,
+        us: &[Real],
+        weight: Real,
+    ) -> Self {
+        Closeness {
+            surface,
+            origin,
+            scale,
+            n,
+            curves,
+            samples: samples(&basis, us),
+            foot: vec![(Vec3::zeros(), Vec3::z()); curves * us.len()],
+            weight,
+        }
+    }
+}
+
+impl ResidualFamily for Closeness<'_> {
+    fn name(&self) -> &'static str {
+        "closeness"
+    }
+    fn rows(&self) -> Rows {
+        let mut r = Rows::new();
+        for i in 0..self.curves {
+            for s in &self.samples {
+                let b: Vec<Var> = (0..4)
+                    .map(|k| Var::Vertex((i * self.n + s.first + k) as u32))
+                    .collect();
+                r.push(&b);
+            }
+        }
+        r
+    }
+    fn prepare(&mut self, vars: &mut Vars) {
+        let ns = self.samples.len();
+        for i in 0..self.curves {
+            for (t, s) in self.samples.iter().enumerate() {
+                let p = point(vars, i * self.n, s).0;
+                let c = self.surface.closest_point(&(self.origin + p * self.scale));
+                self.foot[i * ns + t] = ((c.point - self.origin) / self.scale, c.normal);
+            }
+        }
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        self.weight
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        let ns = self.samples.len();
+        for i in 0..self.curves {
+            for (t, s) in self.samples.iter().enumerate() {
+                let row = i * ns + t;
+                let (q, nq) = self.foot[row];
+                res[row] = nq.dot(&(point(vars, i * self.n, s).0 - q));
+                for k in 0..4 {
+                    let g = s.n[k] * nq;
+                    jac[12 * row + 3 * k..12 * row + 3 * k + 3].copy_from_slice(g.as_slice());
+                }
+            }
+        }
+    }
+}
+
+/// Given curves in given planes: `n · b_ij = d` for every control point of each such curve
+/// (then the whole curve lies in the plane).
+pub struct PlanarCurves {
+    planes: Vec<CurvePlane>,
+    n: usize,
+}
+
+impl PlanarCurves {
+    /// Rows for every control point of every planar curve (planes in solver units).
+    pub fn new(planes: Vec<CurvePlane>, n: usize) -> Self {
+        PlanarCurves { planes, n }
+    }
+}
+
+impl ResidualFamily for PlanarCurves {
+    fn name(&self) -> &'static str {
+        "planar curves"
+    }
+    fn is_constraint(&self) -> bool {
+        true
+    }
+    fn rows(&self) -> Rows {
+        let mut r = Rows::new();
+        for p in &self.planes {
+            for j in 0..self.n {
+                r.push(&[Var::Vertex((p.curve * self.n + j) as u32)]);
+            }
+        }
+        r
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        1.0
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        for (k, p) in self.planes.iter().enumerate() {
+            for j in 0..self.n {
+                let row = k * self.n + j;
+                res[row] = p.normal.dot(&vars.pos[p.curve * self.n + j]) - p.offset;
+                jac[3 * row..3 * row + 3].copy_from_slice(p.normal.as_slice());
+            }
+        }
+    }
+}
+
+/// Fairness of the control net: second differences along every curve and across the curves
+/// (control points of equal index), as triples for [`crate::solver::fairness::Fairness`].
+pub fn fairness_triples(curves: usize, n: usize) -> Vec<[usize; 3]> {
+    let mut t = Vec::new();
+    for i in 0..curves {
+        for j in 1..n - 1 {
+            t.push([i * n + j - 1, i * n + j, i * n + j + 1]);
+        }
+    }
+    for i in 1..curves.saturating_sub(1) {
+        for j in 0..n {
+            t.push([(i - 1) * n + j, i * n + j, (i + 1) * n + j]);
+        }
+    }
+    t
+}

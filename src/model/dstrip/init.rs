@@ -1,0 +1,162 @@
+//! Initial D-strip models: (a) planar sections of a parametric design surface by parallel
+//! planes, corresponding points matched along the surface's second parameter lines; (b) the
+//! rows of a quad grid mesh (a PQ mesh is a discrete D-strip model, the paper's Figure 11).
+
+use super::{CurvePlane, MIN_CONTROL_POINTS, StripModel};
+use crate::math::{Real, Vec3};
+use crate::mesh::PolyMesh;
+use crate::surfaces::ParametricSurface;
+use crate::surfaces::bspline::UniformCubic;
+
+/// Points per section at which the section is sampled before it is fitted.
+const SECTION_SAMPLES_PER_CONTROL: usize = 4;
+
+/// Least-squares uniform cubic B-spline with `control` control points through the points
+/// `pts` at parameters `ts` (in `[0, 1]`), with a small second-difference term that keeps the
+/// end control points determined.
+pub fn fit_curve(pts: &[Vec3], ts: &[Real], control: usize) -> Vec<Vec3> {
+    let n = control.max(MIN_CONTROL_POINTS);
+    let basis = UniformCubic::new(0.0, 1.0, n - 3);
+    let mut a = nalgebra::DMatrix::<Real>::zeros(n, n);
+    let mut rhs = nalgebra::DMatrix::<Real>::zeros(n, 3);
+    for (p, &t) in pts.iter().zip(ts) {
+        let (first, w) = basis.eval(t);
+        for k in 0..4 {
+            for l in 0..4 {
+                a[(first + k, first + l)] += w[0][k] * w[0][l];
+            }
+            for c in 0..3 {
+                rhs[(first + k, c)] += w[0][k] * p[c];
+            }
+        }
+    }
+    let lambda = 1e-9 * pts.len() as Real / n as Real;
+    for j in 1..n - 1 {
+        let idx = [j - 1, j, j + 1];
+        let coef = [1.0, -2.0, 1.0];
+        for x in 0..3 {
+            for y in 0..3 {
+                a[(idx[x], idx[y])] += lambda * coef[x] * coef[y];
+            }
+        }
+    }
+    let solved = a
+        .cholesky()
+        .map(|c| c.solve(&rhs))
+        .unwrap_or_else(|| nalgebra::DMatrix::zeros(n, 3));
+    (0..n)
+        .map(|j| Vec3::new(solved[(j, 0)], solved[(j, 1)], solved[(j, 2)]))
+        .collect()
+}
+
+/// Why an initial strip model could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StripInitError {
+    /// A plane misses the surface along some parameter line.
+    #[error(
+        "the section plane at height {height} mm does not cross the surface along every parameter line (at u = {u:.4}); give heights inside the surface's range"
+    )]
+    PlaneMisses {
+        /// Height of the plane.
+        height: Real,
+        /// The parameter line it misses.
+        u: Real,
+    },
+    /// Too few curves or control points.
+    #[error("{0}")]
+    Size(String),
+}
+
+/// Sections of `surface` by the planes `direction · x = h` for every `h` in `heights`
+/// (ascending), each fitted with `control` control points; point `u` of one section and of
+/// the next lie on the same second-parameter line `u = const`, which on a surface of
+/// revolution sectioned across its axis is a meridian, the conjugate direction of the
+/// sections. Returns the model and, per curve, the plane it lies in.
+pub fn from_sections(
+    surface: &dyn ParametricSurface,
+    direction: Vec3,
+    heights: &[Real],
+    control: usize,
+) -> Result<(StripModel, Vec<CurvePlane>), StripInitError> {
+    if heights.len() < 2 || control < MIN_CONTROL_POINTS {
+        return Err(StripInitError::Size(format!(
+            "a strip model needs at least 2 sections and {MIN_CONTROL_POINTS} control points per curve"
+        )));
+    }
+    let normal = direction.normalize();
+    let ([u0, u1], [v0, v1]) = surface.domain();
+    let m = SECTION_SAMPLES_PER_CONTROL * control;
+    let ts: Vec<Real> = (0..=m).map(|s| s as Real / m as Real).collect();
+    let mut curves = Vec::new();
+    let mut planes = Vec::new();
+    for (i, &h) in heights.iter().enumerate() {
+        let mut pts = Vec::with_capacity(ts.len());
+        for &t in &ts {
+            let u = u0 + t * (u1 - u0);
+            let f = |v: Real| normal.dot(&surface.eval(u, v)) - h;
+            let v =
+                root_along(&f, v0, v1).ok_or(StripInitError::PlaneMisses { height: h, u: t })?;
+            pts.push(surface.eval(u, v));
+        }
+        curves.push(fit_curve(&pts, &ts, control));
+        planes.push(CurvePlane {
+            curve: i,
+            normal,
+            offset: h,
+        });
+    }
+    Ok((StripModel { curves }, planes))
+}
+
+/// A root of `f` on `[a, b]`: the first sign change on a fine scan, refined by bisection.
+fn root_along(f: &dyn Fn(Real) -> Real, a: Real, b: Real) -> Option<Real> {
+    const SCAN: usize = 256;
+    let mut x0 = a;
+    let mut f0 = f(a);
+    for k in 1..=SCAN {
+        let x1 = a + (b - a) * k as Real / SCAN as Real;
+        let f1 = f(x1);
+        if f0 == 0.0 {
+            return Some(x0);
+        }
+        if f0 * f1 <= 0.0 {
+            let (mut lo, mut hi, mut flo) = (x0, x1, f0);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                let fm = f(mid);
+                if (fm <= 0.0) == (flo <= 0.0) {
+                    lo = mid;
+                    flo = fm;
+                } else {
+                    hi = mid;
+                }
+            }
+            return Some(0.5 * (lo + hi));
+        }
+        x0 = x1;
+        f0 = f1;
+    }
+    None
+}
+
+/// The vertex rows of a grid mesh (`mesh.grid`), each fitted with `control` control points;
+/// vertex `c` of every row sits at the same parameter `c / cols`, so the mesh's columns become
+/// the rulings of the initial strips.
+pub fn from_grid_rows(mesh: &PolyMesh, control: usize) -> Result<StripModel, StripInitError> {
+    let Some(g) = mesh.grid else {
+        return Err(StripInitError::Size(
+            "the quad mesh has no grid structure (rows and columns), so its rows cannot start strips".into(),
+        ));
+    };
+    if g.rows < 1 || g.cols < 1 || mesh.vertices.len() != (g.rows + 1) * (g.cols + 1) {
+        return Err(StripInitError::Size("the grid mesh has no rows".into()));
+    }
+    let ts: Vec<Real> = (0..=g.cols).map(|c| c as Real / g.cols as Real).collect();
+    let curves = (0..=g.rows)
+        .map(|r| {
+            let row = &mesh.vertices[r * (g.cols + 1)..(r + 1) * (g.cols + 1)];
+            fit_curve(row, &ts, control.max(MIN_CONTROL_POINTS))
+        })
+        .collect();
+    Ok(StripModel { curves })
+}
