@@ -71,7 +71,8 @@ pub enum ModelKind {
     Pq,
     /// Conical PQ mesh with exact offsets and torsion-free beams.
     Conical,
-    /// Developable strip model (not available yet).
+    /// Developable strip model: B-spline curves optimised toward developable strips (not yet
+    /// unrolled into cut files).
     Dstrip,
     /// Ruled strip model for hot-wire cutting (not available yet).
     Ruled,
@@ -201,6 +202,64 @@ pub struct ModelSection {
     pub min_panel_fraction: Real,
     /// `[model.conical]`: keys of conical models only.
     pub conical: Option<ConicalSection>,
+    /// `[model.dstrip]`: keys of D-strip models only.
+    pub dstrip: Option<DstripSection>,
+}
+
+/// How a D-strip model starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum DstripInit {
+    /// Planar sections of the design surface by parallel planes (floor slabs).
+    #[default]
+    Sections,
+    /// The rows of the run's own PQ mesh: the parameter grid of the built-in surface,
+    /// optimised to planar quads first.
+    Pq,
+}
+
+/// `[model.dstrip]`: keys of `kind = "dstrip"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DstripSection {
+    /// Where the curves come from.
+    pub init: DstripInit,
+    /// Normal of the section planes (need not be unit).
+    pub direction: [Real; 3],
+    /// Section planes at these heights along `direction` (mm, ascending); overrides `spacing`.
+    pub heights: Option<Vec<Real>>,
+    /// Distance between section planes (mm) when no `heights` are given: planes from the
+    /// lowest to the highest point of the surface, inset by half a spacing.
+    pub spacing: Real,
+    /// Hold the section curves in their planes (the floor slabs of the paper's Figure 9).
+    pub planar_sections: bool,
+    /// Control points per curve at the coarsest level.
+    pub control_points: usize,
+    /// Developability samples per span.
+    pub samples_per_span: usize,
+    /// Weight of closeness to the design surface.
+    pub closeness_weight: Real,
+    /// Weight of fairness along and across the curves.
+    pub fairness_weight: Real,
+    /// Max strip developability (degrees) the solver stops at.
+    pub developability_target_deg: Real,
+}
+
+impl Default for DstripSection {
+    fn default() -> Self {
+        DstripSection {
+            init: DstripInit::Sections,
+            direction: [0.0, 0.0, 1.0],
+            heights: None,
+            spacing: 3000.0,
+            planar_sections: true,
+            control_points: 16,
+            samples_per_span: 3,
+            closeness_weight: 1.0,
+            fairness_weight: 1e-2,
+            developability_target_deg: 1e-3,
+        }
+    }
 }
 
 /// `[model.conical]`: keys of `kind = "conical"`.
@@ -235,6 +294,7 @@ impl Default for ModelSection {
             offset: 100.0,
             min_panel_fraction: 0.02,
             conical: None,
+            dstrip: None,
         }
     }
 }
@@ -519,11 +579,11 @@ impl Job {
             }
         }
         let m = &self.model;
-        if crate::model::kind::of(m.kind).is_none() {
+        if crate::model::kind::of(m.kind).is_none() && m.kind != ModelKind::Dstrip {
             return Err(self.invalid(
                 "model.kind",
                 format!(
-                    "model `{:?}` is not available in this version; use `pq`, `conical` or `gridshell`",
+                    "model `{:?}` is not available in this version; use `pq`, `conical`, `gridshell` or `dstrip`",
                     m.kind
                 )
                 .to_lowercase(),
@@ -602,22 +662,30 @@ impl Job {
                 ));
             }
         }
+        self.validate_dstrip()?;
         // A tolerance the job sets for a figure its model does not report could never be
         // checked: refused rather than silently ignored.
-        let kind = self.kind();
+        type Reports<'a> = Box<dyn Fn(&str) -> bool + 'a>;
+        let (name, reports): (&str, Reports) = match crate::model::kind::of(m.kind) {
+            Some(kind) => (kind.name(), Box::new(move |f| kind.reports(f, self))),
+            None => (
+                "dstrip",
+                Box::new(|f| crate::model::dstrip::REPORTED_FIGURES.contains(&f)),
+            ),
+        };
         for key in self
             .given_keys
             .iter()
             .filter_map(|k| k.strip_prefix("tolerances."))
         {
             if let Some(f) = crate::quality::tolerance_figure(key)
-                && !kind.reports(f.name, self)
+                && !reports(f.name)
             {
                 return Err(self.invalid(
                     &format!("tolerances.{key}"),
                     format!(
                         "a `{}` model does not report the figure `{}`{}; remove the key",
-                        kind.name(),
+                        name,
                         f.name,
                         if f.name.starts_with("beam_") {
                             " (a `pq` job lays out beams only with a [beams] table)"
@@ -664,6 +732,73 @@ impl Job {
             };
             crate::surfaces::Builtin::from_name(name.name(), &params)
                 .map_err(|e| self.invalid(&format!("surface.{}", name.name()), e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// `[model.dstrip]`: only for D-strip models, every value in range.
+    fn validate_dstrip(&self) -> Result<(), JobError> {
+        let m = &self.model;
+        if m.dstrip.is_some() && m.kind != ModelKind::Dstrip {
+            return Err(self.invalid(
+                "model.dstrip",
+                "keys of D-strip models, but `model.kind` is not \"dstrip\"; remove the table",
+            ));
+        }
+        if m.kind != ModelKind::Dstrip {
+            return Ok(());
+        }
+        if self.surface.builtin.is_none() {
+            return Err(self.invalid(
+                "surface.mesh",
+                "D-strip models are laid out on a built-in surface in this version; give `builtin = ...`",
+            ));
+        }
+        if m.init.is_some() {
+            return Err(self.invalid(
+                "model.init",
+                "D-strip models start from sections or the run's own PQ mesh (`model.dstrip.init`); remove `model.init`",
+            ));
+        }
+        let d = m.dstrip.clone().unwrap_or_default();
+        let norm =
+            (d.direction[0].powi(2) + d.direction[1].powi(2) + d.direction[2].powi(2)).sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return Err(self.invalid("model.dstrip.direction", "must be a non-zero vector"));
+        }
+        if let Some(h) = &d.heights
+            && (h.len() < 2
+                || h.len() > 10_000
+                || h.iter().any(|v| !v.is_finite())
+                || h.windows(2).any(|w| w[1] <= w[0]))
+        {
+            return Err(self.invalid(
+                "model.dstrip.heights",
+                "must be 2 to 10,000 finite heights in mm, strictly ascending",
+            ));
+        }
+        if !(d.spacing.is_finite() && d.spacing > 0.0) {
+            return Err(self.invalid("model.dstrip.spacing", "must be a positive length in mm"));
+        }
+        if !(4..=4096).contains(&d.control_points) {
+            return Err(self.invalid("model.dstrip.control_points", "must be between 4 and 4096"));
+        }
+        if !(1..=64).contains(&d.samples_per_span) {
+            return Err(self.invalid("model.dstrip.samples_per_span", "must be between 1 and 64"));
+        }
+        for (key, v) in [
+            ("model.dstrip.closeness_weight", d.closeness_weight),
+            ("model.dstrip.fairness_weight", d.fairness_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(self.invalid(key, "must be zero or a positive weight"));
+            }
+        }
+        if !(d.developability_target_deg.is_finite() && d.developability_target_deg > 0.0) {
+            return Err(self.invalid(
+                "model.dstrip.developability_target_deg",
+                "must be a positive angle in degrees",
+            ));
         }
         Ok(())
     }

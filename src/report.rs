@@ -154,6 +154,9 @@ pub struct Report {
     pub files: Vec<String>,
     /// Preview images relative to the output folder.
     pub previews: Vec<String>,
+    /// What the run could not do, for people (empty for most runs).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
     /// Wall-clock seconds per stage; the only non-deterministic part of the outputs.
     pub timings: BTreeMap<String, Real>,
 }

@@ -256,6 +256,10 @@ fn every_sample_job_meets_the_bars() {
         let o = run_job(dir.path(), &job, &out);
         assert_eq!(code(&o), 0, "{name}: {}", text(&o));
         let loaded = panelize::job::Job::load(&job).unwrap();
+        // Strip models have their own bars (tests/dstrip.rs).
+        if loaded.model.kind == panelize::job::ModelKind::Dstrip {
+            continue;
+        }
         assert_pq_bars(&out, &name, loaded.fabrication.joint_gap);
         // Generated pq layouts cover their surface; a designer's layout, a conical net
         // (not trimmed) and a gridshell (built as given) are only reported.
