@@ -6,6 +6,7 @@
 use crate::math::Real;
 use crate::quality::Stats;
 use crate::report::{Level, PanelSummary, Report, StructureSummary};
+use crate::solver::IterationRecord;
 use minijinja::{Environment, value::Serde};
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -186,6 +187,9 @@ struct LevelView {
     iterations: usize,
     termination: String,
     final_planarity: String,
+    /// Name of the figure `final_planarity` and the plot's main series show: planarity, or
+    /// for models without faces the first figure their solver records (spaces for `_`).
+    primary_name: String,
     /// Final max conical defect (rad), for conical runs.
     final_conical: Option<String>,
     seconds: String,
@@ -698,6 +702,21 @@ struct Tick {
     label: String,
 }
 
+/// The figure a level's summary and plot lead with: planarity when the solver records it,
+/// else the first figure it records.
+fn primary_name(r: &IterationRecord) -> &str {
+    if r.figures.contains_key("planarity") {
+        "planarity"
+    } else {
+        r.figures.keys().next().map_or("planarity", String::as_str)
+    }
+}
+
+/// The value of [`primary_name`] in a record (NaN when absent).
+fn primary(r: &IterationRecord) -> Real {
+    r.figure(primary_name(r)).unwrap_or(Real::NAN)
+}
+
 impl LevelView {
     fn of(l: &Level, planarity_tol: Option<Real>, conical_tol: Option<Real>) -> LevelView {
         let last = l.history.last();
@@ -706,7 +725,11 @@ impl LevelView {
             faces: l.faces,
             iterations: l.history.len(),
             termination: l.termination.replace('_', " "),
-            final_planarity: last.map_or("—".into(), |h| fmt_num(h.max_planarity())),
+            final_planarity: last.map_or("—".into(), |h| fmt_num(primary(h))),
+            primary_name: l
+                .history
+                .first()
+                .map_or("planarity".into(), |h| primary_name(h).replace('_', " ")),
             final_conical: last.and_then(|h| h.figure("conical_defect")).map(fmt_num),
             seconds: fmt_seconds(
                 l.history
@@ -878,7 +901,7 @@ impl Plot {
         // zero are left out (a gap in the line) rather than turning the axis linear.
         let log = h
             .iter()
-            .map(|r| r.max_planarity())
+            .map(primary)
             .filter(|v| v.is_finite())
             .all(|v| v > 0.0);
         let cone_values = h
@@ -887,10 +910,7 @@ impl Plot {
             .chain(ctol)
             .filter(|v| !log || *v > 0.0);
         let y = Axis::fit(
-            h.iter()
-                .map(|r| r.max_planarity())
-                .chain(tol)
-                .chain(cone_values),
+            h.iter().map(primary).chain(tol).chain(cone_values),
             true,
             Self::BOTTOM,
             Self::TOP,
@@ -899,10 +919,7 @@ impl Plot {
         let pt = |ax: &Option<Axis>, i: usize, v: f64| -> Option<[f64; 2]> {
             Some([x.map(i as f64)?, ax.as_ref()?.map(v)?])
         };
-        let pl: Vec<Option<[f64; 2]>> = h
-            .iter()
-            .map(|r| pt(&y, r.iteration, r.max_planarity()))
-            .collect();
+        let pl: Vec<Option<[f64; 2]>> = h.iter().map(|r| pt(&y, r.iteration, primary(r))).collect();
         let en: Vec<Option<[f64; 2]>> = h.iter().map(|r| pt(&y2, r.iteration, r.energy)).collect();
         let co: Vec<Option<[f64; 2]>> = h
             .iter()
@@ -954,7 +971,6 @@ mod tests {
     use super::*;
     use crate::quality::Stats;
     use crate::report::{Miss, PanelSummary, SheetSummary};
-    use crate::solver::IterationRecord;
 
     fn history(n: usize, from: f64, to: f64) -> Vec<IterationRecord> {
         (1..=n)
@@ -1075,6 +1091,25 @@ mod tests {
         assert!(html.contains("No iterations recorded"));
         assert!(!html.contains("<path d="));
         render_report_html(&Report::default()).unwrap();
+    }
+
+    #[test]
+    fn a_history_without_planarity_leads_with_its_own_figure() {
+        let mut r = sample(true);
+        for l in &mut r.levels {
+            for h in &mut l.history {
+                let v = h.max_planarity();
+                h.figures.clear();
+                h.figures.insert("strip_developability_deg".into(), v);
+            }
+        }
+        let html = render_report_html(&r).unwrap();
+        assert!(
+            html.contains("final max strip developability deg"),
+            "{html}"
+        );
+        assert!(html.contains("max strip developability deg (log)"));
+        assert!(!html.contains("final max planarity"));
     }
 
     #[test]
