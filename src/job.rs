@@ -71,7 +71,8 @@ pub enum ModelKind {
     Pq,
     /// Conical PQ mesh with exact offsets and torsion-free beams.
     Conical,
-    /// Developable strip model (not available yet).
+    /// Developable strip model: B-spline curves optimised toward developable strips (not yet
+    /// unrolled into cut files).
     Dstrip,
     /// Ruled strip model for hot-wire cutting (not available yet).
     Ruled,
@@ -199,6 +200,85 @@ pub struct ModelSection {
     /// Trimmed boundary pieces smaller than this fraction of `panel_size²` are left out: a
     /// sliver costs as much handling as a whole panel and breaks easily.
     pub min_panel_fraction: Real,
+    /// `[model.conical]`: keys of conical models only.
+    pub conical: Option<ConicalSection>,
+    /// `[model.dstrip]`: keys of D-strip models only.
+    pub dstrip: Option<DstripSection>,
+}
+
+/// How a D-strip model starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum DstripInit {
+    /// Planar sections of the design surface by parallel planes (floor slabs).
+    #[default]
+    Sections,
+    /// The rows of the run's own PQ mesh: the parameter grid of the built-in surface,
+    /// optimised to planar quads first.
+    Pq,
+}
+
+/// `[model.dstrip]`: keys of `kind = "dstrip"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DstripSection {
+    /// Where the curves come from.
+    pub init: DstripInit,
+    /// Normal of the section planes (need not be unit).
+    pub direction: [Real; 3],
+    /// Section planes at these heights along `direction` (mm, ascending); overrides `spacing`.
+    pub heights: Option<Vec<Real>>,
+    /// Distance between section planes (mm) when no `heights` are given: planes from the
+    /// lowest to the highest point of the surface, inset by half a spacing.
+    pub spacing: Real,
+    /// Hold the section curves in their planes (the floor slabs of the paper's Figure 9).
+    pub planar_sections: bool,
+    /// Control points per curve at the coarsest level.
+    pub control_points: usize,
+    /// Developability samples per span.
+    pub samples_per_span: usize,
+    /// Weight of closeness to the design surface.
+    pub closeness_weight: Real,
+    /// Weight of fairness along and across the curves.
+    pub fairness_weight: Real,
+    /// Max strip developability (degrees) the solver stops at.
+    pub developability_target_deg: Real,
+}
+
+impl Default for DstripSection {
+    fn default() -> Self {
+        DstripSection {
+            init: DstripInit::Sections,
+            direction: [0.0, 0.0, 1.0],
+            heights: None,
+            spacing: 3000.0,
+            planar_sections: true,
+            control_points: 16,
+            samples_per_span: 3,
+            closeness_weight: 1.0,
+            fairness_weight: 1e-2,
+            developability_target_deg: 1e-3,
+        }
+    }
+}
+
+/// `[model.conical]`: keys of `kind = "conical"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ConicalSection {
+    /// Face distance of the offset layer in mm (the same as `model.offset`, which it replaces;
+    /// give one of the two).
+    pub offset: Option<Real>,
+}
+
+impl ModelSection {
+    /// Face distance of the offset layer (mm): `model.conical.offset`, else `model.offset`.
+    pub fn offset_mm(&self) -> Real {
+        self.conical
+            .as_ref()
+            .and_then(|c| c.offset)
+            .unwrap_or(self.offset)
+    }
 }
 
 impl Default for ModelSection {
@@ -213,6 +293,8 @@ impl Default for ModelSection {
             levels: 2,
             offset: 100.0,
             min_panel_fraction: 0.02,
+            conical: None,
+            dstrip: None,
         }
     }
 }
@@ -249,6 +331,29 @@ pub struct Tolerances {
     /// generated on a `pq` model (trimmed to the boundary); a designer's own layout and
     /// conical or gridshell models are checked only when the job sets it.
     pub coverage: Option<Real>,
+    /// Max strip developability in degrees (strip models).
+    pub strip_developability_deg: Option<Real>,
+}
+
+impl Tolerances {
+    /// The value of the `[tolerances]` key `key` (`None`: not set and no default), for the keys
+    /// of the figures declared in [`crate::quality::FIGURES`].
+    pub fn get(&self, key: &str) -> Option<Real> {
+        match key {
+            "planarity" => self.planarity,
+            "closeness_mean" => self.closeness_mean,
+            "closeness_max" => self.closeness_max,
+            "angle_sum_defect" => self.angle_sum_defect,
+            "conical_defect" => self.conical_defect,
+            "offset_error" => self.offset_error,
+            "offset_normal_angle_deg" => self.offset_normal_angle_deg,
+            "beam_twist_deg" => self.beam_twist_deg,
+            "beam_clash_mm" => self.beam_clash_mm,
+            "node_axis_normal_angle_deg" => self.node_axis_normal_angle_deg,
+            "strip_developability_deg" => self.strip_developability_deg,
+            _ => None,
+        }
+    }
 }
 
 impl Default for Tolerances {
@@ -265,6 +370,7 @@ impl Default for Tolerances {
             node_axis_normal_angle_deg: None,
             beam_clash_mm: Some(crate::fabricate::clash::CLASH_TOLERANCE_MM),
             coverage: None,
+            strip_developability_deg: Some(0.01),
         }
     }
 }
@@ -331,10 +437,10 @@ pub struct Job {
     /// Where the job came from, for messages.
     #[serde(skip)]
     pub source: PathBuf,
-    /// The `[solver]` keys the job file sets itself, so a default the pipeline chooses from the
-    /// input never overrides what a user wrote.
+    /// The keys the job file sets itself (not defaults), dotted (`tolerances.planarity`,
+    /// `model.offset`): every key of the top-level tables.
     #[serde(skip)]
-    pub solver_keys: std::collections::BTreeSet<String>,
+    pub given_keys: Vec<String>,
 }
 
 impl Job {
@@ -385,10 +491,14 @@ impl Job {
         })?;
         job.base_dir = base_dir.to_path_buf();
         job.source = file.to_path_buf();
-        if let Ok(table) = text.parse::<toml::Table>()
-            && let Some(toml::Value::Table(solver)) = table.get("solver")
-        {
-            job.solver_keys = solver.keys().cloned().collect();
+        // Parsed once more as plain TOML: which keys the file sets itself.
+        if let Ok(toml::Value::Table(t)) = toml::from_str::<toml::Value>(text) {
+            for (table, v) in &t {
+                if let toml::Value::Table(keys) = v {
+                    job.given_keys
+                        .extend(keys.keys().map(|k| format!("{table}.{k}")));
+                }
+            }
         }
         job.validate()?;
         Ok(job)
@@ -410,6 +520,16 @@ impl Job {
         } else {
             self.base_dir.join(p)
         }
+    }
+
+    /// Whether the job file sets the dotted key `key` itself.
+    pub fn given(&self, key: &str) -> bool {
+        self.given_keys.iter().any(|k| k == key)
+    }
+
+    /// The model kind of `model.kind` (validated: available).
+    pub fn kind(&self) -> &'static dyn crate::model::Kind {
+        crate::model::kind::of(self.model.kind).expect("validated: an available model kind")
     }
 
     fn invalid(&self, key: &str, message: impl Into<String>) -> JobError {
@@ -464,22 +584,38 @@ impl Job {
             }
         }
         let m = &self.model;
-        if !matches!(
-            m.kind,
-            ModelKind::Pq | ModelKind::Conical | ModelKind::Gridshell
-        ) {
+        if crate::model::kind::of(m.kind).is_none() && m.kind != ModelKind::Dstrip {
             return Err(self.invalid(
                 "model.kind",
                 format!(
-                    "model `{:?}` is not available in this version; use `pq`, `conical` or `gridshell`",
+                    "model `{:?}` is not available in this version; use `pq`, `conical`, `gridshell` or `dstrip`",
                     m.kind
                 )
                 .to_lowercase(),
             ));
         }
-        if !(m.offset.is_finite() && m.offset != 0.0) {
+        if let Some(c) = &m.conical {
+            if m.kind != ModelKind::Conical {
+                return Err(self.invalid(
+                    "model.conical",
+                    "keys of conical models, but `model.kind` is not \"conical\"; remove the table",
+                ));
+            }
+            if c.offset.is_some() && self.given("model.offset") {
+                return Err(self.invalid(
+                    "model.conical.offset",
+                    "`model.offset` is given too; keep one of the two",
+                ));
+            }
+        }
+        let offset_key = if m.conical.as_ref().is_some_and(|c| c.offset.is_some()) {
+            "model.conical.offset"
+        } else {
+            "model.offset"
+        };
+        if !(m.offset_mm().is_finite() && m.offset_mm() != 0.0) {
             return Err(self.invalid(
-                "model.offset",
+                offset_key,
                 "must be a non-zero face distance in mm (negative: against the face normals)",
             ));
         }
@@ -521,6 +657,10 @@ impl Job {
                 t.node_axis_normal_angle_deg,
             ),
             ("tolerances.beam_clash_mm", t.beam_clash_mm),
+            (
+                "tolerances.strip_developability_deg",
+                t.strip_developability_deg,
+            ),
         ] {
             if let Some(v) = v
                 && !(v.is_finite() && v > 0.0)
@@ -528,6 +668,40 @@ impl Job {
                 return Err(self.invalid(
                     key,
                     "an impossible tolerance: must be a positive number (a large value relaxes the check)",
+                ));
+            }
+        }
+        self.validate_dstrip()?;
+        // A tolerance the job sets for a figure its model does not report could never be
+        // checked: refused rather than silently ignored.
+        type Reports<'a> = Box<dyn Fn(&str) -> bool + 'a>;
+        let (name, reports): (&str, Reports) = match crate::model::kind::of(m.kind) {
+            Some(kind) => (kind.name(), Box::new(move |f| kind.reports(f, self))),
+            None => (
+                "dstrip",
+                Box::new(|f| crate::model::dstrip::REPORTED_FIGURES.contains(&f)),
+            ),
+        };
+        for key in self
+            .given_keys
+            .iter()
+            .filter_map(|k| k.strip_prefix("tolerances."))
+        {
+            if let Some(f) = crate::quality::tolerance_figure(key)
+                && !reports(f.name)
+            {
+                return Err(self.invalid(
+                    &format!("tolerances.{key}"),
+                    format!(
+                        "a `{}` model does not report the figure `{}`{}; remove the key",
+                        name,
+                        f.name,
+                        if f.name.starts_with("beam_") {
+                            " (a `pq` job lays out beams only with a [beams] table)"
+                        } else {
+                            ""
+                        }
+                    ),
                 ));
             }
         }
@@ -567,6 +741,73 @@ impl Job {
             };
             crate::surfaces::Builtin::from_name(name.name(), &params)
                 .map_err(|e| self.invalid(&format!("surface.{}", name.name()), e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// `[model.dstrip]`: only for D-strip models, every value in range.
+    fn validate_dstrip(&self) -> Result<(), JobError> {
+        let m = &self.model;
+        if m.dstrip.is_some() && m.kind != ModelKind::Dstrip {
+            return Err(self.invalid(
+                "model.dstrip",
+                "keys of D-strip models, but `model.kind` is not \"dstrip\"; remove the table",
+            ));
+        }
+        if m.kind != ModelKind::Dstrip {
+            return Ok(());
+        }
+        if self.surface.builtin.is_none() {
+            return Err(self.invalid(
+                "surface.mesh",
+                "D-strip models are laid out on a built-in surface in this version; give `builtin = ...`",
+            ));
+        }
+        if m.init.is_some() {
+            return Err(self.invalid(
+                "model.init",
+                "D-strip models start from sections or the run's own PQ mesh (`model.dstrip.init`); remove `model.init`",
+            ));
+        }
+        let d = m.dstrip.clone().unwrap_or_default();
+        let norm =
+            (d.direction[0].powi(2) + d.direction[1].powi(2) + d.direction[2].powi(2)).sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return Err(self.invalid("model.dstrip.direction", "must be a non-zero vector"));
+        }
+        if let Some(h) = &d.heights
+            && (h.len() < 2
+                || h.len() > 10_000
+                || h.iter().any(|v| !v.is_finite())
+                || h.windows(2).any(|w| w[1] <= w[0]))
+        {
+            return Err(self.invalid(
+                "model.dstrip.heights",
+                "must be 2 to 10,000 finite heights in mm, strictly ascending",
+            ));
+        }
+        if !(d.spacing.is_finite() && d.spacing > 0.0) {
+            return Err(self.invalid("model.dstrip.spacing", "must be a positive length in mm"));
+        }
+        if !(4..=4096).contains(&d.control_points) {
+            return Err(self.invalid("model.dstrip.control_points", "must be between 4 and 4096"));
+        }
+        if !(1..=64).contains(&d.samples_per_span) {
+            return Err(self.invalid("model.dstrip.samples_per_span", "must be between 1 and 64"));
+        }
+        for (key, v) in [
+            ("model.dstrip.closeness_weight", d.closeness_weight),
+            ("model.dstrip.fairness_weight", d.fairness_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(self.invalid(key, "must be zero or a positive weight"));
+            }
+        }
+        if !(d.developability_target_deg.is_finite() && d.developability_target_deg > 0.0) {
+            return Err(self.invalid(
+                "model.dstrip.developability_target_deg",
+                "must be a positive angle in degrees",
+            ));
         }
         Ok(())
     }
@@ -859,6 +1100,44 @@ mod tests {
 
     fn parse(s: &str) -> Result<Job, JobError> {
         Job::parse(s, Path::new("job.toml"), Path::new("."))
+    }
+
+    #[test]
+    fn a_tolerance_for_a_figure_the_model_does_not_report_is_refused() {
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[tolerances]\nconical_defect = 1e-6\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("tolerances.conical_defect") && e.contains("`pq`"),
+            "{e}"
+        );
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[tolerances]\nbeam_twist_deg = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("[beams]"), "{e}");
+        // The same keys are fine where the figure exists; defaults never trip the check.
+        parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n[tolerances]\nconical_defect = 1e-6\n")
+            .unwrap();
+        parse("[surface]\nbuiltin = \"wave\"\n[beams]\n[tolerances]\nbeam_twist_deg = 1\n")
+            .unwrap();
+    }
+
+    #[test]
+    fn conical_table_gives_the_offset() {
+        let j = parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n[model.conical]\noffset = 150\n")
+            .unwrap();
+        assert_eq!(j.model.offset_mm(), 150.0);
+        let j = parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\noffset = 120\n")
+            .unwrap();
+        assert_eq!(j.model.offset_mm(), 120.0);
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\noffset = 120\n[model.conical]\noffset = 150\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.conical.offset"), "{e}");
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[model.conical]\noffset = 150\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.conical:"), "{e}");
     }
 
     #[test]

@@ -4,10 +4,11 @@ use crate::error::Error;
 use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
 use crate::fabricate::{self, PanelLayout};
 use crate::input;
-use crate::job::{Builtin, Job, Layout, ModelKind};
+use crate::job::{Builtin, Job, Layout};
 use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
 use crate::model;
+use crate::model::kind::PreviewMesh;
 use crate::quality::{self, Stats};
 use crate::report::{Level, Miss, Report, StructureSummary};
 use crate::solver::{self, IterationRecord, Observer};
@@ -82,7 +83,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         // A layout is generated on the mesh (rather than given, or the mesh itself): it is
         // traced on a smooth surface fitted to the mesh.
         let generated =
-            job.model.init.is_none() && job.model.kind != ModelKind::Gridshell && !mesh.is_quad();
+            job.model.init.is_none() && !job.kind().design_mesh_is_layout() && !mesh.is_quad();
         let surface = if generated {
             let fit = FittedSurface::fit(&mesh, &s.fit.clone().unwrap_or_default())
                 .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
@@ -226,7 +227,7 @@ impl Closeness {
     /// The job's solver settings with this input's defaults filled in.
     fn settings(self, job: &Job) -> solver::SolverSettings {
         let mut s = job.solver.clone();
-        let unset = |key: &str| !job.solver_keys.contains(key);
+        let unset = |key: &str| !job.given_keys.iter().any(|k| k == &format!("solver.{key}"));
         if unset("hold_closeness") {
             s.hold_closeness = Some(self == Closeness::Held);
         }
@@ -274,12 +275,14 @@ fn initial_mesh(
         let file = job.surface.mesh.as_deref().map(|m| job.resolve(m));
         Error::Model(format!("{}: {e}", file.unwrap_or_default().display()))
     };
-    let gridshell = job.model.kind == ModelKind::Gridshell;
-    if gridshell && let Some(mesh) = &design.mesh {
+    // A kind built as given (a gridshell) takes the design mesh as it is, and one level of a
+    // generated layout.
+    let as_given = job.kind().design_mesh_is_layout();
+    if as_given && let Some(mesh) = &design.mesh {
         model::check_layout_faces(mesh.faces.len()).map_err(|e| design_mesh_error(&e))?;
         return Ok((mesh.clone(), 0, Refine::Subdivide, Closeness::Decayed));
     }
-    let levels = if gridshell { 1 } else { job.model.levels };
+    let levels = if as_given { 1 } else { job.model.levels };
     let m = &job.model;
     if let Some(param) = extended.or(design.surface.parametric()) {
         let mesh = match m.layout {
@@ -421,7 +424,11 @@ fn run_stages(
     if let Some(w) = warning.as_deref() {
         progress.stage(&format!("warning: {w}"));
     }
-    let gridshell = job.model.kind == ModelKind::Gridshell;
+    // Strip models are curves, not meshes: their own stage (model::dstrip).
+    if job.model.kind == crate::job::ModelKind::Dstrip {
+        return run_strips(job, &design, out_lock, laps, progress);
+    }
+    let kind = job.kind();
     let extended = extended_surface(job, &design);
     let (mesh, levels, refine, closeness) = initial_mesh(
         job,
@@ -433,14 +440,14 @@ fn run_stages(
     let settings = closeness.settings(job);
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
-    if gridshell {
-        mesh.validate()
-    } else {
+    if kind.optimises_shape() {
         mesh.validate_quads()
+    } else {
+        mesh.validate()
     }
     .map_err(|e| Error::Model(format!("initial layout: {e}")))?;
-    // A gridshell is built as laid out: no shape optimisation.
-    let levels = if gridshell { 0 } else { levels };
+    // A kind built as laid out (a gridshell): no shape optimisation.
+    let levels = if kind.optimises_shape() { levels } else { 0 };
     laps.lap("surface_and_init_s");
     let surface = design.surface.surface();
     // A trimmed layout is optimised on the extended surface, so vertices past the boundary
@@ -460,8 +467,8 @@ fn run_stages(
         ));
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
-        let conical = job.model.kind == ModelKind::Conical;
-        let outcome = solver::optimise(&mesh, work_surface, &settings, conical, &mut observer)?;
+        let problem = kind.problem(&mesh, &settings);
+        let outcome = solver::optimise(&mesh, work_surface, &settings, problem, &mut observer)?;
         laps.within(
             format!("level_{}_solve_s", level + 1),
             t_level.elapsed().as_secs_f64(),
@@ -560,7 +567,7 @@ fn run_stages(
         )),
         other => Error::Fabrication(other),
     })?;
-    let structure = if job.beams.is_some() || job.model.kind != ModelKind::Pq {
+    let structure = if job.beams.is_some() || kind.always_beams() {
         progress.stage("choosing node axes and laying out beams");
         Some(build_structure(job, &mesh)?)
     } else {
@@ -572,7 +579,7 @@ fn run_stages(
     let mut report = Report {
         tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
         job: job.name.clone().unwrap_or_else(|| "job".into()),
-        model: format!("{:?}", job.model.kind).to_lowercase(),
+        model: kind.name().to_string(),
         units: "mm".into(),
         surface: design.description.clone(),
         vertices: mesh.vertices.len(),
@@ -585,15 +592,11 @@ fn run_stages(
         warnings: warning.iter().cloned().collect(),
         ..Report::default()
     };
-    if job.model.kind == ModelKind::Conical {
-        report.figures.insert(
-            "conical_defect".into(),
-            conical_stats(&mesh).unwrap_or_default(),
-        );
-        report.initial_figures.insert(
-            "conical_defect".into(),
-            conical_stats(&initial_mesh).unwrap_or_default(),
-        );
+    for (name, stats) in kind.model_figures(&mesh) {
+        report.figures.insert(name.into(), stats);
+    }
+    for (name, stats) in kind.model_figures(&initial_mesh) {
+        report.initial_figures.insert(name.into(), stats);
     }
     report.figures.insert(
         "flatten_deviation_mm".into(),
@@ -616,7 +619,7 @@ fn run_stages(
     // built-in surface or on a design mesh's fit over a parametrisation. A designer's layout
     // (`model.init`, a quad design mesh) is kept as drawn, and a layout on a height-field fit
     // is not trimmed yet, so theirs is only reported.
-    let generated = job.model.kind == ModelKind::Pq
+    let generated = kind.trims_boundary()
         && job.model.init.is_none()
         && (design.mesh.is_none() || report.trim.is_some());
     check_tolerances(job, generated, &mut report);
@@ -672,7 +675,7 @@ fn extended_surface(
     job: &Job,
     design: &Design,
 ) -> Option<surfaces::Analytic<Box<dyn ParametricSurface>>> {
-    if job.model.kind != ModelKind::Pq
+    if !job.kind().trims_boundary()
         || job.model.init.is_some()
         || job.solver.boundary == solver::BoundaryMode::Sliding
     {
@@ -718,12 +721,6 @@ struct Structure {
 
 /// Beam twist in degrees over the beams between interior nodes and over those touching the
 /// boundary, for axes `axes`.
-/// Conical defect statistics over the interior vertices of valence 4 (`None` without any).
-fn conical_stats(mesh: &PolyMesh) -> Option<Stats> {
-    let d: Vec<Real> = quality::conical_defects(mesh).iter().map(|d| d.1).collect();
-    (!d.is_empty()).then(|| Stats::of(&d))
-}
-
 fn twist_split(mesh: &PolyMesh, axes: &[Vec3]) -> (Stats, Stats) {
     let boundary = mesh.boundary_vertices();
     let p = &mesh.vertices;
@@ -736,7 +733,8 @@ fn twist_split(mesh: &PolyMesh, axes: &[Vec3]) -> (Stats, Stats) {
 /// Chooses node axes (cone axes on conical meshes, optimised ones otherwise), lays out the
 /// beams, and for conical meshes makes the exact offset, its curvature and the web plates.
 fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
-    let conical = job.model.kind == ModelKind::Conical;
+    // Cone axes and the exact offset layer: kinds with an offset (conical).
+    let conical = job.kind().has_offset();
     let settings = job.beams.clone().unwrap_or_default();
     let naive = fabricate::axes::area_weighted_normals(mesh);
     let (axes, how) = if conical {
@@ -799,7 +797,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
     notes.extend(fabricate::clash::clash_note(&beams, clash_tolerance));
     let (mut offset, mut curvature, mut webs) = (None, None, None);
     if conical {
-        let d = job.model.offset;
+        let d = job.model.offset_mm();
         let off = fabricate::axes::offset_mesh(mesh, &axes, d)
             .map_err(|e| Error::Model(format!("offset layer (model.offset = {d} mm): {e}")))?;
         let errors = quality::offset_errors(mesh, &off, d);
@@ -848,7 +846,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
             sheet_height_mm: settings.web_sheet_height,
             area_m2: tonnage.webs_m2,
         }),
-        offset_mm: offset.as_ref().map(|_| job.model.offset),
+        offset_mm: offset.as_ref().map(|_| job.model.offset_mm()),
         web_sheets: webs.as_ref().map_or(0, |w| w.sheets.len()),
         web_utilisation: webs.as_ref().map_or(0.0, |w| w.utilisation()),
         notes,
@@ -872,69 +870,31 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
         .collect()
 }
 
-/// Beam twist tolerance of conical models when the job sets none (design bar: 0.001°).
-const CONICAL_TWIST_DEG: Real = 1e-3;
-
-/// Beam twist tolerance of gridshells when the job sets none: a standard node connector (a
-/// hub with fin plates in the planes of its beams' end cuts, see `docs/beams.md`) meets each
-/// beam's web with half the twist; at 2° a 120 mm web stands 2.1 mm off its fin at the far
-/// edge, about the step between plies EN 1090-2 accepts in a non-preloaded bolted joint
-/// without packing plates (2 mm).
-pub const GRIDSHELL_TWIST_DEG: Real = 2.0;
-
-/// Largest angle between a gridshell's node axes and the surface normals when the job sets
-/// none: the hub, its cap and the cladding seat on it are detailed square to the surface.
-pub const GRIDSHELL_AXIS_NORMAL_DEG: Real = 15.0;
-
 /// Compares figures with the job's tolerances and records every miss; `generated`: the
 /// layout was generated (not the designer's), so coverage is checked by default.
 fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
     let t = &job.tolerances;
-    let gridshell = job.model.kind == ModelKind::Gridshell;
-    let twist_default = match job.model.kind {
-        ModelKind::Conical => Some(CONICAL_TWIST_DEG),
-        ModelKind::Gridshell => Some(GRIDSHELL_TWIST_DEG),
-        _ => None,
-    };
-    let checks = [
-        ("planarity", "max", "planarity", t.planarity),
-        ("closeness", "mean", "closeness_mean", t.closeness_mean),
-        ("closeness", "max", "closeness", t.closeness_max),
-        (
-            "angle_sum_defect",
-            "max",
-            "angle_sum_defect",
-            t.angle_sum_defect,
-        ),
-        ("conical_defect", "max", "conical_defect", t.conical_defect),
-        ("offset_error", "max", "offset_error", t.offset_error),
-        (
-            "offset_normal_angle_deg",
-            "max",
-            "offset_normal_angle_deg",
-            t.offset_normal_angle_deg,
-        ),
-        (
-            "beam_twist_deg",
-            "max",
-            "beam_twist_deg",
-            t.beam_twist_deg.or(twist_default),
-        ),
-        ("beam_clash_mm", "max", "beam_clash_mm", t.beam_clash_mm),
-        (
-            "node_axis_normal_angle_deg",
-            "max",
-            "node_axis_normal_angle_deg",
-            t.node_axis_normal_angle_deg
-                .or(gridshell.then_some(GRIDSHELL_AXIS_NORMAL_DEG)),
-        ),
-    ];
+    let kind = job.kind();
+    // Every declared figure with its tolerance keys, in declaration order.
+    let checks = quality::FIGURES.iter().flat_map(|f| {
+        f.tolerances.iter().map(|&(key, job_key, statistic)| {
+            let tolerance = t.get(job_key).or(kind.default_tolerance(job_key));
+            (f.name, statistic.as_str(), key, tolerance)
+        })
+    });
     let mut checked = std::collections::BTreeSet::new();
     for (figure, statistic, key, tolerance) in checks {
         let Some(tolerance) = tolerance else { continue };
-        // A figure the model does not produce is not checked.
-        let Some(stats) = report.figures.get(figure).copied() else {
-            continue;
+        // A figure the model does not report is not checked (a tolerance the job sets for one
+        // was refused when the job was read); one it reports but did not produce is a miss.
+        let stats = match report.figures.get(figure).copied() {
+            Some(stats) => stats,
+            None if kind.reports(figure, job) => Stats {
+                max: Real::NAN,
+                mean: Real::NAN,
+                p95: Real::NAN,
+            },
+            None => continue,
         };
         report.tolerances.insert(key.to_string(), tolerance);
         checked.insert(figure);
@@ -1149,29 +1109,19 @@ fn preview_outputs(
             .map_err(|e| output_error(name, e))?;
         files.push((name.to_string(), png));
     }
-    let meshes = [
-        (
-            "previews/planarity-before.png",
-            initial,
-            "PLANARITY BEFORE OPTIMISATION",
-        ),
-        (
-            "previews/planarity-after.png",
-            mesh,
-            "PLANARITY AFTER OPTIMISATION",
-        ),
-    ];
-    // A gridshell is built as given: one planarity preview, no before and after.
-    let gridshell = job.model.kind == ModelKind::Gridshell;
-    let meshes: Vec<_> = if gridshell {
-        vec![(
-            "previews/planarity.png",
-            mesh,
-            "PLANARITY OF THE MESH AS BUILT",
-        )]
-    } else {
-        meshes.to_vec()
-    };
+    // Before and after, or only the mesh as built (a gridshell): the kind says which.
+    let meshes: Vec<_> = job
+        .kind()
+        .planarity_previews()
+        .iter()
+        .map(|&(name, which, title)| {
+            let m = match which {
+                PreviewMesh::Initial => initial,
+                PreviewMesh::Result => mesh,
+            };
+            (name, m, title)
+        })
+        .collect();
     // One scale for the before and after images, so they compare: the fixed decades of
     // `ColorScale::PLANARITY`, widened to whole decades around the data where it reaches past
     // them (an optimised mesh flat to 1e-13 gets its own colours, not the floor's).
@@ -1384,7 +1334,7 @@ pub fn check(
     };
     let mut figures = figure_map(&mesh, surface.as_ref().map(|s| s as &dyn Surface));
     // Whether the mesh has exact offsets, and how much its beams twist about vertex normals.
-    if let Some(c) = conical_stats(&mesh) {
+    if let Some(c) = model::conical::conical_stats(&mesh) {
         figures.insert("conical_defect".into(), c);
     }
     let (inner, outer) = twist_split(&mesh, &fabricate::axes::area_weighted_normals(&mesh));
@@ -1468,6 +1418,9 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
             report.unchecked.join(", ")
         );
     }
+    for note in &report.notes {
+        let _ = writeln!(s, "note: {note}");
+    }
     if report.ok {
         let _ = writeln!(s, "all tolerances met; outputs in {}", out_dir.display());
     } else {
@@ -1496,4 +1449,305 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
         );
     }
     s
+}
+
+/// Relative accuracy of the strip boundary polylines handed to fabrication and written to
+/// `model.obj` (their lengths against the curves').
+pub const STRIP_LENGTH_ACCURACY: Real = 1e-5;
+
+/// The initial strip model of a job and the planes its curves are held in.
+fn initial_strips(
+    job: &Job,
+    design: &Design,
+    section: &crate::job::DstripSection,
+) -> Result<(model::dstrip::StripModel, Vec<model::dstrip::CurvePlane>), Error> {
+    let model_error =
+        |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
+    let param = design
+        .surface
+        .parametric()
+        .ok_or_else(|| model_error(&"D-strip models need a built-in design surface"))?;
+    match section.init {
+        crate::job::DstripInit::Sections => {
+            let d = section.direction;
+            let dir = Vec3::new(d[0], d[1], d[2]).normalize();
+            let heights = match &section.heights {
+                Some(h) => h.clone(),
+                None => {
+                    let tess = design.surface.surface().tessellate(1e-3);
+                    let along = tess.vertices.iter().map(|p| dir.dot(p));
+                    let (lo, hi) = along.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    });
+                    let count = ((hi - lo) / section.spacing).floor() as usize;
+                    if count < 2 {
+                        return Err(model_error(&format!(
+                            "model.dstrip.spacing: {} mm leaves fewer than 2 sections over the surface's {:.0} mm; give a smaller spacing",
+                            section.spacing,
+                            hi - lo
+                        )));
+                    }
+                    let inset = 0.5 * (hi - lo - (count - 1) as Real * section.spacing);
+                    (0..count)
+                        .map(|k| lo + inset + k as Real * section.spacing)
+                        .collect()
+                }
+            };
+            let (m, planes) =
+                model::dstrip::init::from_sections(param, dir, &heights, section.control_points)
+                    .map_err(|e| model_error(&e))?;
+            Ok((
+                m,
+                if section.planar_sections {
+                    planes
+                } else {
+                    Vec::new()
+                },
+            ))
+        }
+        crate::job::DstripInit::Pq => {
+            let m = &job.model;
+            let mesh = model::parameter_layout(param, m.rows, m.cols, m.panel_size, 1)
+                .map_err(|e| model_error(&e))?;
+            let pq = solver::planarize(
+                &mesh,
+                design.surface.surface(),
+                &job.solver,
+                &mut solver::Silent,
+            )?;
+            let strips = model::dstrip::init::from_grid_rows(&pq.mesh, section.control_points)
+                .map_err(|e| model_error(&e))?;
+            Ok((strips, Vec::new()))
+        }
+    }
+}
+
+/// Strip `k`'s fabrication: the two boundary polylines of every strip, sampled at the same
+/// parameters (ruling `s` joins point `s` of one to point `s` of the other), are what the
+/// unrolling stage takes. It is not part of this version: `None`, and the run says so.
+fn fabricate_strips(_boundaries: &[(Vec<Vec3>, Vec<Vec3>)]) -> Option<Vec<OutputFile>> {
+    None
+}
+
+/// A D-strip run: initial curves, design by subdivision over `model.levels`, figures,
+/// tolerances, and the outputs (`model.obj` with one group `S-<k>` per strip, `surface.obj`,
+/// the report and a developability preview).
+fn run_strips(
+    job: &Job,
+    design: &Design,
+    out_lock: OutputLock,
+    mut laps: Laps,
+    progress: &mut dyn Progress,
+) -> Result<Report, Error> {
+    let section = job.model.dstrip.clone().unwrap_or_default();
+    progress.stage("laying out the strip curves");
+    let (start, planes) = initial_strips(job, design, &section)?;
+    laps.lap("surface_and_init_s");
+    let surface = design.surface.surface();
+    let settings = model::dstrip::StripSettings {
+        max_iterations: job.solver.max_iterations,
+        developability_target_deg: section.developability_target_deg,
+        samples_per_span: section.samples_per_span,
+        closeness_weight: section.closeness_weight,
+        fairness_weight: section.fairness_weight,
+        ..Default::default()
+    };
+    progress.stage(&format!(
+        "optimising {} strips over {} levels",
+        start.strips(),
+        job.model.levels
+    ));
+    let outcomes =
+        model::dstrip::design_by_subdivision(&start, surface, &planes, &settings, job.model.levels)
+            .map_err(|e| Error::Model(format!("{}: {e}", job.source.display())))?;
+    laps.lap("solve_s");
+    let strips = outcomes.last().expect("at least one level").model.clone();
+    let levels: Vec<Level> = outcomes
+        .iter()
+        .enumerate()
+        .map(|(level, o)| Level {
+            level,
+            faces: o.model.strips(),
+            history: o
+                .history
+                .iter()
+                .map(|h| IterationRecord {
+                    iteration: h.iteration,
+                    figures: [(
+                        "strip_developability_deg".to_string(),
+                        h.max_developability_deg,
+                    )]
+                    .into(),
+                    energy: h.energy,
+                    seconds: 0.0,
+                })
+                .collect(),
+            termination: if o.converged {
+                "converged"
+            } else {
+                "max_iterations"
+            }
+            .to_string(),
+        })
+        .collect();
+
+    // The sampled strips: every curve at the same parameters, shared by its two strips.
+    let count = strips.fabrication_samples(STRIP_LENGTH_ACCURACY);
+    let boundaries: Vec<_> = (0..strips.strips())
+        .map(|k| strips.strip_boundaries(k, count))
+        .collect();
+    let row = count + 1;
+    let us: Vec<Real> = (0..=count).map(|s| s as Real / count as Real).collect();
+    let mut mesh = PolyMesh::default();
+    for i in 0..strips.curves.len() {
+        mesh.vertices.extend(strips.polyline(i, &us));
+    }
+    for k in 0..strips.strips() {
+        for s in 0..count {
+            let (a, b) = (k * row + s, (k + 1) * row + s);
+            mesh.faces.push(vec![a, a + 1, b + 1, b]);
+        }
+    }
+    let fabricated = fabricate_strips(&boundaries);
+
+    let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
+    let mut report = Report {
+        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
+        job: job.name.clone().unwrap_or_else(|| "job".into()),
+        model: "dstrip".into(),
+        units: "mm".into(),
+        surface: design.description.clone(),
+        vertices: mesh.vertices.len(),
+        faces: mesh.faces.len(),
+        levels,
+        coverage: coverage(&mesh, &surface_mesh),
+        ..Report::default()
+    };
+    for (name, stats) in strips.figures(surface, section.samples_per_span.max(5)) {
+        report.figures.insert(name.into(), stats);
+    }
+    for (name, stats) in start.figures(surface, section.samples_per_span.max(5)) {
+        report.initial_figures.insert(name.into(), stats);
+    }
+    for f in quality::FIGURES
+        .iter()
+        .filter(|f| model::dstrip::REPORTED_FIGURES.contains(&f.name))
+    {
+        for &(key, job_key, statistic) in f.tolerances {
+            let (Some(tolerance), Some(stats)) = (
+                job.tolerances.get(job_key),
+                report.figures.get(f.name).copied(),
+            ) else {
+                continue;
+            };
+            report.tolerances.insert(key.to_string(), tolerance);
+            let value = if statistic == quality::Statistic::Max {
+                stats.max
+            } else {
+                stats.mean
+            };
+            if value.is_nan() || value > tolerance {
+                report.misses.push(Miss {
+                    figure: f.name.into(),
+                    statistic: statistic.as_str().into(),
+                    value,
+                    tolerance,
+                });
+            }
+        }
+    }
+    report.ok = report.misses.is_empty();
+    // Strips are fabricated only by the unrolling stage; without it nothing is for fabrication.
+    report.for_fabrication = report.ok && fabricated.is_some();
+    if fabricated.is_none() {
+        report.notes.push(
+            "strip unrolling is not part of this version: no strips.dxf or strips.csv; the model is NOT FOR FABRICATION".into(),
+        );
+    }
+
+    laps.lap("figures_s");
+    progress.stage("writing outputs");
+    let marking = if report.for_fabrication {
+        "for fabrication"
+    } else {
+        "NOT FOR FABRICATION: see report.html"
+    };
+    let header = vec![
+        format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
+        marking.to_string(),
+    ];
+    let names: Vec<String> = (0..strips.strips()).map(|k| format!("S-{k}")).collect();
+    let faces: Vec<Vec<usize>> = (0..strips.strips())
+        .map(|k| (k * count..(k + 1) * count).collect())
+        .collect();
+    let groups: Vec<export::obj::ObjGroup> = names
+        .iter()
+        .zip(&faces)
+        .map(|(name, faces)| export::obj::ObjGroup { name, faces })
+        .collect();
+    let mut files: Vec<OutputFile> = vec![
+        (
+            "surface.obj".into(),
+            mesh_to_obj(&surface_mesh, &header, None).into_bytes(),
+        ),
+        (
+            "model.obj".into(),
+            mesh_to_obj(&mesh, &header, Some(&groups)).into_bytes(),
+        ),
+    ];
+    // Each quad shows the largest developability of its two rulings.
+    let dev = strips.developability_deg(&us);
+    let values: Vec<Real> = (0..strips.strips())
+        .flat_map(|k| (0..count).map(move |s| (k, s)))
+        .map(|(k, s)| dev[k][s].max(dev[k][s + 1]))
+        .collect();
+    let name = "previews/developability.png";
+    let outline: Vec<[Vec3; 2]> = surface_mesh
+        .boundary_edges()
+        .into_iter()
+        .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
+        .collect();
+    let options = export::png::MeshPreviewOptions {
+        title: "STRIP DEVELOPABILITY (DEG)".into(),
+        outline,
+        ..Default::default()
+    };
+    let scale = export::png::ColorScale::Log {
+        min: 1e-6,
+        max: 1.0,
+    };
+    let png = export::png::mesh_preview(&mesh, &values, scale, &options)
+        .map_err(|e| output_error(name, e))?;
+    report.previews = vec![name.to_string()];
+    files.push((name.to_string(), png));
+    files.extend(fabricated.unwrap_or_default());
+
+    let out_dir = out_lock.dir().to_path_buf();
+    let io = |path: std::path::PathBuf| {
+        move |source: std::io::Error| Error::Output {
+            path: path.clone(),
+            source,
+        }
+    };
+    let mut stage = out_lock.stage()?;
+    for (name, bytes) in &files {
+        stage.write(name, bytes).map_err(io(out_dir.join(name)))?;
+    }
+    report.files = stage.files().to_vec();
+    report
+        .files
+        .extend(["report.json".to_string(), "report.html".to_string()]);
+    laps.lap("output_s");
+    report.timings = laps.finish();
+    let json = serde_json::to_string_pretty(&report).expect("report serialises");
+    stage
+        .write("report.json", json)
+        .map_err(io(out_dir.clone()))?;
+    let html =
+        export::html::render_report_html(&report).map_err(|e| output_error("report.html", e))?;
+    stage
+        .write("report.html", html)
+        .map_err(io(out_dir.clone()))?;
+    stage.commit()?;
+    Ok(report)
 }

@@ -6,6 +6,7 @@
 use crate::math::Real;
 use crate::quality::Stats;
 use crate::report::{Level, PanelSummary, Report, StructureSummary};
+use crate::solver::IterationRecord;
 use minijinja::{Environment, value::Serde};
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -199,6 +200,9 @@ struct LevelView {
     iterations: usize,
     termination: String,
     final_planarity: String,
+    /// Name of the figure `final_planarity` and the plot's main series show: planarity, or
+    /// for models without faces the first figure their solver records (spaces for `_`).
+    primary_name: String,
     /// Final max conical defect (rad), for conical runs.
     final_conical: Option<String>,
     seconds: String,
@@ -748,6 +752,21 @@ struct Tick {
     label: String,
 }
 
+/// The figure a level's summary and plot lead with: planarity when the solver records it,
+/// else the first figure it records.
+fn primary_name(r: &IterationRecord) -> &str {
+    if r.figures.contains_key("planarity") {
+        "planarity"
+    } else {
+        r.figures.keys().next().map_or("planarity", String::as_str)
+    }
+}
+
+/// The value of [`primary_name`] in a record (NaN when absent).
+fn primary(r: &IterationRecord) -> Real {
+    r.figure(primary_name(r)).unwrap_or(Real::NAN)
+}
+
 impl LevelView {
     fn of(l: &Level, planarity_tol: Option<Real>, conical_tol: Option<Real>) -> LevelView {
         let last = l.history.last();
@@ -756,8 +775,12 @@ impl LevelView {
             faces: l.faces,
             iterations: l.history.len(),
             termination: l.termination.replace('_', " "),
-            final_planarity: last.map_or("—".into(), |h| fmt_num(h.max_planarity)),
-            final_conical: last.and_then(|h| h.max_conical).map(fmt_num),
+            final_planarity: last.map_or("—".into(), |h| fmt_num(primary(h))),
+            primary_name: l
+                .history
+                .first()
+                .map_or("planarity".into(), |h| primary_name(h).replace('_', " ")),
+            final_conical: last.and_then(|h| h.figure("conical_defect")).map(fmt_num),
             seconds: fmt_seconds(
                 l.history
                     .iter()
@@ -922,25 +945,22 @@ impl Plot {
             p1: Self::RIGHT,
         };
         let tol = planarity_tol.filter(|t| t.is_finite() && *t > 0.0);
-        let conical = h.iter().any(|r| r.max_conical.is_some());
+        let conical = h.iter().any(|r| r.figure("conical_defect").is_some());
         let ctol = conical_tol.filter(|t| conical && t.is_finite() && *t > 0.0);
         // Planarity decides between a log and a linear axis; on a log axis conical defects of
         // zero are left out (a gap in the line) rather than turning the axis linear.
         let log = h
             .iter()
-            .map(|r| r.max_planarity)
+            .map(primary)
             .filter(|v| v.is_finite())
             .all(|v| v > 0.0);
         let cone_values = h
             .iter()
-            .filter_map(|r| r.max_conical)
+            .filter_map(|r| r.figure("conical_defect"))
             .chain(ctol)
             .filter(|v| !log || *v > 0.0);
         let y = Axis::fit(
-            h.iter()
-                .map(|r| r.max_planarity)
-                .chain(tol)
-                .chain(cone_values),
+            h.iter().map(primary).chain(tol).chain(cone_values),
             true,
             Self::BOTTOM,
             Self::TOP,
@@ -949,14 +969,11 @@ impl Plot {
         let pt = |ax: &Option<Axis>, i: usize, v: f64| -> Option<[f64; 2]> {
             Some([x.map(i as f64)?, ax.as_ref()?.map(v)?])
         };
-        let pl: Vec<Option<[f64; 2]>> = h
-            .iter()
-            .map(|r| pt(&y, r.iteration, r.max_planarity))
-            .collect();
+        let pl: Vec<Option<[f64; 2]>> = h.iter().map(|r| pt(&y, r.iteration, primary(r))).collect();
         let en: Vec<Option<[f64; 2]>> = h.iter().map(|r| pt(&y2, r.iteration, r.energy)).collect();
         let co: Vec<Option<[f64; 2]>> = h
             .iter()
-            .map(|r| pt(&y, r.iteration, r.max_conical?))
+            .map(|r| pt(&y, r.iteration, r.figure("conical_defect")?))
             .collect();
         let points = |ps: &[Option<[f64; 2]>]| -> Vec<[f64; 2]> {
             ps.iter()
@@ -1004,7 +1021,6 @@ mod tests {
     use super::*;
     use crate::quality::Stats;
     use crate::report::{Miss, PanelSummary, SheetSummary};
-    use crate::solver::IterationRecord;
 
     fn history(n: usize, from: f64, to: f64) -> Vec<IterationRecord> {
         (1..=n)
@@ -1013,8 +1029,7 @@ mod tests {
                 let p = 10f64.powf(from.log10() + (to.log10() - from.log10()) * t);
                 IterationRecord {
                     iteration: i,
-                    max_planarity: p,
-                    max_conical: None,
+                    figures: [("planarity".to_string(), p)].into(),
                     energy: 50.0 * p.sqrt(),
                     seconds: 0.04,
                 }
@@ -1140,12 +1155,33 @@ mod tests {
     }
 
     #[test]
+    fn a_history_without_planarity_leads_with_its_own_figure() {
+        let mut r = sample(true);
+        for l in &mut r.levels {
+            for h in &mut l.history {
+                let v = h.max_planarity();
+                h.figures.clear();
+                h.figures.insert("strip_developability_deg".into(), v);
+            }
+        }
+        let html = render_report_html(&r).unwrap();
+        assert!(
+            html.contains("final max strip developability deg"),
+            "{html}"
+        );
+        assert!(html.contains("max strip developability deg (log)"));
+        assert!(!html.contains("final max planarity"));
+    }
+
+    #[test]
     fn page_is_offline_and_escaped() {
         let mut r = sample(false);
         r.job = "<script>alert(1)</script>".into();
         r.previews.push("https://example.com/x.png".into());
         r.files.push("http://example.com/y".into());
-        r.levels[0].history[3].max_planarity = f64::NAN;
+        r.levels[0].history[3]
+            .figures
+            .insert("planarity".into(), f64::NAN);
         r.levels[1].history[2].energy = -1.0;
         let html = render_report_html(&r).unwrap();
         assert!(!html.contains("http://") && !html.contains("https://"));
@@ -1276,11 +1312,14 @@ mod tests {
         r.tolerances.insert("conical_defect".into(), 1e-6);
         for l in &mut r.levels {
             for h in &mut l.history {
-                h.max_conical = Some(h.max_planarity * 0.03);
+                let c = h.max_planarity() * 0.03;
+                h.figures.insert("conical_defect".into(), c);
             }
         }
         // A defect of exactly zero leaves a gap; it does not make the axis linear.
-        r.levels[1].history[14].max_conical = Some(0.0);
+        r.levels[1].history[14]
+            .figures
+            .insert("conical_defect".into(), 0.0);
         let html = render_report_html(&r).unwrap();
         assert_eq!(html.matches("<path class=\"conical\"").count(), 2);
         assert!(html.contains("max conical defect (rad)"), "legend entry");
