@@ -7,7 +7,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// Jobs timed, relative to the crate root.
-const JOBS: [&str; 1] = ["benches/jobs/roof-40k.toml"];
+const JOBS: [&str; 2] = ["benches/jobs/roof-40k.toml", "benches/jobs/torus-250k.toml"];
 /// How often the child's peak memory is sampled.
 const POLL: Duration = Duration::from_millis(5);
 
@@ -85,5 +85,15 @@ fn main() {
             peak as f64 / 1024.0
         );
         println!("  stage timings: {}", report["timings"]);
+        // The output stage and the size of the cut sheets per panel (issue 13: under 3 s and
+        // under 1 KB per panel on the 250,000-panel torus grid).
+        let faces = report["faces"].as_f64().unwrap_or(f64::NAN);
+        let dxf_bytes = std::fs::metadata(out.join("panels.dxf")).map_or(0, |m| m.len());
+        println!(
+            "  output stage {:.2} s, panels.dxf {:.1} MB = {:.0} bytes per panel",
+            report["timings"]["output_s"].as_f64().unwrap_or(f64::NAN),
+            dxf_bytes as f64 / 1e6,
+            dxf_bytes as f64 / faces
+        );
     }
 }

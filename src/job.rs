@@ -275,6 +275,8 @@ pub struct OutputSection {
     pub dxf_version: DxfVersion,
     /// Sheets drawn as PNG previews (the first ones; the DXF always has every sheet).
     pub sheet_previews: usize,
+    /// Also write each sheet as its own DXF (`sheets/sheet-<n>.dxf`, the sheet at the origin).
+    pub dxf_per_sheet: bool,
 }
 
 impl Default for OutputSection {
@@ -283,6 +285,7 @@ impl Default for OutputSection {
             dir: None,
             dxf_version: DxfVersion::default(),
             sheet_previews: 40,
+            dxf_per_sheet: false,
         }
     }
 }
@@ -850,7 +853,7 @@ mod tests {
             "[surface]\nmesh = \"roof.obj\"\n[model]\nkind = \"pq\"\ninit = \"layout.obj\"\n",
         )
         .unwrap();
-        assert_eq!(j.fabrication.joint_gap, 0.0);
+        assert_eq!(j.fabrication.joint_gap(), 12.0);
         assert_eq!(j.model.levels, 2);
     }
 

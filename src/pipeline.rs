@@ -806,7 +806,36 @@ fn fill_fabrication(report: &mut Report, layout: &PanelLayout) {
 /// A formatted output file: name relative to the output folder, and its bytes.
 type OutputFile = (String, Vec<u8>);
 
-/// Text outputs: the surface and model OBJ files, the DXF cut sheets and the panel schedule.
+/// The cut sheets, streamed into the staging folder: `panels.dxf` with every sheet and, with
+/// `output.dxf_per_sheet`, `sheets/sheet-<n>.dxf` with one sheet each at the origin.
+fn write_cut_sheets(
+    job: &Job,
+    layout: &PanelLayout,
+    report: &Report,
+    paths: &[(String, std::path::PathBuf, Option<usize>)],
+) -> Result<(), Error> {
+    let options = export::dxf::DxfOptions {
+        version: job.output.dxf_version,
+        for_fabrication: report.for_fabrication,
+        ..Default::default()
+    };
+    let sheets = export::dxf::CutSheets::new(layout);
+    for (name, path, sheet) in paths {
+        let io = |source| Error::Output {
+            path: path.clone(),
+            source,
+        };
+        let file = std::fs::File::create(path).map_err(io)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        sheets
+            .write(&options, *sheet, &mut w)
+            .map_err(|e| output_error(name, e))?;
+        std::io::Write::flush(&mut w).map_err(io)?;
+    }
+    Ok(())
+}
+
+/// Text outputs: the surface and model OBJ files and the panel schedule.
 fn text_outputs(
     job: &Job,
     surface_mesh: &PolyMesh,
@@ -829,8 +858,6 @@ fn text_outputs(
         for_fabrication: report.for_fabrication,
         ..Default::default()
     };
-    let dxf = export::dxf::panels_dxf_string(layout, &dxf_options)
-        .map_err(|e| output_error("panels.dxf", e))?;
     let csv = export::csv::panels_csv(
         layout,
         &quality::angle_defects(mesh),
@@ -845,7 +872,6 @@ fn text_outputs(
             "model.obj".into(),
             mesh_to_obj(mesh, &header, None).into_bytes(),
         ),
-        ("panels.dxf".into(), dxf.into_bytes()),
         ("panels.csv".into(), csv),
     ];
     let Some(st) = structure else {
@@ -881,13 +907,12 @@ fn text_outputs(
     Ok(files)
 }
 
-/// Preview images: the mesh coloured by planarity before and after, and the first sheets.
+/// Mesh preview images: the mesh coloured by planarity before and after, beam twist, curvature.
 fn preview_outputs(
     job: &Job,
     outline: &[[Vec3; 2]],
     initial: &PolyMesh,
     mesh: &PolyMesh,
-    layout: &PanelLayout,
     structure: Option<&Structure>,
 ) -> Result<Vec<OutputFile>, Error> {
     let mut files = Vec::new();
@@ -987,6 +1012,12 @@ fn preview_outputs(
         .map_err(|e| output_error(name, e))?;
         files.push((name.to_string(), png));
     }
+    Ok(files)
+}
+
+/// Previews of the first `output.sheet_previews` sheets.
+fn sheet_previews(job: &Job, layout: &PanelLayout) -> Result<Vec<OutputFile>, Error> {
+    let mut files = Vec::new();
     for sheet in layout.sheets.iter().take(job.output.sheet_previews) {
         let name = format!("previews/sheet-{}.png", sheet.number);
         let outlines: Vec<Vec<_>> = sheet
@@ -1046,7 +1077,26 @@ fn write_outputs(
             source,
         }
     };
+    let out_dir = &out_lock.dir().to_path_buf();
+    let mut stage = out_lock.stage()?;
+    // The cut sheets are the largest files: streamed straight into the staging folder.
+    let mut dxf_paths = vec![(
+        "panels.dxf".to_string(),
+        stage
+            .path("panels.dxf")
+            .map_err(io(&out_dir.join("panels.dxf")))?,
+        None,
+    )];
+    if job.output.dxf_per_sheet {
+        for sheet in &layout.sheets {
+            let name = format!("sheets/sheet-{}.dxf", sheet.number);
+            let path = stage.path(&name).map_err(io(&out_dir.join(&name)))?;
+            dxf_paths.push((name, path, Some(sheet.number)));
+        }
+    }
     let (text, previews) = std::thread::scope(|scope| {
+        let dxf = scope.spawn(|| write_cut_sheets(job, layout, report, &dxf_paths));
+        let sheets = scope.spawn(|| sheet_previews(job, layout));
         let text = scope.spawn(|| {
             let t = Instant::now();
             text_outputs(job, surface_mesh, mesh, layout, structure, report)
@@ -1059,21 +1109,28 @@ fn write_outputs(
             .into_iter()
             .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
             .collect();
-        let previews = preview_outputs(job, &outline, initial, mesh, layout, structure)
+        let previews = preview_outputs(job, &outline, initial, mesh, structure)
             .map(|f| (f, t.elapsed().as_secs_f64()));
-        (
-            text.join()
-                .unwrap_or_else(|_| Err(output_error("text outputs", "formatting thread failed"))),
-            previews,
-        )
+        let failed = |what: &str| output_error(what, "formatting thread failed");
+        let previews = previews.and_then(|(mut files, s)| {
+            files.extend(
+                sheets
+                    .join()
+                    .unwrap_or_else(|_| Err(failed("sheet previews")))?,
+            );
+            Ok((files, s))
+        });
+        let text = dxf
+            .join()
+            .unwrap_or_else(|_| Err(failed("panels.dxf")))
+            .and_then(|()| text.join().unwrap_or_else(|_| Err(failed("text outputs"))));
+        (text, previews)
     });
     let (text, text_s) = text?;
     let (previews, previews_s) = previews?;
     timings.insert("output_text_files_s".into(), text_s);
     timings.insert("output_previews_s".into(), previews_s);
 
-    let out_dir = &out_lock.dir().to_path_buf();
-    let mut stage = out_lock.stage()?;
     for (name, bytes) in text.iter().chain(&previews) {
         stage.write(name, bytes).map_err(io(&out_dir.join(name)))?;
     }

@@ -80,6 +80,18 @@ for e in doc.modelspace():
         d["closed"] = bool(e.is_closed)
     elif e.dxftype() == "TEXT":
         d["text"] = e.dxf.text
+        d["at"] = [e.dxf.insert.x, e.dxf.insert.y]
+    elif e.dxftype() == "INSERT":
+        d["block"] = e.dxf.name
+        d["at"] = [e.dxf.insert.x, e.dxf.insert.y]
+        strokes = []
+        for v in e.virtual_entities():
+            if v.dxftype() == "LWPOLYLINE":
+                strokes.append([list(p) for p in v.get_points("xy")])
+            elif v.dxftype() == "POLYLINE":
+                strokes.append([[q.dxf.location.x, q.dxf.location.y] for q in v.vertices])
+            d.setdefault("layers", []).append(v.dxf.layer)
+        d["strokes"] = strokes
     out["entities"].append(d)
 print(json.dumps(out))
 "#;
@@ -147,7 +159,7 @@ fn check_cut_lengths(layout: &PanelLayout, m: &PolyMesh, gap: Real, cuts: &[Vec<
 fn check_ezdxf(version: DxfVersion, gap: Real, for_fabrication: bool) {
     let m = mesh();
     let settings = FabricationSettings {
-        joint_gap: gap,
+        joint_gap: Some(gap),
         ..Default::default()
     };
     let layout = layout_panels(&m, &settings).expect("layout");
@@ -199,7 +211,10 @@ fn check_ezdxf(version: DxfVersion, gap: Real, for_fabrication: bool) {
     for e in ents {
         assert_eq!(e["color"], 256, "entity not BYLAYER: {e}");
         let t = e["type"].as_str().unwrap();
-        assert!(t == poly || t == "TEXT", "unexpected entity type {t}");
+        assert!(
+            t == poly || t == "TEXT" || t == "INSERT",
+            "unexpected entity type {t}"
+        );
     }
     let cuts: Vec<Vec<[Real; 2]>> = ents
         .iter()
@@ -218,10 +233,108 @@ fn check_ezdxf(version: DxfVersion, gap: Real, for_fabrication: bool) {
     for p in &layout.panels {
         assert!(labels.contains(&p.id.as_str()), "label {} missing", p.id);
     }
-    let engraved = ents.iter().filter(|e| e["layer"] == "ENGRAVE").count();
-    assert!(engraved >= layout.panels.len(), "every ID engraved");
+    check_engraving(ents, &cuts, settings.engrave_clearance);
     let warned = ents.iter().any(|e| e["text"] == "NOT FOR FABRICATION");
     assert_eq!(warned, !for_fabrication);
+}
+
+fn point_in(p: [Real; 2], poly: &[[Real; 2]]) -> bool {
+    let mut inside = false;
+    let n = poly.len();
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+fn point_segment(p: [Real; 2], a: [Real; 2], b: [Real; 2]) -> Real {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+}
+
+/// Every part's ID is engraved once (its INSERTs, read in x order, spell the LABEL inside the
+/// same outline), on layer ENGRAVE, and every engraved stroke lies inside its part at least
+/// `clearance` from every cut line (sampled along each stroke segment).
+fn check_engraving(ents: &[serde_json::Value], cuts: &[Vec<[Real; 2]>], clearance: Real) {
+    let mut spelled: Vec<Vec<(Real, String)>> = vec![Vec::new(); cuts.len()];
+    let mut closest = Real::INFINITY;
+    for e in ents.iter().filter(|e| e["type"] == "INSERT") {
+        assert_eq!(e["layer"], "ENGRAVE");
+        let strokes: Vec<Vec<[Real; 2]>> = e["strokes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(points)
+            .collect();
+        for l in e["layers"].as_array().into_iter().flatten() {
+            assert_eq!(l, "ENGRAVE", "block strokes on layer ENGRAVE");
+        }
+        let first = strokes
+            .iter()
+            .flatten()
+            .next()
+            .copied()
+            .unwrap_or(points(&serde_json::json!([e["at"]]))[0]);
+        let holder = cuts
+            .iter()
+            .position(|c| point_in(first, c))
+            .expect("an engraved ID lies inside a CUT outline");
+        let cut = &cuts[holder];
+        for s in &strokes {
+            for w in s.windows(2) {
+                for k in 0..=8 {
+                    let t = k as Real / 8.0;
+                    let p = [
+                        w[0][0] + t * (w[1][0] - w[0][0]),
+                        w[0][1] + t * (w[1][1] - w[0][1]),
+                    ];
+                    assert!(point_in(p, cut), "engraved stroke leaves its part");
+                    for i in 0..cut.len() {
+                        let d = point_segment(p, cut[i], cut[(i + 1) % cut.len()]);
+                        closest = closest.min(d);
+                    }
+                }
+            }
+        }
+        let name = e["block"].as_str().unwrap();
+        let token = name
+            .strip_prefix("ID_")
+            .expect("ID blocks are named ID_<piece>");
+        spelled[holder].push((e["at"][0].as_f64().unwrap(), token.to_string()));
+    }
+    assert!(
+        closest >= clearance - 1e-3,
+        "an engraved stroke is {closest:.4} from a cut line, less than {clearance}"
+    );
+    for (k, cut) in cuts.iter().enumerate() {
+        let mut pieces = spelled[k].clone();
+        pieces.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let id: String = pieces.into_iter().map(|p| p.1).collect();
+        let labels: Vec<&str> = ents
+            .iter()
+            .filter(|e| {
+                e["layer"] == "LABEL" && point_in(points(&serde_json::json!([e["at"]]))[0], cut)
+            })
+            .map(|e| e["text"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            labels,
+            vec![id.as_str()],
+            "outline {k}: engraved ID and LABEL"
+        );
+    }
 }
 
 #[test]
@@ -247,7 +360,7 @@ fn dxf_crate_reads_same_lengths() {
     let layout = layout_panels(
         &m,
         &FabricationSettings {
-            joint_gap: gap,
+            joint_gap: Some(gap),
             ..Default::default()
         },
     )

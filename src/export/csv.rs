@@ -27,6 +27,13 @@ pub fn panels_csv(layout: &PanelLayout, angle_defects: &[Real], for_fabrication:
         "x_mm",
         "y_mm",
         "rotation_deg",
+        "kind",
+        "centroid_x_mm",
+        "centroid_y_mm",
+        "centroid_z_mm",
+        "normal_x",
+        "normal_y",
+        "normal_z",
     ];
     // Writing into a Vec cannot fail.
     let _ = w.write_record(header);
@@ -46,6 +53,13 @@ pub fn panels_csv(layout: &PanelLayout, angle_defects: &[Real], for_fabrication:
             format!("{:.3}", local.x),
             format!("{:.3}", local.y),
             format!("{:.4}", placement.rotation.to_degrees()),
+            panel.kind.as_str().to_string(),
+            format!("{:.3}", panel.centroid.x),
+            format!("{:.3}", panel.centroid.y),
+            format!("{:.3}", panel.centroid.z),
+            format!("{:.6}", panel.normal.x),
+            format!("{:.6}", panel.normal.y),
+            format!("{:.6}", panel.normal.z),
         ]);
     }
     w.into_inner().unwrap_or_default()

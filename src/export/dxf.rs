@@ -5,11 +5,16 @@
 //! input and passes a strict reader's audit without repairs.
 
 use crate::export::stroke_font;
-use crate::fabricate::geometry::{bounds, point_in_polygon, signed_area};
-use crate::fabricate::{PanelLayout, Placement};
+use crate::fabricate::geometry::{
+    bounds, centroid, cross, point_in_polygon, segment_distance, segments_intersect,
+};
+use crate::fabricate::{EngravePosition, PanelLayout, Sheet, SheetSide};
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+use std::collections::BTreeSet;
 use std::fmt::{Display, Write as _};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// DXF file version.
@@ -114,10 +119,6 @@ const ORIGIN_MARK_FRACTION: Real = 0.03;
 const SHEET_TEXT_FACTOR: Real = 2.0;
 /// Largest share of a part's width the engraved ID may take.
 const LABEL_WIDTH_SHARE: Real = 0.6;
-/// Largest share of a part's height one line of ID may take (engraving plus label below it).
-const LABEL_HEIGHT_SHARE: Real = 0.2;
-/// Times the ID is shrunk by a quarter to fit inside its part before it is left out.
-const LABEL_SHRINK_STEPS: usize = 8;
 /// Match mark on the first edge, as a multiple of the label height.
 const MATCH_MARK_FACTOR: Real = 0.8;
 /// Warning text height as a fraction of the sheet height.
@@ -129,128 +130,466 @@ const LINE_GAP: Real = 0.5;
 /// ACI colour value meaning "use the layer's colour".
 const BYLAYER: i32 = 256;
 
-/// Writes the layout's cut sheets to `path` (the caller takes care of atomic renaming).
+/// Writes the layout's cut sheets, every sheet, to `path` (the caller takes care of atomic
+/// renaming). The file is streamed, never held in memory whole.
 pub fn write_panels_dxf(
     layout: &PanelLayout,
     options: &DxfOptions,
     path: &Path,
 ) -> Result<(), DxfError> {
-    let text = panels_dxf_string(layout, options)?;
-    std::fs::write(path, text).map_err(|source| DxfError::Io {
+    let io = |source| DxfError::Io {
         path: path.to_path_buf(),
         source,
-    })
+    };
+    let file = std::fs::File::create(path).map_err(io)?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    CutSheets::new(layout).write(options, None, &mut w)?;
+    w.flush().map_err(io)
 }
 
 /// The DXF text of the layout's cut sheets.
 pub fn panels_dxf_string(layout: &PanelLayout, options: &DxfOptions) -> Result<String, DxfError> {
-    let drawing = build_drawing(layout, options);
-    for e in &drawing {
-        if e.points
+    let mut out = Vec::new();
+    CutSheets::new(layout).write(options, None, &mut out)?;
+    Ok(String::from_utf8(out).unwrap_or_default())
+}
+
+/// Where a part's ID is engraved: the strokes of `id` with capital height `height` and their
+/// lower-left corner at `at`; the LABEL text sits one and a half heights below.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdPlacement {
+    /// Capital height of the engraving and the label.
+    pub height: Real,
+    /// Lower-left corner of the engraved ID.
+    pub at: Vec2,
+}
+
+impl IdPlacement {
+    /// Lower-left corner of the LABEL text.
+    pub fn label_at(&self) -> Vec2 {
+        self.at - Vec2::new(0.0, (1.0 + LINE_GAP) * self.height)
+    }
+
+    /// The rectangle the engraving and the label take, as (lower-left, upper-right).
+    pub fn block(&self, id: &str) -> (Vec2, Vec2) {
+        let w = stroke_font::text_width(id, self.height);
+        (self.label_at(), self.at + Vec2::new(w, self.height))
+    }
+}
+
+/// Height of the engraving plus the label under it, in letter heights.
+const BLOCK_HEIGHTS: Real = 2.0 + LINE_GAP;
+/// Steps by which the ID shrinks (each by a fifth) before it is left out.
+const ID_SHRINK_STEPS: usize = 16;
+/// Times the clearance is halved for a part too small to keep the set clearance.
+const CLEARANCE_STEPS: usize = 6;
+/// Positions tried along a ray on outlines that are not convex.
+const RAY_STEPS: usize = 32;
+
+/// Where the ID of a part with the placed (counter-clockwise) `outline` goes: as large as
+/// `max_height` allows, inside the outline with at least `clearance` between the block of
+/// engraving and label and every cut line (a part too small for that gets the largest of
+/// `clearance / 2^k`, k up to 6, it allows), placed by `position`. `first_edge` is the index of
+/// the outline corner that ends the face's first edge (1, or the last corner when mirrored).
+/// `None` when no height fits.
+pub fn place_id(
+    id: &str,
+    outline: &[Vec2],
+    first_edge: usize,
+    max_height: Real,
+    clearance: Real,
+    position: EngravePosition,
+) -> Option<IdPlacement> {
+    let (lo, hi) = bounds(outline)?;
+    let size = hi - lo;
+    let per_height = stroke_font::text_width(id, 1.0).max(Real::EPSILON);
+    let mut h = max_height
+        .min(LABEL_WIDTH_SHARE * size.x / per_height)
+        .min(size.y / BLOCK_HEIGHTS);
+    if !h.is_finite() || h <= 0.0 || outline.len() < 3 {
+        return None;
+    }
+    let c = centroid(outline);
+    let n = outline.len();
+    let convex = (0..n).all(|k| {
+        let (a, b, d) = (outline[k], outline[(k + 1) % n], outline[(k + 2) % n]);
+        cross(&(b - a), &(d - b)) >= 0.0
+    });
+    let starts: Vec<Vec2> = match position {
+        EngravePosition::Corner => outline.to_vec(),
+        EngravePosition::Edge => vec![0.5 * (outline[0] + outline[first_edge.min(n - 1)])],
+        EngravePosition::Centre => vec![c],
+    };
+    let h0 = h;
+    for step in 0..ID_SHRINK_STEPS * (CLEARANCE_STEPS + 1) {
+        // Each clearance first with every height; parts too narrow for the set clearance
+        // (slivers, small fill triangles) get the largest clearance they allow.
+        if step % ID_SHRINK_STEPS == 0 {
+            h = h0;
+        }
+        let clearance = clearance * (0.5 as Real).powi((step / ID_SHRINK_STEPS) as i32);
+        let half = Vec2::new(0.5 * per_height * h, 0.5 * BLOCK_HEIGHTS * h);
+        let mut best: Option<(Real, Vec2)> = None;
+        for &v in &starts {
+            let q = if convex {
+                ray_fit_convex(outline, v, c, half, clearance)
+            } else {
+                ray_fit_exact(outline, v, c, half, clearance)
+            };
+            if let Some(q) = q {
+                let d = (q - v).norm();
+                if best.is_none_or(|b| d < b.0 - 1e-9) {
+                    best = Some((d, q));
+                }
+            }
+        }
+        if let Some((_, q)) = best {
+            // Block centre to the engraving's lower-left corner.
+            let at = q + Vec2::new(-half.x, half.y - h);
+            return Some(IdPlacement { height: h, at });
+        }
+        h *= 0.8;
+    }
+    None
+}
+
+/// First centre on the ray from `v` to `c` (a fraction of the way in [0, 1]) where a box of
+/// half size `half` keeps `clearance` from every edge line of the convex `outline`.
+fn ray_fit_convex(outline: &[Vec2], v: Vec2, c: Vec2, half: Vec2, clearance: Real) -> Option<Vec2> {
+    let n = outline.len();
+    let u = c - v;
+    let (mut t0, mut t1): (Real, Real) = (0.0, 1.0);
+    for k in 0..n {
+        let (a, b) = (outline[k], outline[(k + 1) % n]);
+        let e = b - a;
+        let len = e.norm();
+        if len <= 0.0 {
+            continue;
+        }
+        let nrm = Vec2::new(-e.y, e.x) / len;
+        let need = clearance + half.x * nrm.x.abs() + half.y * nrm.y.abs();
+        let base = nrm.dot(&(v - a));
+        let slope = nrm.dot(&u);
+        if slope.abs() <= 1e-12 * len {
+            if base < need {
+                return None;
+            }
+        } else if slope > 0.0 {
+            t0 = t0.max((need - base) / slope);
+        } else {
+            t1 = t1.min((need - base) / slope);
+        }
+    }
+    (t0 <= t1).then(|| v + u * t0)
+}
+
+/// [`ray_fit_convex`] for any simple outline: positions along the ray checked exactly.
+fn ray_fit_exact(outline: &[Vec2], v: Vec2, c: Vec2, half: Vec2, clearance: Real) -> Option<Vec2> {
+    (0..=RAY_STEPS)
+        .map(|k| v + (c - v) * (k as Real / RAY_STEPS as Real))
+        .find(|&q| box_clear(outline, q - half, q + half, clearance))
+}
+
+/// True when the rectangle `lo..hi` lies inside `outline` with at least `clearance` between
+/// it and every edge of the outline.
+pub fn box_clear(outline: &[Vec2], lo: Vec2, hi: Vec2, clearance: Real) -> bool {
+    let corners = [lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
+    if !corners.iter().all(|p| point_in_polygon(p, outline)) {
+        return false;
+    }
+    let n = outline.len();
+    (0..4).all(|i| {
+        let (p, q) = (corners[i], corners[(i + 1) % 4]);
+        (0..n).all(|k| {
+            let (a, b) = (outline[k], outline[(k + 1) % n]);
+            !segments_intersect(&p, &q, &a, &b) && segment_distance(&p, &q, &a, &b) >= clearance
+        })
+    })
+}
+
+/// The ID split into the two pieces engraved as blocks: the part up to its last `-` and the
+/// rest when that rest is short (`P-12-` and `7`), else all but the last three characters and
+/// those (`P-120` and `345`). Row and column blocks repeat over a grid, so a file defines a
+/// few thousand blocks at most and each part inserts two.
+fn split_id(id: &str) -> (&str, &str) {
+    let n = id.len();
+    if !id.is_ascii() || n <= 3 {
+        return (id, "");
+    }
+    let at = match id.rfind('-') {
+        Some(k) if n - (k + 1) <= 4 && k + 1 < n => k + 1,
+        _ => n - 3,
+    };
+    (&id[..at], &id[at..])
+}
+
+/// Block name of an engraved piece of ID: `ID_` and the piece, with every character other
+/// than an upper-case letter, digit or `-` written as `_` and its hex code (names are
+/// compared without case in DXF).
+fn block_name(token: &str) -> String {
+    let mut s = String::with_capacity(3 + token.len());
+    s.push_str("ID_");
+    for c in token.chars() {
+        if c.is_ascii_uppercase() || c.is_ascii_digit() || c == '-' {
+            s.push(c);
+        } else {
+            let _ = write!(s, "_{:X}", c as u32);
+        }
+    }
+    s
+}
+
+/// The cut sheets of a layout, with every part's ID placed: written whole or one sheet at a time.
+pub struct CutSheets<'a> {
+    layout: &'a PanelLayout,
+    ids: Vec<Option<IdPlacement>>,
+}
+
+/// One entity to write.
+enum Item<'a> {
+    Poly {
+        layer: &'static str,
+        points: Cow<'a, [Vec2]>,
+        closed: bool,
+    },
+    Text {
+        layer: &'static str,
+        at: Vec2,
+        height: Real,
+        text: Cow<'a, str>,
+    },
+    /// An engraved piece of ID: its block at `at`, scaled to capital height `height`.
+    Insert {
+        token: &'a str,
+        at: Vec2,
+        height: Real,
+    },
+}
+
+impl Item<'_> {
+    fn poly(layer: &'static str, points: Vec<Vec2>, closed: bool) -> Item<'static> {
+        Item::Poly {
+            layer,
+            points: Cow::Owned(points),
+            closed,
+        }
+    }
+
+    fn text(layer: &'static str, at: Vec2, height: Real, text: String) -> Item<'static> {
+        Item::Text {
+            layer,
+            at,
+            height,
+            text: Cow::Owned(text),
+        }
+    }
+
+    /// Corners of what it draws, for the drawing extents.
+    fn extent(&self) -> Option<(Vec2, Vec2)> {
+        match self {
+            Item::Poly { points, .. } => bounds(points),
+            Item::Text {
+                at, height, text, ..
+            } => Some((
+                *at,
+                at + Vec2::new(stroke_font::text_width(text, *height), *height),
+            )),
+            Item::Insert { token, at, height } => Some((
+                *at,
+                at + Vec2::new(stroke_font::text_width(token, *height), *height),
+            )),
+        }
+    }
+
+    fn describe(&self) -> String {
+        match self {
+            Item::Poly { layer, .. } => format!("polyline on layer {layer}"),
+            Item::Text { layer, text, .. } => format!("{text} on layer {layer}"),
+            Item::Insert { token, .. } => format!("engraved {token} on layer ENGRAVE"),
+        }
+    }
+}
+
+impl<'a> CutSheets<'a> {
+    /// Places every part's ID (see [`place_id`]) by the layout's settings.
+    pub fn new(layout: &'a PanelLayout) -> CutSheets<'a> {
+        let st = &layout.settings;
+        let ids = layout
+            .placements
             .iter()
-            .any(|p| !p.x.is_finite() || !p.y.is_finite())
-            || !e.height.is_finite()
-        {
-            return Err(DxfError::NonFinite {
-                what: format!(
-                    "{} on layer {}",
-                    e.text.as_deref().unwrap_or("polyline"),
-                    e.layer
-                ),
+            .map(|place| {
+                let panel = layout.panels.get(place.panel)?;
+                let n = place.outline.len();
+                let first = if panel.mirrored {
+                    n.saturating_sub(1)
+                } else {
+                    1
+                };
+                place_id(
+                    &panel.id,
+                    &place.outline,
+                    first,
+                    st.label_height,
+                    st.engrave_clearance,
+                    st.engrave_at,
+                )
+            })
+            .collect();
+        CutSheets { layout, ids }
+    }
+
+    /// Where each part's ID is engraved (same order as the layout's placements); `None` where
+    /// the part is too small for it.
+    pub fn id_placements(&self) -> &[Option<IdPlacement>] {
+        &self.ids
+    }
+
+    /// Writes every sheet (`sheet` None), or the one sheet with that 1-based number moved to
+    /// the origin, to `w` as a complete DXF file.
+    pub fn write(
+        &self,
+        options: &DxfOptions,
+        sheet: Option<usize>,
+        w: &mut dyn Write,
+    ) -> Result<(), DxfError> {
+        let sheets: Vec<&Sheet> = self
+            .layout
+            .sheets
+            .iter()
+            .filter(|s| sheet.is_none_or(|n| s.number == n))
+            .collect();
+        let shift = match (sheet, sheets.first()) {
+            (Some(_), Some(s)) => -s.origin,
+            _ => Vec2::zeros(),
+        };
+        // Blocks: the engraved pieces of ID on these sheets, sorted, each defined once.
+        let mut tokens = BTreeSet::new();
+        for s in &sheets {
+            for &i in &s.parts {
+                if let (Some(Some(_)), Some(p)) = (self.ids.get(i), self.layout.panels.get(i)) {
+                    let (a, b) = split_id(&p.id);
+                    tokens.insert(a);
+                    if !b.is_empty() {
+                        tokens.insert(b);
+                    }
+                }
+            }
+        }
+        let blocks: Vec<&str> = tokens.into_iter().collect();
+
+        // A dry run counts the handles ($HANDSEED comes first) and finds the extents.
+        let mut dry = DxfWriter::new(options);
+        let mut o = Out::counting();
+        let mut ext: Option<(Vec2, Vec2)> = None;
+        let mut bad = None;
+        dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &blocks);
+        dry.blocks(&mut o, &blocks);
+        for s in &sheets {
+            self.sheet_items(s, shift, options, &mut |it| {
+                if let Some((lo, hi)) = it.extent() {
+                    if !(lo.x.is_finite()
+                        && lo.y.is_finite()
+                        && hi.x.is_finite()
+                        && hi.y.is_finite())
+                    {
+                        bad.get_or_insert_with(|| it.describe());
+                    }
+                    ext = Some(match ext {
+                        Some((a, b)) => (a.inf(&lo), b.sup(&hi)),
+                        None => (lo, hi),
+                    });
+                }
+                if let Item::Text { height, .. } | Item::Insert { height, .. } = &it
+                    && !height.is_finite()
+                {
+                    bad.get_or_insert_with(|| it.describe());
+                }
+                dry.entity(&mut o, &it);
             });
         }
-    }
-    Ok(DxfWriter::new(options).finish(&drawing))
-}
-
-/// One entity to write: a polyline (`text` None) or a TEXT at `points[0]`.
-struct Item {
-    layer: &'static str,
-    points: Vec<Vec2>,
-    closed: bool,
-    text: Option<String>,
-    height: Real,
-}
-
-impl Item {
-    fn poly(layer: &'static str, points: Vec<Vec2>, closed: bool) -> Item {
-        Item {
-            layer,
-            points,
-            closed,
-            text: None,
-            height: 0.0,
+        if let Some(what) = bad {
+            return Err(DxfError::NonFinite { what });
         }
-    }
+        let seed = dry.next;
+        let ext = ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
 
-    fn text(layer: &'static str, at: Vec2, height: Real, text: &str) -> Item {
-        Item {
-            layer,
-            points: vec![at],
-            closed: false,
-            text: Some(text.to_string()),
-            height,
+        let mut wr = DxfWriter::new(options);
+        let mut o = Out::new(w);
+        wr.header(&mut o, ext, seed);
+        if wr.r2000 {
+            o.g(0, "SECTION");
+            o.g(2, "CLASSES");
+            o.g(0, "ENDSEC");
         }
+        wr.tables(&mut o, ext, &blocks);
+        wr.blocks(&mut o, &blocks);
+        o.g(0, "SECTION");
+        o.g(2, "ENTITIES");
+        for s in &sheets {
+            self.sheet_items(s, shift, options, &mut |it| wr.entity(&mut o, &it));
+        }
+        o.g(0, "ENDSEC");
+        if wr.r2000 {
+            wr.objects(&mut o);
+        }
+        o.g(0, "EOF");
+        o.finish().map_err(|source| DxfError::Io {
+            path: PathBuf::from("DXF output"),
+            source,
+        })
     }
-}
 
-/// Area centroid of a polygon (its vertex mean when the area vanishes).
-fn centroid(poly: &[Vec2]) -> Vec2 {
-    let a = signed_area(poly);
-    let n = poly.len();
-    if a.abs() <= Real::EPSILON || n == 0 {
-        return poly.iter().sum::<Vec2>() / n.max(1) as Real;
-    }
-    let mut c = Vec2::zeros();
-    for k in 0..n {
-        let (p, q) = (poly[k], poly[(k + 1) % n]);
-        c += (p + q) * (p.x * q.y - q.x * p.y);
-    }
-    c / (6.0 * a)
-}
-
-/// Everything on the drawing, in a fixed order: per sheet its outline and labels, then its parts.
-fn build_drawing(layout: &PanelLayout, options: &DxfOptions) -> Vec<Item> {
-    let st = &layout.settings;
-    let mut items = Vec::new();
-    let n_sheets = layout.sheets.len();
-    for sheet in &layout.sheets {
-        let (o, w, h) = (sheet.origin, sheet.width, sheet.height);
+    /// Everything on one sheet, in a fixed order: its outline and labels, then its parts.
+    fn sheet_items(
+        &self,
+        sheet: &Sheet,
+        shift: Vec2,
+        options: &DxfOptions,
+        emit: &mut dyn FnMut(Item<'_>),
+    ) {
+        let layout = self.layout;
+        let st = &layout.settings;
+        let n_sheets = layout.sheets.len();
+        let (o, w, h) = (sheet.origin + shift, sheet.width, sheet.height);
         let corners = vec![
             o,
             o + Vec2::new(w, 0.0),
             o + Vec2::new(w, h),
             o + Vec2::new(0.0, h),
         ];
-        items.push(Item::poly("SHEET", corners.clone(), true));
+        emit(Item::poly("SHEET", corners.clone(), true));
         let arm = ORIGIN_MARK_FRACTION * w.min(h);
-        items.push(Item::poly(
+        emit(Item::poly(
             "SHEET",
             vec![o - Vec2::new(arm, 0.0), o + Vec2::new(arm, 0.0)],
             false,
         ));
-        items.push(Item::poly(
+        emit(Item::poly(
             "SHEET",
             vec![o - Vec2::new(0.0, arm), o + Vec2::new(0.0, arm)],
             false,
         ));
         let th = SHEET_TEXT_FACTOR * st.label_height;
+        let side = match st.sheet_side {
+            SheetSide::Front => "SEEN FROM FRONT",
+            SheetSide::Back => "SEEN FROM BACK, MIRRORED",
+        };
         let title = format!(
-            "SHEET {} OF {}  {} PARTS  {:.0}% USED",
+            "SHEET {} OF {}  {} PARTS  {:.0}% USED  {side}",
             sheet.number,
             n_sheets,
             sheet.parts.len(),
             100.0 * sheet.utilisation
         );
-        items.push(Item::text(
+        emit(Item::text(
             "SHEET",
             o + Vec2::new(0.0, h + LINE_GAP * th),
             th,
-            &title,
+            title,
         ));
         if !options.for_fabrication {
-            items.push(Item::poly("SHEET", vec![corners[0], corners[2]], false));
-            items.push(Item::poly("SHEET", vec![corners[1], corners[3]], false));
+            emit(Item::poly("SHEET", vec![corners[0], corners[2]], false));
+            emit(Item::poly("SHEET", vec![corners[1], corners[3]], false));
             let wh = (WARNING_HEIGHT_FRACTION * h)
                 .min(WARNING_WIDTH_SHARE * w / stroke_font::text_width(NOT_FOR_FABRICATION, 1.0));
             let centre = o + Vec2::new(0.5 * w, 0.5 * h);
@@ -259,19 +598,19 @@ fn build_drawing(layout: &PanelLayout, options: &DxfOptions) -> Vec<Item> {
                     0.5 * stroke_font::text_width(NOT_FOR_FABRICATION, wh),
                     0.5 * wh,
                 );
-            items.push(Item::text("SHEET", at, wh, NOT_FOR_FABRICATION));
+            emit(Item::text("SHEET", at, wh, NOT_FOR_FABRICATION.into()));
             for s in stroke_font::text_strokes(
                 NOT_FOR_FABRICATION,
                 at - Vec2::new(0.0, (1.0 + 2.0 * LINE_GAP) * wh),
                 wh,
             ) {
-                items.push(Item::poly("SHEET", s, false));
+                emit(Item::poly("SHEET", s, false));
             }
-            items.push(Item::text(
+            emit(Item::text(
                 "SHEET",
                 o + Vec2::new(0.0, h + (1.0 + 2.0 * LINE_GAP) * th),
                 th,
-                NOT_FOR_FABRICATION,
+                NOT_FOR_FABRICATION.into(),
             ));
         }
         for &i in &sheet.parts {
@@ -279,79 +618,61 @@ fn build_drawing(layout: &PanelLayout, options: &DxfOptions) -> Vec<Item> {
             else {
                 continue;
             };
-            items.push(Item::poly("CUT", place.outline.clone(), true));
-            part_marks(&mut items, &panel.id, place, st.label_height);
+            let moved = |p: &Vec2| p + shift;
+            if shift == Vec2::zeros() {
+                emit(Item::Poly {
+                    layer: "CUT",
+                    points: Cow::Borrowed(&place.outline),
+                    closed: true,
+                });
+            } else {
+                emit(Item::poly(
+                    "CUT",
+                    place.outline.iter().map(moved).collect(),
+                    true,
+                ));
+            }
+            let Some(Some(id)) = self.ids.get(i) else {
+                continue;
+            };
+            let at = id.at + shift;
+            let (a, b) = split_id(&panel.id);
+            emit(Item::Insert {
+                token: a,
+                at,
+                height: id.height,
+            });
+            if !b.is_empty() {
+                let dx =
+                    a.chars().count() as Real * stroke_font::ADVANCE_UNITS / stroke_font::CAP_UNITS;
+                emit(Item::Insert {
+                    token: b,
+                    at: at + Vec2::new(dx * id.height, 0.0),
+                    height: id.height,
+                });
+            }
+            emit(Item::Text {
+                layer: "LABEL",
+                at: id.label_at() + shift,
+                height: id.height,
+                text: Cow::Borrowed(&panel.id),
+            });
+            // Tick from the middle of the face's first edge towards the inside: the panel's
+            // x axis edge, from its first corner to its second.
+            let n = place.outline.len();
+            let second = if panel.mirrored { n - 1 } else { 1 };
+            let (p, q) = (place.outline[0], place.outline[second % n]);
+            let e = if panel.mirrored { p - q } else { q - p };
+            if e.norm() > 0.0 {
+                let inward = Vec2::new(-e.y, e.x).normalize();
+                let m = 0.5 * (p + q) + shift;
+                emit(Item::poly(
+                    "MARK",
+                    vec![m, m + inward * (MATCH_MARK_FACTOR * id.height)],
+                    false,
+                ));
+            }
         }
-    }
-    items
-}
-
-/// Engraved and written ID in the middle of a part, and a match mark on its first edge.
-fn part_marks(items: &mut Vec<Item>, id: &str, place: &Placement, max_height: Real) {
-    let Some((lo, hi)) = bounds(&place.outline) else {
-        return;
-    };
-    let size = hi - lo;
-    let per_height = stroke_font::text_width(id, 1.0).max(Real::EPSILON);
-    let mut h = max_height
-        .min(LABEL_WIDTH_SHARE * size.x / per_height)
-        .min(LABEL_HEIGHT_SHARE * size.y);
-    if h.is_nan() || h <= 0.0 {
-        return;
-    }
-    let c = centroid(&place.outline);
-    // The engraved ID and the label under it must lie inside their own part: on nested
-    // triangles a neighbour can sit inside this part's bounding box.
-    let block = |h: Real| {
-        let w = stroke_font::text_width(id, h);
-        let at = c - Vec2::new(0.5 * w, 0.0);
-        let bottom = at.y - (1.0 + LINE_GAP) * h;
-        (
-            at,
-            [
-                (at.x, bottom),
-                (at.x + w, bottom),
-                (at.x, at.y + h),
-                (at.x + w, at.y + h),
-            ],
-        )
-    };
-    let mut fits = false;
-    for _ in 0..LABEL_SHRINK_STEPS {
-        let (_, corners) = block(h);
-        if corners
-            .iter()
-            .all(|&(x, y)| point_in_polygon(&Vec2::new(x, y), &place.outline))
-        {
-            fits = true;
-            break;
-        }
-        h *= 0.75;
-    }
-    if !fits {
-        return;
-    }
-    let (at, _) = block(h);
-    for s in stroke_font::text_strokes(id, at, h) {
-        items.push(Item::poly("ENGRAVE", s, false));
-    }
-    items.push(Item::text(
-        "LABEL",
-        at - Vec2::new(0.0, (1.0 + LINE_GAP) * h),
-        h,
-        id,
-    ));
-    // Tick from the middle of the first edge towards the inside: shows the panel's x axis edge.
-    let (a, b) = (place.outline[0], place.outline[1 % place.outline.len()]);
-    let e = b - a;
-    if e.norm() > 0.0 {
-        let inward = Vec2::new(-e.y, e.x).normalize();
-        let m = 0.5 * (a + b);
-        items.push(Item::poly(
-            "MARK",
-            vec![m, m + inward * (MATCH_MARK_FACTOR * h)],
-            false,
-        ));
     }
 }
 
@@ -389,31 +710,195 @@ struct DxfWriter {
     units: DxfUnits,
     next: u64,
     fixed: Fixed,
+    /// Handles of the ID blocks' BLOCK_RECORD entries, in block order.
+    block_records: Vec<u64>,
 }
 
-/// Formats a coordinate: rounded to 1e-6 of the unit, no negative zero, always with a decimal point.
+/// Decimals of a coordinate: 1e-4 of the unit.
+const DECIMALS: i64 = 10_000;
+
+/// Appends a coordinate rounded to 1e-4 of the unit, with no negative zero and always a
+/// decimal point (`1000.0`, `1.25`, `-0.0001`).
+fn push_num(buf: &mut Vec<u8>, v: Real) {
+    let scaled = (v * DECIMALS as Real).round();
+    if !scaled.is_finite() || scaled.abs() >= 9.0e15 {
+        let _ = write!(buf, "{v:?}");
+        return;
+    }
+    let i = scaled as i64;
+    if i == 0 {
+        buf.extend_from_slice(b"0.0");
+        return;
+    }
+    if i < 0 {
+        buf.push(b'-');
+    }
+    let a = i.unsigned_abs();
+    push_uint(buf, a / DECIMALS as u64);
+    buf.push(b'.');
+    let mut frac = a % DECIMALS as u64;
+    if frac == 0 {
+        buf.push(b'0');
+        return;
+    }
+    let mut digits = 4;
+    while frac.is_multiple_of(10) {
+        frac /= 10;
+        digits -= 1;
+    }
+    let mut tmp = [b'0'; 4];
+    for k in (0..digits).rev() {
+        tmp[k] = b'0' + (frac % 10) as u8;
+        frac /= 10;
+    }
+    buf.extend_from_slice(&tmp[..digits]);
+}
+
+fn push_uint(buf: &mut Vec<u8>, mut v: u64) {
+    let mut tmp = [0u8; 20];
+    let mut k = tmp.len();
+    loop {
+        k -= 1;
+        tmp[k] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    buf.extend_from_slice(&tmp[k..]);
+}
+
+/// Formats a coordinate (see [`push_num`]).
+#[cfg(test)]
 fn num(v: Real) -> String {
-    const DECIMALS: Real = 1e6;
-    let mut r = (v * DECIMALS).round() / DECIMALS;
-    if r == 0.0 {
-        r = 0.0;
-    }
-    let s = format!("{r}");
-    if s.contains('.') { s } else { s + ".0" }
+    let mut b = Vec::new();
+    push_num(&mut b, v);
+    String::from_utf8(b).unwrap_or_default()
 }
 
-/// Group-code output buffer.
-struct Out(String);
+/// Group-code output, buffered and streamed to its sink; a counting run writes nothing.
+struct Out<'w> {
+    buf: Vec<u8>,
+    sink: Option<&'w mut dyn Write>,
+    error: Option<std::io::Error>,
+}
 
-impl Out {
+/// Bytes gathered before they go to the sink.
+const CHUNK: usize = 1 << 20;
+
+impl<'w> Out<'w> {
+    fn new(sink: &'w mut dyn Write) -> Out<'w> {
+        Out {
+            buf: Vec::with_capacity(CHUNK + 4096),
+            sink: Some(sink),
+            error: None,
+        }
+    }
+
+    fn counting() -> Out<'static> {
+        Out {
+            buf: Vec::new(),
+            sink: None,
+            error: None,
+        }
+    }
+
+    fn code(&mut self, code: i32) {
+        let b = &mut self.buf;
+        if (0..10).contains(&code) {
+            b.extend_from_slice(b"  ");
+        } else if (10..100).contains(&code) {
+            b.push(b' ');
+        }
+        push_uint(b, code.unsigned_abs() as u64);
+        b.push(b'\n');
+    }
+
+    fn end_value(&mut self) {
+        self.buf.push(b'\n');
+        if self.buf.len() >= CHUNK {
+            self.flush();
+        }
+    }
+
+    fn flush(&mut self) {
+        if let Some(sink) = self.sink.as_mut()
+            && self.error.is_none()
+            && let Err(e) = sink.write_all(&self.buf)
+        {
+            self.error = Some(e);
+        }
+        self.buf.clear();
+    }
+
     fn g(&mut self, code: i32, value: impl Display) {
-        let _ = write!(self.0, "{code:>3}\n{value}\n");
+        if self.sink.is_none() {
+            return;
+        }
+        self.code(code);
+        let _ = write!(self.buf, "{value}");
+        self.end_value();
     }
+
+    fn s(&mut self, code: i32, value: &str) {
+        if self.sink.is_none() {
+            return;
+        }
+        self.code(code);
+        self.buf.extend_from_slice(value.as_bytes());
+        self.end_value();
+    }
+
+    fn i(&mut self, code: i32, value: i64) {
+        if self.sink.is_none() {
+            return;
+        }
+        self.code(code);
+        if value < 0 {
+            self.buf.push(b'-');
+        }
+        push_uint(&mut self.buf, value.unsigned_abs());
+        self.end_value();
+    }
+
     fn f(&mut self, code: i32, v: Real) {
-        self.g(code, num(v));
+        if self.sink.is_none() {
+            return;
+        }
+        self.code(code);
+        push_num(&mut self.buf, v);
+        self.end_value();
     }
+
     fn h(&mut self, code: i32, handle: u64) {
-        self.g(code, format!("{handle:X}"));
+        if self.sink.is_none() {
+            return;
+        }
+        self.code(code);
+        let mut tmp = [0u8; 16];
+        let mut k = tmp.len();
+        let mut v = handle;
+        loop {
+            k -= 1;
+            tmp[k] = b"0123456789ABCDEF"[(v & 15) as usize];
+            v >>= 4;
+            if v == 0 {
+                break;
+            }
+        }
+        self.buf.extend_from_slice(&tmp[k..]);
+        self.end_value();
+    }
+
+    fn finish(mut self) -> std::io::Result<()> {
+        self.flush();
+        match self.error.take() {
+            Some(e) => Err(e),
+            None => match self.sink.as_mut() {
+                Some(s) => s.flush(),
+                None => Ok(()),
+            },
+        }
     }
 }
 
@@ -444,6 +929,7 @@ impl DxfWriter {
             units: options.units,
             next,
             fixed,
+            block_records: Vec::new(),
         }
     }
 
@@ -454,16 +940,16 @@ impl DxfWriter {
     }
 
     /// Entity head: type, handle, owner, layer, colour BYLAYER.
-    fn entity_head(&mut self, o: &mut Out, kind: &str, layer: &str) {
+    fn entity_head(&mut self, o: &mut Out, kind: &str, layer: &str, owner: u64) {
         let h = self.handle();
-        o.g(0, kind);
+        o.s(0, kind);
         o.h(5, h);
         if self.r2000 {
-            o.h(330, self.fixed.model_br);
-            o.g(100, "AcDbEntity");
+            o.h(330, owner);
+            o.s(100, "AcDbEntity");
         }
-        o.g(8, layer);
-        o.g(62, BYLAYER);
+        o.s(8, layer);
+        o.i(62, BYLAYER as i64);
     }
 
     /// Symbol-table record head (the DIMSTYLE record keeps its handle under code 105).
@@ -492,7 +978,38 @@ impl DxfWriter {
         }
     }
 
-    fn tables(&mut self, o: &mut Out, ext: (Vec2, Vec2)) {
+    fn header(&self, o: &mut Out, ext: (Vec2, Vec2), seed: u64) {
+        o.g(0, "SECTION");
+        o.g(2, "HEADER");
+        o.g(9, "$ACADVER");
+        o.g(1, if self.r2000 { "AC1015" } else { "AC1009" });
+        o.g(9, "$DWGCODEPAGE");
+        o.g(3, "ANSI_1252");
+        o.g(9, "$INSBASE");
+        for code in [10, 20, 30] {
+            o.f(code, 0.0);
+        }
+        for (name, p) in [("$EXTMIN", ext.0), ("$EXTMAX", ext.1)] {
+            o.g(9, name);
+            o.f(10, p.x);
+            o.f(20, p.y);
+            o.f(30, 0.0);
+        }
+        if self.r2000 {
+            o.g(9, "$INSUNITS");
+            o.g(70, self.units.insunits());
+            o.g(9, "$MEASUREMENT");
+            o.g(70, self.units.measurement());
+        } else {
+            o.g(9, "$HANDLING");
+            o.g(70, 1);
+        }
+        o.g(9, "$HANDSEED");
+        o.h(5, seed);
+        o.g(0, "ENDSEC");
+    }
+
+    fn tables(&mut self, o: &mut Out, ext: (Vec2, Vec2), blocks: &[&str]) {
         o.g(0, "SECTION");
         o.g(2, "TABLES");
         // VPORT: the active view frames the whole drawing.
@@ -605,7 +1122,7 @@ impl DxfWriter {
         o.g(0, "ENDTAB");
         // BLOCK_RECORD (R2000 only)
         if self.r2000 {
-            self.table_head(o, 8, 2);
+            self.table_head(o, 8, 2 + blocks.len());
             for (h, name, lay) in [
                 (self.fixed.model_br, "*Model_Space", self.fixed.model_layout),
                 (self.fixed.paper_br, "*Paper_Space", self.fixed.paper_layout),
@@ -618,12 +1135,60 @@ impl DxfWriter {
                 o.g(2, name);
                 o.h(340, lay);
             }
+            self.block_records.clear();
+            for token in blocks {
+                let h = self.handle();
+                self.block_records.push(h);
+                o.g(0, "BLOCK_RECORD");
+                o.h(5, h);
+                o.h(330, self.fixed.tables[8]);
+                o.g(100, "AcDbSymbolTableRecord");
+                o.g(100, "AcDbBlockTableRecord");
+                o.g(2, block_name(token));
+                o.h(340, 0);
+            }
             o.g(0, "ENDTAB");
         }
         o.g(0, "ENDSEC");
     }
 
-    fn blocks(&self, o: &mut Out) {
+    /// Block head (BLOCK), named `name`, owned by the block record `owner` (R2000).
+    fn block_begin(&mut self, o: &mut Out, name: &str, owner: u64, handle: u64) {
+        o.g(0, "BLOCK");
+        o.h(5, handle);
+        if self.r2000 {
+            o.h(330, owner);
+            o.g(100, "AcDbEntity");
+        }
+        o.g(8, "0");
+        if self.r2000 {
+            o.g(100, "AcDbBlockBegin");
+        }
+        o.g(2, name);
+        o.g(70, 0);
+        for code in [10, 20, 30] {
+            o.f(code, 0.0);
+        }
+        o.g(3, name);
+        o.g(1, "");
+    }
+
+    fn block_end(&mut self, o: &mut Out, owner: u64, handle: u64) {
+        o.g(0, "ENDBLK");
+        o.h(5, handle);
+        if self.r2000 {
+            o.h(330, owner);
+            o.g(100, "AcDbEntity");
+        }
+        o.g(8, "0");
+        if self.r2000 {
+            o.g(100, "AcDbBlockEnd");
+        }
+    }
+
+    /// The model and paper space blocks, then one block per engraved piece of ID: its
+    /// strokes on layer ENGRAVE in font units (capital height [`stroke_font::CAP_UNITS`]).
+    fn blocks(&mut self, o: &mut Out, blocks: &[&str]) {
         o.g(0, "SECTION");
         o.g(2, "BLOCKS");
         let spaces = if self.r2000 {
@@ -638,90 +1203,94 @@ impl DxfWriter {
             ]
         };
         for (name, owner, [begin, end]) in spaces {
-            o.g(0, "BLOCK");
-            o.h(5, begin);
-            if self.r2000 {
-                o.h(330, owner);
-                o.g(100, "AcDbEntity");
+            self.block_begin(o, name, owner, begin);
+            self.block_end(o, owner, end);
+        }
+        for (k, token) in blocks.iter().enumerate() {
+            let owner = self.block_records.get(k).copied().unwrap_or(0);
+            let name = block_name(token);
+            let begin = self.handle();
+            self.block_begin(o, &name, owner, begin);
+            for s in stroke_font::text_strokes(token, Vec2::zeros(), stroke_font::CAP_UNITS) {
+                self.polyline(o, "ENGRAVE", &s, false, owner);
             }
-            o.g(8, "0");
-            if self.r2000 {
-                o.g(100, "AcDbBlockBegin");
+            let end = self.handle();
+            self.block_end(o, owner, end);
+        }
+        o.g(0, "ENDSEC");
+    }
+
+    fn polyline(&mut self, o: &mut Out, layer: &str, points: &[Vec2], closed: bool, owner: u64) {
+        if self.r2000 {
+            self.entity_head(o, "LWPOLYLINE", layer, owner);
+            o.s(100, "AcDbPolyline");
+            o.i(90, points.len() as i64);
+            o.i(70, i64::from(closed));
+            for p in points {
+                o.f(10, p.x);
+                o.f(20, p.y);
             }
-            o.g(2, name);
-            o.g(70, 0);
+        } else {
+            self.entity_head(o, "POLYLINE", layer, owner);
+            o.i(66, 1);
             for code in [10, 20, 30] {
                 o.f(code, 0.0);
             }
-            o.g(3, name);
-            o.g(1, "");
-            o.g(0, "ENDBLK");
-            o.h(5, end);
-            if self.r2000 {
-                o.h(330, owner);
-                o.g(100, "AcDbEntity");
+            o.i(70, i64::from(closed));
+            for p in points {
+                self.entity_head(o, "VERTEX", layer, owner);
+                o.f(10, p.x);
+                o.f(20, p.y);
+                o.f(30, 0.0);
+                o.i(70, 0);
             }
-            o.g(8, "0");
-            if self.r2000 {
-                o.g(100, "AcDbBlockEnd");
-            }
+            self.entity_head(o, "SEQEND", layer, owner);
         }
-        o.g(0, "ENDSEC");
     }
 
-    fn entities(&mut self, o: &mut Out, items: &[Item]) {
-        o.g(0, "SECTION");
-        o.g(2, "ENTITIES");
-        for it in items {
-            match &it.text {
-                Some(t) => self.text(o, it, t),
-                None if self.r2000 => {
-                    self.entity_head(o, "LWPOLYLINE", it.layer);
-                    o.g(100, "AcDbPolyline");
-                    o.g(90, it.points.len());
-                    o.g(70, u8::from(it.closed));
-                    o.f(43, 0.0);
-                    for p in &it.points {
-                        o.f(10, p.x);
-                        o.f(20, p.y);
-                    }
+    fn entity(&mut self, o: &mut Out, it: &Item) {
+        let owner = self.fixed.model_br;
+        match it {
+            Item::Poly {
+                layer,
+                points,
+                closed,
+            } => self.polyline(o, layer, points, *closed, owner),
+            Item::Text {
+                layer,
+                at,
+                height,
+                text,
+            } => {
+                // Left-aligned single-line TEXT (no justification, so every reader places it alike).
+                self.entity_head(o, "TEXT", layer, owner);
+                if self.r2000 {
+                    o.s(100, "AcDbText");
                 }
-                None => {
-                    self.entity_head(o, "POLYLINE", it.layer);
-                    o.g(66, 1);
-                    for code in [10, 20, 30] {
-                        o.f(code, 0.0);
-                    }
-                    o.g(70, u8::from(it.closed));
-                    for p in &it.points {
-                        self.entity_head(o, "VERTEX", it.layer);
-                        o.f(10, p.x);
-                        o.f(20, p.y);
-                        o.f(30, 0.0);
-                        o.g(70, 0);
-                    }
-                    self.entity_head(o, "SEQEND", it.layer);
+                o.f(10, at.x);
+                o.f(20, at.y);
+                o.f(30, 0.0);
+                o.f(40, *height);
+                o.s(1, text);
+                o.s(7, "Standard");
+                if self.r2000 {
+                    o.s(100, "AcDbText");
                 }
             }
-        }
-        o.g(0, "ENDSEC");
-    }
-
-    /// Left-aligned single-line TEXT (no justification, so every reader places it alike).
-    fn text(&mut self, o: &mut Out, it: &Item, t: &str) {
-        self.entity_head(o, "TEXT", it.layer);
-        if self.r2000 {
-            o.g(100, "AcDbText");
-        }
-        let p = it.points.first().copied().unwrap_or_else(Vec2::zeros);
-        o.f(10, p.x);
-        o.f(20, p.y);
-        o.f(30, 0.0);
-        o.f(40, it.height);
-        o.g(1, t);
-        o.g(7, "Standard");
-        if self.r2000 {
-            o.g(100, "AcDbText");
+            Item::Insert { token, at, height } => {
+                self.entity_head(o, "INSERT", "ENGRAVE", owner);
+                if self.r2000 {
+                    o.s(100, "AcDbBlockReference");
+                }
+                o.s(2, &block_name(token));
+                o.f(10, at.x);
+                o.f(20, at.y);
+                o.f(30, 0.0);
+                let scale = height / stroke_font::CAP_UNITS;
+                o.f(41, scale);
+                o.f(42, scale);
+                o.f(43, 1.0);
+            }
         }
     }
 
@@ -853,58 +1422,6 @@ impl DxfWriter {
             o.h(330, br);
         }
         o.g(0, "ENDSEC");
-    }
-
-    fn finish(mut self, items: &[Item]) -> String {
-        let all: Vec<Vec2> = items
-            .iter()
-            .flat_map(|i| i.points.iter().copied())
-            .collect();
-        let ext = bounds(&all).unwrap_or((Vec2::zeros(), Vec2::zeros()));
-        let mut body = Out(String::new());
-        if self.r2000 {
-            body.g(0, "SECTION");
-            body.g(2, "CLASSES");
-            body.g(0, "ENDSEC");
-        }
-        self.tables(&mut body, ext);
-        self.blocks(&mut body);
-        self.entities(&mut body, items);
-        if self.r2000 {
-            self.objects(&mut body);
-        }
-        body.g(0, "EOF");
-
-        let mut o = Out(String::new());
-        o.g(0, "SECTION");
-        o.g(2, "HEADER");
-        o.g(9, "$ACADVER");
-        o.g(1, if self.r2000 { "AC1015" } else { "AC1009" });
-        o.g(9, "$DWGCODEPAGE");
-        o.g(3, "ANSI_1252");
-        o.g(9, "$INSBASE");
-        for code in [10, 20, 30] {
-            o.f(code, 0.0);
-        }
-        for (name, p) in [("$EXTMIN", ext.0), ("$EXTMAX", ext.1)] {
-            o.g(9, name);
-            o.f(10, p.x);
-            o.f(20, p.y);
-            o.f(30, 0.0);
-        }
-        if self.r2000 {
-            o.g(9, "$INSUNITS");
-            o.g(70, self.units.insunits());
-            o.g(9, "$MEASUREMENT");
-            o.g(70, self.units.measurement());
-        } else {
-            o.g(9, "$HANDLING");
-            o.g(70, 1);
-        }
-        o.g(9, "$HANDSEED");
-        o.h(5, self.next);
-        o.g(0, "ENDSEC");
-        o.0 + &body.0
     }
 }
 

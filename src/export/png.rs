@@ -287,10 +287,25 @@ pub fn mesh_preview(
             line_join: LineJoin::Round,
             ..Stroke::default()
         };
+        let mut screen = Vec::new();
         for (_, fi, pts) in &polys {
+            let v = face_values.get(*fi).copied().unwrap_or(Real::NAN);
+            let [r, g, b] = value_color(&scale, v);
+            screen.clear();
+            screen.extend(pts.iter().map(|p| fit.map(p)));
+            // Faces a few pixels across are filled pixel by pixel: anti-aliasing would not
+            // show, and a path per face made large meshes the slowest output.
+            let (mut lo, mut hi) = ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN));
+            for &(x, y) in &screen {
+                lo = (lo.0.min(x), lo.1.min(y));
+                hi = (hi.0.max(x), hi.1.max(y));
+            }
+            if hi.0 - lo.0 < SMALL_FACE_PX && hi.1 - lo.1 < SMALL_FACE_PX && edge_alpha == 0.0 {
+                fill_small_polygon(&mut pixmap, &screen, [r, g, b]);
+                continue;
+            }
             let mut pb = PathBuilder::new();
-            for (k, p) in pts.iter().enumerate() {
-                let (x, y) = fit.map(p);
+            for (k, &(x, y)) in screen.iter().enumerate() {
                 if k == 0 {
                     pb.move_to(x, y)
                 } else {
@@ -299,8 +314,6 @@ pub fn mesh_preview(
             }
             pb.close();
             let Some(path) = pb.finish() else { continue };
-            let v = face_values.get(*fi).copied().unwrap_or(Real::NAN);
-            let [r, g, b] = value_color(&scale, v);
             fill.set_color_rgba8(r, g, b, 255);
             pixmap.fill_path(&path, &fill, FillRule::Winding, Transform::identity(), None);
             // Anti-aliased neighbours leave hairline seams; a thin stroke in the face's own
@@ -503,24 +516,58 @@ pub fn sheet_preview(
     fill_polygon(&mut pixmap, &sheet, [246, 246, 242]);
     stroke_polyline(&mut pixmap, &sheet, true, 2.0, DARK);
 
-    for (i, part) in parts.iter().enumerate() {
-        let pts: Vec<(f32, f32)> = part
-            .iter()
-            .filter(|p| p.x.is_finite() && p.y.is_finite())
-            .map(|p| fit.map(&[p.x, p.y]))
-            .collect();
+    // Every part in one path: the parts do not overlap, and one path per part made sheets
+    // with thousands of parts slow.
+    let screen: Vec<Vec<(f32, f32)>> = parts
+        .iter()
+        .map(|part| {
+            part.iter()
+                .filter(|p| p.x.is_finite() && p.y.is_finite())
+                .map(|p| fit.map(&[p.x, p.y]))
+                .collect()
+        })
+        .collect();
+    let mut pb = PathBuilder::new();
+    let (mut side_sum, mut sides) = (0.0, 0usize);
+    for pts in screen.iter().filter(|p| p.len() >= 3) {
+        // Filled pixel by pixel (the outline stroke covers the edges).
+        fill_small_polygon(&mut pixmap, pts, [200, 222, 240]);
+        pb.move_to(pts[0].0, pts[0].1);
+        for (k, &(x, y)) in pts.iter().enumerate().skip(1) {
+            pb.line_to(x, y);
+            let (px, py) = pts[k - 1];
+            side_sum += (x - px).hypot(y - py);
+            sides += 1;
+        }
+        pb.close();
+    }
+    if let Some(path) = pb.finish() {
+        let mut paint = Paint {
+            anti_alias: true,
+            ..Paint::default()
+        };
+        paint.set_color_rgba8(20, 60, 120, 255);
+        // Parts a few pixels across get hairlines (much faster to draw than wide strokes).
+        let small = side_sum < SMALL_PART_PX * sides as f32;
+        let stroke = Stroke {
+            width: if small { 0.0 } else { 1.2 },
+            line_cap: LineCap::Round,
+            line_join: LineJoin::Round,
+            ..Stroke::default()
+        };
+        pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+    }
+    for (i, pts) in screen.iter().enumerate() {
         if pts.len() < 3 {
             continue;
         }
-        fill_polygon(&mut pixmap, &pts, [200, 222, 240]);
-        stroke_polyline(&mut pixmap, &pts, true, 1.2, [20, 60, 120]);
         let Some(label) = labels.get(i).filter(|l| !l.is_empty()) else {
             continue;
         };
         // Label at the vertex mean, sized to the part's box and shrunk until it lies inside
         // the part itself (nested triangles reach into each other's boxes).
         let (mut lo, mut hi) = ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN));
-        for &(x, y) in &pts {
+        for &(x, y) in pts.iter() {
             lo = (lo.0.min(x), lo.1.min(y));
             hi = (hi.0.max(x), hi.1.max(y));
         }
@@ -672,6 +719,53 @@ fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
             .map_err(|e| PngError::Encode(e.to_string()))?;
     }
     Ok(out)
+}
+
+/// Sheet parts whose mean side is shorter than this (pixels) are outlined with hairlines.
+const SMALL_PART_PX: f32 = 20.0;
+
+/// Faces whose screen box is smaller than this (pixels) are filled without anti-aliasing.
+const SMALL_FACE_PX: f32 = 6.0;
+
+/// Fills a polygon with an opaque colour, pixel by pixel (a pixel is inside when its centre
+/// is, by the even-odd rule), without anti-aliasing.
+fn fill_small_polygon(pixmap: &mut Pixmap, pts: &[(f32, f32)], rgb: [u8; 3]) {
+    let (w, h) = (pixmap.width() as i64, pixmap.height() as i64);
+    let (mut y0, mut y1) = (f32::MAX, f32::MIN);
+    for &(_, y) in pts {
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !(y0.is_finite() && y1.is_finite()) {
+        return;
+    }
+    let Some(color) = tiny_skia::PremultipliedColorU8::from_rgba(rgb[0], rgb[1], rgb[2], 255)
+    else {
+        return;
+    };
+    let pixels = pixmap.pixels_mut();
+    let n = pts.len();
+    let mut xs: Vec<f32> = Vec::with_capacity(8);
+    let first = ((y0 - 0.5).ceil() as i64).max(0);
+    let last = ((y1 - 0.5).floor() as i64).min(h - 1);
+    for row in first..=last {
+        let yc = row as f32 + 0.5;
+        xs.clear();
+        for k in 0..n {
+            let (a, b) = (pts[k], pts[(k + 1) % n]);
+            if (a.1 <= yc) != (b.1 <= yc) {
+                xs.push(a.0 + (yc - a.1) / (b.1 - a.1) * (b.0 - a.0));
+            }
+        }
+        xs.sort_by(|p, q| p.total_cmp(q));
+        for pair in xs.chunks_exact(2) {
+            let from = ((pair[0] - 0.5).ceil() as i64).max(0);
+            let to = ((pair[1] - 0.5).floor() as i64).min(w - 1);
+            for x in from..=to {
+                pixels[(row * w + x) as usize] = color;
+            }
+        }
+    }
 }
 
 fn fill_polygon(pixmap: &mut Pixmap, pts: &[(f32, f32)], rgb: [u8; 3]) {

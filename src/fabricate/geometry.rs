@@ -18,6 +18,21 @@ pub fn signed_area(poly: &[Vec2]) -> Real {
         * 0.5
 }
 
+/// Area centroid of a polygon (its vertex mean when the area vanishes).
+pub fn centroid(poly: &[Vec2]) -> Vec2 {
+    let a = signed_area(poly);
+    let n = poly.len();
+    if a.abs() <= Real::EPSILON || n == 0 {
+        return poly.iter().sum::<Vec2>() / n.max(1) as Real;
+    }
+    let mut c = Vec2::zeros();
+    for k in 0..n {
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        c += (p + q) * (p.x * q.y - q.x * p.y);
+    }
+    c / (6.0 * a)
+}
+
 /// Sum of edge lengths of the closed loop.
 pub fn perimeter(poly: &[Vec2]) -> Real {
     let n = poly.len();

@@ -13,4 +13,7 @@ pub use beams::{
     layout_beams,
 };
 pub use nesting::{PanelLayout, Placement, Sheet, layout_panels, nest_panels, verify_layout};
-pub use panels::{FabricationError, FabricationSettings, Panel, make_panels, panel_ids};
+pub use panels::{
+    EngravePosition, FabricationError, FabricationSettings, Material, Panel, PartKind, SheetSide,
+    make_panels, panel_ids,
+};

@@ -125,9 +125,21 @@ pub fn layout_panels_with_ids(
     nest_panels(panels, settings)
 }
 
-/// An oriented part waiting to be placed: the rotation and its bounding-box size.
+/// A unit of nesting: one part, or two triangles paired along their longest edges into a
+/// near-parallelogram. Outlines are in the unit's own frame.
+struct Unit {
+    /// Panel index, rotation and offset of each member: its cut outline turned by the
+    /// rotation and moved by the offset gives its outline in the unit's frame.
+    members: Vec<(usize, Real, Vec2)>,
+    /// Member outlines in the unit's frame.
+    polys: Vec<Vec<Vec2>>,
+    /// Sum of the members' cut areas.
+    area: Real,
+}
+
+/// An oriented unit waiting to be placed: the rotation and its bounding-box size.
 struct Part {
-    panel: usize,
+    unit: usize,
     rotation: Real,
     width: Real,
     height: Real,
@@ -152,6 +164,8 @@ const MIN_CLEARANCE: Real = 1e-3;
 const SLIDE_MAX_FILL: Real = 0.95;
 /// Bisection steps of the slide (the last step is below 1e-4 of the part's width).
 const SLIDE_STEPS: usize = 14;
+/// Two triangles are paired when their longest edges differ by at most this fraction.
+const PAIR_EDGE_RATIO: Real = 0.2;
 
 /// Clearance between two closed outlines: 0 when they overlap or one holds the other, else the
 /// smallest distance between their edges.
@@ -173,15 +187,20 @@ fn clearance(pa: &[Vec2], pb: &[Vec2]) -> Real {
     closest
 }
 
-/// Where on `shelf` an outline (already turned, lower-left bounding corner at the origin, size
-/// `w`) goes: slid from the end of the shelf toward its start while it keeps `gap` from every
-/// part placed there. Returns its x and the outline moved there.
-fn slide_into(shelf: &Shelf, outline: &[Vec2], w: Real, gap: Real) -> (Real, Vec<Vec2>) {
-    let at = |x: Real| -> Vec<Vec2> { outline.iter().map(|p| p + Vec2::new(x, shelf.y)).collect() };
+/// Where on `shelf` a unit's outlines (already turned, lower-left bounding corner at the
+/// origin, width `w`) go: slid from the end of the shelf toward its start while they keep
+/// `gap` from every part placed there. Returns the x and the outlines moved there.
+fn slide_into(shelf: &Shelf, polys: &[Vec<Vec2>], w: Real, gap: Real) -> (Real, Vec<Vec<Vec2>>) {
+    let at = |x: Real| -> Vec<Vec<Vec2>> {
+        polys
+            .iter()
+            .map(|o| o.iter().map(|p| p + Vec2::new(x, shelf.y)).collect())
+            .collect()
+    };
     let fits = |x: Real| {
         let moved = at(x);
         shelf.placed.iter().all(|(q, (lo, hi))| {
-            hi.x + gap <= x || lo.x >= x + w + gap || clearance(&moved, q) >= gap
+            hi.x + gap <= x || lo.x >= x + w + gap || moved.iter().all(|m| clearance(m, q) >= gap)
         })
     };
     // Overlapping boxes can gain at most one part width: earlier parts block the rest.
@@ -201,14 +220,112 @@ fn slide_into(shelf: &Shelf, outline: &[Vec2], w: Real, gap: Real) -> (Real, Vec
     (hi, at(hi))
 }
 
-/// Rotation and bounding box of an outline turned by `rotation`.
-fn oriented(cut: &[Vec2], rotation: Real) -> (Vec2, Vec2) {
-    let pts: Vec<Vec2> = cut.iter().map(|p| rotate(p, rotation)).collect();
+/// Bounding box of outlines turned by `rotation`.
+fn oriented(polys: &[Vec<Vec2>], rotation: Real) -> (Vec2, Vec2) {
+    let pts: Vec<Vec2> = polys
+        .iter()
+        .flatten()
+        .map(|p| rotate(p, rotation))
+        .collect();
     bounds(&pts).unwrap_or((Vec2::zeros(), Vec2::zeros()))
 }
 
-/// Nests already flattened panels (see [`layout_panels`]). Deterministic: shelves first-fit,
-/// parts by decreasing height, ties by panel order.
+/// Index of the longest edge of a polygon (its start corner).
+fn longest_edge(poly: &[Vec2]) -> (usize, Real) {
+    let n = poly.len();
+    (0..n)
+        .map(|k| (k, (poly[(k + 1) % n] - poly[k]).norm()))
+        .fold((0, -1.0), |b, c| if c.1 > b.1 { c } else { b })
+}
+
+/// A triangle turned so that its longest edge runs along +x from the origin with the
+/// triangle above it: (rotation, offset) with `rotate(p, rotation) + offset`.
+fn edge_down(cut: &[Vec2]) -> (Real, Vec2) {
+    let (k, _) = longest_edge(cut);
+    let (a, b) = (cut[k], cut[(k + 1) % cut.len()]);
+    let e = b - a;
+    let rotation = -e.y.atan2(e.x);
+    (rotation, -rotate(&a, rotation))
+}
+
+/// Triangles paired along their longest edges (sorted by that length, neighbours paired when
+/// close in length), the second half-turned `gap` below the first so the pair fills a
+/// near-parallelogram; every other part is a unit of its own. Deterministic.
+fn make_units(panels: &[Panel], gap: Real) -> Vec<Unit> {
+    let single = |i: usize| Unit {
+        members: vec![(i, 0.0, Vec2::zeros())],
+        polys: vec![panels[i].cut.clone()],
+        area: panels[i].area,
+    };
+    let mut tri: Vec<(Real, usize)> = panels
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.cut.len() == 3)
+        .map(|(i, p)| (longest_edge(&p.cut).1, i))
+        .collect();
+    tri.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut paired = vec![None; panels.len()];
+    let mut k = 0;
+    while k + 1 < tri.len() {
+        let ((la, a), (lb, b)) = (tri[k], tri[k + 1]);
+        if lb - la <= PAIR_EDGE_RATIO * lb {
+            paired[a] = Some(b);
+            paired[b] = Some(usize::MAX);
+            k += 2;
+        } else {
+            k += 1;
+        }
+    }
+    let mut units = Vec::new();
+    for i in 0..panels.len() {
+        match paired[i] {
+            None => units.push(single(i)),
+            Some(usize::MAX) => {}
+            Some(j) => {
+                let (ra, oa) = edge_down(&panels[i].cut);
+                let (rb, ob) = edge_down(&panels[j].cut);
+                let move_a = |p: &Vec2| rotate(p, ra) + oa;
+                let pa: Vec<Vec2> = panels[i].cut.iter().map(move_a).collect();
+                // The second one half-turned: its longest edge on y = -gap, below the first;
+                // slid along x to the end (left or right) that gives the narrower pair.
+                let rb2 = rb + std::f64::consts::PI;
+                let turned: Vec<Vec2> = panels[j].cut.iter().map(|p| rotate(p, rb2)).collect();
+                let ob2 = -ob;
+                let base: Vec<Vec2> = turned.iter().map(|p| p + ob2).collect();
+                // `base` has its longest edge on y = 0 from x = -lb to 0, the triangle below.
+                let lb = longest_edge(&panels[j].cut).1;
+                let la = longest_edge(&panels[i].cut).1;
+                let mut best: Option<(Real, Vec2)> = None;
+                for shift_x in [lb, la, 0.5 * (la + lb)] {
+                    let shift = Vec2::new(shift_x, -gap);
+                    let pb: Vec<Vec2> = base.iter().map(|p| p + shift).collect();
+                    let all: Vec<Vec2> = pa.iter().chain(&pb).copied().collect();
+                    let hull = geometry::convex_hull(&all);
+                    let area = {
+                        let r = geometry::min_area_rect_angle(&hull);
+                        let (lo, hi) = oriented(std::slice::from_ref(&hull), r);
+                        (hi.x - lo.x) * (hi.y - lo.y)
+                    };
+                    if best.is_none_or(|b| area < b.0 - 1e-9) {
+                        best = Some((area, shift));
+                    }
+                }
+                let shift = best.map_or(Vec2::zeros(), |b| b.1);
+                let pb: Vec<Vec2> = base.iter().map(|p| p + shift).collect();
+                units.push(Unit {
+                    members: vec![(i, ra, oa), (j, rb2, ob2 + shift)],
+                    polys: vec![pa, pb],
+                    area: panels[i].area + panels[j].area,
+                });
+            }
+        }
+    }
+    units
+}
+
+/// Nests already flattened panels (see [`layout_panels`]). Deterministic: triangles of
+/// similar size are paired into near-parallelograms, then shelves first-fit, units by
+/// decreasing height, ties by panel order.
 pub fn nest_panels(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
@@ -221,63 +338,103 @@ pub fn nest_panels(
         settings.spacing,
     );
     let (usable_w, usable_h) = (sw - 2.0 * m, sh - 2.0 * m);
-    let mut parts = Vec::with_capacity(panels.len());
-    for (i, panel) in panels.iter().enumerate() {
-        let mut rotation = geometry::min_area_rect_angle(&panel.cut);
-        let (lo, hi) = oriented(&panel.cut, rotation);
-        if hi.x - lo.x < hi.y - lo.y {
-            rotation += FRAC_PI_2;
-        }
-        let (lo, hi) = oriented(&panel.cut, rotation);
-        let (w, h) = (hi.x - lo.x, hi.y - lo.y);
-        let part = if w <= usable_w && h <= usable_h {
-            Part {
-                panel: i,
-                rotation,
-                width: w,
-                height: h,
+    let gap = s.max(MIN_CLEARANCE);
+    let mut units = make_units(&panels, gap);
+    let mut parts = Vec::with_capacity(units.len());
+    let mut k = 0;
+    while k < units.len() {
+        let fit = |unit: &Unit| -> Option<Part> {
+            let hull = geometry::convex_hull(&unit.polys.concat());
+            let mut rotation = geometry::min_area_rect_angle(&hull);
+            let (lo, hi) = oriented(&unit.polys, rotation);
+            if hi.x - lo.x < hi.y - lo.y {
+                rotation += FRAC_PI_2;
             }
-        } else if h <= usable_w && w <= usable_h {
+            let (lo, hi) = oriented(&unit.polys, rotation);
+            let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+            if w <= usable_w && h <= usable_h {
+                return Some(Part {
+                    unit: 0,
+                    rotation,
+                    width: w,
+                    height: h,
+                });
+            }
             let r = rotation + FRAC_PI_2;
-            let (lo, hi) = oriented(&panel.cut, r);
-            Part {
-                panel: i,
+            let (lo, hi) = oriented(&unit.polys, r);
+            (h <= usable_w && w <= usable_h).then_some(Part {
+                unit: 0,
                 rotation: r,
                 width: hi.x - lo.x,
                 height: hi.y - lo.y,
-            }
-        } else {
-            return Err(FabricationError::PartTooLarge {
-                id: panel.id.clone(),
-                width: w,
-                height: h,
-                sheet_width: sw,
-                sheet_height: sh,
-                margin: m,
-                usable_width: usable_w,
-                usable_height: usable_h,
-            });
+            })
         };
-        parts.push(part);
+        match fit(&units[k]) {
+            Some(p) => {
+                parts.push(Part { unit: k, ..p });
+                k += 1;
+            }
+            None if units[k].members.len() > 1 => {
+                // A pair too large for the sheet: its triangles go one by one.
+                let unit = units.remove(k);
+                for (idx, (i, _, _)) in unit.members.into_iter().enumerate() {
+                    units.insert(
+                        k + idx,
+                        Unit {
+                            members: vec![(i, 0.0, Vec2::zeros())],
+                            polys: vec![panels[i].cut.clone()],
+                            area: panels[i].area,
+                        },
+                    );
+                }
+            }
+            None => {
+                let panel = &panels[units[k].members[0].0];
+                let (lo, hi) = oriented(&units[k].polys, 0.0);
+                let r = geometry::min_area_rect_angle(&panel.cut);
+                let (rlo, rhi) = oriented(&units[k].polys, r);
+                let (w, h) = if (rhi - rlo).x * (rhi - rlo).y < (hi - lo).x * (hi - lo).y {
+                    (
+                        (rhi - rlo).x.max((rhi - rlo).y),
+                        (rhi - rlo).x.min((rhi - rlo).y),
+                    )
+                } else {
+                    ((hi - lo).x.max((hi - lo).y), (hi - lo).x.min((hi - lo).y))
+                };
+                return Err(FabricationError::PartTooLarge {
+                    id: panel.id.clone(),
+                    width: w,
+                    height: h,
+                    sheet_width: sw,
+                    sheet_height: sh,
+                    margin: m,
+                    usable_width: usable_w,
+                    usable_height: usable_h,
+                });
+            }
+        }
     }
+    let first_panel = |p: &Part| units[p.unit].members[0].0;
     parts.sort_by(|a, b| {
         b.height
             .total_cmp(&a.height)
             .then(b.width.total_cmp(&a.width))
-            .then(a.panel.cmp(&b.panel))
+            .then(first_panel(a).cmp(&first_panel(b)))
     });
 
     let mut shelves: Vec<Shelf> = Vec::new();
     let mut sheet_y_next: Vec<Real> = Vec::new();
     let mut placements: Vec<Option<Placement>> = vec![None; panels.len()];
+    let mut order: Vec<(usize, usize)> = Vec::with_capacity(panels.len());
     for part in &parts {
-        // Half-turned parts may interlock with their neighbours (triangles, trapezoids), so
-        // they slide toward the start of the shelf; near-rectangles go box to box.
-        let gap = s.max(MIN_CLEARANCE);
-        let fill = panels[part.panel].area / (part.width * part.height).max(Real::MIN_POSITIVE);
+        let unit = &units[part.unit];
+        // Units that fill little of their box may interlock with their neighbours
+        // (triangles, pairs, trapezoids), so they slide toward the start of the shelf;
+        // near-rectangles go box to box.
+        let fill = unit.area / (part.width * part.height).max(Real::MIN_POSITIVE);
         let slides = fill <= SLIDE_MAX_FILL;
-        let place_on = |sh: &Shelf| -> (Real, Real, Vec<Vec2>) {
-            let mut best: Option<(Real, Real, Vec<Vec2>)> = None;
+        let place_on = |sh: &Shelf| -> (Real, Real, Vec<Vec<Vec2>>) {
+            let mut best: Option<(Real, Real, Vec<Vec<Vec2>>)> = None;
             let turns: &[Real] = if slides {
                 &[0.0, std::f64::consts::PI]
             } else {
@@ -285,20 +442,29 @@ pub fn nest_panels(
             };
             for &turn in turns {
                 let rotation = part.rotation + turn;
-                let turned: Vec<Vec2> = panels[part.panel]
-                    .cut
+                let turned: Vec<Vec<Vec2>> = unit
+                    .polys
                     .iter()
-                    .map(|p| rotate(p, rotation))
+                    .map(|o| o.iter().map(|p| rotate(p, rotation)).collect())
                     .collect();
-                let Some((lo, _)) = bounds(&turned) else {
+                let Some((lo, _)) = bounds(&turned.concat()) else {
                     continue;
                 };
-                let local: Vec<Vec2> = turned.iter().map(|p| p - lo).collect();
+                let local: Vec<Vec<Vec2>> = turned
+                    .iter()
+                    .map(|o| o.iter().map(|p| p - lo).collect())
+                    .collect();
                 let (x, placed) = if slides {
                     slide_into(sh, &local, part.width, gap)
                 } else {
                     let x = sh.x_next;
-                    (x, local.iter().map(|p| p + Vec2::new(x, sh.y)).collect())
+                    (
+                        x,
+                        local
+                            .iter()
+                            .map(|o| o.iter().map(|p| p + Vec2::new(x, sh.y)).collect())
+                            .collect(),
+                    )
                 };
                 if best.as_ref().is_none_or(|b| x < b.0 - 1e-9) {
                     best = Some((x, rotation, placed));
@@ -353,23 +519,27 @@ pub fn nest_panels(
             }
         };
         let sh = &mut shelves[shelf];
-        let placed_box = bounds(&local).unwrap_or((Vec2::zeros(), Vec2::zeros()));
         sh.x_next = sh.x_next.max(x + part.width + s);
         let sheet_origin = Vec2::new(sh.sheet as Real * (sw + settings.sheet_gap), 0.0);
         let offset = sheet_origin + Vec2::new(m, m);
-        let outline: Vec<Vec2> = local.iter().map(|p| p + offset).collect();
-        let translation = match (outline.first(), panels[part.panel].cut.first()) {
-            (Some(o), Some(c)) => o - rotate(c, rotation),
-            _ => Vec2::zeros(),
-        };
-        sh.placed.push((local, placed_box));
-        placements[part.panel] = Some(Placement {
-            panel: part.panel,
-            sheet: sh.sheet + 1,
-            rotation,
-            translation,
-            outline,
-        });
+        for ((panel, member_rotation, _), poly) in unit.members.iter().zip(local) {
+            let placed_box = bounds(&poly).unwrap_or((Vec2::zeros(), Vec2::zeros()));
+            let outline: Vec<Vec2> = poly.iter().map(|p| p + offset).collect();
+            let total = rotation + member_rotation;
+            let translation = match (outline.first(), panels[*panel].cut.first()) {
+                (Some(o), Some(c)) => o - rotate(c, total),
+                _ => Vec2::zeros(),
+            };
+            sh.placed.push((poly, placed_box));
+            order.push((sh.sheet, *panel));
+            placements[*panel] = Some(Placement {
+                panel: *panel,
+                sheet: sh.sheet + 1,
+                rotation: total,
+                translation,
+                outline,
+            });
+        }
     }
     let placements: Vec<Placement> = placements.into_iter().flatten().collect();
     let mut sheets: Vec<Sheet> = (0..sheet_y_next.len())
@@ -383,11 +553,10 @@ pub fn nest_panels(
             utilisation: 0.0,
         })
         .collect();
-    for part in &parts {
-        let p = &placements[part.panel];
-        let sheet = &mut sheets[p.sheet - 1];
-        sheet.parts.push(part.panel);
-        sheet.part_area += panels[part.panel].area;
+    for (sheet, panel) in order {
+        let sheet = &mut sheets[sheet];
+        sheet.parts.push(panel);
+        sheet.part_area += panels[panel].area;
     }
     for sheet in &mut sheets {
         sheet.utilisation = sheet.part_area / (sw * sh);
@@ -548,7 +717,7 @@ mod tests {
     fn two_hundred_panels_no_overlap_and_deterministic() {
         let m = jittered_mesh();
         let s = FabricationSettings {
-            joint_gap: 8.0,
+            joint_gap: Some(8.0),
             ..Default::default()
         };
         let a = layout_panels(&m, &s).unwrap();
@@ -667,7 +836,7 @@ mod tests {
         let l = layout_panels(
             &concave,
             &FabricationSettings {
-                joint_gap: 4.0,
+                joint_gap: Some(4.0),
                 ..Default::default()
             },
         )
@@ -681,7 +850,9 @@ mod tests {
         match layout_panels(&m, &FabricationSettings::default()) {
             Err(FabricationError::PartTooLarge { id, width, .. }) => {
                 assert_eq!(id, "P-0-0");
-                assert!((width - 7000.0).abs() < 1e-6);
+                assert!(
+                    (width - (7000.0 - FabricationSettings::default().joint_gap())).abs() < 1e-6
+                );
             }
             other => panic!("expected PartTooLarge, got {other:?}"),
         }
@@ -693,7 +864,7 @@ mod tests {
         let l = layout_panels(&m, &FabricationSettings::default()).unwrap();
         verify_layout(&l).unwrap();
         let (lo, hi) = bounds(&l.placements[0].outline).unwrap();
-        assert!((hi.x - lo.x - 5000.0).abs() < 1e-6);
+        assert!((hi.x - lo.x - (5000.0 - FabricationSettings::default().joint_gap())).abs() < 1e-6);
     }
 
     #[test]

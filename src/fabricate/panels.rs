@@ -6,12 +6,67 @@ use crate::mesh::PolyMesh;
 use crate::quality::{fit_plane, polygon_planarity};
 use serde::{Deserialize, Serialize};
 
+/// What the panels are cut from; sets the default joint width.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Material {
+    /// Glass panels: a 12 mm joint (room for a silicone weather seal and setting tolerance).
+    #[default]
+    Glass,
+    /// Sheet-metal panels (aluminium or steel cassettes): a 6 mm joint.
+    Metal,
+}
+
+impl Material {
+    /// Default joint width of the material (mm).
+    pub fn joint_gap(self) -> Real {
+        match self {
+            Material::Glass => 12.0,
+            Material::Metal => 6.0,
+        }
+    }
+}
+
+/// Where on its part the ID is engraved and labelled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EngravePosition {
+    /// Near the corner that lets the ID sit closest to it (out of sight behind a frame or clamp).
+    #[default]
+    Corner,
+    /// Near the middle of the part's first edge (the edge the MARK tick shows).
+    Edge,
+    /// At the middle of the part.
+    Centre,
+}
+
+/// Which face of a part the cut sheet shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SheetSide {
+    /// The face the panel normal points to (the outside of a mesh whose faces wind
+    /// counter-clockwise seen from outside): its corners run counter-clockwise on the sheet.
+    #[default]
+    Front,
+    /// The other face: every part mirrored (its corners run clockwise in 3D order).
+    Back,
+}
+
 /// Fabrication settings: the job file's `[fabrication]` table. Lengths in the job's unit (mm).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FabricationSettings {
+    /// What the panels are cut from (sets the default joint width).
+    pub material: Material,
     /// Joint width between neighbouring panels; every cut edge is moved inward by half of it.
-    pub joint_gap: Real,
+    /// `None`: the material's default ([`Material::joint_gap`]).
+    pub joint_gap: Option<Real>,
+    /// Where the ID goes on each part.
+    pub engrave_at: EngravePosition,
+    /// Least distance between an engraved ID (and its label) and every cut line of its part.
+    pub engrave_clearance: Real,
+    /// Which face of the parts the cut sheets show.
+    pub sheet_side: SheetSide,
     /// Stock sheet width (x on the cut sheet).
     pub sheet_width: Real,
     /// Stock sheet height (y on the cut sheet).
@@ -30,7 +85,11 @@ impl Default for FabricationSettings {
     /// A jumbo float-glass sheet (6000 × 3210 mm) with 20 mm between parts and from the edge.
     fn default() -> Self {
         FabricationSettings {
-            joint_gap: 0.0,
+            material: Material::Glass,
+            joint_gap: None,
+            engrave_at: EngravePosition::Corner,
+            engrave_clearance: 15.0,
+            sheet_side: SheetSide::Front,
             sheet_width: 6000.0,
             sheet_height: 3210.0,
             spacing: 20.0,
@@ -42,6 +101,11 @@ impl Default for FabricationSettings {
 }
 
 impl FabricationSettings {
+    /// The joint width in use: `joint_gap`, else the material's default.
+    pub fn joint_gap(&self) -> Real {
+        self.joint_gap.unwrap_or(self.material.joint_gap())
+    }
+
     /// Rejects non-finite, negative or zero values, naming the key.
     pub fn validate(&self) -> Result<(), FabricationError> {
         let bad = |key: &'static str, value: Real, reason: &'static str| {
@@ -58,7 +122,8 @@ impl FabricationSettings {
             }
         }
         let non_negative = [
-            ("joint_gap", self.joint_gap),
+            ("joint_gap", self.joint_gap()),
+            ("engrave_clearance", self.engrave_clearance),
             ("spacing", self.spacing),
             ("margin", self.margin),
             ("sheet_gap", self.sheet_gap),
@@ -126,19 +191,47 @@ pub enum FabricationError {
     LayoutViolation { sheet: usize, detail: String },
 }
 
-/// One flat panel in its own plane.
+/// What a flat part is. Nesting, the DXF, the CSV and the previews treat every kind alike.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PartKind {
+    /// A mesh face cut as a glass or sheet panel.
+    #[default]
+    Panel,
+    /// A beam web plate (conical models).
+    WebPlate,
+}
+
+impl PartKind {
+    /// Name used in schedules.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PartKind::Panel => "panel",
+            PartKind::WebPlate => "web_plate",
+        }
+    }
+}
+
+/// One flat part in its own plane: every cut part (panels, web plates) is one of these.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
-    /// `P-<row>-<col>` or `P-<index>` (see [`panel_ids`]).
+    /// `P-<row>-<col>` or `P-<index>` (see [`panel_ids`]), `B-<k>` for web plates.
     pub id: String,
+    /// What the part is.
+    pub kind: PartKind,
     /// 0-based face index in the mesh.
     pub face: usize,
     /// Origin of the panel frame: the first corner projected into the plane.
     pub origin: Vec3,
     /// Panel x axis: along the first edge.
     pub x_axis: Vec3,
-    /// Panel y axis: `normal × x_axis`.
+    /// Panel y axis: `normal × x_axis` (`x_axis × normal` when the sheet shows the back face).
     pub y_axis: Vec3,
+    /// True when the part is drawn from its back face ([`SheetSide::Back`]): the outline is
+    /// mirrored and its corners after the first run in reverse face order.
+    pub mirrored: bool,
+    /// Area centroid of the nominal outline, in 3D (on the best-fit plane).
+    pub centroid: Vec3,
     /// Unit normal of the best-fit plane, on the side the face winds counter-clockwise around.
     pub normal: Vec3,
     /// Face corners projected into the plane, in panel coordinates (the nominal outline).
@@ -233,13 +326,21 @@ fn make_panel(
             reason: "it refers to a vertex that does not exist",
         });
     };
-    flatten_part(&pts, id.clone(), face, 0.5 * settings.joint_gap).map_err(|f| match f {
+    flatten_part_as(
+        &pts,
+        id.clone(),
+        face,
+        0.5 * settings.joint_gap(),
+        PartKind::Panel,
+        settings.sheet_side,
+    )
+    .map_err(|f| match f {
         FlattenFailure::Bad(reason) => FabricationError::BadFace { id, face, reason },
         FlattenFailure::SelfIntersecting => FabricationError::SelfIntersecting { id, face },
         FlattenFailure::InsetCollapsed => FabricationError::InsetCollapsed {
             id,
             face,
-            gap: settings.joint_gap,
+            gap: settings.joint_gap(),
         },
     })
 }
@@ -263,6 +364,18 @@ pub(crate) fn flatten_part(
     face: usize,
     inset: Real,
 ) -> Result<Panel, FlattenFailure> {
+    flatten_part_as(pts, id, face, inset, PartKind::Panel, SheetSide::Front)
+}
+
+/// [`flatten_part`] for a part of the given kind, drawn from the given side.
+pub(crate) fn flatten_part_as(
+    pts: &[Vec3],
+    id: String,
+    face: usize,
+    inset: Real,
+    kind: PartKind,
+    side: SheetSide,
+) -> Result<Panel, FlattenFailure> {
     if pts.len() < 3 {
         return Err(FlattenFailure::Bad("it has fewer than 3 corners"));
     }
@@ -283,11 +396,20 @@ pub(crate) fn flatten_part(
         return Err(FlattenFailure::Bad("its first edge has zero length"));
     }
     let x_axis = first_edge.normalize();
-    let y_axis = normal.cross(&x_axis);
-    let outline: Vec<Vec2> = pts
+    let mirrored = side == SheetSide::Back;
+    let y_axis = if mirrored {
+        x_axis.cross(&normal)
+    } else {
+        normal.cross(&x_axis)
+    };
+    let mut outline: Vec<Vec2> = pts
         .iter()
         .map(|p| Vec2::new((p - origin).dot(&x_axis), (p - origin).dot(&y_axis)))
         .collect();
+    if mirrored {
+        // Seen from the back the corners run clockwise: keep the first, reverse the rest.
+        outline[1..].reverse();
+    }
     let n = outline.len();
     if (0..n).any(|k| (outline[(k + 1) % n] - outline[k]).norm() <= DEGENERATE_EDGE * size) {
         return Err(FlattenFailure::Bad(
@@ -307,12 +429,16 @@ pub(crate) fn flatten_part(
         .iter()
         .map(|p| (p - centre).dot(&normal).abs())
         .fold(0.0, Real::max);
+    let c2 = geometry::centroid(&outline);
     Ok(Panel {
         id,
+        kind,
         face,
         origin,
         x_axis,
         y_axis,
+        mirrored,
+        centroid: origin + x_axis * c2.x + y_axis * c2.y,
         normal,
         area: geometry::signed_area(&cut),
         perimeter: geometry::perimeter(&cut),
@@ -348,7 +474,11 @@ pub(crate) mod tests {
     fn unit_square_grid_exact() {
         for size in [1.0, 1000.0] {
             let m = flat_grid(2, 2, size, size);
-            let p = make_panels(&m, &FabricationSettings::default()).unwrap();
+            let exact = FabricationSettings {
+                joint_gap: Some(0.0),
+                ..Default::default()
+            };
+            let p = make_panels(&m, &exact).unwrap();
             assert_eq!(p.len(), 4);
             for panel in &p {
                 for l in geometry::edge_lengths(&panel.cut) {
@@ -372,7 +502,7 @@ pub(crate) mod tests {
     fn gap_insets_rectangle() {
         let m = flat_grid(1, 1, 800.0, 500.0);
         let s = FabricationSettings {
-            joint_gap: 10.0,
+            joint_gap: Some(10.0),
             ..Default::default()
         };
         let p = &make_panels(&m, &s).unwrap()[0];
@@ -385,7 +515,7 @@ pub(crate) mod tests {
     fn gap_too_large_names_panel() {
         let m = flat_grid(1, 2, 100.0, 10.0);
         let s = FabricationSettings {
-            joint_gap: 20.0,
+            joint_gap: Some(20.0),
             ..Default::default()
         };
         match make_panels(&m, &s) {
@@ -405,7 +535,11 @@ pub(crate) mod tests {
             ],
             vec![vec![0, 1, 2, 3]],
         );
-        let p = &make_panels(&m, &FabricationSettings::default()).unwrap()[0];
+        let exact = FabricationSettings {
+            joint_gap: Some(0.0),
+            ..Default::default()
+        };
+        let p = &make_panels(&m, &exact).unwrap()[0];
         assert!((p.flatten_deviation - 0.025).abs() < 1e-3);
         assert!(p.planarity > 0.0);
     }
@@ -417,7 +551,7 @@ pub(crate) mod tests {
         assert_eq!(
             s,
             FabricationSettings {
-                joint_gap: 8.0,
+                joint_gap: Some(8.0),
                 sheet_width: 3000.0,
                 ..Default::default()
             }
