@@ -277,6 +277,8 @@ pub struct OutputSection {
     pub sheet_previews: usize,
     /// Also write each sheet as its own DXF (`sheets/sheet-<n>.dxf`, the sheet at the origin).
     pub dxf_per_sheet: bool,
+    /// Write the installation plan (`installation.dxf`, `previews/installation.png`).
+    pub installation: bool,
 }
 
 impl Default for OutputSection {
@@ -286,6 +288,7 @@ impl Default for OutputSection {
             dxf_version: DxfVersion::default(),
             sheet_previews: 40,
             dxf_per_sheet: false,
+            installation: true,
         }
     }
 }

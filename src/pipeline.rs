@@ -835,6 +835,36 @@ fn write_cut_sheets(
     Ok(())
 }
 
+/// The installation plan: `installation.dxf` streamed to `path` and its PNG drawing.
+fn installation_plan(
+    job: &Job,
+    layout: &PanelLayout,
+    mesh: &PolyMesh,
+    path: &std::path::Path,
+) -> Result<Vec<OutputFile>, Error> {
+    let shapes = export::install::installation_shapes(layout, mesh);
+    let options = export::dxf::DxfOptions {
+        version: job.output.dxf_version,
+        ..Default::default()
+    };
+    let io = |source| Error::Output {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::create(path).map_err(io)?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    export::dxf::write_drawing(&export::install::LAYERS, &shapes, &options, &mut w)
+        .map_err(|e| output_error("installation.dxf", e))?;
+    std::io::Write::flush(&mut w).map_err(io)?;
+    let name = "previews/installation.png";
+    let png = export::png::drawing_preview(&shapes, INSTALLATION_PREVIEW_WIDTH)
+        .map_err(|e| output_error(name, e))?;
+    Ok(vec![(name.to_string(), png)])
+}
+
+/// Width of the installation plan's PNG drawing (pixels).
+const INSTALLATION_PREVIEW_WIDTH: u32 = 2400;
+
 /// Text outputs: the surface and model OBJ files and the panel schedule.
 fn text_outputs(
     job: &Job,
@@ -1094,8 +1124,23 @@ fn write_outputs(
             dxf_paths.push((name, path, Some(sheet.number)));
         }
     }
+    let install_path = if job.output.installation {
+        Some(
+            stage
+                .path("installation.dxf")
+                .map_err(io(&out_dir.join("installation.dxf")))?,
+        )
+    } else {
+        None
+    };
     let (text, previews) = std::thread::scope(|scope| {
-        let dxf = scope.spawn(|| write_cut_sheets(job, layout, report, &dxf_paths));
+        let dxf = scope.spawn(|| {
+            write_cut_sheets(job, layout, report, &dxf_paths)?;
+            match &install_path {
+                Some(path) => installation_plan(job, layout, mesh, path),
+                None => Ok(Vec::new()),
+            }
+        });
         let sheets = scope.spawn(|| sheet_previews(job, layout));
         let text = scope.spawn(|| {
             let t = Instant::now();
@@ -1120,10 +1165,16 @@ fn write_outputs(
             );
             Ok((files, s))
         });
-        let text = dxf
-            .join()
-            .unwrap_or_else(|_| Err(failed("panels.dxf")))
-            .and_then(|()| text.join().unwrap_or_else(|_| Err(failed("text outputs"))));
+        let (previews, text) = match dxf.join().unwrap_or_else(|_| Err(failed("panels.dxf"))) {
+            Ok(plan) => (
+                previews.map(|(mut files, s)| {
+                    files.extend(plan);
+                    (files, s)
+                }),
+                text.join().unwrap_or_else(|_| Err(failed("text outputs"))),
+            ),
+            Err(e) => (previews, Err(e)),
+        };
         (text, previews)
     });
     let (text, text_s) = text?;

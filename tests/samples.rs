@@ -475,3 +475,66 @@ fn gridshell_triangles_nest_without_overlap() {
     let worst = fill[..fill.len() - 1].iter().copied().fold(1.0, f64::min);
     assert!(worst >= 0.55, "sheet utilisation {fill:?}");
 }
+
+/// The installation plan, re-measured from the files: every part ID of `panels.csv` appears
+/// once in each view of `installation.dxf`, at the part's 3D centroid (the CSV columns)
+/// projected, within 1 % of the view's width; the centroids are the faces' of `model.obj`.
+#[test]
+fn installation_plan_puts_every_id_at_its_part() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = panelize(dir.path(), &["run", "--quiet"]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let out = dir.path().join("out");
+    let model = read_obj(&out.join("model.obj"));
+    let (mut lo, mut hi) = (
+        panelize::math::Vec3::repeat(f64::INFINITY),
+        panelize::math::Vec3::repeat(f64::NEG_INFINITY),
+    );
+    for v in &model.vertices {
+        lo = lo.inf(v);
+        hi = hi.sup(v);
+    }
+    let width = hi.x - lo.x;
+    let texts = read_dxf_texts(&out.join("installation.dxf"), "ID");
+    let csv_text = std::fs::read_to_string(out.join("panels.csv")).unwrap();
+    let mut rdr = csv::Reader::from_reader(csv_text.as_bytes());
+    let headers = rdr.headers().unwrap().clone();
+    let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
+    assert_eq!(
+        texts.len(),
+        2 * rows.len(),
+        "two views, one ID per part in each"
+    );
+    for row in &rows {
+        let id = &row[col("id")];
+        let c: Vec<f64> = ["centroid_x_mm", "centroid_y_mm", "centroid_z_mm"]
+            .iter()
+            .map(|n| row[col(n)].parse().unwrap())
+            .collect();
+        // The CSV centroid is the face's: its corners' mean is close (planar quads).
+        let face: usize = row[col("face")].parse().unwrap();
+        let pts = model.face_points(face);
+        let mean = pts.iter().sum::<panelize::math::Vec3>() / pts.len() as f64;
+        let size = (pts[0] - pts[pts.len() / 2]).norm();
+        assert!(
+            (mean - panelize::math::Vec3::new(c[0], c[1], c[2])).norm() < 0.5 * size,
+            "{id}: centroid {c:?} far from its face"
+        );
+        let plan = panelize::math::Vec2::new(c[0] - lo.x, c[1] - lo.y);
+        let elevation = panelize::math::Vec2::new(c[0] - lo.x + 1.2 * width, c[2] - lo.z);
+        for (view, want) in [("plan", plan), ("elevation", elevation)] {
+            let near: Vec<_> = texts
+                .iter()
+                .filter(|(t, at)| t == id && (at - want).norm() <= 0.01 * width)
+                .collect();
+            assert_eq!(near.len(), 1, "{id} in the {view} view at {want:?}");
+        }
+        assert_eq!(texts.iter().filter(|(t, _)| t == id).count(), 2, "{id}");
+    }
+    if let Some((errors, fixes, _)) = ezdxf_audit(&out.join("installation.dxf")) {
+        assert_eq!((errors, fixes), (0, 0), "installation.dxf audit");
+    }
+    let png = std::fs::read(out.join("previews/installation.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"), "installation.png is a PNG");
+}

@@ -358,6 +358,13 @@ enum Item<'a> {
         height: Real,
         text: Cow<'a, str>,
     },
+    /// TEXT centred on `at` (horizontally centred, vertically middle).
+    Centred {
+        layer: &'static str,
+        at: Vec2,
+        height: Real,
+        text: Cow<'a, str>,
+    },
     /// An engraved piece of ID: its block at `at`, scaled to capital height `height`.
     Insert {
         token: &'a str,
@@ -398,13 +405,21 @@ impl Item<'_> {
                 *at,
                 at + Vec2::new(stroke_font::text_width(token, *height), *height),
             )),
+            Item::Centred {
+                at, height, text, ..
+            } => {
+                let half = Vec2::new(0.5 * stroke_font::text_width(text, *height), 0.5 * height);
+                Some((at - half, at + half))
+            }
         }
     }
 
     fn describe(&self) -> String {
         match self {
             Item::Poly { layer, .. } => format!("polyline on layer {layer}"),
-            Item::Text { layer, text, .. } => format!("{text} on layer {layer}"),
+            Item::Text { layer, text, .. } | Item::Centred { layer, text, .. } => {
+                format!("{text} on layer {layer}")
+            }
             Item::Insert { token, .. } => format!("engraved {token} on layer ENGRAVE"),
         }
     }
@@ -676,6 +691,126 @@ impl<'a> CutSheets<'a> {
     }
 }
 
+/// One entity of a plain drawing (see [`write_drawing`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    /// A polyline.
+    Line {
+        layer: &'static str,
+        points: Vec<Vec2>,
+        closed: bool,
+    },
+    /// Left-aligned TEXT with its lower-left corner at `at`.
+    Text {
+        layer: &'static str,
+        at: Vec2,
+        height: Real,
+        text: String,
+    },
+    /// TEXT centred on `at`.
+    Centred {
+        layer: &'static str,
+        at: Vec2,
+        height: Real,
+        text: String,
+    },
+}
+
+impl Shape {
+    fn item(&self) -> Item<'_> {
+        match self {
+            Shape::Line {
+                layer,
+                points,
+                closed,
+            } => Item::Poly {
+                layer,
+                points: Cow::Borrowed(points),
+                closed: *closed,
+            },
+            Shape::Text {
+                layer,
+                at,
+                height,
+                text,
+            } => Item::Text {
+                layer,
+                at: *at,
+                height: *height,
+                text: Cow::Borrowed(text),
+            },
+            Shape::Centred {
+                layer,
+                at,
+                height,
+                text,
+            } => Item::Centred {
+                layer,
+                at: *at,
+                height: *height,
+                text: Cow::Borrowed(text),
+            },
+        }
+    }
+}
+
+/// Writes a plain drawing (no blocks) with the given layers, same conventions as the cut
+/// sheets: fixed handles, BYLAYER colours, byte-identical for the same input.
+pub fn write_drawing(
+    layers: &'static [(&'static str, u8)],
+    shapes: &[Shape],
+    options: &DxfOptions,
+    w: &mut dyn Write,
+) -> Result<(), DxfError> {
+    let mut dry = DxfWriter::new(options);
+    dry.layers = layers;
+    let mut o = Out::counting();
+    let mut ext: Option<(Vec2, Vec2)> = None;
+    dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &[]);
+    dry.blocks(&mut o, &[]);
+    for sh in shapes {
+        let it = sh.item();
+        if let Some((lo, hi)) = it.extent() {
+            if !(lo.x.is_finite() && lo.y.is_finite() && hi.x.is_finite() && hi.y.is_finite()) {
+                return Err(DxfError::NonFinite {
+                    what: it.describe(),
+                });
+            }
+            ext = Some(match ext {
+                Some((a, b)) => (a.inf(&lo), b.sup(&hi)),
+                None => (lo, hi),
+            });
+        }
+        dry.entity(&mut o, &it);
+    }
+    let ext = ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
+    let mut wr = DxfWriter::new(options);
+    wr.layers = layers;
+    let mut o = Out::new(w);
+    wr.header(&mut o, ext, dry.next);
+    if wr.r2000 {
+        o.g(0, "SECTION");
+        o.g(2, "CLASSES");
+        o.g(0, "ENDSEC");
+    }
+    wr.tables(&mut o, ext, &[]);
+    wr.blocks(&mut o, &[]);
+    o.g(0, "SECTION");
+    o.g(2, "ENTITIES");
+    for sh in shapes {
+        wr.entity(&mut o, &sh.item());
+    }
+    o.g(0, "ENDSEC");
+    if wr.r2000 {
+        wr.objects(&mut o);
+    }
+    o.g(0, "EOF");
+    o.finish().map_err(|source| DxfError::Io {
+        path: PathBuf::from("DXF output"),
+        source,
+    })
+}
+
 /// Handles of the fixed objects every file has, allocated before the entities.
 struct Fixed {
     tables: [u64; 9],
@@ -712,6 +847,8 @@ struct DxfWriter {
     fixed: Fixed,
     /// Handles of the ID blocks' BLOCK_RECORD entries, in block order.
     block_records: Vec<u64>,
+    /// Layers and their colours (after layer 0).
+    layers: &'static [(&'static str, u8)],
 }
 
 /// Decimals of a coordinate: 1e-4 of the unit.
@@ -930,6 +1067,7 @@ impl DxfWriter {
             next,
             fixed,
             block_records: Vec::new(),
+            layers: &LAYERS,
         }
     }
 
@@ -1077,8 +1215,8 @@ impl DxfWriter {
         }
         o.g(0, "ENDTAB");
         // LAYER
-        self.table_head(o, 2, LAYERS.len() + 1);
-        for (name, colour) in std::iter::once(("0", 7)).chain(LAYERS) {
+        self.table_head(o, 2, self.layers.len() + 1);
+        for &(name, colour) in std::iter::once(&("0", 7)).chain(self.layers) {
             self.record_head(o, "LAYER", 2, "AcDbLayerTableRecord");
             o.g(2, name);
             o.g(70, 0);
@@ -1276,6 +1414,31 @@ impl DxfWriter {
                 if self.r2000 {
                     o.s(100, "AcDbText");
                 }
+            }
+            Item::Centred {
+                layer,
+                at,
+                height,
+                text,
+            } => {
+                self.entity_head(o, "TEXT", layer, owner);
+                if self.r2000 {
+                    o.s(100, "AcDbText");
+                }
+                o.f(10, at.x);
+                o.f(20, at.y);
+                o.f(30, 0.0);
+                o.f(40, *height);
+                o.s(1, text);
+                o.s(7, "Standard");
+                o.i(72, 1);
+                o.f(11, at.x);
+                o.f(21, at.y);
+                o.f(31, 0.0);
+                if self.r2000 {
+                    o.s(100, "AcDbText");
+                }
+                o.i(73, 2);
             }
             Item::Insert { token, at, height } => {
                 self.entity_head(o, "INSERT", "ENGRAVE", owner);

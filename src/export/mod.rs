@@ -4,6 +4,7 @@ pub mod beam_csv;
 pub mod csv;
 pub mod dxf;
 pub mod html;
+pub mod install;
 pub mod nc1;
 pub mod obj;
 pub mod png;

@@ -622,6 +622,104 @@ pub fn sheet_preview(
     encode(&pixmap)
 }
 
+/// Draws a plain drawing (the installation plan): lines as hairlines, texts with the
+/// single-stroke font (centred texts on their point), fitted into an image `width` pixels wide.
+pub fn drawing_preview(
+    shapes: &[crate::export::dxf::Shape],
+    width: u32,
+) -> Result<Vec<u8>, PngError> {
+    use crate::export::dxf::Shape;
+    let pts: Vec<[Real; 2]> = shapes
+        .iter()
+        .flat_map(|s| match s {
+            Shape::Line { points, .. } => points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+            Shape::Text {
+                at, height, text, ..
+            } => {
+                let w = crate::export::stroke_font::text_width(text, *height);
+                vec![[at.x, at.y], [at.x + w, at.y + height]]
+            }
+            Shape::Centred { at, .. } => vec![[at.x, at.y]],
+        })
+        .filter(|p| p[0].is_finite() && p[1].is_finite())
+        .collect();
+    let Some(fit) = Fit::of(pts.iter()) else {
+        return encode(&new_pixmap(width.max(1), 1)?);
+    };
+    let inner = (width as Real - 2.0 * MARGIN as Real).max(1.0);
+    let aspect = (fit.hi[1] - fit.lo[1]) / (fit.hi[0] - fit.lo[0]).max(Real::EPSILON);
+    let height = (inner * aspect + 2.0 * MARGIN as Real).clamp(1.0, MAX_SIDE as Real) as u32;
+    let mut pixmap = new_pixmap(width, height)?;
+    let Some(area) = Rect::from_ltrb(
+        MARGIN,
+        MARGIN,
+        (width as f32 - MARGIN).max(MARGIN + 1.0),
+        (height as f32 - MARGIN).max(MARGIN + 1.0),
+    ) else {
+        return encode(&pixmap);
+    };
+    let fit = fit.into_rect(area);
+    let mut lines: [PathBuilder; 2] = [PathBuilder::new(), PathBuilder::new()];
+    for s in shapes {
+        if let Shape::Line {
+            layer,
+            points,
+            closed,
+        } = s
+        {
+            let pb = &mut lines[usize::from(*layer != "OUTLINE")];
+            for (k, p) in points.iter().enumerate() {
+                let (x, y) = fit.map(&[p.x, p.y]);
+                if k == 0 {
+                    pb.move_to(x, y)
+                } else {
+                    pb.line_to(x, y)
+                }
+            }
+            if *closed {
+                pb.close();
+            }
+        }
+    }
+    for (pb, rgb) in lines.into_iter().zip([[150, 150, 160], DARK]) {
+        if let Some(path) = pb.finish() {
+            let mut paint = Paint {
+                anti_alias: true,
+                ..Paint::default()
+            };
+            paint.set_color_rgba8(rgb[0], rgb[1], rgb[2], 255);
+            let stroke = Stroke {
+                width: 0.0,
+                ..Stroke::default()
+            };
+            pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+        }
+    }
+    for s in shapes {
+        let (at, height, text, centred, rgb) = match s {
+            Shape::Text {
+                at, height, text, ..
+            } => (at, height, text, false, DARK),
+            Shape::Centred {
+                at, height, text, ..
+            } => (at, height, text, true, [20, 60, 160]),
+            Shape::Line { .. } => continue,
+        };
+        let size = (height * fit.scale) as f32;
+        if size < 5.0 {
+            continue;
+        }
+        let (x, y) = fit.map(&[at.x, at.y]);
+        let (x, y) = if centred {
+            (x - 0.5 * text_width(text, size), y - 0.5 * size)
+        } else {
+            (x, y - size)
+        };
+        draw_text(&mut pixmap, text, x, y, size, rgb);
+    }
+    encode(&pixmap)
+}
+
 /// Uniform scale and offset that fits model points (y up) into a pixel rectangle (y down).
 #[derive(Debug, Clone, Copy)]
 struct Fit {
