@@ -35,7 +35,8 @@ fn panels_job(dir: &Path, name: &str, panel_size: f64) -> PathBuf {
         &path,
         format!(
             "name = \"{name}\"\n[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"pq\"\n\
-             panel_size = {panel_size}\nlevels = 1\n[tolerances]\ncoverage = 0.9\n"
+             panel_size = {panel_size}\nlevels = 1\n[tolerances]\ncoverage = 0.9\n\
+             [fabrication]\njoint_gap = 0.0\n"
         ),
     )
     .unwrap();

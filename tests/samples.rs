@@ -538,3 +538,79 @@ fn installation_plan_puts_every_id_at_its_part() {
     let png = std::fs::read(out.join("previews/installation.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG"), "installation.png is a PNG");
 }
+
+/// `output.dxf_per_sheet` writes each sheet on its own at the origin, and
+/// `fabrication.sheet_side = "back"` mirrors every part: its cut edges run in reverse face order.
+#[test]
+fn one_dxf_per_sheet_and_mirrored_parts() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("job.toml");
+    std::fs::write(
+        &job,
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"pq\"\n[fabrication]\njoint_gap = 0.0\nsheet_side = \"back\"\n[output]\ndxf_per_sheet = true\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run_job(dir.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let model = read_obj(&out.join("model.obj"));
+    let csv_text = std::fs::read_to_string(out.join("panels.csv")).unwrap();
+    let mut rdr = csv::Reader::from_reader(csv_text.as_bytes());
+    let headers = rdr.headers().unwrap().clone();
+    let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
+    let n_sheets = read_report(&out)["sheets"].as_array().unwrap().len();
+    let settings = panelize::fabricate::FabricationSettings::default();
+    let mut total = 0;
+    for sheet in 1..=n_sheets {
+        let path = out.join(format!("sheets/sheet-{sheet}.dxf"));
+        let cuts: Vec<_> = read_dxf_polylines(&path)
+            .into_iter()
+            .filter(|p| p.layer == "CUT")
+            .collect();
+        let on = rows
+            .iter()
+            .filter(|r| r[col("sheet")] == sheet.to_string())
+            .count();
+        assert_eq!(cuts.len(), on, "sheet {sheet}: its parts only");
+        for c in &cuts {
+            let (lo, hi) = bbox(&c.points);
+            assert!(
+                lo.x >= 0.0
+                    && lo.y >= 0.0
+                    && hi.x <= settings.sheet_width
+                    && hi.y <= settings.sheet_height,
+                "sheet {sheet}: a part outside the sheet at the origin"
+            );
+        }
+        let labels = read_dxf_texts(&path, "LABEL");
+        for row in rows.iter().filter(|r| r[col("sheet")] == sheet.to_string()) {
+            let id = &row[col("id")];
+            let face: usize = row[col("face")].parse().unwrap();
+            let (_, at) = labels
+                .iter()
+                .find(|(t, _)| t == id)
+                .expect("label on its sheet");
+            let cut = cuts
+                .iter()
+                .find(|c| point_in_polygon(at, &c.points))
+                .expect("label inside its outline");
+            let flat = outline_edge_lengths(&cut.points);
+            let mut expect = projected_edge_lengths(&model.face_points(face));
+            expect.reverse();
+            let n = flat.len();
+            let ok = (0..n).any(|s| (0..n).all(|k| (flat[(k + s) % n] - expect[k]).abs() <= 0.01));
+            assert!(
+                ok,
+                "{id}: mirrored edges {flat:?} vs reversed face edges {expect:?}"
+            );
+        }
+        if let Some((errors, fixes, _)) = ezdxf_audit(&path) {
+            assert_eq!((errors, fixes), (0, 0), "sheet {sheet} audit");
+        }
+        total += cuts.len();
+    }
+    assert_eq!(total, rows.len());
+    let whole = std::fs::read_to_string(out.join("panels.dxf")).unwrap();
+    assert!(whole.contains("SEEN FROM BACK, MIRRORED"));
+}
