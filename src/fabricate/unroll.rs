@@ -56,7 +56,7 @@
 
 use super::geometry::{self, bounds, min_area_rect_angle, rotate};
 use super::nesting::{PanelLayout, nest_panels, verify_layout};
-use super::panels::{FabricationError, FabricationSettings, Panel};
+use super::panels::{FabricationError, FabricationSettings, Panel, PartKind};
 use crate::math::{Real, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -101,7 +101,8 @@ impl Default for StripSettings {
                 margin: 10.0,
                 sheet_gap: 500.0,
                 label_height: 30.0,
-                joint_gap: 0.0,
+                joint_gap: Some(0.0),
+                ..FabricationSettings::default()
             },
             mark_every: 10,
             match_spacing: 500.0,
@@ -825,8 +826,14 @@ pub fn fabricate_strips(
             let x_axis = (input.a[start + 1] - input.a[start]).normalize();
             let across = input.b[start] - input.a[start];
             let normal = x_axis.cross(&across).normalize();
+            let samples = &input.a[start..=end];
+            let centroid = samples.iter().chain(&input.b[start..=end]).sum::<Vec3>()
+                / (2 * samples.len()) as Real;
             panels.push(Panel {
                 id: id.clone(),
+                kind: PartKind::StripPiece,
+                mirrored: false,
+                centroid,
                 face: k,
                 origin: input.a[start],
                 x_axis,
