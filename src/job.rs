@@ -333,6 +333,10 @@ pub struct Tolerances {
     pub coverage: Option<Real>,
     /// Max strip developability in degrees (strip models).
     pub strip_developability_deg: Option<Real>,
+    /// Max unroll distortion `|L_flat - L_3d| / L_3d` of the developed strips (strip models).
+    pub unroll_distortion: Option<Real>,
+    /// Max mismatch in mm of a strip's two independent developments (strip models).
+    pub development_mismatch_mm: Option<Real>,
 }
 
 impl Tolerances {
@@ -351,6 +355,8 @@ impl Tolerances {
             "beam_clash_mm" => self.beam_clash_mm,
             "node_axis_normal_angle_deg" => self.node_axis_normal_angle_deg,
             "strip_developability_deg" => self.strip_developability_deg,
+            "unroll_distortion" => self.unroll_distortion,
+            "development_mismatch_mm" => self.development_mismatch_mm,
             _ => None,
         }
     }
@@ -371,6 +377,8 @@ impl Default for Tolerances {
             beam_clash_mm: Some(crate::fabricate::clash::CLASH_TOLERANCE_MM),
             coverage: None,
             strip_developability_deg: Some(0.01),
+            unroll_distortion: Some(1e-4),
+            development_mismatch_mm: Some(0.1),
         }
     }
 }
@@ -666,6 +674,11 @@ impl Job {
             (
                 "tolerances.strip_developability_deg",
                 t.strip_developability_deg,
+            ),
+            ("tolerances.unroll_distortion", t.unroll_distortion),
+            (
+                "tolerances.development_mismatch_mm",
+                t.development_mismatch_mm,
             ),
         ] {
             if let Some(v) = v

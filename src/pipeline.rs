@@ -1630,11 +1630,28 @@ fn initial_strips(
     }
 }
 
-/// Strip `k`'s fabrication: the two boundary polylines of every strip, sampled at the same
-/// parameters (ruling `s` joins point `s` of one to point `s` of the other), are what the
-/// unrolling stage takes. It is not part of this version: `None`, and the run says so.
-fn fabricate_strips(_boundaries: &[(Vec<Vec3>, Vec<Vec3>)]) -> Option<Vec<OutputFile>> {
-    None
+/// The strips unrolled, certified, split and nested (`fabricate::unroll`): each strip's two
+/// boundary polylines, sampled at the same parameters (ruling `s` joins point `s` of one to
+/// point `s` of the other), named `S-<k>`.
+fn fabricate_strips(
+    job: &Job,
+    boundaries: Vec<(Vec<Vec3>, Vec<Vec3>)>,
+) -> Result<fabricate::unroll::StripFabrication, Error> {
+    let inputs: Vec<fabricate::unroll::StripInput> = boundaries
+        .into_iter()
+        .enumerate()
+        .map(|(k, (a, b))| fabricate::unroll::StripInput {
+            id: format!("S-{k}"),
+            a,
+            b,
+        })
+        .collect();
+    let settings = fabricate::unroll::StripSettings {
+        sheet: job.fabrication.clone(),
+        ..Default::default()
+    };
+    fabricate::unroll::fabricate_strips(&inputs, &settings)
+        .map_err(|e| Error::Model(format!("{}: strip unrolling: {e}", job.source.display())))
 }
 
 /// A D-strip run: initial curves, design by subdivision over `model.levels`, figures,
@@ -1716,7 +1733,7 @@ fn run_strips(
             mesh.faces.push(vec![a, a + 1, b + 1, b]);
         }
     }
-    let fabricated = fabricate_strips(&boundaries);
+    let fabricated = fabricate_strips(job, boundaries)?;
 
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
     let mut report = Report {
@@ -1737,6 +1754,17 @@ fn run_strips(
     for (name, stats) in start.figures(surface, section.samples_per_span.max(5)) {
         report.initial_figures.insert(name.into(), stats);
     }
+    let per_strip = |f: fn(&fabricate::unroll::UnrolledStrip) -> Real| {
+        Stats::of(&fabricated.strips.iter().map(f).collect::<Vec<_>>())
+    };
+    report.figures.insert(
+        "unroll_distortion".into(),
+        per_strip(|s| s.unroll_distortion_max),
+    );
+    report.figures.insert(
+        "development_mismatch_mm".into(),
+        per_strip(|s| s.development_mismatch),
+    );
     for f in quality::FIGURES
         .iter()
         .filter(|f| model::dstrip::REPORTED_FIGURES.contains(&f.name))
@@ -1765,13 +1793,8 @@ fn run_strips(
         }
     }
     report.ok = report.misses.is_empty();
-    // Strips are fabricated only by the unrolling stage; without it nothing is for fabrication.
-    report.for_fabrication = report.ok && fabricated.is_some();
-    if fabricated.is_none() {
-        report.notes.push(
-            "strip unrolling is not part of this version: no strips.dxf or strips.csv; the model is NOT FOR FABRICATION".into(),
-        );
-    }
+    report.for_fabrication = report.ok;
+    fill_fabrication(&mut report, &fabricated.layout);
 
     laps.lap("figures_s");
     progress.stage("writing outputs");
@@ -1828,7 +1851,25 @@ fn run_strips(
         .map_err(|e| output_error(name, e))?;
     report.previews = vec![name.to_string()];
     files.push((name.to_string(), png));
-    files.extend(fabricated.unwrap_or_default());
+    let dxf_options = export::dxf::DxfOptions {
+        version: job.output.dxf_version,
+        for_fabrication: report.for_fabrication,
+        ..Default::default()
+    };
+    let dxf = export::strips::strips_dxf_string(&fabricated, &dxf_options)
+        .map_err(|e| output_error("strips.dxf", e))?;
+    files.push(("strips.dxf".into(), dxf.into_bytes()));
+    files.push((
+        "strips.csv".into(),
+        export::strips::strips_csv(&fabricated, report.for_fabrication),
+    ));
+    let sheets = export::strips::strip_sheet_previews(&fabricated, SHEET_PREVIEW_WIDTH)
+        .map_err(|e| output_error("previews/strip-sheet", e))?;
+    for (name, png) in sheets.into_iter().take(job.output.sheet_previews) {
+        let name = format!("previews/{name}");
+        report.previews.push(name.clone());
+        files.push((name, png));
+    }
 
     let out_dir = out_lock.dir().to_path_buf();
     let io = |path: std::path::PathBuf| {

@@ -393,6 +393,24 @@ pub const FIGURES: &[FigureDef] = &[
         )],
     },
     FigureDef {
+        name: "unroll_distortion",
+        unit: "1",
+        definition: "|L_flat - L_3d| / L_3d of every curve piece, ruling and quad diagonal of a \
+            developed strip",
+        tolerances: &[("unroll_distortion", "unroll_distortion", Statistic::Max)],
+    },
+    FigureDef {
+        name: "development_mismatch_mm",
+        unit: "mm",
+        definition: "largest distance between corresponding ruling ends of a strip developed \
+            from each of its two boundary curves",
+        tolerances: &[(
+            "development_mismatch_mm",
+            "development_mismatch_mm",
+            Statistic::Max,
+        )],
+    },
+    FigureDef {
         name: "strip_fairness",
         unit: "1",
         definition: "|a - 2b + c| over the mean sample spacing, along and across the curves of \

@@ -1,7 +1,7 @@
 //! D-strip samples reach the strip bars, re-measured from the files: closeness of `model.obj`
-//! against `surface.obj`, one `g S-<k>` group per strip, strip developability in the report;
-//! and the run says plainly that strips are not unrolled yet (no cut files, not for
-//! fabrication). Bad `[model.dstrip]` keys are exit 2 naming the key.
+//! against `surface.obj`, one `g S-<k>` group per strip, strip developability in the report,
+//! and the cut outlines of `strips.dxf` as long as the strips' boundaries in `model.obj`.
+//! Bad `[model.dstrip]` keys are exit 2 naming the key.
 
 mod common;
 use common::*;
@@ -25,13 +25,14 @@ fn check_sample(name: &str) {
         "{}",
         report["misses"]
     );
-    assert_eq!(report["for_fabrication"], serde_json::Value::Bool(false));
-    assert!(
-        report["notes"][0]
-            .as_str()
-            .unwrap()
-            .contains("NOT FOR FABRICATION")
-    );
+    assert_eq!(report["for_fabrication"], serde_json::Value::Bool(true));
+    for (figure, bar) in [
+        ("unroll_distortion", 1e-4),
+        ("development_mismatch_mm", 0.1),
+    ] {
+        let max = report["figures"][figure]["max"].as_f64().unwrap();
+        assert!(max <= bar, "{name}: {figure} {max}");
+    }
     let dev = &report["figures"]["strip_developability_deg"];
     assert!(dev["max"].as_f64().unwrap() <= 0.01, "{name}: {dev}");
     let model = read_obj(&out.join("model.obj"));
@@ -57,7 +58,47 @@ fn check_sample(name: &str) {
         assert_eq!(*g, format!("S-{k}"));
     }
     assert_eq!(model.faces.len() % groups.len(), 0);
-    assert!(!out.join("strips.dxf").exists() && !out.join("panels.dxf").exists());
+    assert!(!out.join("panels.dxf").exists());
+    // Every strip is a band of quads, one per ruling interval, faces in ruling order: its
+    // boundary is the two curves and the end rulings; a piece cut at ruling `s` adds that
+    // ruling twice to the cut outlines.
+    let per_strip = model.faces.len() / groups.len();
+    let len = |a: usize, b: usize| (model.vertices[a] - model.vertices[b]).norm();
+    let mut boundary = 0.0;
+    let mut cuts = 0.0;
+    let csv = std::fs::read_to_string(out.join("strips.csv")).unwrap();
+    let mut rows = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "piece_rulings").unwrap();
+    for (k, row) in rows.enumerate() {
+        let faces = &model.faces[k * per_strip..(k + 1) * per_strip];
+        for f in faces {
+            boundary += len(f[0], f[1]) + len(f[2], f[3]);
+        }
+        boundary +=
+            len(faces[0][0], faces[0][3]) + len(faces[per_strip - 1][1], faces[per_strip - 1][2]);
+        let ranges: Vec<&str> = row.split(',').nth(col).unwrap().split(';').collect();
+        for r in &ranges[..ranges.len() - 1] {
+            let s: usize = r.split('-').nth(1).unwrap().parse().unwrap();
+            cuts += 2.0 * len(faces[s][0], faces[s][3]);
+        }
+    }
+    let flat: f64 = read_dxf_polylines(&out.join("strips.dxf"))
+        .iter()
+        .filter(|p| p.layer == "CUT")
+        .map(|p| {
+            let n = p.points.len();
+            (0..n)
+                .map(|i| (p.points[(i + 1) % n] - p.points[i]).norm())
+                .sum::<f64>()
+        })
+        .sum();
+    let expected = boundary + cuts;
+    eprintln!("{name}: cut outlines {flat:.3} mm, 3D boundaries and cuts {expected:.3} mm");
+    assert!(
+        (flat - expected).abs() <= 1e-4 * expected,
+        "{name}: {flat} vs {expected}"
+    );
     assert!(out.join("previews/developability.png").is_file());
     assert!(out.join("report.html").is_file());
 }

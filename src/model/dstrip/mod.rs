@@ -20,7 +20,13 @@ use crate::surfaces::bspline::UniformCubic;
 use families::{Closeness, Developability, PlanarCurves, fairness_triples};
 
 /// The figures a D-strip run reports (tolerances may name these).
-pub const REPORTED_FIGURES: &[&str] = &["strip_developability_deg", "closeness", "strip_fairness"];
+pub const REPORTED_FIGURES: &[&str] = &[
+    "strip_developability_deg",
+    "closeness",
+    "strip_fairness",
+    "unroll_distortion",
+    "development_mismatch_mm",
+];
 
 /// Fewest control points per curve (one span).
 pub const MIN_CONTROL_POINTS: usize = 4;
