@@ -3,6 +3,7 @@
 pub mod beam_csv;
 pub mod csv;
 pub mod dxf;
+pub mod gcode;
 pub mod html;
 pub mod nc1;
 pub mod obj;

@@ -5,6 +5,7 @@ pub mod axes;
 pub mod beams;
 pub mod clash;
 pub mod geometry;
+pub mod hotwire;
 pub mod nesting;
 pub mod panels;
 pub mod unroll;

@@ -1,0 +1,640 @@
+//! Hot-wire moulds from exactly ruled surfaces: G-code read by real interpreters, positions
+//! replayed from the G-code against `rulings.csv`, envelopes, leads, rapids, kerf and the
+//! wire's deviation from the design surface, all re-measured from the written files.
+
+mod common;
+
+use panelize::export::gcode::write_hotwire;
+use panelize::fabricate::hotwire::{
+    HotwireError, HotwireSettings, Kerf, MachineProfile, RuledStripInput, plan_moulds,
+};
+use panelize::math::{Real, Vec3};
+use panelize::surfaces::{
+    Analytic, Dome, DomeParams, Hypar, HyparParams, ParametricSurface, Surface,
+};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+/// The hyperbolic paraboloid `z = x·y / c` over `|x| ≤ hx`, `|y| ≤ hy`.
+fn hypar(c: Real, hx: Real, hy: Real) -> Analytic<Hypar> {
+    Analytic::new(
+        Hypar::new(HyparParams {
+            span_x: 2.0 * hx,
+            span_y: 2.0 * hy,
+            rise: hx * hy / c,
+            height: 0.0,
+        })
+        .unwrap(),
+    )
+}
+
+/// Its rulings `x = const` (a straight line of the surface: z = (x/c)·y), `count + 1` of them.
+fn hypar_rulings(c: Real, hx: Real, hy: Real, count: usize) -> RuledStripInput {
+    RuledStripInput {
+        rulings: (0..=count)
+            .map(|i| {
+                let x = -hx + 2.0 * hx * i as Real / count as Real;
+                [Vec3::new(x, -hy, -x * hy / c), Vec3::new(x, hy, x * hy / c)]
+            })
+            .collect(),
+    }
+}
+
+/// Hyperboloid of one sheet `(x² + y²)/a² − z²/b² = 1` as the ruled parametrisation
+/// `(θ, t) ↦ w(θ) + t·w'(θ) + t·b·e_z` with `w(θ)` the waist circle.
+struct Hyperboloid {
+    a: Real,
+    b: Real,
+    theta: [Real; 2],
+    t: [Real; 2],
+}
+
+impl ParametricSurface for Hyperboloid {
+    fn domain(&self) -> ([Real; 2], [Real; 2]) {
+        (self.theta, self.t)
+    }
+    fn eval(&self, u: Real, v: Real) -> Vec3 {
+        let (s, c) = u.sin_cos();
+        Vec3::new(self.a * (c - v * s), self.a * (s + v * c), v * self.b)
+    }
+    fn du(&self, u: Real, v: Real) -> Vec3 {
+        let (s, c) = u.sin_cos();
+        Vec3::new(self.a * (-s - v * c), self.a * (c - v * s), 0.0)
+    }
+    fn dv(&self, u: Real, _v: Real) -> Vec3 {
+        let (s, c) = u.sin_cos();
+        Vec3::new(-self.a * s, self.a * c, self.b)
+    }
+    fn duu(&self, u: Real, v: Real) -> Vec3 {
+        let (s, c) = u.sin_cos();
+        Vec3::new(self.a * (-c + v * s), self.a * (-s - v * c), 0.0)
+    }
+    fn duv(&self, u: Real, _v: Real) -> Vec3 {
+        let (s, c) = u.sin_cos();
+        Vec3::new(-self.a * c, -self.a * s, 0.0)
+    }
+    fn dvv(&self, _u: Real, _v: Real) -> Vec3 {
+        Vec3::zeros()
+    }
+}
+
+fn hyperboloid_rulings(h: &Hyperboloid, count: usize) -> RuledStripInput {
+    RuledStripInput {
+        rulings: (0..=count)
+            .map(|i| {
+                let th = h.theta[0] + (h.theta[1] - h.theta[0]) * i as Real / count as Real;
+                [h.eval(th, h.t[0]), h.eval(th, h.t[1])]
+            })
+            .collect(),
+    }
+}
+
+/// Parsed CSV rows as maps from column to text.
+fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            assert_eq!(cells.len(), head.len(), "{}: {l}", path.display());
+            head.iter()
+                .cloned()
+                .zip(cells.iter().map(|c| c.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+fn f(row: &BTreeMap<String, String>, key: &str) -> Real {
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key} = {:?}", row[key]))
+}
+
+/// One move read back by pygcode: `G0`/`G1`, the axis words it carries, its F word.
+#[derive(Debug, Clone)]
+struct Move {
+    rapid: bool,
+    words: BTreeMap<char, Real>,
+    /// Line index in the file.
+    line: usize,
+}
+
+/// Every line of every file through pygcode: motion words, and the lines carrying M or S.
+const PYGCODE: &str = r#"
+import json, sys
+from pygcode import Line
+from pygcode.gcodes import GCodeRapidMove, GCodeLinearMove
+out = {}
+for path in sys.argv[1:]:
+    moves, ms = [], []
+    with open(path) as fh:
+        for i, text in enumerate(fh):
+            line = Line(text.rstrip("\n"))
+            for w in line.block.words:
+                if w.letter in "MS":
+                    ms.append(i)
+            for g in line.block.gcodes:
+                if isinstance(g, (GCodeRapidMove, GCodeLinearMove)):
+                    moves.append({"rapid": isinstance(g, GCodeRapidMove), "line": i,
+                                  "words": {k: float(v.value) for k, v in g.params.items()}})
+    out[path] = {"moves": moves, "ms": ms}
+print(json.dumps(out))
+"#;
+
+fn read_with_pygcode(files: &[std::path::PathBuf]) -> Option<Vec<(Vec<Move>, Vec<usize>)>> {
+    let mut py = common::python_with(&["pygcode"])?;
+    let out = py.arg("-c").arg(PYGCODE).args(files).output().unwrap();
+    assert!(
+        out.status.success(),
+        "pygcode failed to read the G-code:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    Some(
+        files
+            .iter()
+            .map(|p| {
+                let e = &v[p.to_str().unwrap()];
+                let moves = e["moves"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|m| Move {
+                        rapid: m["rapid"].as_bool().unwrap(),
+                        line: m["line"].as_u64().unwrap() as usize,
+                        words: m["words"]
+                            .as_object()
+                            .unwrap()
+                            .iter()
+                            .map(|(k, v)| (k.chars().next().unwrap(), v.as_f64().unwrap()))
+                            .collect(),
+                    })
+                    .collect();
+                let ms = e["ms"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_u64().unwrap() as usize)
+                    .collect();
+                (moves, ms)
+            })
+            .collect(),
+    )
+}
+
+/// LinuxCNC's standalone interpreter, when installed.
+fn rs274_check(file: &Path) {
+    let Ok(out) = Command::new("rs274").arg("-g").arg(file).output() else {
+        eprintln!(
+            "rs274 (Debian package linuxcnc-uspace) is not installed: skipping the LinuxCNC interpreter check"
+        );
+        return;
+    };
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success() && !text.to_lowercase().contains("error"),
+        "rs274 rejects {}:\n{text}",
+        file.display()
+    );
+}
+
+/// Smallest synchronised distance of `p = [x, y, u, v]` from the replayed cutting polyline:
+/// the worse tower's distance at one common move parameter.
+fn replay_distance(path: &[[Real; 4]], p: [Real; 4]) -> Real {
+    let mut best = Real::INFINITY;
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let d: Vec<Real> = (0..4).map(|k| b[k] - a[k]).collect();
+        let len2: Real = d.iter().map(|x| x * x).sum();
+        let t = if len2 > 0.0 {
+            ((0..4).map(|k| (p[k] - a[k]) * d[k]).sum::<Real>() / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let q: Vec<Real> = (0..4).map(|k| a[k] + t * d[k]).collect();
+        let e1 = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+        let e2 = ((p[2] - q[2]).powi(2) + (p[3] - q[3]).powi(2)).sqrt();
+        best = best.min(e1.max(e2));
+    }
+    best
+}
+
+struct Case<'a> {
+    strips: Vec<RuledStripInput>,
+    surface: &'a dyn Surface,
+    profile: MachineProfile,
+}
+
+/// Plans, writes, then checks every written file. Returns the largest deviation re-measured
+/// along the rulings of `rulings.csv` against the design surface, mm.
+fn check_case(case: &Case, dir: &Path) -> Real {
+    let settings = HotwireSettings::default();
+    let plan = plan_moulds(&case.strips, Some(case.surface), &case.profile, &settings).unwrap();
+    write_hotwire(dir, &plan, &case.profile).unwrap();
+    let p = &case.profile;
+    let sep = p.tower_separation_mm;
+    let moulds = read_csv(&dir.join("moulds.csv"));
+    let rulings = read_csv(&dir.join("hotwire/rulings.csv"));
+    assert_eq!(moulds.len(), case.strips.len());
+    let files: Vec<_> = moulds
+        .iter()
+        .map(|m| dir.join(format!("hotwire/{}.gcode", m["id"])))
+        .collect();
+    for m in &moulds {
+        assert!(
+            dir.join(format!("previews/{}-towers.png", m["id"]))
+                .is_file()
+        );
+    }
+    if p.axes == ['X', 'Y', 'U', 'V'] {
+        for file in &files {
+            rs274_check(file);
+        }
+    }
+    let mut max_dev: Real = 0.0;
+    // Re-measured deviation: samples along each ruling of rulings.csv.
+    for r in &rulings {
+        let a = Vec3::new(f(r, "ax_mm"), f(r, "ay_mm"), f(r, "az_mm"));
+        let b = Vec3::new(f(r, "bx_mm"), f(r, "by_mm"), f(r, "bz_mm"));
+        for j in 0..=64 {
+            let q = a + (b - a) * (j as Real / 64.0);
+            max_dev = max_dev.max((case.surface.closest_point(&q).point - q).norm());
+        }
+        assert!(f(r, "deviation_mm") <= max_dev + 1e-9);
+    }
+    let Some(read) = read_with_pygcode(&files) else {
+        eprintln!("Python 3 is not available: skipping the G-code replay checks");
+        return max_dev;
+    };
+    let inside = |x: Real, y: Real, e: &panelize::fabricate::hotwire::Envelope| {
+        x >= e.x_min_mm - 1e-6
+            && x <= e.x_max_mm + 1e-6
+            && y >= e.y_min_mm - 1e-6
+            && y <= e.y_max_mm + 1e-6
+    };
+    for ((m, (moves, ms)), file) in moulds.iter().zip(&read).zip(&files) {
+        let id = &m["id"];
+        let text = std::fs::read_to_string(file).unwrap();
+        let pos = |mv: &Move| -> [Real; 4] {
+            let w: Vec<Real> = p
+                .axes
+                .iter()
+                .map(|c| *mv.words.get(c).unwrap_or(&Real::NAN))
+                .collect();
+            [w[0], w[1], w[2], w[3]]
+        };
+        // Every move carries all four axes and lies inside both envelopes.
+        for mv in moves {
+            let q = pos(mv);
+            assert!(
+                q.iter().all(|v| v.is_finite()),
+                "{id}: a move without all four axes: {mv:?}"
+            );
+            assert!(
+                inside(q[0], q[1], &p.first_tower) && inside(q[2], q[3], &p.second_tower),
+                "{id}: {q:?}"
+            );
+        }
+        let first_cut = moves.iter().position(|m| !m.rapid).unwrap();
+        let last_cut = moves.iter().rposition(|m| !m.rapid).unwrap();
+        assert!(
+            moves[first_cut..=last_cut].iter().all(|m| !m.rapid),
+            "{id}: a rapid inside the pass"
+        );
+        // No M or S word inside the pass; the wire is on before it and off after it.
+        let (l0, l1) = (moves[first_cut].line, moves[last_cut].line);
+        assert!(
+            ms.iter().all(|&l| l < l0 || l > l1),
+            "{id}: M/S inside the pass"
+        );
+        let lines: Vec<&str> = text.lines().collect();
+        let on = lines.iter().position(|l| *l == p.wire_on).unwrap();
+        let dwell = lines.iter().position(|l| l.starts_with("G4 P")).unwrap();
+        let off = lines.iter().position(|l| *l == p.wire_off).unwrap();
+        assert!(
+            on < dwell && dwell < l0 && off > l1,
+            "{id}: wire on, dwell, pass, wire off"
+        );
+        // Block in the machine frame.
+        let bmin = [f(m, "min_x_mm"), f(m, "min_y_mm"), f(m, "min_z_mm")];
+        let bmax = [
+            bmin[0] + f(m, "block_x_mm"),
+            bmin[1] + f(m, "block_y_mm"),
+            bmin[2] + f(m, "block_z_mm"),
+        ];
+        // Rapids: the wire (and its motion) stays outside the block plus 10 mm.
+        let wire_clear = |q: [Real; 4]| {
+            (0..=20).all(|j| {
+                let z = bmin[2] + (bmax[2] - bmin[2]) * j as Real / 20.0;
+                let s = z / sep;
+                let (x, y) = (q[0] + s * (q[2] - q[0]), q[1] + s * (q[3] - q[1]));
+                x < bmin[0] - 10.0 || x > bmax[0] + 10.0 || y > bmax[1] + 10.0 || y < bmin[1] - 10.0
+            })
+        };
+        for (k, mv) in moves.iter().enumerate() {
+            if mv.rapid {
+                let q = pos(mv);
+                assert!(wire_clear(q), "{id}: rapid to {q:?} near the block");
+                if k > 0 {
+                    let q0 = pos(&moves[k - 1]);
+                    for j in 0..=20 {
+                        let s = j as Real / 20.0;
+                        let qm = [0, 1, 2, 3].map(|i| q0[i] + s * (q[i] - q0[i]));
+                        assert!(
+                            wire_clear(qm),
+                            "{id}: rapid passes near the block at {qm:?}"
+                        );
+                    }
+                }
+            }
+        }
+        // Lead-in of at least 20 mm on both towers, from outside the block plus 10 mm.
+        let start = pos(&moves[first_cut - 1]);
+        let p0 = pos(&moves[first_cut]);
+        let la = ((p0[0] - start[0]).powi(2) + (p0[1] - start[1]).powi(2)).sqrt();
+        let lb = ((p0[2] - start[2]).powi(2) + (p0[3] - start[3]).powi(2)).sqrt();
+        assert!(
+            la >= 20.0 - 1e-3 && lb >= 20.0 - 1e-3,
+            "{id}: lead-in {la}, {lb}"
+        );
+        let pend = pos(&moves[last_cut]);
+        assert!(
+            wire_clear(pend),
+            "{id}: lead-out ends inside the block plus 10 mm"
+        );
+        // Replayed cutting path against rulings.csv.
+        let path: Vec<[Real; 4]> = moves[first_cut - 1..=last_cut].iter().map(pos).collect();
+        let rows: Vec<_> = rulings.iter().filter(|r| &r["mould"] == id).collect();
+        assert_eq!(rows.len().to_string(), m["rulings"]);
+        assert!(
+            path.len() <= rows.len() + 3,
+            "{id}: more moves than rulings"
+        );
+        let r = &m.clone();
+        let rot = [
+            [f(r, "r11"), f(r, "r12"), f(r, "r13")],
+            [f(r, "r21"), f(r, "r22"), f(r, "r23")],
+            [f(r, "r31"), f(r, "r32"), f(r, "r33")],
+        ];
+        let tr = [f(r, "tx_mm"), f(r, "ty_mm"), f(r, "tz_mm")];
+        let place = |v: [Real; 3]| {
+            [0, 1, 2].map(|i| (0..3).map(|j| rot[i][j] * v[j]).sum::<Real>() + tr[i])
+        };
+        for row in &rows {
+            let q = [
+                f(row, "x_mm"),
+                f(row, "y_mm"),
+                f(row, "u_mm"),
+                f(row, "v_mm"),
+            ];
+            let e = replay_distance(&path, q);
+            assert!(
+                e <= 0.01,
+                "{id} ruling {}: replayed G-code is {e} mm away",
+                row["index"]
+            );
+            // Kerf: the tower positions are the 3D ruling's tower projection moved by half
+            // the kerf.
+            let a = place([f(row, "ax_mm"), f(row, "ay_mm"), f(row, "az_mm")]);
+            let b = place([f(row, "bx_mm"), f(row, "by_mm"), f(row, "bz_mm")]);
+            let at = |z: Real| {
+                let s = (z - a[2]) / (b[2] - a[2]);
+                (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]))
+            };
+            let (pa, pb) = (at(0.0), at(sep));
+            let ka = ((q[0] - pa.0).powi(2) + (q[1] - pa.1).powi(2)).sqrt();
+            let kb = ((q[2] - pb.0).powi(2) + (q[3] - pb.1).powi(2)).sqrt();
+            if let Kerf::Constant(w) = p.kerf {
+                assert!(
+                    (ka - w / 2.0).abs() < 1e-3 && (kb - w / 2.0).abs() < 1e-3,
+                    "{id}: kerf {ka} {kb}"
+                );
+            }
+            // Toward the waste: above the uncompensated wire.
+            assert!(
+                q[1] >= pa.1 - 1e-9 && q[3] >= pb.1 - 1e-9,
+                "{id}: kerf not toward the waste"
+            );
+        }
+    }
+    max_dev
+}
+
+#[test]
+fn hypar_one_patch_on_both_profiles() {
+    for (name, hx, hy) in [("linuxcnc-xyuv", 300.0, 250.0), ("grbl-xyza", 200.0, 200.0)] {
+        let c = 1000.0;
+        let surface = hypar(c, hx, hy);
+        let profile = MachineProfile::builtin(name).unwrap();
+        let case = Case {
+            strips: vec![hypar_rulings(c, hx, hy, 60)],
+            surface: &surface,
+            profile,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let dev = check_case(&case, dir.path());
+        let diag = surface.bbox().diagonal();
+        println!(
+            "{name}: hypar one patch, max wire deviation {dev:.3e} mm = {:.3e} of the diagonal",
+            dev / diag
+        );
+        assert!(dev <= 1e-6 * diag, "{name}: deviation {dev} mm");
+    }
+}
+
+#[test]
+fn hyperboloid_of_one_sheet() {
+    let h = Hyperboloid {
+        a: 400.0,
+        b: 600.0,
+        theta: [0.0, 0.8],
+        t: [-0.35, 0.35],
+    };
+    let surface = Analytic::new(Hyperboloid {
+        theta: [0.0, 1.6],
+        ..h
+    });
+    let mut strips = vec![hyperboloid_rulings(&h, 40)];
+    let h2 = Hyperboloid {
+        theta: [0.8, 1.6],
+        ..h
+    };
+    strips.push(hyperboloid_rulings(&h2, 40));
+    for name in ["linuxcnc-xyuv", "grbl-xyza"] {
+        let case = Case {
+            strips: strips.clone(),
+            surface: &surface,
+            profile: MachineProfile::builtin(name).unwrap(),
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let dev = check_case(&case, dir.path());
+        // The implicit equation re-measured along the rulings of rulings.csv.
+        let rows = read_csv(&dir.path().join("hotwire/rulings.csv"));
+        let mut worst: Real = 0.0;
+        for r in &rows {
+            let a = Vec3::new(f(r, "ax_mm"), f(r, "ay_mm"), f(r, "az_mm"));
+            let b = Vec3::new(f(r, "bx_mm"), f(r, "by_mm"), f(r, "bz_mm"));
+            for j in 0..=32 {
+                let q = a + (b - a) * (j as Real / 32.0);
+                let g = (q.x * q.x + q.y * q.y) / (h.a * h.a) - q.z * q.z / (h.b * h.b) - 1.0;
+                let grad = Vec3::new(
+                    2.0 * q.x / (h.a * h.a),
+                    2.0 * q.y / (h.a * h.a),
+                    -2.0 * q.z / (h.b * h.b),
+                );
+                worst = worst.max(g.abs() / grad.norm());
+            }
+        }
+        println!("{name}: hyperboloid, 2 moulds, deviation {dev:.3e} mm (implicit {worst:.3e} mm)");
+        assert!(
+            worst <= 1e-3,
+            "rulings.csv end points are off the hyperboloid by {worst} mm"
+        );
+        assert!(dev <= 1e-3, "wire deviation {dev} mm");
+    }
+}
+
+/// An impossible job ends in an error naming the mould and ruling, and nothing is written.
+fn refused(strips: Vec<RuledStripInput>, surface: Option<&dyn Surface>, profile: &str) -> String {
+    let profile = MachineProfile::builtin(profile).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let e = match plan_moulds(&strips, surface, &profile, &HotwireSettings::default()) {
+        Ok(plan) => {
+            write_hotwire(&out, &plan, &profile).unwrap();
+            panic!("planned an impossible job");
+        }
+        Err(e) => e,
+    };
+    assert!(!out.exists(), "something was written");
+    e.to_string()
+}
+
+#[test]
+fn impossible_jobs_are_refused_with_the_mould_named() {
+    // A block larger than the machine.
+    let e = refused(
+        vec![
+            hypar_rulings(1000.0, 200.0, 200.0, 10),
+            hypar_rulings(5000.0, 1500.0, 300.0, 10),
+        ],
+        None,
+        "grbl-xyza",
+    );
+    assert!(
+        e.contains("M-1") && e.contains("larger than the machine"),
+        "{e}"
+    );
+    let e = refused(
+        vec![hypar_rulings(1000.0, 100.0, 700.0, 10)],
+        None,
+        "grbl-xyza",
+    );
+    assert!(
+        e.contains("M-0") && e.contains("larger than the machine"),
+        "{e}"
+    );
+    // A ruling that cannot reach both towers.
+    let mut s = hypar_rulings(1000.0, 200.0, 200.0, 10);
+    s.rulings[7] = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(300.0, 20.0, 0.0)];
+    let e = refused(vec![s], None, "linuxcnc-xyuv");
+    assert!(
+        e.contains("M-0 ruling 7") && e.contains("cannot reach both towers"),
+        "{e}"
+    );
+    // Wires that end outside an envelope at the towers (a steep twist on a wide machine).
+    let e = refused(
+        vec![hypar_rulings(150.0, 200.0, 150.0, 10)],
+        None,
+        "grbl-xyza",
+    );
+    assert!(e.contains("M-0"), "{e}");
+    // Rulings that cross inside the block.
+    let mut s = hypar_rulings(1000.0, 200.0, 200.0, 10);
+    s.rulings[4][0].x += 60.0;
+    s.rulings[4][1].x -= 60.0;
+    let e = refused(vec![s], None, "linuxcnc-xyuv");
+    assert!(
+        e.contains("M-0 rulings 3 and 4") || e.contains("M-0 rulings 4 and 5"),
+        "{e}"
+    );
+    // Chords of a dome: a positively curved surface.
+    let dome = Analytic::new(
+        Dome::new(DomeParams {
+            semi_axis_x: 2000.0,
+            semi_axis_y: 2000.0,
+            semi_axis_z: 2000.0,
+            polar_min_deg: 10.0,
+            polar_max_deg: 60.0,
+            azimuth_min_deg: 0.0,
+            azimuth_max_deg: 360.0,
+        })
+        .unwrap(),
+    );
+    let chords = RuledStripInput {
+        rulings: (0..=10)
+            .map(|i| {
+                let x = -200.0 + 40.0 * i as Real;
+                let p = |y: Real| {
+                    let z = (2000.0_f64.powi(2) - x * x - y * y).sqrt();
+                    Vec3::new(x, y + 600.0, z)
+                };
+                [p(-200.0), p(200.0)]
+            })
+            .collect(),
+    };
+    let e = refused(vec![chords], Some(&dome), "linuxcnc-xyuv");
+    assert!(
+        e.contains("M-0 ruling") && e.contains("positively curved"),
+        "{e}"
+    );
+    // A wrong-family ruling of the hypar that is far off the surface.
+    let surface = hypar(1000.0, 200.0, 200.0);
+    let mut s = hypar_rulings(1000.0, 200.0, 200.0, 10);
+    s.rulings[2][1].z += 30.0;
+    let e = refused(vec![s], Some(&surface), "linuxcnc-xyuv");
+    assert!(e.contains("M-0 ruling 2") && e.contains("deviates"), "{e}");
+}
+
+#[test]
+fn user_profile_file_errors_name_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mine.toml");
+    let text = panelize::fabricate::hotwire::BUILTIN_PROFILES[1].1;
+    std::fs::write(
+        &path,
+        text.replace("nominal_feed_mm_min = 250.0", "nominal_feed_mm_min = 0.0"),
+    )
+    .unwrap();
+    let e = MachineProfile::load(path.to_str().unwrap()).unwrap_err();
+    assert!(
+        matches!(e, HotwireError::Profile { .. }) && e.to_string().contains("nominal_feed_mm_min"),
+        "{e}"
+    );
+    std::fs::write(&path, text.replace("[kerf]", "[kerf]\nwidth = 3")).unwrap();
+    let e = MachineProfile::load(path.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("width"), "{e}");
+    std::fs::write(
+        &path,
+        text.replace("name = \"grbl-xyza\"", "name = \"mine\""),
+    )
+    .unwrap();
+    assert_eq!(
+        MachineProfile::load(path.to_str().unwrap()).unwrap().name,
+        "mine"
+    );
+}
