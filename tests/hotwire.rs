@@ -6,7 +6,8 @@ mod common;
 
 use panelize::export::gcode::write_hotwire;
 use panelize::fabricate::hotwire::{
-    HotwireError, HotwireSettings, Kerf, MachineProfile, RuledStripInput, plan_moulds,
+    FeedLength, FeedMode, HotwireError, HotwireSettings, Kerf, MachineProfile, RuledStripInput,
+    plan_moulds,
 };
 use panelize::math::{Real, Vec3};
 use panelize::surfaces::{
@@ -144,7 +145,8 @@ for path in sys.argv[1:]:
             for g in line.block.gcodes:
                 if isinstance(g, (GCodeRapidMove, GCodeLinearMove)):
                     moves.append({"rapid": isinstance(g, GCodeRapidMove), "line": i,
-                                  "words": {k: float(v.value) for k, v in g.params.items()}})
+                                  "words": dict({k: float(v.value) for k, v in g.params.items()},
+                                                **{w.letter: float(w.value) for w in line.block.words if w.letter == "F"})})
     out[path] = {"moves": moves, "ms": ms}
 print(json.dumps(out))
 "#;
@@ -369,6 +371,26 @@ fn check_case(case: &Case, dir: &Path) -> Real {
             la >= 20.0 - 1e-3 && lb >= 20.0 - 1e-3,
             "{id}: lead-in {la}, {lb}"
         );
+        // At most 60 blocks per second: every cutting block lasts at least 1/60 s at its F.
+        for k in first_cut..=last_cut {
+            let (q0, q) = (pos(&moves[k - 1]), pos(&moves[k]));
+            let la = ((q[0] - q0[0]).powi(2) + (q[1] - q0[1]).powi(2)).sqrt();
+            let lb = ((q[2] - q0[2]).powi(2) + (q[3] - q0[3]).powi(2)).sqrt();
+            let fw = moves[k].words[&'F'];
+            let minutes = match (p.feed_mode, p.feed_length) {
+                (FeedMode::InverseTime, _) => 1.0 / fw,
+                (_, FeedLength::FirstPair) if la > 1e-9 => la / fw,
+                (_, FeedLength::FirstPair) => lb / fw,
+                (_, FeedLength::AllAxes) => (la * la + lb * lb).sqrt() / fw,
+            };
+            assert!(
+                minutes * 60.0 >= 1.0 / 60.0 - 1e-9,
+                "{id}: a block of {} s",
+                minutes * 60.0
+            );
+            // The faster tower never exceeds the feed.
+            assert!(la.max(lb) / minutes <= plan.moulds[0].feed_mm_min * (1.0 + 1e-3) + 1e-6);
+        }
         let pend = pos(&moves[last_cut]);
         assert!(
             wire_clear(pend),
