@@ -245,6 +245,29 @@ fn check_case(case: &Case, dir: &Path) -> Real {
     let settings = HotwireSettings::default();
     let plan = plan_moulds(&case.strips, Some(case.surface), &case.profile, &settings).unwrap();
     write_hotwire(dir, &plan, &case.profile).unwrap();
+    // The same input gives byte-identical files.
+    let again = tempfile::tempdir().unwrap();
+    let plan2 = plan_moulds(&case.strips, Some(case.surface), &case.profile, &settings).unwrap();
+    write_hotwire(again.path(), &plan2, &case.profile).unwrap();
+    for k in 0..case.strips.len() {
+        for f in [
+            format!("hotwire/M-{k}.gcode"),
+            format!("previews/M-{k}-towers.png"),
+        ] {
+            assert_eq!(
+                std::fs::read(dir.join(&f)).unwrap(),
+                std::fs::read(again.path().join(&f)).unwrap(),
+                "{f}"
+            );
+        }
+    }
+    for f in ["hotwire/rulings.csv", "moulds.csv"] {
+        assert_eq!(
+            std::fs::read(dir.join(f)).unwrap(),
+            std::fs::read(again.path().join(f)).unwrap(),
+            "{f}"
+        );
+    }
     let p = &case.profile;
     let sep = p.tower_separation_mm;
     let moulds = read_csv(&dir.join("moulds.csv"));
@@ -438,6 +461,18 @@ fn check_case(case: &Case, dir: &Path) -> Real {
             let (pa, pb) = (at(0.0), at(sep));
             let ka = ((q[0] - pa.0).powi(2) + (q[1] - pa.1).powi(2)).sqrt();
             let kb = ((q[2] - pb.0).powi(2) + (q[3] - pb.1).powi(2)).sqrt();
+            if let Kerf::Calibrated {
+                slow_mm, fast_mm, ..
+            } = p.kerf
+            {
+                let (lo, hi) = (slow_mm.min(fast_mm) / 2.0, slow_mm.max(fast_mm) / 2.0);
+                for k in [ka, kb] {
+                    assert!(
+                        k >= lo - 1e-3 && k <= hi + 1e-3,
+                        "{id}: kerf {k} outside {lo}..{hi}"
+                    );
+                }
+            }
             if let Kerf::Constant(w) = p.kerf {
                 assert!(
                     (ka - w / 2.0).abs() < 1e-3 && (kb - w / 2.0).abs() < 1e-3,
@@ -524,7 +559,7 @@ fn hyperboloid_of_one_sheet() {
             worst <= 1e-3,
             "rulings.csv end points are off the hyperboloid by {worst} mm"
         );
-        assert!(dev <= 1e-3, "wire deviation {dev} mm");
+        assert!(dev <= 1e-5, "wire deviation {dev} mm");
     }
 }
 
