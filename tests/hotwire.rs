@@ -556,7 +556,7 @@ fn hyperboloid_of_one_sheet() {
         }
         println!("{name}: hyperboloid, 2 moulds, deviation {dev:.3e} mm (implicit {worst:.3e} mm)");
         assert!(
-            worst <= 1e-3,
+            worst <= 1e-5,
             "rulings.csv end points are off the hyperboloid by {worst} mm"
         );
         assert!(dev <= 1e-5, "wire deviation {dev} mm");
