@@ -53,6 +53,10 @@ pub const MIN_LEAD_MM: Real = 20.0;
 pub const RAPID_CLEARANCE_MM: Real = 10.0;
 /// Largest angle between a wire and the tower axis, degrees.
 pub const MAX_WIRE_ANGLE_DEG: Real = 75.0;
+/// Most rulings merged into one move (bounds the merging work on long straight paths).
+const MAX_MERGE: usize = 256;
+/// Most rulings per strip.
+pub const MAX_RULINGS: usize = 1_000_000;
 /// Largest user profile file, bytes.
 pub const MAX_PROFILE_BYTES: u64 = 64 * 1024;
 
@@ -81,6 +85,14 @@ pub enum HotwireError {
     /// A mould needs at least two rulings.
     #[error("mould {mould}: {count} ruling(s), at least 2 are needed")]
     TooFewRulings {
+        /// Mould ID.
+        mould: String,
+        /// Rulings given.
+        count: usize,
+    },
+    /// A mould has more rulings than the stage accepts.
+    #[error("mould {mould}: {count} rulings, at most {max}", max = MAX_RULINGS)]
+    TooManyRulings {
         /// Mould ID.
         mould: String,
         /// Rulings given.
@@ -845,7 +857,8 @@ fn merge(points: &[(Vec2, Vec2)], tol: Real) -> Vec<usize> {
     let mut k = 0;
     while k + 1 < n {
         let mut j = k + 1;
-        while j + 1 < n {
+        // A merged move spans at most MAX_MERGE points, which bounds the work per point.
+        while j + 1 < n && j + 1 - k <= MAX_MERGE {
             let cand = j + 1;
             let (a0, b0) = points[k];
             let (a1, b1) = points[cand];
@@ -879,6 +892,12 @@ fn plan_mould(
     settings: &HotwireSettings,
 ) -> Result<MouldPlan, HotwireError> {
     let n = strip.rulings.len();
+    if n > MAX_RULINGS {
+        return Err(HotwireError::TooManyRulings {
+            mould: id.to_string(),
+            count: n,
+        });
+    }
     if n < 2 {
         return Err(HotwireError::TooFewRulings {
             mould: id.to_string(),
