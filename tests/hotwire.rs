@@ -277,10 +277,26 @@ fn check_case(case: &Case, dir: &Path) -> Real {
         .iter()
         .map(|m| dir.join(format!("hotwire/{}.gcode", m["id"])))
         .collect();
+    // Previews decode, and both tower paths are drawn (red and blue pixels).
     for m in &moulds {
+        let bytes = std::fs::read(dir.join(format!("previews/{}-towers.png", m["id"]))).unwrap();
+        let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        let px = &buf[..info.buffer_size()];
+        let count = |f: &dyn Fn(&[u8]) -> bool| px.chunks(3).filter(|c| f(c)).count();
         assert!(
-            dir.join(format!("previews/{}-towers.png", m["id"]))
-                .is_file()
+            count(&|c| c[0] > 150 && c[1] < 90 && c[2] < 90) > 50,
+            "{}: no first-tower path",
+            m["id"]
+        );
+        assert!(
+            count(&|c| c[2] > 150 && c[0] < 90 && c[1] < 120) > 50,
+            "{}: no second-tower path",
+            m["id"]
         );
     }
     if p.axes == ['X', 'Y', 'U', 'V'] {
