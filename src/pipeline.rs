@@ -1001,7 +1001,7 @@ fn installation_plan(
     };
     let file = std::fs::File::create(path).map_err(io)?;
     let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-    export::dxf::write_drawing(&export::install::LAYERS, &shapes, &options, &mut w)
+    export::dxf::write_drawing(&export::install::LAYERS, &[], &shapes, &options, &mut w)
         .map_err(|e| output_error("installation.dxf", e))?;
     std::io::Write::flush(&mut w).map_err(io)?;
     let name = "previews/installation.png";

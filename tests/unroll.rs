@@ -28,6 +28,10 @@ mod common;
 /// Distortion bar for exact developables.
 const EXACT: Real = 1e-9;
 
+/// DXF coordinates are written rounded to 1e-4 mm (the cut sheets' precision): positions read
+/// back are compared within that.
+const FILE_ROUNDING: Real = 1e-4;
+
 fn polyline_length(p: &[Vec3]) -> Real {
     p.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }
@@ -389,10 +393,10 @@ fn check_written(f: &StripFabrication, inputs: &[StripInput], seam: Real, dir: &
             .iter()
             .position(|(lo, hi)| {
                 c.iter().all(|p| {
-                    p.x >= lo.x + margin - 1e-6
-                        && p.y >= lo.y + margin - 1e-6
-                        && p.x <= hi.x - margin + 1e-6
-                        && p.y <= hi.y - margin + 1e-6
+                    p.x >= lo.x + margin - FILE_ROUNDING
+                        && p.y >= lo.y + margin - FILE_ROUNDING
+                        && p.x <= hi.x - margin + FILE_ROUNDING
+                        && p.y <= hi.y - margin + FILE_ROUNDING
                 })
             })
             .expect("every part lies inside a sheet's margin");
@@ -443,7 +447,9 @@ fn check_written(f: &StripFabrication, inputs: &[StripInput], seam: Real, dir: &
             .layout
             .placements
             .iter()
-            .find(|pl| (pl.apply(&f.layout.panels[pl.panel].outline[0]) - o[0]).norm() < 1e-5)
+            .find(|pl| {
+                (pl.apply(&f.layout.panels[pl.panel].outline[0]) - o[0]).norm() < FILE_ROUNDING
+            })
             .expect("an outline matches a placed piece");
         let piece = &f.pieces[placed.panel];
         let m = piece.end - piece.start + 1;

@@ -351,12 +351,16 @@ enum Item<'a> {
         layer: &'static str,
         points: Cow<'a, [Vec2]>,
         closed: bool,
+        /// A linetype of its own (`None`: BYLAYER).
+        linetype: Option<&'static str>,
     },
+    /// Left-aligned TEXT, turned by `rotation` degrees about `at`.
     Text {
         layer: &'static str,
         at: Vec2,
         height: Real,
         text: Cow<'a, str>,
+        rotation: Real,
     },
     /// TEXT centred on `at` (horizontally centred, vertically middle).
     Centred {
@@ -379,6 +383,7 @@ impl Item<'_> {
             layer,
             points: Cow::Owned(points),
             closed,
+            linetype: None,
         }
     }
 
@@ -388,6 +393,7 @@ impl Item<'_> {
             at,
             height,
             text: Cow::Owned(text),
+            rotation: 0.0,
         }
     }
 
@@ -396,11 +402,22 @@ impl Item<'_> {
         match self {
             Item::Poly { points, .. } => bounds(points),
             Item::Text {
-                at, height, text, ..
-            } => Some((
-                *at,
-                at + Vec2::new(stroke_font::text_width(text, *height), *height),
-            )),
+                at,
+                height,
+                text,
+                rotation,
+                ..
+            } => {
+                let (sin, cos) = rotation.to_radians().sin_cos();
+                let turn = |x: Real, y: Real| at + Vec2::new(cos * x - sin * y, sin * x + cos * y);
+                let w = stroke_font::text_width(text, *height);
+                bounds(&[
+                    turn(0.0, 0.0),
+                    turn(w, 0.0),
+                    turn(w, *height),
+                    turn(0.0, *height),
+                ])
+            }
             Item::Insert { token, at, height } => Some((
                 *at,
                 at + Vec2::new(stroke_font::text_width(token, *height), *height),
@@ -639,6 +656,7 @@ impl<'a> CutSheets<'a> {
                     layer: "CUT",
                     points: Cow::Borrowed(&place.outline),
                     closed: true,
+                    linetype: None,
                 });
             } else {
                 emit(Item::poly(
@@ -671,6 +689,7 @@ impl<'a> CutSheets<'a> {
                 at: id.label_at() + shift,
                 height: id.height,
                 text: Cow::Borrowed(&panel.id),
+                rotation: 0.0,
             });
             // Tick from the middle of the face's first edge towards the inside: the panel's
             // x axis edge, from its first corner to its second.
@@ -714,6 +733,32 @@ pub enum Shape {
         height: Real,
         text: String,
     },
+    /// A polyline in a linetype of its own, one of the drawing's [`Linetype`]s.
+    Patterned {
+        layer: &'static str,
+        points: Vec<Vec2>,
+        closed: bool,
+        linetype: &'static str,
+    },
+    /// Left-aligned TEXT turned by `degrees` (counter-clockwise) about its lower-left corner.
+    Turned {
+        layer: &'static str,
+        at: Vec2,
+        height: Real,
+        text: String,
+        degrees: Real,
+    },
+}
+
+/// A dashed linetype a drawing defines in its LTYPE table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linetype {
+    /// Name entities refer to.
+    pub name: &'static str,
+    /// What a CAD program shows for it.
+    pub description: &'static str,
+    /// Dash lengths (positive) and gaps (negative), drawing units.
+    pub pattern: &'static [Real],
 }
 
 impl Shape {
@@ -727,6 +772,31 @@ impl Shape {
                 layer,
                 points: Cow::Borrowed(points),
                 closed: *closed,
+                linetype: None,
+            },
+            Shape::Patterned {
+                layer,
+                points,
+                closed,
+                linetype,
+            } => Item::Poly {
+                layer,
+                points: Cow::Borrowed(points),
+                closed: *closed,
+                linetype: Some(linetype),
+            },
+            Shape::Turned {
+                layer,
+                at,
+                height,
+                text,
+                degrees,
+            } => Item::Text {
+                layer,
+                at: *at,
+                height: *height,
+                text: Cow::Borrowed(text),
+                rotation: *degrees,
             },
             Shape::Text {
                 layer,
@@ -738,6 +808,7 @@ impl Shape {
                 at: *at,
                 height: *height,
                 text: Cow::Borrowed(text),
+                rotation: 0.0,
             },
             Shape::Centred {
                 layer,
@@ -754,16 +825,18 @@ impl Shape {
     }
 }
 
-/// Writes a plain drawing (no blocks) with the given layers, same conventions as the cut
-/// sheets: fixed handles, BYLAYER colours, byte-identical for the same input.
+/// Writes a plain drawing (no blocks) with the given layers and linetypes, same conventions as
+/// the cut sheets: fixed handles, BYLAYER colours, byte-identical for the same input.
 pub fn write_drawing(
     layers: &'static [(&'static str, u8)],
+    linetypes: &'static [Linetype],
     shapes: &[Shape],
     options: &DxfOptions,
     w: &mut dyn Write,
 ) -> Result<(), DxfError> {
     let mut dry = DxfWriter::new(options);
     dry.layers = layers;
+    dry.linetypes = linetypes;
     let mut o = Out::counting();
     let mut ext: Option<(Vec2, Vec2)> = None;
     dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &[]);
@@ -786,6 +859,7 @@ pub fn write_drawing(
     let ext = ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
     let mut wr = DxfWriter::new(options);
     wr.layers = layers;
+    wr.linetypes = linetypes;
     let mut o = Out::new(w);
     wr.header(&mut o, ext, dry.next);
     if wr.r2000 {
@@ -849,6 +923,8 @@ struct DxfWriter {
     block_records: Vec<u64>,
     /// Layers and their colours (after layer 0).
     layers: &'static [(&'static str, u8)],
+    /// Linetypes besides Continuous.
+    linetypes: &'static [Linetype],
 }
 
 /// Decimals of a coordinate: 1e-4 of the unit.
@@ -1068,6 +1144,7 @@ impl DxfWriter {
             fixed,
             block_records: Vec::new(),
             layers: &LAYERS,
+            linetypes: &[],
         }
     }
 
@@ -1199,7 +1276,7 @@ impl DxfWriter {
         }
         o.g(0, "ENDTAB");
         // LTYPE
-        self.table_head(o, 1, 3);
+        self.table_head(o, 1, 3 + self.linetypes.len());
         for (name, descr) in [
             ("ByBlock", ""),
             ("ByLayer", ""),
@@ -1212,6 +1289,21 @@ impl DxfWriter {
             o.g(72, 65);
             o.g(73, 0);
             o.f(40, 0.0);
+        }
+        for lt in self.linetypes {
+            self.record_head(o, "LTYPE", 1, "AcDbLinetypeTableRecord");
+            o.g(2, lt.name);
+            o.g(70, 0);
+            o.g(3, lt.description);
+            o.g(72, 65);
+            o.g(73, lt.pattern.len());
+            o.f(40, lt.pattern.iter().map(|d| d.abs()).sum::<Real>());
+            for &element in lt.pattern {
+                o.f(49, element);
+                if self.r2000 {
+                    o.g(74, 0);
+                }
+            }
         }
         o.g(0, "ENDTAB");
         // LAYER
@@ -1350,7 +1442,7 @@ impl DxfWriter {
             let begin = self.handle();
             self.block_begin(o, &name, owner, begin);
             for s in stroke_font::text_strokes(token, Vec2::zeros(), stroke_font::CAP_UNITS) {
-                self.polyline(o, "ENGRAVE", &s, false, owner);
+                self.polyline(o, "ENGRAVE", &s, false, None, owner);
             }
             let end = self.handle();
             self.block_end(o, owner, end);
@@ -1358,9 +1450,20 @@ impl DxfWriter {
         o.g(0, "ENDSEC");
     }
 
-    fn polyline(&mut self, o: &mut Out, layer: &str, points: &[Vec2], closed: bool, owner: u64) {
+    fn polyline(
+        &mut self,
+        o: &mut Out,
+        layer: &str,
+        points: &[Vec2],
+        closed: bool,
+        linetype: Option<&str>,
+        owner: u64,
+    ) {
         if self.r2000 {
             self.entity_head(o, "LWPOLYLINE", layer, owner);
+            if let Some(lt) = linetype {
+                o.s(6, lt);
+            }
             o.s(100, "AcDbPolyline");
             o.i(90, points.len() as i64);
             o.i(70, i64::from(closed));
@@ -1370,6 +1473,9 @@ impl DxfWriter {
             }
         } else {
             self.entity_head(o, "POLYLINE", layer, owner);
+            if let Some(lt) = linetype {
+                o.s(6, lt);
+            }
             o.i(66, 1);
             for code in [10, 20, 30] {
                 o.f(code, 0.0);
@@ -1393,12 +1499,14 @@ impl DxfWriter {
                 layer,
                 points,
                 closed,
-            } => self.polyline(o, layer, points, *closed, owner),
+                linetype,
+            } => self.polyline(o, layer, points, *closed, *linetype, owner),
             Item::Text {
                 layer,
                 at,
                 height,
                 text,
+                rotation,
             } => {
                 // Left-aligned single-line TEXT (no justification, so every reader places it alike).
                 self.entity_head(o, "TEXT", layer, owner);
@@ -1410,6 +1518,9 @@ impl DxfWriter {
                 o.f(30, 0.0);
                 o.f(40, *height);
                 o.s(1, text);
+                if *rotation != 0.0 {
+                    o.f(50, *rotation);
+                }
                 o.s(7, "Standard");
                 if self.r2000 {
                     o.s(100, "AcDbText");

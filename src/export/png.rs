@@ -634,8 +634,13 @@ pub fn drawing_preview(
     let pts: Vec<[Real; 2]> = shapes
         .iter()
         .flat_map(|s| match s {
-            Shape::Line { points, .. } => points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+            Shape::Line { points, .. } | Shape::Patterned { points, .. } => {
+                points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()
+            }
             Shape::Text {
+                at, height, text, ..
+            }
+            | Shape::Turned {
                 at, height, text, ..
             } => {
                 let w = crate::export::stroke_font::text_width(text, *height);
@@ -667,6 +672,12 @@ pub fn drawing_preview(
             layer,
             points,
             closed,
+        }
+        | Shape::Patterned {
+            layer,
+            points,
+            closed,
+            ..
         } = s
         {
             let pb = &mut lines[usize::from(*layer != "OUTLINE")];
@@ -701,11 +712,14 @@ pub fn drawing_preview(
         let (at, height, text, centred, rgb) = match s {
             Shape::Text {
                 at, height, text, ..
+            }
+            | Shape::Turned {
+                at, height, text, ..
             } => (at, height, text, false, DARK),
             Shape::Centred {
                 at, height, text, ..
             } => (at, height, text, true, [20, 60, 160]),
-            Shape::Line { .. } => continue,
+            Shape::Line { .. } | Shape::Patterned { .. } => continue,
         };
         let size = (height * fit.scale) as f32;
         if size < 5.0 {
