@@ -958,7 +958,7 @@ type OutputFile = (String, Vec<u8>);
 /// `output.dxf_per_sheet`, `sheets/sheet-<n>.dxf` with one sheet each at the origin.
 fn write_cut_sheets(
     job: &Job,
-    layout: &PanelLayout,
+    sheets: &export::dxf::CutSheets,
     report: &Report,
     paths: &[(String, std::path::PathBuf, Option<usize>)],
 ) -> Result<(), Error> {
@@ -967,7 +967,6 @@ fn write_cut_sheets(
         for_fabrication: report.for_fabrication,
         ..Default::default()
     };
-    let sheets = export::dxf::CutSheets::new(layout);
     for (name, path, sheet) in paths {
         let io = |source| Error::Output {
             path: path.clone(),
@@ -1010,15 +1009,31 @@ fn installation_plan(
     Ok(vec![(name.to_string(), png)])
 }
 
+/// The report's warning for parts left without their engraved ID, naming the first few.
+fn unengraved_warning(ids: &[&str], st: &fabricate::FabricationSettings) -> String {
+    const NAMED: usize = 10;
+    let mut names = ids[..ids.len().min(NAMED)].join(", ");
+    if ids.len() > NAMED {
+        names.push_str(&format!(" and {} more", ids.len() - NAMED));
+    }
+    format!(
+        "{} part(s) too small for their ID at letter height {} mm with fabrication.engrave_clearance = {} mm: {names}; they are cut without ID (empty id_height_mm in panels.csv), mark them by hand or lower the clearance",
+        ids.len(),
+        export::dxf::MIN_ID_HEIGHT.min(st.label_height),
+        st.engrave_clearance
+    )
+}
+
 /// Width of the installation plan's PNG drawing (pixels).
 const INSTALLATION_PREVIEW_WIDTH: u32 = 2400;
 
 /// Text outputs: the surface and model OBJ files and the panel schedule.
-fn text_outputs(
+fn text_outputs<'a>(
     job: &Job,
     surface_mesh: &PolyMesh,
     mesh: &PolyMesh,
-    layout: &PanelLayout,
+    layout: &'a PanelLayout,
+    cut_sheets: &std::sync::OnceLock<export::dxf::CutSheets<'a>>,
     structure: Option<&Structure>,
     report: &Report,
 ) -> Result<Vec<OutputFile>, Error> {
@@ -1036,20 +1051,21 @@ fn text_outputs(
         for_fabrication: report.for_fabrication,
         ..Default::default()
     };
+    let surface_obj = mesh_to_obj(surface_mesh, &header, None).into_bytes();
+    let model_obj = mesh_to_obj(mesh, &header, None).into_bytes();
+    // The IDs are placed once, by whichever of this and the cut-sheet thread comes first.
+    let ids = cut_sheets
+        .get_or_init(|| export::dxf::CutSheets::new(layout))
+        .id_placements();
     let csv = export::csv::panels_csv(
         layout,
         &quality::angle_defects(mesh),
+        ids,
         report.for_fabrication,
     );
     let mut files = vec![
-        (
-            "surface.obj".into(),
-            mesh_to_obj(surface_mesh, &header, None).into_bytes(),
-        ),
-        (
-            "model.obj".into(),
-            mesh_to_obj(mesh, &header, None).into_bytes(),
-        ),
+        ("surface.obj".into(), surface_obj),
+        ("model.obj".into(), model_obj),
         ("panels.csv".into(), csv),
     ];
     let Some(st) = structure else {
@@ -1353,9 +1369,13 @@ fn write_outputs(
     } else {
         None
     };
+    // Every part's ID placed once, for the cut sheets and the schedule.
+    let cut_sheets = std::sync::OnceLock::new();
     let (text, previews) = std::thread::scope(|scope| {
+        let report: &Report = report;
         let dxf = scope.spawn(|| {
-            write_cut_sheets(job, layout, report, &dxf_paths)?;
+            let sheets = cut_sheets.get_or_init(|| export::dxf::CutSheets::new(layout));
+            write_cut_sheets(job, sheets, report, &dxf_paths)?;
             match &install_path {
                 Some(path) => installation_plan(job, layout, mesh, path),
                 None => Ok(Vec::new()),
@@ -1364,8 +1384,16 @@ fn write_outputs(
         let sheets = scope.spawn(|| sheet_previews(job, layout));
         let text = scope.spawn(|| {
             let t = Instant::now();
-            text_outputs(job, surface_mesh, mesh, layout, structure, report)
-                .map(|f| (f, t.elapsed().as_secs_f64()))
+            text_outputs(
+                job,
+                surface_mesh,
+                mesh,
+                layout,
+                &cut_sheets,
+                structure,
+                report,
+            )
+            .map(|f| (f, t.elapsed().as_secs_f64()))
         });
         let t = Instant::now();
         // The design outline: boundary edges of surface.obj, in a fixed order.
@@ -1405,6 +1433,21 @@ fn write_outputs(
     });
     let (text, text_s) = text?;
     let (previews, previews_s) = previews?;
+    // A part too small to hold its ID at the set clearance is named in the report.
+    if let Some(sheets) = cut_sheets.get() {
+        let bare: Vec<&str> = sheets
+            .id_placements()
+            .iter()
+            .zip(&layout.panels)
+            .filter(|(id, _)| id.is_none())
+            .map(|(_, p)| p.id.as_str())
+            .collect();
+        if !bare.is_empty() {
+            report
+                .warnings
+                .push(unengraved_warning(&bare, &layout.settings));
+        }
+    }
     laps.within("output_text_files_s".into(), text_s);
     laps.within("output_previews_s".into(), previews_s);
 

@@ -9,7 +9,7 @@ use panelize::surfaces::{MeshSurface, Surface};
 use std::path::Path;
 
 /// Checks one finished run in `out` against the bars.
-fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
+fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f64) {
     let report = read_report(out);
     assert_eq!(
         report["ok"],
@@ -89,10 +89,41 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64) {
     let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), model.faces.len());
     let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    // Every engraved ID inside its part, the set clearance from every cut line, re-measured
+    // from the exploded INSERTs; a part without ID says so in panels.csv and the report.
+    let (engraved, least) =
+        assert_engraving_clearance(&out.join("panels.dxf"), engrave_clearance, label);
+    let bare: Vec<&str> = rows
+        .iter()
+        .filter(|r| r[col("id_height_mm")].is_empty())
+        .map(|r| &r[col("id")])
+        .collect();
+    eprintln!(
+        "{label}: {engraved} engraved pieces of ID, at least {least:.2} mm from the cut (clearance {engrave_clearance}); {} part(s) without ID",
+        bare.len()
+    );
+    for id in &bare {
+        assert!(
+            labels.iter().all(|(t, _)| t != id),
+            "{label}: {id} has no ID height in panels.csv but a LABEL"
+        );
+        assert!(
+            report["warnings"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|w| w.as_str().unwrap().contains(id) || w.as_str().unwrap().contains("more")),
+            "{label}: {id} without ID is not named in the report"
+        );
+    }
     // Map each cut outline to its face through the label inside it.
     let mut matched = 0;
     for row in &rows {
         let id = &row[col("id")];
+        if bare.contains(&id) {
+            matched += 1;
+            continue;
+        }
         let face: usize = row[col("face")].parse().unwrap();
         let (_, at) = labels
             .iter()
@@ -237,7 +268,8 @@ fn default_run_meets_the_bars() {
     // The summary says how much of the canopy the panels cover.
     assert!(text(&o).contains("% of the design surface"), "{}", text(&o));
     let gap = panelize::fabricate::FabricationSettings::default().joint_gap();
-    assert_pq_bars(&dir.path().join("out"), "default", gap);
+    let clearance = panelize::fabricate::FabricationSettings::default().engrave_clearance;
+    assert_pq_bars(&dir.path().join("out"), "default", gap, clearance);
     assert_covers(&dir.path().join("out"), "default");
 }
 
@@ -261,7 +293,12 @@ fn every_sample_job_meets_the_bars() {
         if loaded.model.kind == panelize::job::ModelKind::Dstrip {
             continue;
         }
-        assert_pq_bars(&out, &name, loaded.fabrication.joint_gap());
+        assert_pq_bars(
+            &out,
+            &name,
+            loaded.fabrication.joint_gap(),
+            loaded.fabrication.engrave_clearance,
+        );
         // Generated pq layouts cover their surface; a designer's layout, a conical net
         // (not trimmed), a gridshell (built as given) and a layout on a height-field fit of a
         // design mesh (not trimmed yet) are only reported.

@@ -1,5 +1,6 @@
 //! CSV schedules: a header row, one row per part, units in the column names.
 
+use crate::export::dxf::IdPlacement;
 use crate::fabricate::PanelLayout;
 use crate::math::Real;
 use std::fmt::Write as _;
@@ -8,7 +9,7 @@ use std::fmt::Write as _;
 pub const NOT_FOR_FABRICATION: &str = "# NOT FOR FABRICATION: tolerances missed, see report.html";
 
 /// Columns of the panel schedule.
-const HEADER: [&str; 19] = [
+const HEADER: [&str; 20] = [
     "id",
     "face",
     "n_vertices",
@@ -28,10 +29,18 @@ const HEADER: [&str; 19] = [
     "normal_x",
     "normal_y",
     "normal_z",
+    "id_height_mm",
 ];
 
-/// The panel schedule. `angle_defects` is per face (same order as the layout's panels).
-pub fn panels_csv(layout: &PanelLayout, angle_defects: &[Real], for_fabrication: bool) -> Vec<u8> {
+/// The panel schedule. `angle_defects` is per face and `ids` (where each part's ID is
+/// engraved, `None` for a part too small to hold it at the set clearance) per part, both in
+/// the order of the layout's panels.
+pub fn panels_csv(
+    layout: &PanelLayout,
+    angle_defects: &[Real],
+    ids: &[Option<IdPlacement>],
+    for_fabrication: bool,
+) -> Vec<u8> {
     // Rows are formatted straight into one buffer: with a string per field, a schedule of
     // 250,000 parts was a large share of a run's output time.
     let mut text = String::with_capacity(160 * (layout.panels.len() + 1));
@@ -50,7 +59,7 @@ pub fn panels_csv(layout: &PanelLayout, angle_defects: &[Real], for_fabrication:
         let (c, n) = (&panel.centroid, &panel.normal);
         let _ = writeln!(
             text,
-            ",{},{},{:.2},{:.3},{:.3e},{:.3e},{:.4},{},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:.3},{:.6},{:.6},{:.6}",
+            ",{},{},{:.2},{:.3},{:.3e},{:.3e},{:.4},{},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:.3},{:.6},{:.6},{:.6},",
             panel.face,
             panel.outline.len(),
             panel.area,
@@ -70,6 +79,11 @@ pub fn panels_csv(layout: &PanelLayout, angle_defects: &[Real], for_fabrication:
             n.y,
             n.z,
         );
+        // The letter height, or an empty field for a part left without its ID.
+        if let Some(Some(id)) = ids.get(k) {
+            text.pop();
+            let _ = writeln!(text, "{:.2}", id.height);
+        }
     }
     text.into_bytes()
 }

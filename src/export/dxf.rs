@@ -179,19 +179,24 @@ impl IdPlacement {
 
 /// Height of the engraving plus the label under it, in letter heights.
 const BLOCK_HEIGHTS: Real = 2.0 + LINE_GAP;
-/// Steps by which the ID shrinks (each by a fifth) before it is left out.
-const ID_SHRINK_STEPS: usize = 16;
-/// Times the clearance is halved for a part too small to keep the set clearance.
-const CLEARANCE_STEPS: usize = 6;
+/// Each step shrinks the ID by a fifth, down to [`MIN_ID_HEIGHT`].
+const ID_SHRINK: Real = 0.8;
+/// Smallest letter height (mm) an ID is engraved with: a part that cannot hold the ID at this
+/// height with the set clearance from every cut line is not engraved (its row in `panels.csv`
+/// says so), rather than engraved closer to the cut. A job whose `label_height` is smaller
+/// uses that.
+pub const MIN_ID_HEIGHT: Real = 5.0;
 /// Positions tried along a ray on outlines that are not convex.
 const RAY_STEPS: usize = 32;
 
 /// Where the ID of a part with the placed (counter-clockwise) `outline` goes: as large as
 /// `max_height` allows, inside the outline with at least `clearance` between the block of
-/// engraving and label and every cut line (a part too small for that gets the largest of
-/// `clearance / 2^k`, k up to 6, it allows), placed by `position`. `first_edge` is the index of
-/// the outline corner that ends the face's first edge (1, or the last corner when mirrored).
-/// `None` when no height fits.
+/// engraving and label and every cut line, placed by `position`; on a convex part where the
+/// ray from the chosen start to the centroid holds no such place, the place nearest the start
+/// wherever it is. The letters shrink by a fifth at a time down to [`MIN_ID_HEIGHT`] (or
+/// `max_height`, if smaller); `None` when even that does not fit: the clearance is never
+/// given up. `first_edge` is the index of the outline corner that ends the face's first edge
+/// (1, or the last corner when mirrored).
 pub fn place_id(
     id: &str,
     outline: &[Vec2],
@@ -203,10 +208,11 @@ pub fn place_id(
     let (lo, hi) = bounds(outline)?;
     let size = hi - lo;
     let per_height = stroke_font::text_width(id, 1.0).max(Real::EPSILON);
+    let min_height = MIN_ID_HEIGHT.min(max_height);
     let mut h = max_height
         .min(LABEL_WIDTH_SHARE * size.x / per_height)
         .min(size.y / BLOCK_HEIGHTS);
-    if !h.is_finite() || h <= 0.0 || outline.len() < 3 {
+    if !h.is_finite() || outline.len() < 3 {
         return None;
     }
     let c = centroid(outline);
@@ -220,37 +226,102 @@ pub fn place_id(
         EngravePosition::Edge => vec![0.5 * (outline[0] + outline[first_edge.min(n - 1)])],
         EngravePosition::Centre => vec![c],
     };
-    let h0 = h;
-    for step in 0..ID_SHRINK_STEPS * (CLEARANCE_STEPS + 1) {
-        // Each clearance first with every height; parts too narrow for the set clearance
-        // (slivers, small fill triangles) get the largest clearance they allow.
-        if step % ID_SHRINK_STEPS == 0 {
-            h = h0;
-        }
-        let clearance = clearance * (0.5 as Real).powi((step / ID_SHRINK_STEPS) as i32);
+    // A part too narrow for the widest ID at the clearance still gets the smallest letters.
+    if h < min_height {
+        h = min_height;
+    }
+    loop {
         let half = Vec2::new(0.5 * per_height * h, 0.5 * BLOCK_HEIGHTS * h);
-        let mut best: Option<(Real, Vec2)> = None;
-        for &v in &starts {
-            let q = if convex {
-                ray_fit_convex(outline, v, c, half, clearance)
-            } else {
-                ray_fit_exact(outline, v, c, half, clearance)
-            };
-            if let Some(q) = q {
-                let d = (q - v).norm();
-                if best.is_none_or(|b| d < b.0 - 1e-9) {
-                    best = Some((d, q));
+        let nearest = |fit: &dyn Fn(Vec2) -> Option<Vec2>| {
+            let mut best: Option<(Real, Vec2)> = None;
+            for &v in &starts {
+                if let Some(q) = fit(v) {
+                    let d = (q - v).norm();
+                    if best.is_none_or(|b| d < b.0 - 1e-9) {
+                        best = Some((d, q));
+                    }
                 }
             }
-        }
-        if let Some((_, q)) = best {
+            best.map(|b| b.1)
+        };
+        let found = if convex {
+            nearest(&|v| ray_fit_convex(outline, v, c, half, clearance))
+                .or_else(|| nearest(&|v| nearest_fit_convex(outline, v, half, clearance)))
+        } else {
+            nearest(&|v| ray_fit_exact(outline, v, c, half, clearance))
+        };
+        if let Some(q) = found {
             // Block centre to the engraving's lower-left corner.
             let at = q + Vec2::new(-half.x, half.y - h);
             return Some(IdPlacement { height: h, at });
         }
-        h *= 0.8;
+        if h <= min_height {
+            return None;
+        }
+        h = (h * ID_SHRINK).max(min_height);
     }
-    None
+}
+
+/// The centre nearest to `v` where a box of half size `half` keeps `clearance` from every edge
+/// line of the convex `outline`: the outline's edges moved in by what the box needs clip a
+/// region, and the point of that region nearest to `v` is taken. `None` when the region is
+/// empty.
+fn nearest_fit_convex(outline: &[Vec2], v: Vec2, half: Vec2, clearance: Real) -> Option<Vec2> {
+    let n = outline.len();
+    let (lo, hi) = bounds(outline)?;
+    let mut region = vec![lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
+    for k in 0..n {
+        let (a, b) = (outline[k], outline[(k + 1) % n]);
+        let e = b - a;
+        let len = e.norm();
+        if len <= 0.0 {
+            continue;
+        }
+        let nrm = Vec2::new(-e.y, e.x) / len;
+        let need = clearance + half.x * nrm.x.abs() + half.y * nrm.y.abs();
+        // Keep the points p with nrm · (p - a) >= need.
+        let side = |p: &Vec2| nrm.dot(&(p - a)) - need;
+        let mut clipped = Vec::with_capacity(region.len() + 1);
+        for i in 0..region.len() {
+            let (p, q) = (region[i], region[(i + 1) % region.len()]);
+            let (sp, sq) = (side(&p), side(&q));
+            if sp >= 0.0 {
+                clipped.push(p);
+            }
+            if (sp >= 0.0) != (sq >= 0.0) {
+                clipped.push(p + (q - p) * (sp / (sp - sq)));
+            }
+        }
+        if clipped.is_empty() {
+            return None;
+        }
+        region = clipped;
+    }
+    if region.len() < 3 {
+        return region.first().copied();
+    }
+    if point_in_polygon(&v, &region) {
+        return Some(v);
+    }
+    // Nearest point of the region's boundary, moved a hair inward against rounding.
+    let inner = centroid(&region);
+    let m = region.len();
+    let mut best: Option<(Real, Vec2)> = None;
+    for i in 0..m {
+        let (a, b) = (region[i], region[(i + 1) % m]);
+        let e = b - a;
+        let t = if e.norm_squared() > 0.0 {
+            ((v - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let p = a + e * t;
+        let d = (p - v).norm();
+        if best.is_none_or(|b| d < b.0) {
+            best = Some((d, p));
+        }
+    }
+    best.map(|(_, p)| p + (inner - p) * 1e-9)
 }
 
 /// First centre on the ray from `v` to `c` (a fraction of the way in [0, 1]) where a box of

@@ -387,3 +387,156 @@ pub fn inset_edge_lengths(pts: &[Vec3], d: f64) -> Vec<f64> {
     let inset: Vec<Vec2> = (0..k).map(corner).collect();
     outline_edge_lengths(&inset)
 }
+
+/// The engraved strokes of a DXF file's ENGRAVE INSERTs, each block's polylines moved to its
+/// insertion point and scaled (the INSERTs exploded by hand): one entry per INSERT, its
+/// strokes as polylines in drawing coordinates.
+pub fn read_dxf_engravings(path: &Path) -> Vec<Vec<Vec<Vec2>>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let pairs = group_pairs(&text);
+    // Block name -> (base point, strokes).
+    let mut blocks: std::collections::BTreeMap<String, (Vec2, Vec<Vec<Vec2>>)> = Default::default();
+    let mut inserts = Vec::new();
+    let mut i = 0;
+    while i < pairs.len() {
+        match pairs[i] {
+            (0, "BLOCK") => {
+                let (mut name, mut base) = (String::new(), Vec2::zeros());
+                i += 1;
+                while i < pairs.len() && pairs[i].0 != 0 {
+                    match pairs[i] {
+                        (2, v) => name = v.to_string(),
+                        (10, v) => base.x = v.parse().unwrap(),
+                        (20, v) => base.y = v.parse().unwrap(),
+                        _ => {}
+                    }
+                    i += 1;
+                }
+                let mut strokes: Vec<Vec<Vec2>> = Vec::new();
+                // An R12 POLYLINE head carries a dummy point before its VERTEX entities.
+                let mut head = false;
+                while i < pairs.len() && pairs[i] != (0, "ENDBLK") {
+                    let (c, v) = pairs[i];
+                    if c == 0 {
+                        head = v == "POLYLINE";
+                        if v == "LWPOLYLINE" || v == "POLYLINE" {
+                            strokes.push(Vec::new());
+                        }
+                    }
+                    match (c, v) {
+                        (10 | 20, _) if head => {}
+                        (10, v) => strokes
+                            .last_mut()
+                            .expect("block coordinates belong to a polyline")
+                            .push(Vec2::new(v.parse().unwrap(), f64::NAN)),
+                        (20, v) => {
+                            if let Some(p) = strokes.last_mut().and_then(|s| s.last_mut()) {
+                                p.y = v.parse().unwrap();
+                            }
+                        }
+                        _ => {}
+                    }
+                    i += 1;
+                }
+                blocks.insert(name, (base, strokes));
+            }
+            (0, "INSERT") => {
+                let (mut layer, mut name) = (String::new(), String::new());
+                let (mut at, mut scale) = (Vec2::zeros(), Vec2::new(1.0, 1.0));
+                i += 1;
+                while i < pairs.len() && pairs[i].0 != 0 {
+                    match pairs[i] {
+                        (8, v) => layer = v.to_string(),
+                        (2, v) => name = v.to_string(),
+                        (10, v) => at.x = v.parse().unwrap(),
+                        (20, v) => at.y = v.parse().unwrap(),
+                        (41, v) => scale.x = v.parse().unwrap(),
+                        (42, v) => scale.y = v.parse().unwrap(),
+                        (50, v) => assert_eq!(v.parse::<f64>().unwrap(), 0.0, "turned INSERT"),
+                        _ => {}
+                    }
+                    i += 1;
+                }
+                if layer == "ENGRAVE" {
+                    inserts.push((name, at, scale));
+                }
+                continue;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    inserts
+        .into_iter()
+        .map(|(name, at, scale)| {
+            let (base, strokes) = blocks
+                .get(&name)
+                .unwrap_or_else(|| panic!("INSERT of undefined block {name}"));
+            strokes
+                .iter()
+                .map(|s| {
+                    s.iter()
+                        .map(|p| at + (p - base).component_mul(&scale))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    let e = b - a;
+    let t = if e.norm_squared() > 0.0 {
+        ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + e * t - p).norm()
+}
+
+/// Checks every engraved ID of a cut-sheet DXF against the CUT outlines, re-measured from the
+/// file: each stroke (sampled densely along its segments) lies inside one CUT outline, at
+/// least `clearance` from every one of its cut lines. Returns the number of engraved INSERTs
+/// and the least distance found.
+pub fn assert_engraving_clearance(path: &Path, clearance: f64, label: &str) -> (usize, f64) {
+    let cuts: Vec<DxfPolyline> = read_dxf_polylines(path)
+        .into_iter()
+        .filter(|p| p.layer == "CUT" && p.closed)
+        .collect();
+    let engravings = read_dxf_engravings(path);
+    let mut least = f64::INFINITY;
+    for strokes in &engravings {
+        let first = strokes
+            .iter()
+            .flatten()
+            .next()
+            .copied()
+            .expect("an engraved piece has strokes");
+        let holder = cuts
+            .iter()
+            .find(|c| point_in_polygon(&first, &c.points))
+            .unwrap_or_else(|| panic!("{label}: engraving at {first:?} lies in no CUT outline"));
+        let cut = &holder.points;
+        for s in strokes {
+            for w in s.windows(2) {
+                for k in 0..=8 {
+                    let p = w[0] + (w[1] - w[0]) * (k as f64 / 8.0);
+                    assert!(
+                        point_in_polygon(&p, cut),
+                        "{label}: an engraved stroke leaves its part at {p:?}"
+                    );
+                    for j in 0..cut.len() {
+                        let d = point_segment_distance(p, cut[j], cut[(j + 1) % cut.len()]);
+                        least = least.min(d);
+                        assert!(
+                            d >= clearance - 1e-6,
+                            "{label}: an engraved stroke at {p:?} is {d:.3} mm from a cut line, less than the clearance {clearance}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    (engravings.len(), least)
+}
