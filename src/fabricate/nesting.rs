@@ -145,16 +145,226 @@ struct Part {
     height: Real,
 }
 
-/// A row of parts on a sheet, `y` and `x_next` measured from the usable area's corner.
+/// A row of parts, in its own frame: x from the usable area's left edge, y from the row's
+/// bottom (where the row lies on its sheet is settled once every row is filled).
 struct Shelf {
-    sheet: usize,
-    y: Real,
     height: Real,
     x_next: Real,
-    /// Outlines placed on this shelf, in usable-area coordinates, with their bounding boxes.
+    /// Outlines placed on this shelf, in the shelf's frame, with their bounding boxes.
     placed: Vec<(Vec<Vec2>, (Vec2, Vec2))>,
     /// A part already failed to slide into this full shelf's last gap.
     slide_tried: bool,
+}
+
+/// What placing on a shelf needs to know of the sheet.
+struct ShelfGeometry {
+    usable_w: Real,
+    /// Least clearance between parts (the spacing, at least [`MIN_CLEARANCE`]).
+    gap: Real,
+    spacing: Real,
+}
+
+/// The unit of one part on its own.
+fn single_unit(panels: &[Panel], i: usize) -> Unit {
+    Unit {
+        members: vec![(i, 0.0, Vec2::zeros())],
+        polys: vec![panels[i].cut.clone()],
+        area: panels[i].area,
+    }
+}
+
+/// A unit turned to its smallest bounding rectangle, the longer side along x, or a quarter
+/// turn more when only that fits the usable area; `None` when neither fits.
+fn orient_fit(unit: &Unit, usable_w: Real, usable_h: Real) -> Option<Part> {
+    let hull = geometry::convex_hull(&unit.polys.concat());
+    let mut rotation = geometry::min_area_rect_angle(&hull);
+    let (lo, hi) = oriented(&unit.polys, rotation);
+    if hi.x - lo.x < hi.y - lo.y {
+        rotation += FRAC_PI_2;
+    }
+    let (lo, hi) = oriented(&unit.polys, rotation);
+    let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+    if w <= usable_w && h <= usable_h {
+        return Some(Part {
+            unit: 0,
+            rotation,
+            width: w,
+            height: h,
+        });
+    }
+    let r = rotation + FRAC_PI_2;
+    let (lo, hi) = oriented(&unit.polys, r);
+    (h <= usable_w && w <= usable_h).then_some(Part {
+        unit: 0,
+        rotation: r,
+        width: hi.x - lo.x,
+        height: hi.y - lo.y,
+    })
+}
+
+/// Whether a unit slides into its neighbours: units that fill little of their box may
+/// interlock (triangles, pairs, trapezoids); near-rectangles go box to box.
+fn slides(unit: &Unit, part: &Part) -> bool {
+    unit.area / (part.width * part.height).max(Real::MIN_POSITIVE) <= SLIDE_MAX_FILL
+}
+
+/// Where on `sh` the unit goes: (x, rotation, outlines in the shelf's frame), slid toward the
+/// start of the shelf (half-turned too, when that gets it further) or at its end.
+fn place_on(
+    sh: &Shelf,
+    unit: &Unit,
+    part: &Part,
+    geo: &ShelfGeometry,
+) -> (Real, Real, Vec<Vec<Vec2>>) {
+    let slides = slides(unit, part);
+    let mut best: Option<(Real, Real, Vec<Vec<Vec2>>)> = None;
+    let turns: &[Real] = if slides {
+        &[0.0, std::f64::consts::PI]
+    } else {
+        &[0.0]
+    };
+    for &turn in turns {
+        let rotation = part.rotation + turn;
+        let turned: Vec<Vec<Vec2>> = unit
+            .polys
+            .iter()
+            .map(|o| o.iter().map(|p| rotate(p, rotation)).collect())
+            .collect();
+        let Some((lo, _)) = bounds(&turned.concat()) else {
+            continue;
+        };
+        let local: Vec<Vec<Vec2>> = turned
+            .iter()
+            .map(|o| o.iter().map(|p| p - lo).collect())
+            .collect();
+        let (x, placed) = if slides {
+            slide_into(sh, &local, part.width, geo.gap)
+        } else {
+            let x = sh.x_next;
+            (
+                x,
+                local
+                    .iter()
+                    .map(|o| o.iter().map(|p| p + Vec2::new(x, 0.0)).collect())
+                    .collect(),
+            )
+        };
+        if best.as_ref().is_none_or(|b| x < b.0 - 1e-9) {
+            best = Some((x, rotation, placed));
+        }
+    }
+    best.unwrap_or((sh.x_next, part.rotation, Vec::new()))
+}
+
+/// The first shelf that holds the unit (first fit): (shelf, x, rotation, outlines).
+fn find_shelf(
+    shelves: &mut [Shelf],
+    unit: &Unit,
+    part: &Part,
+    geo: &ShelfGeometry,
+) -> Option<(usize, Real, Real, Vec<Vec<Vec2>>)> {
+    let slides = slides(unit, part);
+    for (k, sh) in shelves.iter_mut().enumerate() {
+        if part.height > sh.height {
+            continue;
+        }
+        if sh.x_next + part.width <= geo.usable_w {
+            let (x, r, local) = place_on(sh, unit, part, geo);
+            return Some((k, x, r, local));
+        }
+        // A shelf whose end is taken may still hold a part that slides into the last gap;
+        // each full shelf is tried once, so the cost stays linear.
+        if slides && !sh.slide_tried && sh.x_next - geo.gap < geo.usable_w {
+            let (x, r, local) = place_on(sh, unit, part, geo);
+            if x + part.width <= geo.usable_w {
+                return Some((k, x, r, local));
+            }
+            sh.slide_tried = true;
+        }
+    }
+    None
+}
+
+/// Shelves, counted from the last opened, whose ends a triangle of a split pair may fill.
+const END_FILL_SHELVES: usize = 8;
+
+/// Where one triangle of a pair that no shelf holds goes: the first shelf that holds it as
+/// it is turned ([`find_shelf`]), else the end of one of the last [`END_FILL_SHELVES`] shelves
+/// in whichever turn (each edge along x, upright or half-turned) gets it there and ends it
+/// furthest left. Returns the part as turned there and where.
+#[allow(clippy::type_complexity)]
+fn place_half(
+    shelves: &mut [Shelf],
+    unit: &Unit,
+    part: &Part,
+    geo: &ShelfGeometry,
+) -> Option<(Part, (usize, Real, Real, Vec<Vec<Vec2>>))> {
+    let same = |p: &Part| Part {
+        unit: p.unit,
+        rotation: p.rotation,
+        width: p.width,
+        height: p.height,
+    };
+    if let Some(found) = find_shelf(shelves, unit, part, geo) {
+        return Some((same(part), found));
+    }
+    let poly = unit.polys.first()?;
+    let n = poly.len();
+    let first = shelves.len().saturating_sub(END_FILL_SHELVES);
+    for (k, sh) in shelves.iter().enumerate().skip(first) {
+        let mut best: Option<(Real, Part, Real, Vec<Vec<Vec2>>)> = None;
+        for e in 0..n {
+            let d = poly[(e + 1) % n] - poly[e];
+            if d.norm() <= 0.0 {
+                continue;
+            }
+            for turn in [0.0, std::f64::consts::PI] {
+                let rotation = -d.y.atan2(d.x) + turn;
+                let turned: Vec<Vec2> = poly.iter().map(|p| rotate(p, rotation)).collect();
+                let Some((lo, hi)) = bounds(&turned) else {
+                    continue;
+                };
+                let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+                if h > sh.height || w > geo.usable_w {
+                    continue;
+                }
+                let local = vec![turned.iter().map(|p| p - lo).collect::<Vec<Vec2>>()];
+                let (x, outlines) = slide_into(sh, &local, w, geo.gap);
+                if x + w <= geo.usable_w && best.as_ref().is_none_or(|b| x + w < b.0 - 1e-9) {
+                    let turned_part = Part {
+                        unit: part.unit,
+                        rotation,
+                        width: w,
+                        height: h,
+                    };
+                    best = Some((x + w, turned_part, x, outlines));
+                }
+            }
+        }
+        if let Some((_, p, x, outlines)) = best {
+            let rotation = p.rotation;
+            return Some((p, (k, x, rotation, outlines)));
+        }
+    }
+    None
+}
+
+/// Puts a unit where [`find_shelf`] or [`place_on`] found room for it.
+fn commit(
+    shelves: &mut [Shelf],
+    placed: &mut Vec<(usize, usize, Vec<Vec2>, Real)>,
+    unit: &Unit,
+    part: &Part,
+    (shelf, x, rotation, local): (usize, Real, Real, Vec<Vec<Vec2>>),
+    geo: &ShelfGeometry,
+) {
+    let sh = &mut shelves[shelf];
+    sh.x_next = sh.x_next.max(x + part.width + geo.spacing);
+    for ((panel, member_rotation, _), poly) in unit.members.iter().zip(local) {
+        let placed_box = bounds(&poly).unwrap_or((Vec2::zeros(), Vec2::zeros()));
+        placed.push((*panel, shelf, poly.clone(), rotation + member_rotation));
+        sh.placed.push((poly, placed_box));
+    }
 }
 
 /// Smallest clearance kept between parts even with zero spacing, so parts never touch.
@@ -268,7 +478,7 @@ fn slide_into(shelf: &Shelf, polys: &[Vec<Vec2>], w: Real, gap: Real) -> (Real, 
     let at = |x: Real| -> Vec<Vec<Vec2>> {
         polys
             .iter()
-            .map(|o| o.iter().map(|p| p + Vec2::new(x, shelf.y)).collect())
+            .map(|o| o.iter().map(|p| p + Vec2::new(x, 0.0)).collect())
             .collect()
     };
     let fits = |x: Real| {
@@ -398,8 +608,11 @@ fn make_units(panels: &[Panel], gap: Real) -> Vec<Unit> {
 }
 
 /// Nests already flattened panels (see [`layout_panels`]). Deterministic: triangles of
-/// similar size are paired into near-parallelograms, then shelves first-fit, units by
-/// decreasing height, ties by panel order.
+/// similar size are paired into near-parallelograms, units go onto shelves first-fit by
+/// decreasing height (ties by panel order), a pair that no shelf holds may fill the ends of
+/// two shelves triangle by triangle, and the filled shelves are stacked onto sheets (each
+/// sheet the tallest shelf left, then the tallest that still fits above, again and again);
+/// sheets are numbered fullest first.
 pub fn nest_panels(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
@@ -417,33 +630,7 @@ pub fn nest_panels(
     let mut parts = Vec::with_capacity(units.len());
     let mut k = 0;
     while k < units.len() {
-        let fit = |unit: &Unit| -> Option<Part> {
-            let hull = geometry::convex_hull(&unit.polys.concat());
-            let mut rotation = geometry::min_area_rect_angle(&hull);
-            let (lo, hi) = oriented(&unit.polys, rotation);
-            if hi.x - lo.x < hi.y - lo.y {
-                rotation += FRAC_PI_2;
-            }
-            let (lo, hi) = oriented(&unit.polys, rotation);
-            let (w, h) = (hi.x - lo.x, hi.y - lo.y);
-            if w <= usable_w && h <= usable_h {
-                return Some(Part {
-                    unit: 0,
-                    rotation,
-                    width: w,
-                    height: h,
-                });
-            }
-            let r = rotation + FRAC_PI_2;
-            let (lo, hi) = oriented(&unit.polys, r);
-            (h <= usable_w && w <= usable_h).then_some(Part {
-                unit: 0,
-                rotation: r,
-                width: hi.x - lo.x,
-                height: hi.y - lo.y,
-            })
-        };
-        match fit(&units[k]) {
+        match orient_fit(&units[k], usable_w, usable_h) {
             Some(p) => {
                 parts.push(Part { unit: k, ..p });
                 k += 1;
@@ -452,14 +639,7 @@ pub fn nest_panels(
                 // A pair too large for the sheet: its triangles go one by one.
                 let unit = units.remove(k);
                 for (idx, (i, _, _)) in unit.members.into_iter().enumerate() {
-                    units.insert(
-                        k + idx,
-                        Unit {
-                            members: vec![(i, 0.0, Vec2::zeros())],
-                            polys: vec![panels[i].cut.clone()],
-                            area: panels[i].area,
-                        },
-                    );
+                    units.insert(k + idx, single_unit(&panels, i));
                 }
             }
             None => {
@@ -488,135 +668,154 @@ pub fn nest_panels(
             }
         }
     }
+    // Each pair's triangles also as units of their own, to fill the ends of full shelves.
+    let mut halves: Vec<Option<[Part; 2]>> = Vec::with_capacity(parts.len());
+    for p in &parts {
+        let members = units[p.unit].members.clone();
+        let split = if members.len() == 2 {
+            let mut two = Vec::with_capacity(2);
+            for (i, _, _) in members {
+                units.push(single_unit(&panels, i));
+                let u = units.len() - 1;
+                if let Some(q) = orient_fit(&units[u], usable_w, usable_h) {
+                    two.push(Part { unit: u, ..q });
+                }
+            }
+            <[Part; 2]>::try_from(two).ok()
+        } else {
+            None
+        };
+        halves.push(split);
+    }
     let first_panel = |p: &Part| units[p.unit].members[0].0;
-    parts.sort_by(|a, b| {
+    let mut order_of: Vec<usize> = (0..parts.len()).collect();
+    order_of.sort_by(|&a, &b| {
+        let (a, b) = (&parts[a], &parts[b]);
         b.height
             .total_cmp(&a.height)
             .then(b.width.total_cmp(&a.width))
             .then(first_panel(a).cmp(&first_panel(b)))
     });
 
+    // Shelves first, each in its own frame (y from its bottom), then shelves onto sheets.
     let mut shelves: Vec<Shelf> = Vec::new();
-    let mut sheet_y_next: Vec<Real> = Vec::new();
+    // Every placed panel: (panel, shelf, outline in the shelf's frame, rotation).
+    let mut placed: Vec<(usize, usize, Vec<Vec2>, Real)> = Vec::with_capacity(panels.len());
+    let geo = ShelfGeometry {
+        usable_w,
+        gap,
+        spacing: s,
+    };
+    for &pk in &order_of {
+        let part = &parts[pk];
+        let unit = &units[part.unit];
+        if let Some(found) = find_shelf(&mut shelves, unit, part, &geo) {
+            commit(&mut shelves, &mut placed, unit, part, found, &geo);
+            continue;
+        }
+        // A pair that no shelf holds may still fill the ends of two shelves triangle by
+        // triangle; else it opens a shelf.
+        if let Some([a, b]) = &halves[pk] {
+            let (ua, ub) = (&units[a.unit], &units[b.unit]);
+            if let Some((pa, fa)) = place_half(&mut shelves, ua, a, &geo) {
+                let shelf_a = fa.0;
+                let saved = (shelves[shelf_a].x_next, shelves[shelf_a].placed.len());
+                commit(&mut shelves, &mut placed, ua, &pa, fa, &geo);
+                if let Some((pb, fb)) = place_half(&mut shelves, ub, b, &geo) {
+                    commit(&mut shelves, &mut placed, ub, &pb, fb, &geo);
+                    continue;
+                }
+                let sh = &mut shelves[shelf_a];
+                sh.x_next = saved.0;
+                sh.placed.truncate(saved.1);
+                placed.pop();
+            }
+        }
+        shelves.push(Shelf {
+            height: part.height,
+            x_next: 0.0,
+            placed: Vec::new(),
+            slide_tried: false,
+        });
+        let k = shelves.len() - 1;
+        let (x, rotation, local) = place_on(&shelves[k], unit, part, &geo);
+        commit(
+            &mut shelves,
+            &mut placed,
+            unit,
+            part,
+            (k, x, rotation, local),
+            &geo,
+        );
+    }
+
+    // Shelves onto sheets: each sheet takes the tallest shelf left, then again and again the
+    // tallest left that still fits above; sheets are then numbered fullest first, so the
+    // remnant sheet comes last.
+    let shelf_area: Vec<Real> = {
+        let mut a = vec![0.0; shelves.len()];
+        for (panel, shelf, _, _) in &placed {
+            a[*shelf] += panels[*panel].area;
+        }
+        a
+    };
+    let mut left: std::collections::BTreeSet<(u64, usize)> = shelves
+        .iter()
+        .enumerate()
+        .map(|(k, sh)| (sh.height.max(0.0).to_bits(), k))
+        .collect();
+    // Per shelf: sheet (0-based, before renumbering) and y of its bottom.
+    let mut shelf_at: Vec<(usize, Real)> = vec![(0, 0.0); shelves.len()];
+    let mut sheet_fill: Vec<Real> = Vec::new();
+    while let Some(&(_, first)) = left.iter().next_back() {
+        left.remove(&(shelves[first].height.max(0.0).to_bits(), first));
+        let sheet = sheet_fill.len();
+        shelf_at[first] = (sheet, 0.0);
+        let mut fill = shelf_area[first];
+        let mut y = shelves[first].height + s;
+        while y < usable_h {
+            let room = (usable_h - y).max(0.0);
+            let Some(&(bits, k)) = left.range(..=(room.to_bits(), usize::MAX)).next_back() else {
+                break;
+            };
+            left.remove(&(bits, k));
+            shelf_at[k] = (sheet, y);
+            fill += shelf_area[k];
+            y += shelves[k].height + s;
+        }
+        sheet_fill.push(fill);
+    }
+    let mut by_fill: Vec<usize> = (0..sheet_fill.len()).collect();
+    by_fill.sort_by(|&a, &b| sheet_fill[b].total_cmp(&sheet_fill[a]).then(a.cmp(&b)));
+    let mut number = vec![0; sheet_fill.len()];
+    for (n, &k) in by_fill.iter().enumerate() {
+        number[k] = n;
+    }
+
     let mut placements: Vec<Option<Placement>> = vec![None; panels.len()];
     let mut order: Vec<(usize, usize)> = Vec::with_capacity(panels.len());
-    for part in &parts {
-        let unit = &units[part.unit];
-        // Units that fill little of their box may interlock with their neighbours
-        // (triangles, pairs, trapezoids), so they slide toward the start of the shelf;
-        // near-rectangles go box to box.
-        let fill = unit.area / (part.width * part.height).max(Real::MIN_POSITIVE);
-        let slides = fill <= SLIDE_MAX_FILL;
-        let place_on = |sh: &Shelf| -> (Real, Real, Vec<Vec<Vec2>>) {
-            let mut best: Option<(Real, Real, Vec<Vec<Vec2>>)> = None;
-            let turns: &[Real] = if slides {
-                &[0.0, std::f64::consts::PI]
-            } else {
-                &[0.0]
-            };
-            for &turn in turns {
-                let rotation = part.rotation + turn;
-                let turned: Vec<Vec<Vec2>> = unit
-                    .polys
-                    .iter()
-                    .map(|o| o.iter().map(|p| rotate(p, rotation)).collect())
-                    .collect();
-                let Some((lo, _)) = bounds(&turned.concat()) else {
-                    continue;
-                };
-                let local: Vec<Vec<Vec2>> = turned
-                    .iter()
-                    .map(|o| o.iter().map(|p| p - lo).collect())
-                    .collect();
-                let (x, placed) = if slides {
-                    slide_into(sh, &local, part.width, gap)
-                } else {
-                    let x = sh.x_next;
-                    (
-                        x,
-                        local
-                            .iter()
-                            .map(|o| o.iter().map(|p| p + Vec2::new(x, sh.y)).collect())
-                            .collect(),
-                    )
-                };
-                if best.as_ref().is_none_or(|b| x < b.0 - 1e-9) {
-                    best = Some((x, rotation, placed));
-                }
-            }
-            best.unwrap_or((sh.x_next, part.rotation, Vec::new()))
+    for (panel, shelf, poly, total) in placed {
+        let (sheet, y) = shelf_at[shelf];
+        let sheet = number[sheet];
+        let sheet_origin = Vec2::new(sheet as Real * (sw + settings.sheet_gap), 0.0);
+        let offset = sheet_origin + Vec2::new(m, m + y);
+        let outline: Vec<Vec2> = poly.iter().map(|p| p + offset).collect();
+        let translation = match (outline.first(), panels[panel].cut.first()) {
+            (Some(o), Some(c)) => o - rotate(c, total),
+            _ => Vec2::zeros(),
         };
-        let mut chosen = None;
-        for (k, sh) in shelves.iter_mut().enumerate() {
-            if part.height > sh.height {
-                continue;
-            }
-            if sh.x_next + part.width <= usable_w {
-                chosen = Some((k, place_on(sh)));
-                break;
-            }
-            // A shelf whose end is taken may still hold a part that slides into the last gap;
-            // each full shelf is tried once, so the cost stays linear.
-            if slides && !sh.slide_tried && sh.x_next - gap < usable_w {
-                let b = place_on(sh);
-                if b.0 + part.width <= usable_w {
-                    chosen = Some((k, b));
-                    break;
-                }
-                sh.slide_tried = true;
-            }
-        }
-        let (shelf, (x, rotation, local)) = match chosen {
-            Some(c) => c,
-            None => {
-                let sheet = match sheet_y_next
-                    .iter()
-                    .position(|&y| y + part.height <= usable_h)
-                {
-                    Some(k) => k,
-                    None => {
-                        sheet_y_next.push(0.0);
-                        sheet_y_next.len() - 1
-                    }
-                };
-                shelves.push(Shelf {
-                    sheet,
-                    y: sheet_y_next[sheet],
-                    height: part.height,
-                    x_next: 0.0,
-                    placed: Vec::new(),
-                    slide_tried: false,
-                });
-                sheet_y_next[sheet] += part.height + s;
-                let k = shelves.len() - 1;
-                (k, place_on(&shelves[k]))
-            }
-        };
-        let sh = &mut shelves[shelf];
-        sh.x_next = sh.x_next.max(x + part.width + s);
-        let sheet_origin = Vec2::new(sh.sheet as Real * (sw + settings.sheet_gap), 0.0);
-        let offset = sheet_origin + Vec2::new(m, m);
-        for ((panel, member_rotation, _), poly) in unit.members.iter().zip(local) {
-            let placed_box = bounds(&poly).unwrap_or((Vec2::zeros(), Vec2::zeros()));
-            let outline: Vec<Vec2> = poly.iter().map(|p| p + offset).collect();
-            let total = rotation + member_rotation;
-            let translation = match (outline.first(), panels[*panel].cut.first()) {
-                (Some(o), Some(c)) => o - rotate(c, total),
-                _ => Vec2::zeros(),
-            };
-            sh.placed.push((poly, placed_box));
-            order.push((sh.sheet, *panel));
-            placements[*panel] = Some(Placement {
-                panel: *panel,
-                sheet: sh.sheet + 1,
-                rotation: total,
-                translation,
-                outline,
-            });
-        }
+        order.push((sheet, panel));
+        placements[panel] = Some(Placement {
+            panel,
+            sheet: sheet + 1,
+            rotation: total,
+            translation,
+            outline,
+        });
     }
+    order.sort_by_key(|&(sheet, _)| sheet);
     let placements: Vec<Placement> = placements.into_iter().flatten().collect();
-    let mut sheets: Vec<Sheet> = (0..sheet_y_next.len())
+    let mut sheets: Vec<Sheet> = (0..sheet_fill.len())
         .map(|k| Sheet {
             number: k + 1,
             origin: Vec2::new(k as Real * (sw + settings.sheet_gap), 0.0),
