@@ -500,9 +500,9 @@ fn check_steel_files(out: &Path, centre: f64, radius: f64, nc1: Option<(&str, &s
             x > 0.0 && x < n(9) && y > 0.0 && y < h,
             "{id}: mark at {x}, {y}"
         );
-        let (height, mark) = cells[4].split_once('r').unwrap();
-        assert!(height.parse::<f64>().unwrap() <= h / 3.0);
-        assert_eq!(mark, id);
+        assert_eq!(cells.len(), 6, "{id}: SI cells {cells:?}");
+        assert!(cells[4].parse::<f64>().unwrap() <= h / 3.0);
+        assert_eq!(cells[5], id);
         files += 1;
     }
     assert_eq!(files, beams.len(), "one NC1 file per beam");
@@ -656,7 +656,7 @@ fn identical_beams_share_one_nc1_file_with_their_quantity() {
             g["nc1_length_mm"].parse::<f64>().unwrap()
         );
         assert!(
-            d.blocks[0].1[0].ends_with(&format!("r{mark}")),
+            d.blocks[0].1[0].ends_with(&format!(" {mark}")),
             "{mark}: SI mark"
         );
         // Every beam of the group is the same part, turned round where its row says so.

@@ -239,11 +239,13 @@ fn piece_nc1(
     for text in [piece.text.as_str(), warning, "", ""] {
         line(&format!("  {text}"));
     }
-    // The piece mark on the web (side face `v`), half-way along the part at mid-height.
+    // The piece mark on the web (side face `v`), half-way along the part at mid-height: face,
+    // x, y, angle, letter height and text, each cell apart by spaces, as published readers
+    // split the line.
     let height = MARK_HEIGHT_MM.min(s.h / 3.0);
     line("SI");
     line(&format!(
-        "  v{}{}{}{}r{}",
+        "  v{}{}{}{} {}",
         number(0.5 * beam.overall_length, 2),
         number(0.5 * s.h, 2),
         number(0.0, 2),
@@ -352,7 +354,7 @@ mod tests {
         assert_eq!(&f[20..25], ["N-0/N-1", "", "", "", "SI"]);
         let mark: Vec<&str> = f[25].split_whitespace().collect();
         let half = format!("{:.2}", 0.5 * expect_len);
-        assert_eq!(mark, ["v", half.as_str(), "60.00", "0.00", "10.00rB-0"]);
+        assert_eq!(mark, ["v", half.as_str(), "60.00", "0.00", "10.00", "B-0"]);
         assert_eq!(f[26], "EN");
         // Set back clear of the neighbouring beams, the part is shorter by both setbacks.
         let clear = tilted_with(&BeamSettings::default());
