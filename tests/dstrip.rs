@@ -145,3 +145,97 @@ fn bad_strip_keys_are_exit_2_naming_the_key() {
         assert!(text(&o).contains(key), "{body}: {}", text(&o));
     }
 }
+
+/// Straight sections of a hyperbolic paraboloid 4 m apart: the strips between them twist, and
+/// developable strips this wide cannot stay on the surface. The run is exit 1 and names, per
+/// strip, the figure, the value against its tolerance and where, in the summary, report.json
+/// and report.html; the place named lies on that strip in `model.obj`.
+#[test]
+fn too_few_strips_on_a_doubly_curved_surface_are_named_per_strip() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("few.toml");
+    std::fs::write(
+        &job,
+        "name = \"few-strips\"\n[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"dstrip\"\nlevels = 1\n\
+         [model.dstrip]\ninit = \"sections\"\ndirection = [0.0, 1.0, 0.0]\nspacing = 4000.0\ncontrol_points = 8\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = panelize(
+        dir.path(),
+        &["run", job.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let report = read_report(&out);
+    assert_eq!(report["ok"], serde_json::Value::Bool(false));
+    let diagnosis = report["diagnosis"]
+        .as_str()
+        .expect("a diagnosis")
+        .to_string();
+    assert!(text(&o).contains(&diagnosis), "{}", text(&o));
+    let html = std::fs::read_to_string(out.join("report.html"))
+        .unwrap()
+        .replace("&gt;", ">")
+        .replace("&lt;", "<")
+        .replace("&#x2f;", "/")
+        .replace("&#x27;", "'")
+        .replace("&quot;", "\"")
+        .replace("&amp;", "&");
+    let worst = diagnosis.split("worst first: ").nth(1).unwrap();
+    let first = worst.split("; ").next().unwrap();
+    assert!(html.contains(first), "report.html lacks {first}");
+    // Every missed figure is named for at least one strip.
+    for m in report["misses"].as_array().unwrap() {
+        let figure = m["figure"].as_str().unwrap();
+        assert!(
+            diagnosis.contains(&format!(" {figure} ")),
+            "{figure} not named: {diagnosis}"
+        );
+    }
+    // The worst entry: `strip S-<k> <figure> max = <value> > <tolerance> (<factor>x) at u = <u>
+    // (<x>, <y>, <z>) mm`; its strip's worst value is the run's max of that figure.
+    let words: Vec<&str> = first.split_whitespace().collect();
+    assert_eq!(words[0], "strip");
+    let id = words[1];
+    let figure = words[2];
+    assert_eq!(words[3], "max");
+    let value: f64 = words[5].trim_end_matches('°').parse().unwrap();
+    let max = report["figures"][figure]["max"].as_f64().unwrap();
+    assert!((value - max).abs() <= 1e-3 * max, "{value} vs {max}");
+    let tolerance: f64 = words[7].trim_end_matches('°').parse().unwrap();
+    assert!(value > tolerance);
+    let open = first.rfind('(').unwrap();
+    let xyz: Vec<f64> = first[open + 1..first.rfind(')').unwrap()]
+        .split(", ")
+        .map(|c| c.parse().unwrap())
+        .collect();
+    let at = panelize::math::Vec3::new(xyz[0], xyz[1], xyz[2]);
+    // The place lies within strip `id` of model.obj (its group's quads), not on another.
+    let model = read_obj(&out.join("model.obj"));
+    let obj = std::fs::read_to_string(out.join("model.obj")).unwrap();
+    let groups: Vec<&str> = obj.lines().filter_map(|l| l.strip_prefix("g ")).collect();
+    let per = model.faces.len() / groups.len();
+    let distance_to_group = |g: usize| {
+        model.faces[g * per..(g + 1) * per]
+            .iter()
+            .map(|f| {
+                let c = f
+                    .iter()
+                    .map(|&v| model.vertices[v])
+                    .sum::<panelize::math::Vec3>()
+                    / 4.0;
+                (c - at).norm()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let k = groups.iter().position(|g| *g == id).unwrap();
+    let nearest = (0..groups.len())
+        .min_by(|&a, &b| distance_to_group(a).total_cmp(&distance_to_group(b)))
+        .unwrap();
+    assert_eq!(nearest, k, "{first}: nearest strip is {}", groups[nearest]);
+    assert!(
+        !std::fs::read_to_string(out.join("strips.csv"))
+            .unwrap()
+            .contains("for fabrication\n")
+    );
+}

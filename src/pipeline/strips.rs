@@ -19,6 +19,7 @@ use crate::model;
 use crate::quality::{self, Stats};
 use crate::report::{Level, Miss, Report};
 use crate::solver::{self, IterationRecord};
+use std::fmt::Write;
 
 /// Relative accuracy of the strip boundary polylines handed to fabrication and written to
 /// `model.obj` (their lengths against the curves').
@@ -255,6 +256,13 @@ pub(super) fn run_strips(
     }
     report.ok = report.misses.is_empty();
     report.for_fabrication = report.ok;
+    report.diagnosis = strip_diagnosis(
+        &strips,
+        surface,
+        &strips.sample_parameters(section.samples_per_span.max(5)),
+        &fabricated,
+        &report.misses,
+    );
     fill_fabrication(&mut report, &fabricated.layout);
 
     laps.lap("figures_s");
@@ -360,4 +368,197 @@ pub(super) fn run_strips(
         .map_err(io(out_dir.clone()))?;
     stage.commit()?;
     Ok(report)
+}
+
+/// Most strips named one by one in a diagnosis; the rest are counted.
+pub const DIAGNOSIS_STRIPS: usize = 12;
+
+/// One strip's share of a missed figure: its own value of the figure's statistic, and where
+/// its worst sample is.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct StripMiss {
+    /// `S-<k>`.
+    pub id: String,
+    /// The figure, as in `quality::FIGURES`.
+    pub figure: String,
+    /// `max` or `mean`.
+    pub statistic: String,
+    /// The strip's own value of `statistic`.
+    pub value: Real,
+    /// The tolerance it exceeds.
+    pub tolerance: Real,
+    /// Curve parameter of the worst sample (`u` in `[0, 1]`), for figures sampled along the
+    /// strip; `None` for figures of the whole development.
+    pub u: Option<Real>,
+    /// The worst sample in model coordinates (mm): the middle of the ruling, or the curve
+    /// point furthest from the design surface.
+    pub at: Vec3,
+}
+
+/// Per strip, for every missed figure: the strips whose own value misses the tolerance, worst
+/// first (value over tolerance). Strip figures are measured on the strip model at `us`
+/// (developability at the rulings, closeness at both boundary curves) and on the
+/// developments (distortion, mismatch).
+pub(crate) fn strip_misses(
+    strips: &model::dstrip::StripModel,
+    surface: &dyn crate::surfaces::Surface,
+    us: &[Real],
+    fabricated: &fabricate::unroll::StripFabrication,
+    misses: &[Miss],
+) -> Vec<StripMiss> {
+    let n = strips.strips();
+    let diag = surface.bbox().diagonal();
+    // Per strip: sample values and their places (u, point).
+    let mut per_figure: Vec<(&str, Vec<Vec<(Real, Option<Real>, Vec3)>>)> = Vec::new();
+    let missed = |f: &str| misses.iter().any(|m| m.figure == f);
+    if missed("strip_developability_deg") {
+        let dev = strips.developability_deg(us);
+        let values = (0..n)
+            .map(|k| {
+                let (a, b) = (strips.polyline(k, us), strips.polyline(k + 1, us));
+                (0..us.len())
+                    .map(|s| (dev[k][s], Some(us[s]), (a[s] + b[s]) * 0.5))
+                    .collect()
+            })
+            .collect();
+        per_figure.push(("strip_developability_deg", values));
+    }
+    if missed("closeness") {
+        let curves: Vec<Vec<(Real, Option<Real>, Vec3)>> = (0..strips.curves.len())
+            .map(|i| {
+                strips
+                    .polyline(i, us)
+                    .into_iter()
+                    .zip(us)
+                    .map(|(p, &u)| {
+                        (
+                            (surface.closest_point(&p).point - p).norm() / diag,
+                            Some(u),
+                            p,
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        let values = (0..n)
+            .map(|k| curves[k].iter().chain(&curves[k + 1]).copied().collect())
+            .collect();
+        per_figure.push(("closeness", values));
+    }
+    for (figure, f) in [
+        (
+            "unroll_distortion",
+            (|s: &fabricate::unroll::UnrolledStrip| s.unroll_distortion_max)
+                as fn(&fabricate::unroll::UnrolledStrip) -> Real,
+        ),
+        ("development_mismatch_mm", |s| s.development_mismatch),
+    ] {
+        if missed(figure) {
+            let values = (0..n)
+                .map(|k| {
+                    let (a, b) = (strips.eval(k, 0.5).0, strips.eval(k + 1, 0.5).0);
+                    let v = fabricated.strips.get(k).map_or(Real::NAN, f);
+                    vec![(v, None, (a + b) * 0.5)]
+                })
+                .collect();
+            per_figure.push((figure, values));
+        }
+    }
+    let mut out = Vec::new();
+    for m in misses {
+        let Some((_, values)) = per_figure.iter().find(|(f, _)| *f == m.figure) else {
+            continue;
+        };
+        for (k, samples) in values.iter().enumerate() {
+            let worst = samples
+                .iter()
+                .copied()
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap_or((Real::NAN, None, Vec3::zeros()));
+            let value = if m.statistic == "mean" {
+                samples.iter().map(|s| s.0).sum::<Real>() / samples.len().max(1) as Real
+            } else {
+                worst.0
+            };
+            if value.is_nan() || value > m.tolerance {
+                out.push(StripMiss {
+                    id: format!("S-{k}"),
+                    figure: m.figure.clone(),
+                    statistic: m.statistic.clone(),
+                    value,
+                    tolerance: m.tolerance,
+                    u: worst.1,
+                    at: worst.2,
+                });
+            }
+        }
+    }
+    let factor = |s: &StripMiss| {
+        if s.value.is_nan() {
+            Real::INFINITY
+        } else {
+            s.value / s.tolerance
+        }
+    };
+    out.sort_by(|a, b| factor(b).total_cmp(&factor(a)));
+    out
+}
+
+/// The report's diagnosis of a strip run that missed: which strips, which figure, by how
+/// much and where, worst first, and what to do. `None` when nothing missed.
+fn strip_diagnosis(
+    strips: &model::dstrip::StripModel,
+    surface: &dyn crate::surfaces::Surface,
+    us: &[Real],
+    fabricated: &fabricate::unroll::StripFabrication,
+    misses: &[Miss],
+) -> Option<String> {
+    if misses.is_empty() {
+        return None;
+    }
+    let found = strip_misses(strips, surface, us, fabricated, misses);
+    if found.is_empty() {
+        return None;
+    }
+    let mut ids: Vec<&str> = found.iter().map(|s| s.id.as_str()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let mut d = format!(
+        "The strips cannot follow the design surface within tolerance in {} of {} strips; worst first: ",
+        ids.len(),
+        strips.strips()
+    );
+    let parts: Vec<String> = found
+        .iter()
+        .take(DIAGNOSIS_STRIPS)
+        .map(|s| {
+            let at = s.at.map(|c| c.round() + 0.0);
+            let place = match s.u {
+                Some(u) => format!("at u = {u:.3}"),
+                None => "middle".to_string(),
+            };
+            format!(
+                "strip {} {} {} = {} > {} ({:.1}x) {place} ({:.0}, {:.0}, {:.0}) mm",
+                s.id,
+                s.figure,
+                s.statistic,
+                super::figure_value(&s.figure, s.value),
+                super::figure_value(&s.figure, s.tolerance),
+                s.value / s.tolerance,
+                at.x,
+                at.y,
+                at.z
+            )
+        })
+        .collect();
+    d.push_str(&parts.join("; "));
+    if found.len() > DIAGNOSIS_STRIPS {
+        let _ = write!(d, "; and {} more", found.len() - DIAGNOSIS_STRIPS);
+    }
+    d.push_str(
+        ". Where the surface is strongly doubly curved, developable strips between curves this \
+         far apart must leave it or twist: give more curves (a smaller `model.dstrip.spacing`, \
+         more `heights` or `rows`), more `model.levels`, or more control points.",
+    );
+    Some(d)
 }
