@@ -1,0 +1,564 @@
+//! The D-strip route of a run (`model.kind = "dstrip"`, `model::dstrip`): strip models are
+//! curves, not meshes, so they have their own stages after the design surface: initial
+//! curves, design by subdivision, unrolling with a certificate (`fabricate::unroll`), figures,
+//! tolerances and the strip outputs (`model.obj` with one group `S-<k>` per strip,
+//! `strips.dxf`, `strips.csv`, previews, the report).
+
+use super::Progress;
+use super::{
+    Design, Laps, OutputFile, SHEET_PREVIEW_WIDTH, SURFACE_OBJ_ACCURACY, coverage,
+    fill_fabrication, output_error,
+};
+use crate::error::Error;
+use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
+use crate::fabricate;
+use crate::job::Job;
+use crate::math::{Real, Vec3};
+use crate::mesh::PolyMesh;
+use crate::model;
+use crate::quality::{self, Stats};
+use crate::report::{Level, Miss, Report};
+use crate::solver::{self, IterationRecord};
+use std::fmt::Write;
+
+/// Relative accuracy of the strip boundary polylines handed to fabrication and written to
+/// `model.obj` (their lengths against the curves').
+pub const STRIP_LENGTH_ACCURACY: Real = 1e-5;
+
+/// The initial strip model of a job and the planes its curves are held in.
+fn initial_strips(
+    job: &Job,
+    design: &Design,
+    section: &crate::job::DstripSection,
+) -> Result<(model::dstrip::StripModel, Vec<model::dstrip::CurvePlane>), Error> {
+    let model_error =
+        |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
+    let param = design
+        .surface
+        .parametric()
+        .ok_or_else(|| model_error(&"D-strip models need a built-in design surface"))?;
+    match section.init {
+        crate::job::DstripInit::Sections => {
+            let d = section.direction;
+            let dir = Vec3::new(d[0], d[1], d[2]).normalize();
+            let heights = match &section.heights {
+                Some(h) => h.clone(),
+                None => {
+                    let tess = design.surface.surface().tessellate(1e-3);
+                    let along = tess.vertices.iter().map(|p| dir.dot(p));
+                    let (lo, hi) = along.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    });
+                    let count = ((hi - lo) / section.spacing).floor() as usize;
+                    if count < 2 {
+                        return Err(model_error(&format!(
+                            "model.dstrip.spacing: {} mm leaves fewer than 2 sections over the surface's {:.0} mm; give a smaller spacing",
+                            section.spacing,
+                            hi - lo
+                        )));
+                    }
+                    let inset = 0.5 * (hi - lo - (count - 1) as Real * section.spacing);
+                    (0..count)
+                        .map(|k| lo + inset + k as Real * section.spacing)
+                        .collect()
+                }
+            };
+            let (m, planes) =
+                model::dstrip::init::from_sections(param, dir, &heights, section.control_points)
+                    .map_err(|e| model_error(&e))?;
+            Ok((
+                m,
+                if section.planar_sections {
+                    planes
+                } else {
+                    Vec::new()
+                },
+            ))
+        }
+        crate::job::DstripInit::Pq => {
+            let m = &job.model;
+            let mesh = model::parameter_layout(param, m.rows, m.cols, m.panel_size, 1)
+                .map_err(|e| model_error(&e))?;
+            let pq = solver::planarize(
+                &mesh,
+                design.surface.surface(),
+                &job.solver,
+                &mut solver::Silent,
+            )?;
+            let strips = model::dstrip::init::from_grid_rows(&pq.mesh, section.control_points)
+                .map_err(|e| model_error(&e))?;
+            Ok((strips, Vec::new()))
+        }
+    }
+}
+
+/// The strips unrolled, certified, split and nested (`fabricate::unroll`): each strip's two
+/// boundary polylines, sampled at the same parameters (ruling `s` joins point `s` of one to
+/// point `s` of the other), named `S-<k>`.
+fn fabricate_strips(
+    job: &Job,
+    boundaries: Vec<(Vec<Vec3>, Vec<Vec3>)>,
+) -> Result<fabricate::unroll::StripFabrication, Error> {
+    let inputs: Vec<fabricate::unroll::StripInput> = boundaries
+        .into_iter()
+        .enumerate()
+        .map(|(k, (a, b))| fabricate::unroll::StripInput {
+            id: format!("S-{k}"),
+            a,
+            b,
+        })
+        .collect();
+    let settings = fabricate::unroll::StripSettings {
+        sheet: job.fabrication.clone(),
+        ..Default::default()
+    };
+    fabricate::unroll::fabricate_strips(&inputs, &settings)
+        .map_err(|e| Error::Model(format!("{}: strip unrolling: {e}", job.source.display())))
+}
+
+/// A D-strip run: initial curves, design by subdivision over `model.levels`, figures,
+/// tolerances, and the outputs (`model.obj` with one group `S-<k>` per strip, `surface.obj`,
+/// the report and a developability preview).
+pub(super) fn run_strips(
+    job: &Job,
+    design: &Design,
+    out_lock: OutputLock,
+    mut laps: Laps,
+    progress: &mut dyn Progress,
+) -> Result<Report, Error> {
+    let section = job.model.dstrip.clone().unwrap_or_default();
+    progress.stage("laying out the strip curves");
+    let (start, planes) = initial_strips(job, design, &section)?;
+    laps.lap("surface_and_init_s");
+    let surface = design.surface.surface();
+    let settings = model::dstrip::StripSettings {
+        max_iterations: job.solver.max_iterations,
+        developability_target_deg: section.developability_target_deg,
+        samples_per_span: section.samples_per_span,
+        closeness_weight: section.closeness_weight,
+        fairness_weight: section.fairness_weight,
+        ..Default::default()
+    };
+    progress.stage(&format!(
+        "optimising {} strips over {} levels",
+        start.strips(),
+        job.model.levels
+    ));
+    let outcomes =
+        model::dstrip::design_by_subdivision(&start, surface, &planes, &settings, job.model.levels)
+            .map_err(|e| Error::Model(format!("{}: {e}", job.source.display())))?;
+    laps.lap("solve_s");
+    let strips = outcomes.last().expect("at least one level").model.clone();
+    let levels: Vec<Level> = outcomes
+        .iter()
+        .enumerate()
+        .map(|(level, o)| Level {
+            level,
+            faces: o.model.strips(),
+            history: o
+                .history
+                .iter()
+                .map(|h| IterationRecord {
+                    iteration: h.iteration,
+                    figures: [(
+                        "strip_developability_deg".to_string(),
+                        h.max_developability_deg,
+                    )]
+                    .into(),
+                    energy: h.energy,
+                    seconds: 0.0,
+                })
+                .collect(),
+            termination: if o.converged {
+                "converged"
+            } else {
+                "max_iterations"
+            }
+            .to_string(),
+        })
+        .collect();
+
+    // The sampled strips: every curve at the same parameters, shared by its two strips.
+    let count = strips.fabrication_samples(STRIP_LENGTH_ACCURACY);
+    let boundaries: Vec<_> = (0..strips.strips())
+        .map(|k| strips.strip_boundaries(k, count))
+        .collect();
+    let row = count + 1;
+    let us: Vec<Real> = (0..=count).map(|s| s as Real / count as Real).collect();
+    let mut mesh = PolyMesh::default();
+    for i in 0..strips.curves.len() {
+        mesh.vertices.extend(strips.polyline(i, &us));
+    }
+    for k in 0..strips.strips() {
+        for s in 0..count {
+            let (a, b) = (k * row + s, (k + 1) * row + s);
+            mesh.faces.push(vec![a, a + 1, b + 1, b]);
+        }
+    }
+    let fabricated = fabricate_strips(job, boundaries)?;
+
+    let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
+    let mut report = Report {
+        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
+        job: job.name.clone().unwrap_or_else(|| "job".into()),
+        model: "dstrip".into(),
+        units: "mm".into(),
+        surface: design.description.clone(),
+        vertices: mesh.vertices.len(),
+        faces: mesh.faces.len(),
+        levels,
+        coverage: coverage(&mesh, &surface_mesh),
+        ..Report::default()
+    };
+    for (name, stats) in strips.figures(surface, section.samples_per_span.max(5)) {
+        report.figures.insert(name.into(), stats);
+    }
+    for (name, stats) in start.figures(surface, section.samples_per_span.max(5)) {
+        report.initial_figures.insert(name.into(), stats);
+    }
+    let per_strip = |f: fn(&fabricate::unroll::UnrolledStrip) -> Real| {
+        Stats::of(&fabricated.strips.iter().map(f).collect::<Vec<_>>())
+    };
+    report.figures.insert(
+        "unroll_distortion".into(),
+        per_strip(|s| s.unroll_distortion_max),
+    );
+    report.figures.insert(
+        "development_mismatch_mm".into(),
+        per_strip(|s| s.development_mismatch),
+    );
+    for f in quality::FIGURES
+        .iter()
+        .filter(|f| model::dstrip::REPORTED_FIGURES.contains(&f.name))
+    {
+        for &(key, job_key, statistic) in f.tolerances {
+            let (Some(tolerance), Some(stats)) = (
+                job.tolerances.get(job_key),
+                report.figures.get(f.name).copied(),
+            ) else {
+                continue;
+            };
+            report.tolerances.insert(key.to_string(), tolerance);
+            let value = if statistic == quality::Statistic::Max {
+                stats.max
+            } else {
+                stats.mean
+            };
+            if value.is_nan() || value > tolerance {
+                report.misses.push(Miss {
+                    figure: f.name.into(),
+                    statistic: statistic.as_str().into(),
+                    value,
+                    tolerance,
+                });
+            }
+        }
+    }
+    report.ok = report.misses.is_empty();
+    report.for_fabrication = report.ok;
+    report.diagnosis = strip_diagnosis(
+        &strips,
+        surface,
+        &strips.sample_parameters(section.samples_per_span.max(5)),
+        &fabricated,
+        &report.misses,
+    );
+    fill_fabrication(&mut report, &fabricated.layout);
+
+    laps.lap("figures_s");
+    progress.stage("writing outputs");
+    let marking = if report.for_fabrication {
+        "for fabrication"
+    } else {
+        "NOT FOR FABRICATION: see report.html"
+    };
+    let header = vec![
+        format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
+        marking.to_string(),
+    ];
+    let names: Vec<String> = (0..strips.strips()).map(|k| format!("S-{k}")).collect();
+    let faces: Vec<Vec<usize>> = (0..strips.strips())
+        .map(|k| (k * count..(k + 1) * count).collect())
+        .collect();
+    let groups: Vec<export::obj::ObjGroup> = names
+        .iter()
+        .zip(&faces)
+        .map(|(name, faces)| export::obj::ObjGroup { name, faces })
+        .collect();
+    let mut files: Vec<OutputFile> = vec![
+        (
+            "surface.obj".into(),
+            mesh_to_obj(&surface_mesh, &header, None).into_bytes(),
+        ),
+        (
+            "model.obj".into(),
+            mesh_to_obj(&mesh, &header, Some(&groups)).into_bytes(),
+        ),
+    ];
+    // Each quad shows the largest developability of its two rulings.
+    let dev = strips.developability_deg(&us);
+    let values: Vec<Real> = (0..strips.strips())
+        .flat_map(|k| (0..count).map(move |s| (k, s)))
+        .map(|(k, s)| dev[k][s].max(dev[k][s + 1]))
+        .collect();
+    let name = "previews/developability.png";
+    let outline: Vec<[Vec3; 2]> = surface_mesh
+        .boundary_edges()
+        .into_iter()
+        .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
+        .collect();
+    let options = export::png::MeshPreviewOptions {
+        title: "STRIP DEVELOPABILITY (DEG)".into(),
+        outline,
+        ..Default::default()
+    };
+    let scale = export::png::ColorScale::Log {
+        min: 1e-6,
+        max: 1.0,
+    };
+    let png = export::png::mesh_preview(&mesh, &values, scale, &options)
+        .map_err(|e| output_error(name, e))?;
+    report.previews = vec![name.to_string()];
+    files.push((name.to_string(), png));
+    let dxf_options = export::dxf::DxfOptions {
+        version: job.output.dxf_version,
+        for_fabrication: report.for_fabrication,
+        ..Default::default()
+    };
+    let dxf = export::strips::strips_dxf_string(&fabricated, &dxf_options)
+        .map_err(|e| output_error("strips.dxf", e))?;
+    files.push(("strips.dxf".into(), dxf.into_bytes()));
+    files.push((
+        "strips.csv".into(),
+        export::strips::strips_csv(&fabricated, report.for_fabrication),
+    ));
+    let sheets = export::strips::strip_sheet_previews(&fabricated, SHEET_PREVIEW_WIDTH)
+        .map_err(|e| output_error("previews/strip-sheet", e))?;
+    for (name, png) in sheets.into_iter().take(job.output.sheet_previews) {
+        let name = format!("previews/{name}");
+        report.previews.push(name.clone());
+        files.push((name, png));
+    }
+
+    let out_dir = out_lock.dir().to_path_buf();
+    let io = |path: std::path::PathBuf| {
+        move |source: std::io::Error| Error::Output {
+            path: path.clone(),
+            source,
+        }
+    };
+    let mut stage = out_lock.stage()?;
+    for (name, bytes) in &files {
+        stage.write(name, bytes).map_err(io(out_dir.join(name)))?;
+    }
+    report.files = stage.files().to_vec();
+    report
+        .files
+        .extend(["report.json".to_string(), "report.html".to_string()]);
+    laps.lap("output_s");
+    report.timings = laps.finish();
+    let json = serde_json::to_string_pretty(&report).expect("report serialises");
+    stage
+        .write("report.json", json)
+        .map_err(io(out_dir.clone()))?;
+    let html =
+        export::html::render_report_html(&report).map_err(|e| output_error("report.html", e))?;
+    stage
+        .write("report.html", html)
+        .map_err(io(out_dir.clone()))?;
+    stage.commit()?;
+    Ok(report)
+}
+
+/// Most strips named one by one in a diagnosis; the rest are counted.
+pub const DIAGNOSIS_STRIPS: usize = 12;
+
+/// One strip's share of a missed figure: its own value of the figure's statistic, and where
+/// its worst sample is.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct StripMiss {
+    /// `S-<k>`.
+    pub id: String,
+    /// The figure, as in `quality::FIGURES`.
+    pub figure: String,
+    /// `max` or `mean`.
+    pub statistic: String,
+    /// The strip's own value of `statistic`.
+    pub value: Real,
+    /// The tolerance it exceeds.
+    pub tolerance: Real,
+    /// Curve parameter of the worst sample (`u` in `[0, 1]`), for figures sampled along the
+    /// strip; `None` for figures of the whole development.
+    pub u: Option<Real>,
+    /// The worst sample in model coordinates (mm): the middle of the ruling, or the curve
+    /// point furthest from the design surface.
+    pub at: Vec3,
+}
+
+/// Per strip, for every missed figure: the strips whose own value misses the tolerance, worst
+/// first (value over tolerance). Strip figures are measured on the strip model at `us`
+/// (developability at the rulings, closeness at both boundary curves) and on the
+/// developments (distortion, mismatch).
+pub(crate) fn strip_misses(
+    strips: &model::dstrip::StripModel,
+    surface: &dyn crate::surfaces::Surface,
+    us: &[Real],
+    fabricated: &fabricate::unroll::StripFabrication,
+    misses: &[Miss],
+) -> Vec<StripMiss> {
+    let n = strips.strips();
+    let diag = surface.bbox().diagonal();
+    // Per strip: sample values and their places (u, point).
+    let mut per_figure: Vec<(&str, Vec<Vec<(Real, Option<Real>, Vec3)>>)> = Vec::new();
+    let missed = |f: &str| misses.iter().any(|m| m.figure == f);
+    if missed("strip_developability_deg") {
+        let dev = strips.developability_deg(us);
+        let values = (0..n)
+            .map(|k| {
+                let (a, b) = (strips.polyline(k, us), strips.polyline(k + 1, us));
+                (0..us.len())
+                    .map(|s| (dev[k][s], Some(us[s]), (a[s] + b[s]) * 0.5))
+                    .collect()
+            })
+            .collect();
+        per_figure.push(("strip_developability_deg", values));
+    }
+    if missed("closeness") {
+        let curves: Vec<Vec<(Real, Option<Real>, Vec3)>> = (0..strips.curves.len())
+            .map(|i| {
+                strips
+                    .polyline(i, us)
+                    .into_iter()
+                    .zip(us)
+                    .map(|(p, &u)| {
+                        (
+                            (surface.closest_point(&p).point - p).norm() / diag,
+                            Some(u),
+                            p,
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        let values = (0..n)
+            .map(|k| curves[k].iter().chain(&curves[k + 1]).copied().collect())
+            .collect();
+        per_figure.push(("closeness", values));
+    }
+    for (figure, f) in [
+        (
+            "unroll_distortion",
+            (|s: &fabricate::unroll::UnrolledStrip| s.unroll_distortion_max)
+                as fn(&fabricate::unroll::UnrolledStrip) -> Real,
+        ),
+        ("development_mismatch_mm", |s| s.development_mismatch),
+    ] {
+        if missed(figure) {
+            let values = (0..n)
+                .map(|k| {
+                    let (a, b) = (strips.eval(k, 0.5).0, strips.eval(k + 1, 0.5).0);
+                    let v = fabricated.strips.get(k).map_or(Real::NAN, f);
+                    vec![(v, None, (a + b) * 0.5)]
+                })
+                .collect();
+            per_figure.push((figure, values));
+        }
+    }
+    let mut out = Vec::new();
+    for m in misses {
+        let Some((_, values)) = per_figure.iter().find(|(f, _)| *f == m.figure) else {
+            continue;
+        };
+        for (k, samples) in values.iter().enumerate() {
+            let worst = samples
+                .iter()
+                .copied()
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap_or((Real::NAN, None, Vec3::zeros()));
+            let value = if m.statistic == "mean" {
+                samples.iter().map(|s| s.0).sum::<Real>() / samples.len().max(1) as Real
+            } else {
+                worst.0
+            };
+            if value.is_nan() || value > m.tolerance {
+                out.push(StripMiss {
+                    id: format!("S-{k}"),
+                    figure: m.figure.clone(),
+                    statistic: m.statistic.clone(),
+                    value,
+                    tolerance: m.tolerance,
+                    u: worst.1,
+                    at: worst.2,
+                });
+            }
+        }
+    }
+    let factor = |s: &StripMiss| {
+        if s.value.is_nan() {
+            Real::INFINITY
+        } else {
+            s.value / s.tolerance
+        }
+    };
+    out.sort_by(|a, b| factor(b).total_cmp(&factor(a)));
+    out
+}
+
+/// The report's diagnosis of a strip run that missed: which strips, which figure, by how
+/// much and where, worst first, and what to do. `None` when nothing missed.
+fn strip_diagnosis(
+    strips: &model::dstrip::StripModel,
+    surface: &dyn crate::surfaces::Surface,
+    us: &[Real],
+    fabricated: &fabricate::unroll::StripFabrication,
+    misses: &[Miss],
+) -> Option<String> {
+    if misses.is_empty() {
+        return None;
+    }
+    let found = strip_misses(strips, surface, us, fabricated, misses);
+    if found.is_empty() {
+        return None;
+    }
+    let mut ids: Vec<&str> = found.iter().map(|s| s.id.as_str()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let mut d = format!(
+        "The strips cannot follow the design surface within tolerance in {} of {} strips; worst first: ",
+        ids.len(),
+        strips.strips()
+    );
+    let parts: Vec<String> = found
+        .iter()
+        .take(DIAGNOSIS_STRIPS)
+        .map(|s| {
+            let at = s.at.map(|c| c.round() + 0.0);
+            let place = match s.u {
+                Some(u) => format!("at u = {u:.3}"),
+                None => "middle".to_string(),
+            };
+            format!(
+                "strip {} {} {} = {} > {} ({:.1}x) {place} ({:.0}, {:.0}, {:.0}) mm",
+                s.id,
+                s.figure,
+                s.statistic,
+                super::figure_value(&s.figure, s.value),
+                super::figure_value(&s.figure, s.tolerance),
+                s.value / s.tolerance,
+                at.x,
+                at.y,
+                at.z
+            )
+        })
+        .collect();
+    d.push_str(&parts.join("; "));
+    if found.len() > DIAGNOSIS_STRIPS {
+        let _ = write!(d, "; and {} more", found.len() - DIAGNOSIS_STRIPS);
+    }
+    d.push_str(
+        ". Where the surface is strongly doubly curved, developable strips between curves this \
+         far apart must leave it or twist: give more curves (a smaller `model.dstrip.spacing`, \
+         more `heights` or `rows`), more `model.levels`, or more control points.",
+    );
+    Some(d)
+}
