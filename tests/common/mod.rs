@@ -530,7 +530,8 @@ pub fn assert_engraving_clearance(path: &Path, clearance: f64, label: &str) -> (
                         let d = point_segment_distance(p, cut[j], cut[(j + 1) % cut.len()]);
                         least = least.min(d);
                         assert!(
-                            d >= clearance - 1e-6,
+                            // The file's coordinates are rounded: 1e-3 mm of slack.
+                            d >= clearance - 1e-3,
                             "{label}: an engraved stroke at {p:?} is {d:.3} mm from a cut line, less than the clearance {clearance}"
                         );
                     }
