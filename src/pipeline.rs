@@ -1364,8 +1364,17 @@ fn write_outputs(
         let sheets = scope.spawn(|| sheet_previews(job, layout));
         let text = scope.spawn(|| {
             let t = Instant::now();
-            text_outputs(job, surface_mesh, mesh, layout, structure, report)
-                .map(|f| (f, t.elapsed().as_secs_f64()))
+            text_outputs(job, surface_mesh, mesh, layout, structure, report).map(|mut f| {
+                // The 3D viewer's model (model.glb, model.js) of the panels.
+                f.extend(export::viewer::viewer_files(&export::viewer::mesh_model(
+                    mesh,
+                    layout,
+                    &quality::angle_defects(mesh),
+                    structure.map(|st| &st.beams),
+                    structure.and_then(|st| st.curvature.as_deref()),
+                )));
+                (f, t.elapsed().as_secs_f64())
+            })
         });
         let t = Instant::now();
         // The design outline: boundary edges of surface.obj, in a fixed order.

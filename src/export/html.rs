@@ -141,7 +141,24 @@ struct Page {
     files: Vec<FileRow>,
     timings: Vec<(String, String)>,
     total_seconds: String,
+    /// The 3D viewer, when the run wrote `model.glb`.
+    viewer: Option<ViewerView>,
+    /// Files that say where the parts go: the installation plan, the model, the schedules.
+    place_files: Vec<String>,
 }
+
+/// The 3D viewer of `model.glb` (`templates/viewer.js`, inlined), fed by `model.js`.
+#[derive(Serialize)]
+struct ViewerView {
+    /// True when `model.js` was written (the model is small enough to show offline).
+    inline: bool,
+    script: &'static str,
+    /// The size limit of `model.js`, for the page's note when it was not written.
+    limit: String,
+}
+
+/// The viewer's script, compiled into the binary.
+const VIEWER_JS: &str = include_str!("../../templates/viewer.js");
 
 #[derive(Serialize)]
 struct MissRow {
@@ -392,6 +409,28 @@ impl Page {
                 .collect(),
             timings,
             total_seconds: format!("{} s", fmt_seconds(total)),
+            viewer: r
+                .files
+                .iter()
+                .any(|f| f == "model.glb")
+                .then(|| ViewerView {
+                    inline: r.files.iter().any(|f| f == "model.js"),
+                    script: VIEWER_JS,
+                    limit: format!("{} MB", crate::export::viewer::MAX_INLINE_GLB_BYTES >> 20),
+                }),
+            place_files: r
+                .files
+                .iter()
+                .filter(|f| {
+                    is_local_relative(f)
+                        && (f.starts_with("installation.")
+                            || *f == "previews/installation.png"
+                            || *f == "model.glb"
+                            || *f == "model.obj"
+                            || (!f.contains('/') && f.ends_with(".csv")))
+                })
+                .cloned()
+                .collect(),
         }
     }
 }
@@ -1187,6 +1226,27 @@ mod tests {
         assert!(!html.contains("http://") && !html.contains("https://"));
         assert!(!html.contains("<script>alert"));
         assert!(!html.contains("<link") && !html.contains("src=\"http"));
+    }
+
+    #[test]
+    fn viewer_shows_with_model_js_and_says_when_too_large() {
+        let mut r = sample(true);
+        let html = render_report_html(&r).unwrap();
+        assert!(!html.contains("viewer-canvas") && !html.contains("<script"));
+        r.files
+            .extend(["model.glb".into(), "installation.dxf".into()]);
+        let html = render_report_html(&r).unwrap();
+        assert!(html.contains("data-state=\"too-large\"") && !html.contains("viewer-canvas"));
+        assert!(html.contains("<a href=\"installation.dxf\">"));
+        r.files.push("model.js".into());
+        let html = render_report_html(&r).unwrap();
+        assert!(html.contains("viewer-canvas") && html.contains("<script src=\"model.js\">"));
+        // The script is inlined as it is, not escaped.
+        assert!(
+            html.contains("function parseGlb(b64)")
+                && html.contains("status.setAttribute(\"data-state\", state);")
+        );
+        assert!(!html.contains("http://") && !html.contains("https://"));
     }
 
     #[test]
