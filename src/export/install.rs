@@ -128,10 +128,12 @@ pub fn installation_shapes(layout: &PanelLayout, mesh: &PolyMesh) -> Vec<Shape> 
                 text: panel.id.clone(),
             });
         }
+        // The title fits the view's width (in the DXF's letters and the preview's wider ones).
+        let title = (2.0 * text).min(0.8 * width / stroke_font::text_width(name, 1.0));
         shapes.push(Shape::Text {
             layer: "TITLE",
             at: Vec2::new(lo.x, hi.y + 2.0 * text),
-            height: 2.0 * text,
+            height: title,
             text: name.to_string(),
         });
         // Scale bar under the view: a round length near a fifth of its width, in metres.
@@ -157,8 +159,9 @@ pub fn installation_shapes(layout: &PanelLayout, mesh: &PolyMesh) -> Vec<Shape> 
             text: format!("{} M", len / 1000.0),
         });
         // Axes: arrows from the scale bar's right, along the view's two directions.
+        // Short enough to stay below the view.
         let o = b + Vec2::new(0.1 * width, 0.0);
-        let arm = 0.08 * width;
+        let arm = 3.0 * text;
         let axis_names = if view.up == Vec3::z() {
             ["X", "Z"]
         } else {

@@ -643,7 +643,8 @@ pub fn drawing_preview(
             | Shape::Turned {
                 at, height, text, ..
             } => {
-                let w = crate::export::stroke_font::text_width(text, *height);
+                // This preview's letters (wider than the DXF's stroke font), so titles fit.
+                let w = Real::from(text_width(text, *height as f32));
                 vec![[at.x, at.y], [at.x + w, at.y + height]]
             }
             Shape::Centred { at, .. } => vec![[at.x, at.y]],
@@ -708,7 +709,13 @@ pub fn drawing_preview(
             pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
         }
     }
-    for s in shapes {
+    // Centred labels (part IDs) that would overlap one already drawn are left out, the
+    // largest first, so that small boundary parts do not blot out their neighbours.
+    let hidden = overlapping_labels(shapes, &fit);
+    for (k, s) in shapes.iter().enumerate() {
+        if hidden.get(k).copied().unwrap_or(false) {
+            continue;
+        }
         let (at, height, text, centred, rgb) = match s {
             Shape::Text {
                 at, height, text, ..
@@ -734,6 +741,70 @@ pub fn drawing_preview(
         draw_text(&mut pixmap, text, x, y, size, rgb);
     }
     encode(&pixmap)
+}
+
+/// Which shapes of a drawing preview are centred labels left out because their box (in
+/// pixels, with a pixel of space) would overlap that of a label drawn before them; labels are
+/// taken largest first, then in drawing order. Labels too small to draw are not counted.
+fn overlapping_labels(shapes: &[crate::export::dxf::Shape], fit: &Fit) -> Vec<bool> {
+    use crate::export::dxf::Shape;
+    let mut labels: Vec<(usize, [f32; 4])> = shapes
+        .iter()
+        .enumerate()
+        .filter_map(|(k, s)| match s {
+            Shape::Centred {
+                at, height, text, ..
+            } => {
+                let size = (height * fit.scale) as f32;
+                let (x, y) = fit.map(&[at.x, at.y]);
+                let w = text_width(text, size);
+                (size >= 5.0 && x.is_finite() && y.is_finite()).then_some({
+                    (
+                        k,
+                        [
+                            x - 0.5 * w - 1.0,
+                            y - 0.5 * size - 1.0,
+                            x + 0.5 * w + 1.0,
+                            y + 0.5 * size + 1.0,
+                        ],
+                    )
+                })
+            }
+            _ => None,
+        })
+        .collect();
+    labels.sort_by(|a, b| {
+        let h = |r: &[f32; 4]| r[3] - r[1];
+        h(&b.1).total_cmp(&h(&a.1)).then(a.0.cmp(&b.0))
+    });
+    // A grid of buckets as large as the largest label: a box meets only boxes in the 3 × 3
+    // buckets around its corner.
+    let cell = labels
+        .iter()
+        .map(|(_, r)| (r[2] - r[0]).max(r[3] - r[1]))
+        .fold(1.0f32, f32::max);
+    let key = |x: f32, y: f32| ((x / cell).floor() as i64, (y / cell).floor() as i64);
+    let mut grid: std::collections::HashMap<(i64, i64), Vec<[f32; 4]>> =
+        std::collections::HashMap::new();
+    let mut hidden = vec![false; shapes.len()];
+    for (k, r) in labels {
+        let (cx, cy) = key(r[0], r[1]);
+        let meets = (cx - 1..=cx + 1).any(|i| {
+            (cy - 1..=cy + 1).any(|j| {
+                grid.get(&(i, j)).is_some_and(|boxes| {
+                    boxes
+                        .iter()
+                        .any(|b| r[0] < b[2] && b[0] < r[2] && r[1] < b[3] && b[1] < r[3])
+                })
+            })
+        });
+        if meets {
+            hidden[k] = true;
+        } else {
+            grid.entry((cx, cy)).or_default().push(r);
+        }
+    }
+    hidden
 }
 
 /// Uniform scale and offset that fits model points (y up) into a pixel rectangle (y down).
@@ -1056,6 +1127,35 @@ fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f32, rgb: [u
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overlapping_part_labels_are_left_out_largest_kept() {
+        use crate::export::dxf::Shape;
+        use crate::math::Vec2;
+        let label = |x: Real, h: Real, t: &str| Shape::Centred {
+            layer: "ID",
+            at: Vec2::new(x, 0.0),
+            height: h,
+            text: t.into(),
+        };
+        let shapes = vec![
+            label(0.0, 1.0, "P-1"),
+            label(0.5, 2.0, "P-2"),
+            label(50.0, 1.0, "P-3"),
+            label(100.0, 1.0, "P-4"),
+        ];
+        let fit = Fit {
+            lo: [0.0, 0.0],
+            hi: [100.0, 1.0],
+            scale: 10.0,
+            offset: [0.0, 0.0],
+        };
+        // P-1 lies under the larger P-2 and is left out; the others are clear.
+        assert_eq!(
+            overlapping_labels(&shapes, &fit),
+            vec![true, false, false, false]
+        );
+    }
 
     fn flat_grid(rows: usize, cols: usize) -> PolyMesh {
         PolyMesh::from_grid(rows, cols, |r, c| Vec3::new(c as f64, r as f64, 0.0))
