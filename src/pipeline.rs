@@ -1490,15 +1490,18 @@ fn figure_value(name: &str, v: Real) -> String {
 /// What the command line prints after a run.
 pub fn summary(report: &Report, out_dir: &Path) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "job {}: {} panels covering {:.1} % of the design surface, on {} sheets (utilisation {:.1} %)",
-        report.job,
-        report.faces,
-        100.0 * report.coverage,
-        report.sheets.len(),
-        100.0 * report.utilisation
-    );
+    let _ = match strips::headline(report) {
+        Some(line) => writeln!(s, "{line}"),
+        None => writeln!(
+            s,
+            "job {}: {} panels covering {:.1} % of the design surface, on {} sheets (utilisation {:.1} %)",
+            report.job,
+            report.faces,
+            100.0 * report.coverage,
+            report.sheets.len(),
+            100.0 * report.utilisation
+        ),
+    };
     s.push_str(&figures_table(&report.figures));
     if let Some(st) = &report.structure {
         let webs = match &st.web_plates {

@@ -173,6 +173,15 @@ fn too_few_strips_on_a_doubly_curved_surface_are_named_per_strip() {
         .expect("a diagnosis")
         .to_string();
     assert!(text(&o).contains(&diagnosis), "{}", text(&o));
+    // The summary counts strips, pieces and sheets, not panels.
+    let strips = report["levels"][0]["faces"].as_u64().unwrap();
+    assert!(
+        text(&o).contains(&format!(" {strips} strips covering "))
+            && text(&o).contains(" pieces on "),
+        "{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains(" panels covering "), "{}", text(&o));
     let html = std::fs::read_to_string(out.join("report.html"))
         .unwrap()
         .replace("&gt;", ">")

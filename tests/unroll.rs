@@ -565,7 +565,8 @@ fn strips_dxf_and_csv_read_back() {
         assert!(below.windows(2).all(|w| w[1].0 - w[0].0 <= 500.0 + 1e-9));
     }
 
-    // strips.csv: header, one row per strip, figures as computed.
+    // strips.csv: header, one row per strip, figures as computed at shop precision (0.01 mm,
+    // 0.01 mm², 0.001°).
     let csv_path = dir.path().join("strips.csv");
     write_strips_csv(&f, true, &csv_path).unwrap();
     let mut rd = csv::Reader::from_path(&csv_path).unwrap();
@@ -577,9 +578,12 @@ fn strips_dxf_and_csv_read_back() {
         assert_eq!(&row[0], s.id.as_str());
         let num = |k: usize| row[k].parse::<Real>().unwrap();
         let want_len = 0.5 * (s.length_a + s.length_b);
-        assert!((num(1) - want_len).abs() < 1e-9 * want_len);
-        assert!((num(2) - s.area).abs() < 1e-9 * s.area);
-        assert!(num(3) < 1e-9 && num(4) <= EXACT && num(5) < 1e-6);
+        assert!((num(1) - want_len).abs() <= 0.005 + 1e-9 * want_len);
+        assert!((num(2) - s.area).abs() <= 0.005 + 1e-9 * s.area);
+        assert!(num(3) == 0.0 && num(4) <= EXACT && num(5) == 0.0);
+        for (k, v) in [(1, want_len), (8, s.length_a), (9, s.length_b)] {
+            assert_eq!(row[k].to_string(), format!("{v:.2}"), "column {k}");
+        }
         assert_eq!(row[6].parse::<usize>().unwrap(), s.pieces.len());
         assert_eq!(row[7].split(';').count(), s.pieces.len());
         let bends: Vec<&str> = row[16].split(';').collect();
@@ -594,7 +598,7 @@ fn strips_dxf_and_csv_read_back() {
         .parse::<Real>()
         .unwrap();
     assert!(
-        (bend - (10.0 * 1.1 / 220.0 as Real).to_degrees()).abs() < 1e-9,
+        (bend - (10.0 * 1.1 / 220.0 as Real).to_degrees()).abs() <= 0.0005 + 1e-9,
         "{bend}"
     );
 

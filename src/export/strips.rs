@@ -368,23 +368,23 @@ pub fn strips_csv(fab: &StripFabrication, for_fabrication: bool) -> Vec<u8> {
                 } = m.kind
                 {
                     bend_rulings.push(ruling.to_string());
-                    bend_deg.push(b.to_string());
+                    bend_deg.push(shop_deg(b));
                 }
             }
         }
         let _ = w.write_record([
             s.id.clone(),
-            s.length.to_string(),
-            s.area.to_string(),
-            s.developability_max_deg.to_string(),
-            s.unroll_distortion_max.to_string(),
-            s.development_mismatch.to_string(),
+            shop_mm(s.length),
+            shop_mm(s.area),
+            shop_deg(s.developability_max_deg),
+            format!("{:.3e}", s.unroll_distortion_max),
+            shop_mm(s.development_mismatch),
             pieces.len().to_string(),
             join(sheets),
-            s.length_a.to_string(),
-            s.length_b.to_string(),
-            s.width_min.to_string(),
-            s.width_max.to_string(),
+            shop_mm(s.length_a),
+            shop_mm(s.length_b),
+            shop_mm(s.width_min),
+            shop_mm(s.width_max),
             s.flat_a.len().to_string(),
             join(pieces.iter().map(|p| p.id.clone()).collect()),
             join(
@@ -398,6 +398,16 @@ pub fn strips_csv(fab: &StripFabrication, for_fabrication: bool) -> Vec<u8> {
         ]);
     }
     w.into_inner().unwrap_or_default()
+}
+
+/// A length (mm) or area (mm²) at shop precision: 0.01 mm (mm²).
+fn shop_mm(v: Real) -> String {
+    format!("{:.2}", v + 0.0)
+}
+
+/// An angle (degrees) at shop precision: 0.001°.
+fn shop_deg(v: Real) -> String {
+    format!("{:.3}", v + 0.0)
 }
 
 /// Writes `strips.csv` to `path`.

@@ -395,6 +395,9 @@ pub(crate) struct StripMiss {
     pub at: Vec3,
 }
 
+/// A figure's value at one sample of a strip, the sample's curve parameter (if any) and place.
+type Sampled = (Real, Option<Real>, Vec3);
+
 /// Per strip, for every missed figure: the strips whose own value misses the tolerance, worst
 /// first (value over tolerance). Strip figures are measured on the strip model at `us`
 /// (developability at the rulings, closeness at both boundary curves) and on the
@@ -409,7 +412,7 @@ pub(crate) fn strip_misses(
     let n = strips.strips();
     let diag = surface.bbox().diagonal();
     // Per strip: sample values and their places (u, point).
-    let mut per_figure: Vec<(&str, Vec<Vec<(Real, Option<Real>, Vec3)>>)> = Vec::new();
+    let mut per_figure: Vec<(&str, Vec<Vec<Sampled>>)> = Vec::new();
     let missed = |f: &str| misses.iter().any(|m| m.figure == f);
     if missed("strip_developability_deg") {
         let dev = strips.developability_deg(us);
@@ -424,7 +427,7 @@ pub(crate) fn strip_misses(
         per_figure.push(("strip_developability_deg", values));
     }
     if missed("closeness") {
-        let curves: Vec<Vec<(Real, Option<Real>, Vec3)>> = (0..strips.curves.len())
+        let curves: Vec<Vec<Sampled>> = (0..strips.curves.len())
             .map(|i| {
                 strips
                     .polyline(i, us)
@@ -561,4 +564,21 @@ fn strip_diagnosis(
          more `heights` or `rows`), more `model.levels`, or more control points.",
     );
     Some(d)
+}
+
+/// The first line of the command-line summary of a strip run (`None` for other models): strips
+/// of the model, the pieces they were cut into, and the sheets.
+pub(crate) fn headline(report: &Report) -> Option<String> {
+    if report.model != "dstrip" {
+        return None;
+    }
+    let strips = report.levels.last().map_or(0, |l| l.faces);
+    Some(format!(
+        "job {}: {strips} strips covering {:.1} % of the design surface, cut into {} pieces on {} sheets (utilisation {:.1} %)",
+        report.job,
+        100.0 * report.coverage,
+        report.panels.len(),
+        report.sheets.len(),
+        100.0 * report.utilisation
+    ))
 }
