@@ -78,7 +78,7 @@ pub struct Closeness<'a> {
     pub decay: Real,
     /// Lowest weight the decay may reach (keeps the mesh anchored to the surface).
     pub floor: Real,
-    /// Rows are constraints at a constant weight (kept through polishing), with the bands.
+    /// Rows at a constant weight (until polishing), with the bands.
     pub held: bool,
     /// Distance from the surface (solver units) within which a vertex feels no pull.
     pub band: Real,
@@ -110,10 +110,14 @@ impl ResidualFamily for Closeness<'_> {
     fn name(&self) -> &'static str {
         "closeness"
     }
-    /// Held closeness stays on through the final projection steps: vertices slide along the
-    /// surface, not off it.
+    /// Never a constraint, held or not: held closeness keeps its weight until the planarity is
+    /// within `solver.polish_below`, and then steps off like the other soft terms, so the last
+    /// steps are the plain projection onto planarity that converges quadratically (they move
+    /// vertices by about the remaining residual times the edge length, far inside the band).
+    /// Kept on, its band rows switch on and off from step to step and the finest level of a
+    /// 200 × 200 designer grid converged linearly, 35-45 iterations.
     fn is_constraint(&self) -> bool {
-        self.held
+        false
     }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();

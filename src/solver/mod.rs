@@ -94,9 +94,10 @@ pub struct SolverSettings {
     pub closeness_decay: Real,
     /// Lowest value the decayed closeness weight may reach.
     pub closeness_floor: Real,
-    /// Hold closeness instead of decaying it: the rows become constraints of weight
-    /// [`HELD_CLOSENESS_WEIGHT`] kept through the final projection steps, so a layout that must
-    /// slide along the surface to become planar slides instead of leaving it. Unset: held for a
+    /// Hold closeness instead of decaying it: the rows keep the weight [`HELD_CLOSENESS_WEIGHT`]
+    /// of the planarity rows until polishing (whose projection steps move vertices by about the
+    /// remaining residual), so a layout that must slide along the surface to become planar
+    /// slides instead of leaving it. Unset: held for a
     /// designer's own layout given in `model.init`; decayed for generated layouts, which start
     /// on the surface along conjugate lines and converge fastest with the pull released, and
     /// for a quad design mesh that is its own layout, which must leave its own facets.
