@@ -507,7 +507,9 @@ fn run_stages(
             DesignSurface::Mesh(_) => unreachable!("no extended surface without a parametrisation"),
         };
         let min_area = job.model.min_panel_fraction * job.model.panel_size.powi(2);
-        let trimmed = model::trim::trim(&mesh, &curtain, min_area);
+        // Small pieces are kept here and resolved below with the fill's slivers
+        // (`model::slivers`: merged into a neighbour in their plane, else left out).
+        let mut trimmed = model::trim::trim(&mesh, &curtain, 0.0);
         if trimmed.mesh.faces.is_empty() {
             return Err(Error::Model(format!(
                 "{}: no panel of the layout lies inside the design boundary; use a smaller model.panel_size",
@@ -515,8 +517,35 @@ fn run_stages(
             )));
         }
         let grid_ids = fabricate::panel_ids(&mesh);
-        let cut_faces = trimmed.mesh.faces.len();
-        let (trimmed_mesh, filled) = if let Some((domain, s)) = plan {
+        // A height-field fit's net can stop far short of the outline: every bare region
+        // inside the plan rectangle is triangulated (`model::bays`).
+        let bays = match &design.surface {
+            DesignSurface::Fitted { fit, .. } if !fit.parametric().is_map() => {
+                let f = fit.parametric();
+                let ([u0, u1], [v0, v1]) = f.domain();
+                let plan = |p: &Vec3| f.plan_uv(p).unwrap_or([0.0, 0.0]);
+                let lift = |u: Real, v: Real| f.eval(u.clamp(u0, u1), v.clamp(v0, v1));
+                model::bays::fill_bays(
+                    &trimmed.mesh,
+                    f.domain(),
+                    &plan,
+                    &lift,
+                    job.model.panel_size,
+                    min_area,
+                )
+            }
+            _ => None,
+        };
+        let (trimmed_mesh, filled) = if let Some((f, kept)) = bays {
+            // Faces a self-overlapping net left out are covered by the fill.
+            trimmed.source = kept.iter().map(|&k| trimmed.source[k]).collect();
+            trimmed.cut = kept.iter().map(|&k| trimmed.cut[k]).collect();
+            (f.mesh, (f.triangles, f.area))
+        } else if plan.is_some() && design.surface.fitted().is_some() {
+            // The corner-pocket fill takes plan x and y for the parameters; a height-field
+            // fit whose net could not be filled keeps its trimmed net.
+            (trimmed.mesh.clone(), (0, 0.0))
+        } else if let Some((domain, s)) = plan {
             let f = model::fill::fill_pockets(
                 &trimmed.mesh,
                 domain,
@@ -528,27 +557,73 @@ fn run_stages(
         } else {
             (trimmed.mesh, (0, 0.0))
         };
+        let cut_faces = trimmed.source.len();
         // Grid layouts keep their grid IDs (fill triangles are numbered by face); other
         // layouts number the trimmed faces.
+        // Slivers among the cut pieces and fill triangles: too small (`min_panel_fraction`)
+        // or narrower than twice the joint gap, so the joint inset cannot collapse a panel.
+        let candidate: Vec<bool> = (0..trimmed_mesh.faces.len())
+            .map(|f| f >= cut_faces || trimmed.cut[f])
+            .collect();
+        let inset = 0.5 * job.fabrication.joint_gap();
+        let forced: Vec<bool> = (0..trimmed_mesh.faces.len())
+            .map(|f| {
+                candidate[f]
+                    && fabricate::panels::flatten_part(
+                        &trimmed_mesh.face_points(f),
+                        String::new(),
+                        f,
+                        inset,
+                    )
+                    .is_err()
+            })
+            .collect();
+        let resolved = model::slivers::resolve(
+            &trimmed_mesh,
+            &candidate,
+            &forced,
+            min_area,
+            2.0 * job.fabrication.joint_gap(),
+            job.tolerances.planarity.unwrap_or(1e-5),
+        );
+        let trimmed_mesh = resolved.mesh;
         ids = mesh.grid.is_some().then(|| {
-            let mut ids: Vec<String> = trimmed
+            resolved
                 .source
                 .iter()
-                .map(|&f| grid_ids[f].clone())
-                .collect();
-            ids.extend((cut_faces..trimmed_mesh.faces.len()).map(|f| format!("P-{f}")));
-            ids
+                .enumerate()
+                .map(|(f, &k)| {
+                    if k < cut_faces {
+                        grid_ids[trimmed.source[k]].clone()
+                    } else {
+                        format!("P-{f}")
+                    }
+                })
+                .collect()
         });
+        let fill_area: Real = (0..trimmed_mesh.faces.len())
+            .filter(|&f| resolved.source[f] >= cut_faces)
+            .map(|f| crate::mesh::vector_area(&trimmed_mesh.face_points(f)).norm())
+            .sum();
+        let filled = (
+            resolved.source.iter().filter(|&&k| k >= cut_faces).count(),
+            if filled.0 > 0 { fill_area } else { filled.1 },
+        );
         trim_summary = Some(crate::report::TrimSummary {
             curtain: if curtain.linear {
                 "vertical".into()
             } else {
                 "surface normals".into()
             },
-            cut: trimmed.cut.iter().filter(|&&c| c).count(),
+            cut: resolved
+                .source
+                .iter()
+                .filter(|&&k| k < cut_faces && trimmed.cut[k])
+                .count(),
             outside: trimmed.outside,
-            slivers: trimmed.slivers,
-            sliver_area_mm2: trimmed.sliver_area,
+            slivers: resolved.left_out,
+            sliver_area_mm2: resolved.left_out_area,
+            slivers_merged: resolved.merged,
             fill_triangles: filled.0,
             fill_area_mm2: filled.1,
         });
@@ -616,9 +691,9 @@ fn run_stages(
         add_fit_figure(&mut report, fit.summary());
     }
     // Coverage is checked by default where boundary panels are trimmed: layouts generated on a
-    // built-in surface or on a design mesh's fit over a parametrisation. A designer's layout
-    // (`model.init`, a quad design mesh) is kept as drawn, and a layout on a height-field fit
-    // is not trimmed yet, so theirs is only reported.
+    // built-in surface or on a design mesh's fit (a height field with a rectangular plan, or
+    // a parametrisation). A designer's layout (`model.init`, a quad design mesh) is kept as
+    // drawn, so its coverage is only reported.
     let generated = kind.trims_boundary()
         && job.model.init.is_none()
         && (design.mesh.is_none() || report.trim.is_some());
@@ -628,6 +703,19 @@ fn run_stages(
 
     laps.lap("figures_s");
     progress.stage("writing outputs");
+    // Every parametric design surface (built-in or fitted) gets its curvature preview.
+    let curvature = match design.surface.parametric() {
+        Some(s) => {
+            let name = "previews/curvature.png";
+            let png = export::curvature_png::curvature_preview(
+                s,
+                "GAUSSIAN CURVATURE AND PRINCIPAL DIRECTIONS OF THE DESIGN SURFACE",
+            )
+            .map_err(|e| output_error(name, e))?;
+            vec![(name.to_string(), png)]
+        }
+        None => Vec::new(),
+    };
     write_outputs(
         job,
         out_lock,
@@ -637,6 +725,7 @@ fn run_stages(
         &layout,
         structure.as_ref(),
         conjugacy.as_deref(),
+        curvature,
         &mut report,
         laps,
     )?;
@@ -664,10 +753,9 @@ fn diagnose(report: &mut Report, mesh: &PolyMesh, layout: &PanelLayout) -> Optio
 
 /// The design surface grown past its boundary by [`model::trim::GROWTH`] panel sizes, for
 /// layouts whose boundary panels are trimmed: generated layouts of `pq` models on built-in
-/// surfaces and on the fits of design meshes over a parametrisation (the mesh's outline is
-/// the parameter rectangle). Not yet on height-field fits: a principal net on a freeform
-/// canopy can stop short of the outline (lines that fan out), and the pockets would then be
-/// far larger than corner pockets. Not for a designer's
+/// surfaces and on the fits of design meshes whose outline is the parameter rectangle (a
+/// parametrisation, or a height field whose plan fills its rectangle; a principal net that
+/// stops short of such an outline leaves bays, filled by `model::bays`). Not for a designer's
 /// layout (`model.init`, kept as drawn), a sliding boundary (it already ends on the boundary
 /// curve), conical models (a trimmed panel has no cone at its new corners, so the exact
 /// offset and the torsion-free beams would be lost there) and gridshells (built as given).
@@ -688,7 +776,7 @@ fn extended_surface(
             let limits = builtin.regular_limits();
             Box::new(surfaces::Grown::new(builtin, length, a.periodic(), limits))
         }
-        DesignSurface::Fitted { fit, .. } if fit.parametric().is_map() => {
+        DesignSurface::Fitted { fit, .. } if fit.parametric().outline_is_rectangle() => {
             Box::new(fit.parametric().grown(length, fit.periodic()))
         }
         _ => return None,
@@ -1317,6 +1405,7 @@ fn write_outputs(
     layout: &PanelLayout,
     structure: Option<&Structure>,
     conjugacy: Option<&[Real]>,
+    extra_previews: Vec<OutputFile>,
     report: &mut Report,
     mut laps: Laps,
 ) -> Result<(), Error> {
@@ -1379,6 +1468,7 @@ fn write_outputs(
                 if let Some(defects) = conjugacy {
                     files.push(conjugacy_preview(&outline, mesh, defects)?);
                 }
+                files.extend(extra_previews);
                 Ok(files)
             })
             .map(|f| (f, t.elapsed().as_secs_f64()));

@@ -124,10 +124,14 @@ pub struct TrimSummary {
     pub cut: usize,
     /// Panels of the extended net left out because they lay outside the boundary.
     pub outside: usize,
-    /// Cut pieces left out because their area was below `model.min_panel_fraction`.
+    /// Slivers (cut pieces and fill triangles with an area below `model.min_panel_fraction`
+    /// or narrower than twice the joint gap) left out: no neighbour shares their plane.
     pub slivers: usize,
     /// Total area of those pieces, mm².
     pub sliver_area_mm2: Real,
+    /// Slivers merged into a neighbour that shares their plane (`model::slivers`).
+    #[serde(default)]
+    pub slivers_merged: usize,
     /// Flat triangles added over pockets the net left bare inside the boundary (around
     /// umbilics, where a principal net cannot be regular).
     pub fill_triangles: usize,

@@ -262,15 +262,11 @@ fn every_sample_job_meets_the_bars() {
             continue;
         }
         assert_pq_bars(&out, &name, loaded.fabrication.joint_gap());
-        // Generated pq layouts cover their surface; a designer's layout, a conical net
-        // (not trimmed), a gridshell (built as given) and a layout on a height-field fit of a
-        // design mesh (not trimmed yet) are only reported.
-        let report = read_report(&out);
-        let surface = report["surface"].as_str().unwrap_or_default();
-        let height_field_fit = surface.contains("fitted to") && surface.contains(" over its plan");
-        let generated = loaded.model.kind == panelize::job::ModelKind::Pq
-            && loaded.model.init.is_none()
-            && !height_field_fit;
+        // Generated pq layouts cover their surface (height-field fits of design meshes
+        // included); a designer's layout, a conical net (not trimmed) and a gridshell (built
+        // as given) are only reported.
+        let generated =
+            loaded.model.kind == panelize::job::ModelKind::Pq && loaded.model.init.is_none();
         if generated {
             assert_covers(&out, &name);
         }
@@ -301,7 +297,7 @@ fn height_field_layouts_cover_their_plan_once() {
     // A principal-line net traced from a seed can wrap round and lay a second sheet of
     // panels over the first; the quality figures cannot see that, so look from above.
     let dir = tempfile::tempdir().unwrap();
-    for name in ["default", "hypar", "translational-roof"] {
+    for name in ["default", "hypar", "translational-roof", "canopy-mesh"] {
         let out = dir.path().join(name);
         let job = root().join(format!("samples/{name}.toml"));
         let o = run_job(dir.path(), &job, &out);
@@ -431,12 +427,13 @@ fn mesh_only_samples_meet_the_bars_against_the_given_mesh() {
         assert!(planarity.max <= 1e-5, "{name}");
         assert!(defect.max <= 1e-2, "{name}: a folded panel");
         assert!(closeness.mean <= 1e-3 && closeness.max <= 5e-3, "{name}");
-        if name == "facade-mesh" {
-            // Trimmed to the facade's edges: coverage is checked by default.
-            assert!(report["trim"].is_object(), "{name}");
-            assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
-            assert!(coverage >= 0.995, "{name}: {coverage}");
-        }
+        // Trimmed to the mesh's outline (the canopy's bare bays filled with flat
+        // triangles): coverage is checked by default, re-measured against the given mesh.
+        assert!(report["trim"].is_object(), "{name}");
+        assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+        assert!(coverage >= 0.995, "{name}: {coverage}");
+        // Every run on a parametric surface has its curvature preview.
+        assert!(out.join("previews/curvature.png").is_file(), "{name}");
     }
 }
 

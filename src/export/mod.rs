@@ -2,6 +2,7 @@
 
 pub mod beam_csv;
 pub mod csv;
+pub mod curvature_png;
 pub mod dxf;
 pub mod gcode;
 pub mod html;

@@ -802,7 +802,7 @@ impl Fit {
 /// Text and outline colour.
 const DARK: [u8; 3] = [34, 34, 44];
 
-fn new_pixmap(width: u32, height: u32) -> Result<Pixmap, PngError> {
+pub(crate) fn new_pixmap(width: u32, height: u32) -> Result<Pixmap, PngError> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
         return Err(PngError::InvalidSize { width, height });
     }
@@ -813,7 +813,7 @@ fn new_pixmap(width: u32, height: u32) -> Result<Pixmap, PngError> {
 
 /// Encodes as opaque 8-bit RGB with the PNG encoder's fast mode: previews are drawn on an
 /// opaque background, and the default compression made encoding most of a run's output time.
-fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
+pub(crate) fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
     let mut rgb = Vec::with_capacity(pixmap.width() as usize * pixmap.height() as usize * 3);
     for p in pixmap.pixels() {
         let c = p.demultiply();
@@ -908,7 +908,7 @@ fn fill_polygon(pixmap: &mut Pixmap, pts: &[(f32, f32)], rgb: [u8; 3]) {
     }
 }
 
-fn stroke_polyline(
+pub(crate) fn stroke_polyline(
     pixmap: &mut Pixmap,
     pts: &[(f32, f32)],
     closed: bool,
@@ -1016,7 +1016,7 @@ fn text_width(text: &str, size: f32) -> f32 {
 }
 
 /// Draws `text` with its top-left corner at (`x`, `y`), `size` pixels high.
-fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f32, rgb: [u8; 3]) {
+pub(crate) fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f32, rgb: [u8; 3]) {
     let u = size / 6.0;
     let mut pb = PathBuilder::new();
     for (i, c) in text.chars().enumerate() {

@@ -1,6 +1,7 @@
 //! Model initialisation: initial meshes from parametrisations and principal curvature lines,
 //! and subdivision for coarse-to-fine optimisation.
 
+pub mod bays;
 pub mod conical;
 pub mod conjugacy;
 pub mod dstrip;
@@ -12,6 +13,7 @@ pub mod kind;
 pub mod plan;
 pub mod pq;
 pub mod principal;
+pub mod slivers;
 pub mod subdivide;
 pub mod trim;
 
