@@ -226,7 +226,8 @@ mod tests {
         let m = PolyMesh::new(bent, faces);
         let r = resolve(&m, &[false, true, true], &[], 0.0, 0.05, 1e-5);
         assert_eq!((r.merged, r.left_out), (0, 1));
-        assert!((r.left_out_area - 0.01).abs() < 1e-4);
+        // The bent strip is 1 long and 0.01·√2 wide.
+        assert!((r.left_out_area - 0.01 * std::f64::consts::SQRT_2).abs() < 1e-9);
         assert_eq!(r.source, vec![0, 1]);
         r.mesh.validate().unwrap();
     }
