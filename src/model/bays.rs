@@ -342,7 +342,7 @@ fn plan_once(mesh: &PolyMesh, q: &[[Real; 2]], centre: [Real; 2]) -> Vec<usize> 
         .filter(|s| s.is_finite() && *s > 0.0)
         .sum::<Real>()
         / boxes.len().max(1) as Real;
-    if !(cell > 0.0) {
+    if cell.is_nan() || cell <= 0.0 {
         return (0..mesh.faces.len()).collect();
     }
     let key = |x: Real, y: Real| ((x / cell).floor() as i64, (y / cell).floor() as i64);

@@ -132,7 +132,8 @@ pub fn resolve(
                 .fold(Real::INFINITY, Real::min);
             if polygon_planarity(&p) > planarity
                 || angle_sum_defect(&p) > CONVEX
-                || !(shortest > 1e-6 * size)
+                || shortest.is_nan()
+                || shortest <= 1e-6 * size
             {
                 continue;
             }
