@@ -1,7 +1,7 @@
 //! The crate's error: one variant per stage, each carrying that stage's structured error.
 
-/// Anything that stops a run before its outputs are written. All of these are bad input or
-/// usage (exit code 2); a run that only misses tolerances is not an error.
+/// Anything that stops a run before its outputs are written. All but `Unfabricable` are bad
+/// input or usage (exit code 2); a run that only misses tolerances is not an error.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// Job file problem.
@@ -16,6 +16,10 @@ pub enum Error {
     /// The initial model could not be built.
     #[error("model: {0}")]
     Model(String),
+    /// The optimisation's result cannot be fabricated (a panel folded, a beam that cannot be
+    /// cut): an outcome of the run, not bad input, so the CLI exits 1 like a missed tolerance.
+    #[error("result: {0}")]
+    Unfabricable(String),
     /// The solver failed.
     #[error("solver: {0}")]
     Solver(#[from] crate::solver::SolverError),

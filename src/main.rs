@@ -95,7 +95,11 @@ fn main() -> ExitCode {
                 Some(err) => say_err(&format!("error: {err}")),
                 None => say_err(&format!("error: {e:#}")),
             }
-            ExitCode::from(2)
+            // Exit 2 is for bad input; a result that cannot be made is an outcome (exit 1).
+            match e.downcast_ref::<panelize::Error>() {
+                Some(panelize::Error::Unfabricable(_)) => ExitCode::from(1),
+                _ => ExitCode::from(2),
+            }
         }
     }
 }

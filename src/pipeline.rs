@@ -639,10 +639,17 @@ fn run_stages(
     let layout = fabricate::nesting::layout_panels_with_ids(&mesh, ids, &job.fabrication)
         .map_err(|e| match e {
         // The input faces were valid, so a folded panel is the optimisation's doing.
-        fabricate::FabricationError::SelfIntersecting { .. } => Error::Model(format!(
+        fabricate::FabricationError::SelfIntersecting { .. } => Error::Unfabricable(format!(
             "{e} after optimisation: the layout folded while being made planar; \
              raise solver.damping or solver.fairness_weight, or start from a layout along a conjugate network"
         )),
+        // A panel of an optimised net too small for the joint: the result's doing as well.
+        fabricate::FabricationError::InsetCollapsed { .. } if kind.optimises_shape() => {
+            Error::Unfabricable(format!(
+                "{e} after optimisation: an edge of the optimised net is shorter than the joint; \
+                 give a smaller fabrication.joint_gap or a larger model.panel_size"
+            ))
+        }
         other => Error::Fabrication(other),
     })?;
     let structure = if job.beams.is_some() || kind.always_beams() {

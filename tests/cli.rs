@@ -370,6 +370,25 @@ fn layouts_far_from_conjugate_exit_1_unfolded_with_the_cause() {
     }
 }
 
+/// The asymptotic layout with the material's joint: the optimisation shrinks an interior
+/// panel's edge below the joint, which is the result's doing, not bad input: exit 1, the
+/// message names the panel and what to change, and no output folder is left behind.
+#[test]
+fn a_panel_the_optimisation_made_too_small_for_the_joint_is_exit_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixture = std::fs::read_to_string(root().join("tests/fixtures/asymptotic.toml")).unwrap();
+    let job = dir.path().join("joint.toml");
+    std::fs::write(&job, fixture.replace("joint_gap = 0.0", "")).unwrap();
+    let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", "out"]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("after optimisation") && t.contains("P-") && t.contains("joint_gap"),
+        "{t}"
+    );
+    assert!(!dir.path().join("out").exists(), "{t}");
+}
+
 #[test]
 fn timings_add_up_and_levels_are_numbered_alike() {
     let dir = tempfile::tempdir().unwrap();
