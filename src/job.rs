@@ -10,7 +10,8 @@ use crate::math::Real;
 use crate::model::init::MAX_LEVELS;
 use crate::solver::SolverSettings;
 use crate::surfaces::{
-    DomeParams, FitOptions, HyparParams, RevolutionParams, TorusParams, WaveParams,
+    DomeParams, FitOptions, HyparParams, HyperboloidParams, RevolutionParams, TorusParams,
+    WaveParams,
 };
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -74,7 +75,7 @@ pub enum ModelKind {
     /// Developable strip model: B-spline curves optimised toward developable strips (not yet
     /// unrolled into cut files).
     Dstrip,
-    /// Ruled strip model for hot-wire cutting (not available yet).
+    /// Ruled strip model cut as hot-wire foam moulds (`[model.ruled]`, see `docs/ruled.md`).
     Ruled,
     /// The design mesh (or init mesh, or layout grid) as built, any polygons: no shape
     /// optimisation; node axes are optimised for the least beam twist.
@@ -91,6 +92,8 @@ pub enum Builtin {
     Torus,
     /// Hyperbolic paraboloid.
     Hypar,
+    /// Hyperboloid of one sheet.
+    Hyperboloid,
     /// Surface of revolution with a free profile.
     Revolution,
     /// Freeform height field.
@@ -104,6 +107,7 @@ impl Builtin {
             Builtin::Dome => "dome",
             Builtin::Torus => "torus",
             Builtin::Hypar => "hypar",
+            Builtin::Hyperboloid => "hyperboloid",
             Builtin::Revolution => "revolution",
             Builtin::Wave => "wave",
         }
@@ -168,6 +172,8 @@ pub struct SurfaceSection {
     pub torus: Option<TorusParams>,
     /// Parameters of `builtin = "hypar"`.
     pub hypar: Option<HyparParams>,
+    /// Parameters of `builtin = "hyperboloid"`.
+    pub hyperboloid: Option<HyperboloidParams>,
     /// Parameters of `builtin = "revolution"`.
     pub revolution: Option<RevolutionParams>,
     /// Parameters of `builtin = "wave"`.
@@ -204,6 +210,8 @@ pub struct ModelSection {
     pub conical: Option<ConicalSection>,
     /// `[model.dstrip]`: keys of D-strip models only.
     pub dstrip: Option<DstripSection>,
+    /// `[model.ruled]`: keys of ruled strip models only.
+    pub ruled: Option<crate::model::ruled::section::RuledSection>,
 }
 
 /// How a D-strip model starts.
@@ -295,6 +303,7 @@ impl Default for ModelSection {
             min_panel_fraction: 0.02,
             conical: None,
             dstrip: None,
+            ruled: None,
         }
     }
 }
@@ -337,6 +346,10 @@ pub struct Tolerances {
     pub unroll_distortion: Option<Real>,
     /// Max mismatch in mm of a strip's two independent developments (strip models).
     pub development_mismatch_mm: Option<Real>,
+    /// Max ruled-strip kink in degrees (ruled models).
+    pub ruled_kink_deg: Option<Real>,
+    /// Max distance in mm of a hot-wire ruling from the design surface (ruled models).
+    pub ruling_deviation_mm: Option<Real>,
 }
 
 impl Tolerances {
@@ -357,6 +370,8 @@ impl Tolerances {
             "strip_developability_deg" => self.strip_developability_deg,
             "unroll_distortion" => self.unroll_distortion,
             "development_mismatch_mm" => self.development_mismatch_mm,
+            "ruled_kink_deg" => self.ruled_kink_deg,
+            "ruling_deviation_mm" => self.ruling_deviation_mm,
             _ => None,
         }
     }
@@ -379,6 +394,8 @@ impl Default for Tolerances {
             strip_developability_deg: Some(0.01),
             unroll_distortion: Some(1e-4),
             development_mismatch_mm: Some(0.1),
+            ruled_kink_deg: Some(0.1),
+            ruling_deviation_mm: Some(1.0),
         }
     }
 }
@@ -558,7 +575,7 @@ impl Job {
     fn validate(&self) -> Result<(), JobError> {
         let s = &self.surface;
         match (&s.mesh, s.builtin) {
-            (None, None) => return Err(self.invalid("surface", "give either `mesh = \"file.obj\"` or `builtin = \"wave\"` (dome, torus, hypar, revolution, wave)")),
+            (None, None) => return Err(self.invalid("surface", "give either `mesh = \"file.obj\"` or `builtin = \"wave\"` (dome, torus, hypar, hyperboloid, revolution, wave)")),
             (Some(_), Some(_)) => return Err(self.invalid("surface", "`mesh` and `builtin` exclude each other; keep one")),
             _ => {}
         }
@@ -566,6 +583,7 @@ impl Job {
             ("dome", s.dome.is_some(), Builtin::Dome),
             ("torus", s.torus.is_some(), Builtin::Torus),
             ("hypar", s.hypar.is_some(), Builtin::Hypar),
+            ("hyperboloid", s.hyperboloid.is_some(), Builtin::Hyperboloid),
             ("revolution", s.revolution.is_some(), Builtin::Revolution),
             ("wave", s.wave.is_some(), Builtin::Wave),
         ];
@@ -598,11 +616,13 @@ impl Job {
             }
         }
         let m = &self.model;
-        if crate::model::kind::of(m.kind).is_none() && m.kind != ModelKind::Dstrip {
+        if crate::model::kind::of(m.kind).is_none()
+            && !matches!(m.kind, ModelKind::Dstrip | ModelKind::Ruled)
+        {
             return Err(self.invalid(
                 "model.kind",
                 format!(
-                    "model `{:?}` is not available in this version; use `pq`, `conical`, `gridshell` or `dstrip`",
+                    "model `{:?}` is not available in this version; use `pq`, `conical`, `gridshell`, `dstrip` or `ruled`",
                     m.kind
                 )
                 .to_lowercase(),
@@ -680,6 +700,8 @@ impl Job {
                 "tolerances.development_mismatch_mm",
                 t.development_mismatch_mm,
             ),
+            ("tolerances.ruled_kink_deg", t.ruled_kink_deg),
+            ("tolerances.ruling_deviation_mm", t.ruling_deviation_mm),
         ] {
             if let Some(v) = v
                 && !(v.is_finite() && v > 0.0)
@@ -691,11 +713,16 @@ impl Job {
             }
         }
         self.validate_dstrip()?;
+        self.validate_ruled()?;
         // A tolerance the job sets for a figure its model does not report could never be
         // checked: refused rather than silently ignored.
         type Reports<'a> = Box<dyn Fn(&str) -> bool + 'a>;
         let (name, reports): (&str, Reports) = match crate::model::kind::of(m.kind) {
             Some(kind) => (kind.name(), Box::new(move |f| kind.reports(f, self))),
+            None if m.kind == ModelKind::Ruled => (
+                "ruled",
+                Box::new(|f| crate::model::ruled::REPORTED_FIGURES.contains(&f)),
+            ),
             None => (
                 "dstrip",
                 Box::new(|f| crate::model::dstrip::REPORTED_FIGURES.contains(&f)),
@@ -755,6 +782,7 @@ impl Job {
                 dome: s.dome.clone().unwrap_or_default(),
                 torus: s.torus.clone().unwrap_or_default(),
                 hypar: s.hypar.clone().unwrap_or_default(),
+                hyperboloid: s.hyperboloid.clone().unwrap_or_default(),
                 revolution: s.revolution.clone().unwrap_or_default(),
                 wave: s.wave.clone().unwrap_or_default(),
             };
@@ -762,6 +790,31 @@ impl Job {
                 .map_err(|e| self.invalid(&format!("surface.{}", name.name()), e.to_string()))?;
         }
         Ok(())
+    }
+
+    /// `[model.ruled]`: only for ruled models, every value in range.
+    fn validate_ruled(&self) -> Result<(), JobError> {
+        let m = &self.model;
+        if m.ruled.is_some() && m.kind != ModelKind::Ruled {
+            return Err(self.invalid(
+                "model.ruled",
+                "keys of ruled models, but `model.kind` is not \"ruled\"; remove the table",
+            ));
+        }
+        if m.kind != ModelKind::Ruled {
+            return Ok(());
+        }
+        if m.init.is_some() {
+            return Err(self.invalid(
+                "model.init",
+                "ruled models start from the asymptotic curves of the design surface; remove `model.init`",
+            ));
+        }
+        m.ruled
+            .clone()
+            .unwrap_or_default()
+            .check()
+            .map_err(|(key, message)| self.invalid(&key, message))
     }
 
     /// `[model.dstrip]`: only for D-strip models, every value in range.

@@ -21,6 +21,8 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 
+mod ruled;
+
 /// Accuracy of `surface.obj` relative to the surface's bbox diagonal.
 pub const SURFACE_OBJ_ACCURACY: Real = 2e-5;
 
@@ -82,8 +84,8 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         );
         // A layout is generated on the mesh (rather than given, or the mesh itself): it is
         // traced on a smooth surface fitted to the mesh.
-        let generated =
-            job.model.init.is_none() && !job.kind().design_mesh_is_layout() && !mesh.is_quad();
+        let generated = job.model.kind == crate::job::ModelKind::Ruled
+            || (job.model.init.is_none() && !job.kind().design_mesh_is_layout() && !mesh.is_quad());
         let surface = if generated {
             let fit = FittedSurface::fit(&mesh, &s.fit.clone().unwrap_or_default())
                 .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
@@ -106,6 +108,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         dome: s.dome.clone().unwrap_or_default(),
         torus: s.torus.clone().unwrap_or_default(),
         hypar: s.hypar.clone().unwrap_or_default(),
+        hyperboloid: s.hyperboloid.clone().unwrap_or_default(),
         revolution: s.revolution.clone().unwrap_or_default(),
         wave: s.wave.clone().unwrap_or_default(),
     };
@@ -115,6 +118,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         Builtin::Dome => toml::to_string(&params.dome),
         Builtin::Torus => toml::to_string(&params.torus),
         Builtin::Hypar => toml::to_string(&params.hypar),
+        Builtin::Hyperboloid => toml::to_string(&params.hyperboloid),
         Builtin::Revolution => toml::to_string(&params.revolution),
         Builtin::Wave => toml::to_string(&params.wave),
     }
@@ -427,6 +431,9 @@ fn run_stages(
     // Strip models are curves, not meshes: their own stage (model::dstrip).
     if job.model.kind == crate::job::ModelKind::Dstrip {
         return run_strips(job, &design, out_lock, laps, progress);
+    }
+    if job.model.kind == crate::job::ModelKind::Ruled {
+        return ruled::run_ruled(job, &design, out_lock, laps, progress);
     }
     let kind = job.kind();
     let extended = extended_surface(job, &design);

@@ -411,6 +411,20 @@ pub const FIGURES: &[FigureDef] = &[
         )],
     },
     FigureDef {
+        name: "ruled_kink_deg",
+        unit: "deg",
+        definition: "angle between the planes spanned by (p_i'(u), p_i - p_{i-1}) and \
+            (p_i'(u), p_{i+1} - p_i) at the samples of an inner curve of a ruled strip model",
+        tolerances: &[("ruled_kink_deg", "ruled_kink_deg", Statistic::Max)],
+    },
+    FigureDef {
+        name: "ruling_deviation_mm",
+        unit: "mm",
+        definition: "largest distance between a hot-wire ruling (the wire line between its two \
+            ends) and the design surface, over points along the ruling",
+        tolerances: &[("ruling_deviation_mm", "ruling_deviation_mm", Statistic::Max)],
+    },
+    FigureDef {
         name: "strip_fairness",
         unit: "1",
         definition: "|a - 2b + c| over the mean sample spacing, along and across the curves of \

@@ -196,8 +196,35 @@ pub struct Report {
     /// What the run could not do, for people (empty for most runs).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// Ruled models: the curvature analysis and the strip count.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ruled: Option<RuledSummary>,
     /// Wall-clock seconds per stage; the only non-deterministic part of the outputs.
     pub timings: Timings,
+}
+
+/// What a ruled run found in the curvature of its design surface.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RuledSummary {
+    /// Strips of the model (one mould each).
+    pub strips: usize,
+    /// Lower bound on the strip count from the curvature of the ruling family
+    /// (`max ∫ √(κ / (8 tol)) ds` over its traced asymptotic curves).
+    pub lower_bound: Real,
+    /// The same bound for both asymptotic families.
+    pub family_bounds: [Real; 2],
+    /// The family the rulings follow (0 or 1: the less curved).
+    pub ruling_family: usize,
+    /// Share of the curvature samples with `K < 0`.
+    pub negative_share: Real,
+    /// Smallest Gaussian curvature sampled, 1/mm².
+    pub gaussian_min: Real,
+    /// Largest Gaussian curvature sampled, 1/mm².
+    pub gaussian_max: Real,
+    /// Largest curvature of a traced ruling curve, 1/mm.
+    pub max_ruling_curvature: Real,
+    /// Hot-wire machine profile.
+    pub machine: String,
 }
 
 /// Wall-clock seconds of a run: the stages in run order, which do not overlap and add up to

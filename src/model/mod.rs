@@ -12,6 +12,7 @@ pub mod kind;
 pub mod plan;
 pub mod pq;
 pub mod principal;
+pub mod ruled;
 pub mod subdivide;
 pub mod trim;
 

@@ -136,6 +136,153 @@ pub fn at(s: &dyn ParametricSurface, u: Real, v: Real) -> Option<Curvature> {
     })
 }
 
+/// The two asymptotic directions at `(u, v)` in parameter space, each scaled to unit length on
+/// the surface (`cos θ d1 ± sin θ d2` with `tan² θ = −k1 / k2`), where the Gaussian curvature is
+/// negative; `None` elsewhere or where the parametrisation is singular.
+pub fn asymptotic_parameter_directions(
+    s: &dyn ParametricSurface,
+    u: Real,
+    v: Real,
+) -> Option<[[Real; 2]; 2]> {
+    let f = principal_frame(s, u, v)?;
+    if !(f.k1 > 0.0 && f.k2 < 0.0) {
+        return None;
+    }
+    let th = (-f.k1 / f.k2).sqrt().atan();
+    let (sn, cs) = th.sin_cos();
+    let d = |sign: Real| {
+        [
+            cs * f.d1[0] + sign * sn * f.d2[0],
+            cs * f.d1[1] + sign * sn * f.d2[1],
+        ]
+    };
+    Some([d(1.0), d(-1.0)])
+}
+
+/// A region of the parameter domain, as a box of grid cells, with what was found there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Region {
+    /// Parameter box `([u0, u1], [v0, v1])`.
+    pub u: [Real; 2],
+    /// Parameter box along `v`.
+    pub v: [Real; 2],
+    /// Surface point at the box's sample of the largest Gaussian curvature.
+    pub point: Vec3,
+    /// Largest Gaussian curvature in the region, 1/mm².
+    pub max_gaussian: Real,
+    /// Grid samples in the region.
+    pub samples: usize,
+}
+
+/// Gaussian curvature sampled on an `n × n` grid of the parameter domain (cell centres).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurvatureGrid {
+    /// Samples per side.
+    pub n: usize,
+    /// Parameter domain.
+    pub domain: ([Real; 2], [Real; 2]),
+    /// Curvature per sample, row by row (`v` outer, `u` inner); `None` where singular.
+    pub samples: Vec<Option<Curvature>>,
+}
+
+impl CurvatureGrid {
+    /// Samples `s` on an `n × n` grid of cell centres (`n ≥ 2`).
+    pub fn sample(s: &dyn ParametricSurface, n: usize) -> CurvatureGrid {
+        let n = n.max(2);
+        let domain = s.domain();
+        let ([u0, u1], [v0, v1]) = domain;
+        let mut samples = Vec::with_capacity(n * n);
+        for j in 0..n {
+            let v = v0 + (v1 - v0) * (j as Real + 0.5) / n as Real;
+            for i in 0..n {
+                let u = u0 + (u1 - u0) * (i as Real + 0.5) / n as Real;
+                samples.push(at(s, u, v));
+            }
+        }
+        CurvatureGrid { n, domain, samples }
+    }
+
+    /// Share of the samples with `K < 0`.
+    pub fn negative_share(&self) -> Real {
+        let neg = self
+            .samples
+            .iter()
+            .filter(|c| c.is_some_and(|c| c.gaussian < 0.0))
+            .count();
+        neg as Real / self.samples.len().max(1) as Real
+    }
+
+    /// The connected regions (4-neighbour grid components) of samples for which `flag` holds,
+    /// largest first.
+    pub fn regions(&self, flag: impl Fn(&Curvature) -> bool) -> Vec<Region> {
+        let n = self.n;
+        let on: Vec<bool> = self
+            .samples
+            .iter()
+            .map(|c| c.as_ref().is_some_and(&flag))
+            .collect();
+        let mut seen = vec![false; n * n];
+        let ([u0, u1], [v0, v1]) = self.domain;
+        let (du, dv) = ((u1 - u0) / n as Real, (v1 - v0) / n as Real);
+        let mut out = Vec::new();
+        for start in 0..n * n {
+            if !on[start] || seen[start] {
+                continue;
+            }
+            seen[start] = true;
+            let mut stack = vec![start];
+            let (mut imin, mut imax, mut jmin, mut jmax) = (n, 0, n, 0);
+            let mut best = (Real::NEG_INFINITY, Vec3::zeros());
+            let mut count = 0;
+            while let Some(k) = stack.pop() {
+                let (i, j) = (k % n, k / n);
+                (imin, imax, jmin, jmax) = (imin.min(i), imax.max(i), jmin.min(j), jmax.max(j));
+                count += 1;
+                let c = self.samples[k].expect("flagged samples exist");
+                if c.gaussian > best.0 {
+                    best = (c.gaussian, c.point);
+                }
+                let mut visit = |i: usize, j: usize| {
+                    let q = j * n + i;
+                    if on[q] && !seen[q] {
+                        seen[q] = true;
+                        stack.push(q);
+                    }
+                };
+                if i > 0 {
+                    visit(i - 1, j);
+                }
+                if i + 1 < n {
+                    visit(i + 1, j);
+                }
+                if j > 0 {
+                    visit(i, j - 1);
+                }
+                if j + 1 < n {
+                    visit(i, j + 1);
+                }
+            }
+            out.push(Region {
+                u: [u0 + imin as Real * du, u0 + (imax + 1) as Real * du],
+                v: [v0 + jmin as Real * dv, v0 + (jmax + 1) as Real * dv],
+                point: best.1,
+                max_gaussian: best.0,
+                samples: count,
+            });
+        }
+        out.sort_by(|a, b| b.samples.cmp(&a.samples));
+        out
+    }
+
+    /// Regions where no straight line follows the surface within `tolerance_mm` over a length
+    /// `length_mm`: `K > 0` and the smaller principal curvature magnitude above
+    /// `8 · tolerance / length²` (the sagitta `κ L² / 8` of the flattest normal section).
+    pub fn positive_regions(&self, tolerance_mm: Real, length_mm: Real) -> Vec<Region> {
+        let limit = 8.0 * tolerance_mm / (length_mm * length_mm);
+        self.regions(|c| c.gaussian > 0.0 && c.k1.abs().min(c.k2.abs()) > limit)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -265,5 +412,27 @@ mod tests {
                 }
             }
         }
+    }
+    #[test]
+    fn hypar_asymptotic_directions_are_its_rulings_and_it_has_no_positive_region() {
+        let s = Hypar::new(HyparParams::default()).unwrap();
+        let [a, b] = asymptotic_parameter_directions(&s, 3000.0, -2000.0).unwrap();
+        // Parameter lines u = const and v = const, in some order.
+        let axis = |d: [Real; 2]| d[0].abs().min(d[1].abs()) / d[0].hypot(d[1]);
+        assert!(axis(a) < 1e-12 && axis(b) < 1e-12, "{a:?} {b:?}");
+        let grid = CurvatureGrid::sample(&s, 12);
+        assert_eq!(grid.negative_share(), 1.0);
+        assert!(grid.positive_regions(1.0, 1000.0).is_empty());
+    }
+
+    #[test]
+    fn sphere_is_one_positive_region() {
+        let s = Dome::new(DomeParams::default()).unwrap();
+        assert!(asymptotic_parameter_directions(&s, 0.3, 0.4).is_none());
+        let grid = CurvatureGrid::sample(&s, 10);
+        let r = grid.positive_regions(1.0, 1000.0);
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].samples, 100);
+        assert!(r[0].max_gaussian > 0.0);
     }
 }

@@ -64,6 +64,7 @@ pub mod dome;
 pub mod fitted;
 pub mod grown;
 pub mod hypar;
+pub mod hyperboloid;
 pub mod mesh_surface;
 pub mod revolution;
 pub mod torus;
@@ -75,6 +76,7 @@ pub use dome::{Dome, DomeParams};
 pub use fitted::{FitError, FitOptions, FitSummary, FittedSurface, NoDisc};
 pub use grown::Grown;
 pub use hypar::{Hypar, HyparParams};
+pub use hyperboloid::{Hyperboloid, HyperboloidParams};
 pub use mesh_surface::{MeshSurface, MeshSurfaceError};
 pub use revolution::{Revolution, RevolutionParams};
 pub use torus::{Torus, TorusParams};
@@ -175,7 +177,7 @@ pub enum SurfaceError {
     ProfileTurnsDown { index: usize },
     /// The named built-in surface does not exist.
     #[error(
-        "unknown built-in surface `{name}`; choose one of: dome, torus, hypar, revolution, wave"
+        "unknown built-in surface `{name}`; choose one of: dome, torus, hypar, hyperboloid, revolution, wave"
     )]
     UnknownBuiltin { name: String },
 }
@@ -259,6 +261,8 @@ pub struct BuiltinParams {
     pub torus: TorusParams,
     /// `[surface.hypar]`.
     pub hypar: HyparParams,
+    /// `[surface.hyperboloid]`.
+    pub hyperboloid: HyperboloidParams,
     /// `[surface.revolution]`.
     pub revolution: RevolutionParams,
     /// `[surface.wave]`.
@@ -274,6 +278,8 @@ pub enum Builtin {
     Torus(Torus),
     /// Hyperbolic paraboloid over a rectangle.
     Hypar(Hypar),
+    /// Hyperboloid of one sheet.
+    Hyperboloid(Hyperboloid),
     /// Surface of revolution of a spline profile.
     Revolution(Revolution),
     /// Wave-shaped height field.
@@ -285,7 +291,14 @@ pub enum Builtin {
 const DOME_POLE_MARGIN: Real = 0.02;
 
 /// Names accepted by [`Builtin::from_name`].
-pub const BUILTIN_NAMES: [&str; 5] = ["dome", "torus", "hypar", "revolution", "wave"];
+pub const BUILTIN_NAMES: [&str; 6] = [
+    "dome",
+    "torus",
+    "hypar",
+    "hyperboloid",
+    "revolution",
+    "wave",
+];
 
 impl Builtin {
     /// The built-in surface called `name` (`dome`, `torus`, `hypar`, `revolution`, `wave`) with
@@ -295,6 +308,7 @@ impl Builtin {
             "dome" => Builtin::Dome(Dome::new(params.dome.clone())?),
             "torus" => Builtin::Torus(Torus::new(params.torus.clone())?),
             "hypar" => Builtin::Hypar(Hypar::new(params.hypar.clone())?),
+            "hyperboloid" => Builtin::Hyperboloid(Hyperboloid::new(params.hyperboloid.clone())?),
             "revolution" => Builtin::Revolution(Revolution::new(params.revolution.clone())?),
             "wave" => Builtin::Wave(Wave::new(params.wave.clone())?),
             _ => {
@@ -330,6 +344,7 @@ impl Builtin {
             Builtin::Dome(s) => s,
             Builtin::Torus(s) => s,
             Builtin::Hypar(s) => s,
+            Builtin::Hyperboloid(s) => s,
             Builtin::Revolution(s) => s,
             Builtin::Wave(s) => s,
         }

@@ -1,0 +1,224 @@
+//! Residual families of ruled strip models on the solver engine: the unknowns are the control
+//! points of the curves `p(i, u)` (vertex `i · n + j` of the engine, as in D-strip models).
+
+use crate::math::{Real, Vec3};
+use crate::solver::engine::{ResidualFamily, Rows, Var, Vars};
+use crate::surfaces::Surface;
+use crate::surfaces::bspline::UniformCubic;
+
+/// Basis weights at one sample: first control index, values and first derivatives.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Sample {
+    first: usize,
+    n: [Real; 4],
+    d: [Real; 4],
+}
+
+pub(crate) fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
+    us.iter()
+        .map(|&u| {
+            let (first, w) = basis.eval(u);
+            Sample {
+                first,
+                n: w[0],
+                d: w[1],
+            }
+        })
+        .collect()
+}
+
+fn point(vars: &Vars, base: usize, s: &Sample) -> (Vec3, Vec3) {
+    let mut p = Vec3::zeros();
+    let mut d = Vec3::zeros();
+    for k in 0..4 {
+        let c = vars.pos[base + s.first + k];
+        p += s.n[k] * c;
+        d += s.d[k] * c;
+    }
+    (p, d)
+}
+
+/// Ruled-strip kink (DESIGN section 4): at every sample `u` of an inner curve `i`, with
+/// `x = p_i'(u)`, `y = p_i − p_{i−1}`, `z = p_{i+1} − p_i`, the residual
+/// `det[x, y, z] · |x| / (|x × y| |x × z|)`: the sine of the angle between the planes of the two
+/// strips meeting along the curve, zero exactly when `Δ_i p`, `∂u p` and `Δ_{i+1} p` are
+/// linearly dependent (the strips join tangent-continuously). The normalising factor is taken
+/// from the current iterate, so the rows are trilinear in the control points.
+pub struct Kink {
+    n: usize,
+    curves: usize,
+    samples: Vec<Sample>,
+}
+
+impl Kink {
+    /// Rows for the inner curves of `curves` curves with `n` control points, at `us`.
+    pub fn new(basis: UniformCubic, curves: usize, n: usize, us: &[Real]) -> Self {
+        Kink {
+            n,
+            curves,
+            samples: samples(&basis, us),
+        }
+    }
+}
+
+impl ResidualFamily for Kink {
+    fn name(&self) -> &'static str {
+        "ruled kink"
+    }
+    fn is_constraint(&self) -> bool {
+        true
+    }
+    fn rows(&self) -> Rows {
+        let mut r = Rows::new();
+        for i in 1..self.curves.saturating_sub(1) {
+            for s in &self.samples {
+                let mut blocks = [Var::Vertex(0); 12];
+                for k in 0..4 {
+                    blocks[k] = Var::Vertex(((i - 1) * self.n + s.first + k) as u32);
+                    blocks[4 + k] = Var::Vertex((i * self.n + s.first + k) as u32);
+                    blocks[8 + k] = Var::Vertex(((i + 1) * self.n + s.first + k) as u32);
+                }
+                r.push(&blocks);
+            }
+        }
+        r
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        1.0
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        let ns = self.samples.len();
+        for i in 1..self.curves.saturating_sub(1) {
+            for (t, s) in self.samples.iter().enumerate() {
+                let row = (i - 1) * ns + t;
+                let (a, _) = point(vars, (i - 1) * self.n, s);
+                let (b, x) = point(vars, i * self.n, s);
+                let (c, _) = point(vars, (i + 1) * self.n, s);
+                let (y, z) = (b - a, c - b);
+                let scale = x.norm() / (x.cross(&y).norm() * x.cross(&z).norm());
+                let scale = if scale.is_finite() { scale } else { 0.0 };
+                res[row] = scale * x.dot(&y.cross(&z));
+                let (yz, zx, xy) = (y.cross(&z), z.cross(&x), x.cross(&y));
+                let j = &mut jac[36 * row..36 * row + 36];
+                for k in 0..4 {
+                    // Curve i − 1: y = b − Σ n_k a_k.
+                    let g0 = -scale * s.n[k] * zx;
+                    // Curve i: x = Σ d_k b_k, y = Σ n_k b_k − a, z = c − Σ n_k b_k.
+                    let g1 = scale * (s.d[k] * yz + s.n[k] * zx - s.n[k] * xy);
+                    // Curve i + 1: z = Σ n_k c_k − b.
+                    let g2 = scale * s.n[k] * xy;
+                    j[3 * k..3 * k + 3].copy_from_slice(g0.as_slice());
+                    j[12 + 3 * k..15 + 3 * k].copy_from_slice(g1.as_slice());
+                    j[24 + 3 * k..27 + 3 * k].copy_from_slice(g2.as_slice());
+                }
+            }
+        }
+    }
+}
+
+/// Closeness of the strips to the design surface: points `(1 − t) p_i(u) + t p_{i+1}(u)` on
+/// the rulings (`t` in [`RULING_STATIONS`]), each held to the tangent plane `n_q · (x − q)` at
+/// its closest surface point `q`, re-projected before every linearisation. Holding points
+/// inside the rulings, not only on the curves, keeps the rulings on the surface.
+pub struct RulingCloseness<'a> {
+    surface: &'a dyn Surface,
+    origin: Vec3,
+    scale: Real,
+    n: usize,
+    curves: usize,
+    samples: Vec<Sample>,
+    foot: Vec<(Vec3, Vec3)>,
+    weight: Real,
+}
+
+/// Stations along every ruling held to the surface.
+pub const RULING_STATIONS: [Real; 3] = [0.0, 0.5, 1.0];
+
+impl<'a> RulingCloseness<'a> {
+    /// Rows at the samples `us` of every strip; positions in solver units
+    /// (`world = origin + scale · local`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        surface: &'a dyn Surface,
+        origin: Vec3,
+        scale: Real,
+        basis: UniformCubic,
+        curves: usize,
+        n: usize,
+        us: &[Real],
+        weight: Real,
+    ) -> Self {
+        let rows = curves.saturating_sub(1) * us.len() * RULING_STATIONS.len();
+        RulingCloseness {
+            surface,
+            origin,
+            scale,
+            n,
+            curves,
+            samples: samples(&basis, us),
+            foot: vec![(Vec3::zeros(), Vec3::z()); rows],
+            weight,
+        }
+    }
+
+    fn station(&self, vars: &Vars, i: usize, s: &Sample, t: Real) -> Vec3 {
+        (1.0 - t) * point(vars, i * self.n, s).0 + t * point(vars, (i + 1) * self.n, s).0
+    }
+}
+
+impl ResidualFamily for RulingCloseness<'_> {
+    fn name(&self) -> &'static str {
+        "ruling closeness"
+    }
+    fn rows(&self) -> Rows {
+        let mut r = Rows::new();
+        for i in 0..self.curves.saturating_sub(1) {
+            for s in &self.samples {
+                for _ in RULING_STATIONS {
+                    let mut b = [Var::Vertex(0); 8];
+                    for k in 0..4 {
+                        b[k] = Var::Vertex((i * self.n + s.first + k) as u32);
+                        b[4 + k] = Var::Vertex(((i + 1) * self.n + s.first + k) as u32);
+                    }
+                    r.push(&b);
+                }
+            }
+        }
+        r
+    }
+    fn prepare(&mut self, vars: &mut Vars) {
+        let mut row = 0;
+        for i in 0..self.curves.saturating_sub(1) {
+            for s in &self.samples {
+                for t in RULING_STATIONS {
+                    let p = self.station(vars, i, s, t);
+                    let c = self.surface.closest_point(&(self.origin + p * self.scale));
+                    self.foot[row] = ((c.point - self.origin) / self.scale, c.normal);
+                    row += 1;
+                }
+            }
+        }
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        self.weight
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        let mut row = 0;
+        for i in 0..self.curves.saturating_sub(1) {
+            for s in &self.samples {
+                for t in RULING_STATIONS {
+                    let (q, nq) = self.foot[row];
+                    res[row] = nq.dot(&(self.station(vars, i, s, t) - q));
+                    let j = &mut jac[24 * row..24 * row + 24];
+                    for k in 0..4 {
+                        let g0 = (1.0 - t) * s.n[k] * nq;
+                        let g1 = t * s.n[k] * nq;
+                        j[3 * k..3 * k + 3].copy_from_slice(g0.as_slice());
+                        j[12 + 3 * k..15 + 3 * k].copy_from_slice(g1.as_slice());
+                    }
+                    row += 1;
+                }
+            }
+        }
+    }
+}

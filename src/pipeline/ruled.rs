@@ -1,0 +1,328 @@
+//! The ruled-strip route (`kind = "ruled"`, see `docs/ruled.md`): curvature analysis of the
+//! design surface, the initial model along the less curved asymptotic family, the solver,
+//! the hot-wire moulds (`fabricate::hotwire::plan_moulds`, every check before writing), and
+//! the outputs, all through one staging folder swapped in whole.
+
+use super::{Design, Laps, OutputFile, Progress, SURFACE_OBJ_ACCURACY, coverage, output_error};
+use crate::error::Error;
+use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
+use crate::fabricate::hotwire::{HotwireSettings, MachineProfile, RuledStripInput, plan_moulds};
+use crate::job::Job;
+use crate::math::Real;
+use crate::mesh::PolyMesh;
+use crate::model::ruled::{self, init::RuledInit};
+use crate::quality::{self, Stats};
+use crate::report::{Level, Miss, Report, RuledSummary};
+use crate::solver::IterationRecord;
+
+/// A ruled run: analysis, model, solve, moulds, figures, tolerances and outputs.
+pub(super) fn run_ruled(
+    job: &Job,
+    design: &Design,
+    out_lock: OutputLock,
+    mut laps: Laps,
+    progress: &mut dyn Progress,
+) -> Result<Report, Error> {
+    let section = job.model.ruled.clone().unwrap_or_default();
+    let src = job.source.display().to_string();
+    let model_error = |e: &dyn std::fmt::Display| Error::Model(format!("{src}: {e}"));
+    let tolerance = job.tolerances.ruling_deviation_mm.unwrap_or(1.0);
+    // The machine first: a wrong profile stops the run before any work.
+    let machine = if MachineProfile::builtin_names().contains(&section.machine.as_str()) {
+        section.machine.clone()
+    } else {
+        job.resolve(std::path::Path::new(&section.machine))
+            .display()
+            .to_string()
+    };
+    let profile = MachineProfile::load(&machine)
+        .map_err(|e| model_error(&format!("model.ruled.machine: {e}")))?;
+    let param = design.surface.parametric().ok_or_else(|| {
+        model_error(
+            &"ruled models need a smooth design surface: a built-in, or a design mesh (fitted)",
+        )
+    })?;
+    progress.stage("analysing the curvature of the design surface");
+    let init = RuledInit {
+        tolerance_mm: tolerance,
+        strips: section.strips,
+        single_patch: section.single_patch,
+        traced_curves: section.traced_curves,
+        control_points: section.control_points,
+        ..Default::default()
+    };
+    let (start, analysis) = ruled::init::initial_model(param, &init)
+        .map_err(|e| model_error(&format!("surface {}: {e}", design.description)))?;
+    laps.lap("surface_and_init_s");
+    let surface = design.surface.surface();
+    let settings = ruled::RuledSettings {
+        max_iterations: job.solver.max_iterations,
+        kink_target_deg: section.kink_target_deg,
+        samples_per_span: section.samples_per_span,
+        closeness_weight: section.closeness_weight,
+        fairness_weight: section.fairness_weight,
+        ..Default::default()
+    };
+    progress.stage(&format!(
+        "optimising {} ruled strips (curvature lower bound {:.2})",
+        analysis.strips, analysis.lower_bound
+    ));
+    let outcome = ruled::solve(&start, surface, &settings).map_err(|e| model_error(&e))?;
+    laps.lap("solve_s");
+    let model = outcome.model.clone();
+    let strips = model.strips();
+
+    // The rulings handed to the cut, shared by model.obj, rulings.csv and the figures.
+    let us: Vec<Real> = (0..section.rulings)
+        .map(|s| s as Real / (section.rulings - 1) as Real)
+        .collect();
+    let inputs: Vec<RuledStripInput> = (0..strips)
+        .map(|k| RuledStripInput {
+            rulings: ruled::rulings(&model, k, &us),
+        })
+        .collect();
+    progress.stage(&format!(
+        "planning {strips} hot-wire moulds on {}",
+        profile.name
+    ));
+    let hw = HotwireSettings {
+        margin_mm: section.margin_mm,
+        lead_in_mm: section.lead_in_mm,
+        lead_out_mm: section.lead_out_mm,
+        tolerance_mm: tolerance,
+        feed_mm_min: section.feed_mm_min,
+        ..Default::default()
+    };
+    let plan = plan_moulds(&inputs, Some(surface), &profile, &hw)
+        .map_err(|e| {
+            model_error(&format!(
+                "hot-wire cut ({} strips, rulings along asymptotic family {}, strip-count bounds {:.2} and {:.2}): {e}",
+                strips, analysis.family, analysis.family_bounds[0], analysis.family_bounds[1]
+            ))
+        })?;
+    laps.lap("fabrication_s");
+
+    let row = us.len();
+    let mut mesh = PolyMesh::default();
+    for i in 0..model.curves.len() {
+        mesh.vertices.extend(model.polyline(i, &us));
+    }
+    for k in 0..strips {
+        for s in 0..row - 1 {
+            let (a, b) = (k * row + s, (k + 1) * row + s);
+            mesh.faces.push(vec![a, a + 1, b + 1, b]);
+        }
+    }
+    let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
+    let levels = vec![Level {
+        level: 1,
+        faces: strips,
+        history: outcome
+            .history
+            .iter()
+            .map(|h| IterationRecord {
+                iteration: h.iteration,
+                figures: [("ruled_kink_deg".to_string(), h.max_kink_deg)].into(),
+                energy: h.energy,
+                seconds: 0.0,
+            })
+            .collect(),
+        termination: if outcome.converged {
+            "converged"
+        } else {
+            "max_iterations"
+        }
+        .to_string(),
+    }];
+    let mut report = Report {
+        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
+        job: job.name.clone().unwrap_or_else(|| "job".into()),
+        model: "ruled".into(),
+        units: "mm".into(),
+        surface: design.description.clone(),
+        vertices: mesh.vertices.len(),
+        faces: mesh.faces.len(),
+        levels,
+        coverage: coverage(&mesh, &surface_mesh),
+        ruled: Some(RuledSummary {
+            strips,
+            lower_bound: analysis.lower_bound,
+            family_bounds: analysis.family_bounds,
+            ruling_family: analysis.family,
+            negative_share: analysis.negative_share,
+            gaussian_min: analysis.gaussian_range[0],
+            gaussian_max: analysis.gaussian_range[1],
+            max_ruling_curvature: analysis.max_ruling_curvature,
+            machine: profile.name.clone(),
+        }),
+        ..Report::default()
+    };
+    report.notes.push(format!(
+        "rulings along asymptotic family {} (the less curved: strip-count bounds {:.3} and {:.3}); {} strips for a wire deviation of {} mm, lower bound {:.3} from κL²/8",
+        analysis.family,
+        analysis.family_bounds[0],
+        analysis.family_bounds[1],
+        strips,
+        tolerance,
+        analysis.lower_bound
+    ));
+    let per_span = section.samples_per_span.max(5);
+    for (name, stats) in ruled::figures(&model, surface, per_span, &us) {
+        report.figures.insert(name.into(), stats);
+    }
+    for (name, stats) in ruled::figures(&start, surface, per_span, &us) {
+        report.initial_figures.insert(name.into(), stats);
+    }
+    for f in quality::FIGURES
+        .iter()
+        .filter(|f| ruled::REPORTED_FIGURES.contains(&f.name))
+    {
+        for &(key, job_key, statistic) in f.tolerances {
+            let (Some(tol), Some(stats)) = (
+                job.tolerances.get(job_key),
+                report.figures.get(f.name).copied(),
+            ) else {
+                continue;
+            };
+            report.tolerances.insert(key.to_string(), tol);
+            let value = if statistic == quality::Statistic::Max {
+                stats.max
+            } else {
+                stats.mean
+            };
+            if value.is_nan() || value > tol {
+                report.misses.push(Miss {
+                    figure: f.name.into(),
+                    statistic: statistic.as_str().into(),
+                    value,
+                    tolerance: tol,
+                });
+            }
+        }
+    }
+    report.ok = report.misses.is_empty();
+    report.for_fabrication = report.ok;
+    laps.lap("figures_s");
+
+    progress.stage("writing outputs");
+    let marking = if report.for_fabrication {
+        "for fabrication"
+    } else {
+        "NOT FOR FABRICATION: see report.html"
+    };
+    let header = vec![
+        format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
+        marking.to_string(),
+    ];
+    let names: Vec<String> = (0..strips).map(|k| format!("S-{k}")).collect();
+    let faces: Vec<Vec<usize>> = (0..strips)
+        .map(|k| (k * (row - 1)..(k + 1) * (row - 1)).collect())
+        .collect();
+    let groups: Vec<export::obj::ObjGroup> = names
+        .iter()
+        .zip(&faces)
+        .map(|(name, faces)| export::obj::ObjGroup { name, faces })
+        .collect();
+    let mut files: Vec<OutputFile> = vec![
+        (
+            "surface.obj".into(),
+            mesh_to_obj(&surface_mesh, &header, None).into_bytes(),
+        ),
+        (
+            "model.obj".into(),
+            mesh_to_obj(&mesh, &header, Some(&groups)).into_bytes(),
+        ),
+    ];
+    // Each quad shows the larger wire deviation of its two rulings.
+    let dev: Vec<Vec<Real>> = plan
+        .moulds
+        .iter()
+        .map(|m| {
+            m.rulings
+                .iter()
+                .map(|r| r.deviation_mm.unwrap_or(0.0))
+                .collect()
+        })
+        .collect();
+    let values: Vec<Real> = (0..strips)
+        .flat_map(|k| (0..row - 1).map(move |s| (k, s)))
+        .map(|(k, s)| dev[k][s].max(dev[k][s + 1]))
+        .collect();
+    let name = "previews/ruling-deviation.png";
+    let outline = surface_mesh
+        .boundary_edges()
+        .into_iter()
+        .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
+        .collect();
+    let options = export::png::MeshPreviewOptions {
+        title: "RULING DEVIATION (MM)".into(),
+        outline,
+        ..Default::default()
+    };
+    let scale = export::png::ColorScale::Log {
+        min: 1e-6 * tolerance,
+        max: tolerance,
+    };
+    let png = export::png::mesh_preview(&mesh, &values, scale, &options)
+        .map_err(|e| output_error(name, e))?;
+    report.previews = vec![name.to_string()];
+    files.push((name.to_string(), png));
+    for m in &plan.moulds {
+        files.push((
+            format!("hotwire/{}.gcode", m.id),
+            export::gcode::mould_gcode(m, &profile).into_bytes(),
+        ));
+        let name = format!("previews/{}-towers.png", m.id);
+        let png = export::gcode::mould_preview(m, &profile).map_err(|e| output_error(&name, e))?;
+        report.previews.push(name.clone());
+        files.push((name, png));
+    }
+    files.push((
+        "hotwire/rulings.csv".into(),
+        export::gcode::rulings_csv(&plan).into_bytes(),
+    ));
+    files.push((
+        "moulds.csv".into(),
+        export::gcode::moulds_csv(&plan).into_bytes(),
+    ));
+    let per_mould = |f: fn(&crate::fabricate::hotwire::MouldPlan) -> Real| {
+        Stats::of(&plan.moulds.iter().map(f).collect::<Vec<_>>())
+    };
+    report.notes.push(format!(
+        "{} moulds on {}: foam {:.3} m³ in all, cut time {:.0} s in all, longest {:.0} s",
+        plan.moulds.len(),
+        profile.name,
+        plan.moulds.iter().map(|m| m.foam_volume_m3()).sum::<Real>(),
+        plan.moulds.iter().map(|m| m.cut_time_s).sum::<Real>(),
+        per_mould(|m| m.cut_time_s).max
+    ));
+
+    let out_dir = out_lock.dir().to_path_buf();
+    let io = |path: std::path::PathBuf| {
+        move |source: std::io::Error| Error::Output {
+            path: path.clone(),
+            source,
+        }
+    };
+    let mut stage = out_lock.stage()?;
+    for (name, bytes) in &files {
+        stage.write(name, bytes).map_err(io(out_dir.join(name)))?;
+    }
+    report.files = stage.files().to_vec();
+    report
+        .files
+        .extend(["report.json".to_string(), "report.html".to_string()]);
+    laps.lap("output_s");
+    report.timings = laps.finish();
+    let json = serde_json::to_string_pretty(&report).expect("report serialises");
+    stage
+        .write("report.json", json)
+        .map_err(io(out_dir.clone()))?;
+    let html =
+        export::html::render_report_html(&report).map_err(|e| output_error("report.html", e))?;
+    stage
+        .write("report.html", html)
+        .map_err(io(out_dir.clone()))?;
+    stage.commit()?;
+    Ok(report)
+}
