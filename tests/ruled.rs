@@ -1,0 +1,295 @@
+//! Ruled strip models end to end: the samples run, the figures hold re-measured from the
+//! written files (rulings.csv against the design surface, model.obj, the G-code read back by
+//! pygcode and replayed), and impossible jobs stop with a message and no output.
+
+mod common;
+
+use panelize::math::{Real, Vec3};
+use panelize::surfaces::{MeshSurface, Surface};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            assert_eq!(cells.len(), head.len(), "{}: {l}", path.display());
+            head.iter()
+                .cloned()
+                .zip(cells.iter().map(|c| c.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+fn f(row: &BTreeMap<String, String>, key: &str) -> Real {
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key} = {:?}", row[key]))
+}
+
+fn ends(row: &BTreeMap<String, String>) -> [Vec3; 2] {
+    [
+        Vec3::new(f(row, "ax_mm"), f(row, "ay_mm"), f(row, "az_mm")),
+        Vec3::new(f(row, "bx_mm"), f(row, "by_mm"), f(row, "bz_mm")),
+    ]
+}
+
+/// Runs a sample into a fresh folder; returns the folder and the report.
+fn run_sample(name: &str) -> (tempfile::TempDir, PathBuf, serde_json::Value) {
+    let root = common::root();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = common::run_job(&root, &root.join(format!("samples/{name}.toml")), &out);
+    assert_eq!(common::code(&o), 0, "{name}: {}", common::text(&o));
+    let report = common::read_report(&out);
+    (tmp, out, report)
+}
+
+fn max_figure(report: &serde_json::Value, name: &str) -> Real {
+    report["figures"][name]["max"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("figure {name} missing"))
+}
+
+/// The largest distance of 33 points along a ruling from a surface.
+fn deviation(surface: &dyn Surface, r: &[Vec3; 2]) -> Real {
+    (0..=32)
+        .map(|j| {
+            let p = r[0] + (r[1] - r[0]) * (j as Real / 32.0);
+            (surface.closest_point(&p).point - p).norm()
+        })
+        .fold(0.0, Real::max)
+}
+
+#[test]
+fn hypar_shell_is_one_patch_of_its_true_rulings() {
+    let (_tmp, out, report) = run_sample("hypar-shell");
+    assert_eq!(report["model"], "ruled");
+    assert_eq!(report["ruled"]["strips"], 1);
+    let rows = read_csv(&out.join("hotwire/rulings.csv"));
+    assert!(rows.len() >= 20);
+    assert!(rows.iter().all(|r| r["mould"] == "M-0"));
+    // z = height + rise (2x / span_x)(2y / span_y) over 640 x 600 mm.
+    let (sx, sy, rise, height) = (640.0, 600.0, 100.0, 300.0);
+    let z = |x: Real, y: Real| height + rise * (2.0 * x / sx) * (2.0 * y / sy);
+    let diag = (sx * sx + sy * sy + (2.0 * rise) * (2.0 * rise) as Real).sqrt();
+    for r in &rows {
+        let [a, b] = ends(r);
+        let d = b - a;
+        // A true ruling of a hypar keeps x or y constant.
+        assert!(d.x.abs().min(d.y.abs()) <= 1e-9 * d.norm(), "{a:?} {b:?}");
+        for j in 0..=32 {
+            let p = a + d * (j as Real / 32.0);
+            assert!((p.z - z(p.x, p.y)).abs() <= 1e-6 * diag, "{p:?}");
+        }
+        assert!(f(r, "deviation_mm") <= 1e-6 * diag);
+    }
+    assert!(max_figure(&report, "ruling_deviation_mm") <= 1e-6 * diag);
+}
+
+#[test]
+fn saddle_roof_meets_its_bars_re_measured_from_the_files() {
+    let (_tmp, out, report) = run_sample("saddle-roof");
+    let strips = report["ruled"]["strips"].as_u64().unwrap() as usize;
+    let bound = report["ruled"]["lower_bound"].as_f64().unwrap();
+    assert!(bound > 2.0, "{bound}");
+    assert!(
+        strips as Real <= 1.2 * bound,
+        "{strips} strips, lower bound {bound}"
+    );
+    assert!(max_figure(&report, "ruled_kink_deg") <= 0.1);
+    assert_eq!(report["ok"], true);
+    // Every ruling within 1 mm of the design mesh, and of the surface it was sampled from.
+    let mesh =
+        panelize::input::read_mesh(&common::root().join("samples/saddle-roof.obj"), 1.0, false)
+            .unwrap();
+    let design = MeshSurface::new(&mesh).unwrap();
+    let eta = |x: Real| 1e-8 * (1.0 - (2.0 * x / 700.0).powi(2));
+    let exact =
+        |p: &Vec3| 2500.0 + p.x * p.y / 3000.0 + 3e-7 * p.x.powi(3) + eta(p.x) * p.y.powi(3);
+    let rows = read_csv(&out.join("hotwire/rulings.csv"));
+    let moulds: std::collections::BTreeSet<&str> =
+        rows.iter().map(|r| r["mould"].as_str()).collect();
+    assert_eq!(moulds.len(), strips);
+    for r in &rows {
+        let e = ends(r);
+        let d = deviation(&design, &e);
+        assert!(d <= 1.0, "{} ruling {}: {d} mm", r["mould"], r["index"]);
+        assert!(
+            (d - f(r, "deviation_mm")).abs() <= 0.05,
+            "{d} vs {}",
+            r["deviation_mm"]
+        );
+        for j in 0..=16 {
+            let p = e[0] + (e[1] - e[0]) * (j as Real / 16.0);
+            assert!((p.z - exact(&p)).abs() <= 1.0, "{p:?}");
+        }
+    }
+    // model.obj: one group per strip.
+    let obj = std::fs::read_to_string(out.join("model.obj")).unwrap();
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("g S-")).count(),
+        strips
+    );
+    let moulds_csv = read_csv(&out.join("moulds.csv"));
+    assert_eq!(moulds_csv.len(), strips);
+    for k in 0..strips {
+        assert!(out.join(format!("hotwire/M-{k}.gcode")).is_file());
+        assert!(out.join(format!("previews/M-{k}-towers.png")).is_file());
+    }
+}
+
+#[test]
+fn hyperboloid_rulings_lie_on_the_quadric() {
+    let (_tmp, out, report) = run_sample("hyperboloid-mould");
+    assert_eq!(report["ruled"]["strips"], 1);
+    let (a, c, h) = (300.0, 450.0, 250.0);
+    for r in read_csv(&out.join("hotwire/rulings.csv")) {
+        let e = ends(&r);
+        for j in 0..=16 {
+            let p = e[0] + (e[1] - e[0]) * (j as Real / 16.0);
+            let q = (p.x * p.x + p.y * p.y) / (a * a) - (p.z - h).powi(2) / (c * c);
+            assert!((q - 1.0).abs() < 1e-6, "{p:?}: {q}");
+        }
+    }
+}
+
+/// pygcode reads every sample program; every move carries all four axes; the cutting path
+/// passes through every ruling's tower positions of rulings.csv within 0.01 mm.
+#[test]
+fn sample_gcode_reads_and_replays_through_the_rulings() {
+    const READ: &str = r#"
+import json, sys
+from pygcode import Line
+from pygcode.gcodes import GCodeRapidMove, GCodeLinearMove
+out = []
+for text in open(sys.argv[1]):
+    line = Line(text.rstrip("\n"))
+    for g in line.block.gcodes:
+        if isinstance(g, (GCodeRapidMove, GCodeLinearMove)):
+            out.append([isinstance(g, GCodeRapidMove), {k: float(v.value) for k, v in g.params.items()}])
+print(json.dumps(out))
+"#;
+    for (sample, axes) in [
+        ("hypar-shell", ['X', 'Y', 'Z', 'A']),
+        ("saddle-roof", ['X', 'Y', 'U', 'V']),
+    ] {
+        let (_tmp, out, _) = run_sample(sample);
+        let rows = read_csv(&out.join("hotwire/rulings.csv"));
+        let moulds: std::collections::BTreeSet<String> =
+            rows.iter().map(|r| r["mould"].clone()).collect();
+        for m in moulds {
+            let path = out.join(format!("hotwire/{m}.gcode"));
+            let Some(mut py) = common::python_with(&["pygcode"]) else {
+                return;
+            };
+            let o = py.arg("-c").arg(READ).arg(&path).output().unwrap();
+            assert!(
+                o.status.success(),
+                "pygcode: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let moves: Vec<(bool, BTreeMap<String, Real>)> =
+                serde_json::from_slice(&o.stdout).unwrap();
+            let mut cut = Vec::new();
+            for (rapid, words) in &moves {
+                for a in axes {
+                    assert!(
+                        words.contains_key(&a.to_string()),
+                        "{m}: a move without {a}: {words:?}"
+                    );
+                }
+                let p = [0, 1, 2, 3].map(|k| words[&axes[k].to_string()]);
+                if !rapid {
+                    cut.push(p);
+                }
+            }
+            for r in rows.iter().filter(|r| r["mould"] == m) {
+                let p = [f(r, "x_mm"), f(r, "y_mm"), f(r, "u_mm"), f(r, "v_mm")];
+                let best = cut
+                    .windows(2)
+                    .map(|w| {
+                        let d: Vec<Real> = (0..4).map(|k| w[1][k] - w[0][k]).collect();
+                        let l2: Real = d.iter().map(|x| x * x).sum();
+                        let t = if l2 > 0.0 {
+                            ((0..4).map(|k| (p[k] - w[0][k]) * d[k]).sum::<Real>() / l2)
+                                .clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        (0..4)
+                            .map(|k| (w[0][k] + t * d[k] - p[k]).abs())
+                            .fold(0.0, Real::max)
+                    })
+                    .fold(Real::INFINITY, Real::min);
+                assert!(
+                    best <= 0.01,
+                    "{m} ruling {}: {best} mm from the replayed path",
+                    r["index"]
+                );
+            }
+        }
+    }
+}
+
+/// A job that cannot be cut: exit 1 or 2, a message naming the mould or region, no output.
+fn refused(job: &str, expect: &[&str]) {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("job.toml");
+    std::fs::write(&path, job).unwrap();
+    let out = tmp.path().join("out");
+    let o = common::run_job(tmp.path(), &path, &out);
+    let code = common::code(&o);
+    let text = common::text(&o);
+    assert!(code == 1 || code == 2, "exit {code}: {text}");
+    for e in expect {
+        assert!(text.contains(e), "`{e}` not in: {text}");
+    }
+    assert!(!out.exists(), "an output folder was left: {text}");
+    let left: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "files left beside the job: {left:?}");
+}
+
+#[test]
+fn impossible_jobs_stop_with_the_mould_or_region_named() {
+    refused(
+        "[surface]\nbuiltin = \"dome\"\n[model]\nkind = \"ruled\"\n",
+        &["positively curved region 1 of 1", "K ≤ 0"],
+    );
+    refused(
+        "[surface]\nbuiltin = \"hypar\"\n[surface.hypar]\nspan_x = 3000.0\nspan_y = 2000.0\nrise = 300.0\nheight = 500.0\n[model]\nkind = \"ruled\"\n",
+        &["mould M-0", "block larger than the machine"],
+    );
+    refused(
+        "[surface]\nbuiltin = \"hyperboloid\"\n[surface.hyperboloid]\nwaist_radius = 300.0\nc = 60.0\nheight = 250.0\nz_min = 0.0\nz_span = 500.0\nazimuth_min_deg = 0.0\nazimuth_max_deg = 300.0\n[model]\nkind = \"ruled\"\n[tolerances]\nruling_deviation_mm = 1000.0\n",
+        &["mould M-0 ruling", "cannot reach both towers"],
+    );
+    refused(
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"ruled\"\n[model.ruled]\nlead_in_mm = 10.0\n",
+        &["model.ruled.lead_in_mm"],
+    );
+    refused(
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"ruled\"\n[model.ruled]\nwire = 3\n",
+        &["wire"],
+    );
+    refused(
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"ruled\"\n[model.ruled]\nmachine = \"no-such-profile\"\n",
+        &["model.ruled.machine"],
+    );
+    refused(
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"pq\"\n[model.ruled]\nstrips = 2\n",
+        &["model.ruled"],
+    );
+}
