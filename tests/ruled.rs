@@ -124,8 +124,9 @@ fn saddle_roof_meets_its_bars_re_measured_from_the_files() {
         let e = ends(r);
         let d = deviation(&design, &e);
         assert!(d <= 1.0, "{} ruling {}: {d} mm", r["mould"], r["index"]);
+        // The file's figure samples 17 points along the ruling (7 digits), this one 33.
         assert!(
-            (d - f(r, "deviation_mm")).abs() <= 0.05,
+            d + 1e-5 >= f(r, "deviation_mm"),
             "{d} vs {}",
             r["deviation_mm"]
         );
@@ -255,11 +256,13 @@ fn refused(job: &str, expect: &[&str]) {
         assert!(text.contains(e), "`{e}` not in: {text}");
     }
     assert!(!out.exists(), "an output folder was left: {text}");
-    let left: Vec<_> = std::fs::read_dir(tmp.path())
+    // Only the job and the output folder's claim (its lock file, see export::stage) remain.
+    let left: Vec<String> = std::fs::read_dir(tmp.path())
         .unwrap()
-        .map(|e| e.unwrap().file_name())
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "job.toml" && !n.ends_with("-lock"))
         .collect();
-    assert_eq!(left.len(), 1, "files left beside the job: {left:?}");
+    assert!(left.is_empty(), "files left beside the job: {left:?}");
 }
 
 #[test]

@@ -270,7 +270,7 @@ impl CurvatureGrid {
                 samples: count,
             });
         }
-        out.sort_by(|a, b| b.samples.cmp(&a.samples));
+        out.sort_by_key(|r| std::cmp::Reverse(r.samples));
         out
     }
 
