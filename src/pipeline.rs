@@ -1646,7 +1646,7 @@ fn figure_value(name: &str, v: Real) -> String {
 /// What the command line prints after a run.
 pub fn summary(report: &Report, out_dir: &Path) -> String {
     let mut s = String::new();
-    let _ = match strips::headline(report) {
+    let _ = match strips::headline(report).or_else(|| ruled::headline(report)) {
         Some(line) => writeln!(s, "{line}"),
         None => writeln!(
             s,

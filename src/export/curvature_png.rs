@@ -289,7 +289,7 @@ fn draw_legend(pixmap: &mut tiny_skia::Pixmap, kmax: Real) {
     for (rgb, width, text) in [
         (DARK, 1.6, "K1 DIRECTION"),
         (MINOR, 1.2, "K2 DIRECTION"),
-        (ASYMPTOTIC, 1.2, "ASYMPTOTIC (K NEG.)"),
+        (ASYMPTOTIC, 1.2, "ASYMPTOTIC"),
     ] {
         stroke_polyline(
             pixmap,

@@ -267,6 +267,17 @@ pub(super) fn run_ruled(
         .map_err(|e| output_error(name, e))?;
     report.previews = vec![name.to_string()];
     files.push((name.to_string(), png));
+    // Where the surface is negatively curved, with the asymptotic directions the rulings follow.
+    if let Some(s) = design.surface.parametric() {
+        let name = "previews/curvature.png";
+        let png = export::curvature_png::curvature_preview(
+            s,
+            "GAUSSIAN CURVATURE AND ASYMPTOTIC DIRECTIONS OF THE DESIGN SURFACE",
+        )
+        .map_err(|e| output_error(name, e))?;
+        report.previews.push(name.to_string());
+        files.push((name.to_string(), png));
+    }
     for m in &plan.moulds {
         files.push((
             format!("hotwire/{}.gcode", m.id),
@@ -325,4 +336,19 @@ pub(super) fn run_ruled(
         .map_err(io(out_dir.clone()))?;
     stage.commit()?;
     Ok(report)
+}
+
+/// The first line of the command-line summary of a ruled run (`None` for other models): strips,
+/// the curvature's lower bound on their count, and the moulds the hot-wire cut makes of them.
+pub(crate) fn headline(report: &Report) -> Option<String> {
+    let r = report.ruled.as_ref()?;
+    Some(format!(
+        "job {}: {} ruled strips (at least {:.2} from the curvature) covering {:.1} % of the design surface, cut as {} foam moulds on the {} profile",
+        report.job,
+        r.strips,
+        r.lower_bound,
+        100.0 * report.coverage,
+        r.strips,
+        r.machine
+    ))
 }
