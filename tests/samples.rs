@@ -290,7 +290,11 @@ fn every_sample_job_meets_the_bars() {
         assert_eq!(code(&o), 0, "{name}: {}", text(&o));
         let loaded = panelize::job::Job::load(&job).unwrap();
         // Strip models have their own bars (tests/dstrip.rs).
-        if loaded.model.kind == panelize::job::ModelKind::Dstrip {
+        // Strip models have bars of their own (tests/dstrip.rs, tests/ruled.rs).
+        if matches!(
+            loaded.model.kind,
+            panelize::job::ModelKind::Dstrip | panelize::job::ModelKind::Ruled
+        ) {
             continue;
         }
         assert_pq_bars(

@@ -249,6 +249,9 @@ pub fn solve(
     let mut history = Vec::new();
     let mut current = kink(&eng);
     let mut converged = current <= settings.kink_target_deg;
+    // The iterate with the least max kink so far (the start included): the solve never hands
+    // back a model that joins worse than the one it was given.
+    let mut best = (current, eng.vars.pos.clone());
     let mut base = settings.damping * settings.damping;
     let mut damping = base;
     let mut energy = eng.linearize(0);
@@ -283,9 +286,12 @@ pub fn solve(
             energy,
         });
         converged = current <= settings.kink_target_deg;
+        if current < best.0 {
+            best = (current, eng.vars.pos.clone());
+        }
     }
     Ok(RuledOutcome {
-        model: to_model(&eng.vars.pos),
+        model: to_model(&best.1),
         history,
         converged,
     })
