@@ -11,13 +11,14 @@ pub use super::CurvePlane;
 
 /// Basis weights at one sample: first control index, values and first derivatives.
 #[derive(Debug, Clone, Copy)]
-struct Sample {
-    first: usize,
-    n: [Real; 4],
-    d: [Real; 4],
+pub(crate) struct Sample {
+    pub(crate) first: usize,
+    pub(crate) n: [Real; 4],
+    pub(crate) d: [Real; 4],
 }
 
-fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
+/// The basis weights of every parameter in `us` (shared with the ruled strip families).
+pub(crate) fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
     us.iter()
         .map(|&u| {
             let (first, w) = basis.eval(u);
@@ -30,7 +31,8 @@ fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
         .collect()
 }
 
-fn point(vars: &Vars, base: usize, s: &Sample) -> (Vec3, Vec3) {
+/// Point and first derivative of the curve whose control points start at vertex `base`.
+pub(crate) fn point(vars: &Vars, base: usize, s: &Sample) -> (Vec3, Vec3) {
     let mut p = Vec3::zeros();
     let mut d = Vec3::zeros();
     for k in 0..4 {

@@ -2,41 +2,10 @@
 //! points of the curves `p(i, u)` (vertex `i · n + j` of the engine, as in D-strip models).
 
 use crate::math::{Real, Vec3};
+use crate::model::dstrip::families::{Sample, point, samples};
 use crate::solver::engine::{ResidualFamily, Rows, Var, Vars};
 use crate::surfaces::Surface;
 use crate::surfaces::bspline::UniformCubic;
-
-/// Basis weights at one sample: first control index, values and first derivatives.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Sample {
-    first: usize,
-    n: [Real; 4],
-    d: [Real; 4],
-}
-
-pub(crate) fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
-    us.iter()
-        .map(|&u| {
-            let (first, w) = basis.eval(u);
-            Sample {
-                first,
-                n: w[0],
-                d: w[1],
-            }
-        })
-        .collect()
-}
-
-fn point(vars: &Vars, base: usize, s: &Sample) -> (Vec3, Vec3) {
-    let mut p = Vec3::zeros();
-    let mut d = Vec3::zeros();
-    for k in 0..4 {
-        let c = vars.pos[base + s.first + k];
-        p += s.n[k] * c;
-        d += s.d[k] * c;
-    }
-    (p, d)
-}
 
 /// Ruled-strip kink (DESIGN section 4): at every sample `u` of an inner curve `i`, with
 /// `x = p_i'(u)`, `y = p_i − p_{i−1}`, `z = p_{i+1} − p_i`, the residual
