@@ -308,34 +308,7 @@ pub(super) fn run_ruled(
         per_mould(|m| m.cut_time_s).max
     ));
 
-    let out_dir = out_lock.dir().to_path_buf();
-    let io = |path: std::path::PathBuf| {
-        move |source: std::io::Error| Error::Output {
-            path: path.clone(),
-            source,
-        }
-    };
-    let mut stage = out_lock.stage()?;
-    for (name, bytes) in &files {
-        stage.write(name, bytes).map_err(io(out_dir.join(name)))?;
-    }
-    report.files = stage.files().to_vec();
-    report
-        .files
-        .extend(["report.json".to_string(), "report.html".to_string()]);
-    laps.lap("output_s");
-    report.timings = laps.finish();
-    let json = serde_json::to_string_pretty(&report).expect("report serialises");
-    stage
-        .write("report.json", json)
-        .map_err(io(out_dir.clone()))?;
-    let html =
-        export::html::render_report_html(&report).map_err(|e| output_error("report.html", e))?;
-    stage
-        .write("report.html", html)
-        .map_err(io(out_dir.clone()))?;
-    stage.commit()?;
-    Ok(report)
+    super::write_staged(out_lock, &files, report, laps)
 }
 
 /// The first line of the command-line summary of a ruled run (`None` for other models): strips,
