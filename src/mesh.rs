@@ -3,6 +3,9 @@
 use crate::math::{Aabb, Real, Vec3};
 use std::collections::HashMap;
 
+/// One side of a face: `(smaller vertex, larger vertex, face)`.
+type Side = (usize, usize, usize);
+
 /// Row/column structure of a mesh laid out as a regular grid of quads.
 ///
 /// Vertices are row-major with `cols + 1` per row, faces row-major with `cols` per row,
@@ -161,14 +164,35 @@ impl PolyMesh {
             / e.len() as Real
     }
 
-    /// Map from undirected edge to the faces that use it.
-    pub fn edge_faces(&self) -> HashMap<(usize, usize), Vec<usize>> {
-        let mut m: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+    /// Every face side as [`Side`], sorted: the sides of one edge are neighbours.
+    /// Sorting one flat vector is several times faster on large meshes than hashing each side
+    /// into a map of vectors, and the order is the same every run.
+    fn sorted_sides(&self) -> Vec<Side> {
+        let mut sides: Vec<Side> = Vec::with_capacity(self.faces.iter().map(Vec::len).sum());
         for (fi, f) in self.faces.iter().enumerate() {
             for k in 0..f.len() {
                 let (a, b) = (f[k], f[(k + 1) % f.len()]);
-                m.entry((a.min(b), a.max(b))).or_default().push(fi);
+                sides.push((a.min(b), a.max(b), fi));
             }
+        }
+        sides.sort_unstable();
+        sides
+    }
+
+    /// Runs of [`sorted_sides`](Self::sorted_sides) with the same edge: `(edge, faces)`.
+    fn edge_runs(sides: &[Side]) -> impl Iterator<Item = ((usize, usize), &[Side])> {
+        sides
+            .chunk_by(|x, y| (x.0, x.1) == (y.0, y.1))
+            .map(|run| ((run[0].0, run[0].1), run))
+    }
+
+    /// Map from undirected edge to the faces that use it.
+    pub fn edge_faces(&self) -> HashMap<(usize, usize), Vec<usize>> {
+        let sides = self.sorted_sides();
+        let mut m: HashMap<(usize, usize), Vec<usize>> =
+            HashMap::with_capacity(sides.len() / 2 + 1);
+        for (edge, run) in Self::edge_runs(&sides) {
+            m.insert(edge, run.iter().map(|s| s.2).collect());
         }
         m
     }
@@ -176,24 +200,19 @@ impl PolyMesh {
     /// Boundary edges (edges with one face) as `(smaller, larger)` vertex pairs, sorted, so
     /// whatever is built from them comes out in the same order every run.
     pub fn boundary_edges(&self) -> Vec<(usize, usize)> {
-        let mut edges: Vec<(usize, usize)> = self
-            .edge_faces()
-            .into_iter()
-            .filter(|(_, f)| f.len() == 1)
+        let sides = self.sorted_sides();
+        Self::edge_runs(&sides)
+            .filter(|(_, run)| run.len() == 1)
             .map(|(e, _)| e)
-            .collect();
-        edges.sort_unstable();
-        edges
+            .collect()
     }
 
     /// Per vertex: true when it lies on a boundary edge (an edge with one face).
     pub fn boundary_vertices(&self) -> Vec<bool> {
         let mut on = vec![false; self.vertices.len()];
-        for ((a, b), fs) in self.edge_faces() {
-            if fs.len() == 1 {
-                on[a] = true;
-                on[b] = true;
-            }
+        for ((a, b), _) in Self::edge_runs(&self.sorted_sides()).filter(|(_, r)| r.len() == 1) {
+            on[a] = true;
+            on[b] = true;
         }
         on
     }
@@ -239,27 +258,31 @@ impl PolyMesh {
                 return Err(MeshError::Degenerate { face: fi });
             }
         }
-        let mut directed: HashMap<(usize, usize), usize> = HashMap::new();
+        // An edge walked twice in the same direction: the one found first in face order
+        // (the smallest second face) is named.
+        let mut directed: Vec<(usize, usize, usize)> = Vec::with_capacity(self.faces.len() * 4);
         for (fi, f) in self.faces.iter().enumerate() {
             for k in 0..f.len() {
-                let (a, b) = (f[k], f[(k + 1) % f.len()]);
-                if let Some(&other) = directed.get(&(a, b)) {
-                    return Err(MeshError::NonManifoldEdge {
-                        a: a.min(b),
-                        b: a.max(b),
-                        faces: vec![other, fi],
-                    });
-                }
-                directed.insert((a, b), fi);
+                directed.push((f[k], f[(k + 1) % f.len()], fi));
             }
         }
-        let mut faces_per_edge: Vec<((usize, usize), Vec<usize>)> = self
-            .edge_faces()
-            .into_iter()
-            .filter(|(_, fs)| fs.len() > 2)
-            .collect();
-        faces_per_edge.sort();
-        if let Some(((a, b), faces)) = faces_per_edge.into_iter().next() {
+        directed.sort_unstable();
+        let twice = directed
+            .windows(2)
+            .filter(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
+            .min_by_key(|w| (w[1].2, w[0].2));
+        if let Some(w) = twice {
+            let (a, b) = (w[0].0, w[0].1);
+            return Err(MeshError::NonManifoldEdge {
+                a: a.min(b),
+                b: a.max(b),
+                faces: vec![w[0].2, w[1].2],
+            });
+        }
+        // An edge with more than two faces: the first in index order is named.
+        let sides = self.sorted_sides();
+        if let Some(((a, b), run)) = Self::edge_runs(&sides).find(|(_, run)| run.len() > 2) {
+            let faces = run.iter().map(|s| s.2).collect();
             return Err(MeshError::NonManifoldEdge { a, b, faces });
         }
         Ok(())

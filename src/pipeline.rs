@@ -1132,12 +1132,14 @@ fn unengraved_warning(ids: &[&str], st: &fabricate::FabricationSettings) -> Stri
 const INSTALLATION_PREVIEW_WIDTH: u32 = 2400;
 
 /// Text outputs: the surface and model OBJ files and the panel schedule.
+#[allow(clippy::too_many_arguments)] // each is a separate input of the schedules
 fn text_outputs<'a>(
     job: &Job,
     surface_mesh: &PolyMesh,
     mesh: &PolyMesh,
     layout: &'a PanelLayout,
     cut_sheets: &std::sync::OnceLock<export::dxf::CutSheets<'a>>,
+    angle_defects: &[Real],
     structure: Option<&Structure>,
     report: &Report,
 ) -> Result<Vec<OutputFile>, Error> {
@@ -1161,12 +1163,7 @@ fn text_outputs<'a>(
     let ids = cut_sheets
         .get_or_init(|| export::dxf::CutSheets::new(layout))
         .id_placements();
-    let csv = export::csv::panels_csv(
-        layout,
-        &quality::angle_defects(mesh),
-        ids,
-        report.for_fabrication,
-    );
+    let csv = export::csv::panels_csv(layout, angle_defects, ids, report.for_fabrication);
     let mut files = vec![
         ("surface.obj".into(), surface_obj),
         ("model.obj".into(), model_obj),
@@ -1476,6 +1473,8 @@ fn write_outputs(
     };
     // Every part's ID placed once, for the cut sheets and the schedule.
     let cut_sheets = std::sync::OnceLock::new();
+    // Per panel, for the schedule and the viewer alike.
+    let angle_defects = quality::angle_defects(mesh);
     let (text, previews) = std::thread::scope(|scope| {
         let report: &Report = report;
         let dxf = scope.spawn(|| {
@@ -1495,6 +1494,7 @@ fn write_outputs(
                 mesh,
                 layout,
                 &cut_sheets,
+                &angle_defects,
                 structure,
                 report,
             )
@@ -1503,7 +1503,7 @@ fn write_outputs(
                 f.extend(export::viewer::viewer_files(&export::viewer::mesh_model(
                     mesh,
                     layout,
-                    &quality::angle_defects(mesh),
+                    &angle_defects,
                     structure.map(|st| &st.beams),
                     structure.and_then(|st| st.curvature.as_deref()),
                 )));

@@ -176,33 +176,64 @@ pub fn glb(model: &Model) -> Vec<u8> {
         offset += len;
     }
     let bin_len = offset;
-    let mut json = serde_json::json!({
-        "asset": {"version": "2.0", "generator": concat!("panelize ", env!("CARGO_PKG_VERSION"))},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"name": "model"}],
-        "extras": {"panelize": extras},
-    });
+    // The part list is serialised straight from its structs: through a `serde_json::Value`
+    // it cost a map per part, most of the file's time on large models.
+    #[derive(Serialize)]
+    struct PanelizeExtras<'a> {
+        panelize: &'a Extras<'a>,
+    }
+    #[derive(Serialize)]
+    struct Gltf<'a> {
+        asset: serde_json::Value,
+        scene: usize,
+        scenes: serde_json::Value,
+        nodes: serde_json::Value,
+        extras: PanelizeExtras<'a>,
+        #[serde(flatten)]
+        geometry: serde_json::Map<String, serde_json::Value>,
+    }
+    let mut nodes = serde_json::json!([{"name": "model"}]);
+    let mut geometry = serde_json::Map::new();
     // glTF forbids empty primitives and accessors: an empty model is a node without a mesh.
     if n_vertices > 0 {
-        json["nodes"][0]["mesh"] = 0.into();
-        json["meshes"] = serde_json::json!([{"name": "parts", "primitives": [{
-            "attributes": {"POSITION": 0, "NORMAL": 1, "_PART": 2},
-            "indices": 3,
-            "mode": 4
-        }]}]);
-        json["buffers"] = serde_json::json!([{"byteLength": bin_len}]);
-        json["bufferViews"] = buffer_views.into();
-        json["accessors"] = serde_json::json!([
-            {"bufferView": 0, "componentType": 5126, "count": n_vertices, "type": "VEC3",
-             "min": lo, "max": hi},
-            {"bufferView": 1, "componentType": 5126, "count": n_vertices, "type": "VEC3"},
-            {"bufferView": 2, "componentType": 5126, "count": n_vertices, "type": "SCALAR",
-             "min": [0.0], "max": [(model.parts.len().max(1) - 1) as f32]},
-            {"bufferView": 3, "componentType": 5125, "count": n_vertices, "type": "SCALAR",
-             "min": [0], "max": [n_vertices - 1]},
-        ]);
+        nodes[0]["mesh"] = 0.into();
+        geometry.insert(
+            "meshes".into(),
+            serde_json::json!([{"name": "parts", "primitives": [{
+                "attributes": {"POSITION": 0, "NORMAL": 1, "_PART": 2},
+                "indices": 3,
+                "mode": 4
+            }]}]),
+        );
+        geometry.insert(
+            "buffers".into(),
+            serde_json::json!([{"byteLength": bin_len}]),
+        );
+        geometry.insert("bufferViews".into(), buffer_views.into());
+        geometry.insert(
+            "accessors".into(),
+            serde_json::json!([
+                {"bufferView": 0, "componentType": 5126, "count": n_vertices, "type": "VEC3",
+                 "min": lo, "max": hi},
+                {"bufferView": 1, "componentType": 5126, "count": n_vertices, "type": "VEC3"},
+                {"bufferView": 2, "componentType": 5126, "count": n_vertices, "type": "SCALAR",
+                 "min": [0.0], "max": [(model.parts.len().max(1) - 1) as f32]},
+                {"bufferView": 3, "componentType": 5125, "count": n_vertices, "type": "SCALAR",
+                 "min": [0], "max": [n_vertices - 1]},
+            ]),
+        );
     }
+    let json = Gltf {
+        asset: serde_json::json!({
+            "version": "2.0",
+            "generator": concat!("panelize ", env!("CARGO_PKG_VERSION"))
+        }),
+        scene: 0,
+        scenes: serde_json::json!([{"nodes": [0]}]),
+        nodes,
+        extras: PanelizeExtras { panelize: &extras },
+        geometry,
+    };
     let mut json = serde_json::to_vec(&json).expect("glTF JSON serialises");
     pad(&mut json, b' ');
     let mut bin = Vec::with_capacity(bin_len + 3);
