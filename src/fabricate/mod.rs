@@ -3,6 +3,7 @@
 
 pub mod axes;
 pub mod beams;
+pub mod bottom_left;
 pub mod clash;
 pub mod geometry;
 pub mod hotwire;

@@ -1,6 +1,8 @@
 //! Nesting: parts turned to their smallest bounding rectangle and packed in shelves on stock
-//! sheets; sheets lie side by side in one drawing at 1:1.
+//! sheets, then the last sheets emptied part by part into the room the shelves leave; sheets
+//! lie side by side in one drawing at 1:1.
 
+use super::bottom_left;
 use super::geometry::{
     self, bounds, point_in_polygon, rotate, segment_distance, segments_intersect,
 };
@@ -612,8 +614,154 @@ fn make_units(panels: &[Panel], gap: Real) -> Vec<Unit> {
 /// decreasing height (ties by panel order), a pair that no shelf holds may fill the ends of
 /// two shelves triangle by triangle, and the filled shelves are stacked onto sheets (each
 /// sheet the tallest shelf left, then the tallest that still fits above, again and again);
-/// sheets are numbered fullest first.
+/// sheets are numbered fullest first. Up to [`BOTTOM_LEFT_MAX_PARTS`] parts, the last sheets
+/// are then emptied into the room the rows leave ([`empty_last_sheets`]).
 pub fn nest_panels(
+    panels: Vec<Panel>,
+    settings: &FabricationSettings,
+) -> Result<PanelLayout, FabricationError> {
+    let mut layout = nest_in_shelves(panels, settings)?;
+    if layout.panels.len() <= BOTTOM_LEFT_MAX_PARTS {
+        let before = layout.clone();
+        empty_last_sheets(&mut layout);
+        if verify_layout(&layout).is_err() {
+            return Ok(before);
+        }
+    }
+    Ok(layout)
+}
+
+/// Part counts up to which the last sheets are emptied into the others (each part tried on
+/// every earlier sheet; beyond this the shelves alone are kept).
+const BOTTOM_LEFT_MAX_PARTS: usize = 5000;
+
+/// Empties the last sheets, one by one, into the room left on the others: each part of the
+/// last sheet, largest first, goes bottom-left ([`bottom_left::Board::spot`]) onto the
+/// emptiest earlier sheet that holds it, so the sheets even out; the first sheet that keeps a
+/// part ends the pass as the remnant. Sheets are then numbered fullest first again.
+fn empty_last_sheets(layout: &mut PanelLayout) {
+    let st = layout.settings.clone();
+    let (sw, sh, m) = (st.sheet_width, st.sheet_height, st.margin);
+    let gap = st.spacing.max(MIN_CLEARANCE);
+    let origin = |k: usize| Vec2::new(k as Real * (sw + st.sheet_gap), 0.0) + Vec2::repeat(m);
+    // Per panel: 0-based sheet, rotation, translation within the sheet's usable area.
+    let mut at: Vec<(usize, Real, Vec2)> = layout
+        .placements
+        .iter()
+        .map(|p| (p.sheet - 1, p.rotation, p.translation - origin(p.sheet - 1)))
+        .collect();
+    let outline = |i: usize, (_, r, t): (usize, Real, Vec2)| -> Vec<Vec2> {
+        layout.panels[i]
+            .cut
+            .iter()
+            .map(|c| rotate(c, r) + t)
+            .collect()
+    };
+    let count = layout.sheets.len();
+    let mut on: Vec<Vec<usize>> = vec![Vec::new(); count];
+    for (i, a) in at.iter().enumerate() {
+        on[a.0].push(i);
+    }
+    let mut boards: Vec<bottom_left::Board> = on
+        .iter()
+        .map(|parts| {
+            let outlines: Vec<Vec<Vec2>> = parts.iter().map(|&i| outline(i, at[i])).collect();
+            bottom_left::Board::new(
+                sw - 2.0 * m,
+                sh - 2.0 * m,
+                gap,
+                outlines.iter().map(Vec::as_slice),
+            )
+        })
+        .collect();
+    let area = |i: usize| layout.panels[i].area;
+    let mut fill: Vec<Real> = on
+        .iter()
+        .map(|p| p.iter().map(|&i| area(i)).sum())
+        .collect();
+    let mut moved = false;
+    let mut last = count;
+    while last > 1 {
+        let s = last - 1;
+        let mut parts = on[s].clone();
+        parts.sort_by(|&a, &b| area(b).total_cmp(&area(a)).then(a.cmp(&b)));
+        let mut kept = Vec::new();
+        for &i in &parts {
+            // The emptiest sheet with room first, so the sheets even out.
+            let mut targets: Vec<usize> = (0..s).collect();
+            targets.sort_by(|&a, &b| fill[a].total_cmp(&fill[b]).then(a.cmp(&b)));
+            let cut = &layout.panels[i].cut;
+            let found = targets
+                .iter()
+                .find_map(|&k| boards[k].spot(cut).map(|(r, t)| (k, r, t)));
+            match found {
+                Some((k, r, t)) => {
+                    boards[k].add(&outline(i, (k, r, t)));
+                    on[k].push(i);
+                    fill[k] += area(i);
+                    fill[s] -= area(i);
+                    at[i] = (k, r, t);
+                    moved = true;
+                }
+                None => kept.push(i),
+            }
+        }
+        on[s] = kept;
+        if !on[s].is_empty() {
+            break;
+        }
+        on.truncate(s);
+        boards.truncate(s);
+        fill.truncate(s);
+        last = s;
+    }
+    if !moved {
+        return;
+    }
+    // Fullest first, as the shelves number them.
+    let mut by_fill: Vec<usize> = (0..on.len()).collect();
+    by_fill.sort_by(|&a, &b| fill[b].total_cmp(&fill[a]).then(a.cmp(&b)));
+    let mut number = vec![0; on.len()];
+    for (n, &k) in by_fill.iter().enumerate() {
+        number[k] = n;
+    }
+    let mut sheets: Vec<Sheet> = (0..on.len())
+        .map(|k| Sheet {
+            number: k + 1,
+            origin: origin(k) - Vec2::repeat(m),
+            width: sw,
+            height: sh,
+            parts: Vec::new(),
+            part_area: 0.0,
+            utilisation: 0.0,
+        })
+        .collect();
+    for (k, parts) in on.iter().enumerate() {
+        let n = number[k];
+        for &i in parts {
+            let (_, r, t) = at[i];
+            let translation = t + origin(n);
+            let p = &mut layout.placements[i];
+            p.sheet = n + 1;
+            p.rotation = r;
+            p.translation = translation;
+            p.outline = layout.panels[i]
+                .cut
+                .iter()
+                .map(|c| rotate(c, r) + translation)
+                .collect();
+            sheets[n].parts.push(i);
+            sheets[n].part_area += layout.panels[i].area;
+        }
+    }
+    for sheet in &mut sheets {
+        sheet.utilisation = sheet.part_area / (sw * sh);
+    }
+    layout.sheets = sheets;
+}
+
+/// The shelf layout: see [`nest_panels`].
+fn nest_in_shelves(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
 ) -> Result<PanelLayout, FabricationError> {

@@ -1,0 +1,303 @@
+//! Bottom-left placement on no-fit polygons: where on a sheet already holding parts one more
+//! part fits, at the lowest, then leftmost, place in whichever of its turns (each hull edge
+//! along x or y, on either side) gets it lowest. The shelf nester ([`super::nesting`]) uses it
+//! to empty its last sheets into the room its rows leave: where parts are large against the
+//! sheet (a gridshell's 1.4 m triangles on 6 m × 3.2 m glass) every row ends in a strip that
+//! a triangle stood on end still fills.
+//!
+//! Where a part may go is exact for convex parts: it may not overlap another part grown by the
+//! spacing, which is the no-fit polygon `grown(A) ⊕ (−P)` of the two convex hulls; growing
+//! by moving each hull edge out (mitred corners) keeps at least the spacing everywhere. A part
+//! that is not convex is placed by its hull, so it keeps more than the spacing.
+
+use super::geometry::{convex_hull, rotate};
+use crate::math::{Real, Vec2};
+
+/// Slack (drawing units) on the containment and overlap tests, so touching counts as clear.
+const EPS: Real = 1e-7;
+/// Turns tried per part: each of its longest hull edges along x and along y, on both sides.
+const MAX_EDGES: usize = 6;
+
+/// A part placed on a sheet: its grown hull, for the no-fit polygons of later parts.
+#[derive(Clone)]
+struct Placed {
+    grown: Vec<Vec2>,
+    lo: Vec2,
+    hi: Vec2,
+}
+
+/// One turn of a part: its hull turned and moved so its bounding box starts at the origin.
+struct Turn {
+    rotation: Real,
+    /// Shift from the turned outline to the box-at-origin outline.
+    shift: Vec2,
+    hull: Vec<Vec2>,
+    size: Vec2,
+}
+
+/// A convex polygon (counter-clockwise) grown by `d`: every edge moved out by `d`, corners
+/// mitred (cut short where very sharp, still outside the disc of radius `d`). The mitres keep
+/// parts a little further apart at sharp corners than the spacing asks; on a gridshell's
+/// triangles that greedy placement found a sheet fewer than with tighter corners.
+fn grow(hull: &[Vec2], d: Real) -> Vec<Vec2> {
+    let n = hull.len();
+    if n < 3 || d <= 0.0 {
+        return hull.to_vec();
+    }
+    let mut out = Vec::with_capacity(2 * n);
+    for k in 0..n {
+        let (prev, p, next) = (hull[(k + n - 1) % n], hull[k], hull[(k + 1) % n]);
+        let (e0, e1) = ((p - prev).normalize(), (next - p).normalize());
+        // Outward normals of a counter-clockwise polygon.
+        let (n0, n1) = (Vec2::new(e0.y, -e0.x), Vec2::new(e1.y, -e1.x));
+        let bis = n0 + n1;
+        let cos_half = (0.5 * (1.0 + n0.dot(&n1))).max(0.0).sqrt();
+        if cos_half > 0.25 && bis.norm() > 1e-12 {
+            out.push(p + bis.normalize() * (d / cos_half));
+        } else {
+            // A needle corner: two points, each on one moved edge, cut the mitre short.
+            out.push(p + n0 * d + e0 * d);
+            out.push(p + n1 * d - e1 * d);
+        }
+    }
+    convex_hull(&out)
+}
+
+/// Minkowski sum of two convex polygons (counter-clockwise): the hull of the vertex sums.
+fn minkowski(a: &[Vec2], b: &[Vec2]) -> Vec<Vec2> {
+    let mut sums = Vec::with_capacity(a.len() * b.len());
+    for p in a {
+        for q in b {
+            sums.push(p + q);
+        }
+    }
+    convex_hull(&sums)
+}
+
+/// Whether `p` lies strictly inside the convex polygon (counter-clockwise), by more than `EPS`.
+fn strictly_inside(p: &Vec2, poly: &[Vec2]) -> bool {
+    let n = poly.len();
+    n >= 3
+        && (0..n).all(|k| {
+            let (a, b) = (poly[k], poly[(k + 1) % n]);
+            let e = b - a;
+            let len = e.norm();
+            len > 0.0 && (e.x * (p.y - a.y) - e.y * (p.x - a.x)) / len > EPS
+        })
+}
+
+/// Intersection point of segments `ab` and `cd`, if they cross or touch.
+fn crossing(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> Option<Vec2> {
+    let (r, s) = (b - a, d - c);
+    let den = r.x * s.y - r.y * s.x;
+    if den.abs() < 1e-15 {
+        return None;
+    }
+    let w = c - a;
+    let t = (w.x * s.y - w.y * s.x) / den;
+    let u = (w.x * r.y - w.y * r.x) / den;
+    ((-1e-12..=1.0 + 1e-12).contains(&t) && (-1e-12..=1.0 + 1e-12).contains(&u)).then(|| a + r * t)
+}
+
+/// The turns of a part: each of its longest hull edges along +x with the part above it, and
+/// the three quarter turns more.
+fn turns(cut: &[Vec2]) -> Vec<Turn> {
+    let hull = convex_hull(cut);
+    let n = hull.len();
+    let mut edges: Vec<(Real, usize)> = (0..n)
+        .map(|k| ((hull[(k + 1) % n] - hull[k]).norm(), k))
+        .collect();
+    edges.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut out = Vec::new();
+    for &(len, k) in edges.iter().take(MAX_EDGES) {
+        if len <= 0.0 {
+            continue;
+        }
+        let e = hull[(k + 1) % n] - hull[k];
+        for quarter in 0..4 {
+            let rotation = -e.y.atan2(e.x) + quarter as Real * std::f64::consts::FRAC_PI_2;
+            let turned: Vec<Vec2> = hull.iter().map(|p| rotate(p, rotation)).collect();
+            let lo = turned
+                .iter()
+                .fold(Vec2::repeat(Real::INFINITY), |m, p| m.inf(p));
+            let hi = turned
+                .iter()
+                .fold(Vec2::repeat(Real::NEG_INFINITY), |m, p| m.sup(p));
+            out.push(Turn {
+                rotation,
+                shift: -lo,
+                hull: turned.iter().map(|p| p - lo).collect(),
+                size: hi - lo,
+            });
+        }
+    }
+    out
+}
+
+/// The lowest, then leftmost, translation of `turn` inside a `w × h` area that keeps clear of
+/// every placed part, or `None`.
+fn lowest_spot(placed: &[Placed], turn: &Turn, w: Real, h: Real) -> Option<Vec2> {
+    let (xmax, ymax) = (w - turn.size.x, h - turn.size.y);
+    if xmax < -EPS || ymax < -EPS {
+        return None;
+    }
+    let (xmax, ymax) = (xmax.max(0.0), ymax.max(0.0));
+    let neg: Vec<Vec2> = turn.hull.iter().map(|p| -p).collect();
+    // No-fit polygons of the parts whose boxes the part's reach can touch.
+    let nfps: Vec<(Vec<Vec2>, Vec2, Vec2)> = placed
+        .iter()
+        .map(|a| {
+            let poly = minkowski(&a.grown, &neg);
+            (poly, a.lo - turn.size, a.hi)
+        })
+        .collect();
+    let inside = |p: &Vec2| p.x >= -EPS && p.y >= -EPS && p.x <= xmax + EPS && p.y <= ymax + EPS;
+    let free = |p: &Vec2| {
+        nfps.iter().all(|(poly, lo, hi)| {
+            p.x <= lo.x || p.y <= lo.y || p.x >= hi.x || p.y >= hi.y || !strictly_inside(p, poly)
+        })
+    };
+    let mut candidates: Vec<Vec2> = vec![
+        Vec2::new(0.0, 0.0),
+        Vec2::new(xmax, 0.0),
+        Vec2::new(0.0, ymax),
+        Vec2::new(xmax, ymax),
+    ];
+    let frame = [
+        (Vec2::new(0.0, 0.0), Vec2::new(xmax, 0.0)),
+        (Vec2::new(xmax, 0.0), Vec2::new(xmax, ymax)),
+        (Vec2::new(xmax, ymax), Vec2::new(0.0, ymax)),
+        (Vec2::new(0.0, ymax), Vec2::new(0.0, 0.0)),
+    ];
+    for (i, (poly, lo, hi)) in nfps.iter().enumerate() {
+        let n = poly.len();
+        candidates.extend(poly.iter().copied());
+        for k in 0..n {
+            let (a, b) = (poly[k], poly[(k + 1) % n]);
+            for &(c, d) in &frame {
+                candidates.extend(crossing(a, b, c, d));
+            }
+            for (other, olo, ohi) in &nfps[i + 1..] {
+                if olo.x > hi.x || olo.y > hi.y || ohi.x < lo.x || ohi.y < lo.y {
+                    continue;
+                }
+                let m = other.len();
+                for j in 0..m {
+                    candidates.extend(crossing(a, b, other[j], other[(j + 1) % m]));
+                }
+            }
+        }
+    }
+    candidates.retain(|p| inside(p));
+    candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
+    candidates
+        .into_iter()
+        .find(|p| free(p))
+        .map(|p| Vec2::new(p.x.clamp(0.0, xmax), p.y.clamp(0.0, ymax)))
+}
+
+/// One sheet's usable area (origin at its lower-left corner) and the parts on it.
+#[derive(Clone)]
+pub struct Board {
+    width: Real,
+    height: Real,
+    gap: Real,
+    placed: Vec<Placed>,
+}
+
+impl Board {
+    /// A `width × height` area holding `outlines` (in its frame), parts kept `gap` apart.
+    pub fn new<'a>(
+        width: Real,
+        height: Real,
+        gap: Real,
+        outlines: impl IntoIterator<Item = &'a [Vec2]>,
+    ) -> Board {
+        let mut board = Board {
+            width,
+            height,
+            gap,
+            placed: Vec::new(),
+        };
+        for o in outlines {
+            board.add(o);
+        }
+        board
+    }
+
+    /// Takes one more outline (in the board's frame) as placed.
+    pub fn add(&mut self, outline: &[Vec2]) {
+        let grown = grow(&convex_hull(outline), self.gap + EPS);
+        let lo = grown
+            .iter()
+            .fold(Vec2::repeat(Real::INFINITY), |m, q| m.inf(q));
+        let hi = grown
+            .iter()
+            .fold(Vec2::repeat(Real::NEG_INFINITY), |m, q| m.sup(q));
+        self.placed.push(Placed { grown, lo, hi });
+    }
+
+    /// The lowest, then leftmost, place for `cut` (panel coordinates) over its turns:
+    /// `(rotation, translation)` so that `rotate(c, rotation) + translation` lies in the board's
+    /// frame, clear of every part; `None` when no turn fits.
+    pub fn spot(&self, cut: &[Vec2]) -> Option<(Real, Vec2)> {
+        let mut best: Option<(Vec2, &Turn)> = None;
+        let turns = turns(cut);
+        for turn in &turns {
+            if let Some(p) = lowest_spot(&self.placed, turn, self.width, self.height)
+                && best
+                    .as_ref()
+                    .is_none_or(|(b, _)| p.y < b.y - EPS || (p.y <= b.y + EPS && p.x < b.x - EPS))
+            {
+                best = Some((p, turn));
+            }
+        }
+        best.map(|(p, turn)| (turn.rotation, turn.shift + p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grown_square_keeps_its_distance() {
+        let sq = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+        ];
+        let g = grow(&sq, 0.5);
+        let lo = g.iter().fold(Vec2::repeat(9.0), |m, p| m.inf(p));
+        assert!((lo - Vec2::new(-0.5, -0.5)).norm() < 1e-12, "{lo:?}");
+    }
+
+    #[test]
+    fn right_triangles_interlock() {
+        // A 2.05 m × 1.05 m area holding a square of two right triangles (1 m legs, 0.01 apart
+        // along their hypotenuses) at its left: the room to its right is a square's worth, so
+        // two more triangles fit only where they pair up too, and a third does not.
+        let tri = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 1.0),
+        ];
+        let off = 0.01 / std::f64::consts::SQRT_2;
+        let other: Vec<Vec2> = tri
+            .iter()
+            .map(|c| Vec2::new(1.0 + off, 1.0 + off) - c)
+            .collect();
+        let mut board = Board::new(2.05, 1.05, 0.01, [&tri[..], &other[..]]);
+        for k in 0..2 {
+            let (r, t) = board.spot(&tri).unwrap_or_else(|| panic!("triangle {k}"));
+            let placed: Vec<Vec2> = tri.iter().map(|c| rotate(c, r) + t).collect();
+            for p in &placed {
+                assert!(p.x > -1e-9 && p.y > -1e-9 && p.x < 2.05 + 1e-9 && p.y < 1.05 + 1e-9);
+                assert!(p.x > 1.0, "{p:?} is over the square");
+            }
+            board.add(&placed);
+        }
+        assert!(board.spot(&tri).is_none(), "a fifth has no room");
+    }
+}
