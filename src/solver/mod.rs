@@ -122,7 +122,8 @@ pub struct SolverSettings {
     /// energy with weight `damping²` (raised automatically after a step that fails to lower it).
     pub damping: Real,
     /// Largest vertex move of one iteration, in mean edge lengths: longer steps are scaled
-    /// down, so early steps on far-from-planar layouts cannot fold faces.
+    /// down, so early steps on far-from-planar layouts cannot fold faces. Not applied to the
+    /// projection steps after `polish_below` is reached.
     pub max_step: Real,
     /// Weight of the rows that keep every panel corner at least 5° from straight, so panels
     /// stay convex while strong closeness pulls them toward the surface (e.g. 1 with a
@@ -592,6 +593,12 @@ pub fn optimise<'a>(
                 energy = eng.evaluate(k);
                 base *= POLISH_DAMPING;
                 damping = base;
+                // The step limit guards the shaping steps of a far-from-planar layout; the
+                // projection steps must be taken whole to converge quadratically (held to
+                // 0.1 edge lengths, the finest level of a 200 × 200 designer grid converged
+                // linearly, 11 iterations instead of 5). A step that folds a panel is still
+                // undone.
+                eng.max_step = Real::INFINITY;
             }
             let record = IterationRecord {
                 iteration: k,
