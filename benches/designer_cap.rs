@@ -2,7 +2,7 @@
 //! spherical cap, in metres, given as `model.init` with the cap as a triangle design mesh (the
 //! 40 × 40 case is `tests/designer_grid.rs`). Runs the real `panelize` binary and prints size,
 //! levels, iterations and final figures per level, the figures re-measured from `model.obj`
-//! against the given mesh, time per stage, wall time and peak memory. Run with
+//! against the given mesh, time per stage, wall and CPU time and peak memory. Run with
 //! `cargo bench --bench designer_cap` (optionally followed by the grid size, e.g. `-- 100`).
 
 use panelize::mesh::PolyMesh;
@@ -74,6 +74,16 @@ fn peak_kb(pid: u32) -> Option<u64> {
         .ok()
 }
 
+/// CPU time (user, system) the process `pid` has used so far, seconds (Linux clock ticks of
+/// 1/100 s): the machine may be shared, so wall time alone says little.
+fn cpu_s(pid: u32) -> Option<(f64, f64)> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name (which may hold spaces): state is field 3, utime 14.
+    let mut f = s.rsplit_once(')')?.1.split_whitespace().skip(11);
+    let tick = |v: Option<&str>| v?.parse::<f64>().ok().map(|t| t / 100.0);
+    Some((tick(f.next())?, tick(f.next())?))
+}
+
 fn main() {
     let n: usize = std::env::args()
         .skip(1)
@@ -102,9 +112,13 @@ fn main() {
         .spawn()
         .expect("binary starts");
     let mut peak = 0;
+    let mut cpu = (f64::NAN, f64::NAN);
     let status = loop {
         if let Some(kb) = peak_kb(child.id()) {
             peak = peak.max(kb);
+        }
+        if let Some(c) = cpu_s(child.id()) {
+            cpu = c;
         }
         if let Some(s) = child.try_wait().expect("wait") {
             break s;
@@ -120,9 +134,14 @@ fn main() {
         }
     };
     println!(
-        "cap {n} × {n} quads (design mesh {} triangles): exit {:?}, wall {wall:.2} s, peak memory {:.0} MB",
+        "cap {n} × {n} quads (design mesh {} triangles): exit {:?}, wall {wall:.2} s, \
+         CPU {:.2} s (user {:.2} s + system {:.2} s, to the last {} ms sample), peak memory {:.0} MB",
         2 * DESIGN_CELLS * DESIGN_CELLS,
         status.code(),
+        cpu.0 + cpu.1,
+        cpu.0,
+        cpu.1,
+        POLL.as_millis(),
         peak as f64 / 1024.0
     );
     for (k, level) in report["levels"]
