@@ -192,8 +192,8 @@ impl Refine {
         solved: &PolyMesh,
         surface: &dyn Surface,
     ) -> Result<PolyMesh, Error> {
-        // Either way the finer net starts off the surface (subdivision shrinks it, bilinear
-        // points sit on the coarse faces' chords): it starts the next level on it.
+        // Either way the finer net starts off the surface (subdivision shrinks it, the cubic
+        // through the solved coarse net only approximates it): it starts the next level on it.
         let mut mesh = match self {
             Refine::Designer(h) => h.refine(level, solved),
             Refine::Subdivide => {
