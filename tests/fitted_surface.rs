@@ -149,12 +149,16 @@ enum PlanarityBar {
 /// curvatures differ by more than 10 %, Gaussian curvature within 1 % of its range, the fit's
 /// principal net within a factor 2 of the built-in's planarity) hold for the height fields
 /// (wave, hypar) and, but for the planarity factor, for the torus patch fitted over its
-/// conformal parametrisation. The surface of revolution misses the Gaussian bar by a hair
-/// (1.09 %, right at a knot of its C2 profile spline, where its curvature has a kink); the dome
-/// (cut open along its seam) reaches 2.5 %, within one row of vertices of its opening, where
-/// the mesh's cells have an aspect of 3.4 and the parametrisation is sparsest (0.5 % elsewhere);
-/// their bars here are the measured levels with a margin. The surfaces of revolution have
-/// exact principal nets (planarity 1e-15), so their fits get an absolute planarity bar.
+/// conformal parametrisation, and for the dome (cut open along its seam) fitted over its
+/// conformal map with the rows evened out half-way (0.8 %; 2.5 % over the conformal map
+/// itself, within a row of its opening, where that map has about one row of vertices per
+/// control span). The surface of revolution misses the Gaussian bar by a hair (1.09 %): its
+/// natural C2 profile spline has a kink of curvature at each knot (Gaussian curvature
+/// continuous, its derivative not), and the least-squares fit rings around it over a few
+/// spans, by an amount that depends on where the fit's uniform knots fall (evening out its
+/// rows, which moves them, gave 0.3 % to 3 %); it needs a knot at the kink. Its bar is the
+/// measured level with a margin. The surfaces of revolution have exact principal nets
+/// (planarity 1e-15), so their fits get an absolute planarity bar.
 /// Checked outside a 2 % margin along the edges.
 #[test]
 fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
@@ -200,9 +204,8 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             (60, 240),
             1800.0,
             Bars {
-                angle_deg: 1.0,
-                gaussian: 0.03,
-                planarity: Absolute(6e-4),
+                planarity: Absolute(3e-4),
+                ..issue
             },
         ),
     ];
