@@ -1678,11 +1678,12 @@ mod tests {
         let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
         let map = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
         let mut s = map_samples(&mesh, &tris, map);
+        // The parameter constant along a ring.
         let k = {
             let (a, b) = (s.uv[0], s.uv[nt]);
             usize::from((a[0] - b[0]).abs() > (a[1] - b[1]).abs())
         };
-        let ring = |s: &Samples, r: usize| s.uv[r * (nt + 1) + nt / 2][1 - k];
+        let ring = |s: &Samples, r: usize| s.uv[r * (nt + 1) + nt / 2][k];
         let spread = |s: &Samples| {
             let gaps: Vec<Real> = (0..nr)
                 .map(|r| (ring(s, r + 1) - ring(s, r)).abs())
@@ -1694,10 +1695,11 @@ mod tests {
         let area = (s.dom.0[1] - s.dom.0[0]) * (s.dom.1[1] - s.dom.1[0]);
         even_out(&mut s, &tris);
         let after = spread(&s);
+        eprintln!("ring gaps vary {before:.2}-fold, evened out {after:.2}-fold");
         assert!(before > 5.0 && after < 0.5 * before, "{before} -> {after}");
         // Rings stay lines of constant parameter, the rectangle keeps its area.
         for r in 0..=nr {
-            let vals: Vec<Real> = (0..=nt).map(|c| s.uv[r * (nt + 1) + c][1 - k]).collect();
+            let vals: Vec<Real> = (0..=nt).map(|c| s.uv[r * (nt + 1) + c][k]).collect();
             let (lo, hi) = vals
                 .iter()
                 .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| {
