@@ -1111,7 +1111,7 @@ fn even_out(s: &mut Samples, tris: &[[usize; 3]]) {
             let slopes: Vec<Real> = (0..=200).map(|j| warp.slope(j as Real / 200.0)).collect();
             let ratio = slopes.iter().copied().fold(0.0, Real::max)
                 / slopes.iter().copied().fold(Real::INFINITY, Real::min);
-            if !(ratio > WARP_MIN_RATIO) {
+            if ratio.is_nan() || ratio <= WARP_MIN_RATIO {
                 continue;
             }
             warped = true;
