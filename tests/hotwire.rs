@@ -3,6 +3,7 @@
 //! wire's deviation from the design surface, all re-measured from the written files.
 
 mod common;
+mod linuxcnc;
 
 use panelize::export::gcode::write_hotwire;
 use panelize::fabricate::hotwire::{
@@ -15,7 +16,6 @@ use panelize::surfaces::{
 };
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::Command;
 
 /// The hyperbolic paraboloid `z = x·y / c` over `|x| ≤ hx`, `|y| ≤ hy`.
 fn hypar(c: Real, hx: Real, hy: Real) -> Analytic<Hypar> {
@@ -192,26 +192,6 @@ fn read_with_pygcode(files: &[std::path::PathBuf]) -> Option<Vec<(Vec<Move>, Vec
     )
 }
 
-/// LinuxCNC's standalone interpreter, when installed.
-fn rs274_check(file: &Path) {
-    let Ok(out) = Command::new("rs274").arg("-g").arg(file).output() else {
-        eprintln!(
-            "rs274 (Debian package linuxcnc-uspace) is not installed: skipping the LinuxCNC interpreter check"
-        );
-        return;
-    };
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(
-        out.status.success() && !text.to_lowercase().contains("error"),
-        "rs274 rejects {}:\n{text}",
-        file.display()
-    );
-}
-
 /// Smallest synchronised distance of `p = [x, y, u, v]` from the replayed cutting polyline:
 /// the worse tower's distance at one common move parameter.
 fn replay_distance(path: &[[Real; 4]], p: [Real; 4]) -> Real {
@@ -299,9 +279,45 @@ fn check_case(case: &Case, dir: &Path) -> Real {
             m["id"]
         );
     }
-    if p.axes == ['X', 'Y', 'U', 'V'] {
-        for file in &files {
-            rs274_check(file);
+    let inside = |x: Real, y: Real, e: &panelize::fabricate::hotwire::Envelope| {
+        x >= e.x_min_mm - 1e-6
+            && x <= e.x_max_mm + 1e-6
+            && y >= e.y_min_mm - 1e-6
+            && y <= e.y_max_mm + 1e-6
+    };
+    let inside_both =
+        |q: [Real; 4]| inside(q[0], q[1], &p.first_tower) && inside(q[2], q[3], &p.second_tower);
+    // LinuxCNC's interpreter reads every program on a machine with the profile's axes; its
+    // canonical moves pass through every ruling's tower positions.
+    if let Some(lcnc) = linuxcnc::interpreter() {
+        for (m, file) in moulds.iter().zip(&files) {
+            let moves = lcnc.read(file, p.axes);
+            for mv in &moves {
+                assert!(
+                    inside_both(mv.pos),
+                    "{}: LinuxCNC position {:?} outside the envelope",
+                    m["id"],
+                    mv.pos
+                );
+            }
+            let path = linuxcnc::cutting_path(&moves);
+            let rows: Vec<_> = rulings.iter().filter(|r| r["mould"] == m["id"]).collect();
+            assert!(rows.len() >= 2, "{}: {} rulings", m["id"], rows.len());
+            for row in rows {
+                let q = [
+                    f(row, "x_mm"),
+                    f(row, "y_mm"),
+                    f(row, "u_mm"),
+                    f(row, "v_mm"),
+                ];
+                let e = linuxcnc::path_distance(&path, q);
+                assert!(
+                    e <= 0.01,
+                    "{} ruling {}: LinuxCNC's replay is {e} mm away",
+                    m["id"],
+                    row["index"]
+                );
+            }
         }
     }
     let mut max_dev: Real = 0.0;
@@ -318,12 +334,6 @@ fn check_case(case: &Case, dir: &Path) -> Real {
     let Some(read) = read_with_pygcode(&files) else {
         eprintln!("Python 3 is not available: skipping the G-code replay checks");
         return max_dev;
-    };
-    let inside = |x: Real, y: Real, e: &panelize::fabricate::hotwire::Envelope| {
-        x >= e.x_min_mm - 1e-6
-            && x <= e.x_max_mm + 1e-6
-            && y >= e.y_min_mm - 1e-6
-            && y <= e.y_max_mm + 1e-6
     };
     for ((m, (moves, ms)), file) in moulds.iter().zip(&read).zip(&files) {
         let id = &m["id"];
@@ -343,10 +353,7 @@ fn check_case(case: &Case, dir: &Path) -> Real {
                 q.iter().all(|v| v.is_finite()),
                 "{id}: a move without all four axes: {mv:?}"
             );
-            assert!(
-                inside(q[0], q[1], &p.first_tower) && inside(q[2], q[3], &p.second_tower),
-                "{id}: {q:?}"
-            );
+            assert!(inside_both(q), "{id}: {q:?}");
         }
         let first_cut = moves.iter().position(|m| !m.rapid).unwrap();
         let last_cut = moves.iter().rposition(|m| !m.rapid).unwrap();
@@ -710,4 +717,46 @@ fn user_profile_file_errors_name_the_key() {
         MachineProfile::load(path.to_str().unwrap()).unwrap().name,
         "mine"
     );
+}
+
+/// The interpreter the programs are checked with is a strict X Y U V machine: it refuses a
+/// letter such a machine does not have and an inverse-time move without F, reads a valid
+/// program's positions in mm, and the X Y Z A reader (the standalone `rs274`) refuses U.
+#[test]
+fn linuxcnc_interpreter_is_a_strict_xyuv_machine() {
+    let Some(lcnc) = linuxcnc::interpreter() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let xyuv = ['X', 'Y', 'U', 'V'];
+    let good = write(
+        "good.ngc",
+        "G21 G90\nG0 X10 Y20 U30 V40\nG93\nG1 X11.5 Y20 U31.25 V40 F2\nM2\n",
+    );
+    let moves = lcnc.read_python(&good, xyuv).unwrap();
+    assert_eq!(moves.len(), 2, "{moves:?}");
+    assert!(moves[0].rapid && !moves[1].rapid);
+    for (got, want) in moves[1].pos.iter().zip([11.5, 20.0, 31.25, 40.0]) {
+        assert!((got - want).abs() < 1e-9, "{moves:?}");
+    }
+    let z = write("z.ngc", "G21 G90\nG1 X1 Y1 Z1 V1 F100\nM2\n");
+    let e = lcnc.read_python(&z, xyuv).unwrap_err();
+    assert!(e.contains("Bad character 'z'"), "{e}");
+    let no_f = write("nof.ngc", "G21 G90\nG93\nG1 X1 Y1 U1 V1\nM2\n");
+    let e = lcnc.read_python(&no_f, xyuv).unwrap_err();
+    assert!(e.contains("F word missing"), "{e}");
+    let e = lcnc.read_rs274(&good, ['X', 'Y', 'Z', 'A']).unwrap_err();
+    assert!(e.to_lowercase().contains("bad character 'u'"), "{e}");
+    let xyza = write(
+        "xyza.ngc",
+        "G21 G90\nG0 X1 Y2 Z3 A4\nG94\nG1 X5 Y2 Z7 A4 F100\nM2\n",
+    );
+    let moves = lcnc.read_rs274(&xyza, ['X', 'Y', 'Z', 'A']).unwrap();
+    assert_eq!(moves.len(), 2, "{moves:?}");
+    assert_eq!(moves[1].pos, [5.0, 2.0, 7.0, 4.0]);
 }

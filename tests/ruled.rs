@@ -3,6 +3,7 @@
 //! pygcode and replayed), and impossible jobs stop with a message and no output.
 
 mod common;
+mod linuxcnc;
 
 use panelize::math::{Real, Vec3};
 use panelize::surfaces::{MeshSurface, Surface};
@@ -161,6 +162,46 @@ fn hyperboloid_rulings_lie_on_the_quadric() {
             let q = (p.x * p.x + p.y * p.y) / (a * a) - (p.z - h).powi(2) / (c * c);
             assert!((q - 1.0).abs() < 1e-6, "{p:?}: {q}");
         }
+    }
+}
+
+/// LinuxCNC's interpreter (on a machine with the profile's axes: X Y U V through its Python
+/// module with that axis mask, X Y Z A through the standalone `rs274`) reads every sample
+/// program without error, and its canonical moves pass through every ruling's tower
+/// positions of rulings.csv within 0.01 mm.
+#[test]
+fn sample_gcode_runs_in_linuxcnc_through_the_rulings() {
+    let Some(lcnc) = linuxcnc::interpreter() else {
+        return;
+    };
+    for (sample, axes) in [
+        ("hypar-shell", ['X', 'Y', 'Z', 'A']),
+        ("saddle-roof", ['X', 'Y', 'U', 'V']),
+    ] {
+        let (_tmp, out, _) = run_sample(sample);
+        let rows = read_csv(&out.join("hotwire/rulings.csv"));
+        let moulds: std::collections::BTreeSet<String> =
+            rows.iter().map(|r| r["mould"].clone()).collect();
+        let mut worst: Real = 0.0;
+        for m in &moulds {
+            let moves = lcnc.read(&out.join(format!("hotwire/{m}.gcode")), axes);
+            let path = linuxcnc::cutting_path(&moves);
+            for r in rows.iter().filter(|r| &r["mould"] == m) {
+                let p = [f(r, "x_mm"), f(r, "y_mm"), f(r, "u_mm"), f(r, "v_mm")];
+                let e = linuxcnc::path_distance(&path, p);
+                assert!(
+                    e <= 0.01,
+                    "{sample} {m} ruling {}: LinuxCNC's replay is {e} mm away",
+                    r["index"]
+                );
+                worst = worst.max(e);
+            }
+        }
+        println!(
+            "{sample}: {} programs read by LinuxCNC ({axes:?}), {} rulings replayed, worst {worst:.2e} mm",
+            moulds.len(),
+            rows.len()
+        );
     }
 }
 
