@@ -92,6 +92,8 @@ fn main() {
         samples_per_span: section.samples_per_span,
         closeness_weight: section.closeness_weight,
         fairness_weight: section.fairness_weight,
+        figure_samples_per_span: section.samples_per_span.max(5),
+        figure_rulings: section.rulings,
         ..Default::default()
     };
     let t = Instant::now();
@@ -139,7 +141,7 @@ fn main() {
     println!(
         "  curves={curves} × control_points={control} = {} control points ({} unknowns), \
          iterations={} converged={} (solver's max kink at {} samples per span: {:.3e} deg -> \
-         {:.3e} deg, target {:.0e} deg)",
+         {:.3e} deg, target {:.0e} deg; iterate {} handed back)",
         curves * control,
         3 * curves * control,
         out.history.len(),
@@ -148,6 +150,7 @@ fn main() {
         solver_kink(&start),
         solver_kink(&out.model),
         settings.kink_target_deg,
+        out.chosen,
     );
     println!(
         "  max kink {:.3e} deg -> {:.3e} deg, max ruling deviation {:.3e} mm -> {:.3e} mm \

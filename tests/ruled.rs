@@ -109,6 +109,14 @@ fn saddle_roof_meets_its_bars_re_measured_from_the_files() {
     );
     assert!(max_figure(&report, "ruled_kink_deg") <= 0.1);
     assert_eq!(report["ok"], true);
+    // The solve ran, and its result is no worse than its start on kink and on deviation.
+    let history = report["levels"][0]["history"].as_array().unwrap();
+    assert!(!history.is_empty(), "no iteration");
+    for name in ["ruled_kink_deg", "ruling_deviation_mm"] {
+        let start = report["initial_figures"][name]["max"].as_f64().unwrap();
+        let end = max_figure(&report, name);
+        assert!(end <= start, "{name}: {start} -> {end}");
+    }
     // Every ruling within 1 mm of the design mesh, and of the surface it was sampled from.
     let mesh =
         panelize::input::read_mesh(&common::root().join("samples/saddle-roof.obj"), 1.0, false)

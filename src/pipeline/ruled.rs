@@ -61,6 +61,9 @@ pub(super) fn run_ruled(
         samples_per_span: section.samples_per_span,
         closeness_weight: section.closeness_weight,
         fairness_weight: section.fairness_weight,
+        // Judged by the report's own figures: no worse than the start on kink and deviation.
+        figure_samples_per_span: section.samples_per_span.max(5),
+        figure_rulings: section.rulings,
         ..Default::default()
     };
     progress.stage(&format!(

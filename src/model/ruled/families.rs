@@ -17,16 +17,26 @@ pub struct Kink {
     n: usize,
     curves: usize,
     samples: Vec<Sample>,
+    weight: Real,
 }
 
 impl Kink {
-    /// Rows for the inner curves of `curves` curves with `n` control points, at `us`.
+    /// Rows for the inner curves of `curves` curves with `n` control points, at `us`, with
+    /// weight 1.
     pub fn new(basis: UniformCubic, curves: usize, n: usize, us: &[Real]) -> Self {
         Kink {
             n,
             curves,
             samples: samples(&basis, us),
+            weight: 1.0,
         }
+    }
+
+    /// The same rows with weight `weight`: the kink is the target the solve is held to, so it
+    /// outweighs the shaping terms (closeness beyond its band, fairness).
+    pub fn weighted(mut self, weight: Real) -> Self {
+        self.weight = weight;
+        self
     }
 }
 
@@ -53,7 +63,25 @@ impl ResidualFamily for Kink {
         r
     }
     fn weight(&self, _iteration: usize) -> Real {
-        1.0
+        self.weight
+    }
+    fn figure(&self, vars: &Vars) -> Option<(&'static str, Real)> {
+        let mut worst: Real = 0.0;
+        for i in 1..self.curves.saturating_sub(1) {
+            for s in &self.samples {
+                let (a, _) = point(vars, (i - 1) * self.n, s);
+                let (b, x) = point(vars, i * self.n, s);
+                let (c, _) = point(vars, (i + 1) * self.n, s);
+                let (n1, n2) = (x.cross(&(b - a)), x.cross(&(c - b)));
+                let deg = n1.cross(&n2).norm().atan2(n1.dot(&n2)).to_degrees();
+                worst = if deg.is_nan() {
+                    Real::INFINITY
+                } else {
+                    worst.max(deg)
+                };
+            }
+        }
+        Some(("ruled_kink_deg", worst))
     }
     fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
         let ns = self.samples.len();
@@ -86,9 +114,15 @@ impl ResidualFamily for Kink {
 }
 
 /// Closeness of the strips to the design surface: points `(1 − t) p_i(u) + t p_{i+1}(u)` on
-/// the rulings (`t` in [`RULING_STATIONS`]), each held to the tangent plane `n_q · (x − q)` at
-/// its closest surface point `q`, re-projected before every linearisation. Holding points
-/// inside the rulings, not only on the curves, keeps the rulings on the surface.
+/// the rulings (`t` in [`RULING_STATIONS`]), each held to the tangent plane at its closest
+/// surface point `q`, re-projected before every linearisation. Holding points inside the
+/// rulings, not only on the curves, keeps the rulings on the surface.
+///
+/// Held as a band: with `d = n_q · (x − q)` and the station's band half-width `b`, the
+/// residual is `d − clamp(d, −b, b)`, zero inside the band. The band of every station is its
+/// distance at the first linearisation plus a slack, so no station ends farther from the
+/// surface than it started (by more than the slack) while the kink rows move the points
+/// inside their bands freely; a station is never pulled onto a faceted design mesh's creases.
 pub struct RulingCloseness<'a> {
     surface: &'a dyn Surface,
     origin: Vec3,
@@ -97,6 +131,12 @@ pub struct RulingCloseness<'a> {
     curves: usize,
     samples: Vec<Sample>,
     foot: Vec<(Vec3, Vec3)>,
+    /// Band half-width per row (solver units); empty until the first `prepare`.
+    band: Vec<Real>,
+    /// Slack added to every station's start distance (solver units).
+    slack: Real,
+    /// Whether the rows are a band (see [`RulingCloseness::banded`]).
+    banded: bool,
     weight: Real,
 }
 
@@ -126,8 +166,20 @@ impl<'a> RulingCloseness<'a> {
             curves,
             samples: samples(&basis, us),
             foot: vec![(Vec3::zeros(), Vec3::z()); rows],
+            band: Vec::new(),
+            slack: 0.0,
+            banded: false,
             weight,
         }
+    }
+
+    /// Holds every station within its start distance plus `slack_mm` instead of pulling it
+    /// onto the surface; without it, every row pulls its station onto the tangent plane.
+    pub fn banded(mut self, slack_mm: Real) -> Self {
+        self.slack = slack_mm / self.scale;
+        self.band = Vec::new();
+        self.banded = true;
+        self
     }
 
     fn station(&self, vars: &Vars, i: usize, s: &Sample, t: Real) -> Vec3 {
@@ -167,6 +219,20 @@ impl ResidualFamily for RulingCloseness<'_> {
                 }
             }
         }
+        // The band is set once, from the start's distances (rows in the order of `rows`).
+        if self.banded && self.band.is_empty() {
+            let mut band = Vec::with_capacity(row);
+            for i in 0..self.curves.saturating_sub(1) {
+                for s in &self.samples {
+                    for t in RULING_STATIONS {
+                        let (q, nq) = self.foot[band.len()];
+                        let d = nq.dot(&(self.station(vars, i, s, t) - q));
+                        band.push(if d.is_finite() { d.abs() } else { 0.0 } + self.slack);
+                    }
+                }
+            }
+            self.band = band;
+        }
     }
     fn weight(&self, _iteration: usize) -> Real {
         self.weight
@@ -177,11 +243,15 @@ impl ResidualFamily for RulingCloseness<'_> {
             for s in &self.samples {
                 for t in RULING_STATIONS {
                     let (q, nq) = self.foot[row];
-                    res[row] = nq.dot(&(self.station(vars, i, s, t) - q));
+                    let d = nq.dot(&(self.station(vars, i, s, t) - q));
+                    let b = self.band.get(row).copied().unwrap_or(0.0);
+                    res[row] = d - d.clamp(-b, b);
+                    // Inside the band the row neither pulls nor pushes.
+                    let on = if d.abs() > b { 1.0 } else { 0.0 };
                     let j = &mut jac[24 * row..24 * row + 24];
                     for k in 0..4 {
-                        let g0 = (1.0 - t) * s.n[k] * nq;
-                        let g1 = t * s.n[k] * nq;
+                        let g0 = on * (1.0 - t) * s.n[k] * nq;
+                        let g1 = on * t * s.n[k] * nq;
                         j[3 * k..3 * k + 3].copy_from_slice(g0.as_slice());
                         j[12 + 3 * k..15 + 3 * k].copy_from_slice(g1.as_slice());
                     }

@@ -98,14 +98,33 @@ pub struct RuledSettings {
     pub polish_below_deg: Real,
     /// Kink samples per span.
     pub samples_per_span: usize,
-    /// Weight of closeness of the rulings to the design surface.
+    /// Weight of the kink rows (the target the solve is held to; the shaping terms below are
+    /// small beside it).
+    pub kink_weight: Real,
+    /// Weight of closeness of the rulings to the design surface, a band (see
+    /// [`families::RulingCloseness::banded`]).
     pub closeness_weight: Real,
+    /// Slack of the closeness band beyond every station's start distance, mm.
+    pub closeness_slack_mm: Real,
     /// Weight of fairness of the control net.
     pub fairness_weight: Real,
     /// Factor on the fairness weight after every iteration.
     pub fairness_decay: Real,
     /// Damping toward the current iterate (in units of the mean control spacing).
     pub damping: Real,
+    /// Kink samples per span and rulings per strip of the figures the result is judged by
+    /// ([`figures`], as the report computes them): the solve hands back the iterate with the
+    /// least max kink among those no worse than the start on both max kink and max ruling
+    /// deviation.
+    pub figure_samples_per_span: usize,
+    /// See `figure_samples_per_span`.
+    pub figure_rulings: usize,
+    /// The solve stops once the max kink fell by less than this factor over the last
+    /// `stall_window` iterations (it has reached what the held boundary and the closeness band
+    /// allow).
+    pub stall_ratio: Real,
+    /// See `stall_ratio`.
+    pub stall_window: usize,
 }
 
 impl Default for RuledSettings {
@@ -115,10 +134,16 @@ impl Default for RuledSettings {
             kink_target_deg: 1e-3,
             polish_below_deg: 0.0,
             samples_per_span: 3,
+            kink_weight: 1e4,
             closeness_weight: 1.0,
+            closeness_slack_mm: 1e-3,
             fairness_weight: 1e-4,
             fairness_decay: 0.5,
             damping: 0.05,
+            figure_samples_per_span: 5,
+            figure_rulings: 41,
+            stall_ratio: 0.98,
+            stall_window: 5,
         }
     }
 }
@@ -132,6 +157,9 @@ pub struct RuledIteration {
     pub max_kink_deg: Real,
     /// Weighted energy after it.
     pub energy: Real,
+    /// Max kink (degrees) after it as [`figures`] measures it (the settings'
+    /// `figure_samples_per_span`).
+    pub judged_kink_deg: Real,
 }
 
 /// Result of a ruled solve.
@@ -143,6 +171,13 @@ pub struct RuledOutcome {
     pub history: Vec<RuledIteration>,
     /// Whether the kink target was met.
     pub converged: bool,
+    /// The iteration handed back (0: the start, when no iterate was at least as good on both
+    /// judged figures).
+    pub chosen: usize,
+    /// The start's judged max kink (degrees) and max ruling deviation (mm).
+    pub start_judged: [Real; 2],
+    /// The same figures of the model handed back.
+    pub judged: [Real; 2],
 }
 
 fn max_of(v: &[Vec<Real>]) -> Real {
@@ -155,9 +190,31 @@ fn max_of(v: &[Vec<Real>]) -> Real {
     })
 }
 
-/// Optimises `model` toward strips that join without kinks, with rulings close to `surface`
-/// and a fair control net. A single strip has no kinks and is returned as it is. Works in
-/// units of the mean control spacing.
+/// The judged figures of a model: max kink (degrees) at `per_span` samples per span and max
+/// ruling deviation (mm) of `rulings` rulings per strip, as [`figures`] measures them.
+pub fn judged(m: &StripModel, surface: &dyn Surface, per_span: usize, rulings: usize) -> [Real; 2] {
+    let samples = m.sample_parameters(per_span);
+    let us: Vec<Real> = (0..rulings.max(2))
+        .map(|s| s as Real / (rulings.max(2) - 1) as Real)
+        .collect();
+    let dev = (0..m.strips())
+        .flat_map(|k| self::rulings(m, k, &us))
+        .map(|r| ruling_deviation_mm(surface, &r, 16))
+        .fold(
+            0.0,
+            |w: Real, d| if d.is_nan() { Real::INFINITY } else { w.max(d) },
+        );
+    [max_of(&kink_deg(m, &samples)), dev]
+}
+
+/// Optimises `model` toward strips that join without kinks, with rulings held near `surface`
+/// and a fair control net: the kink rows are the heavily weighted target, closeness a band
+/// around every station's start distance (so the rulings do not drift from the surface and
+/// are not pulled onto a faceted mesh's creases), fairness small and decaying. Hands back the
+/// iterate with the least judged max kink among those no worse than the start on both judged
+/// figures (max kink and max ruling deviation, see [`judged`]), the start when none is. A
+/// single strip has no kinks and is returned as it is. Works in units of the mean control
+/// spacing.
 pub fn solve(
     model: &StripModel,
     surface: &dyn Surface,
@@ -182,11 +239,22 @@ pub fn solve(
         return Err("a control point is not finite".into());
     }
     let us = model.sample_parameters(settings.samples_per_span);
+    let judge = |m: &StripModel| {
+        judged(
+            m,
+            surface,
+            settings.figure_samples_per_span,
+            settings.figure_rulings,
+        )
+    };
     if nc == 2 {
         return Ok(RuledOutcome {
             model: model.clone(),
             history: Vec::new(),
             converged: true,
+            chosen: 0,
+            start_judged: judge(model),
+            judged: judge(model),
         });
     }
     let all: Vec<Vec3> = model.curves.iter().flatten().copied().collect();
@@ -203,19 +271,23 @@ pub fn solve(
         return Err("the control points of a curve coincide".into());
     }
     let local: Vec<Vec3> = all.iter().map(|p| (p - origin) / scale).collect();
+    let local_start = local.clone();
     let basis = model.basis();
     let families: Vec<Box<dyn ResidualFamily + '_>> = vec![
-        Box::new(Kink::new(basis, nc, n, &us)),
-        Box::new(RulingCloseness::new(
-            surface,
-            origin,
-            scale,
-            basis,
-            nc,
-            n,
-            &us,
-            settings.closeness_weight,
-        )),
+        Box::new(Kink::new(basis, nc, n, &us).weighted(settings.kink_weight)),
+        Box::new(
+            RulingCloseness::new(
+                surface,
+                origin,
+                scale,
+                basis,
+                nc,
+                n,
+                &us,
+                settings.closeness_weight,
+            )
+            .banded(settings.closeness_slack_mm),
+        ),
         Box::new(Fairness::new(
             fairness_triples(nc, n),
             settings.fairness_weight,
@@ -236,7 +308,9 @@ pub fn solve(
         |e: engine::StepError| format!("the ruled strip system could not be solved: {}", e.0);
     // The boundary stays where the design has it: the first and last curves (on the design
     // boundary) and the two end control points of every curve are held, so no strip slides
-    // past the edge of the design surface.
+    // past the edge of the design surface (with only the end control point held, the curve
+    // ends slide past the edge of the design within their closeness band). The kinks next to
+    // the held points are what the solve cannot remove; it stops when they stall.
     let fixed: Vec<bool> = (0..nc * n)
         .map(|v| {
             let (i, j) = (v / n, v % n);
@@ -245,17 +319,31 @@ pub fn solve(
         .collect();
     let mut eng = Engine::new(families, local, &fixed).map_err(fail)?;
     eng.max_step = 0.2;
-    let kink = |eng: &Engine| max_of(&kink_deg(&to_model(&eng.vars.pos), &us));
+    // The kink family's own figure: the solver's max kink at its samples.
+    let kink = |eng: &Engine| {
+        eng.families[0]
+            .figure(&eng.vars)
+            .map_or(Real::INFINITY, |f| f.1)
+    };
     let mut history = Vec::new();
     let mut current = kink(&eng);
     let mut converged = current <= settings.kink_target_deg;
-    // The iterate with the least max kink so far (the start included): the solve never hands
-    // back a model that joins worse than the one it was given.
-    let mut best = (current, eng.vars.pos.clone());
+    let start_judged = judge(model);
+    let judged_kink = |m: &StripModel| {
+        max_of(&kink_deg(
+            m,
+            &m.sample_parameters(settings.figure_samples_per_span),
+        ))
+    };
+    // Every accepted iterate better than the start on the judged kink: (judged kink,
+    // iteration, unknowns). The deviation (the costly figure) is judged afterwards, from the
+    // least kinked down, until one is no worse than the start.
+    let mut candidates: Vec<(Real, usize, Vec<Vec3>)> = Vec::new();
     let mut base = settings.damping * settings.damping;
     let mut damping = base;
     let mut energy = eng.linearize(0);
     let (mut k, mut rejected) = (0, 0);
+    let mut recent: Vec<Real> = vec![current];
     while !converged && k < settings.max_iterations {
         match eng
             .safeguarded_step(damping, energy, k, rejected >= 8)
@@ -280,20 +368,46 @@ pub fn solve(
             base *= 1e-4;
             damping = base;
         }
+        let jk = judged_kink(&to_model(&eng.vars.pos));
         history.push(RuledIteration {
             iteration: k,
             max_kink_deg: current,
             energy,
+            judged_kink_deg: jk,
         });
         converged = current <= settings.kink_target_deg;
-        if current < best.0 {
-            best = (current, eng.vars.pos.clone());
+        if jk <= start_judged[0] {
+            candidates.push((jk, k, eng.vars.pos.clone()));
+        }
+        // Stalled: the max kink fell by less than the stall ratio over the stall window.
+        recent.push(current);
+        if recent.len() > settings.stall_window
+            && current > settings.stall_ratio * recent[recent.len() - 1 - settings.stall_window]
+        {
+            break;
+        }
+    }
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+    let mut best = (start_judged, 0, local_start);
+    for (_, it, pos) in candidates {
+        let j = judge(&to_model(&pos));
+        if j[0] <= start_judged[0] && j[1] <= start_judged[1] {
+            best = (j, it, pos);
+            break;
         }
     }
     Ok(RuledOutcome {
-        model: to_model(&best.1),
+        // The start as given, not through the solver's units and back.
+        model: if best.1 == 0 {
+            model.clone()
+        } else {
+            to_model(&best.2)
+        },
         history,
         converged,
+        chosen: best.1,
+        start_judged,
+        judged: best.0,
     })
 }
 
