@@ -251,6 +251,9 @@ pub struct DstripSection {
     pub fairness_weight: Real,
     /// Max strip developability (degrees) the solver stops at.
     pub developability_target_deg: Real,
+    /// With `model.init`: whether the mesh's rows (the lines along face 0's first edge) or
+    /// its columns become the curves.
+    pub along: crate::model::dstrip::grid::Along,
 }
 
 impl Default for DstripSection {
@@ -266,6 +269,7 @@ impl Default for DstripSection {
             closeness_weight: 1.0,
             fairness_weight: 1e-2,
             developability_target_deg: 1e-3,
+            along: Default::default(),
         }
     }
 }
@@ -528,6 +532,13 @@ impl Job {
                 if let toml::Value::Table(keys) = v {
                     job.given_keys
                         .extend(keys.keys().map(|k| format!("{table}.{k}")));
+                    // And the keys of its own tables (`model.dstrip.init`).
+                    for (sub, w) in keys {
+                        if let toml::Value::Table(inner) = w {
+                            job.given_keys
+                                .extend(inner.keys().map(|k| format!("{table}.{sub}.{k}")));
+                        }
+                    }
                 }
             }
         }
@@ -829,16 +840,18 @@ impl Job {
         if m.kind != ModelKind::Dstrip {
             return Ok(());
         }
-        if self.surface.builtin.is_none() {
+        // A given quad mesh's rows are the curves: sections and the run's own PQ mesh are
+        // the other starts.
+        if m.init.is_some() && self.given("model.dstrip.init") {
             return Err(self.invalid(
-                "surface.mesh",
-                "D-strip models are laid out on a built-in surface in this version; give `builtin = ...`",
+                "model.dstrip.init",
+                "`model.init` gives the curves (the rows of its quads); remove one of the two",
             ));
         }
-        if m.init.is_some() {
+        if m.init.is_none() && self.given("model.dstrip.along") {
             return Err(self.invalid(
-                "model.init",
-                "D-strip models start from sections or the run's own PQ mesh (`model.dstrip.init`); remove `model.init`",
+                "model.dstrip.along",
+                "chooses the rows or columns of a `model.init` quad mesh, and none is given; remove it",
             ));
         }
         let d = m.dstrip.clone().unwrap_or_default();

@@ -85,9 +85,11 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
             mesh.faces.len()
         );
         // A layout is generated on the mesh (rather than given, or the mesh itself): it is
-        // traced on a smooth surface fitted to the mesh.
-        let generated = job.model.kind == crate::job::ModelKind::Ruled
-            || (job.model.init.is_none() && !job.kind().design_mesh_is_layout() && !mesh.is_quad());
+        // traced on a smooth surface fitted to the mesh. Strip models (no mesh kind) are
+        // curves traced on the fit unless `model.init` gives them.
+        let generated = job.model.init.is_none()
+            && crate::model::kind::of(job.model.kind)
+                .is_none_or(|kind| !kind.design_mesh_is_layout() && !mesh.is_quad());
         let surface = if generated {
             let fit = FittedSurface::fit(&mesh, &s.fit.clone().unwrap_or_default())
                 .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;

@@ -33,10 +33,27 @@ fn initial_strips(
 ) -> Result<(model::dstrip::StripModel, Vec<model::dstrip::CurvePlane>), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
-    let param = design
+    // A given quad mesh: its rows are the curves (the paper's Figure 11).
+    if let Some(init) = &job.model.init {
+        let path = job.resolve(init);
+        let mesh = crate::input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
+        let file_error =
+            |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", path.display()));
+        model::check_layout_faces(mesh.faces.len()).map_err(|e| file_error(&e))?;
+        let start =
+            model::dstrip::grid::from_quad_lines(&mesh, section.along, section.control_points)
+                .map_err(|e| file_error(&e))?;
+        return Ok((start.model, Vec::new()));
+    }
+    // A design mesh has a fit (`design_surface`): the curves are traced on it, closeness is
+    // measured against the mesh.
+    let param = design.surface.parametric().ok_or_else(|| {
+        model_error(&"the design surface has no parametrisation to trace strip curves on")
+    })?;
+    let covers = design
         .surface
-        .parametric()
-        .ok_or_else(|| model_error(&"D-strip models need a built-in design surface"))?;
+        .fitted()
+        .map(|f| move |u: Real, v: Real| f.covers(u, v));
     match section.init {
         crate::job::DstripInit::Sections => {
             let d = section.direction;
@@ -63,9 +80,14 @@ fn initial_strips(
                         .collect()
                 }
             };
-            let (m, planes) =
-                model::dstrip::init::from_sections(param, dir, &heights, section.control_points)
-                    .map_err(|e| model_error(&e))?;
+            let (m, planes) = model::dstrip::init::from_sections_within(
+                param,
+                covers.as_ref().map(|c| c as &dyn Fn(Real, Real) -> bool),
+                dir,
+                &heights,
+                section.control_points,
+            )
+            .map_err(|e| model_error(&e))?;
             Ok((
                 m,
                 if section.planar_sections {

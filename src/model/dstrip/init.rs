@@ -65,6 +65,10 @@ pub enum StripInitError {
     /// Too few curves or control points.
     #[error("{0}")]
     Size(String),
+    /// The quads of a given mesh cannot be labelled as a grid of rows (names the face or
+    /// vertex).
+    #[error("{0}")]
+    Grid(String),
 }
 
 /// Sections of `surface` by the planes `direction · x = h` for every `h` in `heights`
@@ -74,6 +78,20 @@ pub enum StripInitError {
 /// sections. Returns the model and, per curve, the plane it lies in.
 pub fn from_sections(
     surface: &dyn ParametricSurface,
+    direction: Vec3,
+    heights: &[Real],
+    control: usize,
+) -> Result<(StripModel, Vec<CurvePlane>), StripInitError> {
+    from_sections_within(surface, None, direction, heights, control)
+}
+
+/// [`from_sections`] on the part of the parameter domain where `covers` holds (a surface
+/// fitted to a design mesh reaches past the mesh): each section is the longest run of
+/// parameter lines whose crossing lies over the mesh, its ends at `u = 0` and `u = 1`.
+/// Without `covers`, a plane must cross every parameter line.
+pub fn from_sections_within(
+    surface: &dyn ParametricSurface,
+    covers: Option<&dyn Fn(Real, Real) -> bool>,
     direction: Vec3,
     heights: &[Real],
     control: usize,
@@ -90,15 +108,42 @@ pub fn from_sections(
     let mut curves = Vec::new();
     let mut planes = Vec::new();
     for (i, &h) in heights.iter().enumerate() {
-        let mut pts = Vec::with_capacity(ts.len());
+        // Per parameter line: the crossing, if it lies on the surface (over the mesh).
+        let mut found: Vec<Option<Vec3>> = Vec::with_capacity(ts.len());
         for &t in &ts {
             let u = u0 + t * (u1 - u0);
             let f = |v: Real| normal.dot(&surface.eval(u, v)) - h;
-            let v =
-                root_along(&f, v0, v1).ok_or(StripInitError::PlaneMisses { height: h, u: t })?;
-            pts.push(surface.eval(u, v));
+            let hit = root_along(&f, v0, v1);
+            match (hit, covers) {
+                (None, None) => return Err(StripInitError::PlaneMisses { height: h, u: t }),
+                (Some(v), Some(c)) if !c(u, v) => found.push(None),
+                (hit, _) => found.push(hit.map(|v| surface.eval(u, v))),
+            }
         }
-        curves.push(fit_curve(&pts, &ts, control));
+        // The longest run of crossings.
+        let (mut best, mut start) = ((0, 0), 0);
+        for k in 0..=found.len() {
+            if k == found.len() || found[k].is_none() {
+                if k - start > best.1 - best.0 {
+                    best = (start, k);
+                }
+                start = k + 1;
+            }
+        }
+        if best.1 - best.0 < 2 {
+            let at = found.iter().position(Option::is_none).unwrap_or(0);
+            return Err(StripInitError::PlaneMisses {
+                height: h,
+                u: ts[at],
+            });
+        }
+        let pts: Vec<Vec3> = found[best.0..best.1].iter().flatten().copied().collect();
+        let (ta, tb) = (ts[best.0], ts[best.1 - 1]);
+        let local: Vec<Real> = ts[best.0..best.1]
+            .iter()
+            .map(|t| (t - ta) / (tb - ta))
+            .collect();
+        curves.push(fit_curve(&pts, &local, control));
         planes.push(CurvePlane {
             curve: i,
             normal,

@@ -5,10 +5,12 @@
 //! dependent.
 //!
 //! The control points are the unknowns of the solver engine ([`solve`]); residual families
-//! are in [`families`]; initial models from planar sections or the rows of a quad mesh in
-//! [`init`]. See `docs/dstrip.md`.
+//! are in [`families`]; initial models from planar sections or the rows of a grid mesh in
+//! [`init`], from the rows of any quad mesh whose quads can be labelled `(i, j)` in [`grid`].
+//! See `docs/dstrip.md`.
 
 pub mod families;
+pub mod grid;
 pub mod init;
 
 use crate::math::{Real, Vec3};
@@ -292,7 +294,7 @@ impl Default for StripSettings {
         StripSettings {
             max_iterations: 60,
             developability_target_deg: 1e-3,
-            polish_below_deg: 0.05,
+            polish_below_deg: 0.6,
             samples_per_span: 3,
             closeness_weight: 1.0,
             fairness_weight: 1e-2,
