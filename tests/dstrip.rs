@@ -18,7 +18,6 @@ fn check_sample(name: &str) {
     );
     assert_eq!(code(&o), 0, "{name}: {}", text(&o));
     let report = read_report(&out);
-    assert_eq!(report["model"], "dstrip");
     assert_eq!(
         report["ok"],
         serde_json::Value::Bool(true),
@@ -26,6 +25,12 @@ fn check_sample(name: &str) {
         report["misses"]
     );
     assert_eq!(report["for_fabrication"], serde_json::Value::Bool(true));
+    check_files(name, &out, &report, 1e-3);
+}
+
+/// The strip bars re-measured from the written files, mean closeness against `closeness_bar`.
+fn check_files(name: &str, out: &std::path::Path, report: &serde_json::Value, closeness_bar: f64) {
+    assert_eq!(report["model"], "dstrip");
     for (figure, bar) in [
         ("unroll_distortion", 1e-4),
         ("development_mismatch_mm", 0.1),
@@ -41,13 +46,17 @@ fn check_sample(name: &str) {
         &model,
         &MeshSurface::new(&surface).unwrap(),
     ));
+    eprintln!(
+        "{name}: mean closeness of model.obj to surface.obj {:.3e}",
+        closeness.mean
+    );
     assert!(
-        closeness.mean <= 1e-3,
+        closeness.mean <= closeness_bar,
         "{name}: mean closeness {closeness:?}"
     );
     let reported = report["figures"]["closeness"]["mean"].as_f64().unwrap();
     assert!(
-        reported <= 1e-3,
+        reported <= closeness_bar,
         "{name}: reported mean closeness {reported}"
     );
     // One group per strip, in order.
@@ -111,6 +120,135 @@ fn facade_from_floor_slab_sections_meets_the_bars() {
 #[test]
 fn roof_from_its_own_pq_mesh_meets_the_bars() {
     check_sample("roof-strips");
+}
+
+/// A real roof mesh (not made by this project, ragged boundary) as design surface and
+/// `model.init`: its largest block of whole quads starts the strips, which are not developable
+/// as given and need the optimisation. Developability, distortion, mismatch and the cut
+/// outlines meet the bars; closeness does not quite: the strips leave the roof by a mean
+/// 1.1e-3 of its diagonal (bar 1e-3) and at most 7e-3 (default tolerance 5e-3), so the run is
+/// exit 1 with those misses and nothing else.
+#[test]
+fn real_roof_mesh_rows_are_optimised_to_developable_strips() {
+    let name = "inspired-roof-strips";
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = run_job(
+        dir.path(),
+        &root().join(format!("samples/{name}.toml")),
+        &out,
+    );
+    let report = read_report(&out);
+    let first = &report["levels"][0]["history"];
+    assert!(
+        !first.as_array().unwrap().is_empty(),
+        "the roof's rows must need optimisation"
+    );
+    let start = report["initial_figures"]["strip_developability_deg"]["max"]
+        .as_f64()
+        .unwrap();
+    assert!(start > 1.0, "initial developability {start}");
+    for m in report["misses"].as_array().unwrap() {
+        assert_eq!(m["figure"], "closeness", "{}: {}", name, report["misses"]);
+    }
+    assert!(code(&o) <= 1, "{}", text(&o));
+    check_files(name, &out, &report, 1.5e-3);
+}
+
+/// Quads that cannot be labelled as one grid are exit 2 naming the vertex or face.
+#[test]
+fn a_quad_mesh_that_is_no_grid_is_exit_2_naming_where() {
+    let dir = tempfile::tempdir().unwrap();
+    // A closed band of 4 × 2 quads: walking around it meets the first column again.
+    let mut obj = String::new();
+    for r in 0..3 {
+        for c in 0..4 {
+            let a = std::f64::consts::TAU * c as f64 / 4.0;
+            obj += &format!(
+                "v {} {} {}\n",
+                1000.0 * a.cos(),
+                1000.0 * a.sin(),
+                500.0 * r as f64
+            );
+        }
+    }
+    for r in 0..2 {
+        for c in 0..4 {
+            let v = |r: usize, c: usize| r * 4 + c % 4 + 1;
+            obj += &format!(
+                "f {} {} {} {}\n",
+                v(r, c),
+                v(r, c + 1),
+                v(r + 1, c + 1),
+                v(r + 1, c)
+            );
+        }
+    }
+    std::fs::write(dir.path().join("band.obj"), obj).unwrap();
+    let job = dir.path().join("j.toml");
+    std::fs::write(
+        &job,
+        "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\ninit = \"band.obj\"\n",
+    )
+    .unwrap();
+    let o = run_job(dir.path(), &job, &dir.path().join("out"));
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(text(&o).contains("band.obj"), "{}", text(&o));
+    assert!(
+        text(&o).contains("reached both at grid position"),
+        "{}",
+        text(&o)
+    );
+    assert!(!dir.path().join("out").exists());
+    // `model.dstrip.init` beside `model.init` is refused naming the key.
+    std::fs::write(
+        &job,
+        "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\ninit = \"band.obj\"\n[model.dstrip]\ninit = \"sections\"\n",
+    )
+    .unwrap();
+    let o = run_job(dir.path(), &job, &dir.path().join("out"));
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(text(&o).contains("model.dstrip.init"), "{}", text(&o));
+}
+
+/// A design mesh: the section curves are traced on its fitted surface and closeness is
+/// measured against the mesh; a canopy sectioned by vertical planes every 2 m is doubly
+/// curved where the strips cannot follow it, which the run names per strip (exit 1).
+#[test]
+fn strips_on_a_design_mesh_are_traced_on_its_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("canopy.toml");
+    std::fs::write(
+        &job,
+        format!(
+            "[surface]\nmesh = \"{}\"\n[model]\nkind = \"dstrip\"\nlevels = 1\n[model.dstrip]\ndirection = [0.0, 1.0, 0.0]\nspacing = 2000.0\n",
+            root().join("samples/canopy-mesh.obj").display()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run_job(dir.path(), &job, &out);
+    assert!(code(&o) <= 1, "{}", text(&o));
+    let report = read_report(&out);
+    assert!(
+        report["surface"].as_str().unwrap().contains("fitted"),
+        "{}",
+        report["surface"]
+    );
+    assert!(report["figures"]["fit_deviation"]["max"].is_number());
+    // Closeness in the report is against the mesh: re-measured from model.obj.
+    let model = read_obj(&out.join("model.obj"));
+    let mesh = read_obj(&root().join("samples/canopy-mesh.obj"));
+    let c = Stats::of(&quality::closeness(
+        &model,
+        &MeshSurface::new(&mesh).unwrap(),
+    ));
+    let reported = report["figures"]["closeness"]["mean"].as_f64().unwrap();
+    assert!(
+        c.mean <= 2.0 * reported + 1e-6 && c.mean >= 0.5 * reported - 1e-6,
+        "{c:?} vs {reported}"
+    );
+    assert!(out.join("strips.dxf").is_file());
 }
 
 #[test]

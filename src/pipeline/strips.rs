@@ -30,6 +30,7 @@ fn initial_strips(
     job: &Job,
     design: &Design,
     section: &crate::job::DstripSection,
+    progress: &mut dyn Progress,
 ) -> Result<(model::dstrip::StripModel, Vec<model::dstrip::CurvePlane>), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
@@ -43,6 +44,12 @@ fn initial_strips(
         let start =
             model::dstrip::grid::from_quad_lines(&mesh, section.along, section.control_points)
                 .map_err(|e| file_error(&e))?;
+        progress.stage(&format!(
+            "{}: the strips start on its largest block of whole quads, {} of its {} quads",
+            init.display(),
+            start.quads[0],
+            start.quads[1]
+        ));
         return Ok((start.model, Vec::new()));
     }
     // A design mesh has a fit (`design_surface`): the curves are traced on it, closeness is
@@ -150,7 +157,7 @@ pub(super) fn run_strips(
 ) -> Result<Report, Error> {
     let section = job.model.dstrip.clone().unwrap_or_default();
     progress.stage("laying out the strip curves");
-    let (start, planes) = initial_strips(job, design, &section)?;
+    let (start, planes) = initial_strips(job, design, &section, progress)?;
     laps.lap("surface_and_init_s");
     let surface = design.surface.surface();
     let settings = model::dstrip::StripSettings {
@@ -275,6 +282,10 @@ pub(super) fn run_strips(
                 });
             }
         }
+    }
+    // A design mesh's fit is checked as for mesh kinds.
+    if let Some(fit) = design.surface.fitted() {
+        super::add_fit_figure(&mut report, fit.summary());
     }
     report.ok = report.misses.is_empty();
     report.for_fabrication = report.ok;
