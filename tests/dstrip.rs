@@ -126,7 +126,7 @@ fn roof_from_its_own_pq_mesh_meets_the_bars() {
 /// `model.init`: its largest block of whole quads starts the strips, which are not developable
 /// as given and need the optimisation. Developability, distortion, mismatch and the cut
 /// outlines meet the bars; closeness does not quite: the strips leave the roof by a mean
-/// 1.1e-3 of its diagonal (bar 1e-3) and at most 7e-3 (default tolerance 5e-3), so the run is
+/// 1.1e-3 of its diagonal (bar 1e-3) and at most 8.4e-3 (default tolerance 5e-3), so the run is
 /// exit 1 with those misses and nothing else.
 #[test]
 fn real_roof_mesh_rows_are_optimised_to_developable_strips() {

@@ -221,9 +221,9 @@ pub fn largest_block(
     let mut best: Option<(i64, Block)> = None;
     for first in 0..range.len() {
         let (mut lo, mut hi) = (range[first][0], range[first][1]);
-        for last in first + 1..range.len() {
-            lo = lo.max(range[last][0]);
-            hi = hi.min(range[last][1]);
+        for (last, r) in range.iter().enumerate().skip(first + 1) {
+            lo = lo.max(r[0]);
+            hi = hi.min(r[1]);
             if hi <= lo {
                 break;
             }
