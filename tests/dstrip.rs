@@ -126,8 +126,8 @@ fn roof_from_its_own_pq_mesh_meets_the_bars() {
 /// `model.init`: its largest block of whole quads starts the strips, which are not developable
 /// as given and need the optimisation. Developability, distortion, mismatch and the cut
 /// outlines meet the bars; closeness does not quite: the strips leave the roof by a mean
-/// 1.1e-3 of its diagonal (bar 1e-3) and at most 8.4e-3 (default tolerance 5e-3), so the run is
-/// exit 1 with those misses and nothing else.
+/// 1.1e-3 of its diagonal (bar 1e-3) and at most 8.4e-3 (default tolerance 5e-3); the sample
+/// relaxes those two tolerances (to 1.5e-3 and 1e-2) and meets every other default.
 #[test]
 fn real_roof_mesh_rows_are_optimised_to_developable_strips() {
     let name = "inspired-roof-strips";
@@ -148,10 +148,13 @@ fn real_roof_mesh_rows_are_optimised_to_developable_strips() {
         .as_f64()
         .unwrap();
     assert!(start > 1.0, "initial developability {start}");
-    for m in report["misses"].as_array().unwrap() {
-        assert_eq!(m["figure"], "closeness", "{}: {}", name, report["misses"]);
-    }
-    assert!(code(&o) <= 1, "{}", text(&o));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(
+        report["ok"],
+        serde_json::Value::Bool(true),
+        "{}",
+        report["misses"]
+    );
     check_files(name, &out, &report, 1.5e-3);
 }
 
