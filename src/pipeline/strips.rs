@@ -30,13 +30,37 @@ fn initial_strips(
     job: &Job,
     design: &Design,
     section: &crate::job::DstripSection,
+    progress: &mut dyn Progress,
 ) -> Result<(model::dstrip::StripModel, Vec<model::dstrip::CurvePlane>), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
-    let param = design
+    // A given quad mesh: its rows are the curves (the paper's Figure 11).
+    if let Some(init) = &job.model.init {
+        let path = job.resolve(init);
+        let mesh = crate::input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
+        let file_error =
+            |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", path.display()));
+        model::check_layout_faces(mesh.faces.len()).map_err(|e| file_error(&e))?;
+        let start =
+            model::dstrip::grid::from_quad_lines(&mesh, section.along, section.control_points)
+                .map_err(|e| file_error(&e))?;
+        progress.stage(&format!(
+            "{}: the strips start on its largest block of whole quads, {} of its {} quads",
+            init.display(),
+            start.quads[0],
+            start.quads[1]
+        ));
+        return Ok((start.model, Vec::new()));
+    }
+    // A design mesh has a fit (`design_surface`): the curves are traced on it, closeness is
+    // measured against the mesh.
+    let param = design.surface.parametric().ok_or_else(|| {
+        model_error(&"the design surface has no parametrisation to trace strip curves on")
+    })?;
+    let covers = design
         .surface
-        .parametric()
-        .ok_or_else(|| model_error(&"D-strip models need a built-in design surface"))?;
+        .fitted()
+        .map(|f| move |u: Real, v: Real| f.covers(u, v));
     match section.init {
         crate::job::DstripInit::Sections => {
             let d = section.direction;
@@ -63,9 +87,14 @@ fn initial_strips(
                         .collect()
                 }
             };
-            let (m, planes) =
-                model::dstrip::init::from_sections(param, dir, &heights, section.control_points)
-                    .map_err(|e| model_error(&e))?;
+            let (m, planes) = model::dstrip::init::from_sections_within(
+                param,
+                covers.as_ref().map(|c| c as &dyn Fn(Real, Real) -> bool),
+                dir,
+                &heights,
+                section.control_points,
+            )
+            .map_err(|e| model_error(&e))?;
             Ok((
                 m,
                 if section.planar_sections {
@@ -128,7 +157,7 @@ pub(super) fn run_strips(
 ) -> Result<Report, Error> {
     let section = job.model.dstrip.clone().unwrap_or_default();
     progress.stage("laying out the strip curves");
-    let (start, planes) = initial_strips(job, design, &section)?;
+    let (start, planes) = initial_strips(job, design, &section, progress)?;
     laps.lap("surface_and_init_s");
     let surface = design.surface.surface();
     let settings = model::dstrip::StripSettings {
@@ -253,6 +282,10 @@ pub(super) fn run_strips(
                 });
             }
         }
+    }
+    // A design mesh's fit is checked as for mesh kinds.
+    if let Some(fit) = design.surface.fitted() {
+        super::add_fit_figure(&mut report, fit.summary());
     }
     report.ok = report.misses.is_empty();
     report.for_fabrication = report.ok;
