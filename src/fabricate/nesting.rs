@@ -621,15 +621,30 @@ pub fn nest_panels(
     settings: &FabricationSettings,
 ) -> Result<PanelLayout, FabricationError> {
     let mut layout = nest_in_shelves(panels, settings)?;
-    if layout.panels.len() <= BOTTOM_LEFT_MAX_PARTS {
+    // Only for panels and plates: no-fit polygons of long developed strips cost more than
+    // moving them could gain.
+    let movable = |layout: &PanelLayout| {
+        layout.sheets.len() > 1
+            && layout.panels.len() <= BOTTOM_LEFT_MAX_PARTS
+            && layout
+                .panels
+                .iter()
+                .all(|p| geometry::convex_hull(&p.cut).len() <= MAX_MOVED_HULL)
+    };
+    if movable(&layout) {
         let before = layout.clone();
-        empty_last_sheets(&mut layout);
-        if verify_layout(&layout).is_err() {
+        if empty_last_sheets(&mut layout) && verify_layout(&layout).is_err() {
             return Ok(before);
         }
     }
     Ok(layout)
 }
+
+/// Earlier sheets (the emptiest) a part of the last sheet is tried on.
+const MOVE_TARGETS: usize = 32;
+/// Layouts with a part whose hull has more corners than this (long developed strips) keep
+/// the shelves' sheets.
+const MAX_MOVED_HULL: usize = 12;
 
 /// Part counts up to which the last sheets are emptied into the others (each part tried on
 /// every earlier sheet; beyond this the shelves alone are kept).
@@ -638,8 +653,9 @@ const BOTTOM_LEFT_MAX_PARTS: usize = 5000;
 /// Empties the last sheets, one by one, into the room left on the others: each part of the
 /// last sheet, largest first, goes bottom-left ([`bottom_left::Board::spot`]) onto the
 /// emptiest earlier sheet that holds it, so the sheets even out; the first sheet that keeps a
-/// part ends the pass as the remnant. Sheets are then numbered fullest first again.
-fn empty_last_sheets(layout: &mut PanelLayout) {
+/// part ends the pass as the remnant. Sheets are then numbered fullest first again. Returns
+/// whether any part moved.
+fn empty_last_sheets(layout: &mut PanelLayout) -> bool {
     let st = layout.settings.clone();
     let (sw, sh, m) = (st.sheet_width, st.sheet_height, st.margin);
     let gap = st.spacing.max(MIN_CLEARANCE);
@@ -662,18 +678,17 @@ fn empty_last_sheets(layout: &mut PanelLayout) {
     for (i, a) in at.iter().enumerate() {
         on[a.0].push(i);
     }
-    let mut boards: Vec<bottom_left::Board> = on
-        .iter()
-        .map(|parts| {
-            let outlines: Vec<Vec<Vec2>> = parts.iter().map(|&i| outline(i, at[i])).collect();
-            bottom_left::Board::new(
-                sw - 2.0 * m,
-                sh - 2.0 * m,
-                gap,
-                outlines.iter().map(Vec::as_slice),
-            )
-        })
-        .collect();
+    // Each sheet's board is built when a part is first tried on it.
+    let board_of = |parts: &[usize], at: &[(usize, Real, Vec2)]| {
+        let outlines: Vec<Vec<Vec2>> = parts.iter().map(|&i| outline(i, at[i])).collect();
+        bottom_left::Board::new(
+            sw - 2.0 * m,
+            sh - 2.0 * m,
+            gap,
+            outlines.iter().map(Vec::as_slice),
+        )
+    };
+    let mut boards: Vec<Option<bottom_left::Board>> = vec![None; count];
     let area = |i: usize| layout.panels[i].area;
     let mut fill: Vec<Real> = on
         .iter()
@@ -687,16 +702,26 @@ fn empty_last_sheets(layout: &mut PanelLayout) {
         parts.sort_by(|&a, &b| area(b).total_cmp(&area(a)).then(a.cmp(&b)));
         let mut kept = Vec::new();
         for &i in &parts {
-            // The emptiest sheet with room first, so the sheets even out.
+            // The emptiest sheets with room first, so the sheets even out.
             let mut targets: Vec<usize> = (0..s).collect();
             targets.sort_by(|&a, &b| fill[a].total_cmp(&fill[b]).then(a.cmp(&b)));
+            targets.truncate(MOVE_TARGETS);
             let cut = &layout.panels[i].cut;
-            let found = targets
-                .iter()
-                .find_map(|&k| boards[k].spot(cut).map(|(r, t)| (k, r, t)));
+            let mut found = None;
+            if geometry::convex_hull(cut).len() <= MAX_MOVED_HULL {
+                for &k in &targets {
+                    let board = boards[k].get_or_insert_with(|| board_of(&on[k], &at));
+                    if let Some((r, t)) = board.spot(cut) {
+                        found = Some((k, r, t));
+                        break;
+                    }
+                }
+            }
             match found {
                 Some((k, r, t)) => {
-                    boards[k].add(&outline(i, (k, r, t)));
+                    if let Some(board) = boards[k].as_mut() {
+                        board.add(&outline(i, (k, r, t)));
+                    }
                     on[k].push(i);
                     fill[k] += area(i);
                     fill[s] -= area(i);
@@ -716,7 +741,7 @@ fn empty_last_sheets(layout: &mut PanelLayout) {
         last = s;
     }
     if !moved {
-        return;
+        return false;
     }
     // Fullest first, as the shelves number them.
     let mut by_fill: Vec<usize> = (0..on.len()).collect();
@@ -758,6 +783,7 @@ fn empty_last_sheets(layout: &mut PanelLayout) {
         sheet.utilisation = sheet.part_area / (sw * sh);
     }
     layout.sheets = sheets;
+    true
 }
 
 /// The shelf layout: see [`nest_panels`].
