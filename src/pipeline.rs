@@ -1115,15 +1115,16 @@ fn installation_plan(
     Ok(vec![(name.to_string(), png)])
 }
 
-/// The report's warning for parts left without their engraved ID, naming the first few.
-fn unengraved_warning(ids: &[&str], st: &fabricate::FabricationSettings) -> String {
+/// The report's warning for parts left without their engraved ID, naming the first few;
+/// `noted`: where the cut list says so.
+fn unengraved_warning(ids: &[&str], st: &fabricate::FabricationSettings, noted: &str) -> String {
     const NAMED: usize = 10;
     let mut names = ids[..ids.len().min(NAMED)].join(", ");
     if ids.len() > NAMED {
         names.push_str(&format!(" and {} more", ids.len() - NAMED));
     }
     format!(
-        "{} part(s) too small for their ID at letter height {} mm with fabrication.engrave_clearance = {} mm: {names}; they are cut without ID (empty id_height_mm in panels.csv), mark them by hand or lower the clearance",
+        "{} part(s) too small for their ID at letter height {} mm with fabrication.engrave_clearance = {} mm: {names}; they are cut without ID ({noted}), mark them by hand or lower the clearance",
         ids.len(),
         export::dxf::MIN_ID_HEIGHT.min(st.label_height),
         st.engrave_clearance
@@ -1561,9 +1562,11 @@ fn write_outputs(
             .map(|(_, p)| p.id.as_str())
             .collect();
         if !bare.is_empty() {
-            report
-                .warnings
-                .push(unengraved_warning(&bare, &layout.settings));
+            report.warnings.push(unengraved_warning(
+                &bare,
+                &layout.settings,
+                "empty id_height_mm in panels.csv",
+            ));
         }
     }
     laps.within("output_text_files_s".into(), text_s);

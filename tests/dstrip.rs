@@ -108,6 +108,33 @@ fn check_files(name: &str, out: &std::path::Path, report: &serde_json::Value, cl
         (flat - expected).abs() <= 1e-4 * expected,
         "{name}: {flat} vs {expected}"
     );
+    // Every engraved ID inside its piece, the clearance from every cut line; a piece without
+    // its ID is named in the report.
+    let clearance = panelize::fabricate::FabricationSettings::default().engrave_clearance;
+    let (engraved, least) = assert_engraving_clearance(&out.join("strips.dxf"), clearance, name);
+    eprintln!("{name}: {engraved} engraved strokes, at least {least:.2} mm from the cut");
+    assert!(engraved > 0, "{name}: nothing engraved");
+    let labels = read_dxf_texts(&out.join("strips.dxf"), "LABEL");
+    let warnings = report["warnings"].to_string();
+    let pieces = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .flat_map(|row| {
+            let col = header.iter().position(|h| *h == "piece_ids").unwrap();
+            row.split(',')
+                .nth(col)
+                .unwrap()
+                .split(';')
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        });
+    for piece in pieces {
+        assert!(
+            labels.iter().any(|(t, _)| *t == piece) || warnings.contains(&piece),
+            "{name}: piece {piece} has no LABEL and is not named in the report"
+        );
+    }
     assert!(out.join("previews/developability.png").is_file());
     assert!(out.join("report.html").is_file());
 }

@@ -702,3 +702,34 @@ fn r12_and_not_for_fabrication_read_clean() {
         assert!(dashed > 0, "{name}");
     }
 }
+
+/// Engraved strip IDs keep `fabrication.engrave_clearance` from every cut line, re-measured from
+/// the written DXF; a strip too narrow for its ID at that clearance is cut without one, and
+/// `unlabelled_pieces` names it (the run's report warns with those names).
+#[test]
+fn strip_ids_keep_the_engraving_clearance_or_are_named() {
+    // 2 m long cylinder strips, 300 mm and 35 mm high (35 < 2 × 15 mm + the 5 mm letters).
+    let inputs = vec![
+        cylinder("S-0", 3000.0, 0.0, 2000.0 / 3000.0, 200, 0.0, 300.0),
+        cylinder("S-1", 3000.0, 0.0, 2000.0 / 3000.0, 200, 400.0, 435.0),
+    ];
+    let settings = StripSettings::default();
+    let clearance = settings.sheet.engrave_clearance;
+    assert_eq!(clearance, 15.0);
+    let f = fabricate_strips(&inputs, &settings).unwrap();
+    assert_eq!(
+        panelize::export::strips::unlabelled_pieces(&f),
+        vec!["S-1".to_string()]
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("strips.dxf");
+    write_strips_dxf(&f, &DxfOptions::default(), &path).unwrap();
+    let (engraved, least) = common::assert_engraving_clearance(&path, clearance, "strips");
+    assert!(
+        engraved > 0 && least >= clearance - 1e-3,
+        "{engraved} {least}"
+    );
+    let labels = common::read_dxf_texts(&path, "LABEL");
+    assert!(labels.iter().any(|(t, _)| t == "S-0"));
+    assert!(labels.iter().all(|(t, _)| t != "S-1"));
+}

@@ -20,11 +20,12 @@
 
 use crate::export::csv::NOT_FOR_FABRICATION as CSV_NOT_FOR_FABRICATION;
 use crate::export::dxf::{
-    DxfError, DxfOptions, LAYERS, Linetype, NOT_FOR_FABRICATION, Shape, write_drawing,
+    DxfError, DxfOptions, LAYERS, Linetype, MIN_ID_HEIGHT, NOT_FOR_FABRICATION, Shape,
+    write_drawing,
 };
 use crate::export::png::{PngError, StripPreviewPart, strip_sheet_preview};
 use crate::export::stroke_font;
-use crate::fabricate::geometry::{point_in_polygon, segments_intersect};
+use crate::fabricate::geometry::{point_in_polygon, point_segment_distance, segments_intersect};
 use crate::fabricate::unroll::{MarkKind, StripFabrication, StripPiece, UnrolledStrip};
 use crate::fabricate::{Panel, Placement};
 use crate::math::{Real, Vec2};
@@ -89,12 +90,15 @@ pub struct LabelPlace {
 
 /// Finds a place for `id` inside `outline` (counter-clockwise): along the strip at one of its
 /// quads, middle first, as large as `max_height` allows, such that the whole block lies inside
-/// the outline and crosses none of its edges. `None` when no place is found.
+/// the outline, crosses none of its edges and keeps `clearance` from every one of them (the
+/// engraving's distance from the cut, `fabrication.engrave_clearance`). `None` when no place
+/// is found.
 pub fn place_label(
     strip: &UnrolledStrip,
     piece: &StripPiece,
     outline: &[Vec2],
     max_height: Real,
+    clearance: Real,
 ) -> Option<LabelPlace> {
     let unit = stroke_font::text_width(&piece.id, 1.0).max(Real::EPSILON);
     let (s, e) = (piece.start, piece.end);
@@ -120,9 +124,12 @@ pub fn place_label(
         let width = 0.5 * ((b0 - a0).norm() + (b1 - a1).norm());
         let run =
             0.5 * ((strip.arc_a[e] - strip.arc_a[s]) + (strip.arc_b[e] - strip.arc_b[s])).max(1e-9);
+        // Shrunk down to the least legible height, as panel IDs are.
+        let floor = MIN_ID_HEIGHT.min(max_height);
         let mut h = max_height
             .min(LABEL_WIDTH_SHARE * width)
-            .min(0.8 * run / (unit * TEXT_ROOM));
+            .min(0.8 * run / (unit * TEXT_ROOM))
+            .max(floor);
         for _ in 0..LABEL_SHRINK_STEPS {
             if !(h.is_finite() && h > 0.0) {
                 break;
@@ -132,7 +139,8 @@ pub fn place_label(
             let block =
                 [(-hu, -hv), (hu, -hv), (hu, hv), (-hu, hv)].map(|(u, v)| c + t * u + nrm * v);
             let inside = block.iter().all(|p| point_in_polygon(p, outline))
-                && (0..4).all(|k| !crosses(&block[k], &block[(k + 1) % 4]));
+                && (0..4).all(|k| !crosses(&block[k], &block[(k + 1) % 4]))
+                && clear_of(&block, outline, clearance);
             if inside {
                 let left = c - t * (0.5 * w);
                 return Some(LabelPlace {
@@ -143,10 +151,48 @@ pub fn place_label(
                     block,
                 });
             }
-            h *= 0.75;
+            if h <= floor {
+                break;
+            }
+            h = (0.75 * h).max(floor);
         }
     }
     None
+}
+
+/// Whether the boundaries of `block` and `outline`, which do not cross, are at least
+/// `clearance` apart: the least distance of either's corners from the other's edges.
+fn clear_of(block: &[Vec2; 4], outline: &[Vec2], clearance: Real) -> bool {
+    let n = outline.len();
+    let corner_clear = block.iter().all(|p| {
+        (0..n).all(|k| point_segment_distance(p, &outline[k], &outline[(k + 1) % n]) >= clearance)
+    });
+    corner_clear
+        && outline.iter().all(|p| {
+            (0..4).all(|k| point_segment_distance(p, &block[k], &block[(k + 1) % 4]) >= clearance)
+        })
+}
+
+/// IDs of the pieces with no room for their ID at the engraving clearance (cut without one).
+pub fn unlabelled_pieces(fab: &StripFabrication) -> Vec<String> {
+    let st = &fab.layout.settings;
+    fab.pieces
+        .iter()
+        .zip(&fab.layout.panels)
+        .filter(|(piece, panel)| {
+            fab.strips.get(piece.strip).is_none_or(|strip| {
+                place_label(
+                    strip,
+                    piece,
+                    &panel.outline,
+                    st.label_height,
+                    st.engrave_clearance,
+                )
+                .is_none()
+            })
+        })
+        .map(|(piece, _)| piece.id.clone())
+        .collect()
 }
 
 /// The engraved strokes of a label, in panel coordinates.
@@ -294,7 +340,8 @@ fn piece_items(
     let Some(strip) = fab.strips.get(piece.strip) else {
         return;
     };
-    if let Some(lp) = place_label(strip, piece, &panel.outline, max_height) {
+    let clearance = fab.layout.settings.engrave_clearance;
+    if let Some(lp) = place_label(strip, piece, &panel.outline, max_height, clearance) {
         for s in label_strokes(&piece.id, &lp) {
             items.push(line("ENGRAVE", map(&s), false));
         }

@@ -7,7 +7,7 @@
 use super::Progress;
 use super::{
     Design, Laps, OutputFile, SHEET_PREVIEW_WIDTH, SURFACE_OBJ_ACCURACY, coverage,
-    fill_fabrication, output_error,
+    fill_fabrication, output_error, unengraved_warning,
 };
 use crate::error::Error;
 use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
@@ -297,6 +297,15 @@ pub(super) fn run_strips(
         &report.misses,
     );
     fill_fabrication(&mut report, &fabricated.layout);
+    let bare = export::strips::unlabelled_pieces(&fabricated);
+    if !bare.is_empty() {
+        let ids: Vec<&str> = bare.iter().map(String::as_str).collect();
+        report.warnings.push(unengraved_warning(
+            &ids,
+            &fabricated.layout.settings,
+            "no ENGRAVE or LABEL in strips.dxf",
+        ));
+    }
 
     laps.lap("figures_s");
     progress.stage("writing outputs");

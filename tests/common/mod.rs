@@ -497,14 +497,22 @@ pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
 
 /// Checks every engraved ID of a cut-sheet DXF against the CUT outlines, re-measured from the
 /// file: each stroke (sampled densely along its segments) lies inside one CUT outline, at
-/// least `clearance` from every one of its cut lines. Returns the number of engraved INSERTs
-/// and the least distance found.
+/// least `clearance` from every one of its cut lines. Engravings are the ENGRAVE INSERTs (ID
+/// blocks) and the loose ENGRAVE polylines (one piece each). Returns the number of engraved
+/// pieces and the least distance found.
 pub fn assert_engraving_clearance(path: &Path, clearance: f64, label: &str) -> (usize, f64) {
-    let cuts: Vec<DxfPolyline> = read_dxf_polylines(path)
-        .into_iter()
+    let polylines = read_dxf_polylines(path);
+    let cuts: Vec<&DxfPolyline> = polylines
+        .iter()
         .filter(|p| p.layer == "CUT" && p.closed)
         .collect();
-    let engravings = read_dxf_engravings(path);
+    let mut engravings = read_dxf_engravings(path);
+    engravings.extend(
+        polylines
+            .iter()
+            .filter(|p| p.layer == "ENGRAVE")
+            .map(|p| vec![p.points.clone()]),
+    );
     let mut least = f64::INFINITY;
     for strokes in &engravings {
         let first = strokes
