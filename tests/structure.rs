@@ -205,6 +205,10 @@ fn conical_roof_has_exact_offsets_and_torsion_free_beams() {
         .filter(|p| p.layer == "CUT")
         .collect();
     assert_eq!(cut.len(), model.edges().len());
+    // Every engraved web ID inside its plate, the clearance from its cut lines.
+    let clearance = panelize::fabricate::FabricationSettings::default().engrave_clearance;
+    let (engraved, _) = assert_engraving_clearance(&out.join("beam-webs.dxf"), clearance, "webs");
+    assert!(engraved > 0);
     let web = report["figures"]["web_planarity"]["max"].as_f64().unwrap();
     assert!(web <= 1e-6, "web planarity {web:e}");
 
