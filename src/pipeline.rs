@@ -981,44 +981,12 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
 fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
     let t = &job.tolerances;
     let kind = job.kind();
-    // Every declared figure with its tolerance keys, in declaration order.
-    let checks = quality::FIGURES.iter().flat_map(|f| {
-        f.tolerances.iter().map(|&(key, job_key, statistic)| {
-            let tolerance = t.get(job_key).or(kind.default_tolerance(job_key));
-            (f.name, statistic.as_str(), key, tolerance)
-        })
-    });
-    let mut checked = std::collections::BTreeSet::new();
-    for (figure, statistic, key, tolerance) in checks {
-        let Some(tolerance) = tolerance else { continue };
-        // A figure the model does not report is not checked (a tolerance the job sets for one
-        // was refused when the job was read); one it reports but did not produce is a miss.
-        let stats = match report.figures.get(figure).copied() {
-            Some(stats) => stats,
-            None if kind.reports(figure, job) => Stats {
-                max: Real::NAN,
-                mean: Real::NAN,
-                p95: Real::NAN,
-            },
-            None => continue,
-        };
-        report.tolerances.insert(key.to_string(), tolerance);
-        checked.insert(figure);
-        let value = if statistic == "max" {
-            stats.max
-        } else {
-            stats.mean
-        };
-        // NaN counts as a miss.
-        if value.is_nan() || value > tolerance {
-            report.misses.push(Miss {
-                figure: figure.into(),
-                statistic: statistic.into(),
-                value,
-                tolerance,
-            });
-        }
-    }
+    let mut checked = check_figures(
+        job,
+        report,
+        |key| kind.default_tolerance(key),
+        |figure| kind.reports(figure, job),
+    );
     // Coverage: a least value. Generated pq layouts are trimmed to the boundary, so they
     // must cover it; a designer's layout, a conical net and a gridshell only when asked.
     if let Some(least) = t.coverage.or(generated.then_some(COVERAGE_DEFAULT)) {
@@ -1032,6 +1000,58 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
             });
         }
     }
+    finish_checks(report, &mut checked);
+}
+
+/// Checks every declared figure (`quality::FIGURES`, in declaration order) against its
+/// tolerance, the job's or else `default_tolerance`, and records the misses. A figure the
+/// model does not report (`reports`) is not checked (a tolerance the job sets for one was
+/// refused when the job was read); one it reports but did not produce is a miss. Returns the
+/// figures checked.
+fn check_figures(
+    job: &Job,
+    report: &mut Report,
+    default_tolerance: impl Fn(&str) -> Option<Real>,
+    reports: impl Fn(&str) -> bool,
+) -> std::collections::BTreeSet<&'static str> {
+    let mut checked = std::collections::BTreeSet::new();
+    for f in quality::FIGURES {
+        for &(key, job_key, statistic) in f.tolerances {
+            let Some(tolerance) = job.tolerances.get(job_key).or(default_tolerance(job_key)) else {
+                continue;
+            };
+            let stats = match report.figures.get(f.name).copied() {
+                Some(stats) => stats,
+                None if reports(f.name) => Stats {
+                    max: Real::NAN,
+                    mean: Real::NAN,
+                    p95: Real::NAN,
+                },
+                None => continue,
+            };
+            report.tolerances.insert(key.to_string(), tolerance);
+            checked.insert(f.name);
+            let value = if statistic == quality::Statistic::Max {
+                stats.max
+            } else {
+                stats.mean
+            };
+            // NaN counts as a miss.
+            if value.is_nan() || value > tolerance {
+                report.misses.push(Miss {
+                    figure: f.name.into(),
+                    statistic: statistic.as_str().into(),
+                    value,
+                    tolerance,
+                });
+            }
+        }
+    }
+    checked
+}
+
+/// Lists the figures no tolerance checked and sets the verdict.
+fn finish_checks(report: &mut Report, checked: &mut std::collections::BTreeSet<&'static str>) {
     // The fit deviation is checked where it is made (`add_fit_figure`).
     if report.tolerances.contains_key("fit_deviation") {
         checked.insert("fit_deviation");

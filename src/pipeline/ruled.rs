@@ -11,8 +11,8 @@ use crate::job::Job;
 use crate::math::Real;
 use crate::mesh::PolyMesh;
 use crate::model::ruled::{self, init::RuledInit};
-use crate::quality::{self, Stats};
-use crate::report::{Level, Miss, Report, RuledSummary};
+use crate::quality::Stats;
+use crate::report::{Level, Report, RuledSummary};
 use crate::solver::IterationRecord;
 
 /// A ruled run: analysis, model, solve, moulds, figures, tolerances and outputs.
@@ -176,35 +176,9 @@ pub(super) fn run_ruled(
     for (name, stats) in ruled::figures(&start, surface, per_span, &us) {
         report.initial_figures.insert(name.into(), stats);
     }
-    for f in quality::FIGURES
-        .iter()
-        .filter(|f| ruled::REPORTED_FIGURES.contains(&f.name))
-    {
-        for &(key, job_key, statistic) in f.tolerances {
-            let (Some(tol), Some(stats)) = (
-                job.tolerances.get(job_key),
-                report.figures.get(f.name).copied(),
-            ) else {
-                continue;
-            };
-            report.tolerances.insert(key.to_string(), tol);
-            let value = if statistic == quality::Statistic::Max {
-                stats.max
-            } else {
-                stats.mean
-            };
-            if value.is_nan() || value > tol {
-                report.misses.push(Miss {
-                    figure: f.name.into(),
-                    statistic: statistic.as_str().into(),
-                    value,
-                    tolerance: tol,
-                });
-            }
-        }
-    }
-    report.ok = report.misses.is_empty();
-    report.for_fabrication = report.ok;
+    // A figure the model cannot form (the kink of a single strip) is not a miss.
+    let mut checked = super::check_figures(job, &mut report, |_| None, |_| false);
+    super::finish_checks(&mut report, &mut checked);
     laps.lap("figures_s");
 
     progress.stage("writing outputs");

@@ -16,7 +16,7 @@ use crate::job::Job;
 use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
 use crate::model;
-use crate::quality::{self, Stats};
+use crate::quality::Stats;
 use crate::report::{Level, Miss, Report};
 use crate::solver::{self, IterationRecord};
 use std::fmt::Write;
@@ -256,39 +256,13 @@ pub(super) fn run_strips(
         "development_mismatch_mm".into(),
         per_strip(|s| s.development_mismatch),
     );
-    for f in quality::FIGURES
-        .iter()
-        .filter(|f| model::dstrip::REPORTED_FIGURES.contains(&f.name))
-    {
-        for &(key, job_key, statistic) in f.tolerances {
-            let (Some(tolerance), Some(stats)) = (
-                job.tolerances.get(job_key),
-                report.figures.get(f.name).copied(),
-            ) else {
-                continue;
-            };
-            report.tolerances.insert(key.to_string(), tolerance);
-            let value = if statistic == quality::Statistic::Max {
-                stats.max
-            } else {
-                stats.mean
-            };
-            if value.is_nan() || value > tolerance {
-                report.misses.push(Miss {
-                    figure: f.name.into(),
-                    statistic: statistic.as_str().into(),
-                    value,
-                    tolerance,
-                });
-            }
-        }
-    }
+    // A figure the model cannot form (the kink of a single strip) is not a miss.
+    let mut checked = super::check_figures(job, &mut report, |_| None, |_| false);
     // A design mesh's fit is checked as for mesh kinds.
     if let Some(fit) = design.surface.fitted() {
         super::add_fit_figure(&mut report, fit.summary());
     }
-    report.ok = report.misses.is_empty();
-    report.for_fabrication = report.ok;
+    super::finish_checks(&mut report, &mut checked);
     report.diagnosis = strip_diagnosis(
         &strips,
         surface,
