@@ -187,6 +187,22 @@ enum Refine {
 }
 
 impl Refine {
+    /// The solver settings of a level. A coarser level of a designer's grid stops once its
+    /// planarity is within `solver.polish_below`: polishing it further does not carry over
+    /// (the cubic through the coarse net starts the next level near planarity 1.2e-3 either
+    /// way on a 200 × 200 grid over a spherical cap), so only the finest level polishes.
+    fn level_settings(
+        &self,
+        settings: &solver::SolverSettings,
+        finest: bool,
+    ) -> solver::SolverSettings {
+        let mut s = settings.clone();
+        if !finest && matches!(self, Refine::Designer(_)) {
+            s.planarity_target = s.planarity_target.max(s.polish_below);
+        }
+        s
+    }
+
     /// The start of level `level + 1` from the solved net of `level`.
     fn next(
         &self,
@@ -478,6 +494,7 @@ fn run_stages(
         ));
         let mut observer = LevelObserver { level, progress };
         let t_level = Instant::now();
+        let settings = refine.level_settings(&settings, level + 1 == levels);
         let problem = kind.problem(&mesh, &settings);
         let outcome = solver::optimise(&mesh, work_surface, &settings, problem, &mut observer)?;
         laps.within(

@@ -119,6 +119,10 @@ impl ResidualFamily for Closeness<'_> {
     fn is_constraint(&self) -> bool {
         false
     }
+    /// The feet serve only this family's rows.
+    fn prepare_when_unweighted(&self) -> bool {
+        false
+    }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
         for &v in &self.vertices {

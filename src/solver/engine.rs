@@ -93,6 +93,12 @@ pub trait ResidualFamily: Send + Sync {
     /// Guided-projection hook before every linearisation: re-estimate auxiliaries from the
     /// vertices, re-project onto the surface, etc.
     fn prepare(&mut self, _vars: &mut Vars) {}
+    /// `false` when `prepare` only refreshes data of this family's own rows (no auxiliaries,
+    /// no state for later iterations), so the engine may skip it while the family's weight is
+    /// zero (closeness during the projection steps: 40,000 closest points a step).
+    fn prepare_when_unweighted(&self) -> bool {
+        true
+    }
     /// `true` to replace this family's Gauss-Newton Hessian by a block-diagonal majorizer
     /// (`(Σ_p J_p δ_p)² ≤ m Σ_p (J_p δ_p)²` for `m` movable blocks): the gradient stays exact,
     /// every step still lowers the linearised energy, and the family adds no off-diagonal
@@ -184,6 +190,18 @@ pub struct Engine<'a> {
     /// `false` gives every non-constraint family weight zero: the steps then only project
     /// onto the constraints (minimal damped moves), which converges quadratically.
     pub soft_terms: bool,
+    /// Take the next step with the last factorisation and its Jacobian (a chord step: only
+    /// the residuals are new), when that factorisation had the same damping and was made
+    /// with soft terms off; otherwise the step factors as usual. Meant for the projection
+    /// steps, whose system hardly changes from one step to the next: a step then costs a
+    /// triangular solve instead of a factorisation.
+    pub reuse_factor: bool,
+    /// Damping of the last factorisation, if it can be reused (soft terms were off).
+    factored_with: Option<Real>,
+    /// Whether the last step was a chord step.
+    last_reused: bool,
+    /// The Jacobian the last reusable factorisation was made from.
+    frozen_jacobian: Vec<Real>,
 }
 
 /// Outcome of [`Engine::safeguarded_step`].
@@ -535,6 +553,10 @@ impl<'a> Engine<'a> {
             ldinv: vec![[0.0; 9]; nl as usize],
             max_step: Real::INFINITY,
             soft_terms: true,
+            reuse_factor: false,
+            factored_with: None,
+            last_reused: false,
+            frozen_jacobian: Vec::new(),
         })
     }
 
@@ -552,8 +574,11 @@ impl<'a> Engine<'a> {
     /// unknowns with the weights of `iteration`. Returns the weighted energy `Σ w r²`.
     /// Non-finite residual rows are zeroed so one bad query cannot poison the system.
     pub fn linearize(&mut self, iteration: usize) -> Real {
-        for f in self.families.iter_mut() {
-            f.prepare(&mut self.vars);
+        for k in 0..self.families.len() {
+            if self.families[k].prepare_when_unweighted() || self.family_weight(k, iteration) > 0.0
+            {
+                self.families[k].prepare(&mut self.vars);
+            }
         }
         self.evaluate(iteration)
     }
@@ -659,12 +684,27 @@ impl<'a> Engine<'a> {
         })
     }
 
+    /// Whether the last step was a chord step (see [`Engine::reuse_factor`]).
+    pub fn last_step_reused(&self) -> bool {
+        self.last_reused
+    }
+
     /// One damped Gauss-Newton step from the last linearisation:
-    /// minimise `Σ w (r + J δ)² + damping |δ|²`, then apply `δ`.
+    /// minimise `Σ w (r + J δ)² + damping |δ|²`, then apply `δ`. A chord step
+    /// ([`Engine::reuse_factor`]) takes `J` and the factorisation from the last full step and
+    /// only `r` from the last linearisation, so `Jᵀr` stays in the range of the factored
+    /// system (a new `J` with the old factor blows up the directions it leaves nearly free).
     pub fn step(&mut self, damping: Real) -> Result<(), StepError> {
-        self.gblocks.iter_mut().for_each(|b| *b = [0.0; 9]);
-        self.cblocks.iter_mut().for_each(|b| *b = [0.0; 9]);
-        self.ldiag.iter_mut().for_each(|b| *b = [0.0; 9]);
+        let reuse = self.reuse_factor
+            && self.factored_with == Some(damping)
+            && self.frozen_jacobian.len() == self.jacobian.len();
+        self.last_reused = reuse;
+        if !reuse {
+            self.factored_with = None;
+            self.gblocks.iter_mut().for_each(|b| *b = [0.0; 9]);
+            self.cblocks.iter_mut().for_each(|b| *b = [0.0; 9]);
+            self.ldiag.iter_mut().for_each(|b| *b = [0.0; 9]);
+        }
         self.grhs.iter_mut().for_each(|v| *v = 0.0);
         self.lrhs.iter_mut().for_each(|v| *v = [0.0; 3]);
         let nrows = self.row_ptr.len() - 1;
@@ -674,8 +714,13 @@ impl<'a> Engine<'a> {
             if w == 0.0 {
                 continue;
             }
+            let jac = if reuse {
+                &self.frozen_jacobian
+            } else {
+                &self.jacobian
+            };
             for p in self.row_ptr[r]..self.row_ptr[r + 1] {
-                let j = &self.jacobian[3 * p..3 * p + 3];
+                let j = &jac[3 * p..3 * p + 3];
                 match self.entry_slot[p] {
                     Slot::Global(g) => {
                         for k in 0..3 {
@@ -690,6 +735,9 @@ impl<'a> Engine<'a> {
                     Slot::Fixed => {}
                 }
             }
+            if reuse {
+                continue;
+            }
             for op in &self.pairs[self.pair_ptr[r]..self.pair_ptr[r + 1]] {
                 let ja = &self.jacobian[3 * op.a as usize..3 * op.a as usize + 3];
                 let jb = &self.jacobian[3 * op.b as usize..3 * op.b as usize + 3];
@@ -701,21 +749,29 @@ impl<'a> Engine<'a> {
                 outer_add(m, w * op.scale, ja, jb, op.sym);
             }
         }
-        for &d in &self.gdiag {
-            let m = &mut self.gblocks[d as usize];
-            m[0] += damping;
-            m[4] += damping;
-            m[8] += damping;
+        if !reuse {
+            for &d in &self.gdiag {
+                let m = &mut self.gblocks[d as usize];
+                m[0] += damping;
+                m[4] += damping;
+                m[8] += damping;
+            }
         }
-        // Eliminate local blocks: S -= Cᵀ D⁻¹ C, b_g -= Cᵀ D⁻¹ b_l.
+        // Eliminate local blocks: S -= Cᵀ D⁻¹ C, b_g -= Cᵀ D⁻¹ b_l (a chord step keeps S and
+        // the C and D⁻¹ it was made from, and reduces only b).
         for l in 0..self.ldiag.len() {
-            let mut d = self.ldiag[l];
-            d[0] += damping;
-            d[4] += damping;
-            d[8] += damping;
-            let dinv =
-                inv3(&d).ok_or_else(|| StepError(format!("auxiliary block {l} is singular")))?;
-            self.ldinv[l] = dinv;
+            let dinv = if reuse {
+                self.ldinv[l]
+            } else {
+                let mut d = self.ldiag[l];
+                d[0] += damping;
+                d[4] += damping;
+                d[8] += damping;
+                let dinv = inv3(&d)
+                    .ok_or_else(|| StepError(format!("auxiliary block {l} is singular")))?;
+                self.ldinv[l] = dinv;
+                dinv
+            };
             let (a0, a1) = (self.att_ptr[l], self.att_ptr[l + 1]);
             let bl = self.lrhs[l];
             let mut s = self.schur_ptr[l];
@@ -735,6 +791,9 @@ impl<'a> Engine<'a> {
                 for b in 0..3 {
                     self.grhs[3 * gi + b] -= xi[b] * bl[0] + xi[3 + b] * bl[1] + xi[6 + b] * bl[2];
                 }
+                if reuse {
+                    continue;
+                }
                 for j in a0..=i {
                     let cj = &self.cblocks[j];
                     // block (g_i, g_j) -= C_iᵀ D⁻¹ C_j = X_iᵀ... use (D⁻¹C_i)ᵀ C_j since D symmetric.
@@ -749,15 +808,23 @@ impl<'a> Engine<'a> {
                 }
             }
         }
-        for (s, pos) in self.gblock_pos.iter().enumerate() {
-            let m = &self.gblocks[s];
-            for k in 0..9 {
-                if pos[k] != NONE {
-                    self.values[pos[k] as usize] = m[k];
+        if !reuse {
+            for (s, pos) in self.gblock_pos.iter().enumerate() {
+                let m = &self.gblocks[s];
+                for k in 0..9 {
+                    if pos[k] != NONE {
+                        self.values[pos[k] as usize] = m[k];
+                    }
                 }
             }
+            self.solver.factor(&self.values).map_err(StepError)?;
+            // Only the projection steps' systems are reused: soft terms change weight every
+            // iteration.
+            if !self.soft_terms {
+                self.factored_with = Some(damping);
+                self.frozen_jacobian.clone_from(&self.jacobian);
+            }
         }
-        self.solver.factor(&self.values).map_err(StepError)?;
         let mut x = std::mem::take(&mut self.grhs);
         self.solver.solve(&mut x);
         if x.iter().any(|v| !v.is_finite()) {
@@ -972,5 +1039,65 @@ mod tests {
         }
         assert!(worst < 1e-10, "{worst}");
         assert_eq!(eng.vars.pos[0], before.pos[0]);
+    }
+
+    /// A chord step solves the factored system of the last projection step, with its
+    /// Jacobian, for the new residuals: `(J₀ᵀJ₀ + damping·I) δ = −J₀ᵀ r₁`.
+    #[test]
+    fn chord_step_reuses_the_last_projection_system() {
+        let s = HeightField::wave(4.0, 4.0, 0.7);
+        let mut m = s.grid(3, 4);
+        jitter(&mut m, 0.1, 21);
+        let nv = m.vertices.len();
+        let fams: Vec<Box<dyn ResidualFamily>> = vec![Box::new(Planarity::new(&m.faces))];
+        let mut eng = Engine::new(fams, m.vertices.clone(), &vec![false; nv]).unwrap();
+        eng.soft_terms = false;
+        let damping = 1e-3;
+        eng.linearize(1);
+        let x0 = eng.vars.clone();
+        eng.step(damping).unwrap();
+        assert!(!eng.last_step_reused());
+        eng.linearize(2);
+        let x1 = eng.vars.clone();
+        let r1 = eng.residuals.clone();
+        eng.reuse_factor = true;
+        eng.step(damping).unwrap();
+        assert!(eng.last_step_reused());
+        let na = x0.aux.len();
+        let n = 3 * (nv + na);
+        let col = |b: Var| match b {
+            Var::Vertex(i) => 3 * i as usize,
+            Var::Aux(i) => 3 * (nv + i as usize),
+        };
+        let (a0, _) = dense_system(&eng, &x0, 1, n, damping, col);
+        // −J₀ᵀ r₁ from the Jacobian at x₀.
+        let rows = eng.families[0].rows();
+        let mut r = vec![0.0; rows.len()];
+        let mut j0 = vec![0.0; 3 * rows.blocks.len()];
+        eng.families[0].evaluate(&x0, &mut r, &mut j0);
+        let mut g = nalgebra::DVector::<Real>::zeros(n);
+        for row in 0..rows.len() {
+            for e in rows.ptr[row]..rows.ptr[row + 1] {
+                for k in 0..3 {
+                    g[col(rows.blocks[e]) + k] -= r1[row] * j0[3 * e + k];
+                }
+            }
+        }
+        let dx = a0.lu().solve(&g).unwrap();
+        let mut worst: Real = 0.0;
+        for i in 0..n {
+            let got = if i < 3 * nv {
+                eng.vars.pos[i / 3][i % 3] - x1.pos[i / 3][i % 3]
+            } else {
+                let a = (i - 3 * nv) / 3;
+                eng.vars.aux[a][i % 3] - x1.aux[a][i % 3]
+            };
+            worst = worst.max((got - dx[i]).abs());
+        }
+        assert!(worst < 1e-9, "{worst}");
+        // A changed damping factors afresh.
+        eng.linearize(3);
+        eng.step(2.0 * damping).unwrap();
+        assert!(!eng.last_step_reused());
     }
 }

@@ -40,6 +40,12 @@ pub const MIN_RETRY_DAMPING: Real = 1e-6;
 pub const DAMPING_DECREASE: Real = 4.0;
 /// Consecutive rejected steps before a step is taken anyway.
 pub const MAX_REJECTED_STEPS: usize = 8;
+/// Projection steps taken with the factorisation of the one before (chord steps,
+/// [`engine::Engine::reuse_factor`]) before the system is factored again. Near the solution the
+/// projection system hardly changes, so a chord step gains nearly as much as a full one for
+/// the cost of a triangular solve: the finest level of a 200 × 200 designer grid reached
+/// planarity 1.7e-6 by a chord step where a full one gave 1.3e-6.
+pub const MAX_CHORD_STEPS: usize = 3;
 
 /// Factor on the damping (energy weight) once soft terms are off: the projection steps are
 /// then nearly undamped Gauss-Newton steps and converge quadratically.
@@ -548,8 +554,12 @@ pub fn optimise<'a>(
         let mut k = 0;
         let mut rejected = 0;
         let mut folded = convexity::folded_faces(&mesh.faces, &eng.vars.pos);
+        // Chord steps taken since the last factorisation of a projection step; a rejected
+        // chord step makes the next step factor afresh (at the same damping).
+        let mut chords = MAX_CHORD_STEPS;
         while k < settings.max_iterations {
             let forced = rejected >= MAX_REJECTED_STEPS;
+            eng.reuse_factor = !eng.soft_terms && chords < MAX_CHORD_STEPS;
             match eng
                 .safeguarded_step(damping, energy, k, forced)
                 .map_err(|e| fail(k + 1, e))?
@@ -561,12 +571,25 @@ pub fn optimise<'a>(
                 {
                     eng.vars = saved;
                     eng.evaluate(k);
+                    if eng.last_step_reused() {
+                        chords = MAX_CHORD_STEPS;
+                        continue;
+                    }
                     damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
                     rejected += 1;
                     continue;
                 }
                 engine::Safeguarded::Accepted(_) => {
                     folded = convexity::folded_faces(&mesh.faces, &eng.vars.pos);
+                    chords = if eng.last_step_reused() {
+                        chords + 1
+                    } else {
+                        0
+                    };
+                }
+                engine::Safeguarded::Rejected if eng.last_step_reused() => {
+                    chords = MAX_CHORD_STEPS;
+                    continue;
                 }
                 engine::Safeguarded::Rejected => {
                     damping = (damping * DAMPING_INCREASE).max(MIN_RETRY_DAMPING);
