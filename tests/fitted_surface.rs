@@ -146,19 +146,28 @@ enum PlanarityBar {
 
 /// Fits irregular tessellations of the built-ins and checks them. The issue's bars (vertex
 /// deviation ≤ 1e-4 of the diagonal, principal directions within 1° where the principal
-/// curvatures differ by more than 10 %, Gaussian curvature within 1 % of its range, the fit's
-/// principal net within a factor 2 of the built-in's planarity) hold for the height fields
-/// (wave, hypar) and, but for the planarity factor, for the torus patch fitted over its
-/// conformal parametrisation, and for the dome (cut open along its seam) fitted over its
-/// conformal map with the rows evened out half-way (0.8 %; 2.5 % over the conformal map
-/// itself, within a row of its opening, where that map has about one row of vertices per
-/// control span). The surface of revolution misses the Gaussian bar by a hair (1.09 %): its
-/// natural C2 profile spline has a kink of curvature at each knot (Gaussian curvature
-/// continuous, its derivative not), and the least-squares fit rings around it over a few
-/// spans, by an amount that depends on where the fit's uniform knots fall (evening out its
-/// rows, which moves them, gave 0.3 % to 3 %); it needs a knot at the kink. Its bar is the
-/// measured level with a margin. The surfaces of revolution have exact principal nets
-/// (planarity 1e-15), so their fits get an absolute planarity bar.
+/// curvatures differ by more than 10 %, Gaussian curvature within 1 % of its range) hold for
+/// every built-in: the height fields (wave, hypar), the torus patch and the surface of
+/// revolution fitted over their conformal parametrisations, and the dome (cut open along its
+/// seam) over its conformal map with the rows evened out half-way (0.8 %; 2.5 % over the
+/// conformal map itself, within a row of its opening, where that map has about one row of
+/// vertices per control span). The surface of revolution's natural C2 profile spline has a
+/// kink of curvature at each of its knots (Gaussian curvature continuous, its slope not);
+/// over uniform knots the fit rounded it off to 1.09 % of the range, and the fit now moves
+/// its nearest breakpoint onto it (0.21 %).
+///
+/// Planarity of the fit's principal net before optimisation: within the issue's factor 2 of
+/// the built-in's own net for the wave and the hypar, whose own nets are only approximately
+/// planar (1.0e-3 and 4.6e-8; the fits' 9.9e-4 and 5.0e-8). The torus, the surface of
+/// revolution and the dome have exact principal nets, meridians and parallels whose quads are
+/// planar trapezoids (1.3e-15, 6.6e-16, 6.2e-16: round-off), so the factor bar would ask
+/// 2.5e-15 of a fit, and no fitted surface can give that: a polynomial spline is no surface
+/// of revolution (it matches these meshes to 3e-7 to 1.3e-6 of the diagonal and their
+/// principal directions to 0.02° to 0.44°), and the quads of a principal net on a surface
+/// that is not exactly rotational are planar only to the order of that deviation (measured
+/// 2.7e-6, 5.3e-6 and 1.2e-4, nine to eleven orders above). Those three get absolute bars at
+/// about twice their measured planarity instead; the dome's is the largest because its fit
+/// has the largest direction error (near its opening, on its coarsest control grid).
 /// Checked outside a 2 % margin along the edges.
 #[test]
 fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
@@ -185,7 +194,7 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             (120, 120),
             1500.0,
             Bars {
-                planarity: Absolute(1e-5),
+                planarity: Absolute(6e-6),
                 ..issue
             },
         ),
@@ -194,9 +203,8 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             (120, 120),
             1500.0,
             Bars {
-                angle_deg: 1.0,
-                gaussian: 0.012,
                 planarity: Absolute(1e-5),
+                ..issue
             },
         ),
         (
@@ -204,7 +212,7 @@ fn fits_of_builtins_reproduce_their_curvature_and_principal_nets() {
             (60, 240),
             1800.0,
             Bars {
-                planarity: Absolute(3e-4),
+                planarity: Absolute(2.5e-4),
                 ..issue
             },
         ),

@@ -127,14 +127,210 @@ impl UniformCubic {
     }
 }
 
+/// Cubic B-spline basis on increasing breakpoints `x_0 < … < x_S` (any spacing), the knots
+/// continued past both ends at the spacing of the end spans (no end multiplicity): `S + 3`
+/// functions, four of them non-zero on every span, C2 everywhere, continued past the ends as
+/// their second-order Taylor polynomials like [`UniformCubic`]. On uniform breakpoints it is
+/// that basis exactly (and evaluates by its span polynomials); refined spans are where a fit
+/// needs them (a knot line of the designer's NURBS, where curvature has a kink).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CubicBasis {
+    /// The uniform basis when the breakpoints are uniform (the fast path).
+    uniform: Option<UniformCubic>,
+    /// Full knot vector: `x_0 - 3h_0, …, x_0, …, x_S, …, x_S + 3h_last`.
+    knots: Vec<Real>,
+}
+
+impl From<UniformCubic> for CubicBasis {
+    fn from(b: UniformCubic) -> CubicBasis {
+        let h = b.span_length();
+        let knots = (0..b.spans() + 7)
+            .map(|k| b.t0 + (k as Real - 3.0) * h)
+            .collect();
+        CubicBasis {
+            uniform: Some(b),
+            knots,
+        }
+    }
+}
+
+impl CubicBasis {
+    /// Basis on the breakpoints `x` (at least two, strictly increasing); `None` otherwise.
+    pub fn new(x: &[Real]) -> Option<CubicBasis> {
+        let ok =
+            x.len() >= 2 && x.iter().all(|t| t.is_finite()) && x.windows(2).all(|w| w[1] > w[0]);
+        if !ok {
+            return None;
+        }
+        let s = x.len() - 1;
+        let (h0, h1) = (x[1] - x[0], x[s] - x[s - 1]);
+        let mut knots: Vec<Real> = (0..3).map(|k| x[0] - (3 - k) as Real * h0).collect();
+        knots.extend_from_slice(x);
+        knots.extend((1..=3).map(|k| x[s] + k as Real * h1));
+        Some(CubicBasis {
+            uniform: None,
+            knots,
+        })
+    }
+
+    /// Number of basis functions.
+    pub fn count(&self) -> usize {
+        self.spans() + 3
+    }
+
+    /// Number of spans.
+    pub fn spans(&self) -> usize {
+        self.knots.len() - 7
+    }
+
+    /// The breakpoints `x_0..=x_S`.
+    pub fn breakpoints(&self) -> &[Real] {
+        &self.knots[3..self.knots.len() - 3]
+    }
+
+    /// Length of span `j`.
+    pub fn span_length(&self, j: usize) -> Real {
+        self.knots[j + 4] - self.knots[j + 3]
+    }
+
+    /// Index of the first of the four functions non-zero at `t`, and their values, first and
+    /// second derivatives (`[values, d/dt, d²/dt²]`), as [`UniformCubic::eval`].
+    pub fn eval(&self, t: Real) -> (usize, [[Real; 4]; 3]) {
+        if let Some(u) = &self.uniform {
+            return u.eval(t);
+        }
+        let x = self.breakpoints();
+        let (t0, t1) = (x[0], x[x.len() - 1]);
+        let end = if t < t0 {
+            Some(t0)
+        } else if t > t1 {
+            Some(t1)
+        } else {
+            None
+        };
+        if let Some(e) = end {
+            let (j, [v, d1, d2]) = self.eval_inside(e);
+            let d = t - e;
+            let mut out = [[0.0; 4]; 3];
+            for k in 0..4 {
+                out[0][k] = v[k] + d * d1[k] + 0.5 * d * d * d2[k];
+                out[1][k] = d1[k] + d * d2[k];
+                out[2][k] = d2[k];
+            }
+            return (j, out);
+        }
+        self.eval_inside(t)
+    }
+
+    /// Span of `t` (clamped to the first and last), by bisection.
+    fn span_of(&self, t: Real) -> usize {
+        let x = self.breakpoints();
+        (x.partition_point(|&k| k <= t).max(1) - 1).min(self.spans() - 1)
+    }
+
+    /// Cox-de Boor recursion on the span of `t`: the non-zero functions of degrees 1, 2 and 3,
+    /// then the derivatives from the lower degrees.
+    fn eval_inside(&self, t: Real) -> (usize, [[Real; 4]; 3]) {
+        let j = self.span_of(t);
+        let kn = &self.knots;
+        // Knot span [kn[mu], kn[mu + 1]); function i of degree p is non-zero on
+        // [kn[i], kn[i + p + 1]); the non-zero ones of degree p are mu - p ..= mu.
+        let mu = j + 3;
+        let mut n = [[0.0; 4]; 4];
+        n[0][0] = 1.0;
+        for p in 1..=3 {
+            for r in 0..=p {
+                // Function i = mu - p + r of degree p from i and i + 1 of degree p - 1 (the
+                // non-zero ones of degree p - 1 are mu - p + 1 + s, s = 0..p).
+                let i = mu - p + r;
+                let lower = |s: isize| {
+                    if s >= 0 && (s as usize) < p {
+                        n[p - 1][s as usize]
+                    } else {
+                        0.0
+                    }
+                };
+                let s = r as isize - 1;
+                let a = (t - kn[i]) / (kn[i + p] - kn[i]);
+                let b = (kn[i + p + 1] - t) / (kn[i + p + 1] - kn[i + 1]);
+                n[p][r] = a * lower(s) + b * lower(s + 1);
+            }
+        }
+        // Derivative of function i of degree p: p (N_{i,p-1} / (k_{i+p} - k_i) -
+        // N_{i+1,p-1} / (k_{i+p+1} - k_{i+1})); applied to degree-2 values and to the
+        // degree-2 derivatives (from degree 1).
+        let deriv = |vals: &[Real], p: usize, r: usize| {
+            let i = mu - p + r;
+            let lower = |s: isize| {
+                if s >= 0 && (s as usize) < p {
+                    vals[s as usize]
+                } else {
+                    0.0
+                }
+            };
+            let s = r as isize - 1;
+            p as Real
+                * (lower(s) / (kn[i + p] - kn[i]) - lower(s + 1) / (kn[i + p + 1] - kn[i + 1]))
+        };
+        let mut d2_1 = [0.0; 3];
+        for (r, d) in d2_1.iter_mut().enumerate() {
+            *d = deriv(&n[1][..2], 2, r);
+        }
+        let mut out = [[0.0; 4]; 3];
+        for r in 0..4 {
+            out[0][r] = n[3][r];
+            out[1][r] = deriv(&n[2][..3], 3, r);
+            out[2][r] = deriv(&d2_1, 3, r);
+        }
+        (j, out)
+    }
+
+    /// Third derivatives of the four functions non-zero on span `j` (constant there).
+    pub fn third(&self, j: usize) -> [Real; 4] {
+        let x = self.breakpoints();
+        let h = x[j + 1] - x[j];
+        let (_, a) = self.eval_inside(x[j] + 0.25 * h);
+        let (_, b) = self.eval_inside(x[j] + 0.75 * h);
+        [0, 1, 2, 3].map(|k| (b[2][k] - a[2][k]) / (0.5 * h))
+    }
+
+    /// Gram matrix of the `d`-th derivatives (`d` ≤ 2), as [`UniformCubic::gram`].
+    pub fn gram(&self, d: usize) -> Vec<[Real; 4]> {
+        self.gram_scaled(d, 0)
+    }
+
+    /// Gram matrix of the `d`-th derivatives, each span's contribution weighted by its length
+    /// to the power `2e`: `∫ (h(t)^e N_i^(d)) (h(t)^e N_{i+k}^(d)) dt` with `h(t)` the length of
+    /// the span of `t` (a dimensionless fairness term on uneven spans; on uniform ones `h^2e`
+    /// times [`Self::gram`]).
+    pub fn gram_scaled(&self, d: usize, e: usize) -> Vec<[Real; 4]> {
+        let d = d.min(2);
+        let x = self.breakpoints().to_vec();
+        let mut g = vec![[0.0; 4]; self.count()];
+        for j in 0..self.spans() {
+            let h = x[j + 1] - x[j];
+            let scale = h.powi(2 * e as i32);
+            for &(s, w) in &GAUSS4 {
+                let (first, b) = self.eval(x[j] + s * h);
+                for a in 0..4 {
+                    for c in a..4 {
+                        g[first + a][c - a] += scale * w * h * b[d][a] * b[d][c];
+                    }
+                }
+            }
+        }
+        g
+    }
+}
+
 /// A scalar tensor-product cubic B-spline `s(u, v) = Σ c_ij N_i(u) M_j(v)`; coefficient
 /// `(i, j)` is stored at `j · bu.count() + i`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Patch {
     /// Basis along `u`.
-    pub bu: UniformCubic,
+    pub bu: CubicBasis,
     /// Basis along `v`.
-    pub bv: UniformCubic,
+    pub bv: CubicBasis,
     /// Coefficients, `u` fastest.
     pub coef: Vec<Real>,
 }
@@ -316,6 +512,103 @@ mod tests {
     }
 
     #[test]
+    fn knot_basis_on_uniform_breakpoints_is_the_uniform_basis() {
+        let u = UniformCubic::new(-2.0, 3.0, 7);
+        let x: Vec<Real> = (0..=7).map(|k| -2.0 + 5.0 * k as Real / 7.0).collect();
+        let b = CubicBasis::new(&x).unwrap();
+        assert_eq!((b.count(), b.spans()), (u.count(), u.spans()));
+        for k in 0..=700 {
+            // Inside and past both ends (the Taylor continuation).
+            let t = -3.0 + 7.0 * k as Real / 700.0;
+            let ((i, w), (j, v)) = (b.eval(t), u.eval(t));
+            assert_eq!(i, j, "{t}");
+            for d in 0..3 {
+                for q in 0..4 {
+                    assert!((w[d][q] - v[d][q]).abs() < 1e-10, "{t} {d} {q}");
+                }
+            }
+        }
+        let fast = CubicBasis::from(u);
+        for d in 0..3 {
+            for (g, h) in b.gram(d).iter().zip(&u.gram(d)) {
+                for q in 0..4 {
+                    assert!((g[q] - h[q]).abs() < 1e-10);
+                }
+            }
+            // Span-length weights on uniform spans: h^2e times the plain matrix.
+            let h2 = u.span_length().powi(2 * d as i32);
+            for (g, h) in fast.gram_scaled(d, d).iter().zip(&u.gram(d)) {
+                for q in 0..4 {
+                    assert!((g[q] - h2 * h[q]).abs() < 1e-10 * (1.0 + h2 * h[q].abs()));
+                }
+            }
+        }
+        assert!(CubicBasis::new(&[0.0, 1.0, 1.0]).is_none());
+        assert!(CubicBasis::new(&[0.0]).is_none());
+    }
+
+    #[test]
+    fn knot_basis_on_uneven_breakpoints_is_c2_with_exact_derivatives() {
+        let x = [0.0, 0.3, 1.5, 1.6, 2.9, 4.0];
+        let b = CubicBasis::new(&x).unwrap();
+        let full = |t: Real, d: usize| {
+            let (i, w) = b.eval(t);
+            let mut f = vec![0.0; b.count()];
+            f[i..i + 4].copy_from_slice(&w[d]);
+            f
+        };
+        for k in 1..800 {
+            let t = 4.0 * k as Real / 800.0;
+            let (_, w) = b.eval(t);
+            assert!((w[0].iter().sum::<Real>() - 1.0).abs() < 1e-13);
+            assert!(w[0].iter().all(|&v| v >= -1e-15));
+            assert!(w[1].iter().sum::<Real>().abs() < 1e-11);
+            let dt = 1e-6;
+            let (p, m) = (full(t + dt, 0), full(t - dt, 0));
+            let (p1, m1) = (full(t + dt, 1), full(t - dt, 1));
+            let (d1, d2) = (full(t, 1), full(t, 2));
+            for i in 0..b.count() {
+                assert!((d1[i] - (p[i] - m[i]) / (2.0 * dt)).abs() < 1e-6, "{t} {i}");
+                assert!(
+                    (d2[i] - (p1[i] - m1[i]) / (2.0 * dt)).abs() < 1e-4,
+                    "{t} {i}"
+                );
+            }
+        }
+        // C2 across every breakpoint; the third derivative is what jumps.
+        for (k, &t) in x.iter().enumerate().take(x.len() - 1).skip(1) {
+            for d in 0..3 {
+                let (a, c) = (full(t - 1e-10, d), full(t + 1e-10, d));
+                for i in 0..b.count() {
+                    assert!((a[i] - c[i]).abs() < 1e-6, "breakpoint {k} d {d}");
+                }
+            }
+            // Third derivatives per span: the slope of the (linear) second derivative.
+            let h = 1e-3;
+            for j in [k - 1, k] {
+                let mid = 0.5 * (x[j] + x[j + 1]);
+                let (i0, a) = b.eval(mid - h);
+                let (_, c) = b.eval(mid + h);
+                assert_eq!(i0, j);
+                let third = b.third(j);
+                for q in 0..4 {
+                    assert!((third[q] - (c[2][q] - a[2][q]) / (2.0 * h)).abs() < 1e-6);
+                }
+            }
+        }
+        // Gram of the constant: the length; of its derivatives: zero.
+        for d in 0..3 {
+            let total: Real = b
+                .gram(d)
+                .iter()
+                .map(|row| row[0] + 2.0 * row[1..].iter().sum::<Real>())
+                .sum();
+            let want = if d == 0 { 4.0 } else { 0.0 };
+            assert!((total - want).abs() < 1e-10, "{d}: {total}");
+        }
+    }
+
+    #[test]
     fn patch_derivatives_match_differences() {
         let (bu, bv) = (
             UniformCubic::new(0.0, 10.0, 4),
@@ -324,7 +617,11 @@ mod tests {
         let coef: Vec<Real> = (0..bu.count() * bv.count())
             .map(|k| ((k * 7919) % 13) as Real - 6.0)
             .collect();
-        let p = Patch { bu, bv, coef };
+        let p = Patch {
+            bu: bu.into(),
+            bv: bv.into(),
+            coef,
+        };
         let h = 1e-5;
         for &(u, v) in &[(1.3, -4.1), (5.0, 0.2), (9.7, 3.3), (2.5, 1.25)] {
             let d = p.derivatives(u, v);

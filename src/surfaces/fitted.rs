@@ -5,7 +5,7 @@
 //! derivatives that principal-line layouts and curvature analysis need.
 
 use super::ParametricSurface;
-use super::bspline::{Patch, UniformCubic};
+use super::bspline::{CubicBasis, Patch, UniformCubic};
 use crate::math::{Real, Vec3};
 use crate::mesh::PolyMesh;
 use crate::solver::linsolve::SpdSolver;
@@ -318,8 +318,9 @@ impl FittedSurface {
     /// grid until the control spacing reaches the vertex spacing, the refinement stalls (noise)
     /// or the control-point limit is hit. It does not stop once the vertex deviation meets
     /// `opts.tolerance`: curvature converges only as h² where positions converge as h⁴, so a
-    /// fit that barely meets the tolerance can still turn principal directions by 15°. A missed
-    /// tolerance is recorded in the summary, not an error.
+    /// fit that barely meets the tolerance can still turn principal directions by 15°. Then
+    /// breakpoints move onto kinks of curvature (see [`KINK_RATIO`]). A missed tolerance is
+    /// recorded in the summary, not an error.
     pub fn fit(mesh: &PolyMesh, opts: &FitOptions) -> Result<FittedSurface, FitError> {
         let tris: Vec<[usize; 3]> = mesh
             .faces
@@ -414,25 +415,40 @@ impl FittedSurface {
         // foot points on a coarse fit are far off (hundreds of mm on a dome's four spans) and
         // would carry that distortion into the finer fits.
         let uv0 = samples.uv.clone();
-        // Why the refinement stopped, in words for a miss.
-        let stop;
-        loop {
-            let spans = spans_for(hc);
+        // One fit on the breakpoints of `bu` and `bv`: its patches and vertex deviations (the
+        // sample parameters corrected in `samples`).
+        let fit_level = |samples: &mut Samples,
+                         bu: &CubicBasis,
+                         bv: &CubicBasis|
+         -> Result<(Vec<Patch>, Vec<Real>), FitError> {
             samples.uv.clone_from(&uv0);
-            let mut patch = solve(&samples, spans, opts.fairness)?;
+            let mut patch = solve(samples, bu, bv, opts.fairness)?;
             if frame.is_none() {
                 // Parameter correction: each vertex moves to the parameters of its foot point
                 // on the fit, so the map's parameters follow a smooth parametrisation rather
                 // than the irregular discrete harmonic map, then the fit is repeated.
                 for _ in 0..PARAMETER_CORRECTIONS {
-                    correct_parameters(&mut samples, &patch);
-                    patch = solve(&samples, spans, opts.fairness)?;
+                    correct_parameters(samples, &patch);
+                    patch = solve(samples, bu, bv, opts.fairness)?;
                 }
             }
             let dev: Vec<Real> = (0..samples.uv.len())
                 .filter(|&k| samples.weight[k] > 0.0)
-                .map(|k| deviation(&samples, &patch, k))
+                .map(|k| deviation(samples, &patch, k))
                 .collect();
+            Ok((patch, dev))
+        };
+        // Why the refinement stopped, in words for a miss.
+        let stop;
+        // Whether it stopped because the mesh is noisy.
+        let mut noisy = false;
+        loop {
+            let spans = spans_for(hc);
+            let (patch, dev) = fit_level(
+                &mut samples,
+                &UniformCubic::new(u0, u1, spans[0]).into(),
+                &UniformCubic::new(v0, v1, spans[1]).into(),
+            )?;
             let (_, mean) = stats(&dev);
             if let Some((_, prev, _)) = &best {
                 let (_, prev_mean) = stats(prev);
@@ -445,6 +461,7 @@ impl FittedSurface {
                          acceptable",
                         spans[0], spans[1]
                     );
+                    noisy = true;
                     break;
                 }
             }
@@ -472,7 +489,101 @@ impl FittedSurface {
             }
             hc *= 0.5;
         }
-        let (patch, dev, uv) = best.expect("at least one fit");
+        let (mut patch, mut dev, mut uv) = best.expect("at least one fit");
+        // Knot lines: where the fit's third derivative jumps across a breakpoint far more than
+        // across the others, the mesh has a kink of curvature nearby (a knot line of the
+        // designer's NURBS, a natural spline's knot): curvature is continuous there but its
+        // slope is not, which a uniform C2 fit rounds off over a span (curvature error of the
+        // span length times the slope's jump, depending on where the kink falls in its span),
+        // while a breakpoint on the kink represents it exactly. So that breakpoint moves to
+        // where the fit's weighted squared deviation is least (a search over the two spans
+        // beside it, each candidate a refit), once per pass and parameter; a noisy mesh's
+        // jumps are noise, and it is left as it is.
+        if !noisy {
+            let min_span = MIN_KNOT_GAP_PER_SAMPLE * spacing;
+            let weights: Vec<Real> = samples
+                .weight
+                .iter()
+                .copied()
+                .filter(|w| *w > 0.0)
+                .collect();
+            let objective =
+                |dev: &[Real]| -> Real { dev.iter().zip(&weights).map(|(d, w)| w * d * d).sum() };
+            let mut placed: [Vec<Real>; 2] = [Vec::new(), Vec::new()];
+            let mut current = objective(&dev);
+            for _ in 0..KINK_PASSES {
+                let mut moved = false;
+                for along_u in [true, false] {
+                    let d = usize::from(!along_u);
+                    let Some(k) = kink_knot(&patch, along_u, &placed[d]) else {
+                        continue;
+                    };
+                    let basis = if along_u { &patch[0].bu } else { &patch[0].bv };
+                    let x = basis.breakpoints().to_vec();
+                    let (lo, hi) = (x[k - 1] + min_span, x[k + 1] - min_span);
+                    placed[d].push(x[k]);
+                    if hi <= lo {
+                        continue;
+                    }
+                    let (bu0, bv0) = (patch[0].bu.clone(), patch[0].bv.clone());
+                    let try_at = |t: Real,
+                                      samples: &mut Samples|
+                     -> Result<(Real, Vec<Patch>, Vec<Real>), FitError> {
+                        let mut y = x.clone();
+                        y[k] = t;
+                        let moved = CubicBasis::new(&y).expect("breakpoints increase");
+                        let (bu, bv) = if along_u {
+                            (moved, bv0.clone())
+                        } else {
+                            (bu0.clone(), moved)
+                        };
+                        let (p, dv) = fit_level(samples, &bu, &bv)?;
+                        Ok((objective(&dv), p, dv))
+                    };
+                    // Candidates across the range, then halving steps around the best.
+                    let mut best_t = x[k];
+                    let mut best_fit: Option<(Real, Vec<Patch>, Vec<Real>, Vec<[Real; 2]>)> = None;
+                    let mut consider = |t: Real,
+                                        samples: &mut Samples,
+                                        best_t: &mut Real|
+                     -> Result<(), FitError> {
+                        let (e, p, dv) = try_at(t, samples)?;
+                        if best_fit.as_ref().is_none_or(|b| e < b.0) {
+                            *best_t = t;
+                            best_fit = Some((e, p, dv, samples.uv.clone()));
+                        }
+                        Ok(())
+                    };
+                    for c in 0..KNOT_CANDIDATES {
+                        let t = lo + (hi - lo) * c as Real / (KNOT_CANDIDATES - 1) as Real;
+                        consider(t, &mut samples, &mut best_t)?;
+                    }
+                    let mut step = (hi - lo) / (KNOT_CANDIDATES - 1) as Real;
+                    for _ in 0..KNOT_HALVINGS {
+                        step *= 0.5;
+                        let centre = best_t;
+                        for t in [centre - step, centre + step] {
+                            if (lo..=hi).contains(&t) {
+                                consider(t, &mut samples, &mut best_t)?;
+                            }
+                        }
+                    }
+                    let (e, p, dv, suv) = best_fit.expect("at least one candidate");
+                    if e < KNOT_GAIN * current {
+                        current = e;
+                        patch = p;
+                        dev = dv;
+                        uv = suv;
+                        let last = placed[d].len() - 1;
+                        placed[d][last] = best_t;
+                        moved = true;
+                    }
+                }
+                if !moved {
+                    break;
+                }
+            }
+        }
         samples.uv = uv;
         let (max, mean) = stats(&dev);
         let miss = (max > tol_mm).then(|| {
@@ -782,6 +893,117 @@ impl ParametricSurface for FittedSurface {
     }
 }
 
+/// An interior breakpoint counts as near a kink when the fit's third derivative across the
+/// parameter jumps there by more than this many times the median jump over the interior
+/// breakpoints (root mean square along the breakpoint's parameter line): a smooth surface's
+/// jumps are the span length times its fourth derivative, alike from breakpoint to
+/// breakpoint (at most 3 times the median on the jittered wave, torus and dome), while a
+/// kink's stays at the jump of the surface's own third derivative (5.7 times on the
+/// surface of revolution of the built-ins).
+const KINK_RATIO: Real = 4.0;
+/// ... and when that jump times the span length (the curvature error it makes) is above this
+/// fraction of the root mean square second derivatives (round-off in the fit of a hypar, a
+/// bilinear surface, is not a kink).
+const KINK_MIN_RELATIVE: Real = 1e-3;
+/// Breakpoints this close to either end are never moved: a fit's third derivative varies more
+/// near its ends, where the data stops, with no kink there.
+const KINK_END_SPANS: usize = 2;
+/// Passes over both parameters, each moving at most one breakpoint per parameter onto a kink.
+const KINK_PASSES: usize = 3;
+/// A moved breakpoint stays at least this many mean vertex spacings from its neighbours, so
+/// that every span keeps about a row of vertices.
+const MIN_KNOT_GAP_PER_SAMPLE: Real = 1.0;
+/// Evenly spaced candidate positions of a moved breakpoint across its range ...
+const KNOT_CANDIDATES: usize = 7;
+/// ... then this many halvings of the step around the best one.
+const KNOT_HALVINGS: usize = 4;
+/// A breakpoint is moved only when that lowers the fit's weighted squared deviation below
+/// this fraction of what it was.
+const KNOT_GAIN: Real = 0.95;
+
+/// The interior breakpoint (of `u` when `along_u`, else of `v`) nearest a kink of the fit
+/// `patches`, if any: the one whose third-derivative jump is largest, above [`KINK_RATIO`]
+/// times the median and [`KINK_MIN_RELATIVE`] of the second derivative over its span, not
+/// within [`KINK_END_SPANS`] of the ends, and not at a position in `placed`.
+fn kink_knot(patches: &[Patch], along_u: bool, placed: &[Real]) -> Option<usize> {
+    let p0 = &patches[0];
+    let (b, other) = if along_u {
+        (&p0.bu, &p0.bv)
+    } else {
+        (&p0.bv, &p0.bu)
+    };
+    let nb = b.count();
+    let spans = b.spans();
+    if spans < 2 * KINK_END_SPANS + 2 {
+        return None;
+    }
+    let x = b.breakpoints();
+    let third: Vec<[Real; 4]> = (0..spans).map(|j| b.third(j)).collect();
+    // Basis values and derivatives at the middle of each span, for the second derivatives.
+    let mid: Vec<[[Real; 4]; 3]> = (0..spans)
+        .map(|j| b.eval(0.5 * (x[j] + x[j + 1])).1)
+        .collect();
+    let at = |i: usize, q: usize| {
+        if along_u {
+            q * nb + i
+        } else {
+            i * p0.bu.count() + q
+        }
+    };
+    let ox = other.breakpoints();
+    let mut sum = vec![0.0; spans + 1];
+    let (mut total, mut curv) = (0.0, 0.0);
+    // The coefficients contracted along the other parameter: values, first and second
+    // derivatives along it.
+    let mut line = [vec![0.0; nb], vec![0.0; nb], vec![0.0; nb]];
+    let mut s3 = vec![0.0; spans];
+    for j in 0..other.spans() {
+        let h = ox[j + 1] - ox[j];
+        for f in [0.25, 0.75] {
+            let (iq, m) = other.eval(ox[j] + f * h);
+            for p in patches {
+                for (d, l) in line.iter_mut().enumerate() {
+                    for (i, c) in l.iter_mut().enumerate() {
+                        *c = (0..4).map(|q| p.coef[at(i, iq + q)] * m[d][q]).sum();
+                    }
+                }
+                for (k, s) in s3.iter_mut().enumerate() {
+                    *s = (0..4).map(|a| third[k][a] * line[0][k + a]).sum();
+                    // The three second derivatives (along, mixed, across) at the span's middle.
+                    let s2: Real = (0..3)
+                        .map(|d| {
+                            let v: Real = (0..4).map(|a| mid[k][2 - d][a] * line[d][k + a]).sum();
+                            v * v
+                        })
+                        .sum();
+                    curv += 0.5 * h * s2 / spans as Real;
+                }
+                for k in 1..spans {
+                    sum[k] += 0.5 * h * (s3[k] - s3[k - 1]).powi(2);
+                }
+            }
+            total += 0.5 * h;
+        }
+    }
+    let jump: Vec<Real> = (1..spans).map(|k| (sum[k] / total).sqrt()).collect();
+    let curv = (curv / total).sqrt();
+    let mut sorted = jump.clone();
+    sorted.sort_by(Real::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    if !(median.is_finite() && median > 0.0) {
+        return None;
+    }
+    let tol = 1e-9 * (x[spans] - x[0]);
+    (KINK_END_SPANS..=spans - KINK_END_SPANS)
+        .filter(|&k| !placed.iter().any(|t| (t - x[k]).abs() <= tol))
+        .filter(|&k| {
+            let j = jump[k - 1];
+            j > KINK_RATIO * median
+                && j * 0.5 * (b.span_length(k - 1) + b.span_length(k)) > KINK_MIN_RELATIVE * curv
+        })
+        .max_by(|&a, &c| jump[a - 1].total_cmp(&jump[c - 1]))
+}
+
 /// Max and mean of non-negative values (0 for none).
 fn stats(d: &[Real]) -> (Real, Real) {
     let max = d.iter().copied().fold(0.0, Real::max);
@@ -917,10 +1139,13 @@ fn project(mesh: &PolyMesh, tris: &[[usize; 3]], frame: &Frame) -> Samples {
 /// Least-squares spline with `spans` control spans: minimises the area-weighted mean squared
 /// height residual plus `fairness` times the thin-plate energy (scaled by the control spacing
 /// to be dimensionless, per unit domain area).
-fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Vec<Patch>, FitError> {
+fn solve(
+    s: &Samples,
+    bu: &CubicBasis,
+    bv: &CubicBasis,
+    fairness: Real,
+) -> Result<Vec<Patch>, FitError> {
     let ([u0, u1], [v0, v1]) = s.dom;
-    let bu = UniformCubic::new(u0, u1, spans[0]);
-    let bv = UniformCubic::new(v0, v1, spans[1]);
     let (nu, nv) = (bu.count(), bv.count());
     let n = nu * nv;
     // Lower-triangular pattern: column (i, j) holds rows (i', j') with j ≤ j' ≤ j + 3,
@@ -989,20 +1214,17 @@ fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Vec<Patch>, F
             }
         }
     }
-    // Thin-plate term: (hu⁴ G2u ⊗ G0v + 2 hu² hv² G1u ⊗ G1v + hv⁴ G0u ⊗ G2v) / area.
-    let (hu, hv) = (bu.span_length(), bv.span_length());
-    let gu = [bu.gram(0), bu.gram(1), bu.gram(2)];
-    let gv = [bv.gram(0), bv.gram(1), bv.gram(2)];
+    // Thin-plate term: (hu⁴ G2u ⊗ G0v + 2 hu² hv² G1u ⊗ G1v + hv⁴ G0u ⊗ G2v) / area, with
+    // hu and hv the lengths of the spans integrated over (on refined spans the term shrinks
+    // with them, as it does when the whole grid is refined).
+    let gu = [bu.gram(0), bu.gram_scaled(1, 1), bu.gram_scaled(2, 2)];
+    let gv = [bv.gram(0), bv.gram_scaled(1, 1), bv.gram_scaled(2, 2)];
     let g = |m: &Vec<[Real; 4]>, a: usize, b: usize| {
         let (lo, hi) = (a.min(b), a.max(b));
         if hi - lo > 3 { 0.0 } else { m[lo][hi - lo] }
     };
     let scale = fairness / ((u1 - u0) * (v1 - v0)).max(Real::MIN_POSITIVE);
-    let (cu, cuv, cv) = (
-        hu.powi(4) * scale,
-        2.0 * hu * hu * hv * hv * scale,
-        hv.powi(4) * scale,
-    );
+    let (cu, cuv, cv) = (scale, 2.0 * scale, scale);
     for c in 0..n {
         let (i, j) = (c % nu, c / nu);
         for k in col_ptr[c]..col_ptr[c + 1] {
@@ -1027,7 +1249,11 @@ fn solve(s: &Samples, spans: [usize; 2], fairness: Real) -> Result<Vec<Patch>, F
         for x in &mut coef {
             *x += mean_h[c];
         }
-        out.push(Patch { bu, bv, coef });
+        out.push(Patch {
+            bu: bu.clone(),
+            bv: bv.clone(),
+            coef,
+        });
     }
     Ok(out)
 }
@@ -1583,6 +1809,69 @@ mod tests {
             }
             crate::surfaces::test_util::check_derivatives(&fit, 1e-5);
         }
+    }
+
+    #[test]
+    fn a_kink_of_curvature_gets_a_breakpoint() {
+        // A height field whose second derivative across x = 6170 mm has a kink (a knot line of
+        // a CAD surface): continuous, its slope jumping from 0 to 6k. Nothing in the fit knows
+        // where; a breakpoint must land on it for the curvature to be right beside it.
+        let (xk, k) = (6170.0, 6.7e-9);
+        let z = |x: Real, y: Real| {
+            1000.0 * (x / 5000.0).sin() + 300.0 * (y / 4000.0).cos() + k * (x - xk).max(0.0).powi(3)
+        };
+        let zxx = |x: Real| -1000.0 / 25e6 * (x / 5000.0).sin() + 6.0 * k * (x - xk).max(0.0);
+        let mesh = grid(120, 80, 12000.0, 8000.0, z);
+        let fit = FittedSurface::fit(&mesh, &FitOptions::default()).unwrap();
+        let range = (0..=1200)
+            .map(|i| zxx(10.0 * i as Real))
+            .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        let range = range.1 - range.0;
+        let mut worst: Real = 0.0;
+        for i in 0..=200 {
+            let x = xk - 1000.0 + 10.0 * i as Real;
+            for y in [2000.0, 4000.0, 6000.0] {
+                let d = fit.derivatives(x, y)[2].z;
+                worst = worst.max((d - zxx(x)).abs() / range);
+            }
+        }
+        let s = fit.summary();
+        // The same grid of uniform spans, without the breakpoint on the kink.
+        let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let frame = Frame {
+            origin: Vec3::zeros(),
+            e: [Vec3::x(), Vec3::y(), Vec3::z()],
+        };
+        let samples = project(&mesh, &tris, &frame);
+        let ([u0, u1], [v0, v1]) = samples.dom;
+        let uniform = solve(
+            &samples,
+            &UniformCubic::new(u0, u1, s.spans[0]).into(),
+            &UniformCubic::new(v0, v1, s.spans[1]).into(),
+            FitOptions::default().fairness,
+        )
+        .unwrap();
+        let mut worst_uniform: Real = 0.0;
+        for i in 0..=200 {
+            let x = xk - 1000.0 + 10.0 * i as Real;
+            for y in [2000.0, 4000.0, 6000.0] {
+                let d = uniform[0].derivatives(x, y)[3];
+                worst_uniform = worst_uniform.max((d - zxx(x)).abs() / range);
+            }
+        }
+        eprintln!(
+            "kink: {}x{} spans, deviation max {:.2e}; z_xx within {:.3} % of its range near the \
+             kink ({:.3} % on uniform spans)",
+            s.spans[0],
+            s.spans[1],
+            s.max_relative(),
+            100.0 * worst,
+            100.0 * worst_uniform
+        );
+        assert!(s.miss.is_none());
+        assert!(worst < 0.25 * worst_uniform, "{worst} vs {worst_uniform}");
     }
 
     #[test]
