@@ -542,7 +542,7 @@ impl FittedSurface {
                     };
                     // Candidates across the range, then halving steps around the best.
                     let mut best_t = x[k];
-                    let mut best_fit: Option<(Real, Vec<Patch>, Vec<Real>, Vec<[Real; 2]>)> = None;
+                    let mut best_fit: Option<(Real, Level)> = None;
                     let mut consider = |t: Real,
                                         samples: &mut Samples,
                                         best_t: &mut Real|
@@ -550,7 +550,7 @@ impl FittedSurface {
                         let (e, p, dv) = try_at(t, samples)?;
                         if best_fit.as_ref().is_none_or(|b| e < b.0) {
                             *best_t = t;
-                            best_fit = Some((e, p, dv, samples.uv.clone()));
+                            best_fit = Some((e, (p, dv, samples.uv.clone())));
                         }
                         Ok(())
                     };
@@ -568,7 +568,7 @@ impl FittedSurface {
                             }
                         }
                     }
-                    let (e, p, dv, suv) = best_fit.expect("at least one candidate");
+                    let (e, (p, dv, suv)) = best_fit.expect("at least one candidate");
                     if e < KNOT_GAIN * current {
                         current = e;
                         patch = p;
