@@ -1,6 +1,7 @@
 //! Whole-process benchmark: runs the real `panelize` binary on large jobs and prints faces,
 //! iterations, final figures, wall time and peak memory (the child's, from its /proc status
-//! polled while it runs). Run with `cargo bench --bench run_job`.
+//! polled while it runs), and the child's CPU time (user + system), so that a figure taken on
+//! a loaded machine can be judged. Run with `cargo bench --bench run_job`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -31,12 +32,26 @@ fn peak_kb(pid: u32) -> Option<u64> {
         .ok()
 }
 
+/// User + system CPU seconds of the waited-for children so far.
+fn children_cpu_s() -> f64 {
+    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage writes a complete `rusage` into the pointer it is given.
+    if unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, usage.as_mut_ptr()) } != 0 {
+        return f64::NAN;
+    }
+    // SAFETY: initialised by the successful call above.
+    let u = unsafe { usage.assume_init() };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(u.ru_utime) + secs(u.ru_stime)
+}
+
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let bin = binary(&root);
     let out_root = std::env::temp_dir().join("panelize-bench");
     for job in JOBS {
         let out = out_root.join(Path::new(job).file_stem().unwrap());
+        let cpu_before = children_cpu_s();
         let t = Instant::now();
         let mut child = Command::new(&bin)
             .args(["run", job, "--quiet", "--out"])
@@ -55,6 +70,7 @@ fn main() {
             std::thread::sleep(POLL);
         };
         let secs = t.elapsed().as_secs_f64();
+        let cpu = children_cpu_s() - cpu_before;
         let report: serde_json::Value = match std::fs::read_to_string(out.join("report.json")) {
             Ok(text) => serde_json::from_str(&text).expect("report.json parses"),
             Err(e) => {
@@ -73,7 +89,7 @@ fn main() {
             })
             .unwrap_or_default();
         println!(
-            "{job}: faces {} iterations per level {:?} max planarity {:.2e} mean closeness {:.2e} max closeness {:.2e} sheets {} exit {:?} wall {:.2} s peak memory {:.0} MB",
+            "{job}: faces {} iterations per level {:?} max planarity {:.2e} mean closeness {:.2e} max closeness {:.2e} sheets {} exit {:?} wall {:.2} s cpu {:.2} s peak memory {:.0} MB",
             report["faces"],
             iterations,
             fig("planarity", "max"),
@@ -82,6 +98,7 @@ fn main() {
             report["sheets"].as_array().map_or(0, |s| s.len()),
             status.code(),
             secs,
+            cpu,
             peak as f64 / 1024.0
         );
         println!("  stage timings: {}", report["timings"]);
@@ -89,11 +106,27 @@ fn main() {
         // under 1 KB per panel on the 250,000-panel torus grid).
         let faces = report["faces"].as_f64().unwrap_or(f64::NAN);
         let dxf_bytes = std::fs::metadata(out.join("panels.dxf")).map_or(0, |m| m.len());
+        let within = &report["timings"]["within"];
+        let get = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
         println!(
-            "  output stage {:.2} s, panels.dxf {:.1} MB = {:.0} bytes per panel",
-            report["timings"]["output_s"].as_f64().unwrap_or(f64::NAN),
+            "  output stage {:.2} s wall, {:.2} s cpu (user + system, all threads), panels.dxf {:.1} MB = {:.0} bytes per panel",
+            get(&report["timings"]["output_s"]),
+            get(&within["output_cpu_s"]),
             dxf_bytes as f64 / 1e6,
             dxf_bytes as f64 / faces
         );
+        // Each output's formatting (wall seconds on its thread), longest first.
+        let mut parts: Vec<(String, f64)> = within
+            .as_object()
+            .map(|m| {
+                m.iter()
+                    .filter(|(k, _)| k.starts_with("output_") && k.as_str() != "output_cpu_s")
+                    .map(|(k, v)| (k.clone(), get(v)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        parts.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let parts: Vec<String> = parts.iter().map(|(k, v)| format!("{k} {v:.2}")).collect();
+        println!("  output parts (s): {}", parts.join(", "));
     }
 }

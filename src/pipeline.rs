@@ -1144,6 +1144,7 @@ fn text_outputs<'a>(
     angle_defects: &[Real],
     structure: Option<&Structure>,
     report: &Report,
+    clock: &OutputClock,
 ) -> Result<Vec<OutputFile>, Error> {
     let marking = if report.for_fabrication {
         "for fabrication"
@@ -1159,13 +1160,19 @@ fn text_outputs<'a>(
         for_fabrication: report.for_fabrication,
         ..Default::default()
     };
-    let surface_obj = mesh_to_obj(surface_mesh, &header, None).into_bytes();
-    let model_obj = mesh_to_obj(mesh, &header, None).into_bytes();
+    let surface_obj = clock.time("surface.obj", || {
+        mesh_to_obj(surface_mesh, &header, None).into_bytes()
+    });
+    let model_obj = clock.time("model.obj", || {
+        mesh_to_obj(mesh, &header, None).into_bytes()
+    });
     // The IDs are placed once, by whichever of this and the cut-sheet thread comes first.
     let ids = cut_sheets
-        .get_or_init(|| export::dxf::CutSheets::new(layout))
+        .get_or_init(|| clock.time("id_placement", || export::dxf::CutSheets::new(layout)))
         .id_placements();
-    let csv = export::csv::panels_csv(layout, angle_defects, ids, report.for_fabrication);
+    let csv = clock.time("panels.csv", || {
+        export::csv::panels_csv(layout, angle_defects, ids, report.for_fabrication)
+    });
     let mut files = vec![
         ("surface.obj".into(), surface_obj),
         ("model.obj".into(), model_obj),
@@ -1223,6 +1230,7 @@ fn preview_outputs(
     initial: &PolyMesh,
     mesh: &PolyMesh,
     structure: Option<&Structure>,
+    clock: &OutputClock,
 ) -> Result<Vec<OutputFile>, Error> {
     let mut files = Vec::new();
     if let Some(st) = structure {
@@ -1307,7 +1315,10 @@ fn preview_outputs(
             outline: outline.to_vec(),
             ..Default::default()
         };
-        let png = export::png::mesh_preview(m, planarity, scale, &options)
+        let png = clock
+            .time(name, || {
+                export::png::mesh_preview(m, planarity, scale, &options)
+            })
             .map_err(|e| output_error(name, e))?;
         files.push((name.to_string(), png));
     }
@@ -1387,6 +1398,61 @@ fn conjugacy_preview(
     Ok((name.to_string(), png))
 }
 
+/// Seconds of each output's formatting, by name, recorded by whichever thread formats it (a
+/// name timed twice adds up): wall-clock as `output_<name>_s` and the CPU time of its thread
+/// as `output_<name>_cpu_s` under `timings.within`.
+#[derive(Default)]
+struct OutputClock(std::sync::Mutex<BTreeMap<String, (Real, Real)>>);
+
+impl OutputClock {
+    fn time<T>(&self, name: &str, f: impl FnOnce() -> T) -> T {
+        let (t, cpu) = (Instant::now(), thread_cpu_s());
+        let value = f();
+        let (seconds, cpu) = (t.elapsed().as_secs_f64(), thread_cpu_s() - cpu);
+        if let Ok(mut m) = self.0.lock() {
+            let e = m.entry(name.to_string()).or_default();
+            e.0 += seconds;
+            e.1 += cpu;
+        }
+        value
+    }
+
+    fn take(&self) -> BTreeMap<String, (Real, Real)> {
+        self.0
+            .lock()
+            .map(|mut m| std::mem::take(&mut *m))
+            .unwrap_or_default()
+    }
+}
+
+/// CPU seconds of the calling thread so far; NaN where unknown.
+fn thread_cpu_s() -> Real {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes a `timespec` into the pointer it is given.
+    if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } != 0 {
+        return Real::NAN;
+    }
+    t.tv_sec as Real + t.tv_nsec as Real * 1e-9
+}
+
+/// User and system CPU seconds of the whole process so far (every thread), so that an output
+/// stage timed on a loaded machine can be judged by the work it did; NaN where unknown.
+fn process_cpu_s() -> Real {
+    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage writes a complete `rusage` into the pointer it is given.
+    let ok = unsafe { libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) } == 0;
+    if !ok {
+        return Real::NAN;
+    }
+    // SAFETY: initialised by the successful call above.
+    let u = unsafe { usage.assume_init() };
+    let secs = |t: libc::timeval| t.tv_sec as Real + t.tv_usec as Real * 1e-6;
+    secs(u.ru_utime) + secs(u.ru_stime)
+}
+
 /// Wall-clock time of a run as consecutive laps: each stage runs from the end of the one
 /// before, so the stages never overlap and add up to the total (up to rounding).
 struct Laps {
@@ -1447,6 +1513,7 @@ fn write_outputs(
             source,
         }
     };
+    let cpu_start = process_cpu_s();
     let out_dir = &out_lock.dir().to_path_buf();
     let mut stage = out_lock.stage()?;
     // The cut sheets are the largest files: streamed straight into the staging folder.
@@ -1475,19 +1542,44 @@ fn write_outputs(
     };
     // Every part's ID placed once, for the cut sheets and the schedule.
     let cut_sheets = std::sync::OnceLock::new();
+    let clock = OutputClock::default();
     // Per panel, for the schedule and the viewer alike.
     let angle_defects = quality::angle_defects(mesh);
+    // Each thread writes the files it formats as soon as they are made (the writing overlaps
+    // the other threads' formatting, and the bytes are freed); `store` returns their names.
+    let writer = stage.writer();
+    let store = |files: Vec<OutputFile>| -> Result<Vec<String>, Error> {
+        clock.time("writing files", || {
+            files
+                .into_iter()
+                .map(|(name, bytes)| {
+                    writer
+                        .write(&name, &bytes)
+                        .map_err(io(&out_dir.join(&name)))?;
+                    Ok(name)
+                })
+                .collect()
+        })
+    };
     let (text, previews) = std::thread::scope(|scope| {
         let report: &Report = report;
+        let clock = &clock;
+        let store = &store;
         let dxf = scope.spawn(|| {
-            let sheets = cut_sheets.get_or_init(|| export::dxf::CutSheets::new(layout));
-            write_cut_sheets(job, sheets, report, &dxf_paths)?;
+            let sheets = cut_sheets
+                .get_or_init(|| clock.time("id_placement", || export::dxf::CutSheets::new(layout)));
+            clock.time("panels.dxf", || {
+                write_cut_sheets(job, sheets, report, &dxf_paths)
+            })?;
             match &install_path {
-                Some(path) => installation_plan(job, layout, mesh, path),
+                Some(path) => store(clock.time("installation.dxf", || {
+                    installation_plan(job, layout, mesh, path)
+                })?),
                 None => Ok(Vec::new()),
             }
         });
-        let sheets = scope.spawn(|| sheet_previews(job, layout));
+        let sheets = scope
+            .spawn(|| store(clock.time("previews/sheet-*.png", || sheet_previews(job, layout))?));
         let text = scope.spawn(|| {
             let t = Instant::now();
             text_outputs(
@@ -1499,18 +1591,22 @@ fn write_outputs(
                 &angle_defects,
                 structure,
                 report,
+                clock,
             )
             .map(|mut f| {
                 // The 3D viewer's model (model.glb, model.js) of the panels.
-                f.extend(export::viewer::viewer_files(&export::viewer::mesh_model(
-                    mesh,
-                    layout,
-                    &angle_defects,
-                    structure.map(|st| &st.beams),
-                    structure.and_then(|st| st.curvature.as_deref()),
-                )));
+                f.extend(clock.time("model.glb", || {
+                    export::viewer::viewer_files(&export::viewer::mesh_model(
+                        mesh,
+                        layout,
+                        &angle_defects,
+                        structure.map(|st| &st.beams),
+                        structure.and_then(|st| st.curvature.as_deref()),
+                    ))
+                }));
                 (f, t.elapsed().as_secs_f64())
             })
+            .and_then(|(f, s)| Ok((store(f)?, s)))
         });
         let t = Instant::now();
         // The design outline: boundary edges of surface.obj, in a fixed order.
@@ -1519,7 +1615,7 @@ fn write_outputs(
             .into_iter()
             .map(|(a, b)| [surface_mesh.vertices[a], surface_mesh.vertices[b]])
             .collect();
-        let previews = preview_outputs(job, &outline, initial, mesh, structure)
+        let previews = preview_outputs(job, &outline, initial, mesh, structure, clock)
             .and_then(|mut files| {
                 if let Some(defects) = conjugacy {
                     files.push(conjugacy_preview(&outline, mesh, defects)?);
@@ -1527,7 +1623,8 @@ fn write_outputs(
                 files.extend(extra_previews);
                 Ok(files)
             })
-            .map(|f| (f, t.elapsed().as_secs_f64()));
+            .map(|f| (f, t.elapsed().as_secs_f64()))
+            .and_then(|(f, s)| Ok((store(f)?, s)));
         let failed = |what: &str| output_error(what, "formatting thread failed");
         let previews = previews.and_then(|(mut files, s)| {
             files.extend(
@@ -1569,10 +1666,16 @@ fn write_outputs(
     laps.within("output_text_files_s".into(), text_s);
     laps.within("output_previews_s".into(), previews_s);
 
-    for (name, bytes) in text.iter().chain(&previews) {
-        stage.write(name, bytes).map_err(io(&out_dir.join(name)))?;
+    // Written already: recorded in a fixed order.
+    for name in text.iter().chain(&previews) {
+        stage.path(name).map_err(io(&out_dir.join(name)))?;
     }
-    report.previews = previews.into_iter().map(|(name, _)| name).collect();
+    for (name, (seconds, cpu)) in clock.take() {
+        laps.within(format!("output_{name}_s"), seconds);
+        laps.within(format!("output_{name}_cpu_s"), cpu);
+    }
+    laps.within("output_cpu_s".into(), process_cpu_s() - cpu_start);
+    report.previews = previews;
     report.files = stage.files().to_vec();
     report
         .files

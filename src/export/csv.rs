@@ -1,9 +1,9 @@
 //! CSV schedules: a header row, one row per part, units in the column names.
 
 use crate::export::dxf::IdPlacement;
+use crate::export::fmt;
 use crate::fabricate::PanelLayout;
 use crate::math::Real;
-use std::fmt::Write as _;
 
 /// Marker line written first when the outputs are not for fabrication.
 pub const NOT_FOR_FABRICATION: &str = "# NOT FOR FABRICATION: tolerances missed, see report.html";
@@ -43,13 +43,13 @@ pub fn panels_csv(
 ) -> Vec<u8> {
     // Rows are formatted straight into one buffer: with a string per field, a schedule of
     // 250,000 parts was a large share of a run's output time.
-    let mut text = String::with_capacity(160 * (layout.panels.len() + 1));
+    let mut text: Vec<u8> = Vec::with_capacity(160 * (layout.panels.len() + 1));
     if !for_fabrication {
-        text.push_str(NOT_FOR_FABRICATION);
-        text.push('\n');
+        text.extend_from_slice(NOT_FOR_FABRICATION.as_bytes());
+        text.push(b'\n');
     }
-    text.push_str(&HEADER.join(","));
-    text.push('\n');
+    text.extend_from_slice(HEADER.join(",").as_bytes());
+    text.push(b'\n');
     let origins: std::collections::BTreeMap<usize, crate::math::Vec2> =
         layout.sheets.iter().map(|s| (s.number, s.origin)).collect();
     for (k, (panel, placement)) in layout.panels.iter().zip(&layout.placements).enumerate() {
@@ -57,45 +57,60 @@ pub fn panels_csv(
         let local = placement.translation - origin;
         push_field(&mut text, &panel.id);
         let (c, n) = (&panel.centroid, &panel.normal);
-        let _ = writeln!(
-            text,
-            ",{},{},{:.2},{:.3},{:.3e},{:.3e},{:.4},{},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:.3},{:.6},{:.6},{:.6},",
-            panel.face,
-            panel.outline.len(),
-            panel.area,
-            panel.perimeter,
-            panel.planarity,
-            angle_defects.get(k).copied().unwrap_or(0.0),
-            panel.flatten_deviation,
-            placement.sheet,
-            local.x,
-            local.y,
-            placement.rotation.to_degrees(),
-            panel.kind.as_str(),
-            c.x,
-            c.y,
-            c.z,
-            n.x,
-            n.y,
-            n.z,
-        );
+        // Each number as `{:.N}` / `{:.Ne}` would write it (see `export::fmt`).
+        text.push(b',');
+        fmt::push_uint(&mut text, panel.face as u64);
+        text.push(b',');
+        fmt::push_uint(&mut text, panel.outline.len() as u64);
+        let fields: [(Real, usize, bool); 5] = [
+            (panel.area, 2, false),
+            (panel.perimeter, 3, false),
+            (panel.planarity, 3, true),
+            (angle_defects.get(k).copied().unwrap_or(0.0), 3, true),
+            (panel.flatten_deviation, 4, false),
+        ];
+        for (v, d, sci) in fields {
+            text.push(b',');
+            if sci {
+                fmt::push_sci(&mut text, v, d);
+            } else {
+                fmt::push_fixed(&mut text, v, d);
+            }
+        }
+        text.push(b',');
+        fmt::push_uint(&mut text, placement.sheet as u64);
+        for (v, d) in [
+            (local.x, 3),
+            (local.y, 3),
+            (placement.rotation.to_degrees(), 4),
+        ] {
+            text.push(b',');
+            fmt::push_fixed(&mut text, v, d);
+        }
+        text.push(b',');
+        text.extend_from_slice(panel.kind.as_str().as_bytes());
+        for (v, d) in [(c.x, 3), (c.y, 3), (c.z, 3), (n.x, 6), (n.y, 6), (n.z, 6)] {
+            text.push(b',');
+            fmt::push_fixed(&mut text, v, d);
+        }
+        text.push(b',');
         // The letter height, or an empty field for a part left without its ID.
         if let Some(Some(id)) = ids.get(k) {
-            text.pop();
-            let _ = writeln!(text, "{:.2}", id.height);
+            fmt::push_fixed(&mut text, id.height, 2);
         }
+        text.push(b'\n');
     }
-    text.into_bytes()
+    text
 }
 
 /// Appends a CSV field, quoted when it holds a comma, a quote or a line break.
-fn push_field(text: &mut String, field: &str) {
+fn push_field(text: &mut Vec<u8>, field: &str) {
     if field.contains([',', '"', '\n', '\r']) {
-        text.push('"');
-        text.push_str(&field.replace('"', "\"\""));
-        text.push('"');
+        text.push(b'"');
+        text.extend_from_slice(field.replace('"', "\"\"").as_bytes());
+        text.push(b'"');
     } else {
-        text.push_str(field);
+        text.extend_from_slice(field.as_bytes());
     }
 }
 
@@ -105,9 +120,9 @@ mod tests {
 
     #[test]
     fn awkward_fields_are_quoted() {
-        let mut t = String::new();
+        let mut t = Vec::new();
         push_field(&mut t, "P-1");
         push_field(&mut t, "a,\"b\"");
-        assert_eq!(t, "P-1\"a,\"\"b\"\"\"");
+        assert_eq!(t, b"P-1\"a,\"\"b\"\"\"");
     }
 }

@@ -13,7 +13,7 @@ use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::collections::BTreeSet;
-use std::fmt::{Display, Write as _};
+use std::fmt::Display;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -398,16 +398,21 @@ fn split_id(id: &str) -> (&str, &str) {
 /// than an upper-case letter, digit or `-` written as `_` and its hex code (names are
 /// compared without case in DXF).
 fn block_name(token: &str) -> String {
-    let mut s = String::with_capacity(3 + token.len());
-    s.push_str("ID_");
+    let mut s = Vec::with_capacity(3 + token.len());
+    push_block_name(&mut s, token);
+    String::from_utf8(s).unwrap_or_default()
+}
+
+/// Appends [`block_name`] of `token` (without building a string per reference).
+fn push_block_name(buf: &mut Vec<u8>, token: &str) {
+    buf.extend_from_slice(b"ID_");
     for c in token.chars() {
         if c.is_ascii_uppercase() || c.is_ascii_digit() || c == '-' {
-            s.push(c);
+            buf.push(c as u8);
         } else {
-            let _ = write!(s, "_{:X}", c as u32);
+            let _ = write!(buf, "_{:X}", c as u32);
         }
     }
-    s
 }
 
 /// The cut sheets of a layout, with every part's ID placed: written whole or one sheet at a time.
@@ -607,7 +612,7 @@ impl<'a> CutSheets<'a> {
                 {
                     bad.get_or_insert_with(|| it.describe());
                 }
-                dry.entity(&mut o, &it);
+                dry.count(&it);
             });
         }
         if let Some(what) = bad {
@@ -1014,28 +1019,42 @@ fn push_num(buf: &mut Vec<u8>, v: Real) {
         buf.extend_from_slice(b"0.0");
         return;
     }
-    if i < 0 {
-        buf.push(b'-');
-    }
+    // Written right to left into a stack buffer and appended in one copy.
+    let mut tmp = [0u8; 24];
+    let mut k = tmp.len();
     let a = i.unsigned_abs();
-    push_uint(buf, a / DECIMALS as u64);
-    buf.push(b'.');
     let mut frac = a % DECIMALS as u64;
     if frac == 0 {
-        buf.push(b'0');
-        return;
+        k -= 1;
+        tmp[k] = b'0';
+    } else {
+        let mut digits = 4;
+        while frac.is_multiple_of(10) {
+            frac /= 10;
+            digits -= 1;
+        }
+        for _ in 0..digits {
+            k -= 1;
+            tmp[k] = b'0' + (frac % 10) as u8;
+            frac /= 10;
+        }
     }
-    let mut digits = 4;
-    while frac.is_multiple_of(10) {
-        frac /= 10;
-        digits -= 1;
+    k -= 1;
+    tmp[k] = b'.';
+    let mut whole = a / DECIMALS as u64;
+    loop {
+        k -= 1;
+        tmp[k] = b'0' + (whole % 10) as u8;
+        whole /= 10;
+        if whole == 0 {
+            break;
+        }
     }
-    let mut tmp = [b'0'; 4];
-    for k in (0..digits).rev() {
-        tmp[k] = b'0' + (frac % 10) as u8;
-        frac /= 10;
+    if i < 0 {
+        k -= 1;
+        tmp[k] = b'-';
     }
-    buf.extend_from_slice(&tmp[..digits]);
+    buf.extend_from_slice(&tmp[k..]);
 }
 
 fn push_uint(buf: &mut Vec<u8>, mut v: u64) {
@@ -1089,10 +1108,17 @@ impl<'w> Out<'w> {
 
     fn code(&mut self, code: i32) {
         let b = &mut self.buf;
-        if (0..10).contains(&code) {
-            b.extend_from_slice(b"  ");
-        } else if (10..100).contains(&code) {
-            b.push(b' ');
+        if (0..1000).contains(&code) {
+            // Right-aligned in three columns: always four bytes with the line end.
+            let c = code as u32;
+            let digit = |d: u32| b'0' + (d % 10) as u8;
+            b.extend_from_slice(&[
+                if c >= 100 { digit(c / 100) } else { b' ' },
+                if c >= 10 { digit(c / 10) } else { b' ' },
+                digit(c),
+                b'\n',
+            ]);
+            return;
         }
         push_uint(b, code.unsigned_abs() as u64);
         b.push(b'\n');
@@ -1130,6 +1156,16 @@ impl<'w> Out<'w> {
         }
         self.code(code);
         self.buf.extend_from_slice(value.as_bytes());
+        self.end_value();
+    }
+
+    /// The name of the ID block of `token` (see [`block_name`]).
+    fn block_name(&mut self, code: i32, token: &str) {
+        if self.sink.is_none() {
+            return;
+        }
+        self.code(code);
+        push_block_name(&mut self.buf, token);
         self.end_value();
     }
 
@@ -1563,6 +1599,16 @@ impl DxfWriter {
         }
     }
 
+    /// Takes the handles [`DxfWriter::entity`] takes for `it`, without formatting it: the
+    /// dry run of a large drawing only needs the count.
+    fn count(&mut self, it: &Item) {
+        self.next += match it {
+            // R12: the POLYLINE, a VERTEX per point and the SEQEND.
+            Item::Poly { points, .. } if !self.r2000 => points.len() as u64 + 2,
+            Item::Poly { .. } | Item::Text { .. } | Item::Centred { .. } | Item::Insert { .. } => 1,
+        };
+    }
+
     fn entity(&mut self, o: &mut Out, it: &Item) {
         let owner = self.fixed.model_br;
         match it {
@@ -1627,7 +1673,7 @@ impl DxfWriter {
                 if self.r2000 {
                     o.s(100, "AcDbBlockReference");
                 }
-                o.s(2, &block_name(token));
+                o.block_name(2, token);
                 o.f(10, at.x);
                 o.f(20, at.y);
                 o.f(30, 0.0);
@@ -1836,6 +1882,52 @@ mod tests {
         l.sheets.clear();
         let t = panels_dxf_string(&l, &DxfOptions::default()).unwrap();
         assert!(t.ends_with("EOF\n"));
+    }
+
+    /// The dry run's handle count ([`DxfWriter::count`]) is what writing the entity takes,
+    /// for every kind of entity in both versions: `$HANDSEED` stays above every handle.
+    #[test]
+    fn handle_count_matches_the_entities_written() {
+        let pts = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+        ];
+        let items = [
+            Item::poly("CUT", pts.clone(), true),
+            Item::Poly {
+                layer: "SHEET",
+                points: Cow::Owned(pts),
+                closed: false,
+                linetype: Some("DASHED"),
+            },
+            Item::text("LABEL", Vec2::new(1.0, 2.0), 5.0, "P-1".into()),
+            Item::Centred {
+                layer: "LABEL",
+                at: Vec2::zeros(),
+                height: 3.0,
+                text: Cow::Borrowed("A"),
+            },
+            Item::Insert {
+                token: "P-1-",
+                at: Vec2::zeros(),
+                height: 5.0,
+            },
+        ];
+        for version in [DxfVersion::R2000, DxfVersion::R12] {
+            let options = DxfOptions {
+                version,
+                ..Default::default()
+            };
+            for it in &items {
+                let (mut a, mut b) = (DxfWriter::new(&options), DxfWriter::new(&options));
+                let mut sink = Vec::new();
+                let mut o = Out::new(&mut sink);
+                a.entity(&mut o, it);
+                b.count(it);
+                assert_eq!(a.next, b.next, "{} in {version:?}", it.describe());
+            }
+        }
     }
 
     #[test]

@@ -4,6 +4,7 @@ pub mod beam_csv;
 pub mod csv;
 pub mod curvature_png;
 pub mod dxf;
+pub mod fmt;
 pub mod gcode;
 pub mod glb;
 pub mod html;

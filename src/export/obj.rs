@@ -1,7 +1,8 @@
 //! OBJ writer: vertices with fixed precision so files are byte-identical for the same input.
 
+use crate::export::fmt;
 use crate::mesh::PolyMesh;
-use std::fmt::Write;
+use std::io::Write;
 
 /// Decimal places written for coordinates (1e-6 of the unit: far below any tolerance).
 pub const OBJ_DECIMALS: usize = 6;
@@ -17,28 +18,26 @@ pub struct ObjGroup<'a> {
 /// Formats a mesh as OBJ text; `header` lines become comments. With `groups`, faces are written
 /// group by group under `g` statements, otherwise in mesh order (so face k is OBJ face k+1).
 pub fn mesh_to_obj(mesh: &PolyMesh, header: &[String], groups: Option<&[ObjGroup]>) -> String {
-    let mut s = String::with_capacity(mesh.vertices.len() * 40 + mesh.faces.len() * 24);
+    let mut s: Vec<u8> = Vec::with_capacity(mesh.vertices.len() * 40 + mesh.faces.len() * 24);
     for h in header {
         let _ = writeln!(s, "# {h}");
     }
     for v in &mesh.vertices {
-        let _ = writeln!(
-            s,
-            "v {:.*} {:.*} {:.*}",
-            OBJ_DECIMALS,
-            clean(v.x),
-            OBJ_DECIMALS,
-            clean(v.y),
-            OBJ_DECIMALS,
-            clean(v.z)
-        );
-    }
-    let write_face = |s: &mut String, f: &[usize]| {
-        s.push('f');
-        for i in f {
-            let _ = write!(s, " {}", i + 1);
+        // As `{:.6}` would write each coordinate (see `export::fmt`).
+        s.push(b'v');
+        for c in [v.x, v.y, v.z] {
+            s.push(b' ');
+            fmt::push_fixed(&mut s, clean(c), OBJ_DECIMALS);
         }
-        s.push('\n');
+        s.push(b'\n');
+    }
+    let write_face = |s: &mut Vec<u8>, f: &[usize]| {
+        s.push(b'f');
+        for i in f {
+            s.push(b' ');
+            fmt::push_uint(s, *i as u64 + 1);
+        }
+        s.push(b'\n');
     };
     match groups {
         Some(groups) => {
@@ -55,7 +54,8 @@ pub fn mesh_to_obj(mesh: &PolyMesh, header: &[String], groups: Option<&[ObjGroup
             }
         }
     }
-    s
+    // Only the header and group names are not ASCII, and they were written from strings.
+    String::from_utf8(s).unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned())
 }
 
 /// Avoids writing `-0.000000`.

@@ -219,29 +219,38 @@ pub fn mesh_preview(
     let up = view.cross(&right);
 
     // Project every face that can be drawn: screen polygon (y up), depth toward the camera.
-    let mut polys: Vec<(Real, usize, Vec<[Real; 2]>)> = Vec::new();
+    // The polygons' points are kept in one buffer (`Projected`), not a vector per face.
+    let mut polys: Vec<Projected> = Vec::with_capacity(mesh.faces.len());
+    let mut points: Vec<[Real; 2]> = Vec::new();
     for (fi, face) in mesh.faces.iter().enumerate() {
         if face.len() < 3 {
             continue;
         }
-        let mut pts = Vec::with_capacity(face.len());
+        let start = points.len();
         let mut depth = 0.0;
         let mut ok = true;
         for &vi in face {
             match mesh.vertices.get(vi) {
                 Some(p) if p.iter().all(|c| c.is_finite()) => {
-                    pts.push([p.dot(&right), p.dot(&up)]);
+                    points.push([p.dot(&right), p.dot(&up)]);
                     depth += p.dot(&view);
                 }
                 _ => ok = false,
             }
         }
         if ok {
-            polys.push((depth / face.len() as Real, fi, pts));
+            polys.push(Projected {
+                depth: depth / face.len() as Real,
+                face: fi,
+                start,
+                end: points.len(),
+            });
+        } else {
+            points.truncate(start);
         }
     }
     // Painter's algorithm: farthest first; ties broken by face index for stable output.
-    polys.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    polys.sort_unstable_by(|a, b| a.depth.total_cmp(&b.depth).then(a.face.cmp(&b.face)));
 
     let title_band = if options.title.is_empty() {
         0.0
@@ -261,11 +270,11 @@ pub fn mesh_preview(
         .filter(|p| p.iter().all(|c| c.is_finite()))
         .map(|p| [p.dot(&right), p.dot(&up)])
         .collect();
-    let fit = Fit::of(polys.iter().flat_map(|p| p.2.iter()).chain(outline.iter()));
+    let fit = Fit::of(points.iter().chain(outline.iter()));
     if let (Some(area), Some(fit)) = (area, fit) {
         let fit = fit.into_rect(area);
         // Edges would blacken dense meshes: thin them out with the on-screen face size.
-        let mean_side = fit.scale * mean_projected_edge(&polys);
+        let mean_side = fit.scale * mean_projected_edge(&polys, &points);
         let edge_alpha = ((mean_side - 3.0) / 9.0).clamp(0.0, 1.0);
         let edge_width = (mean_side / 30.0).clamp(0.5, 1.2) as f32;
         let mut fill = Paint {
@@ -288,8 +297,9 @@ pub fn mesh_preview(
             ..Stroke::default()
         };
         let mut screen = Vec::new();
-        for (_, fi, pts) in &polys {
-            let v = face_values.get(*fi).copied().unwrap_or(Real::NAN);
+        for poly in &polys {
+            let pts = &points[poly.start..poly.end];
+            let v = face_values.get(poly.face).copied().unwrap_or(Real::NAN);
             let [r, g, b] = value_color(&scale, v);
             screen.clear();
             screen.extend(pts.iter().map(|p| fit.map(p)));
@@ -360,10 +370,20 @@ pub fn mesh_preview(
     encode(&pixmap)
 }
 
+/// A face of a mesh preview on screen: its depth toward the camera, its index, and its
+/// points `start..end` in the shared point buffer.
+struct Projected {
+    depth: Real,
+    face: usize,
+    start: usize,
+    end: usize,
+}
+
 /// Mean length of projected face edges in model units.
-fn mean_projected_edge(polys: &[(Real, usize, Vec<[Real; 2]>)]) -> Real {
+fn mean_projected_edge(polys: &[Projected], points: &[[Real; 2]]) -> Real {
     let (mut sum, mut n) = (0.0, 0usize);
-    for (_, _, pts) in polys {
+    for poly in polys {
+        let pts = &points[poly.start..poly.end];
         for k in 0..pts.len() {
             let (a, b) = (pts[k], pts[(k + 1) % pts.len()]);
             sum += ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
@@ -543,16 +563,24 @@ pub fn sheet_preview(
         }
         pb.close();
     }
-    if let Some(path) = pb.finish() {
+    // Parts a few pixels across get anti-aliased hairlines, drawn straight into the pixels
+    // (through a path, thousands of parts per sheet were most of the sheet previews' time).
+    let small = side_sum < SMALL_PART_PX * sides as f32;
+    if small {
+        for pts in screen.iter().filter(|p| p.len() >= 3) {
+            for k in 0..pts.len() {
+                hairline(&mut pixmap, pts[k], pts[(k + 1) % pts.len()], PART_EDGE);
+            }
+        }
+    } else if let Some(path) = pb.finish() {
         let mut paint = Paint {
             anti_alias: true,
             ..Paint::default()
         };
-        paint.set_color_rgba8(20, 60, 120, 255);
-        // Parts a few pixels across get hairlines (much faster to draw than wide strokes).
-        let small = side_sum < SMALL_PART_PX * sides as f32;
+        let [r, g, b] = PART_EDGE;
+        paint.set_color_rgba8(r, g, b, 255);
         let stroke = Stroke {
-            width: if small { 0.0 } else { 1.2 },
+            width: 1.2,
             line_cap: LineCap::Round,
             line_join: LineJoin::Round,
             ..Stroke::default()
@@ -575,6 +603,11 @@ pub fn sheet_preview(
         }
         let (bw, bh) = (hi.0 - lo.0, hi.1 - lo.1);
         let unit_w = text_width(label, 1.0);
+        let mut size = (0.3 * bh).min(0.8 * bw / unit_w.max(1e-3)).min(28.0);
+        if size < 7.0 {
+            // Too small to be read, whatever its place.
+            continue;
+        }
         let n = pts.len() as f32;
         let (cx, cy) = (
             pts.iter().map(|p| p.0).sum::<f32>() / n,
@@ -594,7 +627,6 @@ pub fn sheet_preview(
                     crate::fabricate::geometry::point_in_polygon(&p, &poly)
                 })
         };
-        let mut size = (0.3 * bh).min(0.8 * bw / unit_w.max(1e-3)).min(28.0);
         while size >= 7.0 && !inside(size) {
             size *= 0.85;
         }
@@ -906,6 +938,71 @@ pub(crate) fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
     Ok(out)
 }
 
+/// Outline colour of the parts on sheet previews.
+const PART_EDGE: [u8; 3] = [20, 60, 120];
+
+/// Draws an anti-aliased one-pixel line from `a` to `b` onto an opaque pixmap (Xiaolin Wu's
+/// algorithm: along the major axis, each step covers the two pixels nearest the line in
+/// proportion to their distance), blending `rgb` over what is there.
+fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3]) {
+    if !(a.0.is_finite() && a.1.is_finite() && b.0.is_finite() && b.1.is_finite()) {
+        return;
+    }
+    let (w, h) = (pixmap.width() as i64, pixmap.height() as i64);
+    let pixels = pixmap.pixels_mut();
+    // Pixel centres at integers.
+    let (mut x0, mut y0, mut x1, mut y1) = (a.0 - 0.5, a.1 - 0.5, b.0 - 0.5, b.1 - 0.5);
+    let steep = (y1 - y0).abs() > (x1 - x0).abs();
+    if steep {
+        std::mem::swap(&mut x0, &mut y0);
+        std::mem::swap(&mut x1, &mut y1);
+    }
+    if x0 > x1 {
+        std::mem::swap(&mut x0, &mut x1);
+        std::mem::swap(&mut y0, &mut y1);
+    }
+    let mut plot = |major: i64, minor: i64, coverage: f32| {
+        let (x, y) = if steep {
+            (minor, major)
+        } else {
+            (major, minor)
+        };
+        if x < 0 || y < 0 || x >= w || y >= h || coverage <= 0.0 {
+            return;
+        }
+        let alpha = (coverage.min(1.0) * 255.0 + 0.5) as u32;
+        let p = &mut pixels[(y * w + x) as usize];
+        let mix = |dst: u8, src: u8| {
+            ((u32::from(src) * alpha + u32::from(dst) * (255 - alpha) + 127) / 255) as u8
+        };
+        if let Some(c) = tiny_skia::PremultipliedColorU8::from_rgba(
+            mix(p.red(), rgb[0]),
+            mix(p.green(), rgb[1]),
+            mix(p.blue(), rgb[2]),
+            255,
+        ) {
+            *p = c;
+        }
+    };
+    let dx = x1 - x0;
+    let gradient = if dx > 0.0 { (y1 - y0) / dx } else { 0.0 };
+    let first = x0.ceil() as i64;
+    let last = x1.floor() as i64;
+    if first > last {
+        // Shorter than a pixel along its major axis: one dot, as dark as the line is long.
+        let (mx, my) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        plot(mx.round() as i64, my.round() as i64, dx.hypot(y1 - y0));
+        return;
+    }
+    for major in first..=last {
+        let y = y0 + gradient * (major as f32 - x0);
+        let low = y.floor();
+        let f = y - low;
+        plot(major, low as i64, 1.0 - f);
+        plot(major, low as i64 + 1, f);
+    }
+}
+
 /// Sheet parts whose mean side is shorter than this (pixels) are outlined with hairlines.
 const SMALL_PART_PX: f32 = 20.0;
 
@@ -930,19 +1027,29 @@ fn fill_small_polygon(pixmap: &mut Pixmap, pts: &[(f32, f32)], rgb: [u8; 3]) {
     };
     let pixels = pixmap.pixels_mut();
     let n = pts.len();
-    let mut xs: Vec<f32> = Vec::with_capacity(8);
+    // Crossings of a row: on the stack for the faces of a mesh (called once per face).
+    let mut stack = [0f32; 16];
+    let mut heap = Vec::new();
+    let xs: &mut [f32] = if n <= stack.len() {
+        &mut stack[..n]
+    } else {
+        heap.resize(n, 0.0);
+        &mut heap
+    };
     let first = ((y0 - 0.5).ceil() as i64).max(0);
     let last = ((y1 - 0.5).floor() as i64).min(h - 1);
     for row in first..=last {
         let yc = row as f32 + 0.5;
-        xs.clear();
+        let mut m = 0;
         for k in 0..n {
             let (a, b) = (pts[k], pts[(k + 1) % n]);
             if (a.1 <= yc) != (b.1 <= yc) {
-                xs.push(a.0 + (yc - a.1) / (b.1 - a.1) * (b.0 - a.0));
+                xs[m] = a.0 + (yc - a.1) / (b.1 - a.1) * (b.0 - a.0);
+                m += 1;
             }
         }
-        xs.sort_by(|p, q| p.total_cmp(q));
+        let xs = &mut xs[..m];
+        xs.sort_unstable_by(|p, q| p.total_cmp(q));
         for pair in xs.chunks_exact(2) {
             let from = ((pair[0] - 0.5).ceil() as i64).max(0);
             let to = ((pair[1] - 0.5).floor() as i64).min(w - 1);

@@ -269,7 +269,34 @@ pub struct Staging {
     committed: bool,
 }
 
+/// Writes whole files into a staging folder from any thread (see [`Staging::writer`]).
+#[derive(Debug, Clone)]
+pub struct StagedWriter {
+    tmp_dir: PathBuf,
+}
+
+impl StagedWriter {
+    /// Writes `rel` (e.g. `previews/model.png`, parents created) into the staging folder.
+    pub fn write(&self, rel: &str, bytes: &[u8]) -> io::Result<()> {
+        let p = self.tmp_dir.join(rel);
+        if let Some(parent) = p.parent() {
+            fs::create_dir_all(parent)?;
+        }
+        fs::write(p, bytes)
+    }
+}
+
 impl Staging {
+    /// A writer into this staging folder for threads that format files side by side: each
+    /// writes its files as soon as they are made. What it writes is listed in
+    /// [`Staging::files`] once recorded with [`Staging::path`], in the order the caller
+    /// chooses (so the list does not depend on which thread finished first).
+    pub fn writer(&self) -> StagedWriter {
+        StagedWriter {
+            tmp_dir: self.tmp_dir.clone(),
+        }
+    }
+
     /// Path in the staging folder for `rel` (e.g. `previews/model.png`); parents are created.
     pub fn path(&mut self, rel: &str) -> io::Result<PathBuf> {
         let p = self.tmp_dir.join(rel);
