@@ -1341,10 +1341,10 @@ fn sheet_previews(job: &Job, layout: &PanelLayout) -> Result<Vec<OutputFile>, Er
                     .collect()
             })
             .collect();
-        let labels: Vec<String> = sheet
+        let labels: Vec<&str> = sheet
             .parts
             .iter()
-            .map(|&k| layout.panels[k].id.clone())
+            .map(|&k| layout.panels[k].id.as_str())
             .collect();
         let options = export::png::SheetPreviewOptions {
             title: format!("SHEET {} OF {}", sheet.number, layout.sheets.len()),

@@ -12,7 +12,7 @@ use crate::fabricate::{EngravePosition, PanelLayout, Sheet, SheetSide};
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
-use std::collections::BTreeSet;
+use std::collections::HashSet;
 use std::fmt::Display;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -419,6 +419,8 @@ fn push_block_name(buf: &mut Vec<u8>, token: &str) {
 pub struct CutSheets<'a> {
     layout: &'a PanelLayout,
     ids: Vec<Option<IdPlacement>>,
+    /// Per panel, where its ID splits into its two engraved pieces (see [`split_id`]).
+    splits: Vec<usize>,
 }
 
 /// One entity to write.
@@ -543,7 +545,23 @@ impl<'a> CutSheets<'a> {
                 )
             })
             .collect();
-        CutSheets { layout, ids }
+        let splits = layout
+            .panels
+            .iter()
+            .map(|p| split_id(&p.id).0.len())
+            .collect();
+        CutSheets {
+            layout,
+            ids,
+            splits,
+        }
+    }
+
+    /// The two engraved pieces of panel `i`'s ID ([`split_id`]).
+    fn pieces(&self, i: usize) -> Option<(&'a str, &'a str)> {
+        let id = self.layout.panels.get(i)?.id.as_str();
+        let at = *self.splits.get(i)?;
+        Some((id.get(..at)?, id.get(at..)?))
     }
 
     /// Where each part's ID is engraved (same order as the layout's placements); `None` where
@@ -570,29 +588,22 @@ impl<'a> CutSheets<'a> {
             (Some(_), Some(s)) => -s.origin,
             _ => Vec2::zeros(),
         };
-        // Blocks: the engraved pieces of ID on these sheets, sorted, each defined once.
-        let mut tokens = BTreeSet::new();
+        // A dry run counts the handles ($HANDSEED comes first), finds the extents and the
+        // blocks: the engraved pieces of ID on these sheets, sorted, each defined once. Sheet
+        // by sheet, so that a sheet's parts are read while they are still in the cache.
+        let mut dry = DxfWriter::new(options);
+        let mut tokens = HashSet::new();
+        let mut ext: Option<(Vec2, Vec2)> = None;
+        let mut bad = None;
         for s in &sheets {
             for &i in &s.parts {
-                if let (Some(Some(_)), Some(p)) = (self.ids.get(i), self.layout.panels.get(i)) {
-                    let (a, b) = split_id(&p.id);
+                if let (Some(Some(_)), Some((a, b))) = (self.ids.get(i), self.pieces(i)) {
                     tokens.insert(a);
                     if !b.is_empty() {
                         tokens.insert(b);
                     }
                 }
             }
-        }
-        let blocks: Vec<&str> = tokens.into_iter().collect();
-
-        // A dry run counts the handles ($HANDSEED comes first) and finds the extents.
-        let mut dry = DxfWriter::new(options);
-        let mut o = Out::counting();
-        let mut ext: Option<(Vec2, Vec2)> = None;
-        let mut bad = None;
-        dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &blocks);
-        dry.blocks(&mut o, &blocks);
-        for s in &sheets {
             self.sheet_items(s, shift, options, &mut |it| {
                 if let Some((lo, hi)) = it.extent() {
                     if !(lo.x.is_finite()
@@ -615,6 +626,11 @@ impl<'a> CutSheets<'a> {
                 dry.count(&it);
             });
         }
+        let mut blocks: Vec<&str> = tokens.into_iter().collect();
+        blocks.sort_unstable();
+        let mut o = Out::counting();
+        dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &blocks);
+        dry.blocks(&mut o, &blocks);
         if let Some(what) = bad {
             return Err(DxfError::NonFinite { what });
         }
@@ -745,7 +761,7 @@ impl<'a> CutSheets<'a> {
                 continue;
             };
             let at = id.at + shift;
-            let (a, b) = split_id(&panel.id);
+            let (a, b) = self.pieces(i).unwrap_or((&panel.id, ""));
             emit(Item::Insert {
                 token: a,
                 at,

@@ -236,14 +236,9 @@ pub fn glb(model: &Model) -> Vec<u8> {
     };
     let mut json = serde_json::to_vec(&json).expect("glTF JSON serialises");
     pad(&mut json, b' ');
-    let mut bin = Vec::with_capacity(bin_len + 3);
-    bin.extend_from_slice(&positions);
-    bin.extend_from_slice(&normals);
-    bin.extend_from_slice(&part_ids);
-    bin.extend_from_slice(&indices);
-    pad(&mut bin, 0);
-
-    let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
+    // The binary chunk is copied straight into the file (every view is 4-byte aligned).
+    let padded_bin = bin_len.next_multiple_of(4);
+    let total = 12 + 8 + json.len() + if bin_len == 0 { 0 } else { 8 + padded_bin };
     let mut out = Vec::with_capacity(total);
     out.extend_from_slice(&MAGIC.to_le_bytes());
     out.extend_from_slice(&2u32.to_le_bytes());
@@ -251,10 +246,13 @@ pub fn glb(model: &Model) -> Vec<u8> {
     out.extend_from_slice(&(json.len() as u32).to_le_bytes());
     out.extend_from_slice(&CHUNK_JSON.to_le_bytes());
     out.extend_from_slice(&json);
-    if !bin.is_empty() {
-        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    if bin_len > 0 {
+        out.extend_from_slice(&(padded_bin as u32).to_le_bytes());
         out.extend_from_slice(&CHUNK_BIN.to_le_bytes());
-        out.extend_from_slice(&bin);
+        for view in [&positions, &normals, &part_ids, &indices] {
+            out.extend_from_slice(view);
+        }
+        pad(&mut out, 0);
     }
     out
 }

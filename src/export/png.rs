@@ -503,7 +503,7 @@ pub fn sheet_preview(
     width: Real,
     height: Real,
     parts: &[Vec<Vec2>],
-    labels: &[String],
+    labels: &[&str],
     options: &SheetPreviewOptions,
 ) -> Result<Vec<u8>, PngError> {
     let img_w = options.width;
@@ -591,7 +591,7 @@ pub fn sheet_preview(
         if pts.len() < 3 {
             continue;
         }
-        let Some(label) = labels.get(i).filter(|l| !l.is_empty()) else {
+        let Some(&label) = labels.get(i).filter(|l| !l.is_empty()) else {
             continue;
         };
         // Label at the vertex mean, sized to the part's box and shrunk until it lies inside
@@ -919,8 +919,13 @@ pub(crate) fn new_pixmap(width: u32, height: u32) -> Result<Pixmap, PngError> {
 pub(crate) fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
     let mut rgb = Vec::with_capacity(pixmap.width() as usize * pixmap.height() as usize * 3);
     for p in pixmap.pixels() {
-        let c = p.demultiply();
-        rgb.extend_from_slice(&[c.red(), c.green(), c.blue()]);
+        // Opaque pixels (all of a preview's, drawn on white) need no demultiplying.
+        if p.alpha() == 255 {
+            rgb.extend_from_slice(&[p.red(), p.green(), p.blue()]);
+        } else {
+            let c = p.demultiply();
+            rgb.extend_from_slice(&[c.red(), c.green(), c.blue()]);
+        }
     }
     let mut out = Vec::new();
     {
@@ -949,7 +954,8 @@ fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3]) {
         return;
     }
     let (w, h) = (pixmap.width() as i64, pixmap.height() as i64);
-    let pixels = pixmap.pixels_mut();
+    // Premultiplied RGBA bytes; every pixel is opaque, so its colour bytes are the colour.
+    let data = pixmap.data_mut();
     // Pixel centres at integers.
     let (mut x0, mut y0, mut x1, mut y1) = (a.0 - 0.5, a.1 - 0.5, b.0 - 0.5, b.1 - 0.5);
     let steep = (y1 - y0).abs() > (x1 - x0).abs();
@@ -971,17 +977,14 @@ fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3]) {
             return;
         }
         let alpha = (coverage.min(1.0) * 255.0 + 0.5) as u32;
-        let p = &mut pixels[(y * w + x) as usize];
-        let mix = |dst: u8, src: u8| {
-            ((u32::from(src) * alpha + u32::from(dst) * (255 - alpha) + 127) / 255) as u8
-        };
-        if let Some(c) = tiny_skia::PremultipliedColorU8::from_rgba(
-            mix(p.red(), rgb[0]),
-            mix(p.green(), rgb[1]),
-            mix(p.blue(), rgb[2]),
-            255,
-        ) {
-            *p = c;
+        let at = 4 * (y * w + x) as usize;
+        if let Some(p) = data.get_mut(at..at + 4)
+            && p[3] == 255
+        {
+            for (dst, src) in p.iter_mut().zip(rgb) {
+                *dst =
+                    ((u32::from(src) * alpha + u32::from(*dst) * (255 - alpha) + 127) / 255) as u8;
+            }
         }
     };
     let dx = x1 - x0;
@@ -1434,7 +1437,7 @@ mod tests {
             2000.0,
             1000.0,
             &[part],
-            &["P-0-1".into()],
+            &["P-0-1"],
             &SheetPreviewOptions::default(),
         )
         .unwrap();
@@ -1462,7 +1465,7 @@ mod tests {
             vec![Vec2::new(0.0, 0.0); 3],
         ];
         sheet_preview(0.0, Real::NAN, &parts, &[], &o).unwrap();
-        sheet_preview(1e9, 1.0, &parts, &["X".into()], &o).unwrap();
+        sheet_preview(1e9, 1.0, &parts, &["X"], &o).unwrap();
         sheet_preview(1.0, 1e9, &[], &[], &o).unwrap();
     }
 }
