@@ -1025,12 +1025,21 @@ const DECIMALS: i64 = 10_000;
 /// Appends a coordinate rounded to 1e-4 of the unit, with no negative zero and always a
 /// decimal point (`1000.0`, `1.25`, `-0.0001`).
 fn push_num(buf: &mut Vec<u8>, v: Real) {
-    let scaled = (v * DECIMALS as Real).round();
-    if !scaled.is_finite() || scaled.abs() >= 9.0e15 {
+    let t = v * DECIMALS as Real;
+    if !t.is_finite() || t.abs() >= 9.0e15 {
         let _ = write!(buf, "{v:?}");
         return;
     }
-    let i = scaled as i64;
+    // Rounded half away from zero, as `round` does, without the library call: `a - trunc(a)`
+    // is exact below 2^53.
+    let a = t.abs();
+    let whole = a as u64;
+    let rounded = whole + u64::from(a - whole as Real >= 0.5);
+    let i = if t < 0.0 {
+        -(rounded as i64)
+    } else {
+        rounded as i64
+    };
     if i == 0 {
         buf.extend_from_slice(b"0.0");
         return;
@@ -1948,6 +1957,32 @@ mod tests {
 
     #[test]
     fn numbers_are_stable() {
+        // As rounding the value scaled to 1e-4 with `round` would write it.
+        let reference = |v: Real| {
+            let s = (v * DECIMALS as Real).round() / DECIMALS as Real;
+            if s == 0.0 {
+                "0.0".to_string()
+            } else {
+                format!("{s:?}")
+            }
+        };
+        for v in [
+            0.00005,
+            -0.00005,
+            0.00015,
+            2.5e-5,
+            1234.56785,
+            -1234.56785,
+            0.49999,
+            1e11,
+            -7.25,
+        ] {
+            let (a, b) = (num(v), reference(v));
+            assert!(
+                a == b || a.parse::<Real>().ok() == b.parse::<Real>().ok(),
+                "{v}: {a} vs {b}"
+            );
+        }
         assert_eq!(num(-0.0000001), "0.0");
         assert_eq!(num(1000.0), "1000.0");
         assert_eq!(num(1.25), "1.25");

@@ -23,161 +23,156 @@ const FAST_LIMIT: f64 = 8.0e12;
 /// Half-width of the band around a half where the fast path defers to the standard formatter.
 const GUARD: f64 = 4.0e-3;
 
-/// A number being written: digits gathered on the stack, appended in one copy.
-struct Digits {
-    buf: [u8; 64],
-    len: usize,
-}
+/// Digit pairs `00`..`99`, for writing two digits at a time.
+const PAIRS: &[u8; 200] = b"0001020304050607080910111213141516171819\
+2021222324252627282930313233343536373839\
+4041424344454647484950515253545556575859\
+6061626364656667686970717273747576777879\
+8081828384858687888990919293949596979899";
 
-impl Digits {
-    fn new() -> Digits {
-        Digits {
-            buf: [0; 64],
-            len: 0,
-        }
-    }
+/// Bytes a number is written into, right to left, before one copy into the output.
+const ROOM: usize = 48;
 
-    fn push(&mut self, b: u8) {
-        if self.len < self.buf.len() {
-            self.buf[self.len] = b;
-            self.len += 1;
-        }
+/// Writes `v` into `buf` ending at `end` with at least `min_digits` digits (zero-padded);
+/// returns where the digits start.
+fn digits_before(buf: &mut [u8; ROOM], end: usize, mut v: u64, min_digits: usize) -> usize {
+    let mut k = end;
+    while v >= 100 {
+        let pair = (v % 100) as usize * 2;
+        v /= 100;
+        k -= 2;
+        buf[k..k + 2].copy_from_slice(&PAIRS[pair..pair + 2]);
     }
-
-    /// The decimal digits of `v`.
-    fn uint(&mut self, mut v: u64) {
-        let mut tmp = [0u8; 20];
-        let mut k = tmp.len();
-        loop {
-            k -= 1;
-            tmp[k] = b'0' + (v % 10) as u8;
-            v /= 10;
-            if v == 0 {
-                break;
-            }
-        }
-        for &b in &tmp[k..] {
-            self.push(b);
-        }
+    if v >= 10 {
+        let pair = v as usize * 2;
+        k -= 2;
+        buf[k..k + 2].copy_from_slice(&PAIRS[pair..pair + 2]);
+    } else {
+        k -= 1;
+        buf[k] = b'0' + v as u8;
     }
-
-    /// `v` with exactly `digits` digits, zero-padded on the left (`v < 10^digits`).
-    fn padded(&mut self, mut v: u64, digits: usize) {
-        let start = self.len;
-        for _ in 0..digits {
-            self.push(b'0');
-        }
-        for k in (start..self.len).rev() {
-            self.buf[k] = b'0' + (v % 10) as u8;
-            v /= 10;
-        }
+    while end - k < min_digits {
+        k -= 1;
+        buf[k] = b'0';
     }
-
-    fn done(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.buf[..self.len]);
-    }
+    k
 }
 
 /// Appends the decimal digits of `v`.
 pub fn push_uint(out: &mut Vec<u8>, v: u64) {
-    let mut d = Digits::new();
-    d.uint(v);
-    d.done(out);
+    let mut buf = [0u8; ROOM];
+    let k = digits_before(&mut buf, ROOM, v, 1);
+    out.extend_from_slice(&buf[k..]);
+}
+
+/// Appends `i / 10^decimals` with `decimals` decimals, signed, then `tail`.
+fn push_scaled(out: &mut Vec<u8>, negative: bool, i: u64, decimals: usize, tail: &[u8]) {
+    let mut buf = [0u8; ROOM];
+    let end = ROOM - tail.len();
+    buf[end..].copy_from_slice(tail);
+    let mut k = end;
+    let p = POW10[decimals] as u64;
+    if decimals > 0 {
+        k = digits_before(&mut buf, k, i % p, decimals);
+        k -= 1;
+        buf[k] = b'.';
+    }
+    k = digits_before(&mut buf, k, i / p, 1);
+    if negative {
+        k -= 1;
+        buf[k] = b'-';
+    }
+    out.extend_from_slice(&buf[k..]);
 }
 
 /// Appends `x` as `format!("{:.decimals$}", x)` would.
 pub fn push_fixed(out: &mut Vec<u8>, x: f64, decimals: usize) {
-    let mut d = Digits::new();
-    if try_fixed(&mut d, x, decimals) {
-        d.done(out);
-    } else {
-        let _ = write!(out, "{x:.decimals$}");
+    match fixed_digits(x, decimals) {
+        Some(i) => push_scaled(out, x.is_sign_negative(), i, decimals, b""),
+        None => {
+            let _ = write!(out, "{x:.decimals$}");
+        }
     }
 }
 
-fn try_fixed(s: &mut Digits, x: f64, decimals: usize) -> bool {
-    if decimals >= POW10.len() || !x.is_finite() {
-        return false;
+/// `|x| × 10^decimals` rounded, where that is certainly the correctly rounded decimal.
+fn fixed_digits(x: f64, decimals: usize) -> Option<u64> {
+    // Up to 15 decimals keep the written number within the buffer.
+    if decimals > 15 || !x.is_finite() {
+        return None;
     }
-    let a = x.abs();
-    let scaled = a * POW10[decimals];
+    let scaled = x.abs() * POW10[decimals];
     if scaled >= FAST_LIMIT {
-        return false;
+        return None;
     }
-    let floor = scaled.floor();
-    if (scaled - floor - 0.5).abs() < GUARD {
-        return false;
+    round_clear(scaled)
+}
+
+/// `v` (non-negative, below 2^53) rounded half away from zero, unless it lies within the
+/// guard band of a half. `v - trunc(v)` is exact, so no library rounding call is needed.
+fn round_clear(v: f64) -> Option<u64> {
+    let whole = v as u64;
+    let frac = v - whole as f64;
+    if (frac - 0.5).abs() < GUARD {
+        return None;
     }
-    let i = scaled.round() as u64;
-    if x.is_sign_negative() {
-        s.push(b'-');
-    }
-    let p = POW10[decimals] as u64;
-    s.uint(i / p);
-    if decimals > 0 {
-        s.push(b'.');
-        s.padded(i % p, decimals);
-    }
-    true
+    Some(if frac > 0.5 { whole + 1 } else { whole })
 }
 
 /// Appends `x` as `format!("{:.decimals$e}", x)` would (`1.234e-5`, `0.000e0`, `-2.500e3`).
 pub fn push_sci(out: &mut Vec<u8>, x: f64, decimals: usize) {
-    let mut d = Digits::new();
-    if try_sci(&mut d, x, decimals) {
-        d.done(out);
-    } else {
-        let _ = write!(out, "{x:.decimals$e}");
+    match sci_digits(x, decimals) {
+        Some((m, exp)) => {
+            // The exponent: `e`, a sign when negative, its digits.
+            let mut tail = [0u8; 8];
+            let mut t = 0;
+            tail[t] = b'e';
+            t += 1;
+            if exp < 0 {
+                tail[t] = b'-';
+                t += 1;
+            }
+            let mut digits = [0u8; ROOM];
+            let k = digits_before(&mut digits, ROOM, u64::from(exp.unsigned_abs()), 1);
+            for &d in &digits[k..] {
+                tail[t] = d;
+                t += 1;
+            }
+            push_scaled(out, x.is_sign_negative(), m, decimals, &tail[..t]);
+        }
+        None => {
+            let _ = write!(out, "{x:.decimals$e}");
+        }
     }
 }
 
-fn try_sci(s: &mut Digits, x: f64, decimals: usize) -> bool {
+/// The mantissa scaled to `decimals + 1` digits, rounded, and the decimal exponent, where
+/// they are certainly the correctly rounded ones.
+fn sci_digits(x: f64, decimals: usize) -> Option<(u64, i32)> {
     // Up to 12 significant digits keep the scaled mantissa far below FAST_LIMIT.
     if decimals > 11 || !x.is_finite() || x == 0.0 {
-        return false;
+        return None;
     }
     let a = x.abs();
     if !a.is_normal() {
-        return false;
+        return None;
     }
     let exp = a.log10().floor() as i32;
-    // The mantissa scaled to an integer of decimals + 1 digits: one exact multiplication or
-    // division by a power of ten.
+    // One exact multiplication or division by a power of ten.
     let shift = decimals as i32 - exp;
     let scaled = match usize::try_from(shift) {
         Ok(k) if k < POW10.len() => a * POW10[k],
-        Ok(_) => return false,
+        Ok(_) => return None,
         Err(_) => match usize::try_from(-shift) {
             Ok(k) if k < POW10.len() => a / POW10[k],
-            _ => return false,
+            _ => return None,
         },
     };
-    let lo = POW10[decimals];
-    let hi = POW10[decimals + 1];
     // A log10 one off, or a mantissa that rounds up to the next power of ten: the slow way.
-    if !(scaled >= lo && scaled < hi - 1.0) {
-        return false;
+    if !(scaled >= POW10[decimals] && scaled < POW10[decimals + 1] - 1.0) {
+        return None;
     }
-    let floor = scaled.floor();
-    if (scaled - floor - 0.5).abs() < GUARD {
-        return false;
-    }
-    let m = scaled.round() as u64;
-    if x.is_sign_negative() {
-        s.push(b'-');
-    }
-    let p = lo as u64;
-    s.uint(m / p);
-    if decimals > 0 {
-        s.push(b'.');
-        s.padded(m % p, decimals);
-    }
-    s.push(b'e');
-    if exp < 0 {
-        s.push(b'-');
-    }
-    s.uint(u64::from(exp.unsigned_abs()));
-    true
+    Some((round_clear(scaled)?, exp))
 }
 
 #[cfg(test)]

@@ -549,19 +549,15 @@ pub fn sheet_preview(
                 .collect()
         })
         .collect();
-    let mut pb = PathBuilder::new();
     let (mut side_sum, mut sides) = (0.0, 0usize);
     for pts in screen.iter().filter(|p| p.len() >= 3) {
         // Filled pixel by pixel (the outline stroke covers the edges).
         fill_small_polygon(&mut pixmap, pts, [200, 222, 240]);
-        pb.move_to(pts[0].0, pts[0].1);
-        for (k, &(x, y)) in pts.iter().enumerate().skip(1) {
-            pb.line_to(x, y);
-            let (px, py) = pts[k - 1];
+        for k in 1..pts.len() {
+            let ((x, y), (px, py)) = (pts[k], pts[k - 1]);
             side_sum += (x - px).hypot(y - py);
             sides += 1;
         }
-        pb.close();
     }
     // Parts a few pixels across get anti-aliased hairlines, drawn straight into the pixels
     // (through a path, thousands of parts per sheet were most of the sheet previews' time).
@@ -572,7 +568,17 @@ pub fn sheet_preview(
                 hairline(&mut pixmap, pts[k], pts[(k + 1) % pts.len()], PART_EDGE);
             }
         }
-    } else if let Some(path) = pb.finish() {
+    } else if let Some(path) = {
+        let mut pb = PathBuilder::new();
+        for pts in screen.iter().filter(|p| p.len() >= 3) {
+            pb.move_to(pts[0].0, pts[0].1);
+            for &(x, y) in &pts[1..] {
+                pb.line_to(x, y);
+            }
+            pb.close();
+        }
+        pb.finish()
+    } {
         let mut paint = Paint {
             anti_alias: true,
             ..Paint::default()
@@ -602,6 +608,10 @@ pub fn sheet_preview(
             hi = (hi.0.max(x), hi.1.max(y));
         }
         let (bw, bh) = (hi.0 - lo.0, hi.1 - lo.1);
+        if 0.3 * bh < 7.0 {
+            // Too low for the smallest label (see `size` below), whatever its width.
+            continue;
+        }
         let unit_w = text_width(label, 1.0);
         let mut size = (0.3 * bh).min(0.8 * bw / unit_w.max(1e-3)).min(28.0);
         if size < 7.0 {
@@ -999,10 +1009,14 @@ fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3]) {
     }
     for major in first..=last {
         let y = y0 + gradient * (major as f32 - x0);
-        let low = y.floor();
-        let f = y - low;
-        plot(major, low as i64, 1.0 - f);
-        plot(major, low as i64 + 1, f);
+        // Floor by truncation (a library call otherwise), one less below zero.
+        let mut low = y as i64;
+        if (low as f32) > y {
+            low -= 1;
+        }
+        let f = y - low as f32;
+        plot(major, low, 1.0 - f);
+        plot(major, low + 1, f);
     }
 }
 
