@@ -174,6 +174,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             title: format!("SHEET {} - {} PARTS", s + 1, n),
             ..Default::default()
         };
+        let labels: Vec<&str> = labels.iter().map(String::as_str).collect();
         std::fs::write(dir.join(&file), sheet_preview(sw, sh, &parts, &labels, &o)?)?;
         let used = n as f64 * 3.5e5;
         r.sheets.push(SheetSummary {
