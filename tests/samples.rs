@@ -505,8 +505,7 @@ fn segments_meet(
 }
 
 /// The gridshell's triangles, re-measured from `panels.dxf`: every cut outline lies on one
-/// sheet, none overlaps another, and the sheets are filled (issue 13 asks for 75 % on all but
-/// the last; pairing triangles along their longest edges reaches the level asserted here).
+/// sheet, none overlaps another, and every sheet but the last is more than 75 % used.
 #[test]
 fn gridshell_triangles_nest_without_overlap() {
     let dir = tempfile::tempdir().unwrap();
@@ -572,7 +571,7 @@ fn gridshell_triangles_nest_without_overlap() {
         .map(|((lo, hi), a)| a / ((hi.x - lo.x) * (hi.y - lo.y)))
         .collect();
     let worst = fill[..fill.len() - 1].iter().copied().fold(1.0, f64::min);
-    assert!(worst >= 0.55, "sheet utilisation {fill:?}");
+    assert!(worst > 0.75, "sheet utilisation {fill:?}");
 }
 
 /// The installation plan, re-measured from the files: every part ID of `panels.csv` appears

@@ -134,9 +134,45 @@ fn turns(cut: &[Vec2]) -> Vec<Turn> {
     out
 }
 
-/// The lowest, then leftmost, translation of `turn` inside a `w × h` area that keeps clear of
+/// Which free place a part takes, over its turns: the lowest, then leftmost
+/// ([`Rule::BottomLeft`]), or the one whose
+/// top, then left side, is lowest ([`Rule::LowestTop`]: rows fill evenly, each part in its
+/// flattest turn that fits) or whose right side, then bottom, is leftmost
+/// ([`Rule::LeftmostRight`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rule {
+    /// Rows fill from the bottom.
+    BottomLeft,
+    /// Rows fill from the bottom, each part as low-topped as it goes.
+    LowestTop,
+    /// Columns fill from the left, each part as narrow as it goes.
+    LeftmostRight,
+}
+
+impl Rule {
+    /// Whether places are searched row first (lowest y first) for one turn.
+    fn rows(self) -> bool {
+        matches!(self, Rule::BottomLeft | Rule::LowestTop)
+    }
+
+    /// The key a place is compared by (smaller first): the box at `p` of size `size`.
+    fn key(self, p: &Vec2, size: &Vec2) -> (Real, Real) {
+        match self {
+            Rule::BottomLeft => (p.y, p.x),
+            Rule::LowestTop => (p.y + size.y, p.x),
+            Rule::LeftmostRight => (p.x + size.x, p.y),
+        }
+    }
+
+    /// Whether key `a` comes before key `b`.
+    fn before(a: (Real, Real), b: (Real, Real)) -> bool {
+        a.0 < b.0 - EPS || (a.0 <= b.0 + EPS && a.1 < b.1 - EPS)
+    }
+}
+
+/// The first translation under `rule` of `turn` inside a `w × h` area that keeps clear of
 /// every placed part, or `None`.
-fn lowest_spot(placed: &[Placed], turn: &Turn, w: Real, h: Real) -> Option<Vec2> {
+fn lowest_spot(placed: &[Placed], turn: &Turn, w: Real, h: Real, rule: Rule) -> Option<Vec2> {
     let (xmax, ymax) = (w - turn.size.x, h - turn.size.y);
     if xmax < -EPS || ymax < -EPS {
         return None;
@@ -189,7 +225,11 @@ fn lowest_spot(placed: &[Placed], turn: &Turn, w: Real, h: Real) -> Option<Vec2>
         }
     }
     candidates.retain(|p| inside(p));
-    candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
+    if rule.rows() {
+        candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
+    } else {
+        candidates.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    }
     candidates
         .into_iter()
         .find(|p| free(p))
@@ -241,18 +281,22 @@ impl Board {
     /// `(rotation, translation)` so that `rotate(c, rotation) + translation` lies in the board's
     /// frame, clear of every part; `None` when no turn fits.
     pub fn spot(&self, cut: &[Vec2]) -> Option<(Real, Vec2)> {
-        let mut best: Option<(Vec2, &Turn)> = None;
+        self.spot_by(cut, Rule::BottomLeft)
+    }
+
+    /// [`Board::spot`] under either rule: the first place under `rule` over the part's turns.
+    pub fn spot_by(&self, cut: &[Vec2], rule: Rule) -> Option<(Real, Vec2)> {
+        let mut best: Option<((Real, Real), Vec2, &Turn)> = None;
         let turns = turns(cut);
         for turn in &turns {
-            if let Some(p) = lowest_spot(&self.placed, turn, self.width, self.height)
-                && best
-                    .as_ref()
-                    .is_none_or(|(b, _)| p.y < b.y - EPS || (p.y <= b.y + EPS && p.x < b.x - EPS))
-            {
-                best = Some((p, turn));
+            if let Some(p) = lowest_spot(&self.placed, turn, self.width, self.height, rule) {
+                let key = rule.key(&p, &turn.size);
+                if best.as_ref().is_none_or(|(b, _, _)| Rule::before(key, *b)) {
+                    best = Some((key, p, turn));
+                }
             }
         }
-        best.map(|(p, turn)| (turn.rotation, turn.shift + p))
+        best.map(|(_, p, turn)| (turn.rotation, turn.shift + p))
     }
 }
 

@@ -615,7 +615,9 @@ fn make_units(panels: &[Panel], gap: Real) -> Vec<Unit> {
 /// two shelves triangle by triangle, and the filled shelves are stacked onto sheets (each
 /// sheet the tallest shelf left, then the tallest that still fits above, again and again);
 /// sheets are numbered fullest first. Up to [`BOTTOM_LEFT_MAX_PARTS`] parts, the last sheets
-/// are then emptied into the room the rows leave ([`empty_last_sheets`]).
+/// are then emptied into the room the rows leave ([`empty_last_sheets`]), and the emptiest
+/// sheets but the last raised ([`even_out`]), kept when that gives fewer sheets or a fuller
+/// emptiest sheet but the last ([`rank`]).
 pub fn nest_panels(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
@@ -634,10 +636,25 @@ pub fn nest_panels(
     if movable(&layout) {
         let before = layout.clone();
         if empty_last_sheets(&mut layout) && verify_layout(&layout).is_err() {
-            return Ok(before);
+            layout = before;
+        }
+        let mut even = layout.clone();
+        if even_out(&mut even) && rank(&even) < rank(&layout) && verify_layout(&even).is_ok() {
+            layout = even;
         }
     }
     Ok(layout)
+}
+
+/// How good a layout is, smaller first: fewer sheets, then a fuller emptiest sheet but the
+/// last (the remnant does not count).
+fn rank(layout: &PanelLayout) -> (usize, Real) {
+    let n = layout.sheets.len();
+    let worst = layout.sheets[..n.saturating_sub(1)]
+        .iter()
+        .map(|s| s.utilisation)
+        .fold(1.0, Real::min);
+    (n, -worst)
 }
 
 /// Earlier sheets (the emptiest) a part of the last sheet is tried on.
@@ -743,7 +760,340 @@ fn empty_last_sheets(layout: &mut PanelLayout) -> bool {
     if !moved {
         return false;
     }
-    // Fullest first, as the shelves number them.
+    assemble(layout, &on, &at);
+    true
+}
+
+/// Most part area (over one sheet's) the pool of parts left over may gather in [`even_out`].
+const POOL_MAX_FILL: Real = 0.9;
+/// Sheets [`even_out`] fills anew ([`fill_sheet`]) two at a time, at most: each costs a few
+/// hundred no-fit searches (on the gridshell sample 60 take its emptiest sheet but the last
+/// from 70.5 % to 75.1 %; 100 to 75.3 %, 360 to 76.5 %).
+const EVEN_MAX_REFILLS: usize = 60;
+/// Rounds of [`even_out`] per sheet, at most.
+const EVEN_ROUNDS_PER_SHEET: usize = 10;
+
+/// Per panel: 0-based sheet, rotation, translation within the sheet's usable area.
+type SheetSpots = Vec<(usize, Real, Vec2)>;
+
+/// Ways [`fill_sheet`] tries to fill a sheet: pairs of triangles first (a pair that does
+/// not fit tried triangle by triangle) or every part on its own, placed bottom-left or
+/// left-bottom.
+const FILL_STRATEGIES: [(bool, bottom_left::Rule); 4] = [
+    (true, bottom_left::Rule::LowestTop),
+    (true, bottom_left::Rule::LeftmostRight),
+    (false, bottom_left::Rule::LowestTop),
+    (false, bottom_left::Rule::LeftmostRight),
+];
+
+/// Fills one empty `uw × uh` sheet with `panels`, largest first, on no-fit polygons
+/// ([`bottom_left::Board`]) wherever they still fit, in each of [`FILL_STRATEGIES`]; returns
+/// the part area of the fullest and where its parts go (index into `panels`, rotation,
+/// translation).
+fn fill_sheet(
+    panels: &[Panel],
+    settings: &FabricationSettings,
+) -> (Real, Vec<(usize, Real, Vec2)>) {
+    let m = settings.margin;
+    let (uw, uh) = (
+        settings.sheet_width - 2.0 * m,
+        settings.sheet_height - 2.0 * m,
+    );
+    let gap = settings.spacing.max(MIN_CLEARANCE);
+    let by_area = |units: &mut Vec<Unit>| {
+        units.sort_by(|a, b| {
+            b.area
+                .total_cmp(&a.area)
+                .then(a.members[0].0.cmp(&b.members[0].0))
+        });
+    };
+    let mut paired = make_units(panels, gap);
+    by_area(&mut paired);
+    let mut singles: Vec<Unit> = (0..panels.len()).map(|i| single_unit(panels, i)).collect();
+    by_area(&mut singles);
+    let mut best: (Real, Vec<(usize, Real, Vec2)>) = (0.0, Vec::new());
+    for &(pairs, rule) in &FILL_STRATEGIES {
+        let items = if pairs { &paired } else { &singles };
+        let mut board = bottom_left::Board::new(uw, uh, gap, std::iter::empty());
+        let mut area = 0.0;
+        let mut placed: Vec<(usize, Real, Vec2)> = Vec::new();
+        let mut try_place = |unit: &Unit, area: &mut Real| -> bool {
+            if *area + unit.area > uw * uh {
+                return false;
+            }
+            let points = unit.polys.concat();
+            let Some((r, t)) = board.spot_by(&points, rule) else {
+                return false;
+            };
+            let moved: Vec<Vec2> = points.iter().map(|p| rotate(p, r) + t).collect();
+            board.add(&moved);
+            for &(i, mr, mo) in &unit.members {
+                placed.push((i, mr + r, rotate(&mo, r) + t));
+            }
+            *area += unit.area;
+            true
+        };
+        for unit in items {
+            if !try_place(unit, &mut area) && unit.members.len() > 1 {
+                for m in &unit.members {
+                    try_place(&single_unit(panels, m.0), &mut area);
+                }
+            }
+        }
+        if area > best.0 + 1e-9 {
+            best = (area, placed);
+        }
+    }
+    // The shelves' fullest sheet, its room filled bottom-left with the rest.
+    if let Ok(shelved) = nest_in_shelves(panels.to_vec(), settings) {
+        let mut placed: Vec<(usize, Real, Vec2)> = Vec::new();
+        let mut taken = vec![false; panels.len()];
+        for p in shelved.placements.iter().filter(|p| p.sheet == 1) {
+            placed.push((p.panel, p.rotation, p.translation - Vec2::repeat(m)));
+            taken[p.panel] = true;
+        }
+        let outlines: Vec<Vec<Vec2>> = placed
+            .iter()
+            .map(|&(i, r, t)| panels[i].cut.iter().map(|c| rotate(c, r) + t).collect())
+            .collect();
+        let mut board = bottom_left::Board::new(uw, uh, gap, outlines.iter().map(Vec::as_slice));
+        let mut area: Real = placed.iter().map(|p| panels[p.0].area).sum();
+        for unit in &singles {
+            let i = unit.members[0].0;
+            if taken[i] || area + unit.area > uw * uh {
+                continue;
+            }
+            if let Some((r, t)) = board.spot(&panels[i].cut) {
+                let o: Vec<Vec2> = panels[i].cut.iter().map(|c| rotate(c, r) + t).collect();
+                board.add(&o);
+                placed.push((i, r, t));
+                area += unit.area;
+            }
+        }
+        if area > best.0 + 1e-9 {
+            best = (area, placed);
+        }
+    }
+    best
+}
+
+/// Raises the emptiest sheets but the last, so the slack gathers on the last sheet: again
+/// and again the emptiest earlier sheet takes parts of the last sheet (the pool) where they
+/// fit bottom-left ([`bottom_left::Board::spot`]); else it is filled anew ([`fill_sheet`])
+/// from its own parts and the pool's, when that is fuller; else it and a fuller sheet (the
+/// fullest first) are filled anew from their parts, the fuller first and the rest onto the
+/// other, when both end fuller than it was (what the other does not hold joins the pool while
+/// the pool stays under [`POOL_MAX_FILL`]). Stops when the emptiest sheet cannot be raised,
+/// after [`EVEN_MAX_REFILLS`] sheets filled two at a time, or after [`EVEN_ROUNDS_PER_SHEET`]
+/// rounds per sheet. The pool is then nested anew as the last sheet(s). Returns whether the
+/// layout changed (it may then need more sheets than before: the caller compares).
+fn even_out(layout: &mut PanelLayout) -> bool {
+    let count = layout.sheets.len();
+    if count < 2 {
+        return false;
+    }
+    let st = layout.settings.clone();
+    let (sw, sh, m) = (st.sheet_width, st.sheet_height, st.margin);
+    let (uw, uh) = (sw - 2.0 * m, sh - 2.0 * m);
+    let gap = st.spacing.max(MIN_CLEARANCE);
+    let origin = |k: usize| Vec2::new(k as Real * (sw + st.sheet_gap), 0.0) + Vec2::repeat(m);
+    let mut at: SheetSpots = layout
+        .placements
+        .iter()
+        .map(|p| (p.sheet - 1, p.rotation, p.translation - origin(p.sheet - 1)))
+        .collect();
+    let panels = &layout.panels;
+    let area = |i: usize| panels[i].area;
+    let outline = |i: usize, (_, r, t): (usize, Real, Vec2)| -> Vec<Vec2> {
+        panels[i].cut.iter().map(|c| rotate(c, r) + t).collect()
+    };
+    let mut on: Vec<Vec<usize>> = vec![Vec::new(); count];
+    for (i, a) in at.iter().enumerate() {
+        on[a.0].push(i);
+    }
+    let by_area = |v: &mut Vec<usize>| {
+        v.sort_by(|&a, &b| area(b).total_cmp(&area(a)).then(a.cmp(&b)));
+    };
+    let last = count - 1;
+    let mut pool: Vec<usize> = std::mem::take(&mut on[last]);
+    by_area(&mut pool);
+    let mut fill: Vec<Real> = on[..last]
+        .iter()
+        .map(|p| p.iter().map(|&i| area(i)).sum())
+        .collect();
+    // Fills `board` with pool parts, largest first: (panel, rotation, translation) each.
+    let fill_from = |board: &mut bottom_left::Board,
+                     pool: &[usize],
+                     room: Real,
+                     at: &SheetSpots|
+     -> Vec<(usize, Real, Vec2)> {
+        let mut room = room;
+        let mut added = Vec::new();
+        for &q in pool {
+            if area(q) > room {
+                continue;
+            }
+            if let Some((r, t)) = board.spot(&panels[q].cut) {
+                let k = at[q].0;
+                board.add(&outline(q, (k, r, t)));
+                added.push((q, r, t));
+                room -= area(q);
+            }
+        }
+        added
+    };
+    let board_of = |parts: &[usize], at: &SheetSpots| {
+        let outlines: Vec<Vec<Vec2>> = parts.iter().map(|&i| outline(i, at[i])).collect();
+        bottom_left::Board::new(uw, uh, gap, outlines.iter().map(Vec::as_slice))
+    };
+    let mut changed = false;
+    // Sheets filled anew two at a time, and rounds of the search: both capped.
+    let mut refills = 0usize;
+    let mut rounds = 0usize;
+    loop {
+        rounds += 1;
+        if rounds > EVEN_ROUNDS_PER_SHEET * count {
+            break;
+        }
+        let Some(w) = (0..last).min_by(|&a, &b| fill[a].total_cmp(&fill[b]).then(a.cmp(&b))) else {
+            break;
+        };
+        let room = uw * uh - fill[w];
+        // Parts of the pool where they fit as the sheet stands.
+        let mut board = board_of(&on[w], &at);
+        #[allow(clippy::type_complexity)]
+        let mut best: Option<(Real, Option<Vec<usize>>, Vec<(usize, Real, Vec2)>)> = None;
+        let added = fill_from(&mut board, &pool, room, &at);
+        if !added.is_empty() {
+            let gain: Real = added.iter().map(|a| area(a.0)).sum();
+            best = Some((gain, None, added));
+        } else {
+            // The sheet filled anew from its parts and the pool's.
+            let mut mine: Vec<usize> = on[w].iter().chain(&pool).copied().collect();
+            mine.sort_unstable();
+            let sub: Vec<Panel> = mine.iter().map(|&i| panels[i].clone()).collect();
+            let (a, placed) = fill_sheet(&sub, &st);
+            if a > fill[w] + 1e-6 * uw * uh {
+                best = Some((
+                    a - fill[w],
+                    Some(std::mem::take(&mut on[w])),
+                    placed
+                        .into_iter()
+                        .map(|(k, r, t)| (mine[k], r, t))
+                        .collect(),
+                ));
+            }
+        }
+        let Some((gain, given, added)) = best else {
+            // Two sheets filled anew from their parts: the fuller first, the rest on the other.
+            let mut partners: Vec<usize> = (0..last).filter(|&k| k != w).collect();
+            partners.sort_by(|&a, &b| fill[b].total_cmp(&fill[a]).then(a.cmp(&b)));
+            let mut done = false;
+            for &s in &partners {
+                let mut mine: Vec<usize> = on[w].iter().chain(&on[s]).copied().collect();
+                mine.sort_unstable();
+                let sub: Vec<Panel> = mine.iter().map(|&i| panels[i].clone()).collect();
+                if refills >= EVEN_MAX_REFILLS {
+                    break;
+                }
+                refills += 2;
+                let (a1, p1) = fill_sheet(&sub, &st);
+                if a1 <= fill[w] + 1e-6 * uw * uh {
+                    continue;
+                }
+                let mut taken = vec![false; mine.len()];
+                p1.iter().for_each(|p| taken[p.0] = true);
+                let rest: Vec<usize> = (0..mine.len()).filter(|&k| !taken[k]).collect();
+                let sub2: Vec<Panel> = rest.iter().map(|&k| sub[k].clone()).collect();
+                let (a2, p2) = fill_sheet(&sub2, &st);
+                // What the second sheet does not hold goes to the pool, while the pool stays
+                // small enough for one sheet.
+                let spill = (a1 + a2 - fill[w] - fill[s]).abs();
+                let pool_area: Real = pool.iter().map(|&i| area(i)).sum();
+                if a1.min(a2) <= fill[w] + 1e-6 * uw * uh
+                    || pool_area + spill > POOL_MAX_FILL * sw * sh
+                {
+                    continue;
+                }
+                on[w] = p1.iter().map(|p| mine[p.0]).collect();
+                on[s] = p2.iter().map(|p| mine[rest[p.0]]).collect();
+                for &(k, r, t) in &p1 {
+                    at[mine[k]] = (w, r, t);
+                }
+                let mut kept = vec![false; rest.len()];
+                for &(k, r, t) in &p2 {
+                    at[mine[rest[k]]] = (s, r, t);
+                    kept[k] = true;
+                }
+                for (k, &j) in rest.iter().enumerate() {
+                    if !kept[k] {
+                        pool.push(mine[j]);
+                        at[mine[j]] = (last, 0.0, Vec2::zeros());
+                    }
+                }
+                by_area(&mut pool);
+                fill[w] = a1;
+                fill[s] = a2;
+                done = true;
+                break;
+            }
+            if !done {
+                break;
+            }
+            changed = true;
+            continue;
+        };
+        if let Some(given) = given {
+            for p in given {
+                pool.push(p);
+                at[p] = (last, 0.0, Vec2::zeros());
+            }
+        }
+        for &(q, r, t) in &added {
+            pool.retain(|&i| i != q);
+            at[q] = (w, r, t);
+            on[w].push(q);
+        }
+        by_area(&mut pool);
+        fill[w] += gain;
+        changed = true;
+    }
+    if !changed {
+        return false;
+    }
+    // The pool nested anew: on one sheet, or on as many as the shelves need.
+    on.truncate(last);
+    if !pool.is_empty() {
+        pool.sort_unstable();
+        let sub: Vec<Panel> = pool.iter().map(|&i| panels[i].clone()).collect();
+        let Ok(rest) = nest_in_shelves(sub, &st) else {
+            return false;
+        };
+        for _ in &rest.sheets {
+            on.push(Vec::new());
+        }
+        for (k, p) in rest.placements.iter().enumerate() {
+            let i = pool[k];
+            let s = last + p.sheet - 1;
+            at[i] = (s, p.rotation, p.translation - origin(p.sheet - 1));
+            on[s].push(i);
+        }
+    }
+    assemble(layout, &on, &at);
+    true
+}
+
+/// Puts the parts where `on` (per 0-based sheet, its panels) and `at` (per panel: sheet,
+/// rotation, translation within the sheet's usable area) say, numbering the sheets fullest
+/// first, and recounts the sheets.
+fn assemble(layout: &mut PanelLayout, on: &[Vec<usize>], at: &[(usize, Real, Vec2)]) {
+    let st = &layout.settings;
+    let (sw, sh, m) = (st.sheet_width, st.sheet_height, st.margin);
+    let origin = |k: usize| Vec2::new(k as Real * (sw + st.sheet_gap), 0.0) + Vec2::repeat(m);
+    let fill: Vec<Real> = on
+        .iter()
+        .map(|p| p.iter().map(|&i| layout.panels[i].area).sum())
+        .collect();
     let mut by_fill: Vec<usize> = (0..on.len()).collect();
     by_fill.sort_by(|&a, &b| fill[b].total_cmp(&fill[a]).then(a.cmp(&b)));
     let mut number = vec![0; on.len()];
@@ -783,7 +1133,6 @@ fn empty_last_sheets(layout: &mut PanelLayout) -> bool {
         sheet.utilisation = sheet.part_area / (sw * sh);
     }
     layout.sheets = sheets;
-    true
 }
 
 /// The shelf layout: see [`nest_panels`].
