@@ -56,25 +56,7 @@ impl UniformCubic {
     /// second derivatives (`[values, d/dt, d²/dt²]`).
     pub fn eval(&self, t: Real) -> (usize, [[Real; 4]; 3]) {
         let t1 = self.t0 + self.spans as Real * self.h;
-        let end = if t < self.t0 {
-            Some(self.t0)
-        } else if t > t1 {
-            Some(t1)
-        } else {
-            None
-        };
-        if let Some(e) = end {
-            let (j, [v, d1, d2]) = self.eval_inside(e);
-            let d = t - e;
-            let mut out = [[0.0; 4]; 3];
-            for k in 0..4 {
-                out[0][k] = v[k] + d * d1[k] + 0.5 * d * d * d2[k];
-                out[1][k] = d1[k] + d * d2[k];
-                out[2][k] = d2[k];
-            }
-            return (j, out);
-        }
-        self.eval_inside(t)
+        continued(t, self.t0, t1, |t| self.eval_inside(t))
     }
 
     /// [`Self::eval`] by the span polynomials (the end spans' continued past the ends).
@@ -201,25 +183,7 @@ impl CubicBasis {
         }
         let x = self.breakpoints();
         let (t0, t1) = (x[0], x[x.len() - 1]);
-        let end = if t < t0 {
-            Some(t0)
-        } else if t > t1 {
-            Some(t1)
-        } else {
-            None
-        };
-        if let Some(e) = end {
-            let (j, [v, d1, d2]) = self.eval_inside(e);
-            let d = t - e;
-            let mut out = [[0.0; 4]; 3];
-            for k in 0..4 {
-                out[0][k] = v[k] + d * d1[k] + 0.5 * d * d * d2[k];
-                out[1][k] = d1[k] + d * d2[k];
-                out[2][k] = d2[k];
-            }
-            return (j, out);
-        }
-        self.eval_inside(t)
+        continued(t, t0, t1, |t| self.eval_inside(t))
     }
 
     /// Span of `t` (clamped to the first and last), by bisection.
@@ -374,6 +338,32 @@ impl Patch {
         }
         s
     }
+}
+
+/// The basis at `t` by `inside` on `[t0, t1]`, continued past either end by its second-order
+/// Taylor expansion at that end (so values, slopes and curvature stay continuous there).
+fn continued(
+    t: Real,
+    t0: Real,
+    t1: Real,
+    inside: impl Fn(Real) -> (usize, [[Real; 4]; 3]),
+) -> (usize, [[Real; 4]; 3]) {
+    let e = if t < t0 {
+        t0
+    } else if t > t1 {
+        t1
+    } else {
+        return inside(t);
+    };
+    let (j, [v, d1, d2]) = inside(e);
+    let d = t - e;
+    let mut out = [[0.0; 4]; 3];
+    for k in 0..4 {
+        out[0][k] = v[k] + d * d1[k] + 0.5 * d * d * d2[k];
+        out[1][k] = d1[k] + d * d2[k];
+        out[2][k] = d2[k];
+    }
+    (j, out)
 }
 
 #[cfg(test)]
