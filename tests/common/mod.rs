@@ -242,7 +242,7 @@ pub fn polygons_overlap(p: &[Vec2], q: &[Vec2]) -> bool {
 }
 
 /// The test binaries' `target/` folder (where the Python environment for the tests lives).
-fn target_dir() -> PathBuf {
+pub fn target_dir() -> PathBuf {
     if let Some(dir) = std::env::var_os("CARGO_TARGET_DIR") {
         return PathBuf::from(dir);
     }

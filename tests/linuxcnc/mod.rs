@@ -32,16 +32,6 @@ pub struct Interpreter {
     root: PathBuf,
 }
 
-fn target_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("CARGO_TARGET_DIR") {
-        return PathBuf::from(dir);
-    }
-    std::env::current_exe()
-        .ok()
-        .and_then(|exe| exe.ancestors().nth(3).map(Path::to_path_buf))
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"))
-}
-
 fn has_module(root: &Path) -> bool {
     std::fs::read_dir(root.join("usr/lib/python3/dist-packages")).is_ok_and(|mut d| {
         d.any(|e| {
@@ -65,7 +55,7 @@ pub fn interpreter() -> Option<Interpreter> {
     if usable(Path::new("/")) {
         return Some(Interpreter { root: "/".into() });
     }
-    let base = target_dir().join("linuxcnc");
+    let base = crate::common::target_dir().join("linuxcnc");
     let root = base.join("root");
     if usable(&root) {
         return Some(Interpreter { root });
