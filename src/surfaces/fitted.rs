@@ -1948,13 +1948,15 @@ mod tests {
         );
     }
 
-    #[test]
-    fn crowded_rows_of_a_map_are_evened_out_and_stay_rows() {
-        // An annular sector with rings evenly spaced in radius (1000 to 6000 mm): its conformal
-        // map is (angle, log radius), so the rings crowd sixfold toward the outer edge.
-        let (nr, nt) = (30, 40);
+    /// A flat quarter annulus, `nr × nt` quads split into triangles, ring `r` at radius
+    /// `radius(r)`: the mesh and its triangles.
+    fn annular_sector(
+        nr: usize,
+        nt: usize,
+        radius: impl Fn(usize) -> Real,
+    ) -> (PolyMesh, Vec<[usize; 3]>) {
         let mut mesh = PolyMesh::from_grid(nr, nt, |r, c| {
-            let rad = 1000.0 + 5000.0 * r as Real / nr as Real;
+            let rad = radius(r);
             let a = std::f64::consts::FRAC_PI_2 * c as Real / nt as Real;
             Vec3::new(rad * a.cos(), rad * a.sin(), 0.0)
         });
@@ -1964,7 +1966,16 @@ mod tests {
             .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
             .collect();
         mesh.grid = None;
-        let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let tris = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        (mesh, tris)
+    }
+
+    #[test]
+    fn crowded_rows_of_a_map_are_evened_out_and_stay_rows() {
+        // An annular sector with rings evenly spaced in radius (1000 to 6000 mm): its conformal
+        // map is (angle, log radius), so the rings crowd sixfold toward the outer edge.
+        let (nr, nt) = (30, 40);
+        let (mesh, tris) = annular_sector(nr, nt, |r| 1000.0 + 5000.0 * r as Real / nr as Real);
         let map = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
         let mut s = map_samples(&mesh, &tris, map);
         // The parameter constant along a ring.
@@ -2014,18 +2025,7 @@ mod tests {
         // circles map to lines of constant v even though the boundary vertices are spaced by
         // arc length along them (a map with the boundary fixed by arc length bends them).
         let (nr, nt) = (20, 30);
-        let mut mesh = PolyMesh::from_grid(nr, nt, |r, c| {
-            let rad = 1000.0 * 3.0f64.powf(r as Real / nr as Real);
-            let a = std::f64::consts::FRAC_PI_2 * c as Real / nt as Real;
-            Vec3::new(rad * a.cos(), rad * a.sin(), 0.0)
-        });
-        mesh.faces = mesh
-            .faces
-            .iter()
-            .flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]])
-            .collect();
-        mesh.grid = None;
-        let tris: Vec<[usize; 3]> = mesh.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let (mesh, tris) = annular_sector(nr, nt, |r| 1000.0 * 3.0f64.powf(r as Real / nr as Real));
         let map = disc_parametrisation(&mesh, &tris).expect("a disc with four corners");
         let (mut spread_v, mut spread_u): (Real, Real) = (0.0, 0.0);
         // Ring r: same coordinate across the ring; ray c: same other coordinate.
