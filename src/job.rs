@@ -627,18 +627,6 @@ impl Job {
             }
         }
         let m = &self.model;
-        if crate::model::kind::of(m.kind).is_none()
-            && !matches!(m.kind, ModelKind::Dstrip | ModelKind::Ruled)
-        {
-            return Err(self.invalid(
-                "model.kind",
-                format!(
-                    "model `{:?}` is not available in this version; use `pq`, `conical`, `gridshell`, `dstrip` or `ruled`",
-                    m.kind
-                )
-                .to_lowercase(),
-            ));
-        }
         if let Some(c) = &m.conical {
             if m.kind != ModelKind::Conical {
                 return Err(self.invalid(
@@ -727,18 +715,8 @@ impl Job {
         self.validate_ruled()?;
         // A tolerance the job sets for a figure its model does not report could never be
         // checked: refused rather than silently ignored.
-        type Reports<'a> = Box<dyn Fn(&str) -> bool + 'a>;
-        let (name, reports): (&str, Reports) = match crate::model::kind::of(m.kind) {
-            Some(kind) => (kind.name(), Box::new(move |f| kind.reports(f, self))),
-            None if m.kind == ModelKind::Ruled => (
-                "ruled",
-                Box::new(|f| crate::model::ruled::REPORTED_FIGURES.contains(&f)),
-            ),
-            None => (
-                "dstrip",
-                Box::new(|f| crate::model::dstrip::REPORTED_FIGURES.contains(&f)),
-            ),
-        };
+        let declared = crate::model::kind::declared(m.kind);
+        let (name, reports) = (declared.name(), |f: &str| declared.reports(f, self));
         for key in self
             .given_keys
             .iter()

@@ -68,6 +68,22 @@ pub struct Design {
     pub mesh: Option<PolyMesh>,
     /// Human-readable description for the report.
     pub description: String,
+    /// A size implausible for the job's unit, said in the report's warnings.
+    pub size_warning: Option<String>,
+}
+
+/// The part of the report every route fills alike: tool, job, model, units, surface and the
+/// design surface's warning.
+fn report_head(job: &Job, design: &Design) -> Report {
+    Report {
+        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
+        job: job.name.clone().unwrap_or_else(|| "job".into()),
+        model: crate::model::kind::declared(job.model.kind).name().into(),
+        units: "mm".into(),
+        surface: design.description.clone(),
+        warnings: design.size_warning.iter().cloned().collect(),
+        ..Report::default()
+    }
 }
 
 /// Builds the design surface of a job.
@@ -88,8 +104,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         // traced on a smooth surface fitted to the mesh. Strip models (no mesh kind) are
         // curves traced on the fit unless `model.init` gives them.
         let generated = job.model.init.is_none()
-            && crate::model::kind::of(job.model.kind)
-                .is_none_or(|kind| !kind.design_mesh_is_layout() && !mesh.is_quad());
+            && crate::model::kind::declared(job.model.kind).fits_design_mesh(&mesh);
         let surface = if generated {
             let fit = FittedSurface::fit(&mesh, &s.fit.clone().unwrap_or_default())
                 .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
@@ -105,6 +120,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
             description,
             surface,
             mesh: Some(mesh),
+            size_warning: None,
         });
     }
     let builtin = s.builtin.expect("validated: mesh or builtin");
@@ -132,6 +148,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         surface,
         mesh: None,
         description,
+        size_warning: None,
     })
 }
 
@@ -439,27 +456,72 @@ fn run_stages(
     progress: &mut dyn Progress,
     warning: &mut Option<String>,
 ) -> Result<Report, Error> {
-    let mut laps = Laps::start();
+    let laps = Laps::start();
     // Claimed before any work: a second run into the same folder stops here, at once.
     let out_lock = OutputLock::acquire(out_dir, &job.input_paths())?;
     progress.stage("reading the design surface");
-    let design = design_surface(job)?;
-    *warning = size_warning(job, &design);
+    let mut design = design_surface(job)?;
+    design.size_warning = size_warning(job, &design);
+    warning.clone_from(&design.size_warning);
     if let Some(w) = warning.as_deref() {
         progress.stage(&format!("warning: {w}"));
     }
-    // Strip models are curves, not meshes: their own stage (model::dstrip).
-    if job.model.kind == crate::job::ModelKind::Dstrip {
-        return strips::run_strips(job, &design, out_lock, laps, progress);
+    route(job.model.kind).run(job, &design, out_lock, laps, progress)
+}
+
+/// A model kind's way through a run, from the read design surface to the staged outputs:
+/// the mesh kinds (`model::Kind`) share [`MeshRoute`], the strip models have their own
+/// (`pipeline::strips`, `pipeline::ruled`).
+trait Route: Sync {
+    fn run(
+        &self,
+        job: &Job,
+        design: &Design,
+        out_lock: OutputLock,
+        laps: Laps,
+        progress: &mut dyn Progress,
+    ) -> Result<Report, Error>;
+}
+
+/// The route of a `model.kind`: the one place the pipeline tells kinds apart.
+fn route(kind: crate::job::ModelKind) -> &'static dyn Route {
+    use crate::job::ModelKind;
+    match kind {
+        ModelKind::Pq | ModelKind::Conical | ModelKind::Gridshell => &MeshRoute,
+        ModelKind::Dstrip => &strips::DstripRoute,
+        ModelKind::Ruled => &ruled::RuledRoute,
     }
-    if job.model.kind == crate::job::ModelKind::Ruled {
-        return ruled::run_ruled(job, &design, out_lock, laps, progress);
+}
+
+/// Polygon-mesh models: layout, optimisation level by level, trimming, fabrication of panels
+/// (and beams), outputs; every difference between the mesh kinds is a [`model::Kind`] method.
+struct MeshRoute;
+
+impl Route for MeshRoute {
+    fn run(
+        &self,
+        job: &Job,
+        design: &Design,
+        out_lock: OutputLock,
+        laps: Laps,
+        progress: &mut dyn Progress,
+    ) -> Result<Report, Error> {
+        run_mesh(job, design, out_lock, laps, progress)
     }
+}
+
+fn run_mesh(
+    job: &Job,
+    design: &Design,
+    out_lock: OutputLock,
+    mut laps: Laps,
+    progress: &mut dyn Progress,
+) -> Result<Report, Error> {
     let kind = job.kind();
-    let extended = extended_surface(job, &design);
+    let extended = extended_surface(job, design);
     let (mesh, levels, refine, closeness) = initial_mesh(
         job,
-        &design,
+        design,
         extended
             .as_ref()
             .map(|e| e.parametric() as &dyn ParametricSurface),
@@ -687,11 +749,6 @@ fn run_stages(
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
 
     let mut report = Report {
-        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
-        job: job.name.clone().unwrap_or_else(|| "job".into()),
-        model: kind.name().to_string(),
-        units: "mm".into(),
-        surface: design.description.clone(),
         vertices: mesh.vertices.len(),
         faces: mesh.faces.len(),
         figures: figure_map(&mesh, Some(surface)),
@@ -699,8 +756,7 @@ fn run_stages(
         levels: level_reports,
         coverage: coverage(&mesh, &surface_mesh),
         trim: trim_summary,
-        warnings: warning.iter().cloned().collect(),
-        ..Report::default()
+        ..report_head(job, design)
     };
     for (name, stats) in kind.model_figures(&mesh) {
         report.figures.insert(name.into(), stats);

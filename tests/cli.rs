@@ -447,4 +447,22 @@ fn a_surface_of_implausible_size_is_named_with_its_unit_key() {
     assert!(text(&o).contains("WARNING") && text(&o).contains("surface.unit"));
     let report = read_report(&dir.path().join("tiny"));
     assert!(report["warnings"][0].as_str().unwrap().contains("100.0000"));
+    // Strip models take their own route and say it as well.
+    let grid: String = (0..16)
+        .map(|k| format!("v {} {} 0\n", 30 * (k % 4), 30 * (k / 4)))
+        .chain((0..9).map(|k| {
+            let a = k / 3 * 4 + k % 3 + 1;
+            format!("f {a} {} {} {}\n", a + 1, a + 5, a + 4)
+        }))
+        .collect();
+    let job = "[surface]\nmesh = \"grid.obj\"\n[model]\nkind = \"dstrip\"\ninit = \"grid.obj\"\n";
+    write_all(dir.path(), &[("strips.toml", job), ("grid.obj", &grid)]);
+    let o = panelize(dir.path(), &["run", "strips.toml", "--out", "strips"]);
+    assert!(code(&o) <= 1, "{}", text(&o));
+    let report = read_report(&dir.path().join("strips"));
+    assert!(
+        report["warnings"][0].as_str().unwrap().contains("90.0000"),
+        "{}",
+        text(&o)
+    );
 }

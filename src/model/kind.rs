@@ -4,7 +4,8 @@
 //! implements [`Kind`]: how its layout is made, which problem the solver solves (constraint
 //! families and named convergence targets), which figures it reports, and what is fabricated
 //! from it. The pipeline asks [`of`] once for the job's kind and drives it through this trait;
-//! it never compares kinds itself.
+//! it never compares kinds itself. Every kind, the strip models too, declares its name and
+//! figures through [`Declared`] ([`declared`]).
 
 use crate::job::{Job, ModelKind};
 use crate::math::Real;
@@ -101,8 +102,47 @@ pub trait Kind: Sync {
     }
 }
 
-/// The kind of a job's `model.kind` (`None`: not available in this version). The one place
-/// that maps kinds to their modules.
+/// What every `model.kind` declares, polygon mesh or strip model: its name, the figures it
+/// reports (the job reader refuses a tolerance for any other) and whether a design mesh is
+/// fitted for it. Mesh kinds declare it through [`Kind`]; the strip models in their own modules
+/// (`model::dstrip::Dstrip`, `model::ruled::Ruled`).
+pub trait Declared: Sync {
+    /// The name in job files and the report.
+    fn name(&self) -> &'static str;
+    /// Whether a run of `job` reports figure `name`.
+    fn reports(&self, name: &str, job: &Job) -> bool;
+    /// `true`: a design mesh given without `model.init` is fitted by a smooth surface and the
+    /// layout is generated on the fit; `false`: the mesh itself is the layout.
+    fn fits_design_mesh(&self, _mesh: &PolyMesh) -> bool {
+        true
+    }
+}
+
+impl<T: Kind> Declared for T {
+    fn name(&self) -> &'static str {
+        Kind::name(self)
+    }
+    fn reports(&self, name: &str, job: &Job) -> bool {
+        Kind::reports(self, name, job)
+    }
+    fn fits_design_mesh(&self, mesh: &PolyMesh) -> bool {
+        !self.design_mesh_is_layout() && !mesh.is_quad()
+    }
+}
+
+/// The declaration of a job's `model.kind`, every kind's. The one place that maps kinds to
+/// their modules, with [`of`] for the mesh kinds.
+pub fn declared(kind: ModelKind) -> &'static dyn Declared {
+    match kind {
+        ModelKind::Pq => &super::pq::Pq,
+        ModelKind::Conical => &super::conical::Conical,
+        ModelKind::Gridshell => &super::gridshell::Gridshell,
+        ModelKind::Dstrip => &super::dstrip::Dstrip,
+        ModelKind::Ruled => &super::ruled::Ruled,
+    }
+}
+
+/// The mesh kind of a job's `model.kind` (`None`: a strip model, which is no polygon mesh).
 pub fn of(kind: ModelKind) -> Option<&'static dyn Kind> {
     match kind {
         ModelKind::Pq => Some(&super::pq::Pq),

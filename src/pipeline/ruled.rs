@@ -3,7 +3,9 @@
 //! the hot-wire moulds (`fabricate::hotwire::plan_moulds`, every check before writing), and
 //! the outputs, all through one staging folder swapped in whole.
 
-use super::{Design, Laps, OutputFile, Progress, SURFACE_OBJ_ACCURACY, coverage, output_error};
+use super::{
+    Design, Laps, OutputFile, Progress, SURFACE_OBJ_ACCURACY, coverage, output_error, report_head,
+};
 use crate::error::Error;
 use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
 use crate::fabricate::hotwire::{HotwireSettings, MachineProfile, RuledStripInput, plan_moulds};
@@ -15,8 +17,24 @@ use crate::quality::Stats;
 use crate::report::{Level, Report, RuledSummary};
 use crate::solver::IterationRecord;
 
+/// Ruled strip models and their hot-wire moulds: the route `kind = "ruled"` takes through a run.
+pub(super) struct RuledRoute;
+
+impl super::Route for RuledRoute {
+    fn run(
+        &self,
+        job: &Job,
+        design: &Design,
+        out_lock: OutputLock,
+        laps: Laps,
+        progress: &mut dyn Progress,
+    ) -> Result<Report, Error> {
+        run_ruled(job, design, out_lock, laps, progress)
+    }
+}
+
 /// A ruled run: analysis, model, solve, moulds, figures, tolerances and outputs.
-pub(super) fn run_ruled(
+fn run_ruled(
     job: &Job,
     design: &Design,
     out_lock: OutputLock,
@@ -138,11 +156,6 @@ pub(super) fn run_ruled(
         .to_string(),
     }];
     let mut report = Report {
-        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
-        job: job.name.clone().unwrap_or_else(|| "job".into()),
-        model: "ruled".into(),
-        units: "mm".into(),
-        surface: design.description.clone(),
         vertices: mesh.vertices.len(),
         faces: mesh.faces.len(),
         levels,
@@ -158,7 +171,7 @@ pub(super) fn run_ruled(
             max_ruling_curvature: analysis.max_ruling_curvature,
             machine: profile.name.clone(),
         }),
-        ..Report::default()
+        ..report_head(job, design)
     };
     report.notes.push(format!(
         "rulings along asymptotic family {} (the less curved: strip-count bounds {:.3} and {:.3}); {} strips for a wire deviation of {} mm, lower bound {:.3} from κL²/8",

@@ -7,7 +7,7 @@
 use super::Progress;
 use super::{
     Design, Laps, OutputFile, SHEET_PREVIEW_WIDTH, SURFACE_OBJ_ACCURACY, coverage,
-    fill_fabrication, output_error, unengraved_warning,
+    fill_fabrication, output_error, report_head, unengraved_warning,
 };
 use crate::error::Error;
 use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
@@ -145,10 +145,26 @@ fn fabricate_strips(
         .map_err(|e| Error::Model(format!("{}: strip unrolling: {e}", job.source.display())))
 }
 
+/// D-strip models: the route `kind = "dstrip"` takes through a run.
+pub(super) struct DstripRoute;
+
+impl super::Route for DstripRoute {
+    fn run(
+        &self,
+        job: &Job,
+        design: &Design,
+        out_lock: OutputLock,
+        laps: Laps,
+        progress: &mut dyn Progress,
+    ) -> Result<Report, Error> {
+        run_strips(job, design, out_lock, laps, progress)
+    }
+}
+
 /// A D-strip run: initial curves, design by subdivision over `model.levels`, figures,
 /// tolerances, and the outputs (`model.obj` with one group `S-<k>` per strip, `surface.obj`,
 /// the report and a developability preview).
-pub(super) fn run_strips(
+fn run_strips(
     job: &Job,
     design: &Design,
     out_lock: OutputLock,
@@ -228,16 +244,11 @@ pub(super) fn run_strips(
 
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
     let mut report = Report {
-        tool: format!("panelize {}", env!("CARGO_PKG_VERSION")),
-        job: job.name.clone().unwrap_or_else(|| "job".into()),
-        model: "dstrip".into(),
-        units: "mm".into(),
-        surface: design.description.clone(),
         vertices: mesh.vertices.len(),
         faces: mesh.faces.len(),
         levels,
         coverage: coverage(&mesh, &surface_mesh),
-        ..Report::default()
+        ..report_head(job, design)
     };
     for (name, stats) in strips.figures(surface, section.samples_per_span.max(5)) {
         report.figures.insert(name.into(), stats);

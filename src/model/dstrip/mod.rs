@@ -30,6 +30,18 @@ pub const REPORTED_FIGURES: &[&str] = &[
     "development_mismatch_mm",
 ];
 
+/// `model.kind = "dstrip"`: D-strip models, declared to the job reader.
+pub struct Dstrip;
+
+impl crate::model::kind::Declared for Dstrip {
+    fn name(&self) -> &'static str {
+        "dstrip"
+    }
+    fn reports(&self, name: &str, _job: &crate::job::Job) -> bool {
+        REPORTED_FIGURES.contains(&name)
+    }
+}
+
 /// Fewest control points per curve (one span).
 pub const MIN_CONTROL_POINTS: usize = 4;
 

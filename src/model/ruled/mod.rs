@@ -31,6 +31,18 @@ pub const REPORTED_FIGURES: &[&str] = &[
     "strip_fairness",
 ];
 
+/// `model.kind = "ruled"`: Ruled strip models, declared to the job reader.
+pub struct Ruled;
+
+impl crate::model::kind::Declared for Ruled {
+    fn name(&self) -> &'static str {
+        "ruled"
+    }
+    fn reports(&self, name: &str, _job: &crate::job::Job) -> bool {
+        REPORTED_FIGURES.contains(&name)
+    }
+}
+
 /// Ruled-strip kink (DESIGN section 4) in degrees at every sample `us` of every inner curve,
 /// curve after curve: the angle between the planes spanned by `(p_i', p_i − p_{i−1})` and
 /// `(p_i', p_{i+1} − p_i)`.
