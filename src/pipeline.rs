@@ -466,50 +466,26 @@ fn run_stages(
     if let Some(w) = warning.as_deref() {
         progress.stage(&format!("warning: {w}"));
     }
-    route(job.model.kind).run(job, &design, out_lock, laps, progress)
+    route(job.model.kind)(job, &design, out_lock, laps, progress)
 }
 
 /// A model kind's way through a run, from the read design surface to the staged outputs:
-/// the mesh kinds (`model::Kind`) share [`MeshRoute`], the strip models have their own
+/// the mesh kinds (`model::Kind`) share [`run_mesh`], the strip models have their own
 /// (`pipeline::strips`, `pipeline::ruled`).
-trait Route: Sync {
-    fn run(
-        &self,
-        job: &Job,
-        design: &Design,
-        out_lock: OutputLock,
-        laps: Laps,
-        progress: &mut dyn Progress,
-    ) -> Result<Report, Error>;
-}
+type Route = fn(&Job, &Design, OutputLock, Laps, &mut dyn Progress) -> Result<Report, Error>;
 
 /// The route of a `model.kind`: the one place the pipeline tells kinds apart.
-fn route(kind: crate::job::ModelKind) -> &'static dyn Route {
+fn route(kind: crate::job::ModelKind) -> Route {
     use crate::job::ModelKind;
     match kind {
-        ModelKind::Pq | ModelKind::Conical | ModelKind::Gridshell => &MeshRoute,
-        ModelKind::Dstrip => &strips::DstripRoute,
-        ModelKind::Ruled => &ruled::RuledRoute,
+        ModelKind::Pq | ModelKind::Conical | ModelKind::Gridshell => run_mesh,
+        ModelKind::Dstrip => strips::run_strips,
+        ModelKind::Ruled => ruled::run_ruled,
     }
 }
 
 /// Polygon-mesh models: layout, optimisation level by level, trimming, fabrication of panels
 /// (and beams), outputs; every difference between the mesh kinds is a [`model::Kind`] method.
-struct MeshRoute;
-
-impl Route for MeshRoute {
-    fn run(
-        &self,
-        job: &Job,
-        design: &Design,
-        out_lock: OutputLock,
-        laps: Laps,
-        progress: &mut dyn Progress,
-    ) -> Result<Report, Error> {
-        run_mesh(job, design, out_lock, laps, progress)
-    }
-}
-
 fn run_mesh(
     job: &Job,
     design: &Design,

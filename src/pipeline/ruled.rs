@@ -17,24 +17,8 @@ use crate::quality::Stats;
 use crate::report::{Level, Report, RuledSummary};
 use crate::solver::IterationRecord;
 
-/// Ruled strip models and their hot-wire moulds: the route `kind = "ruled"` takes through a run.
-pub(super) struct RuledRoute;
-
-impl super::Route for RuledRoute {
-    fn run(
-        &self,
-        job: &Job,
-        design: &Design,
-        out_lock: OutputLock,
-        laps: Laps,
-        progress: &mut dyn Progress,
-    ) -> Result<Report, Error> {
-        run_ruled(job, design, out_lock, laps, progress)
-    }
-}
-
 /// A ruled run: analysis, model, solve, moulds, figures, tolerances and outputs.
-fn run_ruled(
+pub(super) fn run_ruled(
     job: &Job,
     design: &Design,
     out_lock: OutputLock,

@@ -145,26 +145,10 @@ fn fabricate_strips(
         .map_err(|e| Error::Model(format!("{}: strip unrolling: {e}", job.source.display())))
 }
 
-/// D-strip models: the route `kind = "dstrip"` takes through a run.
-pub(super) struct DstripRoute;
-
-impl super::Route for DstripRoute {
-    fn run(
-        &self,
-        job: &Job,
-        design: &Design,
-        out_lock: OutputLock,
-        laps: Laps,
-        progress: &mut dyn Progress,
-    ) -> Result<Report, Error> {
-        run_strips(job, design, out_lock, laps, progress)
-    }
-}
-
 /// A D-strip run: initial curves, design by subdivision over `model.levels`, figures,
 /// tolerances, and the outputs (`model.obj` with one group `S-<k>` per strip, `surface.obj`,
 /// the report and a developability preview).
-fn run_strips(
+pub(super) fn run_strips(
     job: &Job,
     design: &Design,
     out_lock: OutputLock,
