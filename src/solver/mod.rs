@@ -46,6 +46,16 @@ pub const MAX_REJECTED_STEPS: usize = 8;
 /// the cost of a triangular solve: the finest level of a 200 × 200 designer grid reached
 /// planarity 1.7e-6 by a chord step where a full one gave 1.3e-6.
 pub const MAX_CHORD_STEPS: usize = 3;
+/// A chord step is taken only after a step that cut the largest targeted figure to at most
+/// this fraction. A chord step contracts about as well as the step before it, while a fresh
+/// factorisation converges quadratically: once a step contracts less than this, the iterate
+/// is not yet in the quadratic regime and a factorisation gains more than the chord steps it
+/// would replace cost. The first projection step of a 40,000-face principal net cuts the
+/// planarity by 0.59 only, and chord steps after it cut it by 0.56 each (8 iterations); with
+/// this rule the next step factors afresh (0.085), and two chord steps (0.084, 0.072) finish
+/// it in 7 iterations, 5 of them factored. The finest level of a 200 × 200 designer grid cuts
+/// it by 0.03, then by chord steps by 0.16 and 0.26, as before.
+pub const CHORD_CONTRACTION: Real = 0.25;
 
 /// Factor on the damping (energy weight) once soft terms are off: the projection steps are
 /// then nearly undamped Gauss-Newton steps and converge quadratically.
@@ -557,9 +567,12 @@ pub fn optimise<'a>(
         // Chord steps taken since the last factorisation of a projection step; a rejected
         // chord step makes the next step factor afresh (at the same damping).
         let mut chords = MAX_CHORD_STEPS;
+        // Whether the last accepted step contracted well enough for a chord step to follow
+        // ([`CHORD_CONTRACTION`]).
+        let mut contracted = false;
         while k < settings.max_iterations {
             let forced = rejected >= MAX_REJECTED_STEPS;
-            eng.reuse_factor = !eng.soft_terms && chords < MAX_CHORD_STEPS;
+            eng.reuse_factor = !eng.soft_terms && chords < MAX_CHORD_STEPS && contracted;
             match eng
                 .safeguarded_step(damping, energy, k, forced)
                 .map_err(|e| fail(k + 1, e))?
@@ -608,8 +621,10 @@ pub fn optimise<'a>(
             damping = (damping / DAMPING_DECREASE).max(base);
             energy = next_energy;
             k += 1;
+            let before = progress(&targeted(&current));
             current = measure(&eng);
             let values = targeted(&current);
+            contracted = progress(&values) <= CHORD_CONTRACTION * before;
             let polish = settings.polish_below;
             if eng.soft_terms && values.iter().all(|v| *v <= polish) {
                 eng.soft_terms = false;
