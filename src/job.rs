@@ -206,6 +206,11 @@ pub struct ModelSection {
     /// Trimmed boundary pieces smaller than this fraction of `panel_size²` are left out: a
     /// sliver costs as much handling as a whole panel and breaks easily.
     pub min_panel_fraction: Real,
+    /// Extend a designer's grid (`init`, one rectangular grid of quads) past the design
+    /// boundary and trim it to the boundary like a generated layout, instead of keeping it
+    /// as drawn (`pq` models on a triangle design mesh whose fit's outline is its rectangle,
+    /// or on a built-in surface).
+    pub trim_init: bool,
     /// `[model.conical]`: keys of conical models only.
     pub conical: Option<ConicalSection>,
     /// `[model.dstrip]`: keys of D-strip models only.
@@ -305,6 +310,7 @@ impl Default for ModelSection {
             levels: 2,
             offset: 100.0,
             min_panel_fraction: 0.02,
+            trim_init: false,
             conical: None,
             dstrip: None,
             ruled: None,
@@ -909,6 +915,19 @@ impl Job {
         if m.rows == Some(0) || m.cols == Some(0) {
             return Err(self.invalid(key, "rows and cols must be at least 1"));
         }
+        if m.trim_init && !crate::model::kind::of(m.kind).is_some_and(|k| k.trims_boundary()) {
+            return Err(self.invalid(
+                "model.trim_init",
+                "only `pq` models are trimmed to the design boundary: remove the key",
+            ));
+        }
+        if m.trim_init && self.solver.boundary == crate::solver::BoundaryMode::Sliding {
+            return Err(self.invalid(
+                "model.trim_init",
+                "a sliding boundary ends the net on the boundary curve, so there is nothing to \
+                 trim: remove `model.trim_init` or `solver.boundary = \"sliding\"`",
+            ));
+        }
         // A triangle design mesh is laid out on its fitted surface like a built-in one.
         let given = m.init.is_some().then_some("`model.init` is the layout");
         if let Some(why) = given {
@@ -926,6 +945,12 @@ impl Job {
                     ),
                 ));
             }
+        } else if m.trim_init {
+            return Err(self.invalid(
+                "model.trim_init",
+                "extends and trims a designer's layout, but `model.init` gives none (generated \
+                 layouts are trimmed anyway): give `model.init` or remove the key",
+            ));
         } else if !key.is_empty() && m.layout == Layout::Principal {
             return Err(self.invalid(
                 key,
@@ -1205,6 +1230,38 @@ mod tests {
             .unwrap();
         parse("[surface]\nbuiltin = \"wave\"\n[beams]\n[tolerances]\nbeam_twist_deg = 1\n")
             .unwrap();
+    }
+
+    #[test]
+    fn trim_init_is_refused_where_there_is_nothing_to_extend_or_trim() {
+        let e = |extra: &str| {
+            parse(&format!(
+                "[surface]\nbuiltin = \"wave\"\n[model]\ntrim_init = true\n{extra}"
+            ))
+            .unwrap_err()
+            .to_string()
+        };
+        let no_init = e("");
+        assert!(
+            no_init.contains("model.trim_init") && no_init.contains("model.init"),
+            "{no_init}"
+        );
+        let conical = e("kind = \"conical\"\n");
+        assert!(
+            conical.contains("model.trim_init") && conical.contains("`pq`"),
+            "{conical}"
+        );
+        let sliding = e("[solver]\nboundary = \"sliding\"\n");
+        assert!(
+            sliding.contains("model.trim_init") && sliding.contains("sliding"),
+            "{sliding}"
+        );
+        assert!(
+            !parse("[surface]\nbuiltin = \"wave\"\n")
+                .unwrap()
+                .model
+                .trim_init
+        );
     }
 
     #[test]

@@ -87,12 +87,18 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         // A layout is generated on the mesh (rather than given, or the mesh itself): it is
         // traced on a smooth surface fitted to the mesh. Strip models (no mesh kind) are
         // curves traced on the fit unless `model.init` gives them.
-        let generated = job.model.init.is_none()
+        let generated = (job.model.init.is_none() || job.model.trim_init)
             && crate::model::kind::of(job.model.kind)
                 .is_none_or(|kind| !kind.design_mesh_is_layout() && !mesh.is_quad());
         let surface = if generated {
-            let fit = FittedSurface::fit(&mesh, &s.fit.clone().unwrap_or_default())
-                .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+            let opts = s.fit.clone().unwrap_or_default();
+            // A designer's grid trimmed to the outline: vertically over a height field.
+            let fit = if job.model.trim_init {
+                FittedSurface::fit_height_field_first(&mesh, &opts)
+            } else {
+                FittedSurface::fit(&mesh, &opts)
+            }
+            .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
             description.push_str(&fit_description(fit.summary(), given));
             DesignSurface::Fitted {
                 mesh: Box::new(surface),
@@ -284,14 +290,11 @@ fn initial_mesh(
     job: &Job,
     design: &Design,
     extended: Option<&dyn ParametricSurface>,
+    init: Option<PolyMesh>,
 ) -> Result<(PolyMesh, usize, Refine, Closeness), Error> {
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
-    if let Some(init) = &job.model.init {
-        let path = job.resolve(init);
-        let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
-        model::check_layout_faces(mesh.faces.len())
-            .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+    if let Some(mesh) = init {
         let (mesh, levels, refine) = designer_start(mesh);
         return Ok((mesh, levels, refine, Closeness::Held));
     }
@@ -456,13 +459,24 @@ fn run_stages(
         return ruled::run_ruled(job, &design, out_lock, laps, progress);
     }
     let kind = job.kind();
-    let extended = extended_surface(job, &design);
+    let init = read_init(job)?;
+    // Panel size of the trim: a designer's grid's own spacing when it is trimmed.
+    let panel_size = match &init {
+        Some(m) if job.model.trim_init => m.mean_edge_length(),
+        _ => job.model.panel_size,
+    };
+    let extended = extended_surface(job, &design, panel_size);
+    let init = match init {
+        Some(m) if job.model.trim_init => Some(extend_init(job, m, extended.as_ref())?),
+        other => other,
+    };
     let (mesh, levels, refine, closeness) = initial_mesh(
         job,
         &design,
         extended
             .as_ref()
             .map(|e| e.parametric() as &dyn ParametricSurface),
+        init,
     )?;
     let settings = closeness.settings(job);
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
@@ -534,7 +548,7 @@ fn run_stages(
             }
             DesignSurface::Mesh(_) => unreachable!("no extended surface without a parametrisation"),
         };
-        let min_area = job.model.min_panel_fraction * job.model.panel_size.powi(2);
+        let min_area = job.model.min_panel_fraction * panel_size.powi(2);
         // Small pieces are kept here and resolved below with the fill's slivers
         // (`model::slivers`: merged into a neighbour in their plane, else left out).
         let mut trimmed = model::trim::trim(&mesh, &curtain, 0.0);
@@ -558,7 +572,7 @@ fn run_stages(
                     f.domain(),
                     &plan,
                     &lift,
-                    job.model.panel_size,
+                    panel_size,
                     min_area,
                 )
             }
@@ -578,7 +592,7 @@ fn run_stages(
                 &trimmed.mesh,
                 domain,
                 &|x, y| s.eval(x, y),
-                job.model.panel_size,
+                panel_size,
                 min_area,
             );
             (f.mesh, (f.triangles, f.area))
@@ -797,14 +811,15 @@ fn diagnose(report: &mut Report, mesh: &PolyMesh, layout: &PanelLayout) -> Optio
 fn extended_surface(
     job: &Job,
     design: &Design,
+    panel_size: Real,
 ) -> Option<surfaces::Analytic<Box<dyn ParametricSurface>>> {
     if !job.kind().trims_boundary()
-        || job.model.init.is_some()
+        || (job.model.init.is_some() && !job.model.trim_init)
         || job.solver.boundary == solver::BoundaryMode::Sliding
     {
         return None;
     }
-    let length = model::trim::GROWTH * job.model.panel_size;
+    let length = model::trim::GROWTH * panel_size;
     let grown: Box<dyn ParametricSurface> = match &design.surface {
         DesignSurface::Analytic(a) => {
             let builtin = a.parametric().clone();
@@ -817,6 +832,54 @@ fn extended_surface(
         _ => return None,
     };
     Some(surfaces::Analytic::new(grown))
+}
+
+/// Face rows and columns a designer's grid is extended by on every side before it is trimmed
+/// (`model.trim_init`): one spacing, within the [`model::trim::GROWTH`] spacings the surface is
+/// grown by.
+const INIT_EXTENSION_LINES: usize = 1;
+
+/// The designer's layout (`model.init`), if the job gives one.
+fn read_init(job: &Job) -> Result<Option<PolyMesh>, Error> {
+    let Some(init) = &job.model.init else {
+        return Ok(None);
+    };
+    let path = job.resolve(init);
+    let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
+    model::check_layout_faces(mesh.faces.len())
+        .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+    Ok(Some(mesh))
+}
+
+/// A designer's grid extended past the design boundary (`model.trim_init`): every grid line
+/// continued by its last spacing onto the grown surface (`model::hierarchy::extend`).
+fn extend_init(
+    job: &Job,
+    mesh: PolyMesh,
+    extended: Option<&surfaces::Analytic<Box<dyn ParametricSurface>>>,
+) -> Result<PolyMesh, Error> {
+    let path = job.resolve(job.model.init.as_deref().unwrap_or(Path::new("")));
+    let Some(ext) = extended else {
+        return Err(Error::Model(format!(
+            "{}: model.trim_init: this design surface cannot be grown past its boundary (a \
+             design mesh must be triangles whose outline fills its plan rectangle, or a \
+             parametrisation's rectangle); remove the key to keep the layout as drawn",
+            job.source.display()
+        )));
+    };
+    let Some(grid) = model::hierarchy::GridIndex::of(&mesh) else {
+        return Err(Error::Model(format!(
+            "{}: model.trim_init extends a rectangular grid of quads (four corners, every face \
+             a cell), and this layout is not one; remove the key to keep it as drawn",
+            path.display()
+        )));
+    };
+    let n = INIT_EXTENSION_LINES;
+    model::check_layout_faces((grid.rows + 2 * n) * (grid.cols + 2 * n))
+        .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+    Ok(model::hierarchy::extend(&mesh, &grid, n, |p| {
+        ext.closest_point(p).point
+    }))
 }
 
 /// Model area over the area of the design surface's tessellation (0 for a surface of no area).

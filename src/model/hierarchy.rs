@@ -116,6 +116,57 @@ impl GridIndex {
     }
 }
 
+/// The designer's grid `mesh` (structure `grid`) extended by `lines` face rows and columns on
+/// every side, for a net to be trimmed to the design boundary: every grid line is continued
+/// by its last spacing (a new vertex is the line's last one plus its last edge), and each new
+/// vertex is placed by `place` (the closest point on the design surface grown past its
+/// boundary) before the next one is extrapolated from it. Rows are continued first, then the
+/// columns of the widened grid, which fills the corners. The result is a row-major grid
+/// (`PolyMesh::grid` set, so its panels are `P-<row>-<col>` of the extended grid); a grid whose
+/// faces turn the other way is mirrored column-wise, so the faces keep their orientation.
+pub fn extend(
+    mesh: &PolyMesh,
+    grid: &GridIndex,
+    lines: usize,
+    place: impl Fn(&Vec3) -> Vec3,
+) -> PolyMesh {
+    let (rows, cols) = (grid.rows, grid.cols);
+    let (nr, nc) = (rows + 2 * lines, cols + 2 * lines);
+    let id = |r: usize, c: usize| r * (nc + 1) + c;
+    let mut p = vec![Vec3::zeros(); (nr + 1) * (nc + 1)];
+    for r in 0..=rows {
+        for c in 0..=cols {
+            let c0 = if grid.forward { c } else { cols - c };
+            p[id(r + lines, c + lines)] = mesh.vertices[grid.vertex[r * (cols + 1) + c0]];
+        }
+    }
+    // Continue every row of the designer's grid past both ends.
+    for r in lines..=lines + rows {
+        for s in 1..=lines {
+            let (a, b) = (p[id(r, lines - s + 1)], p[id(r, (lines - s + 2).min(nc))]);
+            p[id(r, lines - s)] = place(&(a * 2.0 - b));
+            let (a, b) = (
+                p[id(r, lines + cols + s - 1)],
+                p[id(r, lines + cols + s - 2)],
+            );
+            p[id(r, lines + cols + s)] = place(&(a * 2.0 - b));
+        }
+    }
+    // Then every column of the widened grid, corners included.
+    for c in 0..=nc {
+        for s in 1..=lines {
+            let (a, b) = (p[id(lines - s + 1, c)], p[id(lines - s + 2, c)]);
+            p[id(lines - s, c)] = place(&(a * 2.0 - b));
+            let (a, b) = (
+                p[id(lines + rows + s - 1, c)],
+                p[id(lines + rows + s - 2, c)],
+            );
+            p[id(lines + rows + s, c)] = place(&(a * 2.0 - b));
+        }
+    }
+    PolyMesh::from_grid(nr, nc, |r, c| p[id(r, c)])
+}
+
 /// One net of the hierarchy: the designer's lines `row_lines × col_lines` (indices into the
 /// full grid).
 #[derive(Debug, Clone, PartialEq)]
@@ -367,5 +418,40 @@ mod tests {
         };
         let given = PolyMesh::from_grid(40, 25, |r, c| Vec3::new(c as Real, r as Real, 0.0));
         assert_eq!(n(&Hierarchy::new(&given).unwrap().coarsest()), n(&given));
+    }
+
+    #[test]
+    fn a_grid_extends_by_its_last_spacing_in_either_orientation() {
+        // On a plane, continued by the last spacing: the regular grid two lines wider each way.
+        for flip in [false, true] {
+            let mut m = shuffled_grid(6, 9);
+            if flip {
+                m.faces.iter_mut().for_each(|f| f.reverse());
+            }
+            let g = GridIndex::of(&m).unwrap();
+            let e = extend(&m, &g, 2, |p| *p);
+            let dims = e.grid.map(|g| (g.rows.min(g.cols), g.rows.max(g.cols)));
+            assert_eq!(dims, Some((10, 13)));
+            assert_eq!(e.faces.len(), 130);
+            let mut got: Vec<(i64, i64)> = e
+                .vertices
+                .iter()
+                .map(|p| (p.x.round() as i64, p.y.round() as i64))
+                .collect();
+            assert!(e.vertices.iter().all(|p| (p.x - p.x.round()).abs() < 1e-12));
+            got.sort_unstable();
+            let want: Vec<(i64, i64)> = (-2..=11)
+                .flat_map(|x| (-2..=8).map(move |y| (x, y)))
+                .collect();
+            assert_eq!(got, want);
+            // Every face turns the way the designer's faces do.
+            let turn = |m: &PolyMesh, f: usize| {
+                let f = &m.faces[f];
+                let (a, b, c) = (m.vertices[f[0]], m.vertices[f[1]], m.vertices[f[2]]);
+                (b - a).cross(&(c - a)).z.signum()
+            };
+            let t = turn(&m, 0);
+            assert!((0..e.faces.len()).all(|f| turn(&e, f) == t), "flip {flip}");
+        }
     }
 }

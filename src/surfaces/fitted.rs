@@ -322,6 +322,25 @@ impl FittedSurface {
     /// breakpoints move onto kinks of curvature (see [`KINK_RATIO`]). A missed tolerance is
     /// recorded in the summary, not an error.
     pub fn fit(mesh: &PolyMesh, opts: &FitOptions) -> Result<FittedSurface, FitError> {
+        Self::fit_as(mesh, opts, false)
+    }
+
+    /// [`FittedSurface::fit`], but a mesh that is a height field over its plane is fitted as
+    /// one however steep it is (no harmonic parametrisation): for a layout trimmed by the
+    /// vertical curtain through its plan outline, whose grown surface continues the height
+    /// field past the outline.
+    pub fn fit_height_field_first(
+        mesh: &PolyMesh,
+        opts: &FitOptions,
+    ) -> Result<FittedSurface, FitError> {
+        Self::fit_as(mesh, opts, true)
+    }
+
+    fn fit_as(
+        mesh: &PolyMesh,
+        opts: &FitOptions,
+        height_first: bool,
+    ) -> Result<FittedSurface, FitError> {
         let tris: Vec<[usize; 3]> = mesh
             .faces
             .iter()
@@ -356,7 +375,7 @@ impl FittedSurface {
         });
         // Steep or overhanging: a parametrisation of the mesh itself, when it is a disc with
         // four corners.
-        let harmonic = if steepest > STEEP_SLOPE_DEG {
+        let harmonic = if steepest > STEEP_SLOPE_DEG && !(height_first && height.is_ok()) {
             disc_parametrisation(mesh, &tris)
         } else {
             Err(NoDisc::NotTried)
