@@ -251,6 +251,12 @@ pub struct DstripSection {
     pub fairness_weight: Real,
     /// Max strip developability (degrees) the solver stops at.
     pub developability_target_deg: Real,
+    /// Below this max strip developability (degrees) closeness and fairness are switched off
+    /// and the steps only project onto developable strips.
+    pub polish_below_deg: Real,
+    /// In those projection steps, the price of moving a curve sample off the design surface
+    /// (along its normal), in multiples of the damping of a control point's move; 0: none.
+    pub projection_normal_stiffness: Real,
     /// With `model.init`: whether the mesh's rows (the lines along face 0's first edge) or
     /// its columns become the curves.
     pub along: crate::model::dstrip::grid::Along,
@@ -269,6 +275,8 @@ impl Default for DstripSection {
             closeness_weight: 1.0,
             fairness_weight: 1e-2,
             developability_target_deg: 1e-3,
+            polish_below_deg: 0.6,
+            projection_normal_stiffness: 0.0,
             along: Default::default(),
         }
     }
@@ -883,6 +891,10 @@ impl Job {
         for (key, v) in [
             ("model.dstrip.closeness_weight", d.closeness_weight),
             ("model.dstrip.fairness_weight", d.fairness_weight),
+            (
+                "model.dstrip.projection_normal_stiffness",
+                d.projection_normal_stiffness,
+            ),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(self.invalid(key, "must be zero or a positive weight"));
@@ -891,6 +903,12 @@ impl Job {
         if !(d.developability_target_deg.is_finite() && d.developability_target_deg > 0.0) {
             return Err(self.invalid(
                 "model.dstrip.developability_target_deg",
+                "must be a positive angle in degrees",
+            ));
+        }
+        if !(d.polish_below_deg.is_finite() && d.polish_below_deg > 0.0) {
+            return Err(self.invalid(
+                "model.dstrip.polish_below_deg",
                 "must be a positive angle in degrees",
             ));
         }

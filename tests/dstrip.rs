@@ -28,8 +28,14 @@ fn check_sample(name: &str) {
     check_files(name, &out, &report, 1e-3);
 }
 
-/// The strip bars re-measured from the written files, mean closeness against `closeness_bar`.
-fn check_files(name: &str, out: &std::path::Path, report: &serde_json::Value, closeness_bar: f64) {
+/// The strip bars re-measured from the written files, mean closeness against `closeness_bar`;
+/// returns the closeness of `model.obj`'s vertices to `surface.obj`.
+fn check_files(
+    name: &str,
+    out: &std::path::Path,
+    report: &serde_json::Value,
+    closeness_bar: f64,
+) -> Stats {
     assert_eq!(report["model"], "dstrip");
     for (figure, bar) in [
         ("unroll_distortion", 1e-4),
@@ -137,6 +143,7 @@ fn check_files(name: &str, out: &std::path::Path, report: &serde_json::Value, cl
     }
     assert!(out.join("previews/developability.png").is_file());
     assert!(out.join("report.html").is_file());
+    closeness
 }
 
 #[test]
@@ -151,10 +158,9 @@ fn roof_from_its_own_pq_mesh_meets_the_bars() {
 
 /// A real roof mesh (not made by this project, ragged boundary) as design surface and
 /// `model.init`: its largest block of whole quads starts the strips, which are not developable
-/// as given and need the optimisation. Developability, distortion, mismatch and the cut
-/// outlines meet the bars; closeness does not quite: the strips leave the roof by a mean
-/// 1.1e-3 of its diagonal (bar 1e-3) and at most 8.4e-3 (default tolerance 5e-3); the sample
-/// relaxes those two tolerances (to 1.5e-3 and 1e-2) and meets every other default.
+/// as given and need the optimisation. Every figure meets its default tolerance (the sample
+/// sets none), closeness too, re-measured from `model.obj` against `surface.obj`: mean within
+/// 1e-3 of the bbox diagonal, max within the default 5e-3.
 #[test]
 fn real_roof_mesh_rows_are_optimised_to_developable_strips() {
     let name = "inspired-roof-strips";
@@ -182,7 +188,15 @@ fn real_roof_mesh_rows_are_optimised_to_developable_strips() {
         "{}",
         report["misses"]
     );
-    check_files(name, &out, &report, 1.5e-3);
+    for (figure, default) in [("closeness", 5e-3), ("closeness_mean", 1e-3)] {
+        assert_eq!(
+            report["tolerances"][figure].as_f64(),
+            Some(default),
+            "{figure}"
+        );
+    }
+    let closeness = check_files(name, &out, &report, 1e-3);
+    assert!(closeness.max <= 5e-3, "{name}: closeness {closeness:?}");
 }
 
 /// Quads that cannot be labelled as one grid are exit 2 naming the vertex or face.
@@ -296,6 +310,14 @@ fn bad_strip_keys_are_exit_2_naming_the_key() {
         (
             "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\ncontrol_points = 2\n",
             "model.dstrip.control_points",
+        ),
+        (
+            "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\npolish_below_deg = 0.0\n",
+            "model.dstrip.polish_below_deg",
+        ),
+        (
+            "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\nprojection_normal_stiffness = -1.0\n",
+            "model.dstrip.projection_normal_stiffness",
         ),
         (
             "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n[tolerances]\nconical_defect = 1e-6\n",

@@ -166,6 +166,8 @@ pub(super) fn run_strips(
         samples_per_span: section.samples_per_span,
         closeness_weight: section.closeness_weight,
         fairness_weight: section.fairness_weight,
+        polish_below_deg: section.polish_below_deg,
+        projection_normal_stiffness: section.projection_normal_stiffness,
         ..Default::default()
     };
     progress.stage(&format!(

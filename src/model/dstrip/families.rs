@@ -265,3 +265,56 @@ pub fn fairness_triples(curves: usize, n: usize) -> Vec<[usize; 3]> {
     }
     t
 }
+
+/// The price of moving a curve sample along the design surface's normal during the final
+/// projection steps: rows `n_q · δp(i, u)` with zero residual (so they hold no target, only
+/// weigh the step), `q` the closest surface point, re-projected before every linearisation.
+/// The projection onto developable strips is then the smallest step in a metric where sliding
+/// along the surface is cheaper than leaving it. A constraint in the engine's sense (it keeps
+/// its weight when soft terms are switched off); its weight is zero until [`NormalHold::on`]
+/// is set.
+pub struct NormalHold<'a> {
+    inner: Closeness<'a>,
+    /// Weight as `f64` bits (zero: off), set by the solve when the projection steps begin.
+    pub on: std::sync::Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl<'a> NormalHold<'a> {
+    /// Rows at the samples `us` of every curve (solver units as for [`Closeness`]), off.
+    pub fn new(
+        surface: &'a dyn Surface,
+        origin: Vec3,
+        scale: Real,
+        basis: UniformCubic,
+        curves: usize,
+        n: usize,
+        us: &[Real],
+    ) -> Self {
+        NormalHold {
+            inner: Closeness::new(surface, origin, scale, basis, curves, n, us, 1.0),
+            on: Default::default(),
+        }
+    }
+}
+
+impl ResidualFamily for NormalHold<'_> {
+    fn name(&self) -> &'static str {
+        "normal hold"
+    }
+    fn is_constraint(&self) -> bool {
+        true
+    }
+    fn rows(&self) -> Rows {
+        self.inner.rows()
+    }
+    fn prepare(&mut self, vars: &mut Vars) {
+        self.inner.prepare(vars);
+    }
+    fn weight(&self, _iteration: usize) -> Real {
+        Real::from_bits(self.on.load(std::sync::atomic::Ordering::Relaxed))
+    }
+    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        self.inner.evaluate(vars, res, jac);
+        res.iter_mut().for_each(|r| *r = 0.0);
+    }
+}

@@ -19,7 +19,7 @@ use crate::solver::engine::{self, Engine, ResidualFamily};
 use crate::solver::fairness::Fairness;
 use crate::surfaces::Surface;
 use crate::surfaces::bspline::UniformCubic;
-use families::{Closeness, Developability, PlanarCurves, fairness_triples};
+use families::{Closeness, Developability, NormalHold, PlanarCurves, fairness_triples};
 
 /// The figures a D-strip run reports (tolerances may name these).
 pub const REPORTED_FIGURES: &[&str] = &[
@@ -287,6 +287,10 @@ pub struct StripSettings {
     pub fairness_decay: Real,
     /// Damping toward the current iterate (in units of the mean control spacing).
     pub damping: Real,
+    /// In the final projection steps, moving a curve sample along the design surface's
+    /// normal costs this many times the damping of a control point's move (0: the plain
+    /// smallest projection, which may lift the strips off the surface).
+    pub projection_normal_stiffness: Real,
 }
 
 impl Default for StripSettings {
@@ -300,6 +304,7 @@ impl Default for StripSettings {
             fairness_weight: 1e-2,
             fairness_decay: 0.5,
             damping: 0.05,
+            projection_normal_stiffness: 0.0,
         }
     }
 }
@@ -384,6 +389,12 @@ pub fn solve(
             settings.fairness_decay,
         )),
     ];
+    let hold = (settings.projection_normal_stiffness > 0.0).then(|| {
+        let h = NormalHold::new(surface, frame.origin, frame.scale, basis, nc, n, &us);
+        let on = h.on.clone();
+        families.push(Box::new(h));
+        on
+    });
     if !planes.is_empty() {
         families.push(Box::new(PlanarCurves::new(
             planes
@@ -441,9 +452,16 @@ pub fn solve(
         current = developability(&eng);
         if eng.soft_terms && current <= settings.polish_below_deg {
             eng.soft_terms = false;
-            energy = eng.evaluate(k);
             base *= 1e-4;
             damping = base;
+            energy = match &hold {
+                Some(on) => {
+                    let w = settings.projection_normal_stiffness * base;
+                    on.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
+                    eng.linearize(k)
+                }
+                None => eng.evaluate(k),
+            };
         }
         history.push(StripIteration {
             iteration: k,
