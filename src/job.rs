@@ -257,6 +257,9 @@ pub struct DstripSection {
     /// In those projection steps, the price of moving a curve sample off the design surface
     /// (along its normal), in multiples of the damping of a control point's move; 0: none.
     pub projection_normal_stiffness: Real,
+    /// The same for moving a curve sample along the surface across its curve (narrowing or
+    /// widening the strips beside it); 0: none.
+    pub projection_across_stiffness: Real,
     /// With `model.init`: whether the mesh's rows (the lines along face 0's first edge) or
     /// its columns become the curves.
     pub along: crate::model::dstrip::grid::Along,
@@ -277,6 +280,7 @@ impl Default for DstripSection {
             developability_target_deg: 1e-3,
             polish_below_deg: 0.6,
             projection_normal_stiffness: 0.0,
+            projection_across_stiffness: 0.0,
             along: Default::default(),
         }
     }
@@ -894,6 +898,10 @@ impl Job {
             (
                 "model.dstrip.projection_normal_stiffness",
                 d.projection_normal_stiffness,
+            ),
+            (
+                "model.dstrip.projection_across_stiffness",
+                d.projection_across_stiffness,
             ),
         ] {
             if !(v.is_finite() && v >= 0.0) {

@@ -197,6 +197,22 @@ fn real_roof_mesh_rows_are_optimised_to_developable_strips() {
     }
     let closeness = check_files(name, &out, &report, 1e-3);
     assert!(closeness.max <= 5e-3, "{name}: closeness {closeness:?}");
+    // No strip is squeezed on the way (the projection slides curves along the roof): the
+    // narrowest ruling of `model.obj` (vertex `s` of one curve to vertex `s` of the next) is
+    // at least 0.4 of the mean ruling.
+    let model = read_obj(&out.join("model.obj"));
+    let curves = report["levels"][1]["faces"].as_u64().unwrap() as usize + 1;
+    let row = model.vertices.len() / curves;
+    let rulings: Vec<f64> = (0..(curves - 1) * row)
+        .map(|v| (model.vertices[v + row] - model.vertices[v]).norm())
+        .collect();
+    let mean = rulings.iter().sum::<f64>() / rulings.len() as f64;
+    let least = rulings.iter().copied().fold(f64::INFINITY, f64::min);
+    eprintln!("{name}: rulings {least:.0} mm to mean {mean:.0} mm");
+    assert!(
+        least >= 0.4 * mean,
+        "{name}: a ruling of {least} mm, mean {mean} mm"
+    );
 }
 
 /// Quads that cannot be labelled as one grid are exit 2 naming the vertex or face.

@@ -168,6 +168,7 @@ pub(super) fn run_strips(
         fairness_weight: section.fairness_weight,
         polish_below_deg: section.polish_below_deg,
         projection_normal_stiffness: section.projection_normal_stiffness,
+        projection_across_stiffness: section.projection_across_stiffness,
         ..Default::default()
     };
     progress.stage(&format!(

@@ -266,21 +266,33 @@ pub fn fairness_triples(curves: usize, n: usize) -> Vec<[usize; 3]> {
     t
 }
 
-/// The price of moving a curve sample along the design surface's normal during the final
-/// projection steps: rows `n_q · δp(i, u)` with zero residual (so they hold no target, only
-/// weigh the step), `q` the closest surface point, re-projected before every linearisation.
-/// The projection onto developable strips is then the smallest step in a metric where sliding
-/// along the surface is cheaper than leaving it. A constraint in the engine's sense (it keeps
-/// its weight when soft terms are switched off); its weight is zero until [`NormalHold::on`]
-/// is set.
+/// The price of moving a curve sample off the design surface, and across the curves along it,
+/// during the final projection steps: at every sample, the rows `√k_n · n_q · δp(i, u)` and
+/// `√k_a · (n_q × t) · δp(i, u)` (`q` the closest surface point, `t` the unit curve tangent, both
+/// refreshed before every linearisation) with zero residual, so they hold no target and only
+/// weigh the step. The projection onto developable strips is then the smallest step in a metric
+/// where sliding along the curves is cheapest, moving across them (which narrows a strip)
+/// dearer and leaving the surface dearest. A constraint in the engine's sense (it keeps its
+/// weight when soft terms are switched off); its weight is zero until [`NormalHold::on`] is
+/// set.
 pub struct NormalHold<'a> {
-    inner: Closeness<'a>,
+    surface: &'a dyn Surface,
+    origin: Vec3,
+    scale: Real,
+    n: usize,
+    curves: usize,
+    samples: Vec<Sample>,
+    /// Row directions per curve sample: `√k_n n_q` and `√k_a n_q × t`.
+    dirs: Vec<[Vec3; 2]>,
     /// Weight as `f64` bits (zero: off), set by the solve when the projection steps begin.
     pub on: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    stiffness: [Real; 2],
 }
 
 impl<'a> NormalHold<'a> {
-    /// Rows at the samples `us` of every curve (solver units as for [`Closeness`]), off.
+    /// Rows at the samples `us` of every curve (solver units as for [`Closeness`]), with
+    /// `normal` and `across` the stiffnesses `k_n` and `k_a`; off.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         surface: &'a dyn Surface,
         origin: Vec3,
@@ -289,10 +301,19 @@ impl<'a> NormalHold<'a> {
         curves: usize,
         n: usize,
         us: &[Real],
+        normal: Real,
+        across: Real,
     ) -> Self {
         NormalHold {
-            inner: Closeness::new(surface, origin, scale, basis, curves, n, us, 1.0),
+            surface,
+            origin,
+            scale,
+            n,
+            curves,
+            samples: samples(&basis, us),
+            dirs: vec![[Vec3::zeros(); 2]; curves * us.len()],
             on: Default::default(),
+            stiffness: [normal.max(0.0).sqrt(), across.max(0.0).sqrt()],
         }
     }
 }
@@ -305,16 +326,51 @@ impl ResidualFamily for NormalHold<'_> {
         true
     }
     fn rows(&self) -> Rows {
-        self.inner.rows()
+        let mut r = Rows::new();
+        for _ in 0..2 {
+            for i in 0..self.curves {
+                for s in &self.samples {
+                    let b: Vec<Var> = (0..4)
+                        .map(|k| Var::Vertex((i * self.n + s.first + k) as u32))
+                        .collect();
+                    r.push(&b);
+                }
+            }
+        }
+        r
     }
     fn prepare(&mut self, vars: &mut Vars) {
-        self.inner.prepare(vars);
+        let ns = self.samples.len();
+        for i in 0..self.curves {
+            for (t, s) in self.samples.iter().enumerate() {
+                let (p, d) = point(vars, i * self.n, s);
+                let nq = self
+                    .surface
+                    .closest_point(&(self.origin + p * self.scale))
+                    .normal;
+                let across = nq.cross(&d).try_normalize(0.0).unwrap_or_else(Vec3::zeros);
+                self.dirs[i * ns + t] = [self.stiffness[0] * nq, self.stiffness[1] * across];
+            }
+        }
     }
     fn weight(&self, _iteration: usize) -> Real {
         Real::from_bits(self.on.load(std::sync::atomic::Ordering::Relaxed))
     }
-    fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
-        self.inner.evaluate(vars, res, jac);
-        res.iter_mut().for_each(|r| *r = 0.0);
+    fn evaluate(&self, _vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
+        let ns = self.samples.len();
+        let half = self.curves * ns;
+        for (kind, block) in [0usize, 1].iter().map(|&k| (k, k * half)) {
+            for i in 0..self.curves {
+                for (t, s) in self.samples.iter().enumerate() {
+                    let row = block + i * ns + t;
+                    res[row] = 0.0;
+                    let dir = self.dirs[i * ns + t][kind];
+                    for k in 0..4 {
+                        let g = s.n[k] * dir;
+                        jac[12 * row + 3 * k..12 * row + 3 * k + 3].copy_from_slice(g.as_slice());
+                    }
+                }
+            }
+        }
     }
 }

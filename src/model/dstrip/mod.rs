@@ -291,6 +291,9 @@ pub struct StripSettings {
     /// normal costs this many times the damping of a control point's move (0: the plain
     /// smallest projection, which may lift the strips off the surface).
     pub projection_normal_stiffness: Real,
+    /// The same for moving a curve sample along the surface across its curve (which narrows
+    /// or widens the strips on either side).
+    pub projection_across_stiffness: Real,
 }
 
 impl Default for StripSettings {
@@ -305,6 +308,7 @@ impl Default for StripSettings {
             fairness_decay: 0.5,
             damping: 0.05,
             projection_normal_stiffness: 0.0,
+            projection_across_stiffness: 0.0,
         }
     }
 }
@@ -389,8 +393,23 @@ pub fn solve(
             settings.fairness_decay,
         )),
     ];
-    let hold = (settings.projection_normal_stiffness > 0.0).then(|| {
-        let h = NormalHold::new(surface, frame.origin, frame.scale, basis, nc, n, &us);
+    let stiffness = [
+        settings.projection_normal_stiffness,
+        settings.projection_across_stiffness,
+    ];
+    let hold = (stiffness.iter().any(|&k| k > 0.0)).then(|| {
+        let [normal, across] = stiffness;
+        let h = NormalHold::new(
+            surface,
+            frame.origin,
+            frame.scale,
+            basis,
+            nc,
+            n,
+            &us,
+            normal,
+            across,
+        );
         let on = h.on.clone();
         families.push(Box::new(h));
         on
@@ -456,8 +475,7 @@ pub fn solve(
             damping = base;
             energy = match &hold {
                 Some(on) => {
-                    let w = settings.projection_normal_stiffness * base;
-                    on.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
+                    on.store(base.to_bits(), std::sync::atomic::Ordering::Relaxed);
                     eng.linearize(k)
                 }
                 None => eng.evaluate(k),
