@@ -19,7 +19,7 @@ use crate::solver::engine::{self, Engine, ResidualFamily};
 use crate::solver::fairness::Fairness;
 use crate::surfaces::Surface;
 use crate::surfaces::bspline::UniformCubic;
-use families::{Closeness, Developability, PlanarCurves, fairness_triples};
+use families::{Closeness, Developability, NormalHold, PlanarCurves, fairness_triples};
 
 /// The figures a D-strip run reports (tolerances may name these).
 pub const REPORTED_FIGURES: &[&str] = &[
@@ -299,6 +299,13 @@ pub struct StripSettings {
     pub fairness_decay: Real,
     /// Damping toward the current iterate (in units of the mean control spacing).
     pub damping: Real,
+    /// In the final projection steps, moving a curve sample along the design surface's
+    /// normal costs this many times the damping of a control point's move (0: the plain
+    /// smallest projection, which may lift the strips off the surface).
+    pub projection_normal_stiffness: Real,
+    /// The same for moving a curve sample along the surface across its curve (which narrows
+    /// or widens the strips on either side).
+    pub projection_across_stiffness: Real,
 }
 
 impl Default for StripSettings {
@@ -312,6 +319,8 @@ impl Default for StripSettings {
             fairness_weight: 1e-2,
             fairness_decay: 0.5,
             damping: 0.05,
+            projection_normal_stiffness: 0.0,
+            projection_across_stiffness: 0.0,
         }
     }
 }
@@ -396,6 +405,27 @@ pub fn solve(
             settings.fairness_decay,
         )),
     ];
+    let stiffness = [
+        settings.projection_normal_stiffness,
+        settings.projection_across_stiffness,
+    ];
+    let hold = (stiffness.iter().any(|&k| k > 0.0)).then(|| {
+        let [normal, across] = stiffness;
+        let h = NormalHold::new(
+            surface,
+            frame.origin,
+            frame.scale,
+            basis,
+            nc,
+            n,
+            &us,
+            normal,
+            across,
+        );
+        let on = h.on.clone();
+        families.push(Box::new(h));
+        on
+    });
     if !planes.is_empty() {
         families.push(Box::new(PlanarCurves::new(
             planes
@@ -453,9 +483,15 @@ pub fn solve(
         current = developability(&eng);
         if eng.soft_terms && current <= settings.polish_below_deg {
             eng.soft_terms = false;
-            energy = eng.evaluate(k);
             base *= 1e-4;
             damping = base;
+            energy = match &hold {
+                Some(on) => {
+                    on.store(base.to_bits(), std::sync::atomic::Ordering::Relaxed);
+                    eng.linearize(k)
+                }
+                None => eng.evaluate(k),
+            };
         }
         history.push(StripIteration {
             iteration: k,
