@@ -272,6 +272,8 @@ pub struct DstripSection {
 
 impl Default for DstripSection {
     fn default() -> Self {
+        // The solver's own defaults, so the two cannot drift apart.
+        let solve = crate::model::dstrip::StripSettings::default();
         DstripSection {
             init: DstripInit::Sections,
             direction: [0.0, 0.0, 1.0],
@@ -279,13 +281,13 @@ impl Default for DstripSection {
             spacing: 3000.0,
             planar_sections: true,
             control_points: 16,
-            samples_per_span: 3,
-            closeness_weight: 1.0,
-            fairness_weight: 1e-2,
-            developability_target_deg: 1e-3,
-            polish_below_deg: 0.6,
-            projection_normal_stiffness: 0.0,
-            projection_across_stiffness: 0.0,
+            samples_per_span: solve.samples_per_span,
+            closeness_weight: solve.closeness_weight,
+            fairness_weight: solve.fairness_weight,
+            developability_target_deg: solve.developability_target_deg,
+            polish_below_deg: solve.polish_below_deg,
+            projection_normal_stiffness: solve.projection_normal_stiffness,
+            projection_across_stiffness: solve.projection_across_stiffness,
             along: Default::default(),
         }
     }

@@ -313,14 +313,14 @@ impl Default for StripSettings {
         StripSettings {
             max_iterations: 60,
             developability_target_deg: 1e-3,
-            polish_below_deg: 0.6,
+            polish_below_deg: 1.0,
             samples_per_span: 3,
             closeness_weight: 1.0,
             fairness_weight: 1e-2,
             fairness_decay: 0.5,
             damping: 0.05,
-            projection_normal_stiffness: 0.0,
-            projection_across_stiffness: 0.0,
+            projection_normal_stiffness: 6.0,
+            projection_across_stiffness: 0.18,
         }
     }
 }
