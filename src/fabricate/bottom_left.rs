@@ -74,18 +74,6 @@ fn minkowski(a: &[Vec2], b: &[Vec2]) -> Vec<Vec2> {
     convex_hull(&sums)
 }
 
-/// Whether `p` lies strictly inside the convex polygon (counter-clockwise), by more than `EPS`.
-fn strictly_inside(p: &Vec2, poly: &[Vec2]) -> bool {
-    let n = poly.len();
-    n >= 3
-        && (0..n).all(|k| {
-            let (a, b) = (poly[k], poly[(k + 1) % n]);
-            let e = b - a;
-            let len = e.norm();
-            len > 0.0 && (e.x * (p.y - a.y) - e.y * (p.x - a.x)) / len > EPS
-        })
-}
-
 /// Intersection point of segments `ab` and `cd`, if they cross or touch.
 fn crossing(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> Option<Vec2> {
     let (r, s) = (b - a, d - c);
@@ -164,34 +152,162 @@ impl Rule {
         }
     }
 
+    /// The largest first coordinate (y for rows, x for columns, before clamping into the
+    /// area) a place of a part of size `size` may have to come before key `best`: beyond it
+    /// the key's first part exceeds `best`'s by more than `EPS` even after clamping (which
+    /// moves a place by at most `EPS`).
+    fn limit(self, best: (Real, Real), size: &Vec2) -> Real {
+        let reach = match self {
+            Rule::BottomLeft => best.0,
+            Rule::LowestTop => best.0 - size.y,
+            Rule::LeftmostRight => best.0 - size.x,
+        };
+        reach + 3.0 * EPS
+    }
+
     /// Whether key `a` comes before key `b`.
     fn before(a: (Real, Real), b: (Real, Real)) -> bool {
         a.0 < b.0 - EPS || (a.0 <= b.0 + EPS && a.1 < b.1 - EPS)
     }
 }
 
+/// Slack (drawing units) on the bounds [`lowest_spot`] prunes by: far more than the rounding
+/// of a crossing or a sum of coordinates, far less than anything a place is compared by.
+const PRUNE_SLACK: Real = 1e-6;
+
+/// A segment's bounding box, for the quick rejections of [`lowest_spot`].
+#[derive(Clone, Copy)]
+struct Span {
+    lo: Vec2,
+    hi: Vec2,
+}
+
+impl Span {
+    fn of(a: &Vec2, b: &Vec2) -> Span {
+        Span {
+            lo: a.inf(b),
+            hi: a.sup(b),
+        }
+    }
+
+    /// Whether the boxes come within [`PRUNE_SLACK`] of each other.
+    fn near(&self, lo: &Vec2, hi: &Vec2) -> bool {
+        self.lo.x <= hi.x + PRUNE_SLACK
+            && self.lo.y <= hi.y + PRUNE_SLACK
+            && self.hi.x >= lo.x - PRUNE_SLACK
+            && self.hi.y >= lo.y - PRUNE_SLACK
+    }
+}
+
+/// A no-fit polygon with its box, its edges' boxes and lengths, and whether each edge's box
+/// reaches the searched area.
+struct Nfp {
+    poly: Vec<Vec2>,
+    lo: Vec2,
+    hi: Vec2,
+    spans: Vec<Span>,
+    lengths: Vec<Real>,
+    reach: Vec<bool>,
+}
+
+impl Nfp {
+    /// Whether `p` lies strictly inside (counter-clockwise polygon), by more than `EPS`.
+    fn holds(&self, p: &Vec2) -> bool {
+        let (poly, n) = (&self.poly, self.poly.len());
+        n >= 3
+            && (0..n).all(|k| {
+                let (a, b) = (poly[k], poly[(k + 1) % n]);
+                let e = b - a;
+                let len = self.lengths[k];
+                len > 0.0 && (e.x * (p.y - a.y) - e.y * (p.x - a.x)) / len > EPS
+            })
+    }
+
+    /// Whether `p` is clear of this polygon: outside its box or not strictly inside.
+    fn clears(&self, p: &Vec2) -> bool {
+        p.x <= self.lo.x
+            || p.y <= self.lo.y
+            || p.x >= self.hi.x
+            || p.y >= self.hi.y
+            || !self.holds(p)
+    }
+}
+
 /// The first translation under `rule` of `turn` inside a `w × h` area that keeps clear of
-/// every placed part, or `None`.
-fn lowest_spot(placed: &[Placed], turn: &Turn, w: Real, h: Real, rule: Rule) -> Option<Vec2> {
+/// every placed part, or `None`; only places whose first coordinate under the rule (y for
+/// rows, x for columns) is at most `limit` are considered, so a search that cannot beat an
+/// earlier turn's place skips the parts and crossings beyond it.
+///
+/// The candidates are the area's corners, the no-fit polygons' corners and the crossings of
+/// their edges with each other and with the area's frame; the first free one in the rule's
+/// order is the answer. Pruning keeps that answer: a no-fit polygon (or an edge) wholly beyond
+/// `limit` yields only candidates beyond it, and it cannot hold a candidate short of it, so
+/// neither its corners, its crossings nor its containment test matter.
+fn lowest_spot(
+    placed: &[Placed],
+    turn: &Turn,
+    w: Real,
+    h: Real,
+    rule: Rule,
+    limit: Real,
+) -> Option<Vec2> {
     let (xmax, ymax) = (w - turn.size.x, h - turn.size.y);
-    if xmax < -EPS || ymax < -EPS {
+    if xmax < -EPS || ymax < -EPS || limit < -EPS {
         return None;
     }
     let (xmax, ymax) = (xmax.max(0.0), ymax.max(0.0));
+    let rows = rule.rows();
+    let first = |p: &Vec2| if rows { p.y } else { p.x };
     let neg: Vec<Vec2> = turn.hull.iter().map(|p| -p).collect();
-    // No-fit polygons of the parts whose boxes the part's reach can touch.
-    let nfps: Vec<(Vec<Vec2>, Vec2, Vec2)> = placed
+    // No-fit polygons of the parts that can reach below the limit.
+    // Whether an edge's box reaches the area short of the limit.
+    let area_lo = Vec2::repeat(-EPS);
+    let area_hi = if rows {
+        Vec2::new(xmax + EPS, (ymax + EPS).min(limit))
+    } else {
+        Vec2::new((xmax + EPS).min(limit), ymax + EPS)
+    };
+    let nfps: Vec<Nfp> = placed
         .iter()
+        .filter(|a| first(&(a.lo - turn.size)) <= limit + PRUNE_SLACK)
         .map(|a| {
             let poly = minkowski(&a.grown, &neg);
-            (poly, a.lo - turn.size, a.hi)
+            let n = poly.len();
+            let spans: Vec<Span> = (0..n)
+                .map(|k| Span::of(&poly[k], &poly[(k + 1) % n]))
+                .collect();
+            let lengths = (0..n)
+                .map(|k| (poly[(k + 1) % n] - poly[k]).norm())
+                .collect();
+            let reach = spans.iter().map(|s| s.near(&area_lo, &area_hi)).collect();
+            Nfp {
+                poly,
+                lo: a.lo - turn.size,
+                hi: a.hi,
+                spans,
+                lengths,
+                reach,
+            }
         })
         .collect();
-    let inside = |p: &Vec2| p.x >= -EPS && p.y >= -EPS && p.x <= xmax + EPS && p.y <= ymax + EPS;
+    let inside = |p: &Vec2| {
+        p.x >= -EPS && p.y >= -EPS && p.x <= xmax + EPS && p.y <= ymax + EPS && first(p) <= limit
+    };
+    // The polygon that held the last candidate is tried first: the next one in order is
+    // often held by it too.
+    let blocker = std::cell::Cell::new(0usize);
     let free = |p: &Vec2| {
-        nfps.iter().all(|(poly, lo, hi)| {
-            p.x <= lo.x || p.y <= lo.y || p.x >= hi.x || p.y >= hi.y || !strictly_inside(p, poly)
-        })
+        let b = blocker.get();
+        if b < nfps.len() && !nfps[b].clears(p) {
+            return false;
+        }
+        match nfps.iter().position(|f| !f.clears(p)) {
+            Some(k) => {
+                blocker.set(k);
+                false
+            }
+            None => true,
+        }
     };
     let mut candidates: Vec<Vec2> = vec![
         Vec2::new(0.0, 0.0),
@@ -205,27 +321,42 @@ fn lowest_spot(placed: &[Placed], turn: &Turn, w: Real, h: Real, rule: Rule) -> 
         (Vec2::new(xmax, ymax), Vec2::new(0.0, ymax)),
         (Vec2::new(0.0, ymax), Vec2::new(0.0, 0.0)),
     ];
-    for (i, (poly, lo, hi)) in nfps.iter().enumerate() {
-        let n = poly.len();
-        candidates.extend(poly.iter().copied());
+    let frame_spans = frame.map(|(c, d)| Span::of(&c, &d));
+    for (i, f) in nfps.iter().enumerate() {
+        let n = f.poly.len();
+        candidates.extend(f.poly.iter().copied());
+        // The later polygons whose boxes meet this one's.
+        let others: Vec<&Nfp> = nfps[i + 1..]
+            .iter()
+            .filter(|o| !(o.lo.x > f.hi.x || o.lo.y > f.hi.y || o.hi.x < f.lo.x || o.hi.y < f.lo.y))
+            .collect();
         for k in 0..n {
-            let (a, b) = (poly[k], poly[(k + 1) % n]);
-            for &(c, d) in &frame {
-                candidates.extend(crossing(a, b, c, d));
+            let span = &f.spans[k];
+            if !f.reach[k] {
+                continue;
             }
-            for (other, olo, ohi) in &nfps[i + 1..] {
-                if olo.x > hi.x || olo.y > hi.y || ohi.x < lo.x || ohi.y < lo.y {
+            let (a, b) = (f.poly[k], f.poly[(k + 1) % n]);
+            for (&(c, d), fs) in frame.iter().zip(&frame_spans) {
+                if span.near(&fs.lo, &fs.hi) {
+                    candidates.extend(crossing(a, b, c, d));
+                }
+            }
+            for o in &others {
+                if !span.near(&o.lo, &o.hi) {
                     continue;
                 }
-                let m = other.len();
+                let m = o.poly.len();
                 for j in 0..m {
-                    candidates.extend(crossing(a, b, other[j], other[(j + 1) % m]));
+                    let s = &o.spans[j];
+                    if o.reach[j] && span.near(&s.lo, &s.hi) {
+                        candidates.extend(crossing(a, b, o.poly[j], o.poly[(j + 1) % m]));
+                    }
                 }
             }
         }
     }
     candidates.retain(|p| inside(p));
-    if rule.rows() {
+    if rows {
         candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
     } else {
         candidates.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
@@ -289,7 +420,10 @@ impl Board {
         let mut best: Option<((Real, Real), Vec2, &Turn)> = None;
         let turns = turns(cut);
         for turn in &turns {
-            if let Some(p) = lowest_spot(&self.placed, turn, self.width, self.height, rule) {
+            let limit = best
+                .as_ref()
+                .map_or(Real::INFINITY, |(b, _, _)| rule.limit(*b, &turn.size));
+            if let Some(p) = lowest_spot(&self.placed, turn, self.width, self.height, rule, limit) {
                 let key = rule.key(&p, &turn.size);
                 if best.as_ref().is_none_or(|(b, _, _)| Rule::before(key, *b)) {
                     best = Some((key, p, turn));
