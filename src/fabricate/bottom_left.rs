@@ -10,7 +10,7 @@
 //! by moving each hull edge out (mitred corners) keeps at least the spacing everywhere. A part
 //! that is not convex is placed by its hull, so it keeps more than the spacing.
 
-use super::geometry::{convex_hull, rotate};
+use super::geometry::{convex_hull, cross, rotate};
 use crate::math::{Real, Vec2};
 
 /// Slack (drawing units) on the containment and overlap tests, so touching counts as clear.
@@ -63,15 +63,44 @@ fn grow(hull: &[Vec2], d: Real) -> Vec<Vec2> {
     convex_hull(&out)
 }
 
-/// Minkowski sum of two convex polygons (counter-clockwise): the hull of the vertex sums.
-fn minkowski(a: &[Vec2], b: &[Vec2]) -> Vec<Vec2> {
-    let mut sums = Vec::with_capacity(a.len() * b.len());
+/// Minkowski sum of two convex polygons (counter-clockwise): the hull of the vertex sums,
+/// gathered in `sums` (scratch, reused between calls) and hulled in place by the monotone
+/// chain of [`convex_hull`] (the same comparisons in the same order, so the same polygon).
+fn minkowski(a: &[Vec2], b: &[Vec2], sums: &mut Vec<Vec2>) -> Vec<Vec2> {
+    sums.clear();
     for p in a {
         for q in b {
             sums.push(p + q);
         }
     }
-    convex_hull(&sums)
+    // Points equal under this order are bit for bit the same, so an unstable sort keeps the
+    // sequence of a stable one.
+    sums.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    sums.dedup();
+    if sums.len() < 3 {
+        return sums.clone();
+    }
+    let not_left = |out: &[Vec2], q: &Vec2| {
+        let l = out.len();
+        cross(&(out[l - 1] - out[l - 2]), &(q - out[l - 2])) <= 0.0
+    };
+    let mut out: Vec<Vec2> = Vec::with_capacity(sums.len() + 1);
+    for q in sums.iter() {
+        while out.len() >= 2 && not_left(&out, q) {
+            out.pop();
+        }
+        out.push(*q);
+    }
+    // The upper chain starts at the lower chain's last point, which stays in place.
+    let floor = out.len();
+    for q in sums.iter().rev().skip(1) {
+        while out.len() > floor && not_left(&out, q) {
+            out.pop();
+        }
+        out.push(*q);
+    }
+    out.pop();
+    out
 }
 
 /// Intersection point of segments `ab` and `cd`, if they cross or touch.
@@ -267,11 +296,12 @@ fn lowest_spot(
     } else {
         Vec2::new((xmax + EPS).min(limit), ymax + EPS)
     };
+    let mut sums = Vec::new();
     let nfps: Vec<Nfp> = placed
         .iter()
         .filter(|a| first(&(a.lo - turn.size)) <= limit + PRUNE_SLACK)
         .map(|a| {
-            let poly = minkowski(&a.grown, &neg);
+            let poly = minkowski(&a.grown, &neg, &mut sums);
             let n = poly.len();
             let spans: Vec<Span> = (0..n)
                 .map(|k| Span::of(&poly[k], &poly[(k + 1) % n]))

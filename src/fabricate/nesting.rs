@@ -10,6 +10,7 @@ use super::panels::{FabricationError, FabricationSettings, Panel, make_panels};
 use crate::math::{Real, Vec2};
 use crate::mesh::PolyMesh;
 use crate::report::{PanelSummary, SheetSummary};
+use std::collections::HashMap;
 use std::f64::consts::FRAC_PI_2;
 
 /// Where one panel's cut outline lies in the drawing.
@@ -946,6 +947,18 @@ fn even_out(layout: &mut PanelLayout) -> bool {
         let outlines: Vec<Vec<Vec2>> = parts.iter().map(|&i| outline(i, at[i])).collect();
         bottom_left::Board::new(uw, uh, gap, outlines.iter().map(Vec::as_slice))
     };
+    // `fill_sheet` is a function of the parts alone: a set of parts met again in a later
+    // round (a sheet and a partner or the pool that did not change) is not filled anew.
+    let mut filled: HashMap<Vec<usize>, (Real, Vec<(usize, Real, Vec2)>)> = HashMap::new();
+    let mut fill_parts = |parts: &[usize]| -> (Real, Vec<(usize, Real, Vec2)>) {
+        if let Some(done) = filled.get(parts) {
+            return done.clone();
+        }
+        let sub: Vec<Panel> = parts.iter().map(|&i| panels[i].clone()).collect();
+        let done = fill_sheet(&sub, &st);
+        filled.insert(parts.to_vec(), done.clone());
+        done
+    };
     let mut changed = false;
     // Sheets filled anew two at a time, and rounds of the search: both capped.
     let mut refills = 0usize;
@@ -971,8 +984,7 @@ fn even_out(layout: &mut PanelLayout) -> bool {
             // The sheet filled anew from its parts and the pool's.
             let mut mine: Vec<usize> = on[w].iter().chain(&pool).copied().collect();
             mine.sort_unstable();
-            let sub: Vec<Panel> = mine.iter().map(|&i| panels[i].clone()).collect();
-            let (a, placed) = fill_sheet(&sub, &st);
+            let (a, placed) = fill_parts(&mine);
             if a > fill[w] + 1e-6 * uw * uh {
                 best = Some((
                     a - fill[w],
@@ -992,20 +1004,19 @@ fn even_out(layout: &mut PanelLayout) -> bool {
             for &s in &partners {
                 let mut mine: Vec<usize> = on[w].iter().chain(&on[s]).copied().collect();
                 mine.sort_unstable();
-                let sub: Vec<Panel> = mine.iter().map(|&i| panels[i].clone()).collect();
                 if refills >= EVEN_MAX_REFILLS {
                     break;
                 }
                 refills += 2;
-                let (a1, p1) = fill_sheet(&sub, &st);
+                let (a1, p1) = fill_parts(&mine);
                 if a1 <= fill[w] + 1e-6 * uw * uh {
                     continue;
                 }
                 let mut taken = vec![false; mine.len()];
                 p1.iter().for_each(|p| taken[p.0] = true);
                 let rest: Vec<usize> = (0..mine.len()).filter(|&k| !taken[k]).collect();
-                let sub2: Vec<Panel> = rest.iter().map(|&k| sub[k].clone()).collect();
-                let (a2, p2) = fill_sheet(&sub2, &st);
+                let others: Vec<usize> = rest.iter().map(|&k| mine[k]).collect();
+                let (a2, p2) = fill_parts(&others);
                 // What the second sheet does not hold goes to the pool, while the pool stays
                 // small enough for one sheet.
                 let spill = (a1 + a2 - fill[w] - fill[s]).abs();
