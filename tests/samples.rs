@@ -262,15 +262,19 @@ fn assert_covers(out: &Path, label: &str) {
 
 #[test]
 fn default_run_meets_the_bars() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = panelize(dir.path(), &["run"]);
-    assert_eq!(code(&o), 0, "{}", text(&o));
+    let run = default_run();
+    assert_eq!(run.code, 0, "{}", run.text);
     // The summary says how much of the canopy the panels cover.
-    assert!(text(&o).contains("% of the design surface"), "{}", text(&o));
+    assert!(run.text.contains("% of the design surface"), "{}", run.text);
     let gap = panelize::fabricate::FabricationSettings::default().joint_gap();
     let clearance = panelize::fabricate::FabricationSettings::default().engrave_clearance;
-    assert_pq_bars(&dir.path().join("out"), "default", gap, clearance);
-    assert_covers(&dir.path().join("out"), "default");
+    assert_pq_bars(&run.out, "default", gap, clearance);
+    assert_covers(&run.out, "default");
+}
+
+/// The embedded default job's run (`panelize run`, no job file), shared by the tests here.
+fn default_run() -> &'static SharedRun {
+    shared_run("embedded-default", &["run"])
 }
 
 #[test]
@@ -282,12 +286,11 @@ fn every_sample_job_meets_the_bars() {
         .collect();
     jobs.sort();
     assert!(jobs.len() >= 5, "samples: {jobs:?}");
-    let dir = tempfile::tempdir().unwrap();
     for job in jobs {
         let name = job.file_stem().unwrap().to_string_lossy().into_owned();
-        let out = dir.path().join(&name);
-        let o = run_job(dir.path(), &job, &out);
-        assert_eq!(code(&o), 0, "{name}: {}", text(&o));
+        let run = sample_run(&name);
+        let out = run.out.clone();
+        assert_eq!(run.code, 0, "{name}: {}", run.text);
         let loaded = panelize::job::Job::load(&job).unwrap();
         // Strip models have their own bars (tests/dstrip.rs).
         // Strip models have bars of their own (tests/dstrip.rs, tests/ruled.rs).
@@ -337,12 +340,10 @@ fn doubled_in_plan(mesh: &panelize::mesh::PolyMesh) -> usize {
 fn height_field_layouts_cover_their_plan_once() {
     // A principal-line net traced from a seed can wrap round and lay a second sheet of
     // panels over the first; the quality figures cannot see that, so look from above.
-    let dir = tempfile::tempdir().unwrap();
     for name in ["default", "hypar", "translational-roof", "canopy-mesh"] {
-        let out = dir.path().join(name);
-        let job = root().join(format!("samples/{name}.toml"));
-        let o = run_job(dir.path(), &job, &out);
-        assert_eq!(code(&o), 0, "{name}: {}", text(&o));
+        let run = sample_run(name);
+        let out = &run.out;
+        assert_eq!(run.code, 0, "{name}: {}", run.text);
         let model = read_obj(&out.join("model.obj"));
         assert_eq!(doubled_in_plan(&model), 0, "{name}: panels over panels");
     }
@@ -351,12 +352,10 @@ fn height_field_layouts_cover_their_plan_once() {
 #[test]
 fn translational_roof_is_planar_from_the_start_and_covers_its_plan() {
     // Known answer: the parameter grid of a translational surface has parallelogram quads.
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("translational-roof");
-    let job = root().join("samples/translational-roof.toml");
-    let o = run_job(dir.path(), &job, &out);
-    assert_eq!(code(&o), 0, "{}", text(&o));
-    let report = read_report(&out);
+    let run = sample_run("translational-roof");
+    let out = &run.out;
+    assert_eq!(run.code, 0, "{}", run.text);
+    let report = read_report(out);
     let initial = report["initial_figures"]["planarity"]["max"]
         .as_f64()
         .unwrap();
@@ -371,10 +370,9 @@ fn translational_roof_is_planar_from_the_start_and_covers_its_plan() {
 fn sliding_boundary_ends_on_the_patch_edges() {
     // The torus sample slides its boundary along the patch's edges: re-measured against the
     // boundary of the written surface.obj.
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("torus");
-    let o = run_job(dir.path(), &root().join("samples/torus.toml"), &out);
-    assert_eq!(code(&o), 0, "{}", text(&o));
+    let run = sample_run("torus");
+    let out = &run.out;
+    assert_eq!(run.code, 0, "{}", run.text);
     let model = read_obj(&out.join("model.obj"));
     let surface = read_obj(&out.join("surface.obj"));
     let segments: Vec<_> = surface
@@ -430,16 +428,14 @@ fn coverage_below_its_tolerance_is_a_miss() {
 /// given mesh: planarity, no folded panel, closeness, and the fit's deviation in the report.
 #[test]
 fn mesh_only_samples_meet_the_bars_against_the_given_mesh() {
-    let dir = tempfile::tempdir().unwrap();
     for (name, over) in [
         ("canopy-mesh", "over its plan"),
         ("facade-mesh", "over its harmonic parametrisation"),
     ] {
-        let out = dir.path().join(name);
-        let job = root().join(format!("samples/{name}.toml"));
-        let o = run_job(dir.path(), &job, &out);
-        assert_eq!(code(&o), 0, "{name}: {}", text(&o));
-        let report = read_report(&out);
+        let run = sample_run(name);
+        let out = &run.out;
+        assert_eq!(run.code, 0, "{name}: {}", run.text);
+        let report = read_report(out);
         let surface = report["surface"].as_str().unwrap();
         assert!(
             surface.contains(&format!("fitted to {name}.obj {over}")),
@@ -508,10 +504,9 @@ fn segments_meet(
 /// sheet, none overlaps another, and every sheet but the last is more than 75 % used.
 #[test]
 fn gridshell_triangles_nest_without_overlap() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let o = run_job(&root(), &root().join("samples/gridshell.toml"), &out);
-    assert!(code(&o) <= 1, "{}", text(&o));
+    let run = sample_run("gridshell");
+    let out = &run.out;
+    assert!(run.code <= 1, "{}", run.text);
     let polylines = read_dxf_polylines(&out.join("panels.dxf"));
     let sheets: Vec<_> = polylines
         .iter()
@@ -579,10 +574,9 @@ fn gridshell_triangles_nest_without_overlap() {
 /// projected, within 1 % of the view's width; the centroids are the faces' of `model.obj`.
 #[test]
 fn installation_plan_puts_every_id_at_its_part() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = panelize(dir.path(), &["run", "--quiet"]);
-    assert_eq!(code(&o), 0, "{}", text(&o));
-    let out = dir.path().join("out");
+    let run = default_run();
+    assert_eq!(run.code, 0, "{}", run.text);
+    let out = &run.out;
     let model = read_obj(&out.join("model.obj"));
     let (mut lo, mut hi) = (
         panelize::math::Vec3::repeat(f64::INFINITY),

@@ -549,3 +549,70 @@ pub fn assert_engraving_clearance(path: &Path, clearance: f64, label: &str) -> (
     }
     (engravings.len(), least)
 }
+
+/// One finished run shared by the tests of a test binary: where it wrote, its exit code and
+/// its messages (see [`shared_run`]).
+pub struct SharedRun {
+    pub out: PathBuf,
+    pub code: i32,
+    pub text: String,
+}
+
+/// Runs `panelize` with `args` (and `--out` a folder of its own) once per test binary and
+/// `key`, however many tests ask: tests that read the same unchanged run's files share it. The
+/// folders live under `target/test-runs/<binary>-<process id>`; a later process removes the
+/// folders of processes that are gone.
+pub fn shared_run(key: &str, args: &[&str]) -> &'static SharedRun {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static RUNS: OnceLock<Mutex<HashMap<String, &'static OnceLock<SharedRun>>>> = OnceLock::new();
+    static BASE: OnceLock<PathBuf> = OnceLock::new();
+    let base = BASE.get_or_init(|| {
+        let runs = target_dir().join("test-runs");
+        let exe = std::env::current_exe().unwrap();
+        let stem = exe.file_stem().unwrap().to_string_lossy().into_owned();
+        let binary = stem.split('-').next().unwrap_or("test").to_string();
+        // Folders of earlier processes of this binary that have ended.
+        if let Ok(entries) = std::fs::read_dir(&runs) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                let pid = name
+                    .strip_prefix(&format!("{binary}-"))
+                    .and_then(|p| p.parse::<u32>().ok());
+                let procfs = Path::new("/proc/self").exists();
+                if procfs && pid.is_some_and(|p| !Path::new(&format!("/proc/{p}")).exists()) {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+        let base = runs.join(format!("{binary}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        std::fs::create_dir_all(&base).unwrap();
+        base
+    });
+    let cell: &'static OnceLock<SharedRun> = RUNS
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap()
+        .entry(key.to_string())
+        .or_insert_with(|| Box::leak(Box::new(OnceLock::new())));
+    cell.get_or_init(|| {
+        let dir = base.join(key);
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("out");
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend(["--out", out.to_str().unwrap()]);
+        let o = panelize(&dir, &all);
+        SharedRun {
+            out,
+            code: code(&o),
+            text: text(&o),
+        }
+    })
+}
+
+/// [`shared_run`] of `samples/<name>.toml`, quietly.
+pub fn sample_run(name: &str) -> &'static SharedRun {
+    let job = root().join(format!("samples/{name}.toml"));
+    shared_run(name, &["run", job.to_str().unwrap(), "--quiet"])
+}
