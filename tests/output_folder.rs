@@ -209,7 +209,9 @@ fn kill_at_random_moments(jobs: [&Path; 2], kills: usize, seed: u64) {
 fn kills_at_random_moments_leave_one_complete_run() {
     let d = tempfile::tempdir().unwrap();
     // One job with an NC1 file per beam, one without beams: a mix of the two cannot hide.
-    let a = conical_job(d.path(), "a", 1500.0, 1e-5);
+    // The conical roof at 1.8 m panels (98 faces, 223 beams and NC1 files) takes a few
+    // seconds, long enough for most kills to fall mid-way.
+    let a = conical_job(d.path(), "a", 1800.0, 1e-5);
     let b = panels_job(d.path(), "b", 450.0);
     kill_at_random_moments([&a, &b], 24, 7);
 }

@@ -776,6 +776,8 @@ const EVEN_ROUNDS_PER_SHEET: usize = 10;
 
 /// Per panel: 0-based sheet, rotation, translation within the sheet's usable area.
 type SheetSpots = Vec<(usize, Real, Vec2)>;
+/// What [`fill_sheet`] returns: the part area and where the parts go.
+type Filling = (Real, Vec<(usize, Real, Vec2)>);
 
 /// Ways [`fill_sheet`] tries to fill a sheet: pairs of triangles first (a pair that does
 /// not fit tried triangle by triangle) or every part on its own, placed bottom-left or
@@ -949,8 +951,8 @@ fn even_out(layout: &mut PanelLayout) -> bool {
     };
     // `fill_sheet` is a function of the parts alone: a set of parts met again in a later
     // round (a sheet and a partner or the pool that did not change) is not filled anew.
-    let mut filled: HashMap<Vec<usize>, (Real, Vec<(usize, Real, Vec2)>)> = HashMap::new();
-    let mut fill_parts = |parts: &[usize]| -> (Real, Vec<(usize, Real, Vec2)>) {
+    let mut filled: HashMap<Vec<usize>, Filling> = HashMap::new();
+    let mut fill_parts = |parts: &[usize]| -> Filling {
         if let Some(done) = filled.get(parts) {
             return done.clone();
         }
