@@ -521,7 +521,7 @@ fn run_stages(
         progress.stage("trimming boundary panels to the design boundary");
         // The boundary: a built-in's domain, or the outline of a design mesh's fit; `plan`
         // is the surface over plan x and y (pockets at the corners are filled then).
-        let (curtain, plan): (_, Option<(_, &dyn ParametricSurface)>) = match &design.surface {
+        let (mut curtain, plan): (_, Option<(_, &dyn ParametricSurface)>) = match &design.surface {
             DesignSurface::Analytic(a) => {
                 let b = a.parametric();
                 let c = model::trim::design_curtain(b, ext, a.periodic());
@@ -534,6 +534,10 @@ fn run_stages(
             }
             DesignSurface::Mesh(_) => unreachable!("no extended surface without a parametrisation"),
         };
+        // With beams, no cut net edge may be shorter than a beam's end cuts need.
+        if curtain.linear && (job.beams.is_some() || kind.always_beams()) {
+            curtain.snap = model::trim::SNAP * job.model.panel_size;
+        }
         let min_area = job.model.min_panel_fraction * job.model.panel_size.powi(2);
         // Small pieces are kept here and resolved below with the fill's slivers
         // (`model::slivers`: merged into a neighbour in their plane, else left out).
@@ -548,6 +552,7 @@ fn run_stages(
         // A height-field fit's net can stop far short of the outline: every bare region
         // inside the plan rectangle is triangulated (`model::bays`).
         let bays = match &design.surface {
+            _ if !kind.fills_pockets() => None,
             DesignSurface::Fitted { fit, .. } if !fit.parametric().is_map() => {
                 let f = fit.parametric();
                 let ([u0, u1], [v0, v1]) = f.domain();
@@ -573,7 +578,7 @@ fn run_stages(
             // The corner-pocket fill takes plan x and y for the parameters; a height-field
             // fit whose net could not be filled keeps its trimmed net.
             (trimmed.mesh.clone(), (0, 0.0))
-        } else if let Some((domain, s)) = plan {
+        } else if let Some((domain, s)) = plan.filter(|_| kind.fills_pockets()) {
             let f = model::fill::fill_pockets(
                 &trimmed.mesh,
                 domain,
@@ -792,8 +797,8 @@ fn diagnose(report: &mut Report, mesh: &PolyMesh, layout: &PanelLayout) -> Optio
 /// parametrisation, or a height field whose plan fills its rectangle; a principal net that
 /// stops short of such an outline leaves bays, filled by `model::bays`). Not for a designer's
 /// layout (`model.init`, kept as drawn), a sliding boundary (it already ends on the boundary
-/// curve), conical models (a trimmed panel has no cone at its new corners, so the exact
-/// offset and the torsion-free beams would be lost there) and gridshells (built as given).
+/// curve) and gridshells (built as given). Conical models are trimmed too, without pocket
+/// fill (`Kind::fills_pockets`).
 fn extended_surface(
     job: &Job,
     design: &Design,
@@ -804,7 +809,15 @@ fn extended_surface(
     {
         return None;
     }
-    let length = model::trim::GROWTH * job.model.panel_size;
+    // A principal net is traced at the coarsest level and keeps only whole quads: without a
+    // pocket fill the margin must hold a whole coarse panel, else a strip stays bare.
+    let coarse = match job.model.layout {
+        crate::job::Layout::Principal if !job.kind().fills_pockets() => {
+            (1usize << job.model.levels.clamp(1, model::init::MAX_LEVELS).saturating_sub(1)) as Real
+        }
+        _ => 1.0,
+    };
+    let length = model::trim::GROWTH * job.model.panel_size * coarse;
     let grown: Box<dyn ParametricSurface> = match &design.surface {
         DesignSurface::Analytic(a) => {
             let builtin = a.parametric().clone();
@@ -1004,8 +1017,8 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
         |key| kind.default_tolerance(key),
         |figure| kind.reports(figure, job),
     );
-    // Coverage: a least value. Generated pq layouts are trimmed to the boundary, so they
-    // must cover it; a designer's layout, a conical net and a gridshell only when asked.
+    // Coverage: a least value. Generated pq and conical layouts are trimmed to the
+    // boundary, so they must cover it; a designer's layout and a gridshell only when asked.
     if let Some(least) = t.coverage.or(generated.then_some(COVERAGE_DEFAULT)) {
         report.tolerances.insert("coverage".into(), least);
         if report.coverage.is_nan() || report.coverage < least {

@@ -38,6 +38,11 @@ pub trait Kind: Sync {
     fn trims_boundary(&self) -> bool {
         false
     }
+    /// `true`: what a trimmed net leaves bare inside the boundary is filled with flat
+    /// triangles (`model::fill`, `model::bays`); `false`: it stays bare and shows in coverage.
+    fn fills_pockets(&self) -> bool {
+        true
+    }
 
     // Problem.
 

@@ -23,6 +23,12 @@ use std::collections::HashMap;
 /// meets the boundary obliquely.
 pub const GROWTH: Real = 1.5;
 
+/// Net vertices of a layout with beams within this many target panel sizes inside a vertical
+/// curtain count as on it ([`Curtain::snap`]): no net edge piece left by the cut is shorter,
+/// so every beam is long enough for its end cuts; the boundary then passes through such a
+/// vertex, at most this far inside the design boundary.
+pub const SNAP: Real = 0.1;
+
 /// Points within this fraction of a side's extent from it count as on it (not crossing).
 pub const ON_CURTAIN: Real = 1e-9;
 /// Root-finding steps on an edge for a curved (normal) curtain; each step is one
@@ -54,6 +60,10 @@ pub struct Curtain<'a> {
     pub linear: bool,
     /// Tolerance for "on a side", in coordinate units (see [`ON_CURTAIN`]).
     pub eps: Real,
+    /// A net vertex inside the curtain and nearer a side than this (coordinate units) counts
+    /// as on it: the side's cut then runs through the vertex instead of leaving a net edge
+    /// piece shorter than `snap` (too short for a beam). `0` by default.
+    pub snap: Real,
 }
 
 impl<'a> Curtain<'a> {
@@ -87,6 +97,7 @@ impl<'a> Curtain<'a> {
             coords,
             linear,
             eps: ON_CURTAIN * extent,
+            snap: 0.0,
         }
     }
 
@@ -190,6 +201,16 @@ pub struct Trimmed {
 pub fn trim(mesh: &PolyMesh, curtain: &Curtain, min_area: Real) -> Trimmed {
     let mut vertices = mesh.vertices.clone();
     let mut coords: Vec<[Real; 2]> = mesh.vertices.iter().map(|p| (curtain.coords)(p)).collect();
+    // Net vertices just inside a side are moved onto it in coordinates only (not in space),
+    // so the cut runs through them.
+    for c in &mut coords {
+        for side in &curtain.sides {
+            let s = curtain.value(side, *c);
+            if s > curtain.eps && s < curtain.snap {
+                c[side.axis] = side.bound;
+            }
+        }
+    }
     let mut crossings: HashMap<(usize, usize, usize), usize> = HashMap::new();
     let eps = curtain.eps;
     let mut out = Trimmed {

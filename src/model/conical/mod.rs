@@ -1,6 +1,15 @@
 //! `kind = "conical"`: planar quads whose vertex stars touch a cone, so an exact offset layer
 //! at `model.conical.offset` (or `model.offset`) exists and beams between interior nodes are
 //! free of torsion; node axes are the cone axes; web plates between the layers.
+//!
+//! Generated layouts are trimmed to the design boundary like `pq` layouts. A trimmed panel
+//! keeps its plane, and a new vertex lies on a net edge shared by two trimmed panels (or, at
+//! a corner of the boundary, inside one panel): any node axis in the bisector plane of its
+//! two panels keeps the offset exact there, and `fabricate::axes::cone_axes` chooses it for
+//! the least twist of the boundary beams. Pockets the net leaves bare are not filled: a fill
+//! triangle meets the net's quads at vertices of more than three planes that touch no common
+//! cone, so neither the exact offset nor the torsion-free beams would hold there. Bare area
+//! shows in the coverage figure, checked at its default like `pq`.
 
 use super::kind::Kind;
 use crate::math::Real;
@@ -23,6 +32,12 @@ pub fn conical_stats(mesh: &PolyMesh) -> Option<Stats> {
 impl Kind for Conical {
     fn name(&self) -> &'static str {
         "conical"
+    }
+    fn trims_boundary(&self) -> bool {
+        true
+    }
+    fn fills_pockets(&self) -> bool {
+        false
     }
     fn problem(&self, mesh: &PolyMesh, settings: &SolverSettings) -> MeshProblem<'static> {
         crate::solver::conical::conical_problem(mesh, settings)
