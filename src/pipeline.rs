@@ -813,7 +813,12 @@ fn extended_surface(
     // pocket fill the margin must hold a whole coarse panel, else a strip stays bare.
     let coarse = match job.model.layout {
         crate::job::Layout::Principal if !job.kind().fills_pockets() => {
-            (1usize << job.model.levels.clamp(1, model::init::MAX_LEVELS).saturating_sub(1)) as Real
+            (1usize
+                << job
+                    .model
+                    .levels
+                    .clamp(1, model::init::MAX_LEVELS)
+                    .saturating_sub(1)) as Real
         }
         _ => 1.0,
     };

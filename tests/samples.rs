@@ -303,11 +303,13 @@ fn every_sample_job_meets_the_bars() {
             loaded.fabrication.joint_gap(),
             loaded.fabrication.engrave_clearance,
         );
-        // Generated pq layouts cover their surface (height-field fits of design meshes
-        // included); a designer's layout, a conical net (not trimmed) and a gridshell (built
-        // as given) are only reported.
-        let generated =
-            loaded.model.kind == panelize::job::ModelKind::Pq && loaded.model.init.is_none();
+        // Generated pq and conical layouts cover their surface (height-field fits of design
+        // meshes included); a designer's layout and a gridshell (built as given) are only
+        // reported.
+        let generated = matches!(
+            loaded.model.kind,
+            panelize::job::ModelKind::Pq | panelize::job::ModelKind::Conical
+        ) && loaded.model.init.is_none();
         if generated {
             assert_covers(&out, &name);
         }
@@ -407,12 +409,16 @@ fn sliding_boundary_ends_on_the_patch_edges() {
 
 #[test]
 fn coverage_below_its_tolerance_is_a_miss() {
-    // The conical roof is not trimmed: with a coverage tolerance set it misses, exits 1 and
-    // says by how much.
+    // The conical roof covers 99.8 % of its roof: with a stricter coverage tolerance set it
+    // misses, exits 1 and says by how much.
     let dir = tempfile::tempdir().unwrap();
     let text_of = std::fs::read_to_string(root().join("samples/conical-roof.toml")).unwrap();
     let job = dir.path().join("conical-roof.toml");
-    std::fs::write(&job, format!("{text_of}\n[tolerances]\ncoverage = 0.995\n")).unwrap();
+    std::fs::write(
+        &job,
+        format!("{text_of}\n[tolerances]\ncoverage = 0.9999\n"),
+    )
+    .unwrap();
     let out = dir.path().join("out");
     let o = panelize(
         dir.path(),
@@ -422,7 +428,7 @@ fn coverage_below_its_tolerance_is_a_miss() {
     assert!(text(&o).contains("MISSED min coverage"), "{}", text(&o));
     let report = read_report(&out);
     assert_eq!(report["misses"][0]["figure"], "coverage");
-    assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+    assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.9999));
 }
 
 /// The samples given only as triangle meshes (a canopy, and a facade that is no height field)

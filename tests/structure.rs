@@ -179,14 +179,34 @@ fn conical_roof_has_exact_offsets_and_torsion_free_beams() {
     assert!(dist <= 1e-6, "offset error {dist:e}");
     assert!(angle <= 1e-6, "offset normal angle {angle:e} rad");
 
+    // Trimmed to the boundary: the panels cover the roof (re-measured against surface.obj),
+    // some are cut (n_vertices in panels.csv, the model's own faces), and every cut panel
+    // keeps the exact offset above.
+    let surface = read_obj(&out.join("surface.obj"));
+    let coverage = model.area() / surface.area();
+    assert!(coverage >= 0.995, "coverage {coverage}");
+    assert!(report["trim"]["cut"].as_u64().unwrap() > 0);
+    assert_eq!(report["trim"]["fill_triangles"].as_u64(), Some(0));
+    let rows = table(&out.join("panels.csv"));
+    assert_eq!(rows.len(), model.faces.len());
+    for row in &rows {
+        let face: usize = row["face"].parse().unwrap();
+        let n: usize = row["n_vertices"].parse().unwrap();
+        assert_eq!(n, model.faces[face].len(), "{}", row["id"]);
+    }
+
     let (inner, outer) = check_beams_against_geometry(&out, &model);
     let inner_max = inner.iter().copied().fold(0.0, f64::max);
     let outer_max = outer.iter().copied().fold(0.0, f64::max);
     eprintln!(
-        "conical roof: planarity {:.2e}, conical {:.2e} rad, offset {dist:.2e} / {angle:.2e} rad, twist interior {inner_max:.2e}° boundary {outer_max:.2e}°",
+        "conical roof: coverage {coverage:.4}, planarity {:.2e}, conical {:.2e} rad, offset {dist:.2e} / {angle:.2e} rad, twist interior {inner_max:.2e}° boundary {outer_max:.2e}°",
         planarity.max, conical.max
     );
     assert!(inner_max <= 1e-3, "interior beam twist {inner_max}°");
+    // The boundary beams along the trimmed edges are torsion-free too: their node axes in the
+    // bisector planes of the cut edges' two panels are chosen for it (fabricate::axes).
+    assert!(!outer.is_empty());
+    assert!(outer_max <= 1e-3, "boundary beam twist {outer_max}°");
     assert!(
         (report["figures"]["beam_twist_boundary_deg"]["max"]
             .as_f64()
@@ -291,7 +311,7 @@ fn an_offset_that_folds_panels_is_reported_not_written() {
     let dir = tempfile::tempdir().unwrap();
     let body = std::fs::read_to_string(root().join("samples/conical-roof.toml"))
         .unwrap()
-        .replace("offset = 150.0", "offset = -40000.0")
+        .replace("offset = 150.0", "offset = -100000.0")
         .replace("[nc1]\norder = \"ROOF-1\"\nphase = \"1\"\n", "");
     let job = job_in(dir.path(), &body);
     let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", "out"]);
@@ -543,8 +563,10 @@ fn steel_schedules_and_nc1_files_read_back() {
             .map(|e| (e - base).abs())
             .fold(f64::INFINITY, f64::min);
         worst = worst.max(closest);
+        // On a short beam (a trimmed edge piece) the longest edge is an end edge, from the
+        // base layer to the offset at 150 mm.
         assert!(
-            longest < b.length - 20.0,
+            longest < b.length - 20.0 || longest < 1.05 * 150.0,
             "{}: web {longest} of {}",
             b.id,
             b.length
