@@ -12,7 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A conical roof with beams and one NC1 file per beam; `panel_size` sets how many.
+/// A conical roof with beams and one NC1 file per beam; `panel_size` sets how many. On the
+/// default wave its net leaves pockets a conical model does not fill, so its coverage bar is
+/// relaxed: this test is about folders.
 fn conical_job(dir: &Path, name: &str, panel_size: f64, planarity_tol: f64) -> PathBuf {
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(
@@ -20,7 +22,8 @@ fn conical_job(dir: &Path, name: &str, panel_size: f64, planarity_tol: f64) -> P
         format!(
             "name = \"{name}\"\n[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n\
              panel_size = {panel_size}\nlevels = 1\noffset = 150.0\n[beams]\nh = 160.0\nw = 80.0\n\
-             clearance = 20.0\n[nc1]\norder = \"T\"\n[tolerances]\nplanarity = {planarity_tol:e}\n"
+             clearance = 20.0\n[nc1]\norder = \"T\"\n[tolerances]\nplanarity = {planarity_tol:e}\n\
+             coverage = 0.3\n"
         ),
     )
     .unwrap();
