@@ -921,10 +921,12 @@ impl Job {
         if m.rows == Some(0) || m.cols == Some(0) {
             return Err(self.invalid(key, "rows and cols must be at least 1"));
         }
-        if m.trim_init && !crate::model::kind::of(m.kind).is_some_and(|k| k.trims_boundary()) {
+        // Tried on `pq` grids only: a conical designer's grid would need its pockets and its
+        // cones checked after the extension.
+        if m.trim_init && m.kind != ModelKind::Pq {
             return Err(self.invalid(
                 "model.trim_init",
-                "only `pq` models are trimmed to the design boundary: remove the key",
+                "only `pq` designer's grids are extended and trimmed to the design boundary: remove the key",
             ));
         }
         if m.trim_init && self.solver.boundary == crate::solver::BoundaryMode::Sliding {

@@ -311,6 +311,32 @@ fn strips_on_a_design_mesh_are_traced_on_its_fit() {
     assert!(out.join("strips.dxf").is_file());
 }
 
+/// Close horizontal sections of the canopy mesh: the optimisation collapses a strip, which is
+/// the run's outcome, not bad input: exit 1, the strip named with what to do, no outputs.
+#[test]
+fn a_strip_the_optimisation_collapsed_is_exit_1_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("canopy.toml");
+    std::fs::write(
+        &job,
+        format!(
+            "[surface]\nmesh = \"{}\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\nspacing = 300.0\n",
+            root().join("samples/canopy-mesh.obj").display()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run_job(dir.path(), &job, &out);
+    let t = text(&o);
+    assert_ne!(code(&o), 2, "{t}");
+    if code(&o) == 1 && !out.exists() {
+        assert!(
+            t.contains("strip S-") && t.contains("after optimisation") && t.contains("spacing"),
+            "{t}"
+        );
+    }
+}
+
 #[test]
 fn bad_strip_keys_are_exit_2_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();

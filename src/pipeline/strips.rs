@@ -141,8 +141,19 @@ fn fabricate_strips(
         sheet: job.fabrication.clone(),
         ..Default::default()
     };
-    fabricate::unroll::fabricate_strips(&inputs, &settings)
-        .map_err(|e| Error::Model(format!("{}: strip unrolling: {e}", job.source.display())))
+    fabricate::unroll::fabricate_strips(&inputs, &settings).map_err(|e| match e {
+        // The strips were valid when laid out: one that collapsed is the optimisation's doing.
+        fabricate::unroll::UnrollError::BadStrip { .. } => Error::Unfabricable(format!(
+            "{}: strip unrolling: {e} after optimisation: the strip collapsed while being made \
+             developable; lay the curves another way (another `model.dstrip.spacing`, `heights` \
+             or `direction`) or give fewer `model.dstrip.control_points`",
+            job.source.display()
+        )),
+        other => Error::Model(format!(
+            "{}: strip unrolling: {other}",
+            job.source.display()
+        )),
+    })
 }
 
 /// A D-strip run: initial curves, design by subdivision over `model.levels`, figures,
