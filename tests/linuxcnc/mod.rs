@@ -324,23 +324,38 @@ impl Interpreter {
         let dir = tempfile::tempdir().unwrap();
         let table = dir.path().join("empty.tbl");
         std::fs::write(&table, "").unwrap();
-        let out = Command::new(self.root.join("usr/bin/rs274"))
-            .arg("-t")
-            .arg(&table)
-            .arg("-g")
-            .arg(std::path::absolute(file).unwrap())
-            .current_dir(dir.path())
-            .env("LD_LIBRARY_PATH", self.lib_path())
-            .stdin(Stdio::null())
-            .output()
-            .expect("rs274 runs");
+        let run = || {
+            Command::new(self.root.join("usr/bin/rs274"))
+                .arg("-t")
+                .arg(&table)
+                .arg("-g")
+                .arg(std::path::absolute(file).unwrap())
+                .current_dir(dir.path())
+                .env("LD_LIBRARY_PATH", self.lib_path())
+                .stdin(Stdio::null())
+                .output()
+                .expect("rs274 runs")
+        };
+        // The standalone interpreter now and then dies without a word when several run at
+        // once; that is no verdict on the program, so it is asked again (a rejection says why).
+        let mut out = run();
+        for _ in 0..2 {
+            if out.status.success() || !out.stdout.is_empty() || !out.stderr.is_empty() {
+                break;
+            }
+            out = run();
+        }
         let text = format!(
             "{}{}",
             String::from_utf8_lossy(&out.stdout),
             String::from_utf8_lossy(&out.stderr)
         );
         if !out.status.success() || text.to_lowercase().contains("error") {
-            return Err(format!("rs274 rejects {}:\n{text}", file.display()));
+            return Err(format!(
+                "rs274 rejects {} ({}):\n{text}",
+                file.display(),
+                out.status
+            ));
         }
         let slots = axes.map(slot);
         Ok(text
