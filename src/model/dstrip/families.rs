@@ -31,6 +31,17 @@ pub(crate) fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
         .collect()
 }
 
+/// One row per sample of every curve (`curves` curves of `n` control points each), on the
+/// four control points the sample weighs.
+fn push_sample_rows(r: &mut Rows, curves: usize, n: usize, samples: &[Sample]) {
+    for i in 0..curves {
+        for s in samples {
+            let b: [Var; 4] = std::array::from_fn(|k| Var::Vertex((i * n + s.first + k) as u32));
+            r.push(&b);
+        }
+    }
+}
+
 /// Point and first derivative of the curve whose control points start at vertex `base`.
 pub(crate) fn point(vars: &Vars, base: usize, s: &Sample) -> (Vec3, Vec3) {
     let mut p = Vec3::zeros();
@@ -166,14 +177,7 @@ impl ResidualFamily for Closeness<'_> {
     }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
-        for i in 0..self.curves {
-            for s in &self.samples {
-                let b: Vec<Var> = (0..4)
-                    .map(|k| Var::Vertex((i * self.n + s.first + k) as u32))
-                    .collect();
-                r.push(&b);
-            }
-        }
+        push_sample_rows(&mut r, self.curves, self.n, &self.samples);
         r
     }
     fn prepare(&mut self, vars: &mut Vars) {
@@ -327,15 +331,9 @@ impl ResidualFamily for NormalHold<'_> {
     }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
+        // Normal rows, then across rows.
         for _ in 0..2 {
-            for i in 0..self.curves {
-                for s in &self.samples {
-                    let b: Vec<Var> = (0..4)
-                        .map(|k| Var::Vertex((i * self.n + s.first + k) as u32))
-                        .collect();
-                    r.push(&b);
-                }
-            }
+            push_sample_rows(&mut r, self.curves, self.n, &self.samples);
         }
         r
     }
