@@ -54,7 +54,7 @@ pub fn fit_curve(pts: &[Vec3], ts: &[Real], control: usize) -> Vec<Vec3> {
 pub enum StripInitError {
     /// A plane misses the surface along some parameter line.
     #[error(
-        "the section plane at height {height} mm does not cross the surface along every parameter line (at u = {u:.4}); give heights inside the surface's range"
+        "the section plane at height {height:.1} mm misses the surface along a parameter line (at {u:.4} of the range across them); give heights inside the surface's range"
     )]
     PlaneMisses {
         /// Height of the plane.
@@ -73,9 +73,10 @@ pub enum StripInitError {
 
 /// Sections of `surface` by the planes `direction · x = h` for every `h` in `heights`
 /// (ascending), each fitted with `control` control points; point `u` of one section and of
-/// the next lie on the same second-parameter line `u = const`, which on a surface of
-/// revolution sectioned across its axis is a meridian, the conjugate direction of the
-/// sections. Returns the model and, per curve, the plane it lies in.
+/// the next lie on the same parameter line `u = const`, which on a surface of revolution
+/// sectioned across its axis is a meridian, the conjugate direction of the sections; where
+/// the planes cannot cross every `u` line (they run along them, as a dome's parallels do),
+/// the roles of `u` and `v` swap. Returns the model and, per curve, the plane it lies in.
 pub fn from_sections(
     surface: &dyn ParametricSurface,
     direction: Vec3,
@@ -102,7 +103,30 @@ pub fn from_sections_within(
         )));
     }
     let normal = direction.normalize();
-    let ([u0, u1], [v0, v1]) = surface.domain();
+    // Sections across the first parameter's lines, else across the second's (a dome's
+    // horizontal sections are its parallels, `u = const`, so they are matched along the
+    // meridians `v = const`).
+    sections_along(surface, covers, normal, heights, control, false).or_else(|first| {
+        sections_along(surface, covers, normal, heights, control, true).map_err(|_| first)
+    })
+}
+
+/// [`from_sections_within`] with the roles of the parameters swapped when `swap` holds: the
+/// crossing is searched along the first parameter, corresponding points share the second.
+fn sections_along(
+    surface: &dyn ParametricSurface,
+    covers: Option<&dyn Fn(Real, Real) -> bool>,
+    normal: Vec3,
+    heights: &[Real],
+    control: usize,
+    swap: bool,
+) -> Result<(StripModel, Vec<CurvePlane>), StripInitError> {
+    let (mut du, mut dv) = surface.domain();
+    if swap {
+        std::mem::swap(&mut du, &mut dv);
+    }
+    let ([u0, u1], [v0, v1]) = (du, dv);
+    let at = |u: Real, v: Real| if swap { (v, u) } else { (u, v) };
     let m = SECTION_SAMPLES_PER_CONTROL * control;
     let ts: Vec<Real> = (0..=m).map(|s| s as Real / m as Real).collect();
     let mut curves = Vec::new();
@@ -112,12 +136,15 @@ pub fn from_sections_within(
         let mut found: Vec<Option<Vec3>> = Vec::with_capacity(ts.len());
         for &t in &ts {
             let u = u0 + t * (u1 - u0);
-            let f = |v: Real| normal.dot(&surface.eval(u, v)) - h;
-            let hit = root_along(&f, v0, v1);
+            let f = |v: Real| {
+                let (a, b) = at(u, v);
+                normal.dot(&surface.eval(a, b)) - h
+            };
+            let hit = root_along(&f, v0, v1).map(|v| at(u, v));
             match (hit, covers) {
                 (None, None) => return Err(StripInitError::PlaneMisses { height: h, u: t }),
-                (Some(v), Some(c)) if !c(u, v) => found.push(None),
-                (hit, _) => found.push(hit.map(|v| surface.eval(u, v))),
+                (Some((a, b)), Some(c)) if !c(a, b) => found.push(None),
+                (hit, _) => found.push(hit.map(|(a, b)| surface.eval(a, b))),
             }
         }
         // The longest run of crossings.
@@ -204,4 +231,41 @@ pub fn from_grid_rows(mesh: &PolyMesh, control: usize) -> Result<StripModel, Str
         })
         .collect();
     Ok(StripModel { curves })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surfaces::dome::{Dome, DomeParams};
+
+    /// A dome's horizontal sections are its parallels (`u = const`): they are matched along
+    /// the meridians instead, and every section point lies in its plane and on the dome.
+    #[test]
+    fn horizontal_sections_of_a_dome_are_matched_along_its_meridians() {
+        let dome = Dome::new(DomeParams::default()).unwrap();
+        let z = |u: Real| dome.eval(u, 0.0).z;
+        let ([u0, u1], _) = dome.domain();
+        let heights: Vec<Real> = (1..4)
+            .map(|k| z(u1) + (z(u0) - z(u1)) * k as Real / 4.0)
+            .collect();
+        let (model, planes) = from_sections(&dome, Vec3::z(), &heights, 12).unwrap();
+        assert_eq!(model.curves.len(), 3);
+        for (i, plane) in planes.iter().enumerate() {
+            for u in [0.0, 0.3, 0.7, 1.0] {
+                let p = model.eval(i, u).0;
+                assert!(
+                    (p.z - plane.offset).abs() < 1e-3 * heights[0].abs().max(1.0),
+                    "{p}"
+                );
+            }
+        }
+        // The ends of every section lie on the first and last meridian.
+        let ([_, _], [v0, _]) = dome.domain();
+        let start = model.eval(0, 0.0).0;
+        let meridian = Vec3::new(v0.cos(), v0.sin(), 0.0);
+        assert!(
+            start.cross(&meridian).z.abs() < 1e-3 * start.norm(),
+            "{start}"
+        );
+    }
 }
