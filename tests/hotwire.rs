@@ -3,6 +3,7 @@
 //! wire's deviation from the design surface, all re-measured from the written files.
 
 mod common;
+use common::{csv_real as f, read_csv};
 mod linuxcnc;
 
 use panelize::export::gcode::write_hotwire;
@@ -89,34 +90,6 @@ fn hyperboloid_rulings(h: &Hyperboloid, count: usize) -> RuledStripInput {
             })
             .collect(),
     }
-}
-
-/// Parsed CSV rows as maps from column to text.
-fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    lines
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            assert_eq!(cells.len(), head.len(), "{}: {l}", path.display());
-            head.iter()
-                .cloned()
-                .zip(cells.iter().map(|c| c.to_string()))
-                .collect()
-        })
-        .collect()
-}
-
-fn f(row: &BTreeMap<String, String>, key: &str) -> Real {
-    row[key]
-        .parse()
-        .unwrap_or_else(|_| panic!("{key} = {:?}", row[key]))
 }
 
 /// One move read back by pygcode: `G0`/`G1`, the axis words it carries, its F word.

@@ -3,39 +3,13 @@
 //! pygcode and replayed), and impossible jobs stop with a message and no output.
 
 mod common;
+use common::{csv_real as f, read_csv};
 mod linuxcnc;
 
 use panelize::math::{Real, Vec3};
 use panelize::surfaces::{MeshSurface, Surface};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-
-fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    lines
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            assert_eq!(cells.len(), head.len(), "{}: {l}", path.display());
-            head.iter()
-                .cloned()
-                .zip(cells.iter().map(|c| c.to_string()))
-                .collect()
-        })
-        .collect()
-}
-
-fn f(row: &BTreeMap<String, String>, key: &str) -> Real {
-    row[key]
-        .parse()
-        .unwrap_or_else(|_| panic!("{key} = {:?}", row[key]))
-}
+use std::path::PathBuf;
 
 fn ends(row: &BTreeMap<String, String>) -> [Vec3; 2] {
     [

@@ -616,3 +616,32 @@ pub fn sample_run(name: &str) -> &'static SharedRun {
     let job = root().join(format!("samples/{name}.toml"));
     shared_run(name, &["run", job.to_str().unwrap(), "--quiet"])
 }
+
+/// Parsed CSV rows as maps from column to text; every row has the header's cell count.
+pub fn read_csv(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            assert_eq!(cells.len(), head.len(), "{}: {l}", path.display());
+            head.iter()
+                .cloned()
+                .zip(cells.iter().map(|c| c.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+/// The number in column `key` of a [`read_csv`] row.
+pub fn csv_real(row: &std::collections::BTreeMap<String, String>, key: &str) -> f64 {
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key} = {:?}", row[key]))
+}
