@@ -24,6 +24,7 @@ use std::time::Instant;
 mod strips;
 pub use strips::STRIP_LENGTH_ACCURACY;
 mod ruled;
+mod unfit;
 
 /// Accuracy of `surface.obj` relative to the surface's bbox diagonal.
 pub const SURFACE_OBJ_ACCURACY: Real = 2e-5;
@@ -226,26 +227,33 @@ impl Refine {
         s
     }
 
-    /// The start of level `level + 1` from the solved net of `level`.
+    /// The start of level `level + 1` from the solved net of `level`, and the share of the
+    /// coarse solution a designer's finer net keeps (below 1 where the smooth net would fold
+    /// panels: `model::Hierarchy::refine_unfolded`).
     fn next(
         &self,
         level: usize,
         solved: &PolyMesh,
         surface: &dyn Surface,
-    ) -> Result<PolyMesh, Error> {
+    ) -> Result<(PolyMesh, Real), Error> {
         // Either way the finer net starts off the surface (subdivision shrinks it, the cubic
         // through the solved coarse net only approximates it): it starts the next level on it.
-        let mut mesh = match self {
-            Refine::Designer(h) => h.refine(level, solved),
-            Refine::Subdivide => {
-                model::subdivide(solved).map_err(|e| Error::Model(e.to_string()))?
+        let settle = |mut mesh: PolyMesh| {
+            let on_surface = surfaces::closest_points(surface, &mesh.vertices);
+            for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
+                *v = c.point;
             }
+            mesh
         };
-        let on_surface = surfaces::closest_points(surface, &mesh.vertices);
-        for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
-            *v = c.point;
-        }
-        Ok(mesh)
+        Ok(match self {
+            Refine::Designer(h) => h.refine_unfolded(level, solved, settle, |m| {
+                solver::convexity::folded_faces(&m.faces, &m.vertices)
+            }),
+            Refine::Subdivide => (
+                settle(model::subdivide(solved).map_err(|e| Error::Model(e.to_string()))?),
+                1.0,
+            ),
+        })
     }
 }
 
@@ -538,6 +546,7 @@ fn run_mesh(
     let initial_mesh = mesh.clone();
 
     let mut level_reports = Vec::new();
+    let mut refine_notes = Vec::new();
     for level in 0..levels {
         progress.stage(&format!(
             "optimising level {} of {levels} ({} faces)",
@@ -561,7 +570,18 @@ fn run_mesh(
         });
         mesh = outcome.mesh;
         if level + 1 < levels {
-            mesh = refine.next(level, &mesh, work_surface)?;
+            let kept;
+            (mesh, kept) = refine.next(level, &mesh, work_surface)?;
+            if kept < 1.0 {
+                refine_notes.push(format!(
+                    "level {} of {levels} started on the designer's own lines moved {:.1} % of \
+                     the way toward the smooth net through the solved level {} (any nearer, its \
+                     panels would fold)",
+                    level + 2,
+                    100.0 * kept,
+                    level + 1
+                ));
+            }
         }
     }
     laps.lap("solve_s");
@@ -718,22 +738,19 @@ fn run_mesh(
 
     progress.stage("making panels and nesting them on sheets");
     let ids = ids.unwrap_or_else(|| fabricate::panel_ids(&mesh));
-    let layout = fabricate::nesting::layout_panels_with_ids(&mesh, ids, &job.fabrication)
-        .map_err(|e| match e {
-        // The input faces were valid, so a folded panel is the optimisation's doing.
-        fabricate::FabricationError::SelfIntersecting { .. } => Error::Unfabricable(format!(
-            "{e} after optimisation: the layout folded while being made planar; \
-             raise solver.damping or solver.fairness_weight, or start from a layout along a conjugate network"
-        )),
-        // A panel of an optimised net too small for the joint: the result's doing as well.
-        fabricate::FabricationError::InsetCollapsed { .. } if kind.optimises_shape() => {
-            Error::Unfabricable(format!(
-                "{e} after optimisation: an edge of the optimised net is shorter than the joint; \
-                 give a smaller fabrication.joint_gap or a larger model.panel_size"
-            ))
-        }
-        other => Error::Fabrication(other),
-    })?;
+    let (layout, unfit) =
+        match fabricate::nesting::layout_panels_with_ids(&mesh, ids.clone(), &job.fabrication) {
+            Ok(layout) => (layout, unfit::Unfit::default()),
+            // The input faces were valid, so a folded panel, or one too small for the joint, is
+            // the optimisation's doing: an outcome reported like a missed tolerance.
+            Err(
+                fabricate::FabricationError::SelfIntersecting { .. }
+                | fabricate::FabricationError::InsetCollapsed { .. },
+            ) if kind.optimises_shape() => {
+                unfit::layout_despite(&mesh, ids, &job.fabrication).map_err(Error::Fabrication)?
+            }
+            Err(e) => return Err(Error::Fabrication(e)),
+        };
     let structure = if job.beams.is_some() || kind.always_beams() {
         progress.stage("choosing node axes and laying out beams");
         Some(build_structure(job, &mesh)?)
@@ -784,6 +801,16 @@ fn run_mesh(
         && job.model.init.is_none()
         && (design.mesh.is_none() || report.trim.is_some());
     check_tolerances(job, generated, &mut report);
+    report.notes.extend(refine_notes);
+    if !unfit.is_empty() {
+        let ids: Vec<String> = layout.panels.iter().map(|p| p.id.clone()).collect();
+        let gap = job.fabrication.joint_gap();
+        report
+            .warnings
+            .extend(unfit.warnings(&ids, mesh.faces.len(), gap));
+        report.ok = false;
+        report.for_fabrication = false;
+    }
     let conjugacy = diagnose(&mut report, &mesh, &layout);
     fill_fabrication(&mut report, &layout);
 

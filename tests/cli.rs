@@ -372,9 +372,10 @@ fn layouts_far_from_conjugate_exit_1_unfolded_with_the_cause() {
 
 /// The asymptotic layout with the material's joint: the optimisation shrinks an interior
 /// panel's edge below the joint, which is the result's doing, not bad input: exit 1, the
-/// message names the panel and what to change, and no output folder is left behind.
+/// message names the panel and what to change, and the report and outputs are written, marked
+/// not for fabrication, with that panel drawn without the inset.
 #[test]
-fn a_panel_the_optimisation_made_too_small_for_the_joint_is_exit_1() {
+fn a_panel_the_optimisation_made_too_small_for_the_joint_is_exit_1_with_a_report() {
     let dir = tempfile::tempdir().unwrap();
     let fixture = std::fs::read_to_string(root().join("tests/fixtures/asymptotic.toml")).unwrap();
     let job = dir.path().join("joint.toml");
@@ -386,7 +387,21 @@ fn a_panel_the_optimisation_made_too_small_for_the_joint_is_exit_1() {
         t.contains("after optimisation") && t.contains("P-") && t.contains("joint_gap"),
         "{t}"
     );
-    assert!(!dir.path().join("out").exists(), "{t}");
+    let report = read_report(&dir.path().join("out"));
+    assert_eq!(report["for_fabrication"], false);
+    let warnings = report["warnings"].as_array().unwrap();
+    assert!(
+        warnings.iter().any(|w| w
+            .as_str()
+            .is_some_and(|w| w.contains("collapse") && w.contains("joint_gap"))),
+        "{warnings:?}"
+    );
+    assert!(
+        report["diagnosis"]
+            .as_str()
+            .unwrap()
+            .contains("asymptotic directions")
+    );
 }
 
 #[test]

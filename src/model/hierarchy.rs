@@ -13,6 +13,10 @@ use crate::mesh::PolyMesh;
 /// nets no longer describe the surface.
 pub const MIN_COARSE_CELLS: usize = 8;
 
+/// Shares of the coarse solution tried, largest first, when the smooth finer net folds
+/// panels ([`Hierarchy::refine_unfolded`]); past the last, the designer's own positions.
+pub const UNFOLD_BLEND: [Real; 4] = [1.0, 0.5, 0.25, 0.125];
+
 /// Row and column of every vertex of a quad mesh whose faces form one rectangular grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridIndex {
@@ -298,6 +302,43 @@ impl Hierarchy {
         }
         self.net(k + 1, |v| position[v])
     }
+
+    /// The net of level `k` at the designer's own positions.
+    pub fn designer_net(&self, k: usize) -> PolyMesh {
+        self.net(k, |v| self.fine.vertices[v])
+    }
+
+    /// The start of level `k + 1` from the solved net of level `k` that folds no more panels
+    /// than the designer's own net of that level: [`Hierarchy::refine`]'s smooth net, or, where
+    /// that folds panels (on a net along asymptotic directions the cubic through a coarse
+    /// solution overshoots, and once on the surface its finer panels turn against their
+    /// normals: 14, 44 and 83 folded panels at the starts of the finer levels of a 100 × 100
+    /// grid over an egg-crate surface, which no later step unfolds), the same net moved
+    /// [`UNFOLD_BLEND`] of the way back toward the designer's positions, down to those positions
+    /// themselves. `settle` puts a net on the surface; `folded` counts its folded panels.
+    /// Returns the net and the share of the coarse solution it keeps (1 = the smooth net).
+    pub fn refine_unfolded(
+        &self,
+        k: usize,
+        solved: &PolyMesh,
+        settle: impl Fn(PolyMesh) -> PolyMesh,
+        folded: impl Fn(&PolyMesh) -> usize,
+    ) -> (PolyMesh, Real) {
+        let smooth = self.refine(k, solved);
+        let own = self.designer_net(k + 1);
+        let limit = folded(&own);
+        for &t in &UNFOLD_BLEND {
+            let mut mesh = smooth.clone();
+            for (p, q) in mesh.vertices.iter_mut().zip(&own.vertices) {
+                *p = q + (*p - q) * t;
+            }
+            let mesh = settle(mesh);
+            if folded(&mesh) <= limit {
+                return (mesh, t);
+            }
+        }
+        (settle(own), 0.0)
+    }
 }
 
 /// First coarse line and the weights of it and the next three (zero past the last line).
@@ -418,6 +459,29 @@ mod tests {
         };
         let given = PolyMesh::from_grid(40, 25, |r, c| Vec3::new(c as Real, r as Real, 0.0));
         assert_eq!(n(&Hierarchy::new(&given).unwrap().coarsest()), n(&given));
+    }
+
+    #[test]
+    fn refinement_that_would_fold_panels_falls_back_toward_the_designer_lines() {
+        let plane = PolyMesh::from_grid(16, 16, |r, c| Vec3::new(c as Real, r as Real, 0.0));
+        let h = Hierarchy::new(&plane).unwrap();
+        assert_eq!(h.len(), 2);
+        let folded = |m: &PolyMesh| crate::solver::convexity::folded_faces(&m.faces, &m.vertices);
+        let settle = |m: PolyMesh| m;
+        // A rigid shift folds nothing: the smooth net is kept whole.
+        let mut solved = h.coarsest();
+        solved.vertices.iter_mut().for_each(|p| p.x += 0.3);
+        let (fine, kept) = h.refine_unfolded(0, &solved, settle, folded);
+        assert_eq!((kept, folded(&fine)), (1.0, 0));
+        // One coarse vertex dragged across three of its neighbours: the cubic net through it
+        // folds fine panels, so a share of it is taken that folds none.
+        let mut solved = h.coarsest();
+        solved.vertices[4 * 9 + 4].x += 6.0;
+        assert!(folded(&h.refine(0, &solved)) > 0);
+        let (fine, kept) = h.refine_unfolded(0, &solved, settle, folded);
+        assert!(kept < 1.0, "{kept}");
+        assert_eq!(folded(&fine), 0);
+        assert_eq!(fine.faces, plane.faces);
     }
 
     #[test]

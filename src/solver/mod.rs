@@ -578,12 +578,17 @@ pub fn optimise<'a>(
                 .map_err(|e| fail(k + 1, e))?
             {
                 // A step that folds a panel is undone like one that raises the energy: no
-                // iterate that is written may hold a panel folded on the way.
+                // iterate that is written may hold a panel folded on the way. Where only such
+                // steps are left (a forced step folds too), the level ends where it is.
                 engine::Safeguarded::Accepted(saved)
-                    if !forced && convexity::folded_faces(&mesh.faces, &eng.vars.pos) > folded =>
+                    if convexity::folded_faces(&mesh.faces, &eng.vars.pos) > folded =>
                 {
                     eng.vars = saved;
                     eng.evaluate(k);
+                    if forced {
+                        termination = Termination::Stalled;
+                        break;
+                    }
                     if eng.last_step_reused() {
                         chords = MAX_CHORD_STEPS;
                         continue;
