@@ -19,6 +19,25 @@ use crate::mesh::{PolyMesh, vector_area};
 /// twist term dominates both normal curvatures).
 pub const ASYMPTOTIC_DEFECT: Real = 0.7;
 
+/// Share of the failing faces from which a region where the lines follow asymptotic
+/// directions is named as a cause next to the layout's being not conjugate elsewhere: on a
+/// surface of domes and saddles (an egg crate) a grid's lines are asymptotic only near the
+/// saddles, and those regions hold the whole net from sliding toward a conjugate one.
+pub const ASYMPTOTIC_SHARE: Real = 0.1;
+
+/// Plan extent (min, max) of the vertices of `faces`.
+fn extent(mesh: &PolyMesh, faces: &[usize]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::repeat(Real::INFINITY);
+    let mut hi = Vec3::repeat(Real::NEG_INFINITY);
+    for &f in faces {
+        for &v in &mesh.faces[f] {
+            lo = lo.inf(&mesh.vertices[v]);
+            hi = hi.sup(&mesh.vertices[v]);
+        }
+    }
+    (lo, hi)
+}
+
 /// Conjugacy defect of every face (0 for faces that are not quads, lack a neighbour across
 /// two opposite edges, or where the surface is flat to round-off).
 pub fn conjugacy_defects(mesh: &PolyMesh) -> Vec<Real> {
@@ -81,6 +100,8 @@ pub struct Diagnosis {
     pub asymptotic: Vec<usize>,
     /// Plan extent (min, max) of the failing faces.
     pub region: (Vec3, Vec3),
+    /// Plan extent (min, max) of the failing faces whose lines are asymptotic.
+    pub asymptotic_region: (Vec3, Vec3),
     /// Conjugacy defect of every face.
     pub defects: Vec<Real>,
 }
@@ -103,23 +124,16 @@ impl Diagnosis {
             return None;
         }
         let defects = conjugacy_defects(mesh);
-        let asymptotic = failing
+        let asymptotic: Vec<usize> = failing
             .iter()
             .copied()
             .filter(|&f| defects[f] > ASYMPTOTIC_DEFECT)
             .collect();
-        let mut lo = Vec3::repeat(Real::INFINITY);
-        let mut hi = Vec3::repeat(Real::NEG_INFINITY);
-        for &f in &failing {
-            for &v in &mesh.faces[f] {
-                lo = lo.inf(&mesh.vertices[v]);
-                hi = hi.sup(&mesh.vertices[v]);
-            }
-        }
         Some(Diagnosis {
+            region: extent(mesh, &failing),
+            asymptotic_region: extent(mesh, &asymptotic),
             failing,
             asymptotic,
-            region: (lo, hi),
             defects,
         })
     }
@@ -154,6 +168,27 @@ impl Diagnosis {
                  (principal curvature lines are conjugate), turn the grid there (by 45° on a \
                  saddle whose x and y lines are asymptotic), or give the net more freedom \
                  (`solver.closeness_band`, `tolerances.closeness_*`).",
+                self.asymptotic.len(),
+                name(&self.asymptotic)
+            ));
+        } else if self.asymptotic.len() as Real >= ASYMPTOTIC_SHARE * self.failing.len() as Real {
+            let (lo, hi) = (
+                self.asymptotic_region.0.add_scalar(0.0),
+                self.asymptotic_region.1.add_scalar(0.0),
+            );
+            s.push_str(&format!(
+                " Cause: the layout is not conjugate there, and in part of it, x {:.0}…{:.0} mm, \
+                 y {:.0}…{:.0} mm, the layout follows asymptotic directions of the surface ({} \
+                 panels have a conjugacy defect above {ASYMPTOTIC_DEFECT}: {}): no planar-quad \
+                 mesh lies close to such lines, and they hold the net from sliding toward a \
+                 conjugate one. What to do: use `model.layout = \"principal\"` (principal \
+                 curvature lines are conjugate), turn the grid off those directions (by 45° \
+                 where the x and y lines are asymptotic at a saddle), or give the net more \
+                 freedom (`solver.closeness_band`, `tolerances.closeness_*`).",
+                lo.x,
+                hi.x,
+                lo.y,
+                hi.y,
                 self.asymptotic.len(),
                 name(&self.asymptotic)
             ));
@@ -215,5 +250,32 @@ mod tests {
             "{text}"
         );
         assert!(Diagnosis::of(&grid(8, |x, y| x * x + y * y), 1e-2, 1e-2).is_none());
+    }
+
+    #[test]
+    fn an_asymptotic_part_of_a_non_conjugate_layout_is_named_too() {
+        let d = |asymptotic: Vec<usize>| Diagnosis {
+            failing: (0..10).collect(),
+            asymptotic,
+            region: (Vec3::zeros(), Vec3::repeat(1000.0)),
+            asymptotic_region: (Vec3::zeros(), Vec3::repeat(500.0)),
+            defects: vec![0.0; 10],
+        };
+        let ids: Vec<String> = (0..10).map(|f| format!("P-{f}")).collect();
+        // Three of ten failing panels asymptotic: both causes, with the asymptotic region.
+        let text = d(vec![1, 2, 3]).message(&ids, 10);
+        assert!(text.contains("not conjugate"), "{text}");
+        assert!(
+            text.contains("the layout follows asymptotic directions")
+                && text.contains("x 0…500 mm")
+                && text.contains("P-2"),
+            "{text}"
+        );
+        // None: only the layout's being not conjugate.
+        let text = d(vec![]).message(&ids, 10);
+        assert!(
+            text.contains("not conjugate") && !text.contains("asymptotic"),
+            "{text}"
+        );
     }
 }
