@@ -63,6 +63,7 @@ fn strip(k: usize) -> StripInput {
         id: format!("S-{k}"),
         a,
         b,
+        marks: None,
     }
 }
 

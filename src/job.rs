@@ -268,6 +268,8 @@ pub struct DstripSection {
     /// With `model.init`: whether the mesh's rows (the lines along face 0's first edge) or
     /// its columns become the curves.
     pub along: crate::model::dstrip::grid::Along,
+    /// With `model.init`: its largest block of whole quads or every quad.
+    pub cover: crate::model::dstrip::grid::Cover,
 }
 
 impl Default for DstripSection {
@@ -289,6 +291,7 @@ impl Default for DstripSection {
             projection_normal_stiffness: solve.projection_normal_stiffness,
             projection_across_stiffness: solve.projection_across_stiffness,
             along: Default::default(),
+            cover: Default::default(),
         }
     }
 }
@@ -844,6 +847,12 @@ impl Job {
             return Err(self.invalid(
                 "model.dstrip.init",
                 "`model.init` gives the curves (the rows of its quads); remove one of the two",
+            ));
+        }
+        if m.init.is_none() && self.given("model.dstrip.cover") {
+            return Err(self.invalid(
+                "model.dstrip.cover",
+                "chooses how much of a `model.init` quad mesh the strips start on, and none is given; remove it",
             ));
         }
         if m.init.is_none() && self.given("model.dstrip.along") {

@@ -72,12 +72,20 @@ fn check_files(
     for (k, g) in groups.iter().enumerate() {
         assert_eq!(*g, format!("S-{k}"));
     }
-    assert_eq!(model.faces.len() % groups.len(), 0);
     assert!(!out.join("panels.dxf").exists());
-    // Every strip is a band of quads, one per ruling interval, faces in ruling order: its
-    // boundary is the two curves and the end rulings; a piece cut at ruling `s` adds that
-    // ruling twice to the cut outlines.
-    let per_strip = model.faces.len() / groups.len();
+    // Every strip is a band of quads, one per ruling interval, faces in ruling order (each
+    // strip over its own range, so with its own count): its boundary is the two curves and
+    // the end rulings; a piece cut at ruling `s` adds that ruling twice to the cut outlines.
+    let group_faces = obj_group_face_counts(&obj);
+    assert_eq!(group_faces.len(), groups.len());
+    assert_eq!(group_faces.iter().sum::<usize>(), model.faces.len());
+    let first: Vec<usize> = group_faces
+        .iter()
+        .scan(0, |at, &n| {
+            *at += n;
+            Some(*at - n)
+        })
+        .collect();
     let len = |a: usize, b: usize| (model.vertices[a] - model.vertices[b]).norm();
     let mut boundary = 0.0;
     let mut cuts = 0.0;
@@ -86,7 +94,8 @@ fn check_files(
     let header: Vec<&str> = rows.next().unwrap().split(',').collect();
     let col = header.iter().position(|h| *h == "piece_rulings").unwrap();
     for (k, row) in rows.enumerate() {
-        let faces = &model.faces[k * per_strip..(k + 1) * per_strip];
+        let per_strip = group_faces[k];
+        let faces = &model.faces[first[k]..first[k] + per_strip];
         for f in faces {
             boundary += len(f[0], f[1]) + len(f[2], f[3]);
         }
@@ -144,6 +153,21 @@ fn check_files(
     assert!(out.join("previews/developability.png").is_file());
     assert!(out.join("report.html").is_file());
     closeness
+}
+
+/// Faces after each `g` line of an OBJ, group after group.
+fn obj_group_face_counts(obj: &str) -> Vec<usize> {
+    let mut out: Vec<usize> = Vec::new();
+    for l in obj.lines() {
+        if l.starts_with("g ") {
+            out.push(0);
+        } else if l.starts_with("f ") {
+            if let Some(n) = out.last_mut() {
+                *n += 1;
+            }
+        }
+    }
+    out
 }
 
 #[test]
@@ -479,4 +503,67 @@ fn too_few_strips_on_a_doubly_curved_surface_are_named_per_strip() {
             .unwrap()
             .contains("for fabrication\n")
     );
+}
+
+/// A ragged (staircase) quad mesh on a cylinder, rows around its axis: with
+/// `model.dstrip.cover = "all"` every run of quads between two rows is a strip over its own
+/// range (a row with a notch is two curves), so the strips cover the whole mesh, and every
+/// bar holds, re-measured from the files (outline lengths against `model.obj`'s groups).
+#[test]
+fn a_ragged_mesh_is_covered_whole_by_strips_over_their_own_ranges() {
+    let dir = tempfile::tempdir().unwrap();
+    // Row pairs r = 0..6 take the quads of columns lo..hi (5° each, radius 8 m), rows 1 m
+    // apart along the axis; row pair 3 misses columns 7 and 8 (two strips there).
+    let cols: [(usize, usize); 6] = [(4, 10), (2, 13), (0, 16), (1, 15), (3, 14), (5, 9)];
+    let at = |r: usize, c: usize| {
+        let t = (5.0 * c as f64).to_radians();
+        [1000.0 * r as f64, 8000.0 * t.sin(), 8000.0 * t.cos()]
+    };
+    let mut obj = String::new();
+    for r in 0..=6 {
+        for c in 0..=16 {
+            let p = at(r, c);
+            obj += &format!("v {} {} {}\n", p[0], p[1], p[2]);
+        }
+    }
+    let v = |r: usize, c: usize| r * 17 + c + 1;
+    let mut quads = 0;
+    for (r, &(lo, hi)) in cols.iter().enumerate() {
+        for c in lo..hi {
+            if r == 3 && (7..9).contains(&c) {
+                continue;
+            }
+            obj += &format!(
+                "f {} {} {} {}\n",
+                v(r, c),
+                v(r, c + 1),
+                v(r + 1, c + 1),
+                v(r + 1, c)
+            );
+            quads += 1;
+        }
+    }
+    std::fs::write(dir.path().join("ragged.obj"), &obj).unwrap();
+    let job = dir.path().join("ragged.toml");
+    std::fs::write(
+        &job,
+        "name = \"ragged\"\n[surface]\nmesh = \"ragged.obj\"\n[model]\nkind = \"dstrip\"\ninit = \"ragged.obj\"\n[model.dstrip]\ncover = \"all\"\ncontrol_points = 12\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run_job(dir.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let report = read_report(&out);
+    assert_eq!(
+        report["ok"],
+        serde_json::Value::Bool(true),
+        "{}",
+        report["misses"]
+    );
+    let coverage = report["coverage"].as_f64().unwrap();
+    eprintln!("ragged: {quads} quads, coverage {coverage:.4}");
+    assert!(coverage >= 0.995, "coverage {coverage}");
+    // 6 row pairs, one of them in two runs: 7 strips at level 0.
+    assert_eq!(report["levels"][0]["faces"].as_u64(), Some(7));
+    check_files("ragged", &out, &report, 1e-3);
 }

@@ -46,6 +46,7 @@ fn cylinder(id: &str, r: Real, t0: Real, sweep: Real, n: usize, z0: Real, z1: Re
         id: id.into(),
         a: (0..=n).map(|k| at(k, z0)).collect(),
         b: (0..=n).map(|k| at(k, z1)).collect(),
+        marks: None,
     }
 }
 
@@ -60,6 +61,7 @@ fn cone(id: &str, alpha: Real, rho_a: Real, rho_b: Real, sweep: Real, n: usize) 
         id: id.into(),
         a: (0..=n).map(|k| g(k) * rho_a).collect(),
         b: (0..=n).map(|k| g(k) * rho_b).collect(),
+        marks: None,
     }
 }
 
@@ -181,6 +183,7 @@ fn tangent_developable_unrolls_to_tangents_of_a_circle() {
         id: "S-0".into(),
         a,
         b,
+        marks: None,
     };
     let settings = StripSettings {
         sheet: FabricationSettings {

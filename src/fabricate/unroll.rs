@@ -46,6 +46,7 @@
 //!     id: "S-0".into(),
 //!     a: (0..=n).map(|i| at(i, 0.0)).collect(),
 //!     b: (0..=n).map(|i| at(i, 400.0)).collect(),
+//!     marks: None,
 //! };
 //! let fab = fabricate_strips(&[strip], &StripSettings::default()).unwrap();
 //! let s = &fab.strips[0];
@@ -71,6 +72,11 @@ pub struct StripInput {
     pub a: Vec<Vec3>,
     /// Boundary curve b, one point per ruling (`b[i]` is the other end of ruling `i`).
     pub b: Vec<Vec3>,
+    /// Where the match marks go on curves a and b: arc lengths (mm) from the curve's start,
+    /// ascending, given by whoever knows the neighbouring strips (so that both strips on a
+    /// shared curve get them at the same places). `None`: both ends and equal steps of at most
+    /// [`StripSettings::match_spacing`] between them.
+    pub marks: Option<[Vec<Real>; 2]>,
 }
 
 /// Settings of the strip cutting patterns (lengths in mm).
@@ -734,13 +740,21 @@ fn piece_marks(
             Side::B => (&strip.flat_b, &input.b, &strip.arc_b),
         };
         let total = arc[arc.len() - 1];
-        let count = (total / settings.match_spacing).ceil().max(1.0) as usize;
+        let at_arcs: Vec<Real> = match &input.marks {
+            Some(m) => m[side as usize].clone(),
+            None => {
+                let count = (total / settings.match_spacing).ceil().max(1.0) as usize;
+                (0..=count)
+                    .map(|j| total * j as Real / count as Real)
+                    .collect()
+            }
+        };
         let (s0, s1) = (arc[start], arc[end]);
-        for j in 0..=count {
-            let s = total * j as Real / count as Real;
+        for s in at_arcs {
             if s < s0 - 1e-9 * total || s > s1 + 1e-9 * total {
                 continue;
             }
+            let s = s.clamp(0.0, total);
             let (p, seg, at) = at_arc(flat, c3, arc, s);
             let seg = seg.clamp(start, end - 1);
             let d = (flat[seg + 1] - flat[seg]).normalize();
@@ -881,6 +895,7 @@ mod tests {
             id: "S-0".into(),
             a: (0..=n).map(|i| at(i, 0.0)).collect(),
             b: (0..=n).map(|i| at(i, height)).collect(),
+            marks: None,
         }
     }
 
@@ -970,6 +985,7 @@ mod tests {
             id: "S-0".into(),
             a: vec![],
             b: vec![],
+            marks: None,
         };
         check(s, "0 rulings");
     }

@@ -14,7 +14,6 @@ use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
 use crate::fabricate;
 use crate::job::Job;
 use crate::math::{Real, Vec3};
-use crate::mesh::PolyMesh;
 use crate::model;
 use crate::quality::Stats;
 use crate::report::{Level, Miss, Report};
@@ -41,11 +40,15 @@ fn initial_strips(
         let file_error =
             |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", path.display()));
         model::check_layout_faces(mesh.faces.len()).map_err(|e| file_error(&e))?;
-        let start =
-            model::dstrip::grid::from_quad_lines(&mesh, section.along, section.control_points)
-                .map_err(|e| file_error(&e))?;
+        let start = model::dstrip::grid::from_quad_lines(
+            &mesh,
+            section.along,
+            section.control_points,
+            section.cover,
+        )
+        .map_err(|e| file_error(&e))?;
         progress.stage(&format!(
-            "{}: the strips start on its largest block of whole quads, {} of its {} quads",
+            "{}: the strips start on {} of its {} quads",
             init.display(),
             start.quads[0],
             start.quads[1]
@@ -127,15 +130,20 @@ fn initial_strips(
 fn fabricate_strips(
     job: &Job,
     boundaries: Vec<(Vec<Vec3>, Vec<Vec3>)>,
+    marks: Vec<[Vec<Real>; 2]>,
 ) -> Result<fabricate::unroll::StripFabrication, Error> {
     let inputs: Vec<fabricate::unroll::StripInput> = boundaries
         .into_iter()
+        .zip(marks)
         .enumerate()
-        .map(|(k, (a, b))| fabricate::unroll::StripInput {
-            id: format!("S-{k}"),
-            a,
-            b,
-        })
+        .map(
+            |(k, ((a, b), [marks_a, marks_b]))| fabricate::unroll::StripInput {
+                id: format!("S-{k}"),
+                a,
+                b,
+                marks: Some([marks_a, marks_b]),
+            },
+        )
         .collect();
     let settings = fabricate::unroll::StripSettings {
         sheet: job.fabrication.clone(),
@@ -221,24 +229,19 @@ pub(super) fn run_strips(
         })
         .collect();
 
-    // The sampled strips: every curve at the same parameters, shared by its two strips.
+    // The sampled strips: every curve at the same parameters `g / count` over its active
+    // range, shared by its strips, each strip over its own range.
     let count = strips.fabrication_samples(STRIP_LENGTH_ACCURACY);
     let boundaries: Vec<_> = (0..strips.strips())
         .map(|k| strips.strip_boundaries(k, count))
         .collect();
-    let row = count + 1;
-    let us: Vec<Real> = (0..=count).map(|s| s as Real / count as Real).collect();
-    let mut mesh = PolyMesh::default();
-    for i in 0..strips.curves.len() {
-        mesh.vertices.extend(strips.polyline(i, &us));
-    }
-    for k in 0..strips.strips() {
-        for s in 0..count {
-            let (a, b) = (k * row + s, (k + 1) * row + s);
-            mesh.faces.push(vec![a, a + 1, b + 1, b]);
-        }
-    }
-    let fabricated = fabricate_strips(job, boundaries)?;
+    let (mesh, faces) = model::dstrip::sampled::strip_mesh(&strips, count);
+    let marks = model::dstrip::sampled::match_marks(
+        &strips,
+        count,
+        fabricate::unroll::StripSettings::default().match_spacing,
+    );
+    let fabricated = fabricate_strips(job, boundaries, marks)?;
 
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
     let mut report = Report {
@@ -302,9 +305,6 @@ pub(super) fn run_strips(
         marking.to_string(),
     ];
     let names: Vec<String> = (0..strips.strips()).map(|k| format!("S-{k}")).collect();
-    let faces: Vec<Vec<usize>> = (0..strips.strips())
-        .map(|k| (k * count..(k + 1) * count).collect())
-        .collect();
     let groups: Vec<export::obj::ObjGroup> = names
         .iter()
         .zip(&faces)
@@ -321,10 +321,11 @@ pub(super) fn run_strips(
         ),
     ];
     // Each quad shows the largest developability of its two rulings.
+    let us: Vec<Real> = (0..=count).map(|s| s as Real / count as Real).collect();
     let dev = strips.developability_deg(&us);
-    let values: Vec<Real> = (0..strips.strips())
-        .flat_map(|k| (0..count).map(move |s| (k, s)))
-        .map(|(k, s)| dev[k][s].max(dev[k][s + 1]))
+    let values: Vec<Real> = dev
+        .iter()
+        .flat_map(|d| d.windows(2).map(|w| w[0].max(w[1])))
         .collect();
     let name = "previews/developability.png";
     let outline: Vec<[Vec3; 2]> = surface_mesh
@@ -416,33 +417,41 @@ pub(crate) fn strip_misses(
         let dev = strips.developability_deg(us);
         let values = (0..n)
             .map(|k| {
-                let (a, b) = (strips.polyline(k, us), strips.polyline(k + 1, us));
-                (0..us.len())
-                    .map(|s| (dev[k][s], Some(us[s]), (a[s] + b[s]) * 0.5))
+                let s = strips.strips[k];
+                let uk = strips.restrict(s.range, us);
+                let (a, b) = (strips.polyline(s.a, &uk), strips.polyline(s.b, &uk));
+                (0..uk.len())
+                    .map(|t| (dev[k][t], Some(uk[t]), (a[t] + b[t]) * 0.5))
                     .collect()
             })
             .collect();
         per_figure.push(("strip_developability_deg", values));
     }
     if missed("closeness") {
-        let curves: Vec<Vec<Sampled>> = (0..strips.curves.len())
-            .map(|i| {
-                strips
-                    .polyline(i, us)
-                    .into_iter()
-                    .zip(us)
-                    .map(|(p, &u)| {
-                        (
-                            (surface.closest_point(&p).point - p).norm() / diag,
-                            Some(u),
-                            p,
-                        )
-                    })
-                    .collect()
+        // Each strip's two curves over its own range.
+        let side = |i: usize, uk: &[Real]| -> Vec<Sampled> {
+            strips
+                .polyline(i, uk)
+                .into_iter()
+                .zip(uk)
+                .map(|(p, &u)| {
+                    (
+                        (surface.closest_point(&p).point - p).norm() / diag,
+                        Some(u),
+                        p,
+                    )
+                })
+                .collect()
+        };
+        let values = strips
+            .strips
+            .iter()
+            .map(|s| {
+                let uk = strips.restrict(s.range, us);
+                let mut v = side(s.a, &uk);
+                v.extend(side(s.b, &uk));
+                v
             })
-            .collect();
-        let values = (0..n)
-            .map(|k| curves[k].iter().chain(&curves[k + 1]).copied().collect())
             .collect();
         per_figure.push(("closeness", values));
     }
@@ -457,7 +466,10 @@ pub(crate) fn strip_misses(
         if missed(figure) {
             let values = (0..n)
                 .map(|k| {
-                    let (a, b) = (strips.eval(k, 0.5).0, strips.eval(k + 1, 0.5).0);
+                    let s = strips.strips[k];
+                    let [u0, u1] = s.range;
+                    let u = 0.5 * (u0 + u1);
+                    let (a, b) = (strips.eval(s.a, u).0, strips.eval(s.b, u).0);
                     let v = fabricated.strips.get(k).map_or(Real::NAN, f);
                     vec![(v, None, (a + b) * 0.5)]
                 })

@@ -31,15 +31,21 @@ pub(crate) fn samples(basis: &UniformCubic, us: &[Real]) -> Vec<Sample> {
         .collect()
 }
 
-/// One row per sample of every curve (`curves` curves of `n` control points each), on the
-/// four control points the sample weighs.
-fn push_sample_rows(r: &mut Rows, curves: usize, n: usize, samples: &[Sample]) {
-    for i in 0..curves {
-        for s in samples {
-            let b: [Var; 4] = std::array::from_fn(|k| Var::Vertex((i * n + s.first + k) as u32));
-            r.push(&b);
-        }
+/// One row per curve sample `(i, s)` (curve `i` of curves with `n` control points each), on
+/// the four control points the sample weighs.
+fn push_sample_rows(r: &mut Rows, n: usize, points: &[(usize, Sample)]) {
+    for (i, s) in points {
+        let b: [Var; 4] = std::array::from_fn(|k| Var::Vertex((i * n + s.first + k) as u32));
+        r.push(&b);
     }
+}
+
+/// The curve samples `(i, s)` of `per_curve`: curve `i` at its parameters, curve after curve.
+fn curve_points(basis: &UniformCubic, per_curve: &[(usize, Vec<Real>)]) -> Vec<(usize, Sample)> {
+    per_curve
+        .iter()
+        .flat_map(|(i, us)| samples(basis, us).into_iter().map(move |s| (*i, s)))
+        .collect()
 }
 
 /// Point and first derivative of the curve whose control points start at vertex `base`.
@@ -62,17 +68,20 @@ pub(crate) fn point(vars: &Vars, base: usize, s: &Sample) -> (Vec3, Vec3) {
 /// are trilinear in the control points.
 pub struct Developability {
     n: usize,
-    strips: usize,
-    samples: Vec<Sample>,
+    /// Per row: the strip's two curves and the sample.
+    rows: Vec<(usize, usize, Sample)>,
 }
 
 impl Developability {
-    /// Rows for `curves − 1` strips of curves with `n` control points, at the samples `us`.
-    pub fn new(basis: UniformCubic, curves: usize, n: usize, us: &[Real]) -> Self {
+    /// Rows for the strips `(a, b, us)` between curves `a` and `b` (of `n` control points
+    /// each), at their own samples `us`.
+    pub fn new(basis: UniformCubic, n: usize, strips: &[(usize, usize, Vec<Real>)]) -> Self {
         Developability {
             n,
-            strips: curves.saturating_sub(1),
-            samples: samples(&basis, us),
+            rows: strips
+                .iter()
+                .flat_map(|(a, b, us)| samples(&basis, us).into_iter().map(move |s| (*a, *b, s)))
+                .collect(),
         }
     }
 }
@@ -86,15 +95,13 @@ impl ResidualFamily for Developability {
     }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
-        for i in 0..self.strips {
-            for s in &self.samples {
-                let mut blocks = [Var::Vertex(0); 8];
-                for k in 0..4 {
-                    blocks[k] = Var::Vertex((i * self.n + s.first + k) as u32);
-                    blocks[4 + k] = Var::Vertex(((i + 1) * self.n + s.first + k) as u32);
-                }
-                r.push(&blocks);
+        for (a, b, s) in &self.rows {
+            let mut blocks = [Var::Vertex(0); 8];
+            for k in 0..4 {
+                blocks[k] = Var::Vertex((a * self.n + s.first + k) as u32);
+                blocks[4 + k] = Var::Vertex((b * self.n + s.first + k) as u32);
             }
+            r.push(&blocks);
         }
         r
     }
@@ -102,28 +109,24 @@ impl ResidualFamily for Developability {
         1.0
     }
     fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
-        let ns = self.samples.len();
-        for i in 0..self.strips {
-            for (t, s) in self.samples.iter().enumerate() {
-                let row = i * ns + t;
-                let (a, da) = point(vars, i * self.n, s);
-                let (c, dc) = point(vars, (i + 1) * self.n, s);
-                let r = c - a;
-                let scale = r.norm() / (r.cross(&da).norm() * r.cross(&dc).norm());
-                let scale = if scale.is_finite() { scale } else { 0.0 };
-                // det[x, y, z] with x = a', y = r, z = c'.
-                let (x, y, z) = (da, r, dc);
-                res[row] = scale * x.dot(&y.cross(&z));
-                let (yz, zx, xy) = (y.cross(&z), z.cross(&x), x.cross(&y));
-                let j = &mut jac[24 * row..24 * row + 24];
-                for k in 0..4 {
-                    // Curve i: x = Σ d_k b, y = −Σ n_k b.
-                    let g = scale * (s.d[k] * yz - s.n[k] * zx);
-                    // Curve i + 1: y = Σ n_k b, z = Σ d_k b.
-                    let h = scale * (s.n[k] * zx + s.d[k] * xy);
-                    j[3 * k..3 * k + 3].copy_from_slice(g.as_slice());
-                    j[12 + 3 * k..15 + 3 * k].copy_from_slice(h.as_slice());
-                }
+        for (row, (ia, ib, s)) in self.rows.iter().enumerate() {
+            let (a, da) = point(vars, ia * self.n, s);
+            let (c, dc) = point(vars, ib * self.n, s);
+            let r = c - a;
+            let scale = r.norm() / (r.cross(&da).norm() * r.cross(&dc).norm());
+            let scale = if scale.is_finite() { scale } else { 0.0 };
+            // det[x, y, z] with x = a', y = r, z = c'.
+            let (x, y, z) = (da, r, dc);
+            res[row] = scale * x.dot(&y.cross(&z));
+            let (yz, zx, xy) = (y.cross(&z), z.cross(&x), x.cross(&y));
+            let j = &mut jac[24 * row..24 * row + 24];
+            for k in 0..4 {
+                // Curve i: x = Σ d_k b, y = −Σ n_k b.
+                let g = scale * (s.d[k] * yz - s.n[k] * zx);
+                // Curve i + 1: y = Σ n_k b, z = Σ d_k b.
+                let h = scale * (s.n[k] * zx + s.d[k] * xy);
+                j[3 * k..3 * k + 3].copy_from_slice(g.as_slice());
+                j[12 + 3 * k..15 + 3 * k].copy_from_slice(h.as_slice());
             }
         }
     }
@@ -137,35 +140,34 @@ pub struct Closeness<'a> {
     origin: Vec3,
     scale: Real,
     n: usize,
-    curves: usize,
-    samples: Vec<Sample>,
+    /// Curve and sample per row.
+    points: Vec<(usize, Sample)>,
     /// Closest point (solver units) and unit normal per curve sample.
     foot: Vec<(Vec3, Vec3)>,
     weight: Real,
 }
 
 impl<'a> Closeness<'a> {
-    /// Rows at the samples `us` of every curve; positions are solver units
-    /// (`world = origin + scale · local`).
+    /// Rows at the samples `us` of every curve `(i, us)` of `per_curve` (curves of `n`
+    /// control points); positions are solver units (`world = origin + scale · local`).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         surface: &'a dyn Surface,
         origin: Vec3,
         scale: Real,
         basis: UniformCubic,
-        curves: usize,
         n: usize,
-        us: &[Real],
+        per_curve: &[(usize, Vec<Real>)],
         weight: Real,
     ) -> Self {
+        let points = curve_points(&basis, per_curve);
         Closeness {
             surface,
             origin,
             scale,
             n,
-            curves,
-            samples: samples(&basis, us),
-            foot: vec![(Vec3::zeros(), Vec3::z()); curves * us.len()],
+            foot: vec![(Vec3::zeros(), Vec3::z()); points.len()],
+            points,
             weight,
         }
     }
@@ -177,33 +179,26 @@ impl ResidualFamily for Closeness<'_> {
     }
     fn rows(&self) -> Rows {
         let mut r = Rows::new();
-        push_sample_rows(&mut r, self.curves, self.n, &self.samples);
+        push_sample_rows(&mut r, self.n, &self.points);
         r
     }
     fn prepare(&mut self, vars: &mut Vars) {
-        let ns = self.samples.len();
-        for i in 0..self.curves {
-            for (t, s) in self.samples.iter().enumerate() {
-                let p = point(vars, i * self.n, s).0;
-                let c = self.surface.closest_point(&(self.origin + p * self.scale));
-                self.foot[i * ns + t] = ((c.point - self.origin) / self.scale, c.normal);
-            }
+        for (row, (i, s)) in self.points.iter().enumerate() {
+            let p = point(vars, i * self.n, s).0;
+            let c = self.surface.closest_point(&(self.origin + p * self.scale));
+            self.foot[row] = ((c.point - self.origin) / self.scale, c.normal);
         }
     }
     fn weight(&self, _iteration: usize) -> Real {
         self.weight
     }
     fn evaluate(&self, vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
-        let ns = self.samples.len();
-        for i in 0..self.curves {
-            for (t, s) in self.samples.iter().enumerate() {
-                let row = i * ns + t;
-                let (q, nq) = self.foot[row];
-                res[row] = nq.dot(&(point(vars, i * self.n, s).0 - q));
-                for k in 0..4 {
-                    let g = s.n[k] * nq;
-                    jac[12 * row + 3 * k..12 * row + 3 * k + 3].copy_from_slice(g.as_slice());
-                }
+        for (row, (i, s)) in self.points.iter().enumerate() {
+            let (q, nq) = self.foot[row];
+            res[row] = nq.dot(&(point(vars, i * self.n, s).0 - q));
+            for k in 0..4 {
+                let g = s.n[k] * nq;
+                jac[12 * row + 3 * k..12 * row + 3 * k + 3].copy_from_slice(g.as_slice());
             }
         }
     }
@@ -284,8 +279,8 @@ pub struct NormalHold<'a> {
     origin: Vec3,
     scale: Real,
     n: usize,
-    curves: usize,
-    samples: Vec<Sample>,
+    /// Curve and sample per row (of each kind).
+    points: Vec<(usize, Sample)>,
     /// Row directions per curve sample: `√k_n n_q` and `√k_a n_q × t`.
     dirs: Vec<[Vec3; 2]>,
     /// Weight as `f64` bits (zero: off), set by the solve when the projection steps begin.
@@ -294,28 +289,27 @@ pub struct NormalHold<'a> {
 }
 
 impl<'a> NormalHold<'a> {
-    /// Rows at the samples `us` of every curve (solver units as for [`Closeness`]), with
-    /// `normal` and `across` the stiffnesses `k_n` and `k_a`; off.
+    /// Rows at the curve samples of `per_curve` (as for [`Closeness`], in its solver units),
+    /// with `normal` and `across` the stiffnesses `k_n` and `k_a`; off.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         surface: &'a dyn Surface,
         origin: Vec3,
         scale: Real,
         basis: UniformCubic,
-        curves: usize,
         n: usize,
-        us: &[Real],
+        per_curve: &[(usize, Vec<Real>)],
         normal: Real,
         across: Real,
     ) -> Self {
+        let points = curve_points(&basis, per_curve);
         NormalHold {
             surface,
             origin,
             scale,
             n,
-            curves,
-            samples: samples(&basis, us),
-            dirs: vec![[Vec3::zeros(); 2]; curves * us.len()],
+            dirs: vec![[Vec3::zeros(); 2]; points.len()],
+            points,
             on: Default::default(),
             stiffness: [normal.max(0.0).sqrt(), across.max(0.0).sqrt()],
         }
@@ -333,40 +327,34 @@ impl ResidualFamily for NormalHold<'_> {
         let mut r = Rows::new();
         // Normal rows, then across rows.
         for _ in 0..2 {
-            push_sample_rows(&mut r, self.curves, self.n, &self.samples);
+            push_sample_rows(&mut r, self.n, &self.points);
         }
         r
     }
     fn prepare(&mut self, vars: &mut Vars) {
-        let ns = self.samples.len();
-        for i in 0..self.curves {
-            for (t, s) in self.samples.iter().enumerate() {
-                let (p, d) = point(vars, i * self.n, s);
-                let nq = self
-                    .surface
-                    .closest_point(&(self.origin + p * self.scale))
-                    .normal;
-                let across = nq.cross(&d).try_normalize(0.0).unwrap_or_else(Vec3::zeros);
-                self.dirs[i * ns + t] = [self.stiffness[0] * nq, self.stiffness[1] * across];
-            }
+        for (row, (i, s)) in self.points.iter().enumerate() {
+            let (p, d) = point(vars, i * self.n, s);
+            let nq = self
+                .surface
+                .closest_point(&(self.origin + p * self.scale))
+                .normal;
+            let across = nq.cross(&d).try_normalize(0.0).unwrap_or_else(Vec3::zeros);
+            self.dirs[row] = [self.stiffness[0] * nq, self.stiffness[1] * across];
         }
     }
     fn weight(&self, _iteration: usize) -> Real {
         Real::from_bits(self.on.load(std::sync::atomic::Ordering::Relaxed))
     }
     fn evaluate(&self, _vars: &Vars, res: &mut [Real], jac: &mut [Real]) {
-        let ns = self.samples.len();
-        let half = self.curves * ns;
+        let half = self.points.len();
         for (kind, block) in [0usize, 1].iter().map(|&k| (k, k * half)) {
-            for i in 0..self.curves {
-                for (t, s) in self.samples.iter().enumerate() {
-                    let row = block + i * ns + t;
-                    res[row] = 0.0;
-                    let dir = self.dirs[i * ns + t][kind];
-                    for k in 0..4 {
-                        let g = s.n[k] * dir;
-                        jac[12 * row + 3 * k..12 * row + 3 * k + 3].copy_from_slice(g.as_slice());
-                    }
+            for (t, (_, s)) in self.points.iter().enumerate() {
+                let row = block + t;
+                res[row] = 0.0;
+                let dir = self.dirs[t][kind];
+                for k in 0..4 {
+                    let g = s.n[k] * dir;
+                    jac[12 * row + 3 * k..12 * row + 3 * k + 3].copy_from_slice(g.as_slice());
                 }
             }
         }

@@ -5,8 +5,8 @@
 //! last corner is `(0, 1)`), and every quad across an edge continues the grid. A row is the
 //! vertices of equal `j` in order of `i`, a column those of equal `i`.
 
-use super::init::{StripInitError, fit_curve};
-use super::{MIN_CONTROL_POINTS, StripModel};
+use super::init::{StripInitError, fit_curve, fit_curve_over};
+use super::{MIN_CONTROL_POINTS, Strip, StripModel};
 use crate::math::Real;
 use crate::mesh::PolyMesh;
 use serde::{Deserialize, Serialize};
@@ -21,6 +21,19 @@ pub enum Along {
     Rows,
     /// The lines across them.
     Columns,
+}
+
+/// How much of a quad mesh the strips start on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Cover {
+    /// Its largest block of whole quads, every strip over the whole parameter range
+    /// ([`from_block`]).
+    #[default]
+    Block,
+    /// Every quad: each unbroken run of quads between two lines is a strip over its own
+    /// parameter range ([`from_runs`]).
+    All,
 }
 
 /// Grid label `(i, j)` of every vertex of a quad mesh (`None` for a vertex no face uses), found by walking from face 0 across
@@ -276,6 +289,113 @@ pub fn largest_block(
     Ok(block)
 }
 
+/// One curve of a quad mesh's strips: an unbroken run of a vertex line.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LineRun {
+    /// Grid label across the lines.
+    pub line: i64,
+    /// Grid positions along the line of the run's first and last vertex.
+    pub span: [i64; 2],
+    /// The vertices in order along it.
+    pub vertices: Vec<usize>,
+}
+
+/// One strip of a quad mesh: an unbroken run of quads between two neighbouring lines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QuadRun {
+    /// The runs (indices into the [`LineRun`] list) of its two lines, the lower label first.
+    pub runs: [usize; 2],
+    /// Grid positions along the lines of its first and last ruling (quads `from..to`).
+    pub span: [i64; 2],
+}
+
+/// The strips of a labelled quad mesh along `along`: every unbroken run of each vertex line
+/// (a line broken by a notch or a hole is two runs), and every unbroken run of quads between
+/// two neighbouring lines, which lies within one run of each. Every quad of the mesh is in
+/// exactly one quad run.
+pub fn runs(
+    mesh: &PolyMesh,
+    labels: &[Option<[i64; 2]>],
+    along: Along,
+) -> Result<(Vec<LineRun>, Vec<QuadRun>), StripInitError> {
+    let (pos, line) = match along {
+        Along::Rows => (0, 1),
+        Along::Columns => (1, 0),
+    };
+    let edges = mesh.edge_faces();
+    let mut by_line: std::collections::BTreeMap<i64, Vec<(i64, usize)>> = Default::default();
+    for (v, l) in labels.iter().enumerate() {
+        let Some(l) = l else { continue };
+        by_line.entry(l[line]).or_default().push((l[pos], v));
+    }
+    let mut line_runs: Vec<LineRun> = Vec::new();
+    for (&label, vs) in by_line.iter_mut() {
+        vs.sort_unstable();
+        let mut start = 0;
+        for k in 1..=vs.len() {
+            let broken = k == vs.len() || {
+                let ((p, a), (q, b)) = (vs[k - 1], vs[k]);
+                q != p + 1 || !edges.contains_key(&(a.min(b), a.max(b)))
+            };
+            if broken {
+                if k - start >= 2 {
+                    line_runs.push(LineRun {
+                        line: label,
+                        span: [vs[start].0, vs[k - 1].0],
+                        vertices: vs[start..k].iter().map(|&(_, v)| v).collect(),
+                    });
+                }
+                start = k;
+            }
+        }
+    }
+    // The quads by their lower corner's label: (across, along) → present.
+    let mut cells: std::collections::BTreeMap<i64, Vec<i64>> = Default::default();
+    for f in &mesh.faces {
+        let l: Vec<[i64; 2]> = f.iter().filter_map(|&v| labels[v]).collect();
+        let lo = |c: usize| l.iter().map(|x| x[c]).min().unwrap_or(0);
+        cells.entry(lo(line)).or_default().push(lo(pos));
+    }
+    let run_at = |label: i64, p: i64| {
+        line_runs
+            .iter()
+            .position(|r| r.line == label && r.span[0] <= p && p <= r.span[1])
+    };
+    let mut quad_runs = Vec::new();
+    for (&across, ps) in cells.iter_mut() {
+        ps.sort_unstable();
+        ps.dedup();
+        let mut start = 0;
+        for k in 1..=ps.len() {
+            if k < ps.len() && ps[k] == ps[k - 1] + 1 {
+                continue;
+            }
+            let span = [ps[start], ps[k - 1] + 1];
+            let found = [across, across + 1]
+                .map(|l| run_at(l, span[0]).filter(|&r| line_runs[r].span[1] >= span[1]));
+            let [Some(a), Some(b)] = found else {
+                return Err(StripInitError::Grid(format!(
+                    "the quads at grid positions {}..{} between lines {across} and {} have no \
+                     unbroken mesh edges along one of their sides; the mesh is no grid of quads \
+                     there",
+                    span[0],
+                    span[1],
+                    across + 1
+                )));
+            };
+            quad_runs.push(QuadRun { runs: [a, b], span });
+            start = k;
+        }
+    }
+    if quad_runs.is_empty() {
+        return Err(StripInitError::Grid(
+            "no two neighbouring lines of the quad mesh share a quad, so no strip runs between them"
+                .into(),
+        ));
+    }
+    Ok((line_runs, quad_runs))
+}
+
 /// An initial strip model from a quad mesh and how much of it the strips cover.
 #[derive(Debug, Clone)]
 pub struct QuadStart {
@@ -285,11 +405,85 @@ pub struct QuadStart {
     pub quads: [usize; 2],
 }
 
+/// The initial strip model of a quad mesh: every unbroken run of a line of `along`
+/// ([`runs`]) is a curve, every unbroken run of quads between two lines a strip over its own
+/// range, so the strips start on every quad of the mesh. All curves share one uniform basis
+/// over the mesh's whole extent along the lines, with `control` control points, grid position
+/// `p` at parameter `(p − p_min) / (p_max − p_min)` (the mesh's cross lines are the rulings of
+/// the initial strips). Each run is fitted over its own range; control points whose support
+/// misses it are copies of the nearest fitted one (they take no part in the model).
+pub fn from_runs(
+    mesh: &PolyMesh,
+    along: Along,
+    control: usize,
+) -> Result<QuadStart, StripInitError> {
+    let labels = label_quads(mesh)?;
+    let (line_runs, quad_runs) = runs(mesh, &labels, along)?;
+    let pos = match along {
+        Along::Rows => 0,
+        Along::Columns => 1,
+    };
+    let p0 = line_runs.iter().map(|r| r.span[0]).min().unwrap_or(0);
+    let p1 = line_runs.iter().map(|r| r.span[1]).max().unwrap_or(1);
+    let width = (p1 - p0).max(1) as Real;
+    let at = |p: i64| (p - p0) as Real / width;
+    let control = control.max(MIN_CONTROL_POINTS);
+    // Only runs that bound a strip become curves.
+    let mut curve_of = vec![None; line_runs.len()];
+    let mut curves = Vec::new();
+    for (r, run) in line_runs.iter().enumerate() {
+        if !quad_runs.iter().any(|q| q.runs.contains(&r)) {
+            continue;
+        }
+        let (pts, ts): (Vec<_>, Vec<Real>) = run
+            .vertices
+            .iter()
+            .map(|&v| (mesh.vertices[v], at(labels[v].expect("on a line")[pos])))
+            .unzip();
+        curve_of[r] = Some(curves.len());
+        curves.push(fit_curve_over(
+            &pts,
+            &ts,
+            control,
+            [at(run.span[0]), at(run.span[1])],
+        ));
+    }
+    let strips = quad_runs
+        .iter()
+        .map(|q| Strip {
+            a: curve_of[q.runs[0]].expect("a strip's run"),
+            b: curve_of[q.runs[1]].expect("a strip's run"),
+            range: [at(q.span[0]), at(q.span[1])],
+        })
+        .collect();
+    let quads = quad_runs
+        .iter()
+        .map(|q| (q.span[1] - q.span[0]) as usize)
+        .sum();
+    Ok(QuadStart {
+        model: StripModel { curves, strips },
+        quads: [quads, mesh.faces.len()],
+    })
+}
+
+/// The initial strip model of a quad mesh's lines `along`, covering `cover` of it.
+pub fn from_quad_lines(
+    mesh: &PolyMesh,
+    along: Along,
+    control: usize,
+    cover: Cover,
+) -> Result<QuadStart, StripInitError> {
+    match cover {
+        Cover::Block => from_block(mesh, along, control),
+        Cover::All => from_runs(mesh, along, control),
+    }
+}
+
 /// The initial strip model of a quad mesh: the lines of `along` of its largest block of whole
 /// quads ([`largest_block`]), each fitted with `control` control points, the vertex at position
 /// `p` of the block's span `[p0, p1]` at parameter `(p − p0) / (p1 − p0)`: the mesh's cross
 /// lines are the rulings of the initial strips.
-pub fn from_quad_lines(
+pub fn from_block(
     mesh: &PolyMesh,
     along: Along,
     control: usize,
@@ -319,7 +513,7 @@ pub fn from_quad_lines(
         .collect();
     let quads = (block.lines[1] - block.lines[0]) * (p1 - p0) as usize;
     Ok(QuadStart {
-        model: StripModel { curves },
+        model: StripModel::full(curves),
         quads: [quads, mesh.faces.len()],
     })
 }
@@ -359,7 +553,7 @@ mod tests {
             let y = m.vertices[r[0]].y;
             assert!(r.iter().all(|&v| m.vertices[v].y == y));
         }
-        let s = from_quad_lines(&m, Along::Columns, 6).unwrap();
+        let s = from_block(&m, Along::Columns, 6).unwrap();
         assert_eq!(s.model.curves.len(), 6);
         assert_eq!(s.model.control_count(), 6);
         assert_eq!(s.quads, [15, 15]);
@@ -379,7 +573,7 @@ mod tests {
         assert_eq!(lens, vec![4, 5, 6, 6]);
         // The largest block of whole quads: vertex rows 1..=3 over columns 0..=4 (8 quads;
         // rows 0..=2 over columns 2..=5 have 6).
-        let s = from_quad_lines(&m, Along::Rows, 4).unwrap();
+        let s = from_block(&m, Along::Rows, 4).unwrap();
         assert_eq!(s.quads, [8, 12]);
         assert_eq!(s.model.curves.len(), 3);
     }
@@ -388,14 +582,14 @@ mod tests {
     fn where_the_quads_are_no_grid_the_error_names_it() {
         // A notch in the middle of a row.
         let m = grid(1, 5, &[(0, 2)]);
-        let e = from_quad_lines(&m, Along::Rows, 4).unwrap_err().to_string();
+        let e = from_block(&m, Along::Rows, 4).unwrap_err().to_string();
         assert!(e.contains("not connected to face 0"), "{e}");
         let m = grid(2, 5, &[(0, 2)]);
-        let e = from_quad_lines(&m, Along::Rows, 4).unwrap_err().to_string();
+        let e = from_block(&m, Along::Rows, 4).unwrap_err().to_string();
         assert!(e.contains("breaks between vertex"), "{e}");
         // A hole of one quad keeps its lines whole.
         let m = grid(3, 3, &[(1, 1)]);
-        let e = from_quad_lines(&m, Along::Rows, 4).unwrap_err().to_string();
+        let e = from_block(&m, Along::Rows, 4).unwrap_err().to_string();
         assert!(e.contains("is missing between lines"), "{e}");
         // A triangle.
         let mut m = grid(2, 2, &[]);
@@ -413,5 +607,46 @@ mod tests {
         }
         let e = label_quads(&m).unwrap_err().to_string();
         assert!(e.contains("reached both at grid position"), "{e}");
+    }
+
+    #[test]
+    fn runs_cover_every_quad_each_strip_over_its_own_range() {
+        // The staircase: rows of 3, 5 and 4 quads (columns 2..5, 0..5, 0..4).
+        let m = grid(3, 5, &[(0, 0), (0, 1), (2, 4)]);
+        let s = from_quad_lines(&m, Along::Rows, 8, Cover::All).unwrap();
+        assert_eq!(s.quads, [12, 12]);
+        let model = &s.model;
+        assert_eq!((model.curves.len(), model.strips()), (4, 3));
+        let mut ranges: Vec<[Real; 2]> = model.strips.iter().map(|t| t.range).collect();
+        ranges.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+        assert_eq!(ranges, vec![[0.0, 0.8], [0.0, 1.0], [0.4, 1.0]]);
+        // The curves pass through the mesh's vertices at their grid parameters.
+        for t in &model.strips {
+            for u in [t.range[0], t.range[1]] {
+                let (a, b) = (model.eval(t.a, u).0, model.eval(t.b, u).0);
+                let x = 5.0 * u;
+                assert!(
+                    (a.x - x).abs() < 1e-6 && (b.x - x).abs() < 1e-6,
+                    "{a} {b} at {u}"
+                );
+                assert!(((b - a).norm() - (1.0 + (0.1 * x).powi(2)).sqrt()).abs() < 1e-6);
+            }
+        }
+        // A hole: the row pair around it is two strips; a notch: the row is two curves.
+        let s = from_quad_lines(&grid(3, 3, &[(1, 1)]), Along::Rows, 6, Cover::All).unwrap();
+        assert_eq!(
+            (s.quads, s.model.strips(), s.model.curves.len()),
+            ([8, 8], 4, 4)
+        );
+        let s = from_quad_lines(&grid(2, 5, &[(0, 2)]), Along::Rows, 6, Cover::All).unwrap();
+        assert_eq!(
+            (s.quads, s.model.strips(), s.model.curves.len()),
+            ([9, 9], 3, 4)
+        );
+        s.model.check_strips().unwrap();
+        // A mesh whose strips all run over the whole range gives the plain model.
+        let full = from_quad_lines(&grid(3, 5, &[]), Along::Rows, 8, Cover::All).unwrap();
+        let block = from_quad_lines(&grid(3, 5, &[]), Along::Rows, 8, Cover::Block).unwrap();
+        assert_eq!(full.model, block.model);
     }
 }

@@ -15,23 +15,39 @@ const SECTION_SAMPLES_PER_CONTROL: usize = 4;
 /// `pts` at parameters `ts` (in `[0, 1]`), with a small second-difference term that keeps the
 /// end control points determined.
 pub fn fit_curve(pts: &[Vec3], ts: &[Real], control: usize) -> Vec<Vec3> {
+    fit_curve_over(pts, ts, control, [0.0, 1.0])
+}
+
+/// [`fit_curve`] over the parameters `range` only (the points `pts` lie in it): the control
+/// points shaping the curve there are fitted, the others are copies of the nearest fitted one.
+pub fn fit_curve_over(pts: &[Vec3], ts: &[Real], control: usize, range: [Real; 2]) -> Vec<Vec3> {
     let n = control.max(MIN_CONTROL_POINTS);
     let basis = UniformCubic::new(0.0, 1.0, n - 3);
-    let mut a = nalgebra::DMatrix::<Real>::zeros(n, n);
-    let mut rhs = nalgebra::DMatrix::<Real>::zeros(n, 3);
+    let active = super::controls_over(n, range);
+    let (lo, hi) = (active.start, active.end);
+    let m = hi - lo;
+    let mut a = nalgebra::DMatrix::<Real>::zeros(m, m);
+    let mut rhs = nalgebra::DMatrix::<Real>::zeros(m, 3);
     for (p, &t) in pts.iter().zip(ts) {
         let (first, w) = basis.eval(t);
+        let at = |k: usize| (first + k).checked_sub(lo).filter(|&x| x < m);
         for k in 0..4 {
+            let Some(x) = at(k) else { continue };
             for l in 0..4 {
-                a[(first + k, first + l)] += w[0][k] * w[0][l];
+                if let Some(y) = at(l) {
+                    a[(x, y)] += w[0][k] * w[0][l];
+                }
             }
             for c in 0..3 {
-                rhs[(first + k, c)] += w[0][k] * p[c];
+                rhs[(x, c)] += w[0][k] * p[c];
             }
         }
     }
-    let lambda = 1e-9 * pts.len() as Real / n as Real;
-    for j in 1..n - 1 {
+    // Over a part of the range, the end spans hold few points and a control point there
+    // weighs little on them: a firmer second difference keeps it from chasing their noise.
+    let firm = if m == n { 1e-9 } else { 1e-2 };
+    let lambda = firm * pts.len() as Real / m as Real;
+    for j in 1..m - 1 {
         let idx = [j - 1, j, j + 1];
         let coef = [1.0, -2.0, 1.0];
         for x in 0..3 {
@@ -43,9 +59,12 @@ pub fn fit_curve(pts: &[Vec3], ts: &[Real], control: usize) -> Vec<Vec3> {
     let solved = a
         .cholesky()
         .map(|c| c.solve(&rhs))
-        .unwrap_or_else(|| nalgebra::DMatrix::zeros(n, 3));
+        .unwrap_or_else(|| nalgebra::DMatrix::zeros(m, 3));
     (0..n)
-        .map(|j| Vec3::new(solved[(j, 0)], solved[(j, 1)], solved[(j, 2)]))
+        .map(|j| {
+            let r = j.clamp(lo, hi - 1) - lo;
+            Vec3::new(solved[(r, 0)], solved[(r, 1)], solved[(r, 2)])
+        })
         .collect()
 }
 
@@ -150,7 +169,7 @@ pub fn from_sections_within(
             offset: h,
         });
     }
-    Ok((StripModel { curves }, planes))
+    Ok((StripModel::full(curves), planes))
 }
 
 /// A root of `f` on `[a, b]`: the first sign change on a fine scan, refined by bisection.
@@ -203,5 +222,5 @@ pub fn from_grid_rows(mesh: &PolyMesh, control: usize) -> Result<StripModel, Str
             fit_curve(row, &ts, control.max(MIN_CONTROL_POINTS))
         })
         .collect();
-    Ok(StripModel { curves })
+    Ok(StripModel::full(curves))
 }

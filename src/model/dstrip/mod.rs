@@ -12,6 +12,7 @@
 pub mod families;
 pub mod grid;
 pub mod init;
+pub mod sampled;
 
 use crate::math::{Real, Vec3};
 use crate::quality::Stats;
@@ -19,7 +20,7 @@ use crate::solver::engine::{self, Engine, ResidualFamily};
 use crate::solver::fairness::Fairness;
 use crate::surfaces::Surface;
 use crate::surfaces::bspline::UniformCubic;
-use families::{Closeness, Developability, NormalHold, PlanarCurves, fairness_triples};
+use families::{Closeness, Developability, NormalHold, PlanarCurves};
 
 /// The figures a D-strip run reports (tolerances may name these).
 pub const REPORTED_FIGURES: &[&str] = &[
@@ -45,11 +46,28 @@ impl crate::model::kind::Declared for Dstrip {
 /// Fewest control points per curve (one span).
 pub const MIN_CONTROL_POINTS: usize = 4;
 
-/// A D-strip model: control points of every curve, curve after curve.
+/// One strip of a model: the ruled surface between curves `a` and `b` over the parameters
+/// `u ∈ [range[0], range[1]]` of the curves' common basis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Strip {
+    /// The first boundary curve.
+    pub a: usize,
+    /// The second boundary curve.
+    pub b: usize,
+    /// First and last parameter, `0 ≤ range[0] < range[1] ≤ 1`.
+    pub range: [Real; 2],
+}
+
+/// A D-strip model: control points of every curve, curve after curve, all over one uniform
+/// cubic basis on `u ∈ [0, 1]`, and the strips between them, each over its own parameter
+/// range. A curve is *active* over the hull of its strips' ranges; control points whose
+/// support misses it take no part (they are held in a solve).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StripModel {
     /// `curves[i][j]` is the control point `b_ij`; every curve has the same count (≥ 4).
     pub curves: Vec<Vec<Vec3>>,
+    /// The strips, in order; see [`StripModel::full`] for the plain model.
+    pub strips: Vec<Strip>,
 }
 
 /// A plane `n · x = d` a curve must lie in (a floor slab).
@@ -63,21 +81,104 @@ pub struct CurvePlane {
     pub offset: Real,
 }
 
+/// Parameters closer than this (relative to `[0, 1]`) are one.
+const SAME_PARAMETER: Real = 1e-9;
+
 impl StripModel {
+    /// The plain model: strip `i` between curves `i` and `i + 1` over the whole range.
+    pub fn full(curves: Vec<Vec<Vec3>>) -> StripModel {
+        let strips = (1..curves.len())
+            .map(|i| Strip {
+                a: i - 1,
+                b: i,
+                range: [0.0, 1.0],
+            })
+            .collect();
+        StripModel { curves, strips }
+    }
+
     /// Control points per curve.
     pub fn control_count(&self) -> usize {
         self.curves.first().map_or(0, Vec::len)
     }
 
-    /// Number of strips (curves − 1).
+    /// Number of strips.
     pub fn strips(&self) -> usize {
-        self.curves.len().saturating_sub(1)
+        self.strips.len()
     }
 
     /// The B-spline basis of every curve: `u ∈ [0, 1]`, `control_count − 3` spans
     /// (`γ = spans`).
     pub fn basis(&self) -> UniformCubic {
         UniformCubic::new(0.0, 1.0, self.control_count().saturating_sub(3).max(1))
+    }
+
+    /// The parameter range over which curve `i` is active: the hull of its strips' ranges
+    /// (`None` for a curve of no strip).
+    pub fn curve_range(&self, i: usize) -> Option<[Real; 2]> {
+        self.strips
+            .iter()
+            .filter(|s| s.a == i || s.b == i)
+            .map(|s| s.range)
+            .reduce(|x, y| [x[0].min(y[0]), x[1].max(y[1])])
+    }
+
+    /// The control points of a curve that shape it over `range`.
+    pub fn controls(&self, range: [Real; 2]) -> std::ops::Range<usize> {
+        controls_over(self.control_count(), range)
+    }
+
+    /// The parameters of `us` (ascending, in `[0, 1]`) within `range`: its ends, and those of
+    /// `us` strictly between them. For the whole range and `us` from
+    /// [`Self::sample_parameters`] (or any list from 0 to 1) that is `us` itself.
+    pub fn restrict(&self, range: [Real; 2], us: &[Real]) -> Vec<Real> {
+        let [u0, u1] = range;
+        let mut out = vec![u0];
+        out.extend(
+            us.iter()
+                .copied()
+                .filter(|&u| u > u0 + SAME_PARAMETER && u < u1 - SAME_PARAMETER),
+        );
+        out.push(u1);
+        out
+    }
+
+    /// Per strip pair `(below, above)` sharing a curve (`below.b == above.a`) with a common
+    /// range: the strip indices and the common range, curve after curve.
+    pub fn across_pairs(&self) -> Vec<(usize, usize, [Real; 2])> {
+        let mut out = Vec::new();
+        for c in 0..self.curves.len() {
+            for (k, s) in self.strips.iter().enumerate().filter(|(_, s)| s.b == c) {
+                for (l, t) in self.strips.iter().enumerate().filter(|(_, t)| t.a == c) {
+                    let common = [s.range[0].max(t.range[0]), s.range[1].min(t.range[1])];
+                    if common[0] + SAME_PARAMETER < common[1] {
+                        out.push((k, l, common));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Whether the strips are well formed: curves that exist, two different ones per strip,
+    /// a non-empty range inside `[0, 1]`.
+    pub fn check_strips(&self) -> Result<(), String> {
+        let nc = self.curves.len();
+        for (k, s) in self.strips.iter().enumerate() {
+            if s.a >= nc || s.b >= nc || s.a == s.b {
+                return Err(format!(
+                    "strip {k} joins curves {} and {} of {nc}; a strip needs two different curves of the model",
+                    s.a, s.b
+                ));
+            }
+            let [u0, u1] = s.range;
+            if !(0.0 <= u0 && u0 + SAME_PARAMETER < u1 && u1 <= 1.0) {
+                return Err(format!(
+                    "strip {k} runs over the parameters {u0}..{u1}; give a non-empty range inside [0, 1]"
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Point and first derivative of curve `i` at `u`.
@@ -108,48 +209,65 @@ impl StripModel {
             .collect()
     }
 
-    /// Strip developability (DESIGN section 4) in degrees at every sample `us` of every strip,
-    /// strip after strip: the angle between `r × p_i'(u)` and `r × p_{i+1}'(u)`,
-    /// `r = p_{i+1}(u) − p_i(u)`.
-    pub fn developability_deg(&self, us: &[Real]) -> Vec<Vec<Real>> {
+    /// Strip developability (DESIGN section 4) in degrees of strip `k` at the parameters `us`:
+    /// the angle between `r × a'(u)` and `r × b'(u)`, `r = b(u) − a(u)`.
+    pub fn strip_developability_deg(&self, k: usize, us: &[Real]) -> Vec<Real> {
         let b = self.basis();
-        (0..self.strips())
-            .map(|i| {
-                us.iter()
-                    .map(|&u| {
-                        let (a, da) = eval_curve(&b, &self.curves[i], u);
-                        let (c, dc) = eval_curve(&b, &self.curves[i + 1], u);
-                        let r = c - a;
-                        let (na, nc) = (r.cross(&da), r.cross(&dc));
-                        na.cross(&nc).norm().atan2(na.dot(&nc)).to_degrees()
-                    })
-                    .collect()
+        let s = self.strips[k];
+        us.iter()
+            .map(|&u| {
+                let (a, da) = eval_curve(&b, &self.curves[s.a], u);
+                let (c, dc) = eval_curve(&b, &self.curves[s.b], u);
+                let r = c - a;
+                let (na, nc) = (r.cross(&da), r.cross(&dc));
+                na.cross(&nc).norm().atan2(na.dot(&nc)).to_degrees()
             })
             .collect()
     }
 
-    /// Closeness (DESIGN section 4) of the curve samples `us`: distance to `surface` over its
-    /// bbox diagonal.
+    /// Strip developability in degrees of every strip, strip after strip, at the parameters
+    /// of `us` within its range ([`Self::restrict`]).
+    pub fn developability_deg(&self, us: &[Real]) -> Vec<Vec<Real>> {
+        (0..self.strips())
+            .map(|k| self.strip_developability_deg(k, &self.restrict(self.strips[k].range, us)))
+            .collect()
+    }
+
+    /// Every active curve `(i, parameters)`: the parameters of `us` within its active range.
+    pub fn curve_parameters(&self, us: &[Real]) -> Vec<(usize, Vec<Real>)> {
+        (0..self.curves.len())
+            .filter_map(|i| self.curve_range(i).map(|r| (i, self.restrict(r, us))))
+            .collect()
+    }
+
+    /// Closeness (DESIGN section 4) of the curve samples `us` (within each curve's active
+    /// range): distance to `surface` over its bbox diagonal.
     pub fn closeness(&self, surface: &dyn Surface, us: &[Real]) -> Vec<Real> {
         let diag = surface.bbox().diagonal();
-        (0..self.curves.len())
-            .flat_map(|i| self.polyline(i, us))
+        self.curve_parameters(us)
+            .into_iter()
+            .flat_map(|(i, u)| self.polyline(i, &u))
             .map(|p| (surface.closest_point(&p).point - p).norm() / diag)
             .collect()
     }
 
-    /// Fairness (DESIGN section 4) of the sampled model, along the curves and across them
-    /// (the polylines through corresponding samples), `|a − 2b + c|` over the mean spacing.
+    /// Fairness (DESIGN section 4) of the sampled model, along the curves (over their active
+    /// ranges) and across them (the polylines through corresponding samples of two strips that
+    /// share a curve, over their common range), `|a − 2b + c|` over the mean spacing.
     pub fn fairness(&self, us: &[Real]) -> Vec<Real> {
-        let rows: Vec<Vec<Vec3>> = (0..self.curves.len())
-            .map(|i| self.polyline(i, us))
+        let rows: Vec<Vec<Vec3>> = self
+            .curve_parameters(us)
+            .into_iter()
+            .map(|(i, u)| self.polyline(i, &u))
             .collect();
         let mut spacing = Vec::new();
         for r in &rows {
             spacing.extend(r.windows(2).map(|w| (w[1] - w[0]).norm()));
         }
-        for w in rows.windows(2) {
-            spacing.extend(w[0].iter().zip(&w[1]).map(|(a, b)| (b - a).norm()));
+        for s in &self.strips {
+            let u = self.restrict(s.range, us);
+            let (a, b) = (self.polyline(s.a, &u), self.polyline(s.b, &u));
+            spacing.extend(a.iter().zip(&b).map(|(a, b)| (b - a).norm()));
         }
         let mean = spacing.iter().sum::<Real>() / spacing.len().max(1) as Real;
         let mut out = Vec::new();
@@ -159,9 +277,56 @@ impl StripModel {
                     .map(|w| (w[0] - 2.0 * w[1] + w[2]).norm() / mean),
             );
         }
-        for w in rows.windows(3) {
-            for ((a, b), c) in w[0].iter().zip(&w[1]).zip(&w[2]) {
+        for (k, l, common) in self.across_pairs() {
+            let u = self.restrict(common, us);
+            let (s, t) = (self.strips[k], self.strips[l]);
+            let (a, b, c) = (
+                self.polyline(s.a, &u),
+                self.polyline(s.b, &u),
+                self.polyline(t.b, &u),
+            );
+            for ((a, b), c) in a.iter().zip(&b).zip(&c) {
                 out.push((a - 2.0 * b + c).norm() / mean);
+            }
+        }
+        out
+    }
+
+    /// Fairness of the control net as triples for [`crate::solver::fairness::Fairness`] (vertex
+    /// `i · n + j` is `b_ij`): second differences along every curve over its active control
+    /// points, and across the curves (control points of equal index) of two strips sharing a
+    /// curve, over the control points of their common range.
+    pub fn fairness_triples(&self) -> Vec<[usize; 3]> {
+        let n = self.control_count();
+        let mut t = Vec::new();
+        for i in 0..self.curves.len() {
+            let Some(range) = self.curve_range(i) else {
+                continue;
+            };
+            let c = self.controls(range);
+            for j in c.start + 1..c.end.saturating_sub(1) {
+                t.push([i * n + j - 1, i * n + j, i * n + j + 1]);
+            }
+        }
+        for (k, l, common) in self.across_pairs() {
+            let (s, u) = (self.strips[k], self.strips[l]);
+            for j in self.controls(common) {
+                t.push([s.a * n + j, s.b * n + j, u.b * n + j]);
+            }
+        }
+        t
+    }
+
+    /// Per control point (`i · n + j`), whether it takes no part in the model: its support
+    /// misses its curve's active range.
+    pub fn inactive_controls(&self) -> Vec<bool> {
+        let n = self.control_count();
+        let mut out = vec![true; self.curves.len() * n];
+        for i in 0..self.curves.len() {
+            if let Some(range) = self.curve_range(i) {
+                for j in self.controls(range) {
+                    out[i * n + j] = false;
+                }
             }
         }
         out
@@ -179,65 +344,100 @@ impl StripModel {
         ]
     }
 
-    /// Design by subdivision (the paper's Figure 8): one curve inserted between every two
-    /// (the four-point rule across, so the old curves stay as they are), and every curve's
-    /// spans halved by exact knot insertion (the curves keep their shape). Curve `i` becomes
-    /// curve `2i`.
+    /// Design by subdivision (the paper's Figure 8): one curve inserted into every strip over
+    /// the strip's range (the four-point rule across where the strips on both sides cover
+    /// it, so the old curves stay as they are; else the middle), and every curve's spans
+    /// halved by exact knot insertion (the curves keep their shape). See
+    /// [`Self::subdivide_map`] for where the old curves go.
     pub fn subdivide(&self) -> StripModel {
-        let n = self.curves.len();
-        let mut across = Vec::with_capacity(2 * n - 1);
-        for i in 0..n {
-            across.push(self.curves[i].clone());
-            if i + 1 < n {
-                let at = |k: isize| -> &Vec<Vec3> {
-                    // Beyond the ends: reflect (a linear continuation).
-                    &self.curves[k.clamp(0, n as isize - 1) as usize]
-                };
-                let (a, b, c, d) = (
-                    at(i as isize - 1),
-                    at(i as isize),
-                    at(i as isize + 1),
-                    at(i as isize + 2),
-                );
-                let ends = i == 0 || i + 2 >= n;
-                let mid: Vec<Vec3> = (0..b.len())
-                    .map(|j| {
-                        if ends {
-                            (b[j] + c[j]) * 0.5
-                        } else {
+        self.subdivide_map().0
+    }
+
+    /// [`Self::subdivide`], and the new index of every old curve. In the plain model
+    /// ([`Self::full`]) curve `i` becomes curve `2i`, strip `k` strips `2k` and `2k + 1`.
+    pub fn subdivide_map(&self) -> (StripModel, Vec<usize>) {
+        let covers = |s: &Strip, t: &Strip| {
+            s.range[0] <= t.range[0] + SAME_PARAMETER && s.range[1] >= t.range[1] - SAME_PARAMETER
+        };
+        let mid: Vec<Vec<Vec3>> = self
+            .strips
+            .iter()
+            .map(|s| {
+                let (b, c) = (&self.curves[s.a], &self.curves[s.b]);
+                let below = self.strips.iter().find(|t| t.b == s.a && covers(t, s));
+                let above = self.strips.iter().find(|t| t.a == s.b && covers(t, s));
+                (0..b.len())
+                    .map(|j| match (below, above) {
+                        (Some(x), Some(y)) => {
+                            let (a, d) = (&self.curves[x.a], &self.curves[y.b]);
                             (-a[j] + 9.0 * b[j] + 9.0 * c[j] - d[j]) / 16.0
                         }
+                        _ => (b[j] + c[j]) * 0.5,
                     })
-                    .collect();
-                across.push(mid);
+                    .collect()
+            })
+            .collect();
+        let mut curves = Vec::with_capacity(self.curves.len() + mid.len());
+        let mut old = Vec::with_capacity(self.curves.len());
+        let mut new_mid = vec![0; mid.len()];
+        for i in 0..self.curves.len() {
+            old.push(curves.len());
+            curves.push(refine_curve(&self.curves[i]));
+            for (k, _) in self.strips.iter().enumerate().filter(|(_, s)| s.a == i) {
+                new_mid[k] = curves.len();
+                curves.push(refine_curve(&mid[k]));
             }
         }
-        StripModel {
-            curves: across.iter().map(|c| refine_curve(c)).collect(),
-        }
-    }
-
-    /// The fabrication hand-off of strip `k` (between curves `k` and `k + 1`): both boundary
-    /// curves sampled at the same `count + 1` parameters, so point `s` of one and point `s`
-    /// of the other are the ends of ruling `s`.
-    pub fn strip_boundaries(&self, k: usize, count: usize) -> (Vec<Vec3>, Vec<Vec3>) {
-        let us: Vec<Real> = (0..=count.max(1))
-            .map(|s| s as Real / count.max(1) as Real)
+        let strips = self
+            .strips
+            .iter()
+            .enumerate()
+            .flat_map(|(k, s)| {
+                [
+                    Strip {
+                        a: old[s.a],
+                        b: new_mid[k],
+                        range: s.range,
+                    },
+                    Strip {
+                        a: new_mid[k],
+                        b: old[s.b],
+                        range: s.range,
+                    },
+                ]
+            })
             .collect();
-        (self.polyline(k, &us), self.polyline(k + 1, &us))
+        (StripModel { curves, strips }, old)
     }
 
-    /// Samples per strip boundary for which the polyline's length is within `relative` of the
-    /// curve's, on every curve: doubled from one per span until two successive lengths agree
-    /// (chords converge quadratically, so the difference bounds the error).
+    /// The samples `g / count` of `[0, 1]` within `range`, with its ends ([`Self::restrict`]).
+    pub fn grid(&self, range: [Real; 2], count: usize) -> Vec<Real> {
+        let count = count.max(1);
+        let us: Vec<Real> = (0..=count).map(|g| g as Real / count as Real).collect();
+        self.restrict(range, &us)
+    }
+
+    /// The fabrication hand-off of strip `k`: both boundary curves sampled at the same
+    /// parameters, the samples `g / count` of `[0, 1]` within the strip's range and its ends
+    /// ([`Self::grid`]), so point `s` of one and point `s` of the other are the ends of
+    /// ruling `s`.
+    pub fn strip_boundaries(&self, k: usize, count: usize) -> (Vec<Vec3>, Vec<Vec3>) {
+        let s = self.strips[k];
+        let us = self.grid(s.range, count);
+        (self.polyline(s.a, &us), self.polyline(s.b, &us))
+    }
+
+    /// Samples over `[0, 1]` for which the polyline's length is within `relative` of the
+    /// curve's, on every curve over its active range: doubled from one per span until two
+    /// successive lengths agree (chords converge quadratically, so the difference bounds the
+    /// error).
     pub fn fabrication_samples(&self, relative: Real) -> usize {
         let mut count = self.basis().spans().max(1);
         let length = |c: usize| -> Real {
             (0..self.curves.len())
-                .map(|i| {
-                    let us: Vec<Real> = (0..=c).map(|s| s as Real / c as Real).collect();
-                    let p = self.polyline(i, &us);
-                    p.windows(2).map(|w| (w[1] - w[0]).norm()).sum::<Real>()
+                .filter_map(|i| {
+                    let p = self.polyline(i, &self.grid(self.curve_range(i)?, c));
+                    Some(p.windows(2).map(|w| (w[1] - w[0]).norm()).sum::<Real>())
                 })
                 .fold(Real::INFINITY, Real::min)
         };
@@ -252,6 +452,16 @@ impl StripModel {
         }
         count
     }
+}
+
+/// The control points (of `control` over `[0, 1]`) that shape a uniform cubic curve over
+/// `range`: those of the spans it meets.
+pub fn controls_over(control: usize, range: [Real; 2]) -> std::ops::Range<usize> {
+    let spans = control.saturating_sub(3).max(1);
+    let g = spans as Real;
+    let first = ((range[0] * g + 1e-9).floor().max(0.0) as usize).min(spans - 1);
+    let last = ((range[1] * g - 1e-9).ceil().max(1.0) as usize).clamp(first + 1, spans);
+    first..(last + 3).min(control)
 }
 
 /// Point and derivative of a curve with control points `c` in basis `b`.
@@ -361,6 +571,10 @@ pub fn solve(
             "a strip model needs at least 2 curves of at least {MIN_CONTROL_POINTS} control points each, all with the same count"
         ));
     }
+    model.check_strips()?;
+    if model.strips.is_empty() {
+        return Err("a strip model needs at least one strip".into());
+    }
     if model
         .curves
         .iter()
@@ -387,20 +601,32 @@ pub fn solve(
     let pos: Vec<Vec3> = all.iter().map(|p| frame.local(p)).collect();
     let basis = model.basis();
     let us = model.sample_parameters(settings.samples_per_span);
+    // Each strip sampled over its own range, each curve over its active range.
+    let strip_us: Vec<Vec<Real>> = model
+        .strips
+        .iter()
+        .map(|s| model.restrict(s.range, &us))
+        .collect();
+    let per_strip: Vec<(usize, usize, Vec<Real>)> = model
+        .strips
+        .iter()
+        .zip(&strip_us)
+        .map(|(s, u)| (s.a, s.b, u.clone()))
+        .collect();
+    let per_curve = model.curve_parameters(&us);
     let mut families: Vec<Box<dyn ResidualFamily + '_>> = vec![
-        Box::new(Developability::new(basis, nc, n, &us)),
+        Box::new(Developability::new(basis, n, &per_strip)),
         Box::new(Closeness::new(
             surface,
             frame.origin,
             frame.scale,
             basis,
-            nc,
             n,
-            &us,
+            &per_curve,
             settings.closeness_weight,
         )),
         Box::new(Fairness::new(
-            fairness_triples(nc, n),
+            model.fairness_triples(),
             settings.fairness_weight,
             settings.fairness_decay,
         )),
@@ -416,9 +642,8 @@ pub fn solve(
             frame.origin,
             frame.scale,
             basis,
-            nc,
             n,
-            &us,
+            &per_curve,
             normal,
             across,
         );
@@ -440,20 +665,19 @@ pub fn solve(
         )));
     }
     let fail = |e: engine::StepError| format!("the strip system could not be solved: {}", e.0);
-    let mut eng = Engine::new(families, pos, &[]).map_err(fail)?;
+    // Control points that shape no strip are held where they are.
+    let mut eng = Engine::new(families, pos, &model.inactive_controls()).map_err(fail)?;
     eng.max_step = 0.2;
     let developability = |eng: &Engine| -> Real {
-        let m = to_model(&eng.vars.pos, nc, n, &frame);
-        m.developability_deg(&us)
-            .iter()
-            .flatten()
-            .fold(0.0, |w: Real, d| {
-                if d.is_nan() {
-                    Real::INFINITY
-                } else {
-                    w.max(*d)
-                }
-            })
+        let m = to_model(&eng.vars.pos, model, &frame);
+        (0..m.strips())
+            .flat_map(|k| m.strip_developability_deg(k, &strip_us[k]))
+            .fold(
+                0.0,
+                |w: Real, d| {
+                    if d.is_nan() { Real::INFINITY } else { w.max(d) }
+                },
+            )
     };
     let mut history = Vec::new();
     let mut current = developability(&eng);
@@ -501,7 +725,7 @@ pub fn solve(
         converged = current <= settings.developability_target_deg;
     }
     Ok(StripOutcome {
-        model: to_model(&eng.vars.pos, nc, n, &frame),
+        model: to_model(&eng.vars.pos, model, &frame),
         history,
         converged,
     })
@@ -523,8 +747,10 @@ impl Frame {
     }
 }
 
-fn to_model(pos: &[Vec3], nc: usize, n: usize, frame: &Frame) -> StripModel {
+fn to_model(pos: &[Vec3], like: &StripModel, frame: &Frame) -> StripModel {
+    let (nc, n) = (like.curves.len(), like.control_count());
     StripModel {
+        strips: like.strips.clone(),
         curves: (0..nc)
             .map(|i| {
                 pos[i * n..(i + 1) * n]
@@ -537,7 +763,7 @@ fn to_model(pos: &[Vec3], nc: usize, n: usize, frame: &Frame) -> StripModel {
 }
 
 /// Optimise, subdivide, optimise again: `levels` rounds (the paper's Figure 8). Curves in
-/// `planes` keep their planes (curve `i` of one level is curve `2i` of the next).
+/// `planes` keep their planes (followed through [`StripModel::subdivide_map`]).
 pub fn design_by_subdivision(
     model: &StripModel,
     surface: &dyn Surface,
@@ -553,9 +779,10 @@ pub fn design_by_subdivision(
         current = out.model.clone();
         outcomes.push(out);
         if level + 1 < levels {
-            current = current.subdivide();
+            let (next, moved) = current.subdivide_map();
+            current = next;
             for p in &mut planes {
-                p.curve *= 2;
+                p.curve = moved[p.curve];
             }
         }
     }

@@ -150,9 +150,7 @@ fn fabrication_samples_reach_the_length_accuracy() {
 #[test]
 fn bad_models_are_errors() {
     let s = revolution(vec![[5000.0, 0.0], [5000.0, 9000.0]], 120.0);
-    let one = StripModel {
-        curves: vec![vec![Vec3::zeros(); 5]],
-    };
+    let one = StripModel::full(vec![vec![Vec3::zeros(); 5]]);
     assert!(solve(&one, &s, &[], &StripSettings::default()).is_err());
     assert!(from_sections(s.parametric(), Vec3::z(), &[1000.0, 20000.0], 8).is_err());
 }

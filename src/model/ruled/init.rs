@@ -254,7 +254,7 @@ pub fn initial_model(
         .collect();
     let traced = pts;
     Ok((
-        StripModel { curves },
+        StripModel::full(curves),
         Analysis {
             negative_share: grid.negative_share(),
             gaussian_range,

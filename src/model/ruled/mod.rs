@@ -306,15 +306,17 @@ pub fn solve(
             settings.fairness_decay,
         )),
     ];
-    let to_model = |pos: &[Vec3]| StripModel {
-        curves: (0..nc)
-            .map(|i| {
-                pos[i * n..(i + 1) * n]
-                    .iter()
-                    .map(|p| origin + p * scale)
-                    .collect()
-            })
-            .collect(),
+    let to_model = |pos: &[Vec3]| {
+        StripModel::full(
+            (0..nc)
+                .map(|i| {
+                    pos[i * n..(i + 1) * n]
+                        .iter()
+                        .map(|p| origin + p * scale)
+                        .collect()
+                })
+                .collect(),
+        )
     };
     let fail =
         |e: engine::StepError| format!("the ruled strip system could not be solved: {}", e.0);

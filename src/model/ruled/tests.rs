@@ -121,7 +121,7 @@ fn kink_jacobian_matches_differences() {
                 .collect()
         })
         .collect();
-    let m = StripModel { curves };
+    let m = StripModel::full(curves);
     let us = m.sample_parameters(2);
     let fam = Kink::new(m.basis(), m.curves.len(), m.control_count(), &us);
     let vars = crate::solver::engine::Vars {
