@@ -132,3 +132,113 @@ pub fn match_marks(model: &StripModel, count: usize, spacing: Real) -> Vec<[Vec<
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dstrip::Strip;
+
+    /// Three curves on a cylinder of radius 4 m (rows around its axis), the lower strip over
+    /// `[0.1, 0.7]`, the upper over `[0.3, 1.0]`.
+    fn staggered() -> StripModel {
+        let n = 10;
+        let curve = |x: Real| -> Vec<Vec3> {
+            (0..n)
+                .map(|j| {
+                    let t = 0.15 * (j as Real - 1.0);
+                    Vec3::new(x, 4000.0 * t.sin(), 4000.0 * t.cos())
+                })
+                .collect()
+        };
+        StripModel {
+            curves: vec![curve(0.0), curve(800.0), curve(1500.0)],
+            strips: vec![
+                Strip {
+                    a: 0,
+                    b: 1,
+                    range: [0.1, 0.7],
+                },
+                Strip {
+                    a: 1,
+                    b: 2,
+                    range: [0.3, 1.0],
+                },
+            ],
+        }
+    }
+
+    /// The 3D point at arc length `s` along a polyline.
+    fn at_arc(p: &[Vec3], s: Real) -> Vec3 {
+        let arc = cumulative(p);
+        let k = arc.partition_point(|&a| a < s).clamp(1, p.len() - 1);
+        let t = ((s - arc[k - 1]) / (arc[k] - arc[k - 1])).clamp(0.0, 1.0);
+        p[k - 1] + (p[k] - p[k - 1]) * t
+    }
+
+    #[test]
+    fn both_strips_on_a_shared_curve_have_their_marks_at_the_same_points() {
+        let m = staggered();
+        let count = m.fabrication_samples(1e-6);
+        let marks = match_marks(&m, count, 500.0);
+        let (_, upper_a) = m.strip_boundaries(0, count);
+        let (lower_b, _) = m.strip_boundaries(1, count);
+        let on = |p: &[Vec3], arcs: &[Real]| -> Vec<Vec3> {
+            arcs.iter().map(|&s| at_arc(p, s)).collect()
+        };
+        // Curve 1 is side b of strip 0 and side a of strip 1.
+        let below = on(&upper_a, &marks[0][1]);
+        let above = on(&lower_b, &marks[1][0]);
+        // Strip 0's marks from u = 0.3 on, and strip 1's up to u = 0.7, are the same points.
+        let overlap = |p: &Vec3| {
+            let y0 = m.eval(1, 0.3).0.y - 0.01;
+            let y1 = m.eval(1, 0.7).0.y + 0.01;
+            (y0..=y1).contains(&p.y)
+        };
+        let a: Vec<&Vec3> = below.iter().filter(|p| overlap(p)).collect();
+        let b: Vec<&Vec3> = above.iter().filter(|p| overlap(p)).collect();
+        assert!(a.len() >= 3, "{a:?}");
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(&b) {
+            assert!((*p - *q).norm() < 1e-3, "{p} vs {q}");
+        }
+        // Every strip has a mark at both ends of both sides and none more than 500 mm apart.
+        for (k, sides) in marks.iter().enumerate() {
+            let (pa, pb) = m.strip_boundaries(k, count);
+            for (p, arcs) in [(pa, &sides[0]), (pb, &sides[1])] {
+                let total = *cumulative(&p).last().unwrap();
+                assert!(arcs[0].abs() < 1e-9 && (arcs[arcs.len() - 1] - total).abs() < 1e-9);
+                assert!(
+                    arcs.windows(2).all(|w| w[1] - w[0] <= 500.0 + 1e-6),
+                    "{arcs:?}"
+                );
+            }
+        }
+        // The sampled mesh: each strip's quads between its own curves' shared vertices.
+        let (mesh, faces) = strip_mesh(&m, count);
+        assert_eq!(faces.len(), 2);
+        let f0 = &mesh.faces[faces[0][0]];
+        assert!((mesh.vertices[f0[0]] - m.eval(0, 0.1).0).norm() < 1e-9);
+        let f1 = &mesh.faces[faces[1][0]];
+        assert!((mesh.vertices[f1[0]] - m.eval(1, 0.3).0).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_staggered_model_solves_and_subdivides_per_strip() {
+        let m = staggered();
+        // Held: the control points of curve 0 beyond its strip's range.
+        let held = m.inactive_controls();
+        assert!(held[9] && !held[1 + 10]);
+        let (fine, moved) = m.subdivide_map();
+        assert_eq!(moved, vec![0, 2, 4]);
+        assert_eq!((fine.curves.len(), fine.strips()), (5, 4));
+        assert_eq!(fine.strips[1].range, [0.1, 0.7]);
+        // The old curves keep their shape.
+        for u in [0.35, 0.5, 0.65] {
+            assert!((fine.eval(2, u).0 - m.eval(1, u).0).norm() < 1e-9);
+        }
+        // The inserted curve of strip 0 runs halfway between its curves over its range.
+        let mid = fine.eval(1, 0.4).0;
+        let half = (m.eval(0, 0.4).0 + m.eval(1, 0.4).0) * 0.5;
+        assert!((mid - half).norm() < 1e-6, "{mid} vs {half}");
+    }
+}
