@@ -161,10 +161,10 @@ fn obj_group_face_counts(obj: &str) -> Vec<usize> {
     for l in obj.lines() {
         if l.starts_with("g ") {
             out.push(0);
-        } else if l.starts_with("f ") {
-            if let Some(n) = out.last_mut() {
-                *n += 1;
-            }
+        } else if l.starts_with("f ")
+            && let Some(n) = out.last_mut()
+        {
+            *n += 1;
         }
     }
     out
@@ -392,6 +392,14 @@ fn bad_strip_keys_are_exit_2_naming_the_key() {
         (
             "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\nheights = [100.0, 90000.0]\n",
             "90000",
+        ),
+        (
+            "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\ncover = \"all\"\n",
+            "model.dstrip.cover",
+        ),
+        (
+            "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\ninit = \"x.obj\"\n[model.dstrip]\ncover = \"some\"\n",
+            "expected `block` or `all`",
         ),
     ] {
         let job = dir.path().join("j.toml");
