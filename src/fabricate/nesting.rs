@@ -814,8 +814,7 @@ fn fill_sheet(
     by_area(&mut paired);
     let mut singles: Vec<Unit> = (0..panels.len()).map(|i| single_unit(panels, i)).collect();
     by_area(&mut singles);
-    let mut best: (Real, Vec<(usize, Real, Vec2)>) = (0.0, Vec::new());
-    for &(pairs, rule) in &FILL_STRATEGIES {
+    let strategy = |pairs: bool, rule: bottom_left::Rule| -> Filling {
         let items = if pairs { &paired } else { &singles };
         let mut board = bottom_left::Board::new(uw, uh, gap, std::iter::empty());
         let mut area = 0.0;
@@ -843,6 +842,27 @@ fn fill_sheet(
                 }
             }
         }
+        (area, placed)
+    };
+    // The strategies are independent: each on its own thread, the results taken in order.
+    let fillings: Vec<Filling> = std::thread::scope(|s| {
+        let strategy = &strategy;
+        let handles: Vec<_> = FILL_STRATEGIES[1..]
+            .iter()
+            .map(|&(pairs, rule)| s.spawn(move || strategy(pairs, rule)))
+            .collect();
+        let (pairs, rule) = FILL_STRATEGIES[0];
+        let mut out = vec![strategy(pairs, rule)];
+        // A strategy that panicked (it does not) counts as one that placed nothing.
+        out.extend(
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or((0.0, Vec::new()))),
+        );
+        out
+    });
+    let mut best: (Real, Vec<(usize, Real, Vec2)>) = (0.0, Vec::new());
+    for (area, placed) in fillings {
         if area > best.0 + 1e-9 {
             best = (area, placed);
         }
