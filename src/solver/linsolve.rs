@@ -123,12 +123,25 @@ impl SpdSolver {
                             .map(|s| factor_flops(&s))
                             .map_err(|e| format!("{e:?}"))
                         };
-                        let (a, d) = (amd()?, nd()?);
-                        if block_flops(&d)? < block_flops(&a)? {
-                            d
-                        } else {
-                            a
-                        }
+                        // The two orderings and their costs are independent: nested
+                        // dissection on a second thread while AMD runs here.
+                        let ((a, a_flops), (d, d_flops)) = std::thread::scope(|s| {
+                            let nd_side = s.spawn(|| {
+                                let d = nd()?;
+                                let f = block_flops(&d)?;
+                                Ok::<_, String>((d, f))
+                            });
+                            let a = amd();
+                            let d = nd_side
+                                .join()
+                                .unwrap_or_else(|_| Err("nested dissection failed".into()));
+                            let a = a.and_then(|a| {
+                                let f = block_flops(&a)?;
+                                Ok((a, f))
+                            });
+                            Ok::<_, String>((a?, d?))
+                        })?;
+                        if d_flops < a_flops { d } else { a }
                     }
                 };
                 analyse(&order)?
