@@ -844,31 +844,10 @@ fn fill_sheet(
         }
         (area, placed)
     };
-    // The strategies are independent: each on its own thread, the results taken in order.
-    let fillings: Vec<Filling> = std::thread::scope(|s| {
-        let strategy = &strategy;
-        let handles: Vec<_> = FILL_STRATEGIES[1..]
-            .iter()
-            .map(|&(pairs, rule)| s.spawn(move || strategy(pairs, rule)))
-            .collect();
-        let (pairs, rule) = FILL_STRATEGIES[0];
-        let mut out = vec![strategy(pairs, rule)];
-        // A strategy that panicked (it does not) counts as one that placed nothing.
-        out.extend(
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or((0.0, Vec::new()))),
-        );
-        out
-    });
-    let mut best: (Real, Vec<(usize, Real, Vec2)>) = (0.0, Vec::new());
-    for (area, placed) in fillings {
-        if area > best.0 + 1e-9 {
-            best = (area, placed);
-        }
-    }
-    // The shelves' fullest sheet, its room filled bottom-left with the rest.
-    if let Ok(shelved) = nest_in_shelves(panels.to_vec(), settings) {
+    // The shelves' fullest sheet, its room filled bottom-left with the rest (`None` when the
+    // shelves do not take the parts).
+    let shelved = || -> Option<Filling> {
+        let shelved = nest_in_shelves(panels.to_vec(), settings).ok()?;
         let mut placed: Vec<(usize, Real, Vec2)> = Vec::new();
         let mut taken = vec![false; panels.len()];
         for p in shelved.placements.iter().filter(|p| p.sheet == 1) {
@@ -893,6 +872,29 @@ fn fill_sheet(
                 area += unit.area;
             }
         }
+        Some((area, placed))
+    };
+    // The ways of filling are independent: each on its own thread (this one takes the first
+    // and the shelves' way), the results taken in order.
+    let (fillings, shelved): (Vec<Filling>, Option<Filling>) = std::thread::scope(|s| {
+        let strategy = &strategy;
+        let handles: Vec<_> = FILL_STRATEGIES[1..]
+            .iter()
+            .map(|&(pairs, rule)| s.spawn(move || strategy(pairs, rule)))
+            .collect();
+        let (pairs, rule) = FILL_STRATEGIES[0];
+        let mut out = vec![strategy(pairs, rule)];
+        let shelved = shelved();
+        // A strategy that panicked (it does not) counts as one that placed nothing.
+        out.extend(
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or((0.0, Vec::new()))),
+        );
+        (out, shelved)
+    });
+    let mut best: (Real, Vec<(usize, Real, Vec2)>) = (0.0, Vec::new());
+    for (area, placed) in fillings.into_iter().chain(shelved) {
         if area > best.0 + 1e-9 {
             best = (area, placed);
         }
