@@ -439,87 +439,100 @@ impl<'a> Engine<'a> {
             }
         }
         let brow_idx: Vec<usize> = gpairs.iter().map(|p| p.0 as usize).collect();
-        let solver = SpdSolver::with_ordering(n, col_ptr, row_idx, Some((3, &bcol_ptr, &brow_idx)))
-            .map_err(StepError)?;
-        let values = vec![0.0; solver.nnz()];
-
-        let mut att_ptr = vec![0usize];
-        let mut att_g = Vec::new();
-        let mut schur_ptr = vec![0usize];
-        let mut schur_slot = Vec::new();
-        for a in &att {
-            att_g.extend_from_slice(a);
-            att_ptr.push(att_g.len());
-            for (i, &gi) in a.iter().enumerate() {
-                for &gj in &a[..=i] {
-                    schur_slot.push(find(gi, gj));
-                }
-            }
-            schur_ptr.push(schur_slot.len());
-        }
-        let coupling = |l: u32, g: u32| -> u32 {
-            let s = &att_g[att_ptr[l as usize]..att_ptr[l as usize + 1]];
-            (att_ptr[l as usize] + s.binary_search(&g).expect("attached")) as u32
-        };
-
-        // Pair operations per row.
-        let mut pair_ptr = vec![0usize];
-        let mut pairs = Vec::new();
-        for r in 0..nrows {
-            let (r0, r1) = (row_ptr[r], row_ptr[r + 1]);
-            let movable = entry_slot[r0..r1]
-                .iter()
-                .filter(|s| **s != Slot::Fixed)
-                .count();
-            let scale = if row_diag[r] { movable as Real } else { 1.0 };
-            for p in r0..r1 {
-                let q_end = if row_diag[r] { p + 1 } else { r1 };
-                for q in p..q_end {
-                    let op = match (entry_slot[p], entry_slot[q]) {
-                        (Slot::Global(a), Slot::Global(b)) => {
-                            let (ea, eb) = if a >= b { (p, q) } else { (q, p) };
-                            Some(PairOp {
-                                kind: 0,
-                                sym: a == b && p != q,
-                                slot: find(a, b),
-                                scale,
-                                a: ea as u32,
-                                b: eb as u32,
-                            })
+        // The symbolic analysis (the costliest part of the setup on large meshes) on its own
+        // thread, while this one lays out where every row's terms go.
+        let (solver, (att_ptr, att_g, schur_ptr, schur_slot, pair_ptr, pairs)) =
+            std::thread::scope(|scope| {
+                let ordering = scope.spawn(|| {
+                    SpdSolver::with_ordering(n, col_ptr, row_idx, Some((3, &bcol_ptr, &brow_idx)))
+                });
+                let mut att_ptr = vec![0usize];
+                let mut att_g = Vec::new();
+                let mut schur_ptr = vec![0usize];
+                let mut schur_slot = Vec::new();
+                for a in &att {
+                    att_g.extend_from_slice(a);
+                    att_ptr.push(att_g.len());
+                    for (i, &gi) in a.iter().enumerate() {
+                        for &gj in &a[..=i] {
+                            schur_slot.push(find(gi, gj));
                         }
-                        (Slot::Local(l), Slot::Global(g)) => Some(PairOp {
-                            kind: 1,
-                            sym: false,
-                            slot: coupling(l, g),
-                            scale,
-                            a: p as u32,
-                            b: q as u32,
-                        }),
-                        (Slot::Global(g), Slot::Local(l)) => Some(PairOp {
-                            kind: 1,
-                            sym: false,
-                            slot: coupling(l, g),
-                            scale,
-                            a: q as u32,
-                            b: p as u32,
-                        }),
-                        (Slot::Local(l), Slot::Local(m)) if l == m => Some(PairOp {
-                            kind: 2,
-                            sym: p != q,
-                            slot: l,
-                            scale,
-                            a: p as u32,
-                            b: q as u32,
-                        }),
-                        _ => None,
-                    };
-                    if let Some(op) = op {
-                        pairs.push(op);
                     }
+                    schur_ptr.push(schur_slot.len());
                 }
-            }
-            pair_ptr.push(pairs.len());
-        }
+                let coupling = |l: u32, g: u32| -> u32 {
+                    let s = &att_g[att_ptr[l as usize]..att_ptr[l as usize + 1]];
+                    (att_ptr[l as usize] + s.binary_search(&g).expect("attached")) as u32
+                };
+
+                // Pair operations per row.
+                let mut pair_ptr = vec![0usize];
+                let mut pairs = Vec::new();
+                for r in 0..nrows {
+                    let (r0, r1) = (row_ptr[r], row_ptr[r + 1]);
+                    let movable = entry_slot[r0..r1]
+                        .iter()
+                        .filter(|s| **s != Slot::Fixed)
+                        .count();
+                    let scale = if row_diag[r] { movable as Real } else { 1.0 };
+                    for p in r0..r1 {
+                        let q_end = if row_diag[r] { p + 1 } else { r1 };
+                        for q in p..q_end {
+                            let op = match (entry_slot[p], entry_slot[q]) {
+                                (Slot::Global(a), Slot::Global(b)) => {
+                                    let (ea, eb) = if a >= b { (p, q) } else { (q, p) };
+                                    Some(PairOp {
+                                        kind: 0,
+                                        sym: a == b && p != q,
+                                        slot: find(a, b),
+                                        scale,
+                                        a: ea as u32,
+                                        b: eb as u32,
+                                    })
+                                }
+                                (Slot::Local(l), Slot::Global(g)) => Some(PairOp {
+                                    kind: 1,
+                                    sym: false,
+                                    slot: coupling(l, g),
+                                    scale,
+                                    a: p as u32,
+                                    b: q as u32,
+                                }),
+                                (Slot::Global(g), Slot::Local(l)) => Some(PairOp {
+                                    kind: 1,
+                                    sym: false,
+                                    slot: coupling(l, g),
+                                    scale,
+                                    a: q as u32,
+                                    b: p as u32,
+                                }),
+                                (Slot::Local(l), Slot::Local(m)) if l == m => Some(PairOp {
+                                    kind: 2,
+                                    sym: p != q,
+                                    slot: l,
+                                    scale,
+                                    a: p as u32,
+                                    b: q as u32,
+                                }),
+                                _ => None,
+                            };
+                            if let Some(op) = op {
+                                pairs.push(op);
+                            }
+                        }
+                    }
+                    pair_ptr.push(pairs.len());
+                }
+                let solver = ordering
+                    .join()
+                    .unwrap_or_else(|_| Err("symbolic analysis failed".to_string()));
+                (
+                    solver,
+                    (att_ptr, att_g, schur_ptr, schur_slot, pair_ptr, pairs),
+                )
+            });
+        let solver = solver.map_err(StepError)?;
+        let values = vec![0.0; solver.nnz()];
 
         let nentries = blocks.len();
         Ok(Engine {
