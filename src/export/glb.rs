@@ -259,35 +259,46 @@ pub fn glb(model: &Model) -> Vec<u8> {
 
 /// Standard base64 (RFC 4648, with padding).
 pub fn base64(bytes: &[u8]) -> String {
+    let mut out = Vec::with_capacity(bytes.len().div_ceil(3) * 4);
+    base64_into(bytes, &mut out);
+    String::from_utf8(out).expect("base64 is ASCII")
+}
+
+/// Appends the base64 of `bytes` to `out`: four bytes per three whole input bytes at once,
+/// the padded tail last (a model's GLB is tens of megabytes).
+fn base64_into(bytes: &[u8], out: &mut Vec<u8>) {
     const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            chunk.get(1).copied().unwrap_or(0),
-            chunk.get(2).copied().unwrap_or(0),
-        ];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+    let sextet = |n: u32, k: u32| ABC[((n >> (18 - 6 * k)) & 63) as usize];
+    let whole = bytes.chunks_exact(3);
+    let tail = whole.remainder();
+    for c in whole {
+        let n = (u32::from(c[0]) << 16) | (u32::from(c[1]) << 8) | u32::from(c[2]);
+        out.extend_from_slice(&[sextet(n, 0), sextet(n, 1), sextet(n, 2), sextet(n, 3)]);
+    }
+    if !tail.is_empty() {
+        let b1 = tail.get(1).copied().unwrap_or(0);
+        let n = (u32::from(tail[0]) << 16) | (u32::from(b1) << 8);
         for k in 0..4 {
-            if k <= chunk.len() {
-                s.push(ABC[((n >> (18 - 6 * k)) & 63) as usize] as char);
+            out.push(if k as usize <= tail.len() {
+                sextet(n, k)
             } else {
-                s.push('=');
-            }
+                b'='
+            });
         }
     }
-    s
 }
 
 /// `model.js`: the GLB as a base64 string in `window.PANELIZE_MODEL_GLB`, which the report's
 /// viewer loads with a `<script>` tag (a page opened over `file://` may not `fetch` a file
 /// beside it, but may run a script beside it).
 pub fn model_js(glb: &[u8]) -> String {
-    let mut s = String::with_capacity(glb.len() / 3 * 4 + 64);
-    s.push_str("window.PANELIZE_MODEL_GLB = \"");
-    s.push_str(&base64(glb));
-    s.push_str("\";\n");
-    s
+    const HEAD: &str = "window.PANELIZE_MODEL_GLB = \"";
+    const TAIL: &str = "\";\n";
+    let mut s = Vec::with_capacity(glb.len().div_ceil(3) * 4 + HEAD.len() + TAIL.len());
+    s.extend_from_slice(HEAD.as_bytes());
+    base64_into(glb, &mut s);
+    s.extend_from_slice(TAIL.as_bytes());
+    String::from_utf8(s).expect("model.js is ASCII")
 }
 
 #[cfg(test)]
@@ -497,5 +508,9 @@ mod tests {
             assert_eq!(base64(raw.as_bytes()), enc);
         }
         assert!(model_js(b"foo").contains("\"Zm9v\""));
+        assert_eq!(
+            model_js(b"foob"),
+            "window.PANELIZE_MODEL_GLB = \"Zm9vYg==\";\n"
+        );
     }
 }

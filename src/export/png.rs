@@ -927,14 +927,15 @@ pub(crate) fn new_pixmap(width: u32, height: u32) -> Result<Pixmap, PngError> {
 /// Encodes as opaque 8-bit RGB with the PNG encoder's fast mode: previews are drawn on an
 /// opaque background, and the default compression made encoding most of a run's output time.
 pub(crate) fn encode(pixmap: &Pixmap) -> Result<Vec<u8>, PngError> {
-    let mut rgb = Vec::with_capacity(pixmap.width() as usize * pixmap.height() as usize * 3);
-    for p in pixmap.pixels() {
+    let pixels = pixmap.pixels();
+    let mut rgb = vec![0u8; pixels.len() * 3];
+    for (out, p) in rgb.chunks_exact_mut(3).zip(pixels) {
         // Opaque pixels (all of a preview's, drawn on white) need no demultiplying.
         if p.alpha() == 255 {
-            rgb.extend_from_slice(&[p.red(), p.green(), p.blue()]);
+            out.copy_from_slice(&[p.red(), p.green(), p.blue()]);
         } else {
             let c = p.demultiply();
-            rgb.extend_from_slice(&[c.red(), c.green(), c.blue()]);
+            out.copy_from_slice(&[c.red(), c.green(), c.blue()]);
         }
     }
     let mut out = Vec::new();
