@@ -323,10 +323,6 @@ fn lowest_spot(
     let inside = |p: &Vec2| {
         p.x >= -EPS && p.y >= -EPS && p.x <= xmax + EPS && p.y <= ymax + EPS && first(p) <= limit
     };
-    // The no-fit polygons' boxes in a grid over the searched area, so a candidate (or a
-    // polygon's crossings) meets only the polygons near it; which polygons are near changes
-    // only the work, never the answer.
-    let grid = Grid::new(&nfps, Vec2::zeros(), Vec2::new(xmax, ymax));
     // The polygon that held the last candidate is tried first: the next one in order is
     // often held by it too.
     let blocker = std::cell::Cell::new(0usize);
@@ -335,9 +331,9 @@ fn lowest_spot(
         if b < nfps.len() && !nfps[b].clears(p) {
             return false;
         }
-        match grid.at(p).iter().find(|&&k| !nfps[k as usize].clears(p)) {
-            Some(&k) => {
-                blocker.set(k as usize);
+        match nfps.iter().position(|f| !f.clears(p)) {
+            Some(k) => {
+                blocker.set(k);
                 false
             }
             None => true,
@@ -356,15 +352,12 @@ fn lowest_spot(
         (Vec2::new(0.0, ymax), Vec2::new(0.0, 0.0)),
     ];
     let frame_spans = frame.map(|(c, d)| Span::of(&c, &d));
-    let (mut seen, mut near) = (vec![usize::MAX; nfps.len()], Vec::new());
     for (i, f) in nfps.iter().enumerate() {
         let n = f.poly.len();
         candidates.extend(f.poly.iter().copied());
         // The later polygons whose boxes meet this one's.
-        grid.near(&f.lo, &f.hi, i, &mut seen, &mut near);
-        let others: Vec<&Nfp> = near
+        let others: Vec<&Nfp> = nfps[i + 1..]
             .iter()
-            .map(|&j| &nfps[j])
             .filter(|o| !(o.lo.x > f.hi.x || o.lo.y > f.hi.y || o.hi.x < f.lo.x || o.hi.y < f.lo.y))
             .collect();
         for k in 0..n {
@@ -392,166 +385,16 @@ fn lowest_spot(
             }
         }
     }
-    // The first free candidate in the rule's order, taken from a heap: most searches end
-    // after a few candidates, so sorting them all would be wasted. Candidates equal under the
-    // order are the same point bit for bit, so which of them comes first does not matter.
-    let mut heap: std::collections::BinaryHeap<Candidate> = candidates
+    candidates.retain(|p| inside(p));
+    if rows {
+        candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
+    } else {
+        candidates.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    }
+    candidates
         .into_iter()
-        .filter(|p| inside(p))
-        .map(|p| Candidate::new(p, rows))
-        .collect();
-    while let Some(c) = heap.pop() {
-        if free(&c.p) {
-            return Some(Vec2::new(c.p.x.clamp(0.0, xmax), c.p.y.clamp(0.0, ymax)));
-        }
-    }
-    None
-}
-
-/// A candidate place, ordered for [`lowest_spot`]'s max-heap so that the first under the
-/// rule (lowest first coordinate, then second, by `total_cmp`) pops first.
-struct Candidate {
-    key: (Real, Real),
-    p: Vec2,
-}
-
-impl Candidate {
-    fn new(p: Vec2, rows: bool) -> Candidate {
-        let key = if rows { (p.y, p.x) } else { (p.x, p.y) };
-        Candidate { key, p }
-    }
-}
-
-impl PartialEq for Candidate {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == std::cmp::Ordering::Equal
-    }
-}
-
-impl Eq for Candidate {}
-
-impl PartialOrd for Candidate {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Candidate {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        // Reversed: the smallest key is the heap's greatest.
-        other
-            .key
-            .0
-            .total_cmp(&self.key.0)
-            .then(other.key.1.total_cmp(&self.key.1))
-    }
-}
-
-/// Cells per side of [`Grid`], at most.
-const GRID_MAX_CELLS: usize = 48;
-
-/// The boxes of a search's no-fit polygons binned into a uniform grid over the area searched
-/// (cells at the edges also take whatever lies beyond it). Cell indices are monotone in the
-/// coordinates, so a box meets every cell of a point it holds and of a box it meets: the
-/// lookups return every polygon that could matter (and some that do not).
-struct Grid {
-    lo: Vec2,
-    cell: Vec2,
-    nx: usize,
-    ny: usize,
-    /// Per cell (row-major), the indices of the polygons whose boxes meet it, ascending.
-    ptr: Vec<usize>,
-    items: Vec<u32>,
-}
-
-impl Grid {
-    fn new(nfps: &[Nfp], lo: Vec2, hi: Vec2) -> Grid {
-        let side = ((nfps.len() as Real).sqrt().ceil() as usize).clamp(1, GRID_MAX_CELLS);
-        let span = hi - lo;
-        let (nx, ny) = (
-            if span.x > 0.0 { side } else { 1 },
-            if span.y > 0.0 { side } else { 1 },
-        );
-        let cell = Vec2::new(
-            if nx > 1 { span.x / nx as Real } else { 1.0 },
-            if ny > 1 { span.y / ny as Real } else { 1.0 },
-        );
-        let mut grid = Grid {
-            lo,
-            cell,
-            nx,
-            ny,
-            ptr: vec![0; nx * ny + 1],
-            items: Vec::new(),
-        };
-        for f in nfps {
-            let ((x0, y0), (x1, y1)) = (grid.index(&f.lo), grid.index(&f.hi));
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    grid.ptr[y * nx + x + 1] += 1;
-                }
-            }
-        }
-        for c in 0..nx * ny {
-            grid.ptr[c + 1] += grid.ptr[c];
-        }
-        let mut next = grid.ptr.clone();
-        grid.items = vec![0; grid.ptr[nx * ny]];
-        for (k, f) in nfps.iter().enumerate() {
-            let ((x0, y0), (x1, y1)) = (grid.index(&f.lo), grid.index(&f.hi));
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let c = y * nx + x;
-                    grid.items[next[c]] = k as u32;
-                    next[c] += 1;
-                }
-            }
-        }
-        grid
-    }
-
-    /// The cell of `p`, clamped into the grid (monotone in each coordinate).
-    fn index(&self, p: &Vec2) -> (usize, usize) {
-        let at = |v: Real, lo: Real, cell: Real, n: usize| {
-            let k = ((v - lo) / cell).floor();
-            if k.is_nan() || k <= 0.0 {
-                0
-            } else {
-                (k as usize).min(n - 1)
-            }
-        };
-        (
-            at(p.x, self.lo.x, self.cell.x, self.nx),
-            at(p.y, self.lo.y, self.cell.y, self.ny),
-        )
-    }
-
-    /// The polygons whose boxes may hold `p`.
-    fn at(&self, p: &Vec2) -> &[u32] {
-        let (x, y) = self.index(p);
-        let c = y * self.nx + x;
-        &self.items[self.ptr[c]..self.ptr[c + 1]]
-    }
-
-    /// Into `out`, ascending: the polygons after `after` whose boxes may meet the box
-    /// `lo..hi`; `seen` (one entry per polygon) marks those taken for this `after`.
-    fn near(&self, lo: &Vec2, hi: &Vec2, after: usize, seen: &mut [usize], out: &mut Vec<usize>) {
-        out.clear();
-        let ((x0, y0), (x1, y1)) = (self.index(lo), self.index(hi));
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                let c = y * self.nx + x;
-                for &k in &self.items[self.ptr[c]..self.ptr[c + 1]] {
-                    let k = k as usize;
-                    if k > after && seen[k] != after {
-                        seen[k] = after;
-                        out.push(k);
-                    }
-                }
-            }
-        }
-        out.sort_unstable();
-    }
+        .find(|p| free(p))
+        .map(|p| Vec2::new(p.x.clamp(0.0, xmax), p.y.clamp(0.0, ymax)))
 }
 
 /// One sheet's usable area (origin at its lower-left corner) and the parts on it.
