@@ -1,10 +1,13 @@
 //! D-strip samples reach the strip bars, re-measured from the files: closeness of `model.obj`
-//! against `surface.obj`, one `g S-<k>` group per strip, strip developability in the report,
+//! against `surface.obj`, one `g S-<k>` group per strip, strip developability in the report
+//! and at every ruling of `model.obj`,
 //! and the cut outlines of `strips.dxf` as long as the strips' boundaries in `model.obj`.
 //! Bad `[model.dstrip]` keys are exit 2 naming the key.
 
 mod common;
 use common::*;
+use panelize::math::Vec3;
+use panelize::mesh::PolyMesh;
 use panelize::quality::{self, Stats};
 use panelize::surfaces::MeshSurface;
 
@@ -86,6 +89,12 @@ fn check_files(
             Some(*at - n)
         })
         .collect();
+    let dev_files = ruling_developability_deg(&model, &group_faces, &first);
+    eprintln!("{name}: developability at every written ruling, max {dev_files:.2e} deg");
+    assert!(
+        dev_files <= 0.01,
+        "{name}: model.obj developability {dev_files} deg"
+    );
     let len = |a: usize, b: usize| (model.vertices[a] - model.vertices[b]).norm();
     let mut boundary = 0.0;
     let mut cuts = 0.0;
@@ -153,6 +162,42 @@ fn check_files(
     assert!(out.join("previews/developability.png").is_file());
     assert!(out.join("report.html").is_file());
     closeness
+}
+
+/// Strip developability re-measured at every ruling of `model.obj` (each strip a band of
+/// quads `[a_s, a_s+1, b_s+1, b_s]` in ruling order): the angle between `r × a'` and `r × b'`
+/// at both ends of ruling `r = b − a`, tangents by second-order differences along each
+/// boundary. The written rulings lie far closer together than the report's samples, so a fold
+/// between those would show here.
+fn ruling_developability_deg(model: &PolyMesh, group_faces: &[usize], first: &[usize]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (k, &n) in group_faces.iter().enumerate() {
+        let faces = &model.faces[first[k]..first[k] + n];
+        let side = |c0: usize, c1: usize| -> Vec<Vec3> {
+            let mut pts: Vec<Vec3> = faces.iter().map(|f| model.vertices[f[c0]]).collect();
+            pts.push(model.vertices[faces[n - 1][c1]]);
+            pts
+        };
+        let (a, b) = (side(0, 1), side(3, 2));
+        let tangent = |p: &[Vec3], s: usize| -> Vec3 {
+            let m = p.len() - 1;
+            if m < 2 {
+                p[m] - p[0]
+            } else if s == 0 {
+                -3.0 * p[0] + 4.0 * p[1] - p[2]
+            } else if s == m {
+                3.0 * p[m] - 4.0 * p[m - 1] + p[m - 2]
+            } else {
+                p[s + 1] - p[s - 1]
+            }
+        };
+        for s in 0..a.len() {
+            let r = b[s] - a[s];
+            let (na, nb) = (r.cross(&tangent(&a, s)), r.cross(&tangent(&b, s)));
+            worst = worst.max(na.cross(&nb).norm().atan2(na.dot(&nb)).to_degrees());
+        }
+    }
+    worst
 }
 
 /// Faces after each `g` line of an OBJ, group after group.
@@ -336,7 +381,8 @@ fn strips_on_a_design_mesh_are_traced_on_its_fit() {
 }
 
 /// Close horizontal sections of the canopy mesh: the optimisation collapses a strip, which is
-/// the run's outcome, not bad input: exit 1, the strip named with what to do, no outputs.
+/// the run's outcome, not bad input: exit 1, a report naming the strip and what to do, outputs
+/// marked not for fabrication, the collapsed strip left out of the cutting patterns.
 #[test]
 fn a_strip_the_optimisation_collapsed_is_exit_1_naming_it() {
     let dir = tempfile::tempdir().unwrap();
@@ -352,13 +398,36 @@ fn a_strip_the_optimisation_collapsed_is_exit_1_naming_it() {
     let out = dir.path().join("out");
     let o = run_job(dir.path(), &job, &out);
     let t = text(&o);
-    assert_ne!(code(&o), 2, "{t}");
-    if code(&o) == 1 && !out.exists() {
+    assert_eq!(code(&o), 1, "{t}");
+    let report = read_report(&out);
+    assert_eq!(report["for_fabrication"], false);
+    let warnings = report["warnings"].to_string();
+    let collapsed: Vec<&str> = warnings
+        .split("strip S-")
+        .skip(1)
+        .filter(|w| w.contains("left out of strips.dxf"))
+        .map(|w| w.split(|c: char| !c.is_ascii_digit()).next().unwrap())
+        .collect();
+    eprintln!("collapsed strips: {collapsed:?}");
+    if collapsed.is_empty() {
+        // No strip collapsed: the run is exit 1 for a tolerance it missed.
         assert!(
-            t.contains("strip S-") && t.contains("after optimisation") && t.contains("spacing"),
-            "{t}"
+            report["misses"].as_array().is_some_and(|m| !m.is_empty()),
+            "{report}"
+        );
+        return;
+    }
+    assert!(warnings.contains("spacing"), "{warnings}");
+    let csv = std::fs::read_to_string(out.join("strips.csv")).unwrap();
+    assert!(csv.contains("NOT FOR FABRICATION"), "{csv}");
+    for k in collapsed {
+        let id = format!("S-{k},");
+        assert!(
+            !csv.lines().any(|l| l.starts_with(&id)),
+            "collapsed S-{k} has a row in strips.csv"
         );
     }
+    assert!(out.join("model.obj").is_file() && out.join("strips.dxf").is_file());
 }
 
 #[test]

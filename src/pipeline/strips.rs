@@ -126,13 +126,16 @@ fn initial_strips(
 
 /// The strips unrolled, certified, split and nested (`fabricate::unroll`): each strip's two
 /// boundary polylines, sampled at the same parameters (ruling `s` joins point `s` of one to
-/// point `s` of the other), named `S-<k>`.
+/// point `s` of the other), named `S-<k>`. A strip that cannot be developed was valid when
+/// laid out, so it collapsed in the optimisation: it is left out of the cutting patterns and
+/// named in the returned list (a warning of a run whose outputs are not for fabrication);
+/// only when every strip collapsed does the run stop.
 fn fabricate_strips(
     job: &Job,
     boundaries: Vec<(Vec<Vec3>, Vec<Vec3>)>,
     marks: Vec<[Vec<Real>; 2]>,
-) -> Result<fabricate::unroll::StripFabrication, Error> {
-    let inputs: Vec<fabricate::unroll::StripInput> = boundaries
+) -> Result<(fabricate::unroll::StripFabrication, Vec<String>), Error> {
+    let mut inputs: Vec<fabricate::unroll::StripInput> = boundaries
         .into_iter()
         .zip(marks)
         .enumerate()
@@ -149,20 +152,57 @@ fn fabricate_strips(
         sheet: job.fabrication.clone(),
         ..Default::default()
     };
-    fabricate::unroll::fabricate_strips(&inputs, &settings).map_err(|e| match e {
-        // The strips were valid when laid out: one that collapsed is the optimisation's doing.
-        fabricate::unroll::UnrollError::BadStrip { .. } => Error::Unfabricable(format!(
-            "{}: strip unrolling: {e} after optimisation: the strip collapsed while being made \
-             developable; lay the curves another way (another `model.dstrip.spacing`, `heights` \
-             or `direction`) or give fewer `model.dstrip.control_points`",
-            job.source.display()
-        )),
-        other => Error::Model(format!(
-            "{}: strip unrolling: {other}",
-            job.source.display()
-        )),
-    })
+    let what_to_do = "lay the curves another way (another `model.dstrip.spacing`, `heights` or \
+                      `direction`) or give fewer `model.dstrip.control_points`";
+    let mut collapsed = Vec::new();
+    loop {
+        match fabricate::unroll::fabricate_strips(&inputs, &settings) {
+            Ok(fabricated) => return Ok((fabricated, collapsed)),
+            Err(
+                e @ (fabricate::unroll::UnrollError::BadStrip { .. }
+                | fabricate::unroll::UnrollError::QuadTooLarge { .. }),
+            ) => {
+                let (strip, why) = match &e {
+                    fabricate::unroll::UnrollError::BadStrip { strip, .. } => (
+                        strip,
+                        "the strip collapsed in the optimisation while being made developable",
+                    ),
+                    fabricate::unroll::UnrollError::QuadTooLarge { strip, .. } => (
+                        strip,
+                        "the optimisation widened the strip past the sheet (or the sheet is \
+                         smaller than the strips: give a larger fabrication.sheet_width and \
+                         sheet_height)",
+                    ),
+                    _ => unreachable!(),
+                };
+                match inputs.iter().position(|i| &i.id == strip) {
+                    Some(at) if inputs.len() > 1 => {
+                        inputs.remove(at);
+                        collapsed.push(format!(
+                            "{e}: {why}; it is left out of strips.dxf and strips.csv; {what_to_do}"
+                        ));
+                    }
+                    _ => {
+                        return Err(Error::Unfabricable(format!(
+                            "{}: strip unrolling: {e} after optimisation: {why}; {what_to_do}",
+                            job.source.display()
+                        )));
+                    }
+                }
+            }
+            Err(other) => {
+                return Err(Error::Model(format!(
+                    "{}: strip unrolling: {other}",
+                    job.source.display()
+                )));
+            }
+        }
+    }
 }
+
+/// Samples per span at which the report measures the strips: eight times the solver's
+/// default, so a fold between the solver's samples shows in the figures.
+const REPORT_SAMPLES_PER_SPAN: usize = 24;
 
 /// A D-strip run: initial curves, design by subdivision over `model.levels`, figures,
 /// tolerances, and the outputs (`model.obj` with one group `S-<k>` per strip, `surface.obj`,
@@ -241,7 +281,7 @@ pub(super) fn run_strips(
         count,
         fabricate::unroll::StripSettings::default().match_spacing,
     );
-    let fabricated = fabricate_strips(job, boundaries, marks)?;
+    let (fabricated, collapsed) = fabricate_strips(job, boundaries, marks)?;
 
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
     let mut report = Report {
@@ -251,10 +291,16 @@ pub(super) fn run_strips(
         coverage: coverage(&mesh, &surface_mesh),
         ..report_head(job, design)
     };
-    for (name, stats) in strips.figures(surface, section.samples_per_span.max(5)) {
+    for (name, stats) in strips.figures(
+        surface,
+        section.samples_per_span.max(REPORT_SAMPLES_PER_SPAN),
+    ) {
         report.figures.insert(name.into(), stats);
     }
-    for (name, stats) in start.figures(surface, section.samples_per_span.max(5)) {
+    for (name, stats) in start.figures(
+        surface,
+        section.samples_per_span.max(REPORT_SAMPLES_PER_SPAN),
+    ) {
         report.initial_figures.insert(name.into(), stats);
     }
     let per_strip = |f: fn(&fabricate::unroll::UnrolledStrip) -> Real| {
@@ -278,10 +324,15 @@ pub(super) fn run_strips(
     report.diagnosis = strip_diagnosis(
         &strips,
         surface,
-        &strips.sample_parameters(section.samples_per_span.max(5)),
+        &strips.sample_parameters(section.samples_per_span.max(REPORT_SAMPLES_PER_SPAN)),
         &fabricated,
         &report.misses,
     );
+    if !collapsed.is_empty() {
+        report.warnings.extend(collapsed);
+        report.ok = false;
+        report.for_fabrication = false;
+    }
     fill_fabrication(&mut report, &fabricated.layout);
     let bare = export::strips::unlabelled_pieces(&fabricated);
     if !bare.is_empty() {
@@ -470,8 +521,15 @@ pub(crate) fn strip_misses(
                     let [u0, u1] = s.range;
                     let u = 0.5 * (u0 + u1);
                     let (a, b) = (strips.eval(s.a, u).0, strips.eval(s.b, u).0);
-                    let v = fabricated.strips.get(k).map_or(Real::NAN, f);
-                    vec![(v, None, (a + b) * 0.5)]
+                    // A strip left out of the cutting patterns is named in the warnings.
+                    let id = format!("S-{k}");
+                    fabricated
+                        .strips
+                        .iter()
+                        .find(|s| s.id == id)
+                        .map(|s| (f(s), None, (a + b) * 0.5))
+                        .into_iter()
+                        .collect()
                 })
                 .collect();
             per_figure.push((figure, values));
@@ -483,6 +541,9 @@ pub(crate) fn strip_misses(
             continue;
         };
         for (k, samples) in values.iter().enumerate() {
+            if samples.is_empty() {
+                continue;
+            }
             let worst = samples
                 .iter()
                 .copied()
