@@ -9,34 +9,6 @@
 mod common;
 use common::*;
 use panelize::quality::{self, Stats};
-use std::fmt::Write;
-use std::path::Path;
-
-/// An `n × n` x/y grid of `z(x, y)` over `[lo, hi]²` as OBJ, quads or split into triangles.
-fn grid_obj(path: &Path, n: usize, (lo, hi): (f64, f64), z: fn(f64, f64) -> f64, triangles: bool) {
-    let mut s = String::new();
-    for j in 0..=n {
-        for i in 0..=n {
-            let (x, y) = (
-                lo + (hi - lo) * i as f64 / n as f64,
-                lo + (hi - lo) * j as f64 / n as f64,
-            );
-            writeln!(s, "v {x:.9} {y:.9} {:.9}", z(x, y)).unwrap();
-        }
-    }
-    for j in 0..n {
-        for i in 0..n {
-            let a = j * (n + 1) + i + 1;
-            let (b, c, d) = (a + 1, a + n + 2, a + n + 1);
-            if triangles {
-                writeln!(s, "f {a} {b} {c}\nf {a} {c} {d}").unwrap();
-            } else {
-                writeln!(s, "f {a} {b} {c} {d}").unwrap();
-            }
-        }
-    }
-    std::fs::write(path, s).unwrap();
-}
 
 fn egg_crate(x: f64, y: f64) -> f64 {
     let k = std::f64::consts::TAU / 10.0;
