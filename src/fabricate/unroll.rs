@@ -815,13 +815,44 @@ pub fn fabricate_strips(
     strips: &[StripInput],
     settings: &StripSettings,
 ) -> Result<StripFabrication, UnrollError> {
+    fabricate(strips, settings, false).map(|(fabricated, _)| fabricated)
+}
+
+/// [`fabricate_strips`], leaving out every strip that cannot be developed or has a quad
+/// larger than the sheet, returned with why; fails with the first such error only when no
+/// strip is left. Pieces keep their strip's index in `strips` as `face`.
+pub fn fabricate_strips_leaving_out(
+    strips: &[StripInput],
+    settings: &StripSettings,
+) -> Result<(StripFabrication, Vec<UnrollError>), UnrollError> {
+    fabricate(strips, settings, true)
+}
+
+fn fabricate(
+    strips: &[StripInput],
+    settings: &StripSettings,
+    leave_out: bool,
+) -> Result<(StripFabrication, Vec<UnrollError>), UnrollError> {
     settings.validate()?;
     let mut unrolled = Vec::with_capacity(strips.len());
     let mut pieces = Vec::new();
     let mut panels = Vec::new();
+    let mut left_out = Vec::new();
     for (k, input) in strips.iter().enumerate() {
-        let mut strip = unroll(input)?;
-        let parts = split(&strip, settings)?;
+        let developed = unroll(input).and_then(|strip| {
+            let parts = split(&strip, settings)?;
+            Ok((strip, parts))
+        });
+        let (mut strip, parts) = match developed {
+            Ok(developed) => developed,
+            Err(e @ (UnrollError::BadStrip { .. } | UnrollError::QuadTooLarge { .. }))
+                if leave_out =>
+            {
+                left_out.push(e);
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         let many = parts.len() > 1;
         for (j, (start, end, tris, cut)) in parts.into_iter().enumerate() {
             let id = if many {
@@ -872,14 +903,18 @@ pub fn fabricate_strips(
         }
         unrolled.push(strip);
     }
+    if unrolled.is_empty() && !left_out.is_empty() {
+        return Err(left_out.swap_remove(0));
+    }
     let layout = nest_panels(panels, &settings.sheet)?;
     verify_layout(&layout)?;
-    Ok(StripFabrication {
+    let fabricated = StripFabrication {
         strips: unrolled,
         pieces,
         layout,
         settings: settings.clone(),
-    })
+    };
+    Ok((fabricated, left_out))
 }
 
 #[cfg(test)]

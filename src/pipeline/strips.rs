@@ -129,13 +129,13 @@ fn initial_strips(
 /// point `s` of the other), named `S-<k>`. A strip that cannot be developed was valid when
 /// laid out, so it collapsed in the optimisation: it is left out of the cutting patterns and
 /// named in the returned list (a warning of a run whose outputs are not for fabrication);
-/// only when every strip collapsed does the run stop.
+/// only when every strip collapsed does the run stop. Pieces keep their strip's index.
 fn fabricate_strips(
     job: &Job,
     boundaries: Vec<(Vec<Vec3>, Vec<Vec3>)>,
     marks: Vec<[Vec<Real>; 2]>,
 ) -> Result<(fabricate::unroll::StripFabrication, Vec<String>), Error> {
-    let mut inputs: Vec<fabricate::unroll::StripInput> = boundaries
+    let inputs: Vec<fabricate::unroll::StripInput> = boundaries
         .into_iter()
         .zip(marks)
         .enumerate()
@@ -152,51 +152,40 @@ fn fabricate_strips(
         sheet: job.fabrication.clone(),
         ..Default::default()
     };
+    use fabricate::unroll::UnrollError;
     let what_to_do = "lay the curves another way (another `model.dstrip.spacing`, `heights` or \
                       `direction`) or give fewer `model.dstrip.control_points`";
-    let mut collapsed = Vec::new();
-    loop {
-        match fabricate::unroll::fabricate_strips(&inputs, &settings) {
-            Ok(fabricated) => return Ok((fabricated, collapsed)),
-            Err(
-                e @ (fabricate::unroll::UnrollError::BadStrip { .. }
-                | fabricate::unroll::UnrollError::QuadTooLarge { .. }),
-            ) => {
-                let (strip, why) = match &e {
-                    fabricate::unroll::UnrollError::BadStrip { strip, .. } => (
-                        strip,
-                        "the strip collapsed in the optimisation while being made developable",
-                    ),
-                    fabricate::unroll::UnrollError::QuadTooLarge { strip, .. } => (
-                        strip,
-                        "the optimisation widened the strip past the sheet (or the sheet is \
-                         smaller than the strips: give a larger fabrication.sheet_width and \
-                         sheet_height)",
-                    ),
-                    _ => unreachable!(),
-                };
-                match inputs.iter().position(|i| &i.id == strip) {
-                    Some(at) if inputs.len() > 1 => {
-                        inputs.remove(at);
-                        collapsed.push(format!(
-                            "{e}: {why}; it is left out of strips.dxf and strips.csv; {what_to_do}"
-                        ));
-                    }
-                    _ => {
-                        return Err(Error::Unfabricable(format!(
-                            "{}: strip unrolling: {e} after optimisation: {why}; {what_to_do}",
-                            job.source.display()
-                        )));
-                    }
-                }
-            }
-            Err(other) => {
-                return Err(Error::Model(format!(
-                    "{}: strip unrolling: {other}",
-                    job.source.display()
-                )));
-            }
+    let why = |e: &UnrollError| match e {
+        UnrollError::QuadTooLarge { .. } => {
+            "the optimisation widened the strip past the sheet (or the sheet is smaller than \
+             the strips: give a larger fabrication.sheet_width and sheet_height)"
         }
+        _ => "the strip collapsed in the optimisation while being made developable",
+    };
+    match fabricate::unroll::fabricate_strips_leaving_out(&inputs, &settings) {
+        Ok((fabricated, left_out)) => {
+            let warnings = left_out
+                .iter()
+                .map(|e| {
+                    format!(
+                        "{e}: {}; it is left out of strips.dxf and strips.csv; {what_to_do}",
+                        why(e)
+                    )
+                })
+                .collect();
+            Ok((fabricated, warnings))
+        }
+        Err(e @ (UnrollError::BadStrip { .. } | UnrollError::QuadTooLarge { .. })) => {
+            Err(Error::Unfabricable(format!(
+                "{}: strip unrolling: {e} after optimisation: {}; {what_to_do}",
+                job.source.display(),
+                why(&e)
+            )))
+        }
+        Err(other) => Err(Error::Model(format!(
+            "{}: strip unrolling: {other}",
+            job.source.display()
+        ))),
     }
 }
 
@@ -291,16 +280,11 @@ pub(super) fn run_strips(
         coverage: coverage(&mesh, &surface_mesh),
         ..report_head(job, design)
     };
-    for (name, stats) in strips.figures(
-        surface,
-        section.samples_per_span.max(REPORT_SAMPLES_PER_SPAN),
-    ) {
+    let report_per_span = section.samples_per_span.max(REPORT_SAMPLES_PER_SPAN);
+    for (name, stats) in strips.figures(surface, report_per_span) {
         report.figures.insert(name.into(), stats);
     }
-    for (name, stats) in start.figures(
-        surface,
-        section.samples_per_span.max(REPORT_SAMPLES_PER_SPAN),
-    ) {
+    for (name, stats) in start.figures(surface, report_per_span) {
         report.initial_figures.insert(name.into(), stats);
     }
     let per_strip = |f: fn(&fabricate::unroll::UnrolledStrip) -> Real| {
@@ -324,7 +308,7 @@ pub(super) fn run_strips(
     report.diagnosis = strip_diagnosis(
         &strips,
         surface,
-        &strips.sample_parameters(section.samples_per_span.max(REPORT_SAMPLES_PER_SPAN)),
+        &strips.sample_parameters(report_per_span),
         &fabricated,
         &report.misses,
     );
