@@ -227,6 +227,34 @@ impl Refine {
         s
     }
 
+    /// The finest level's layout (its faces and boundary; positions near where that level
+    /// will start) from the first level's net, for its solve's analysis ahead of it
+    /// ([`solver::prepare`]); `None` when the net is not refined.
+    fn finest_layout(
+        &self,
+        first: &PolyMesh,
+        levels: usize,
+        surface: &dyn Surface,
+    ) -> Option<PolyMesh> {
+        if levels < 2 {
+            return None;
+        }
+        match self {
+            Refine::Designer(h) => Some(h.designer_net(h.len() - 1)),
+            Refine::Subdivide => {
+                let mut mesh = first.clone();
+                for _ in 1..levels {
+                    mesh = model::subdivide(&mesh).ok()?;
+                }
+                let on_surface = surfaces::closest_points(surface, &mesh.vertices);
+                for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
+                    *v = c.point;
+                }
+                Some(mesh)
+            }
+        }
+    }
+
     /// The start of level `level + 1` from the solved net of `level`, and the share of the
     /// coarse solution a designer's finer net keeps (below 1 where the smooth net would fold
     /// panels: `model::Hierarchy::refine_unfolded`).
@@ -547,43 +575,69 @@ fn run_mesh(
 
     let mut level_reports = Vec::new();
     let mut refine_notes = Vec::new();
-    for level in 0..levels {
-        progress.stage(&format!(
-            "optimising level {} of {levels} ({} faces)",
-            level + 1,
-            mesh.faces.len()
-        ));
-        let mut observer = LevelObserver { level, progress };
-        let t_level = Instant::now();
-        let settings = refine.level_settings(&settings, level + 1 == levels);
-        let problem = kind.problem(&mesh, &settings);
-        let outcome = solver::optimise(&mesh, work_surface, &settings, problem, &mut observer)?;
-        laps.within(
-            format!("level_{}_solve_s", level + 1),
-            t_level.elapsed().as_secs_f64(),
-        );
-        level_reports.push(Level {
-            level: level + 1,
-            faces: outcome.mesh.faces.len(),
-            history: outcome.history,
-            termination: outcome.termination.as_str().to_string(),
-        });
-        mesh = outcome.mesh;
-        if level + 1 < levels {
-            let kept;
-            (mesh, kept) = refine.next(level, &mesh, work_surface)?;
-            if kept < 1.0 {
-                refine_notes.push(format!(
-                    "level {} of {levels} started on the designer's own lines moved {:.1} % of \
-                     the way toward the smooth net through the solved level {} (any nearer, its \
-                     panels would fold)",
-                    level + 2,
-                    100.0 * kept,
-                    level + 1
-                ));
+    let finest_settings = refine.level_settings(&settings, true);
+    std::thread::scope(|scope| -> Result<(), Error> {
+        // The finest level's symbolic analysis, the costliest part of its setup, runs on the
+        // spare core while the coarser levels solve (one thread each: their systems are small).
+        let mut ahead = Some(scope.spawn(|| {
+            let layout = refine.finest_layout(&initial_mesh, levels, work_surface)?;
+            let problem = kind.problem(&layout, &finest_settings);
+            solver::prepare(&layout, work_surface, &finest_settings, problem).ok()
+        }));
+        for level in 0..levels {
+            progress.stage(&format!(
+                "optimising level {} of {levels} ({} faces)",
+                level + 1,
+                mesh.faces.len()
+            ));
+            let mut observer = LevelObserver {
+                level,
+                progress: &mut *progress,
+            };
+            let t_level = Instant::now();
+            let finest = level + 1 == levels;
+            let settings = refine.level_settings(&settings, finest);
+            let prepared = match finest {
+                true => ahead.take().and_then(|h| h.join().ok().flatten()),
+                false => None,
+            };
+            let problem = kind.problem(&mesh, &settings);
+            let outcome = solver::optimise_prepared(
+                &mesh,
+                work_surface,
+                &settings,
+                problem,
+                &mut observer,
+                prepared,
+            )?;
+            laps.within(
+                format!("level_{}_solve_s", level + 1),
+                t_level.elapsed().as_secs_f64(),
+            );
+            level_reports.push(Level {
+                level: level + 1,
+                faces: outcome.mesh.faces.len(),
+                history: outcome.history,
+                termination: outcome.termination.as_str().to_string(),
+            });
+            mesh = outcome.mesh;
+            if !finest {
+                let kept;
+                (mesh, kept) = refine.next(level, &mesh, work_surface)?;
+                if kept < 1.0 {
+                    refine_notes.push(format!(
+                        "level {} of {levels} started on the designer's own lines moved {:.1} % of \
+                         the way toward the smooth net through the solved level {} (any nearer, its \
+                         panels would fold)",
+                        level + 2,
+                        100.0 * kept,
+                        level + 1
+                    ));
+                }
             }
         }
-    }
+        Ok(())
+    })?;
     laps.lap("solve_s");
 
     // Boundary panels are cut by the boundary curtain after the last level.

@@ -200,6 +200,8 @@ pub struct Engine<'a> {
     factored_with: Option<Real>,
     /// Whether the last step was a chord step.
     last_reused: bool,
+    /// Whether the symbolic analysis was the one handed to [`Engine::with_prepared`].
+    pub analysed_ahead: bool,
     /// The Jacobian the last reusable factorisation was made from.
     frozen_jacobian: Vec<Real>,
 }
@@ -251,9 +253,20 @@ impl<'a> Engine<'a> {
     /// Builds the index maps and the symbolic factorisation. `fixed[v]` removes vertex `v`
     /// from the unknowns (its rows still see its current position).
     pub fn new(
+        families: Vec<Box<dyn ResidualFamily + 'a>>,
+        positions: Vec<Vec3>,
+        fixed: &[bool],
+    ) -> Result<Self, StepError> {
+        Self::with_prepared(families, positions, fixed, None)
+    }
+
+    /// As [`new`](Self::new), reusing `prepared` (a solver analysed ahead for the same
+    /// problem on another core) when its pattern is this engine's.
+    pub fn with_prepared(
         mut families: Vec<Box<dyn ResidualFamily + 'a>>,
         positions: Vec<Vec3>,
         fixed: &[bool],
+        prepared: Option<SpdSolver>,
     ) -> Result<Self, StepError> {
         let nv = positions.len();
         let mut vars = Vars {
@@ -443,8 +456,15 @@ impl<'a> Engine<'a> {
         // thread, while this one lays out where every row's terms go.
         let (solver, (att_ptr, att_g, schur_ptr, schur_slot, pair_ptr, pairs)) =
             std::thread::scope(|scope| {
-                let ordering = scope.spawn(|| {
-                    SpdSolver::with_ordering(n, col_ptr, row_idx, Some((3, &bcol_ptr, &brow_idx)))
+                let ordering = scope.spawn(|| match prepared {
+                    Some(p) if p.has_pattern(n, &col_ptr, &row_idx) => Ok((p, true)),
+                    _ => SpdSolver::with_ordering(
+                        n,
+                        col_ptr,
+                        row_idx,
+                        Some((3, &bcol_ptr, &brow_idx)),
+                    )
+                    .map(|s| (s, false)),
                 });
                 let mut att_ptr = vec![0usize];
                 let mut att_g = Vec::new();
@@ -531,7 +551,7 @@ impl<'a> Engine<'a> {
                     (att_ptr, att_g, schur_ptr, schur_slot, pair_ptr, pairs),
                 )
             });
-        let solver = solver.map_err(StepError)?;
+        let (solver, analysed_ahead) = solver.map_err(StepError)?;
         let values = vec![0.0; solver.nnz()];
 
         let nentries = blocks.len();
@@ -569,6 +589,7 @@ impl<'a> Engine<'a> {
             reuse_factor: false,
             factored_with: None,
             last_reused: false,
+            analysed_ahead,
             frozen_jacobian: Vec::new(),
         })
     }
@@ -695,6 +716,12 @@ impl<'a> Engine<'a> {
         } else {
             Safeguarded::Rejected
         })
+    }
+
+    /// The engine's linear solver, symbolic analysis and all, for another engine with the
+    /// same pattern ([`Engine::with_prepared`]).
+    pub fn into_solver(self) -> SpdSolver {
+        self.solver
     }
 
     /// Whether the last step was a chord step (see [`Engine::reuse_factor`]).

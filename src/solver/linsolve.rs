@@ -155,7 +155,11 @@ impl SpdSolver {
             .map_err(|e| format!("{e:?}"))?,
         };
         let par = PAR;
-        let factor = vec![0.0; symbolic.len_val()];
+        // Written through once here, so that the pages are mapped on the analysing thread
+        // (which may run ahead on a spare core) rather than in the first factorisation.
+        let mut factor = vec![0.0; symbolic.len_val()];
+        std::hint::black_box(&mut factor);
+        factor.fill(0.0);
         let req = symbolic
             .factorize_numeric_llt_scratch::<f64>(par, Default::default())
             .or(symbolic.solve_in_place_scratch::<f64>(1, par));
@@ -168,6 +172,13 @@ impl SpdSolver {
             factored: false,
             par,
         })
+    }
+
+    /// Whether the stored pattern is the `n × n` one of `col_ptr` and `row_idx`.
+    pub fn has_pattern(&self, n: usize, col_ptr: &[usize], row_idx: &[usize]) -> bool {
+        self.pattern.nrows() == n
+            && self.pattern.col_ptr() == col_ptr
+            && self.pattern.row_idx() == row_idx
     }
 
     /// Number of stored entries (length of the value array `factor` expects).

@@ -411,109 +411,174 @@ pub fn optimise<'a>(
     problem: MeshProblem<'a>,
     observer: &mut dyn Observer,
 ) -> Result<SolveOutcome, SolverError> {
-    mesh.validate()?;
-    let scale = mesh.mean_edge_length();
-    let bbox = mesh.bbox();
-    let frame = Frame {
-        origin: (bbox.min + bbox.max) * 0.5,
-        scale,
-    };
-    let pos: Vec<Vec3> = mesh.vertices.iter().map(|p| frame.to_local(p)).collect();
-    let nv = pos.len();
-    let boundary = mesh.boundary_vertices();
-    let mut fixed = vec![false; nv];
-    let mut slide = Vec::new();
-    match settings.boundary {
-        BoundaryMode::Free => {}
-        BoundaryMode::Fixed => fixed.clone_from(&boundary),
-        BoundaryMode::Sliding => {
-            let has_curve = mesh
-                .vertices
-                .first()
-                .is_some_and(|p| surface.closest_boundary_point(p).is_some());
-            for (v, s) in sliding_boundary(mesh).into_iter().enumerate() {
-                if !boundary[v] {
-                    continue;
-                }
-                // A layout whose boundary stops short of the surface's boundary (a principal
-                // net clipped inside the domain) keeps those vertices free: dragging them a
-                // large part of an edge onto the curve folds the panels beside them.
-                let off_curve = has_curve
-                    && surface
-                        .closest_boundary_point(&mesh.vertices[v])
-                        .is_none_or(|q| (q - mesh.vertices[v]).norm() > SLIDING_SNAP * scale);
-                if off_curve {
-                    continue;
-                }
-                match s {
-                    Some(t) if has_curve => slide.push(t),
-                    _ => fixed[v] = true,
+    optimise_prepared(mesh, surface, settings, problem, observer, None)
+}
+
+/// The symbolic analysis of a solve, made ahead of it ([`prepare`]): the costliest part of a
+/// large level's setup, computed on a spare core while the coarser levels solve.
+pub struct Prepared(linsolve::SpdSolver);
+
+/// Sets up the solve [`optimise`] would make of `mesh` and keeps its symbolic analysis, for
+/// [`optimise_prepared`] on a mesh with the same faces. Only the pattern matters: a later
+/// solve whose pattern differs (other fixed vertices) analyses its own.
+pub fn prepare<'a>(
+    mesh: &PolyMesh,
+    surface: &'a dyn Surface,
+    settings: &SolverSettings,
+    problem: MeshProblem<'a>,
+) -> Result<Prepared, SolverError> {
+    let setup = Setup::new(mesh, surface, settings, problem, None)?;
+    Ok(Prepared(setup.eng.into_solver()))
+}
+
+/// The engine of a solve and what the iterations need beside it.
+struct Setup<'a> {
+    eng: Engine<'a>,
+    frame: Frame,
+    fixed: Vec<bool>,
+    targets: Vec<Target>,
+}
+
+impl<'a> Setup<'a> {
+    fn new(
+        mesh: &PolyMesh,
+        surface: &'a dyn Surface,
+        settings: &SolverSettings,
+        problem: MeshProblem<'a>,
+        prepared: Option<Prepared>,
+    ) -> Result<Self, SolverError> {
+        mesh.validate()?;
+        let scale = mesh.mean_edge_length();
+        let bbox = mesh.bbox();
+        let frame = Frame {
+            origin: (bbox.min + bbox.max) * 0.5,
+            scale,
+        };
+        let pos: Vec<Vec3> = mesh.vertices.iter().map(|p| frame.to_local(p)).collect();
+        let nv = pos.len();
+        let boundary = mesh.boundary_vertices();
+        let mut fixed = vec![false; nv];
+        let mut slide = Vec::new();
+        match settings.boundary {
+            BoundaryMode::Free => {}
+            BoundaryMode::Fixed => fixed.clone_from(&boundary),
+            BoundaryMode::Sliding => {
+                let has_curve = mesh
+                    .vertices
+                    .first()
+                    .is_some_and(|p| surface.closest_boundary_point(p).is_some());
+                for (v, s) in sliding_boundary(mesh).into_iter().enumerate() {
+                    if !boundary[v] {
+                        continue;
+                    }
+                    // A layout whose boundary stops short of the surface's boundary (a principal
+                    // net clipped inside the domain) keeps those vertices free: dragging them a
+                    // large part of an edge onto the curve folds the panels beside them.
+                    let off_curve = has_curve
+                        && surface
+                            .closest_boundary_point(&mesh.vertices[v])
+                            .is_none_or(|q| (q - mesh.vertices[v]).norm() > SLIDING_SNAP * scale);
+                    if off_curve {
+                        continue;
+                    }
+                    match s {
+                        Some(t) if has_curve => slide.push(t),
+                        _ => fixed[v] = true,
+                    }
                 }
             }
         }
-    }
-    let pos_for_convexity = pos.clone();
-    let mut families: Vec<Box<dyn ResidualFamily + 'a>> = vec![
-        Box::new(Planarity::new(&mesh.faces)),
-        Box::new({
-            let mut c = Closeness::new(
+        let pos_for_convexity = pos.clone();
+        let mut families: Vec<Box<dyn ResidualFamily + 'a>> = vec![
+            Box::new(Planarity::new(&mesh.faces)),
+            Box::new({
+                let mut c = Closeness::new(
+                    surface,
+                    frame,
+                    (0..nv).filter(|&v| !fixed[v]).collect(),
+                    settings.closeness_weight,
+                );
+                c.decay = settings.closeness_decay;
+                c.floor = settings.closeness_floor;
+                if settings.hold_closeness == Some(true) {
+                    let diagonal = surface.bbox().diagonal();
+                    c.weight = HELD_CLOSENESS_WEIGHT;
+                    c.held = true;
+                    c.band = settings.closeness_band * diagonal / scale;
+                    c.boundary_band = settings.closeness_boundary_band * diagonal / scale;
+                }
+                c
+            }),
+            Box::new({
+                let mut f = Fairness::new(
+                    mesh.polyline_triples(),
+                    settings.fairness_weight,
+                    settings.fairness_decay,
+                );
+                f.floor = settings.fairness_floor;
+                f
+            }),
+        ];
+        if settings.convexity_weight > 0.0 {
+            families.push(Box::new(convexity::Convexity::new(
+                &mesh.faces,
+                &pos_for_convexity,
+                settings.convexity_weight,
+            )));
+        }
+        let MeshProblem {
+            constraints,
+            targets,
+        } = problem;
+        families.extend(constraints);
+        if !slide.is_empty() {
+            families.push(Box::new(BoundarySlide::new(
                 surface,
                 frame,
-                (0..nv).filter(|&v| !fixed[v]).collect(),
-                settings.closeness_weight,
-            );
-            c.decay = settings.closeness_decay;
-            c.floor = settings.closeness_floor;
-            if settings.hold_closeness == Some(true) {
-                let diagonal = surface.bbox().diagonal();
-                c.weight = HELD_CLOSENESS_WEIGHT;
-                c.held = true;
-                c.band = settings.closeness_band * diagonal / scale;
-                c.boundary_band = settings.closeness_boundary_band * diagonal / scale;
-            }
-            c
-        }),
-        Box::new({
-            let mut f = Fairness::new(
-                mesh.polyline_triples(),
-                settings.fairness_weight,
-                settings.fairness_decay,
-            );
-            f.floor = settings.fairness_floor;
-            f
-        }),
-    ];
-    if settings.convexity_weight > 0.0 {
-        families.push(Box::new(convexity::Convexity::new(
-            &mesh.faces,
-            &pos_for_convexity,
-            settings.convexity_weight,
-        )));
-    }
-    let MeshProblem {
-        constraints,
-        targets,
-    } = problem;
-    families.extend(constraints);
-    if !slide.is_empty() {
-        families.push(Box::new(BoundarySlide::new(
-            surface,
+                slide,
+                settings.boundary_weight,
+            )));
+        }
+        let mut eng = Engine::with_prepared(families, pos, &fixed, prepared.map(|p| p.0))
+            .map_err(|e| factorization_error(0, e))?;
+        eng.max_step = if settings.max_step > 0.0 {
+            settings.max_step
+        } else {
+            Real::INFINITY
+        };
+        Ok(Setup {
+            eng,
             frame,
-            slide,
-            settings.boundary_weight,
-        )));
+            fixed,
+            targets,
+        })
     }
-    let fail = |iteration: usize, e: engine::StepError| SolverError::Factorization {
+}
+
+fn factorization_error(iteration: usize, e: engine::StepError) -> SolverError {
+    SolverError::Factorization {
         iteration,
         reason: e.0,
         advice: SOLVER_ADVICE,
-    };
-    let mut eng = Engine::new(families, pos, &fixed).map_err(|e| fail(0, e))?;
-    eng.max_step = if settings.max_step > 0.0 {
-        settings.max_step
-    } else {
-        Real::INFINITY
-    };
+    }
+}
+
+/// [`optimise`] with the symbolic analysis made ahead ([`prepare`]), if any.
+pub fn optimise_prepared<'a>(
+    mesh: &PolyMesh,
+    surface: &'a dyn Surface,
+    settings: &SolverSettings,
+    problem: MeshProblem<'a>,
+    observer: &mut dyn Observer,
+    prepared: Option<Prepared>,
+) -> Result<SolveOutcome, SolverError> {
+    let Setup {
+        mut eng,
+        frame,
+        fixed,
+        targets,
+    } = Setup::new(mesh, surface, settings, problem, prepared)?;
+    let fail = factorization_error;
     let to_mesh = |eng: &Engine| PolyMesh {
         vertices: eng.vars.pos.iter().map(|p| frame.to_world(p)).collect(),
         faces: mesh.faces.clone(),
@@ -816,6 +881,46 @@ mod tests {
             }
         }
         assert!(maxp(&out.mesh) < maxp(&m));
+    }
+
+    #[test]
+    fn an_analysis_made_ahead_gives_the_same_solve_and_a_mismatched_one_is_ignored() {
+        let s = HeightField::translational(30.0, 30.0, 3.0);
+        let start = {
+            let mut m = s.grid(16, 16);
+            jitter(&mut m, 0.01, 21);
+            m
+        };
+        // Analysed on another layout with the same faces (the designer's positions).
+        let layout = s.grid(16, 16);
+        let st = SolverSettings::default();
+        let solve = |prepared| {
+            let problem = MeshProblem::planar(&st);
+            optimise_prepared(&start, &s, &st, problem, &mut Silent, prepared).unwrap()
+        };
+        let plain = solve(None);
+        let ahead = solve(Some(
+            prepare(&layout, &s, &st, MeshProblem::planar(&st)).unwrap(),
+        ));
+        assert_eq!(ahead.mesh.vertices, plain.mesh.vertices);
+        assert_eq!(ahead.history.len(), plain.history.len());
+        let used = |st: &SolverSettings, prepared| {
+            let problem = MeshProblem::planar(st);
+            Setup::new(&start, &s, st, problem, Some(prepared))
+                .unwrap()
+                .eng
+                .analysed_ahead
+        };
+        let again = prepare(&layout, &s, &st, MeshProblem::planar(&st)).unwrap();
+        assert!(used(&st, again));
+        // A fixed boundary removes unknowns: that analysis does not fit and is not used.
+        let fixed = SolverSettings {
+            boundary: BoundaryMode::Fixed,
+            ..Default::default()
+        };
+        let other = || prepare(&layout, &s, &fixed, MeshProblem::planar(&fixed)).unwrap();
+        assert!(!used(&st, other()));
+        assert_eq!(solve(Some(other())).mesh.vertices, plain.mesh.vertices);
     }
 
     #[test]
