@@ -285,7 +285,8 @@ pub fn mesh_preview(
             anti_alias: true,
             ..Paint::default()
         };
-        edge.set_color_rgba8(30, 30, 40, (200.0 * edge_alpha) as u8);
+        let [er, eg, eb] = MESH_EDGE;
+        edge.set_color_rgba8(er, eg, eb, (Real::from(EDGE_ALPHA) * edge_alpha) as u8);
         let stroke = Stroke {
             width: edge_width,
             line_join: LineJoin::Round,
@@ -310,8 +311,16 @@ pub fn mesh_preview(
                 lo = (lo.0.min(x), lo.1.min(y));
                 hi = (hi.0.max(x), hi.1.max(y));
             }
-            if hi.0 - lo.0 < SMALL_FACE_PX && hi.1 - lo.1 < SMALL_FACE_PX && edge_alpha == 0.0 {
+            if hi.0 - lo.0 < SMALL_FACE_PX && hi.1 - lo.1 < SMALL_FACE_PX {
                 fill_small_polygon(&mut pixmap, &screen, [r, g, b]);
+                // Their edges as hairlines, in painter's order like the faces.
+                if edge_alpha > 0.0 {
+                    for k in 0..screen.len() {
+                        let (a, b) = (screen[k], screen[(k + 1) % screen.len()]);
+                        let opacity = (Real::from(EDGE_ALPHA) / 255.0 * edge_alpha) as f32;
+                        hairline(&mut pixmap, a, b, MESH_EDGE, opacity);
+                    }
+                }
                 continue;
             }
             let mut pb = PathBuilder::new();
@@ -565,7 +574,13 @@ pub fn sheet_preview(
     if small {
         for pts in screen.iter().filter(|p| p.len() >= 3) {
             for k in 0..pts.len() {
-                hairline(&mut pixmap, pts[k], pts[(k + 1) % pts.len()], PART_EDGE);
+                hairline(
+                    &mut pixmap,
+                    pts[k],
+                    pts[(k + 1) % pts.len()],
+                    PART_EDGE,
+                    1.0,
+                );
             }
         }
     } else if let Some(path) = {
@@ -959,8 +974,8 @@ const PART_EDGE: [u8; 3] = [20, 60, 120];
 
 /// Draws an anti-aliased one-pixel line from `a` to `b` onto an opaque pixmap (Xiaolin Wu's
 /// algorithm: along the major axis, each step covers the two pixels nearest the line in
-/// proportion to their distance), blending `rgb` over what is there.
-fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3]) {
+/// proportion to their distance), blending `rgb` at `opacity` over what is there.
+fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3], opacity: f32) {
     if !(a.0.is_finite() && a.1.is_finite() && b.0.is_finite() && b.1.is_finite()) {
         return;
     }
@@ -987,7 +1002,7 @@ fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3]) {
         if x < 0 || y < 0 || x >= w || y >= h || coverage <= 0.0 {
             return;
         }
-        let alpha = (coverage.min(1.0) * 255.0 + 0.5) as u32;
+        let alpha = (coverage.min(1.0) * opacity * 255.0 + 0.5) as u32;
         let at = 4 * (y * w + x) as usize;
         if let Some(p) = data.get_mut(at..at + 4)
             && p[3] == 255
@@ -1024,7 +1039,12 @@ fn hairline(pixmap: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3]) {
 /// Sheet parts whose mean side is shorter than this (pixels) are outlined with hairlines.
 const SMALL_PART_PX: f32 = 20.0;
 
-/// Faces whose screen box is smaller than this (pixels) are filled without anti-aliasing.
+/// Colour and full alpha of the edges of a mesh preview (thinned out on dense meshes).
+const MESH_EDGE: [u8; 3] = [30, 30, 40];
+const EDGE_ALPHA: u8 = 200;
+
+/// Faces whose screen box is smaller than this (pixels) are filled without anti-aliasing,
+/// and their edges drawn as hairlines.
 const SMALL_FACE_PX: f32 = 6.0;
 
 /// Fills a polygon with an opaque colour, pixel by pixel (a pixel is inside when its centre
