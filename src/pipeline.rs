@@ -92,9 +92,9 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
     let s = &job.surface;
     if let Some(given) = &s.mesh {
         let path = job.resolve(given);
-        let mesh = input::read_mesh(&path, s.unit.to_mm(), false)?;
-        let surface = MeshSurface::new(&mesh)
-            .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
+        let (mesh, surface) =
+            input::read_mesh_with(&path, s.unit.to_mm(), false, MeshSurface::new)?;
+        let surface = surface.map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
         let mut description = format!(
             "mesh {} ({} vertices, {} faces)",
             given.display(),
@@ -1335,13 +1335,21 @@ fn installation_plan(
         path: path.to_path_buf(),
         source,
     };
-    let file = std::fs::File::create(path).map_err(io)?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-    export::dxf::write_drawing(&export::install::LAYERS, &[], &shapes, &options, &mut w)
-        .map_err(|e| output_error("installation.dxf", e))?;
-    std::io::Write::flush(&mut w).map_err(io)?;
     let name = "previews/installation.png";
-    let png = export::png::drawing_preview(&shapes, INSTALLATION_PREVIEW_WIDTH)
+    // The drawing and its preview side by side: on large models each takes about as long.
+    let (written, png) = std::thread::scope(|scope| {
+        let png = scope.spawn(|| export::png::drawing_preview(&shapes, INSTALLATION_PREVIEW_WIDTH));
+        let written = std::fs::File::create(path).map_err(io).and_then(|file| {
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+            export::dxf::write_drawing(&export::install::LAYERS, &[], &shapes, &options, &mut w)
+                .map_err(|e| output_error("installation.dxf", e))?;
+            std::io::Write::flush(&mut w).map_err(io)
+        });
+        (written, png.join())
+    });
+    written?;
+    let png = png
+        .unwrap_or_else(|e| std::panic::resume_unwind(e))
         .map_err(|e| output_error(name, e))?;
     Ok(vec![(name.to_string(), png)])
 }

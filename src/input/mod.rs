@@ -69,13 +69,18 @@ impl ParsedMesh {
     /// Validates the mesh (quads only when `quads`), turning a problem into an error that names
     /// the file and, for face problems, the line.
     pub fn validated(self, file: &Path, quads: bool) -> Result<PolyMesh, InputError> {
+        self.check(file, quads).map(|()| self.mesh)
+    }
+
+    /// The check of [`ParsedMesh::validated`], leaving the mesh in place.
+    pub fn check(&self, file: &Path, quads: bool) -> Result<(), InputError> {
         let check = if quads {
             self.mesh.validate_quads()
         } else {
             self.mesh.validate()
         };
         match check {
-            Ok(()) => Ok(self.mesh),
+            Ok(()) => Ok(()),
             Err(source) => {
                 let face = match &source {
                     MeshError::TooFewVertices { face, .. }
@@ -134,6 +139,31 @@ impl MeshFormat {
 /// Reads an OBJ or OFF mesh (by extension), scaling coordinates by `scale`, and validates it.
 /// Only regular files of at most [`MAX_MESH_BYTES`] are read.
 pub fn read_mesh(path: &Path, scale: Real, quads: bool) -> Result<PolyMesh, InputError> {
+    read_mesh_with(path, scale, quads, |_| ()).map(|(mesh, ())| mesh)
+}
+
+/// As [`read_mesh`], running `then` on the parsed mesh on a second thread while it is
+/// validated (building a large design mesh's search structure takes as long as checking it).
+/// `then` must not assume the mesh valid; its result is returned only when the mesh is.
+pub fn read_mesh_with<T: Send>(
+    path: &Path,
+    scale: Real,
+    quads: bool,
+    then: impl FnOnce(&PolyMesh) -> T + Send,
+) -> Result<(PolyMesh, T), InputError> {
+    let parsed = parse_mesh_file(path, scale)?;
+    let (checked, made) = std::thread::scope(|scope| {
+        let made = scope.spawn(|| then(&parsed.mesh));
+        (parsed.check(path, quads), made.join())
+    });
+    checked?;
+    // A panic in `then` is its own, not the input's: raised again here.
+    let made = made.unwrap_or_else(|e| std::panic::resume_unwind(e));
+    Ok((parsed.mesh, made))
+}
+
+/// The mesh of `path` parsed and scaled, not yet validated.
+fn parse_mesh_file(path: &Path, scale: Real) -> Result<ParsedMesh, InputError> {
     let format = MeshFormat::of(path)?;
     let text = text::read_text_file(
         path,
@@ -149,7 +179,7 @@ pub fn read_mesh(path: &Path, scale: Real, quads: bool) -> Result<PolyMesh, Inpu
     for v in &mut parsed.mesh.vertices {
         *v *= scale;
     }
-    parsed.validated(path, quads)
+    Ok(parsed)
 }
 
 /// Parses one coordinate, rejecting NaN and infinities.

@@ -4,7 +4,6 @@ use super::bvh::Bvh;
 use super::{Closest, Surface};
 use crate::math::{Aabb, Real, Vec3};
 use crate::mesh::PolyMesh;
-use std::collections::HashMap;
 
 /// Why a mesh cannot serve as a design surface.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -52,7 +51,8 @@ impl MeshSurface {
         }
         let vertices = mesh.vertices.clone();
         let mut triangles = Vec::new();
-        let mut edge_count: HashMap<(usize, usize), u32> = HashMap::new();
+        // Every face side as (low, high) vertex: sorted, the sides met once are the boundary.
+        let mut sides: Vec<(usize, usize)> = Vec::new();
         for (fi, f) in mesh.faces.iter().enumerate() {
             if let Some(&vertex) = f.iter().find(|&&v| v >= n) {
                 return Err(MeshSurfaceError::IndexOutOfRange {
@@ -69,7 +69,7 @@ impl MeshSurface {
             }
             for k in 0..f.len() {
                 let (a, b) = (f[k], f[(k + 1) % f.len()]);
-                *edge_count.entry((a.min(b), a.max(b))).or_default() += 1;
+                sides.push((a.min(b), a.max(b)));
             }
         }
         let bbox = Aabb::from_points(&vertices).ok_or(MeshSurfaceError::Empty)?;
@@ -100,12 +100,12 @@ impl MeshSurface {
             })
             .collect();
         let tri_bvh = Bvh::build(&boxes);
-        let mut boundary: Vec<[usize; 2]> = edge_count
-            .into_iter()
-            .filter(|&(_, c)| c == 1)
-            .map(|((a, b), _)| [a, b])
+        sides.sort_unstable();
+        let boundary: Vec<[usize; 2]> = sides
+            .chunk_by(|x, y| x == y)
+            .filter(|run| run.len() == 1)
+            .map(|run| [run[0].0, run[0].1])
             .collect();
-        boundary.sort_unstable();
         let seg_boxes: Vec<(Vec3, Vec3)> = boundary
             .iter()
             .map(|&[a, b]| (vertices[a].inf(&vertices[b]), vertices[a].sup(&vertices[b])))
