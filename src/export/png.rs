@@ -608,6 +608,7 @@ pub fn sheet_preview(
         };
         pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
     }
+    let mut labels_drawn = TextBatch::default();
     for (i, pts) in screen.iter().enumerate() {
         if pts.len() < 3 {
             continue;
@@ -657,16 +658,10 @@ pub fn sheet_preview(
         }
         if size >= 7.0 {
             let tw = text_width(label, size);
-            draw_text(
-                &mut pixmap,
-                label,
-                cx - tw / 2.0,
-                cy - size / 2.0,
-                size,
-                [20, 40, 80],
-            );
+            labels_drawn.add(label, cx - tw / 2.0, cy - size / 2.0, size);
         }
     }
+    labels_drawn.draw(&mut pixmap, [20, 40, 80]);
     if !options.title.is_empty() {
         let room = img_w as f32 - 2.0 * MARGIN;
         draw_text(
@@ -1233,17 +1228,18 @@ fn text_width(text: &str, size: f32) -> f32 {
 
 /// Draws `text` with its top-left corner at (`x`, `y`), `size` pixels high.
 pub(crate) fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f32, rgb: [u8; 3]) {
-    let u = size / 6.0;
     let mut pb = PathBuilder::new();
+    text_path(&mut pb, text, x, y, size);
+    stroke_text(pixmap, pb, size, rgb);
+}
+
+/// Adds the strokes of `text` (top-left corner at (`x`, `y`), `size` pixels high) to `pb`.
+fn text_path(pb: &mut PathBuilder, text: &str, x: f32, y: f32, size: f32) {
+    let u = size / 6.0;
     for (i, c) in text.chars().enumerate() {
-        let Some(g) = glyph(c) else { continue };
         let gx = x + i as f32 * ADVANCE * u;
-        for line in g.split(';') {
-            let nums: Vec<f32> = line
-                .split_whitespace()
-                .filter_map(|s| s.parse().ok())
-                .collect();
-            for (k, p) in nums.chunks_exact(2).enumerate() {
+        for line in glyph_lines(c) {
+            for (k, p) in line.iter().enumerate() {
                 let (px, py) = (gx + p[0] * u, y + p[1] * u);
                 if k == 0 {
                     pb.move_to(px, py)
@@ -1253,6 +1249,10 @@ pub(crate) fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f
             }
         }
     }
+}
+
+/// Strokes text paths made by [`text_path`] at the line width of letters `size` pixels high.
+fn stroke_text(pixmap: &mut Pixmap, pb: PathBuilder, size: f32, rgb: [u8; 3]) {
     if let Some(path) = pb.finish() {
         let mut paint = Paint {
             anti_alias: true,
@@ -1269,9 +1269,103 @@ pub(crate) fn draw_text(pixmap: &mut Pixmap, text: &str, x: f32, y: f32, size: f
     }
 }
 
+/// The polylines of `c`'s glyph in font units, parsed once: sheets label thousands of parts.
+fn glyph_lines(c: char) -> &'static [Vec<[f32; 2]>] {
+    static PARSED: std::sync::OnceLock<Vec<Vec<Vec<[f32; 2]>>>> = std::sync::OnceLock::new();
+    let table = PARSED.get_or_init(|| {
+        (0..128u8)
+            .map(|b| {
+                glyph(char::from(b))
+                    .map(|g| {
+                        g.split(';')
+                            .map(|line| {
+                                let nums: Vec<f32> = line
+                                    .split_whitespace()
+                                    .filter_map(|s| s.parse().ok())
+                                    .collect();
+                                nums.chunks_exact(2).map(|p| [p[0], p[1]]).collect()
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default()
+            })
+            .collect()
+    });
+    match u8::try_from(c) {
+        Ok(b) if b < 128 => &table[usize::from(b)],
+        _ => &[],
+    }
+}
+
+/// Labels drawn in one stroke per line width (one per label made the labels of sheets with
+/// thousands of parts most of their previews' time); widths within 1/16 pixel share one.
+#[derive(Default)]
+struct TextBatch {
+    paths: Vec<(f32, PathBuilder)>,
+}
+
+impl TextBatch {
+    fn add(&mut self, text: &str, x: f32, y: f32, size: f32) {
+        // The size whose line width (size / 9, at least 1) is this one's, to 1/16 pixel.
+        let width = ((size / 9.0).max(1.0) * 16.0).round() / 16.0;
+        let at = match self.paths.iter().position(|(w, _)| *w == width) {
+            Some(k) => k,
+            None => {
+                self.paths.push((width, PathBuilder::new()));
+                self.paths.len() - 1
+            }
+        };
+        text_path(&mut self.paths[at].1, text, x, y, size);
+    }
+
+    fn draw(self, pixmap: &mut Pixmap, rgb: [u8; 3]) {
+        for (width, pb) in self.paths {
+            stroke_text(pixmap, pb, 9.0 * width, rgb);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn batched_labels_draw_what_single_labels_draw() {
+        let white = || {
+            let mut p = new_pixmap(200, 80).unwrap();
+            p.fill(tiny_skia::Color::WHITE);
+            p
+        };
+        let labels = [
+            ("P-12", 10.0, 10.0, 14.0),
+            ("A7", 120.0, 40.0, 14.2),
+            ("Q", 60.0, 50.0, 9.0),
+        ];
+        let mut single = white();
+        for (t, x, y, size) in labels {
+            draw_text(&mut single, t, x, y, size, [20, 40, 80]);
+        }
+        let mut batch = TextBatch::default();
+        for (t, x, y, size) in labels {
+            batch.add(t, x, y, size);
+        }
+        let mut batched = white();
+        batch.draw(&mut batched, [20, 40, 80]);
+        // 14 and 14.2 px letters share one line width (1.5625 px, to 1/16 px).
+        let inked = |p: &Pixmap| p.pixels().iter().filter(|c| c.red() < 250).count();
+        assert!(inked(&single) > 100);
+        let differ = single
+            .pixels()
+            .iter()
+            .zip(batched.pixels())
+            .filter(|(a, b)| a.red().abs_diff(b.red()) > 40)
+            .count();
+        assert!(
+            differ * 50 < inked(&single),
+            "{differ} of {}",
+            inked(&single)
+        );
+    }
 
     #[test]
     fn overlapping_part_labels_are_left_out_largest_kept() {
