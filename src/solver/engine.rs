@@ -200,155 +200,46 @@ pub struct Engine<'a> {
     factored_with: Option<Real>,
     /// Whether the last step was a chord step.
     last_reused: bool,
-    /// Whether the symbolic analysis was the one handed to [`Engine::with_prepared`].
+    /// Whether the index structure and symbolic analysis were the ones handed to
+    /// [`Engine::with_prepared`].
     pub analysed_ahead: bool,
+    /// Whether each row's Hessian is taken as diagonal (part of the [`Pattern`]).
+    row_diag: Vec<bool>,
     /// The Jacobian the last reusable factorisation was made from.
     frozen_jacobian: Vec<Real>,
 }
 
-/// Outcome of [`Engine::safeguarded_step`].
-#[derive(Debug)]
-pub enum Safeguarded {
-    /// The step was kept; the unknowns before it.
-    Accepted(Vars),
-    /// The step raised the energy (or was not finite) and was undone.
-    Rejected,
-    /// Even a forced step gave non-finite unknowns; it was undone.
-    NonFinite,
+/// Where every row's terms go in the reduced system, with the system's symbolic analysis: a
+/// function of the rows' blocks and of which blocks are fixed, eliminated or global, so an
+/// engine of that structure can take it from another ([`Engine::into_pattern`]).
+pub struct Pattern {
+    row_ptr: Vec<usize>,
+    entry_slot: Vec<Slot>,
+    row_diag: Vec<bool>,
+    n_global: usize,
+    n_local: usize,
+    pair_ptr: Vec<usize>,
+    pairs: Vec<PairOp>,
+    n_gpairs: usize,
+    gblock_pos: Vec<[u32; 9]>,
+    gdiag: Vec<u32>,
+    att_ptr: Vec<usize>,
+    att_g: Vec<u32>,
+    schur_ptr: Vec<usize>,
+    schur_slot: Vec<u32>,
+    solver: SpdSolver,
 }
 
-/// Reason the linear algebra gave up.
-#[derive(Debug, Clone)]
-pub struct StepError(pub String);
-
-fn outer_add(m: &mut [Real; 9], w: Real, x: &[Real], y: &[Real], sym: bool) {
-    for i in 0..3 {
-        for k in 0..3 {
-            let mut v = x[i] * y[k];
-            if sym {
-                v += y[i] * x[k];
-            }
-            m[3 * i + k] += w * v;
-        }
-    }
-}
-
-fn inv3(m: &[Real; 9]) -> Option<[Real; 9]> {
-    let a = nalgebra::Matrix3::from_row_slice(m);
-    let inv = a.try_inverse()?;
-    let mut o = [0.0; 9];
-    for i in 0..3 {
-        for k in 0..3 {
-            o[3 * i + k] = inv[(i, k)];
-        }
-    }
-    if o.iter().all(|v| v.is_finite()) {
-        Some(o)
-    } else {
-        None
-    }
-}
-
-impl<'a> Engine<'a> {
-    /// Builds the index maps and the symbolic factorisation. `fixed[v]` removes vertex `v`
-    /// from the unknowns (its rows still see its current position).
-    pub fn new(
-        families: Vec<Box<dyn ResidualFamily + 'a>>,
-        positions: Vec<Vec3>,
-        fixed: &[bool],
-    ) -> Result<Self, StepError> {
-        Self::with_prepared(families, positions, fixed, None)
-    }
-
-    /// As [`new`](Self::new), reusing `prepared` (a solver analysed ahead for the same
-    /// problem on another core) when its pattern is this engine's.
-    pub fn with_prepared(
-        mut families: Vec<Box<dyn ResidualFamily + 'a>>,
-        positions: Vec<Vec3>,
-        fixed: &[bool],
-        prepared: Option<SpdSolver>,
-    ) -> Result<Self, StepError> {
-        let nv = positions.len();
-        let mut vars = Vars {
-            pos: positions,
-            aux: Vec::new(),
-        };
-        let mut base = 0;
-        for f in &families {
-            base += f.aux_count();
-        }
-        vars.aux = vec![Vec3::zeros(); base];
-        let mut off = 0;
-        for f in families.iter_mut() {
-            let n = f.aux_count();
-            f.init_aux(off, &mut vars);
-            off += n;
-        }
-        let na = vars.aux.len();
-
-        // Flatten the structure.
-        let mut fam_rows = vec![0];
-        let mut fam_entries = vec![0];
-        let mut row_ptr = vec![0];
-        let mut blocks: Vec<Var> = Vec::new();
-        let mut row_diag: Vec<bool> = Vec::new();
-        for f in &families {
-            let r = f.rows();
-            let diag = f.diagonal_hessian();
-            for k in 0..r.len() {
-                blocks.extend_from_slice(&r.blocks[r.ptr[k]..r.ptr[k + 1]]);
-                row_ptr.push(blocks.len());
-                row_diag.push(diag);
-            }
-            fam_rows.push(row_ptr.len() - 1);
-            fam_entries.push(blocks.len());
-        }
+impl Pattern {
+    fn build(
+        row_ptr: Vec<usize>,
+        entry_slot: Vec<Slot>,
+        row_diag: Vec<bool>,
+        n_global: usize,
+        nl: u32,
+    ) -> Result<Pattern, StepError> {
         let nrows = row_ptr.len() - 1;
-
-        // Which auxiliaries can be eliminated: those never sharing a row with another aux.
-        let mut aux_global = vec![false; na];
-        for r in 0..nrows {
-            let bl = &blocks[row_ptr[r]..row_ptr[r + 1]];
-            let mut first: Option<u32> = None;
-            for b in bl {
-                if let Var::Aux(a) = *b {
-                    match first {
-                        None => first = Some(a),
-                        Some(f0) if f0 != a => {
-                            aux_global[f0 as usize] = true;
-                            aux_global[a as usize] = true;
-                        }
-                        _ => {}
-                    }
-                }
-            }
-        }
-        let mut vertex_slot = vec![Slot::Fixed; nv];
-        let mut ng = 0u32;
-        for v in 0..nv {
-            if !fixed.get(v).copied().unwrap_or(false) {
-                vertex_slot[v] = Slot::Global(ng);
-                ng += 1;
-            }
-        }
-        let mut aux_slot = vec![Slot::Fixed; na];
-        let mut nl = 0u32;
-        for a in 0..na {
-            if aux_global[a] {
-                aux_slot[a] = Slot::Global(ng);
-                ng += 1;
-            } else {
-                aux_slot[a] = Slot::Local(nl);
-                nl += 1;
-            }
-        }
-        let n_global = ng as usize;
-        let slot_of = |v: Var| match v {
-            Var::Vertex(i) => vertex_slot[i as usize],
-            Var::Aux(i) => aux_slot[i as usize],
-        };
-        let entry_slot: Vec<Slot> = blocks.iter().map(|&b| slot_of(b)).collect();
-
+        let ng = n_global as u32;
         // Attachments of local blocks to global blocks.
         let mut att: Vec<Vec<u32>> = vec![Vec::new(); nl as usize];
         let mut gpairs: Vec<(u32, u32)> = (0..ng).map(|g| (g, g)).collect();
@@ -456,15 +347,8 @@ impl<'a> Engine<'a> {
         // thread, while this one lays out where every row's terms go.
         let (solver, (att_ptr, att_g, schur_ptr, schur_slot, pair_ptr, pairs)) =
             std::thread::scope(|scope| {
-                let ordering = scope.spawn(|| match prepared {
-                    Some(p) if p.has_pattern(n, &col_ptr, &row_idx) => Ok((p, true)),
-                    _ => SpdSolver::with_ordering(
-                        n,
-                        col_ptr,
-                        row_idx,
-                        Some((3, &bcol_ptr, &brow_idx)),
-                    )
-                    .map(|s| (s, false)),
+                let ordering = scope.spawn(|| {
+                    SpdSolver::with_ordering(n, col_ptr, row_idx, Some((3, &bcol_ptr, &brow_idx)))
                 });
                 let mut att_ptr = vec![0usize];
                 let mut att_g = Vec::new();
@@ -551,7 +435,203 @@ impl<'a> Engine<'a> {
                     (att_ptr, att_g, schur_ptr, schur_slot, pair_ptr, pairs),
                 )
             });
-        let (solver, analysed_ahead) = solver.map_err(StepError)?;
+        let solver = solver.map_err(StepError)?;
+        Ok(Pattern {
+            n_local: nl as usize,
+            n_gpairs: gpairs.len(),
+            row_ptr,
+            entry_slot,
+            row_diag,
+            n_global,
+            pair_ptr,
+            pairs,
+            gblock_pos,
+            gdiag,
+            att_ptr,
+            att_g,
+            schur_ptr,
+            schur_slot,
+            solver,
+        })
+    }
+}
+
+/// Outcome of [`Engine::safeguarded_step`].
+#[derive(Debug)]
+pub enum Safeguarded {
+    /// The step was kept; the unknowns before it.
+    Accepted(Vars),
+    /// The step raised the energy (or was not finite) and was undone.
+    Rejected,
+    /// Even a forced step gave non-finite unknowns; it was undone.
+    NonFinite,
+}
+
+/// Reason the linear algebra gave up.
+#[derive(Debug, Clone)]
+pub struct StepError(pub String);
+
+fn outer_add(m: &mut [Real; 9], w: Real, x: &[Real], y: &[Real], sym: bool) {
+    for i in 0..3 {
+        for k in 0..3 {
+            let mut v = x[i] * y[k];
+            if sym {
+                v += y[i] * x[k];
+            }
+            m[3 * i + k] += w * v;
+        }
+    }
+}
+
+fn inv3(m: &[Real; 9]) -> Option<[Real; 9]> {
+    let a = nalgebra::Matrix3::from_row_slice(m);
+    let inv = a.try_inverse()?;
+    let mut o = [0.0; 9];
+    for i in 0..3 {
+        for k in 0..3 {
+            o[3 * i + k] = inv[(i, k)];
+        }
+    }
+    if o.iter().all(|v| v.is_finite()) {
+        Some(o)
+    } else {
+        None
+    }
+}
+
+impl<'a> Engine<'a> {
+    /// Builds the index maps and the symbolic factorisation. `fixed[v]` removes vertex `v`
+    /// from the unknowns (its rows still see its current position).
+    pub fn new(
+        families: Vec<Box<dyn ResidualFamily + 'a>>,
+        positions: Vec<Vec3>,
+        fixed: &[bool],
+    ) -> Result<Self, StepError> {
+        Self::with_prepared(families, positions, fixed, None)
+    }
+
+    /// As [`new`](Self::new), reusing `prepared` (the pattern of an engine set up ahead for
+    /// the same problem on another core) when it is this engine's.
+    pub fn with_prepared(
+        mut families: Vec<Box<dyn ResidualFamily + 'a>>,
+        positions: Vec<Vec3>,
+        fixed: &[bool],
+        prepared: Option<Pattern>,
+    ) -> Result<Self, StepError> {
+        let nv = positions.len();
+        let mut vars = Vars {
+            pos: positions,
+            aux: Vec::new(),
+        };
+        let mut base = 0;
+        for f in &families {
+            base += f.aux_count();
+        }
+        vars.aux = vec![Vec3::zeros(); base];
+        let mut off = 0;
+        for f in families.iter_mut() {
+            let n = f.aux_count();
+            f.init_aux(off, &mut vars);
+            off += n;
+        }
+        let na = vars.aux.len();
+
+        // Flatten the structure.
+        let mut fam_rows = vec![0];
+        let mut fam_entries = vec![0];
+        let mut row_ptr = vec![0];
+        let mut blocks: Vec<Var> = Vec::new();
+        let mut row_diag: Vec<bool> = Vec::new();
+        for f in &families {
+            let r = f.rows();
+            let diag = f.diagonal_hessian();
+            for k in 0..r.len() {
+                blocks.extend_from_slice(&r.blocks[r.ptr[k]..r.ptr[k + 1]]);
+                row_ptr.push(blocks.len());
+                row_diag.push(diag);
+            }
+            fam_rows.push(row_ptr.len() - 1);
+            fam_entries.push(blocks.len());
+        }
+        let nrows = row_ptr.len() - 1;
+
+        // Which auxiliaries can be eliminated: those never sharing a row with another aux.
+        let mut aux_global = vec![false; na];
+        for r in 0..nrows {
+            let bl = &blocks[row_ptr[r]..row_ptr[r + 1]];
+            let mut first: Option<u32> = None;
+            for b in bl {
+                if let Var::Aux(a) = *b {
+                    match first {
+                        None => first = Some(a),
+                        Some(f0) if f0 != a => {
+                            aux_global[f0 as usize] = true;
+                            aux_global[a as usize] = true;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        let mut vertex_slot = vec![Slot::Fixed; nv];
+        let mut ng = 0u32;
+        for v in 0..nv {
+            if !fixed.get(v).copied().unwrap_or(false) {
+                vertex_slot[v] = Slot::Global(ng);
+                ng += 1;
+            }
+        }
+        let mut aux_slot = vec![Slot::Fixed; na];
+        let mut nl = 0u32;
+        for a in 0..na {
+            if aux_global[a] {
+                aux_slot[a] = Slot::Global(ng);
+                ng += 1;
+            } else {
+                aux_slot[a] = Slot::Local(nl);
+                nl += 1;
+            }
+        }
+        let n_global = ng as usize;
+        let slot_of = |v: Var| match v {
+            Var::Vertex(i) => vertex_slot[i as usize],
+            Var::Aux(i) => aux_slot[i as usize],
+        };
+        let entry_slot: Vec<Slot> = blocks.iter().map(|&b| slot_of(b)).collect();
+
+        let fits = |p: &Pattern| {
+            p.n_global == n_global
+                && p.n_local == nl as usize
+                && p.row_ptr == row_ptr
+                && p.row_diag == row_diag
+                && p.entry_slot == entry_slot
+        };
+        let (pattern, analysed_ahead) = match prepared {
+            Some(p) if fits(&p) => (p, true),
+            _ => (
+                Pattern::build(row_ptr, entry_slot, row_diag, n_global, nl)?,
+                false,
+            ),
+        };
+        let Pattern {
+            row_ptr,
+            entry_slot,
+            row_diag,
+            n_global,
+            n_local: _,
+            pair_ptr,
+            pairs,
+            n_gpairs,
+            gblock_pos,
+            gdiag,
+            att_ptr,
+            att_g,
+            schur_ptr,
+            schur_slot,
+            solver,
+        } = pattern;
+        let nrows = row_ptr.len() - 1;
+        let n = 3 * n_global;
         let values = vec![0.0; solver.nnz()];
 
         let nentries = blocks.len();
@@ -570,7 +650,7 @@ impl<'a> Engine<'a> {
             n_global,
             vertex_slot,
             aux_slot,
-            gblocks: vec![[0.0; 9]; gpairs.len()],
+            gblocks: vec![[0.0; 9]; n_gpairs],
             gblock_pos,
             gdiag,
             grhs: vec![0.0; n],
@@ -590,6 +670,7 @@ impl<'a> Engine<'a> {
             factored_with: None,
             last_reused: false,
             analysed_ahead,
+            row_diag,
             frozen_jacobian: Vec::new(),
         })
     }
@@ -718,10 +799,26 @@ impl<'a> Engine<'a> {
         })
     }
 
-    /// The engine's linear solver, symbolic analysis and all, for another engine with the
-    /// same pattern ([`Engine::with_prepared`]).
-    pub fn into_solver(self) -> SpdSolver {
-        self.solver
+    /// The engine's index structure and solver, for another engine of the same structure
+    /// ([`Engine::with_prepared`]).
+    pub fn into_pattern(self) -> Pattern {
+        Pattern {
+            n_local: self.ldiag.len(),
+            n_gpairs: self.gblocks.len(),
+            row_ptr: self.row_ptr,
+            entry_slot: self.entry_slot,
+            row_diag: self.row_diag,
+            n_global: self.n_global,
+            pair_ptr: self.pair_ptr,
+            pairs: self.pairs,
+            gblock_pos: self.gblock_pos,
+            gdiag: self.gdiag,
+            att_ptr: self.att_ptr,
+            att_g: self.att_g,
+            schur_ptr: self.schur_ptr,
+            schur_slot: self.schur_slot,
+            solver: self.solver,
+        }
     }
 
     /// Whether the last step was a chord step (see [`Engine::reuse_factor`]).

@@ -174,13 +174,6 @@ impl SpdSolver {
         })
     }
 
-    /// Whether the stored pattern is the `n × n` one of `col_ptr` and `row_idx`.
-    pub fn has_pattern(&self, n: usize, col_ptr: &[usize], row_idx: &[usize]) -> bool {
-        self.pattern.nrows() == n
-            && self.pattern.col_ptr() == col_ptr
-            && self.pattern.row_idx() == row_idx
-    }
-
     /// Number of stored entries (length of the value array `factor` expects).
     pub fn nnz(&self) -> usize {
         self.pattern.row_idx().len()

@@ -414,9 +414,9 @@ pub fn optimise<'a>(
     optimise_prepared(mesh, surface, settings, problem, observer, None)
 }
 
-/// The symbolic analysis of a solve, made ahead of it ([`prepare`]): the costliest part of a
-/// large level's setup, computed on a spare core while the coarser levels solve.
-pub struct Prepared(linsolve::SpdSolver);
+/// The index structure and symbolic analysis of a solve, made ahead of it ([`prepare`]): most
+/// of a large level's setup, made on a spare core while the coarser levels solve.
+pub struct Prepared(engine::Pattern);
 
 /// Sets up the solve [`optimise`] would make of `mesh` and keeps its symbolic analysis, for
 /// [`optimise_prepared`] on a mesh with the same faces. Only the pattern matters: a later
@@ -428,7 +428,7 @@ pub fn prepare<'a>(
     problem: MeshProblem<'a>,
 ) -> Result<Prepared, SolverError> {
     let setup = Setup::new(mesh, surface, settings, problem, None)?;
-    Ok(Prepared(setup.eng.into_solver()))
+    Ok(Prepared(setup.eng.into_pattern()))
 }
 
 /// The engine of a solve and what the iterations need beside it.
