@@ -160,30 +160,18 @@ pub struct Engine<'a> {
     fam_rows: Vec<usize>,
     /// Entry offsets of each family in the flat entry array.
     fam_entries: Vec<usize>,
-    row_ptr: Vec<usize>,
-    entry_slot: Vec<Slot>,
-    pair_ptr: Vec<usize>,
-    pairs: Vec<PairOp>,
     residuals: Vec<Real>,
     jacobian: Vec<Real>,
     row_weight: Vec<Real>,
-    n_global: usize,
     /// Global block of each vertex / aux (or fixed / local).
     vertex_slot: Vec<Slot>,
     aux_slot: Vec<Slot>,
     gblocks: Vec<[Real; 9]>,
-    gblock_pos: Vec<[u32; 9]>,
-    gdiag: Vec<u32>,
     grhs: Vec<Real>,
     ldiag: Vec<[Real; 9]>,
     lrhs: Vec<[Real; 3]>,
-    att_ptr: Vec<usize>,
-    att_g: Vec<u32>,
     cblocks: Vec<[Real; 9]>,
-    schur_ptr: Vec<usize>,
-    schur_slot: Vec<u32>,
     values: Vec<Real>,
-    solver: SpdSolver,
     ldinv: Vec<[Real; 9]>,
     /// Largest vertex displacement of one step (solver units); longer steps are scaled down.
     pub max_step: Real,
@@ -203,8 +191,8 @@ pub struct Engine<'a> {
     /// Whether the index structure and symbolic analysis were the ones handed to
     /// [`Engine::with_prepared`].
     pub analysed_ahead: bool,
-    /// Whether each row's Hessian is taken as diagonal (part of the [`Pattern`]).
-    row_diag: Vec<bool>,
+    /// Where every row's terms go in the reduced system, and its solver.
+    pattern: Pattern,
     /// The Jacobian the last reusable factorisation was made from.
     frozen_jacobian: Vec<Real>,
 }
@@ -613,26 +601,9 @@ impl<'a> Engine<'a> {
                 false,
             ),
         };
-        let Pattern {
-            row_ptr,
-            entry_slot,
-            row_diag,
-            n_global,
-            n_local: _,
-            pair_ptr,
-            pairs,
-            n_gpairs,
-            gblock_pos,
-            gdiag,
-            att_ptr,
-            att_g,
-            schur_ptr,
-            schur_slot,
-            solver,
-        } = pattern;
-        let nrows = row_ptr.len() - 1;
-        let n = 3 * n_global;
-        let values = vec![0.0; solver.nnz()];
+        let nrows = pattern.row_ptr.len() - 1;
+        let n = 3 * pattern.n_global;
+        let values = vec![0.0; pattern.solver.nnz()];
 
         let nentries = blocks.len();
         Ok(Engine {
@@ -640,29 +611,17 @@ impl<'a> Engine<'a> {
             vars,
             fam_rows,
             fam_entries,
-            row_ptr,
-            entry_slot,
-            pair_ptr,
-            pairs,
             residuals: vec![0.0; nrows],
             jacobian: vec![0.0; 3 * nentries],
             row_weight: vec![0.0; nrows],
-            n_global,
             vertex_slot,
             aux_slot,
-            gblocks: vec![[0.0; 9]; n_gpairs],
-            gblock_pos,
-            gdiag,
+            gblocks: vec![[0.0; 9]; pattern.n_gpairs],
             grhs: vec![0.0; n],
             ldiag: vec![[0.0; 9]; nl as usize],
             lrhs: vec![[0.0; 3]; nl as usize],
-            cblocks: vec![[0.0; 9]; att_g.len()],
-            att_ptr,
-            att_g,
-            schur_ptr,
-            schur_slot,
+            cblocks: vec![[0.0; 9]; pattern.att_g.len()],
             values,
-            solver,
             ldinv: vec![[0.0; 9]; nl as usize],
             max_step: Real::INFINITY,
             soft_terms: true,
@@ -670,19 +629,19 @@ impl<'a> Engine<'a> {
             factored_with: None,
             last_reused: false,
             analysed_ahead,
-            row_diag,
+            pattern,
             frozen_jacobian: Vec::new(),
         })
     }
 
     /// Stored entries of the Cholesky factor of the reduced system.
     pub fn factor_nnz(&self) -> usize {
-        self.solver.factor_nnz()
+        self.pattern.solver.factor_nnz()
     }
 
     /// Number of scalar unknowns in the factored (reduced) system.
     pub fn reduced_size(&self) -> usize {
-        3 * self.n_global
+        3 * self.pattern.n_global
     }
 
     /// Runs every family's `prepare`, then evaluates residuals and Jacobians at the current
@@ -712,7 +671,8 @@ impl<'a> Engine<'a> {
             );
             let w = self.family_weight(k, iteration);
             for r in r0..r1 {
-                let j = &mut self.jacobian[3 * self.row_ptr[r]..3 * self.row_ptr[r + 1]];
+                let j = &mut self.jacobian
+                    [3 * self.pattern.row_ptr[r]..3 * self.pattern.row_ptr[r + 1]];
                 if !self.residuals[r].is_finite() || j.iter().any(|v| !v.is_finite()) {
                     self.residuals[r] = 0.0;
                     j.iter_mut().for_each(|v| *v = 0.0);
@@ -802,23 +762,7 @@ impl<'a> Engine<'a> {
     /// The engine's index structure and solver, for another engine of the same structure
     /// ([`Engine::with_prepared`]).
     pub fn into_pattern(self) -> Pattern {
-        Pattern {
-            n_local: self.ldiag.len(),
-            n_gpairs: self.gblocks.len(),
-            row_ptr: self.row_ptr,
-            entry_slot: self.entry_slot,
-            row_diag: self.row_diag,
-            n_global: self.n_global,
-            pair_ptr: self.pair_ptr,
-            pairs: self.pairs,
-            gblock_pos: self.gblock_pos,
-            gdiag: self.gdiag,
-            att_ptr: self.att_ptr,
-            att_g: self.att_g,
-            schur_ptr: self.schur_ptr,
-            schur_slot: self.schur_slot,
-            solver: self.solver,
-        }
+        self.pattern
     }
 
     /// Whether the last step was a chord step (see [`Engine::reuse_factor`]).
@@ -844,7 +788,7 @@ impl<'a> Engine<'a> {
         }
         self.grhs.iter_mut().for_each(|v| *v = 0.0);
         self.lrhs.iter_mut().for_each(|v| *v = [0.0; 3]);
-        let nrows = self.row_ptr.len() - 1;
+        let nrows = self.pattern.row_ptr.len() - 1;
         for r in 0..nrows {
             let w = self.row_weight[r];
             let res = self.residuals[r];
@@ -856,9 +800,9 @@ impl<'a> Engine<'a> {
             } else {
                 &self.jacobian
             };
-            for p in self.row_ptr[r]..self.row_ptr[r + 1] {
+            for p in self.pattern.row_ptr[r]..self.pattern.row_ptr[r + 1] {
                 let j = &jac[3 * p..3 * p + 3];
-                match self.entry_slot[p] {
+                match self.pattern.entry_slot[p] {
                     Slot::Global(g) => {
                         for k in 0..3 {
                             self.grhs[3 * g as usize + k] -= w * res * j[k];
@@ -875,7 +819,7 @@ impl<'a> Engine<'a> {
             if reuse {
                 continue;
             }
-            for op in &self.pairs[self.pair_ptr[r]..self.pair_ptr[r + 1]] {
+            for op in &self.pattern.pairs[self.pattern.pair_ptr[r]..self.pattern.pair_ptr[r + 1]] {
                 let ja = &self.jacobian[3 * op.a as usize..3 * op.a as usize + 3];
                 let jb = &self.jacobian[3 * op.b as usize..3 * op.b as usize + 3];
                 let m = match op.kind {
@@ -887,7 +831,7 @@ impl<'a> Engine<'a> {
             }
         }
         if !reuse {
-            for &d in &self.gdiag {
+            for &d in &self.pattern.gdiag {
                 let m = &mut self.gblocks[d as usize];
                 m[0] += damping;
                 m[4] += damping;
@@ -909,9 +853,9 @@ impl<'a> Engine<'a> {
                 self.ldinv[l] = dinv;
                 dinv
             };
-            let (a0, a1) = (self.att_ptr[l], self.att_ptr[l + 1]);
+            let (a0, a1) = (self.pattern.att_ptr[l], self.pattern.att_ptr[l + 1]);
             let bl = self.lrhs[l];
-            let mut s = self.schur_ptr[l];
+            let mut s = self.pattern.schur_ptr[l];
             for i in a0..a1 {
                 // X_i = D⁻¹ C_i (3×3), C_i = cblocks[i] (rows: local, cols: global).
                 let ci = &self.cblocks[i];
@@ -923,7 +867,7 @@ impl<'a> Engine<'a> {
                             + dinv[3 * a + 2] * ci[6 + b];
                     }
                 }
-                let gi = self.att_g[i] as usize;
+                let gi = self.pattern.att_g[i] as usize;
                 // b_g -= C_iᵀ D⁻¹ b_l = X_iᵀ b_l
                 for b in 0..3 {
                     self.grhs[3 * gi + b] -= xi[b] * bl[0] + xi[3 + b] * bl[1] + xi[6 + b] * bl[2];
@@ -934,7 +878,7 @@ impl<'a> Engine<'a> {
                 for j in a0..=i {
                     let cj = &self.cblocks[j];
                     // block (g_i, g_j) -= C_iᵀ D⁻¹ C_j = X_iᵀ... use (D⁻¹C_i)ᵀ C_j since D symmetric.
-                    let m = &mut self.gblocks[self.schur_slot[s] as usize];
+                    let m = &mut self.gblocks[self.pattern.schur_slot[s] as usize];
                     for a in 0..3 {
                         for b in 0..3 {
                             m[3 * a + b] -=
@@ -946,7 +890,7 @@ impl<'a> Engine<'a> {
             }
         }
         if !reuse {
-            for (s, pos) in self.gblock_pos.iter().enumerate() {
+            for (s, pos) in self.pattern.gblock_pos.iter().enumerate() {
                 let m = &self.gblocks[s];
                 for k in 0..9 {
                     if pos[k] != NONE {
@@ -954,7 +898,10 @@ impl<'a> Engine<'a> {
                     }
                 }
             }
-            self.solver.factor(&self.values).map_err(StepError)?;
+            self.pattern
+                .solver
+                .factor(&self.values)
+                .map_err(StepError)?;
             // Only the projection steps' systems are reused: soft terms change weight every
             // iteration.
             if !self.soft_terms {
@@ -963,7 +910,7 @@ impl<'a> Engine<'a> {
             }
         }
         let mut x = std::mem::take(&mut self.grhs);
-        self.solver.solve(&mut x);
+        self.pattern.solver.solve(&mut x);
         if x.iter().any(|v| !v.is_finite()) {
             self.grhs = x;
             return Err(StepError("non-finite step".into()));
@@ -972,8 +919,8 @@ impl<'a> Engine<'a> {
         let mut dl = vec![[0.0; 3]; self.ldiag.len()];
         for (l, out) in dl.iter_mut().enumerate() {
             let mut b = self.lrhs[l];
-            for i in self.att_ptr[l]..self.att_ptr[l + 1] {
-                let g = self.att_g[i] as usize;
+            for i in self.pattern.att_ptr[l]..self.pattern.att_ptr[l + 1] {
+                let g = self.pattern.att_g[i] as usize;
                 let c = &self.cblocks[i];
                 for a in 0..3 {
                     b[a] -= c[3 * a] * x[3 * g]

@@ -563,7 +563,7 @@ fn factorization_error(iteration: usize, e: engine::StepError) -> SolverError {
     }
 }
 
-/// [`optimise`] with the symbolic analysis made ahead ([`prepare`]), if any.
+/// [`optimise`] with the index structure and symbolic analysis made ahead ([`prepare`]), if any.
 pub fn optimise_prepared<'a>(
     mesh: &PolyMesh,
     surface: &'a dyn Surface,
