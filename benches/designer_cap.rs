@@ -5,10 +5,13 @@
 //! against the given mesh, time per stage, wall and CPU time and peak memory. Run with
 //! `cargo bench --bench designer_cap` (optionally followed by the grid size, e.g. `-- 100`).
 
+// The grid writer of the integration tests (`tests/designer_grid.rs` builds the same cap).
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use panelize::mesh::PolyMesh;
 use panelize::quality::{self, Stats};
 use panelize::surfaces::MeshSurface;
-use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -36,28 +39,7 @@ fn cap_z(x: f64, y: f64) -> f64 {
 
 /// An `n × n` x/y grid on the cap as OBJ, quads or split into triangles.
 fn cap_obj(path: &Path, n: usize, triangles: bool) {
-    let mut s = String::new();
-    for j in 0..=n {
-        for i in 0..=n {
-            let (x, y) = (
-                -HALF + 2.0 * HALF * i as f64 / n as f64,
-                -HALF + 2.0 * HALF * j as f64 / n as f64,
-            );
-            writeln!(s, "v {x:.9} {y:.9} {:.9}", cap_z(x, y)).unwrap();
-        }
-    }
-    for j in 0..n {
-        for i in 0..n {
-            let a = j * (n + 1) + i + 1;
-            let (b, c, d) = (a + 1, a + n + 2, a + n + 1);
-            if triangles {
-                writeln!(s, "f {a} {b} {c}\nf {a} {c} {d}").unwrap();
-            } else {
-                writeln!(s, "f {a} {b} {c} {d}").unwrap();
-            }
-        }
-    }
-    std::fs::write(path, s).unwrap();
+    common::grid_obj(path, n, (-HALF, HALF), cap_z, triangles);
 }
 
 fn read_obj(path: &Path, quads: bool) -> PolyMesh {
