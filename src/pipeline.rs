@@ -202,6 +202,15 @@ fn add_fit_figure(report: &mut Report, f: &FitSummary) {
     }
 }
 
+/// `mesh` with every vertex moved to its closest point on `surface`.
+fn settle(mut mesh: PolyMesh, surface: &dyn Surface) -> PolyMesh {
+    let on_surface = surfaces::closest_points(surface, &mesh.vertices);
+    for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
+        *v = c.point;
+    }
+    mesh
+}
+
 /// How the net of one level becomes the start of the next, finer one.
 enum Refine {
     /// Quad subdivision of the solved net, projected onto the surface (generated layouts).
@@ -246,11 +255,7 @@ impl Refine {
                 for _ in 1..levels {
                     mesh = model::subdivide(&mesh).ok()?;
                 }
-                let on_surface = surfaces::closest_points(surface, &mesh.vertices);
-                for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
-                    *v = c.point;
-                }
-                Some(mesh)
+                Some(settle(mesh, surface))
             }
         }
     }
@@ -266,13 +271,7 @@ impl Refine {
     ) -> Result<(PolyMesh, Real), Error> {
         // Either way the finer net starts off the surface (subdivision shrinks it, the cubic
         // through the solved coarse net only approximates it): it starts the next level on it.
-        let settle = |mut mesh: PolyMesh| {
-            let on_surface = surfaces::closest_points(surface, &mesh.vertices);
-            for (v, c) in mesh.vertices.iter_mut().zip(on_surface) {
-                *v = c.point;
-            }
-            mesh
-        };
+        let settle = |mesh: PolyMesh| settle(mesh, surface);
         Ok(match self {
             Refine::Designer(h) => h.refine_unfolded(level, solved, settle, |m| {
                 solver::convexity::folded_faces(&m.faces, &m.vertices)
@@ -577,8 +576,8 @@ fn run_mesh(
     let mut refine_notes = Vec::new();
     let finest_settings = refine.level_settings(&settings, true);
     std::thread::scope(|scope| -> Result<(), Error> {
-        // The finest level's symbolic analysis, the costliest part of its setup, runs on the
-        // spare core while the coarser levels solve (one thread each: their systems are small).
+        // The finest level's index structure and symbolic analysis, most of its setup, are
+        // made on the spare core while the coarser levels solve (their systems are small).
         let mut ahead = Some(scope.spawn(|| {
             let layout = refine.finest_layout(&initial_mesh, levels, work_surface)?;
             let problem = kind.problem(&layout, &finest_settings);
