@@ -842,6 +842,7 @@ fn run_mesh(
     if let Some(st) = &structure {
         report.figures.extend(st.figures.clone());
         report.structure = Some(st.summary.clone());
+        report.warnings.extend(st.beams.sliver_warnings());
     }
     if let Some(fit) = design.surface.fitted() {
         add_fit_figure(&mut report, fit.summary());

@@ -712,3 +712,68 @@ fn one_dxf_per_sheet_and_mirrored_parts() {
     let whole = std::fs::read_to_string(out.join("panels.dxf")).unwrap();
     assert!(whole.contains("SEEN FROM BACK, MIRRORED"));
 }
+
+/// Stubs and deep setbacks, re-measured from `beams.csv`: every beam shorter after its end cuts
+/// than the section height, and every end set back more than a quarter of its beam, is named
+/// in the report's warnings (the worst 12 of each); the gridshell, which has none, gets none.
+#[test]
+fn beam_stubs_and_deep_setbacks_are_named() {
+    for (name, expect_any) in [("conical-roof", true), ("gridshell", false)] {
+        let run = sample_run(name);
+        assert!(run.code <= 1, "{name}: {}", run.text);
+        let rows = read_csv(&run.out.join("beams.csv"));
+        let report = read_report(&run.out);
+        let warnings: Vec<&str> = report["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| w.as_str().unwrap())
+            .collect();
+        let h: f64 = rows[0]["section"]
+            .split('x')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let mut stubs: Vec<(f64, &str)> = rows
+            .iter()
+            .filter(|r| csv_real(r, "cut_length_mm") < h)
+            .map(|r| (csv_real(r, "cut_length_mm"), r["id"].as_str()))
+            .collect();
+        stubs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut deep: Vec<(f64, &str)> = rows
+            .iter()
+            .flat_map(|r| {
+                let l = csv_real(r, "length_mm");
+                [
+                    (csv_real(r, "start_setback_mm") / l, r["id"].as_str()),
+                    (csv_real(r, "end_setback_mm") / l, r["id"].as_str()),
+                ]
+            })
+            .filter(|&(share, _)| share > 0.25)
+            .collect();
+        deep.sort_by(|a, b| b.0.total_cmp(&a.0));
+        eprintln!(
+            "{name}: {} stub(s) below {h} mm, {} end(s) set back over 25 %",
+            stubs.len(),
+            deep.len()
+        );
+        assert_eq!(!stubs.is_empty() || !deep.is_empty(), expect_any, "{name}");
+        let said = |key: &str, ids: &[(f64, &str)]| {
+            let w = warnings.iter().find(|w| w.contains(key));
+            assert_eq!(
+                w.is_some(),
+                !ids.is_empty(),
+                "{name}: {key} warning: {warnings:?}"
+            );
+            if let Some(w) = w {
+                assert!(w.starts_with(&format!("{} ", ids.len())), "{name}: {w}");
+                for (_, id) in ids.iter().take(12) {
+                    assert!(w.contains(&format!("{id} ")), "{name}: {id} not named: {w}");
+                }
+            }
+        };
+        said("beams.min_cut_length", &stubs);
+        said("beams.max_setback_share", &deep);
+    }
+}

@@ -81,6 +81,14 @@ pub struct BeamSettings {
     pub web_sheet_width: Real,
     /// Height of the stock plates the web plates are nested on (y on the drawing).
     pub web_sheet_height: Real,
+    /// Shortest length after the end cuts (`cut_length_mm`) a beam may have before the report
+    /// names it as a stub; absent: the section height `h`, below which a beam is less a member
+    /// than a node filler no saw or welder handles as one.
+    pub min_cut_length: Option<Real>,
+    /// Largest setback at one end as a share of the beam's length between its nodes before the
+    /// report names it: an end set back that far clears beams meeting at a sharp angle at a
+    /// node, and leaves the node held by a short length of steel.
+    pub max_setback_share: Real,
 }
 
 impl Default for BeamSettings {
@@ -100,6 +108,8 @@ impl Default for BeamSettings {
             web_material: "S355".to_string(),
             web_sheet_width: 6000.0,
             web_sheet_height: 2000.0,
+            min_cut_length: None,
+            max_setback_share: 0.25,
         }
     }
 }
@@ -121,6 +131,19 @@ impl BeamSettings {
             if !value.is_finite() || value <= 0.0 {
                 return bad(key, value, "must be a positive number");
             }
+        }
+        if let Some(value) = self.min_cut_length
+            && (!value.is_finite() || value < 0.0)
+        {
+            return bad("min_cut_length", value, "must be zero or a positive number");
+        }
+        let share = self.max_setback_share;
+        if !share.is_finite() || share <= 0.0 || share > 1.0 {
+            return bad(
+                "max_setback_share",
+                share,
+                "must be a share of the beam's length above 0 and at most 1 (default 0.25)",
+            );
         }
         for (key, value) in [
             ("clearance", self.clearance),
@@ -403,7 +426,89 @@ impl BeamLayout {
             ("beam_clash_mm", Stats::of(&clashes)),
         ]
     }
+
+    /// Shortest cut length before a beam is named a stub ([`BeamSettings::min_cut_length`]).
+    pub fn min_cut_length(&self) -> Real {
+        self.settings.min_cut_length.unwrap_or(self.settings.h)
+    }
+
+    /// One warning for the beams shorter after their end cuts than [`Self::min_cut_length`]
+    /// and one for the ends set back more than [`BeamSettings::max_setback_share`] of their
+    /// beam's length, each listing the worst first; none when there is nothing to say.
+    pub fn sliver_warnings(&self) -> Vec<String> {
+        let node = |k: usize| self.nodes[k].id.as_str();
+        let mut out = Vec::new();
+        let least = self.min_cut_length();
+        let mut short: Vec<&Beam> = self.beams.iter().filter(|b| b.cut_length < least).collect();
+        short.sort_by(|a, b| a.cut_length.total_cmp(&b.cut_length));
+        if !short.is_empty() {
+            let named: Vec<String> = short
+                .iter()
+                .take(NAMED_BEAMS)
+                .map(|b| {
+                    format!(
+                        "{} ({} to {}) {:.1} mm of {:.1} mm",
+                        b.id,
+                        node(b.start),
+                        node(b.end),
+                        b.cut_length,
+                        b.length
+                    )
+                })
+                .collect();
+            let why = match self.settings.min_cut_length {
+                Some(_) => String::new(),
+                None => ", the section height".to_string(),
+            };
+            out.push(format!(
+                "{} beam(s) shorter after their end cuts than beams.min_cut_length = {least} mm{why}: \
+                 {}{}; such a stub is a node filler rather than a member: move or merge its nodes \
+                 in the layout (the boundary often makes them), or set beams.min_cut_length lower \
+                 to accept it",
+                short.len(),
+                named.join(", "),
+                if short.len() > NAMED_BEAMS { ", ..." } else { "" }
+            ));
+        }
+        let share = self.settings.max_setback_share;
+        let mut deep: Vec<(&Beam, usize, Real)> = self
+            .beams
+            .iter()
+            .flat_map(|b| [(b, b.start, b.start_setback), (b, b.end, b.end_setback)])
+            .filter(|&(b, _, setback)| setback > share * b.length)
+            .collect();
+        deep.sort_by(|x, y| (y.2 / y.0.length).total_cmp(&(x.2 / x.0.length)));
+        if !deep.is_empty() {
+            let named: Vec<String> = deep
+                .iter()
+                .take(NAMED_BEAMS)
+                .map(|&(b, at, setback)| {
+                    format!(
+                        "{} at {} set back {setback:.1} mm of {:.1} mm ({:.0} %)",
+                        b.id,
+                        node(at),
+                        b.length,
+                        100.0 * setback / b.length
+                    )
+                })
+                .collect();
+            out.push(format!(
+                "{} beam end(s) set back more than beams.max_setback_share = {:.0} % of their beam's \
+                 length to clear the other sections at the node: {}{}; beams meet there at a sharp \
+                 angle: use a narrower section, a layout with wider angles at that node, or set \
+                 beams.max_setback_share higher to accept it",
+                deep.len(),
+                100.0 * share,
+                named.join(", "),
+                if deep.len() > NAMED_BEAMS { ", ..." } else { "" }
+            ));
+        }
+        out
+    }
 }
+
+/// How many beams a warning names before it says "...".
+const NAMED_BEAMS: usize = 12;
 
 /// Beams that are one and the same part at shop precision: equal overall length, cut length
 /// and shortest edge to [`SHOP_LENGTH_MM`] and equal miters to [`SHOP_ANGLE_DEG`], either way
@@ -810,6 +915,55 @@ pub(crate) mod tests {
 
     fn one_quad(axes: [Vec3; 4]) -> (PolyMesh, Vec<Vec3>) {
         (flat_grid(1, 1, 1000.0, 800.0), axes.to_vec())
+    }
+
+    #[test]
+    fn stubs_and_deep_setbacks_are_named() {
+        let axes = |m: &PolyMesh| vec![Vec3::z(); m.vertices.len()];
+        // Panels 1000 × 800: every beam is far longer than its 120 mm section, its ends 30 mm
+        // back.
+        let m = flat_grid(3, 4, 1000.0, 800.0);
+        let l = layout_beams(&m, &axes(&m), &BeamSettings::default()).unwrap();
+        assert_eq!(l.sliver_warnings(), Vec::<String>::new());
+        // One panel 100 mm wide: its two 100 mm beams keep 40 mm after 30 mm setbacks (30 %).
+        let m = flat_grid(1, 1, 100.0, 1000.0);
+        let l = layout_beams(&m, &axes(&m), &BeamSettings::default()).unwrap();
+        let w = l.sliver_warnings();
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].starts_with("2 beam(s) shorter"), "{}", w[0]);
+        assert!(w[0].contains("beams.min_cut_length = 120 mm, the section height"));
+        assert!(
+            w[0].contains("B-0 (N-0 to N-1) 40.0 mm of 100.0 mm"),
+            "{}",
+            w[0]
+        );
+        assert!(
+            w[1].starts_with("4 beam end(s) set back more than"),
+            "{}",
+            w[1]
+        );
+        assert!(
+            w[1].contains("B-0 at N-0 set back 30.0 mm of 100.0 mm (30 %)"),
+            "{}",
+            w[1]
+        );
+        // Both rules are the job's to relax.
+        let s = BeamSettings {
+            min_cut_length: Some(39.0),
+            max_setback_share: 0.31,
+            ..Default::default()
+        };
+        let l = layout_beams(&m, &axes(&m), &s).unwrap();
+        assert_eq!(l.sliver_warnings(), Vec::<String>::new());
+        for (key, bad) in [
+            ("min_cut_length", "min_cut_length = -1.0"),
+            ("max_setback_share", "max_setback_share = 0.0"),
+            ("max_setback_share", "max_setback_share = 1.5"),
+        ] {
+            let s: BeamSettings = toml::from_str(bad).unwrap();
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.contains(key), "{e}");
+        }
     }
 
     #[test]
