@@ -19,7 +19,12 @@ fn binary(root: &Path) -> PathBuf {
         .status()
         .expect("cargo runs");
     assert!(status.success(), "building the binary failed");
-    root.join("target/release/panelize")
+    // The binary cargo just built: under `CARGO_TARGET_DIR` when it is set (relative to the
+    // crate root, as cargo reads it), else under `target/`.
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(|d| root.join(d))
+        .unwrap_or_else(|| root.join("target"));
+    target.join("release/panelize")
 }
 
 fn peak_kb(pid: u32) -> Option<u64> {

@@ -10,8 +10,9 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// From a freeform design surface to fabrication data: planar glass panels, cut sheets,
-/// schedules and a report.
+/// From a freeform design surface to fabrication data: planar glass panels and beam grids,
+/// developable sheet strips and hot-wire foam moulds, as cut sheets, schedules, beam lists,
+/// G-code and a report.
 #[derive(Parser)]
 #[command(name = "panelize", version, about)]
 struct Cli {

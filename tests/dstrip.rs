@@ -640,7 +640,7 @@ fn a_ragged_mesh_is_covered_whole_by_strips_over_their_own_ranges() {
     let coverage = report["coverage"].as_f64().unwrap();
     eprintln!("ragged: {quads} quads, coverage {coverage:.4}");
     assert!(coverage >= 0.995, "coverage {coverage}");
-    // 6 row pairs, one of them in two runs: 7 strips at level 0.
+    // 6 row pairs, one of them in two runs: 7 strips on the first level.
     assert_eq!(report["levels"][0]["faces"].as_u64(), Some(7));
     check_files("ragged", &out, &report, 1e-3);
 }

@@ -777,3 +777,48 @@ fn beam_stubs_and_deep_setbacks_are_named() {
         said("beams.max_setback_share", &deep);
     }
 }
+
+/// Every sample's report says what is there: levels numbered from 1 on every kind, no
+/// negative zero in a time, and a ruled model's page counts moulds and plots its kink, not
+/// panels, sheets or planarity.
+#[test]
+fn every_report_says_what_is_there() {
+    let mut names: Vec<String> = std::fs::read_dir(root().join("samples"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    for name in &names {
+        let run = sample_run(name);
+        assert!(run.code <= 1, "{name}: {}", run.text);
+        let report = read_report(&run.out);
+        let html = std::fs::read_to_string(run.out.join("report.html")).unwrap();
+        for (k, l) in report["levels"].as_array().unwrap().iter().enumerate() {
+            assert_eq!(l["level"].as_u64(), Some(k as u64 + 1), "{name}: levels");
+        }
+        assert!(!html.contains("-0.000 s"), "{name}: a negative zero time");
+        if report["model"] == "ruled" {
+            let moulds = report["ruled"]["strips"].as_u64().unwrap();
+            let rows = read_csv(&run.out.join("moulds.csv")).len() as u64;
+            assert_eq!(moulds, rows, "{name}: one mould per strip");
+            assert!(
+                html.contains(&format!("<dt>Moulds</dt><dd>{moulds}</dd>")),
+                "{name}: mould count"
+            );
+            assert!(
+                !html.contains("<dt>Panels</dt>"),
+                "{name}: panels on a ruled page"
+            );
+            assert!(
+                !html.contains("<dt>Sheets</dt>"),
+                "{name}: sheets on a ruled page"
+            );
+            assert!(
+                !html.contains("max planarity"),
+                "{name}: planarity on a kink plot"
+            );
+        }
+    }
+}

@@ -138,6 +138,8 @@ struct Page {
     panels: Vec<PanelRow>,
     panels_total: usize,
     panels_truncated: bool,
+    /// Ruled models: the number of foam moulds, shown in place of panels and sheets.
+    moulds: Option<usize>,
     files: Vec<FileRow>,
     timings: Vec<(String, String)>,
     total_seconds: String,
@@ -276,7 +278,12 @@ impl Page {
         let levels = r
             .levels
             .iter()
-            .map(|l| LevelView::of(l, planarity_tol, conical_tol))
+            .map(|l| {
+                // The plot's tolerance line is that of the figure the level leads with (the
+                // kink of a ruled model, the developability of a strip model, else planarity).
+                let lead = l.history.first().map_or("planarity", primary_name);
+                LevelView::of(l, r.tolerances.get(lead).copied(), conical_tol)
+            })
             .collect();
         let figures = figure_rows(r);
         let figure_notes = figures
@@ -399,6 +406,7 @@ impl Page {
             panels,
             panels_total: r.panels.len(),
             panels_truncated: r.panels.len() > MAX_PANEL_ROWS,
+            moulds: r.ruled.as_ref().map(|ruled| ruled.strips),
             files: r
                 .files
                 .iter()
@@ -733,6 +741,8 @@ fn fmt_percent(v: Real) -> String {
 }
 
 fn fmt_seconds(v: Real) -> String {
+    // `+ 0.0` turns the -0.0 of an empty sum into 0.0, which prints without a sign.
+    let v = v + 0.0;
     if !v.is_finite() {
         "—".into()
     } else if v < 10.0 {

@@ -232,8 +232,8 @@ pub(super) fn run_strips(
     let levels: Vec<Level> = outcomes
         .iter()
         .enumerate()
-        .map(|(level, o)| Level {
-            level,
+        .map(|(k, o)| Level {
+            level: k + 1,
             faces: o.model.strips(),
             history: o
                 .history
