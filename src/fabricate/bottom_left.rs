@@ -18,6 +18,23 @@ const EPS: Real = 1e-7;
 /// Turns tried per part: each of its longest hull edges along x and along y, on both sides.
 const MAX_EDGES: usize = 6;
 
+thread_local! {
+    /// Placement work done on this thread ([`work_done`]).
+    static WORK: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Placement work done on this thread so far: per search, the candidates times the no-fit
+/// polygons they may be tested against. A measure of effort that, unlike the clock, is the
+/// same on every run, so a budget counted in it keeps the nesting deterministic.
+pub fn work_done() -> u64 {
+    WORK.with(std::cell::Cell::get)
+}
+
+/// Counts `units` of work done on another thread as done on this one.
+pub fn charge(units: u64) {
+    WORK.with(|w| w.set(w.get().saturating_add(units)));
+}
+
 /// A part placed on a sheet: its grown hull, for the no-fit polygons of later parts.
 #[derive(Clone)]
 struct Placed {
@@ -386,6 +403,7 @@ fn lowest_spot(
         }
     }
     candidates.retain(|p| inside(p));
+    charge((nfps.len() as u64 + 1) * (candidates.len() as u64 + 1));
     if rows {
         candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
     } else {

@@ -618,10 +618,20 @@ fn make_units(panels: &[Panel], gap: Real) -> Vec<Unit> {
 /// sheets are numbered fullest first. Up to [`BOTTOM_LEFT_MAX_PARTS`] parts, the last sheets
 /// are then emptied into the room the rows leave ([`empty_last_sheets`]), and the emptiest
 /// sheets but the last raised ([`even_out`]), kept when that gives fewer sheets or a fuller
-/// emptiest sheet but the last ([`rank`]).
+/// emptiest sheet but the last ([`rank`]); both within [`NEST_WORK_BUDGET`].
 pub fn nest_panels(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
+) -> Result<PanelLayout, FabricationError> {
+    nest_within(panels, settings, NEST_WORK_BUDGET)
+}
+
+/// [`nest_panels`] with the passes after the shelves bounded by `work` units of placement
+/// work ([`bottom_left::work_done`]).
+fn nest_within(
+    panels: Vec<Panel>,
+    settings: &FabricationSettings,
+    work: u64,
 ) -> Result<PanelLayout, FabricationError> {
     let mut layout = nest_in_shelves(panels, settings)?;
     // Only for panels and plates: no-fit polygons of long developed strips cost more than
@@ -635,12 +645,16 @@ pub fn nest_panels(
                 .all(|p| geometry::convex_hull(&p.cut).len() <= MAX_MOVED_HULL)
     };
     if movable(&layout) {
+        let budget = Budget::from_now(work);
         let before = layout.clone();
-        if empty_last_sheets(&mut layout) && verify_layout(&layout).is_err() {
+        if empty_last_sheets(&mut layout, &budget) && verify_layout(&layout).is_err() {
             layout = before;
         }
         let mut even = layout.clone();
-        if even_out(&mut even) && rank(&even) < rank(&layout) && verify_layout(&even).is_ok() {
+        if even_out(&mut even, &budget)
+            && rank(&even) < rank(&layout)
+            && verify_layout(&even).is_ok()
+        {
             layout = even;
         }
     }
@@ -658,6 +672,31 @@ fn rank(layout: &PanelLayout) -> (usize, Real) {
     (n, -worst)
 }
 
+/// Placement work ([`bottom_left::work_done`]) the passes after the shelves may spend per
+/// nesting: above the most any sample needs (1.6e9, the conical-roof sample's 618 web
+/// plates), so the samples nest as without a bound, and where parts are many and small (1,496
+/// web plates of a 720-panel conical surface of revolution: 4.5e10 unbounded, 330 s on a
+/// loaded 2-core machine) it cuts the search to seconds. Counted in work, not time, so a
+/// rerun gives the same sheets.
+const NEST_WORK_BUDGET: u64 = 2_500_000_000;
+
+/// The end of a work budget on this thread ([`bottom_left::work_done`]).
+struct Budget {
+    end: u64,
+}
+
+impl Budget {
+    fn from_now(units: u64) -> Budget {
+        Budget {
+            end: bottom_left::work_done().saturating_add(units),
+        }
+    }
+
+    fn spent(&self) -> bool {
+        bottom_left::work_done() >= self.end
+    }
+}
+
 /// Earlier sheets (the emptiest) a part of the last sheet is tried on.
 const MOVE_TARGETS: usize = 32;
 /// Layouts with a part whose hull has more corners than this (long developed strips) keep
@@ -671,9 +710,9 @@ const BOTTOM_LEFT_MAX_PARTS: usize = 5000;
 /// Empties the last sheets, one by one, into the room left on the others: each part of the
 /// last sheet, largest first, goes bottom-left ([`bottom_left::Board::spot`]) onto the
 /// emptiest earlier sheet that holds it, so the sheets even out; the first sheet that keeps a
-/// part ends the pass as the remnant. Sheets are then numbered fullest first again. Returns
-/// whether any part moved.
-fn empty_last_sheets(layout: &mut PanelLayout) -> bool {
+/// part ends the pass as the remnant, as does the end of the budget. Sheets are then numbered
+/// fullest first again. Returns whether any part moved.
+fn empty_last_sheets(layout: &mut PanelLayout, budget: &Budget) -> bool {
     let st = layout.settings.clone();
     let (sw, sh, m) = (st.sheet_width, st.sheet_height, st.margin);
     let gap = st.spacing.max(MIN_CLEARANCE);
@@ -720,6 +759,10 @@ fn empty_last_sheets(layout: &mut PanelLayout) -> bool {
         parts.sort_by(|&a, &b| area(b).total_cmp(&area(a)).then(a.cmp(&b)));
         let mut kept = Vec::new();
         for &i in &parts {
+            if budget.spent() {
+                kept.push(i);
+                continue;
+            }
             // The emptiest sheets with room first, so the sheets even out.
             let mut targets: Vec<usize> = (0..s).collect();
             targets.sort_by(|&a, &b| fill[a].total_cmp(&fill[b]).then(a.cmp(&b)));
@@ -880,17 +923,24 @@ fn fill_sheet(
         let strategy = &strategy;
         let handles: Vec<_> = FILL_STRATEGIES[1..]
             .iter()
-            .map(|&(pairs, rule)| s.spawn(move || strategy(pairs, rule)))
+            .map(|&(pairs, rule)| {
+                s.spawn(move || {
+                    let start = bottom_left::work_done();
+                    let filling = strategy(pairs, rule);
+                    (filling, bottom_left::work_done() - start)
+                })
+            })
             .collect();
         let (pairs, rule) = FILL_STRATEGIES[0];
         let mut out = vec![strategy(pairs, rule)];
         let shelved = shelved();
         // A strategy that panicked (it does not) counts as one that placed nothing.
-        out.extend(
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or((0.0, Vec::new()))),
-        );
+        // Their work counts as this thread's, so the budget sees it.
+        out.extend(handles.into_iter().map(|h| {
+            let (filling, work) = h.join().unwrap_or(((0.0, Vec::new()), 0));
+            bottom_left::charge(work);
+            filling
+        }));
         (out, shelved)
     });
     let mut best: (Real, Vec<(usize, Real, Vec2)>) = (0.0, Vec::new());
@@ -909,10 +959,10 @@ fn fill_sheet(
 /// fullest first) are filled anew from their parts, the fuller first and the rest onto the
 /// other, when both end fuller than it was (what the other does not hold joins the pool while
 /// the pool stays under [`POOL_MAX_FILL`]). Stops when the emptiest sheet cannot be raised,
-/// after [`EVEN_MAX_REFILLS`] sheets filled two at a time, or after [`EVEN_ROUNDS_PER_SHEET`]
-/// rounds per sheet. The pool is then nested anew as the last sheet(s). Returns whether the
+/// after [`EVEN_MAX_REFILLS`] sheets filled two at a time, after [`EVEN_ROUNDS_PER_SHEET`]
+/// rounds per sheet, or when the budget is spent. The pool is then nested anew as the last sheet(s). Returns whether the
 /// layout changed (it may then need more sheets than before: the caller compares).
-fn even_out(layout: &mut PanelLayout) -> bool {
+fn even_out(layout: &mut PanelLayout, budget: &Budget) -> bool {
     let count = layout.sheets.len();
     if count < 2 {
         return false;
@@ -989,7 +1039,7 @@ fn even_out(layout: &mut PanelLayout) -> bool {
     let mut rounds = 0usize;
     loop {
         rounds += 1;
-        if rounds > EVEN_ROUNDS_PER_SHEET * count {
+        if rounds > EVEN_ROUNDS_PER_SHEET * count || budget.spent() {
             break;
         }
         let Some(w) = (0..last).min_by(|&a, &b| fill[a].total_cmp(&fill[b]).then(a.cmp(&b))) else {
@@ -1542,6 +1592,36 @@ mod tests {
             );
         }
         m
+    }
+
+    /// The budget bounds the passes after the shelves: none at all leaves the shelves' layout,
+    /// a small one stops them part way with a valid layout no worse than the shelves', the
+    /// same on every run, and the default lets them finish here.
+    #[test]
+    fn work_budget_bounds_the_passes_deterministically() {
+        let m = jittered_mesh();
+        let s = FabricationSettings {
+            joint_gap: Some(8.0),
+            ..Default::default()
+        };
+        let panels = make_panels(&m, &s).unwrap();
+        let shelves = nest_in_shelves(panels.clone(), &s).unwrap();
+        assert_eq!(nest_within(panels.clone(), &s, 0).unwrap(), shelves);
+        let start = bottom_left::work_done();
+        let full = nest_panels(panels.clone(), &s).unwrap();
+        let spent = bottom_left::work_done() - start;
+        assert!(spent > 0 && spent < NEST_WORK_BUDGET, "{spent}");
+        let part = nest_within(panels.clone(), &s, spent / 10).unwrap();
+        verify_layout(&part).unwrap();
+        assert!(part.sheets.len() <= shelves.sheets.len());
+        assert!(full.sheets.len() <= part.sheets.len());
+        assert_eq!(part, nest_within(panels, &s, spent / 10).unwrap());
+        eprintln!(
+            "sheets: shelves {}, a tenth of the work {}, all of it {} ({spent} units)",
+            shelves.sheets.len(),
+            part.sheets.len(),
+            full.sheets.len()
+        );
     }
 
     #[test]
