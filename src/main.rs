@@ -156,6 +156,26 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             surface,
             json,
         } => {
+            // The figures never replace what they measure (compared as files, so another
+            // spelling, a symbolic or a hard link of an input is caught too).
+            if let Some(path) = &json {
+                let inputs = [
+                    Some(("mesh", &mesh)),
+                    surface.as_ref().map(|s| ("--surface", s)),
+                ];
+                if let Some((what, input)) = inputs
+                    .into_iter()
+                    .flatten()
+                    .find(|(_, input)| panelize::export::stage::same_file(path, input))
+                {
+                    anyhow::bail!(
+                        "{}: is the {what} file {} of this check; write the figures to another file \
+                         (--json figures.json)",
+                        path.display(),
+                        input.display()
+                    );
+                }
+            }
             let figures = pipeline::check(&mesh, surface.as_deref())?;
             if !cli.quiet {
                 say(&pipeline::figures_table(&figures));

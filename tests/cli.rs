@@ -481,3 +481,75 @@ fn a_surface_of_implausible_size_is_named_with_its_unit_key() {
         text(&o)
     );
 }
+
+/// `check --json` never writes over the mesh it measures nor the `--surface` file, however the
+/// path is spelled: the same name, `./`, through `..`, absolute, a symbolic link or a hard link.
+#[cfg(unix)]
+#[test]
+fn check_json_refuses_the_files_it_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fs::copy(root().join("samples/layout.obj"), d.join("mesh.obj")).unwrap();
+    fs::copy(root().join("samples/roof.obj"), d.join("surface.obj")).unwrap();
+    fs::create_dir(d.join("sub")).unwrap();
+    std::os::unix::fs::symlink("mesh.obj", d.join("mesh-link.json")).unwrap();
+    std::os::unix::fs::symlink(d, d.join("sub/up")).unwrap();
+    fs::hard_link(d.join("mesh.obj"), d.join("mesh-hard.json")).unwrap();
+    fs::hard_link(d.join("surface.obj"), d.join("surface-hard.json")).unwrap();
+    let before = snapshot(d);
+    let abs_mesh = d.join("mesh.obj").display().to_string();
+    for (json, input) in [
+        ("mesh.obj", "mesh.obj"),
+        ("./mesh.obj", "mesh.obj"),
+        ("sub/../mesh.obj", "mesh.obj"),
+        (abs_mesh.as_str(), "mesh.obj"),
+        ("sub/up/mesh.obj", "mesh.obj"),
+        ("mesh-link.json", "mesh.obj"),
+        ("mesh-hard.json", "mesh.obj"),
+        ("surface.obj", "surface.obj"),
+        ("./sub/up/surface.obj", "surface.obj"),
+        ("surface-hard.json", "surface.obj"),
+    ] {
+        let o = panelize(
+            d,
+            &[
+                "check",
+                "mesh.obj",
+                "--surface",
+                "surface.obj",
+                "--json",
+                json,
+            ],
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(code(&o), 2, "--json {json}: {}", text(&o));
+        assert_eq!(err.trim_end().lines().count(), 1, "--json {json}: {err}");
+        assert!(
+            err.contains(json) && err.contains(input) && err.contains("--json figures.json"),
+            "--json {json}: {err}"
+        );
+        assert!(o.stdout.is_empty(), "--json {json}: nothing measured");
+        assert_eq!(snapshot(d), before, "--json {json}: nothing written");
+    }
+    // Another file is written, and the inputs are as they were.
+    let o = panelize(
+        d,
+        &[
+            "check",
+            "mesh.obj",
+            "--surface",
+            "surface.obj",
+            "--json",
+            "sub/fig.json",
+        ],
+    );
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("sub/fig.json")).unwrap()).unwrap();
+    assert!(v["figures"]["closeness"]["max"].is_number(), "{v}");
+    let after: Vec<_> = snapshot(d)
+        .into_iter()
+        .filter(|(p, _)| p != "sub/fig.json")
+        .collect();
+    assert_eq!(after, before);
+}

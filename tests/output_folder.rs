@@ -417,3 +417,287 @@ fn a_closed_or_full_stdout_keeps_the_exit_code() {
         }
     }
 }
+
+/// The smallest run: one quad panel on a one-quad design mesh, a fraction of a second.
+fn one_quad_job(dir: &Path, name: &str) -> PathBuf {
+    let mesh = dir.join("quad.obj");
+    std::fs::write(
+        &mesh,
+        "v 0 0 0\nv 1000 0 0\nv 1000 1000 0\nv 0 1000 0\nf 1 2 3 4\n",
+    )
+    .unwrap();
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"{name}\"\n[surface]\nmesh = \"quad.obj\"\n[model]\ninit = \"quad.obj\"\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// A folder whose name begins like another folder's staging names (`x.panelize-2` beside `x`)
+/// is its own: runs into `x`, one after another while a run with a few hundred NC1 files goes
+/// into `x.panelize-2`, never remove a file of that live run, and every run that exits 0 or 1
+/// holds every file its report lists. Twenty rounds; each lasts one run of the larger job.
+#[test]
+fn runs_into_a_sibling_folder_never_remove_a_live_runs_files() {
+    let d = tempfile::tempdir().unwrap();
+    let o = d.path().join("o");
+    std::fs::create_dir_all(&o).unwrap();
+    let long = conical_job(d.path(), "long", 1500.0, 1e-5);
+    let short = one_quad_job(d.path(), "short");
+    let (x, sibling) = (o.join("x"), o.join("x.panelize-2"));
+    let mut shorts = 0;
+    for round in 0..20 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_panelize"))
+            .current_dir(d.path())
+            .arg("run")
+            .arg(&long)
+            .arg("--out")
+            .arg(&sibling)
+            .arg("--quiet")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Short runs into `x` for as long as the long run lives (at least one per round).
+        loop {
+            let o = run_job(d.path(), &short, &x);
+            assert_eq!(code(&o), 0, "round {round}: {}", text(&o));
+            assert_eq!(assert_one_complete_run(&x), "short");
+            shorts += 1;
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+        }
+        let done = child.wait_with_output().unwrap();
+        let c = done.status.code().unwrap_or(-1);
+        assert!(
+            c == 0 || c == 1,
+            "round {round}: exit {c}: {}",
+            String::from_utf8_lossy(&done.stderr)
+        );
+        assert_eq!(assert_one_complete_run(&sibling), "long", "round {round}");
+    }
+    eprintln!("{shorts} runs into x beside 20 runs into x.panelize-2");
+    assert!(
+        leftovers_beside(&x).is_empty(),
+        "{:?}",
+        leftovers_beside(&x)
+    );
+    assert!(
+        leftovers_beside(&sibling).is_empty(),
+        "{:?}",
+        leftovers_beside(&sibling)
+    );
+}
+
+/// Everything below `dir`, hidden entries too: files with their bytes, links with their
+/// targets, folders as such; the lock files only by name (they hold the last run's process ID).
+#[cfg(unix)]
+fn tree(dir: &Path) -> std::collections::BTreeMap<String, String> {
+    fn walk(base: &Path, dir: &Path, out: &mut std::collections::BTreeMap<String, String>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(base).unwrap().to_string_lossy().into_owned();
+            let meta = p.symlink_metadata().unwrap();
+            let what = if meta.is_symlink() {
+                format!("link to {}", std::fs::read_link(&p).unwrap().display())
+            } else if meta.is_dir() {
+                walk(base, &p, out);
+                "folder".to_string()
+            } else if rel.ends_with(".panelize-lock") {
+                "lock".to_string()
+            } else {
+                String::from_utf8_lossy(&std::fs::read(&p).unwrap()).into_owned()
+            };
+            out.insert(rel, what);
+        }
+    }
+    let mut out = std::collections::BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// Checks a refused run: exit 2, one line on stderr that names `path` and says what to do,
+/// no panic.
+fn assert_refused(o: &std::process::Output, path: &Path, case: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(code(o), 2, "{case}: {}", text(o));
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{case}: one message: {err}"
+    );
+    assert!(
+        err.contains(&path.display().to_string()),
+        "{case}: names {}: {err}",
+        path.display()
+    );
+    assert!(err.contains("choose another --out"), "{case}: {err}");
+}
+
+/// An output folder whose parent is a file, a path through a file or a loop of symbolic links
+/// is refused before any work, for every user (root included).
+#[cfg(unix)]
+#[test]
+fn an_output_parent_that_is_no_folder_is_exit_2_before_any_work() {
+    let d = tempfile::tempdir().unwrap();
+    let job = one_quad_job(d.path(), "quad");
+    let o = run_job(d.path(), &job, &d.path().join("out"));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let file = d.path().join("file");
+    std::fs::write(&file, "mine").unwrap();
+    let looped = d.path().join("loop");
+    std::os::unix::fs::symlink(&looped, &looped).unwrap();
+    let before = tree(d.path());
+    for (out, named) in [
+        (file.join("out"), &file),
+        (file.join("sub/out"), &file),
+        (looped.join("out"), &looped),
+    ] {
+        let o = run_job(d.path(), &job, &out);
+        assert_refused(&o, named, &out.display().to_string());
+        assert_eq!(tree(d.path()), before, "{}: nothing written", out.display());
+    }
+}
+
+/// Runs `chattr` on `path`; false when the attribute cannot be set here.
+#[cfg(unix)]
+fn chattr(flag: &str, path: &Path) -> bool {
+    Command::new("chattr")
+        .arg(flag)
+        .arg(path)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Takes the immutable attribute off again, also when a check fails.
+#[cfg(unix)]
+struct Immutable(PathBuf);
+
+#[cfg(unix)]
+impl Drop for Immutable {
+    fn drop(&mut self) {
+        chattr("-i", &self.0);
+    }
+}
+
+/// A parent folder or earlier outputs nobody may change (the immutable attribute, which binds
+/// root too): exit 2 before any work, the earlier folder as it was.
+#[cfg(unix)]
+#[test]
+fn an_immutable_parent_or_earlier_set_is_exit_2_and_left_as_it_was() {
+    let d = tempfile::tempdir().unwrap();
+    let job = one_quad_job(d.path(), "quad");
+    let p = d.path().join("p");
+    let out = p.join("out");
+    let o = run_job(d.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    if !chattr("+i", &p) {
+        eprintln!("skipped: the immutable attribute cannot be set here (chattr +i failed)");
+        return;
+    }
+    chattr("-i", &p);
+    for frozen in [p.clone(), out.clone(), out.join("previews")] {
+        let before = tree(&p);
+        let guard = Immutable(frozen.clone());
+        assert!(chattr("+i", &frozen));
+        let o = run_job(d.path(), &job, &out);
+        drop(guard);
+        assert_refused(&o, &frozen, &frozen.display().to_string());
+        assert_eq!(tree(&p), before, "{}: nothing written", frozen.display());
+    }
+    let o = run_job(d.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_one_complete_run(&out);
+}
+
+/// How to run the binary as a user the file permissions bind (program and its first
+/// arguments): this user when it is not root, else `nobody` through `setpriv` (the uid it runs
+/// as is returned, to hand it the test's folder). Err with the reason when neither is possible.
+#[cfg(unix)]
+fn unprivileged() -> Result<(Vec<String>, Option<u32>), String> {
+    let bin = env!("CARGO_BIN_EXE_panelize").to_string();
+    let uid = Command::new("id")
+        .arg("-u")
+        .output()
+        .map_err(|e| format!("id -u: {e}"))?;
+    if String::from_utf8_lossy(&uid.stdout).trim() != "0" {
+        return Ok((vec![bin], None));
+    }
+    let ids = ["--reuid=65534", "--regid=65534", "--clear-groups"];
+    let works = Command::new("setpriv")
+        .args(ids)
+        .arg("true")
+        .status()
+        .is_ok_and(|s| s.success());
+    if !works {
+        return Err("running as root and `setpriv` cannot switch to nobody".into());
+    }
+    let mut argv = vec!["setpriv".to_string()];
+    argv.extend(ids.map(String::from));
+    argv.push(bin);
+    Ok((argv, Some(65534)))
+}
+
+/// The case: a parent, an earlier output folder or a folder inside it that the user
+/// cannot write is exit 2 before any work, and the earlier folder stays as it was (it used to
+/// be swapped out, then left as `.out.panelize-new-<pid>` when it could not be removed).
+#[cfg(unix)]
+#[test]
+fn a_parent_or_earlier_set_the_user_cannot_write_is_exit_2_and_left_as_it_was() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = tempfile::tempdir().unwrap();
+    let job = one_quad_job(d.path(), "quad");
+    let p = d.path().join("p");
+    let out = p.join("out");
+    std::fs::create_dir_all(&p).unwrap();
+    let as_user = |argv: &[String]| {
+        Command::new(&argv[0])
+            .args(&argv[1..])
+            .current_dir(d.path())
+            .arg("run")
+            .arg(&job)
+            .arg("--out")
+            .arg(&out)
+            .arg("--quiet")
+            .output()
+            .unwrap()
+    };
+    let argv = match unprivileged() {
+        Ok((argv, uid)) => {
+            if let Some(uid) = uid {
+                // The test's folder becomes that user's, as an earlier run of theirs left it.
+                std::fs::set_permissions(d.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+                for e in [d.path(), &p, &job, &d.path().join("quad.obj")] {
+                    std::os::unix::fs::chown(e, Some(uid), Some(uid)).unwrap();
+                }
+            }
+            argv
+        }
+        Err(reason) => {
+            eprintln!("skipped: {reason}");
+            return;
+        }
+    };
+    let o = as_user(&argv);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let mode = |path: &Path, m: u32| {
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(m)).unwrap()
+    };
+    for locked in [p.clone(), out.clone(), out.join("previews")] {
+        let before = tree(&p);
+        mode(&locked, 0o555);
+        let o = as_user(&argv);
+        mode(&locked, 0o755);
+        assert_refused(&o, &locked, &locked.display().to_string());
+        assert_eq!(tree(&p), before, "{}: nothing written", locked.display());
+    }
+    let o = as_user(&argv);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_one_complete_run(&out);
+}

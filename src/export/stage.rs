@@ -7,6 +7,14 @@
 //! (`RENAME_EXCHANGE` on Linux), so the folder always holds exactly one run's complete set:
 //! a kill at any moment leaves the old set or the new one, never a mix, and files of earlier
 //! runs never linger. Staging folders left by killed runs are removed by the next run.
+//!
+//! Every entry a run makes beside its folder has an exact name of its own,
+//! `.<folder>.panelize-<what>-<pid>` ([`side_entry_of`]): no other folder's entries match it, so
+//! the clean-up of leftovers never touches a live run into a sibling folder. The claim checks,
+//! before any work, that the parent takes new entries and renames (by making and removing one)
+//! and that the earlier set can be removed; the swap happens only after the staging folder was
+//! found to be this run's own, holding exactly the files it lists, and the swapped-in folder is
+//! checked again the same way.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, Write};
@@ -54,6 +62,51 @@ pub enum OutputError {
         /// The input inside it.
         input: PathBuf,
     },
+    /// The output folder's parent does not take the lock file, the staging folder or the swap.
+    #[error(
+        "{path}: cannot {what} here ({source}); the output folder {dir} is built beside itself \
+         and swapped in, so its parent folder must be writable: make it writable or choose \
+         another --out"
+    )]
+    ParentNotWritable {
+        /// The output folder.
+        dir: PathBuf,
+        /// The entry that could not be made.
+        path: PathBuf,
+        /// What was tried.
+        what: &'static str,
+        /// Underlying error.
+        source: io::Error,
+    },
+    /// The earlier set cannot be removed, so swapping in a new one would leave it behind.
+    #[error(
+        "{path}: cannot be removed ({source}), and a run replaces the output folder {dir} as a \
+         whole; make the earlier outputs writable (chmod -R u+w, chattr -i) or choose another --out"
+    )]
+    OldNotRemovable {
+        /// The output folder.
+        dir: PathBuf,
+        /// The folder inside it that cannot be emptied.
+        path: PathBuf,
+        /// Underlying error.
+        source: io::Error,
+    },
+    /// The staging folder lost or gained files while the run wrote into it (another program
+    /// changed it), so it is not this run's set.
+    #[error(
+        "{dir}: the run's new set in {staging} {problem}; another program changed it while the \
+         run wrote into it; {after}; run again"
+    )]
+    NotOwnSet {
+        /// The output folder.
+        dir: PathBuf,
+        /// The staging folder.
+        staging: PathBuf,
+        /// What is wrong (a missing or foreign file, named).
+        problem: String,
+        /// What became of the output folder.
+        after: &'static str,
+    },
     /// A file-system operation failed.
     #[error("{path}: {source}")]
     Io {
@@ -71,11 +124,56 @@ fn io_at(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
     }
 }
 
+/// What a run makes beside its output folder, each under an exact name of its own:
+/// `.<folder>.panelize-<what>-<pid>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    /// The staging folder the new set is written into.
+    New,
+    /// The earlier set moved aside (only where there is no atomic exchange).
+    Old,
+    /// The entry made and removed to check that the parent takes new entries and renames.
+    Probe,
+}
+
+impl Side {
+    const ALL: [Side; 3] = [Side::New, Side::Old, Side::Probe];
+
+    fn word(self) -> &'static str {
+        match self {
+            Side::New => "new",
+            Side::Old => "old",
+            Side::Probe => "probe",
+        }
+    }
+}
+
+/// The name of a folder's side entry: `.<folder>.panelize-<what>-<pid>`.
+fn side_name(folder: &str, side: Side, pid: u32) -> String {
+    format!(".{folder}{SIDE_INFIX}{}-{pid}", side.word())
+}
+
+/// Which of the side entries of the output folder `folder` the entry `entry` is, if any: only
+/// exactly `.<folder>.panelize-<what>-<digits>` matches. No other folder's entry can: the
+/// name read back to front (digits, `-`, the word) gives the folder's name whole, so the
+/// staging folder of `x.panelize-2` is not one of `x`'s.
+fn side_entry_of(entry: &str, folder: &str) -> Option<(Side, u32)> {
+    let rest = entry.strip_prefix(&format!(".{folder}{SIDE_INFIX}"))?;
+    let (word, pid) = rest.split_once('-')?;
+    let side = Side::ALL.into_iter().find(|s| s.word() == word)?;
+    if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    Some((side, pid.parse().ok()?))
+}
+
 /// The output folder, claimed for one run.
 #[derive(Debug)]
 pub struct OutputLock {
     /// The output folder (symbolic links to it resolved).
     dir: PathBuf,
+    /// The output folder as given, for messages.
+    given: PathBuf,
     /// Its parent, where the lock and staging folders live.
     parent: PathBuf,
     /// Its file name.
@@ -86,8 +184,10 @@ pub struct OutputLock {
 
 impl OutputLock {
     /// Claims `out_dir` for one run: checks that replacing it loses nothing (`inputs` are the
-    /// job's input files), takes the folder's lock and removes staging folders of killed runs.
-    /// Creates nothing but the output folder's parent and its lock file.
+    /// job's input files), takes the folder's lock, checks that the parent takes the staging
+    /// folder and the swap and that the earlier set can be removed, and removes the side
+    /// entries of killed runs. Creates nothing but the output folder's parent and its lock
+    /// file (the probe it makes is removed again).
     pub fn acquire(out_dir: &Path, inputs: &[PathBuf]) -> Result<OutputLock, OutputError> {
         let dir = resolve_out_dir(out_dir)?;
         let parent = dir.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -107,7 +207,16 @@ impl OutputLock {
                 });
             }
         }
-        fs::create_dir_all(&parent).map_err(io_at(&parent))?;
+        let not_writable = |path: &Path, what: &'static str| {
+            let path = path.to_path_buf();
+            move |source| OutputError::ParentNotWritable {
+                dir: out_dir.to_path_buf(),
+                path,
+                what,
+                source,
+            }
+        };
+        make_folder(&parent).map_err(not_writable(&parent, "make a folder"))?;
         let lock_path = parent.join(format!(".{name}{SIDE_INFIX}lock"));
         let mut lock = OpenOptions::new()
             .read(true)
@@ -115,7 +224,7 @@ impl OutputLock {
             .create(true)
             .truncate(false)
             .open(&lock_path)
-            .map_err(io_at(&lock_path))?;
+            .map_err(not_writable(&lock_path, "open the lock file"))?;
         match lock.try_lock() {
             Ok(()) => {}
             Err(fs::TryLockError::WouldBlock) => {
@@ -131,16 +240,23 @@ impl OutputLock {
             }
             Err(fs::TryLockError::Error(e)) => return Err(io_at(&lock_path)(e)),
         }
-        lock.set_len(0).map_err(io_at(&lock_path))?;
-        write!(lock, "{}", std::process::id()).map_err(io_at(&lock_path))?;
+        lock.set_len(0)
+            .map_err(not_writable(&lock_path, "write the lock file"))?;
+        write!(lock, "{}", std::process::id())
+            .map_err(not_writable(&lock_path, "write the lock file"))?;
         let claimed = OutputLock {
             dir,
+            given: out_dir.to_path_buf(),
             parent,
             name,
             _lock: lock,
         };
+        claimed.probe_parent()?;
         claimed.clean_leftovers()?;
-        claimed.check_replaceable(out_dir)?;
+        claimed.check_replaceable()?;
+        if claimed.dir.symlink_metadata().is_ok() {
+            claimed.check_removable(&claimed.dir)?;
+        }
         Ok(claimed)
     }
 
@@ -149,51 +265,76 @@ impl OutputLock {
         &self.dir
     }
 
-    /// Staging folders of runs that were killed (with the lock held, no other run has one).
-    /// A run killed between the swap and the removal of the old set left that set in a staging
-    /// folder; one killed mid-swap on a system without an atomic exchange left the old set
-    /// there and no output folder, so it is put back first.
+    /// Makes a folder under this run's probe name, renames it to the staging folder's name
+    /// and removes it: what the run will do at its end, done before any work.
+    fn probe_parent(&self) -> Result<(), OutputError> {
+        let fail = |path: &Path, what: &'static str| {
+            let path = path.to_path_buf();
+            move |source| OutputError::ParentNotWritable {
+                dir: self.given.clone(),
+                path,
+                what,
+                source,
+            }
+        };
+        let probe = self.side_path(Side::Probe);
+        let renamed = self.side_path(Side::New);
+        fs::create_dir(&probe).map_err(fail(&probe, "make a folder"))?;
+        if let Err(e) = fs::rename(&probe, &renamed) {
+            let _ = fs::remove_dir(&probe);
+            return Err(fail(&probe, "rename a folder")(e));
+        }
+        fs::remove_dir(&renamed).map_err(fail(&renamed, "remove a folder"))
+    }
+
+    /// Side entries of runs that were killed: with the lock held, no other run has any (and
+    /// the names of other folders' entries never match, see `side_entry_of`). A run killed
+    /// between the swap and the removal of the old set left that set in a staging folder;
+    /// one killed mid-swap on a system without an atomic exchange left the old set there and
+    /// no output folder, so it is put back first.
     fn clean_leftovers(&self) -> Result<(), OutputError> {
-        let prefix = format!(".{}{SIDE_INFIX}", self.name);
         let Ok(entries) = fs::read_dir(&self.parent) else {
             return Ok(());
         };
-        let mut leftovers: Vec<PathBuf> = entries
+        let mut leftovers: Vec<(Side, PathBuf)> = entries
             .filter_map(Result::ok)
-            .filter(|e| {
+            .filter_map(|e| {
                 let n = e.file_name().to_string_lossy().into_owned();
-                n.starts_with(&prefix) && !n.ends_with("lock")
+                side_entry_of(&n, &self.name).map(|(side, _)| (side, e.path()))
             })
-            .map(|e| e.path())
             .collect();
-        leftovers.sort();
+        leftovers.sort_by(|a, b| a.1.cmp(&b.1));
         if !self.dir.exists()
-            && let Some(pos) = leftovers.iter().position(|p| {
-                p.to_string_lossy().contains(&format!("{SIDE_INFIX}old-"))
-                    && p.join("report.json").is_file()
-            })
+            && let Some(pos) = leftovers
+                .iter()
+                .position(|(side, p)| *side == Side::Old && p.join("report.json").is_file())
         {
-            let old = leftovers.remove(pos);
+            let (_, old) = leftovers.remove(pos);
             fs::rename(&old, &self.dir).map_err(io_at(&self.dir))?;
         }
-        for p in leftovers {
-            if p.symlink_metadata().is_ok_and(|m| m.is_dir()) {
-                fs::remove_dir_all(&p).map_err(io_at(&p))?;
+        for (_, p) in leftovers {
+            let removed = if p.symlink_metadata().is_ok_and(|m| m.is_dir()) {
+                fs::remove_dir_all(&p)
             } else {
-                fs::remove_file(&p).map_err(io_at(&p))?;
-            }
+                fs::remove_file(&p)
+            };
+            removed.map_err(|source| OutputError::OldNotRemovable {
+                dir: self.given.clone(),
+                path: p.clone(),
+                source,
+            })?;
         }
         Ok(())
     }
 
     /// The folder may be replaced whole only when it is new, empty or an earlier run's.
-    fn check_replaceable(&self, given: &Path) -> Result<(), OutputError> {
+    fn check_replaceable(&self) -> Result<(), OutputError> {
         let Ok(meta) = self.dir.symlink_metadata() else {
             return Ok(());
         };
         if !meta.is_dir() {
             return Err(OutputError::NotAFolder {
-                dir: given.to_path_buf(),
+                dir: self.given.clone(),
             });
         }
         let empty = fs::read_dir(&self.dir)
@@ -204,29 +345,131 @@ impl OutputLock {
             Ok(())
         } else {
             Err(OutputError::NotAnOutputFolder {
-                dir: given.to_path_buf(),
+                dir: self.given.clone(),
             })
         }
     }
 
+    /// Every folder of the earlier set (symbolic links not followed) can be listed and
+    /// emptied, so the set swapped out at the end can be removed.
+    fn check_removable(&self, folder: &Path) -> Result<(), OutputError> {
+        let fail = |source| OutputError::OldNotRemovable {
+            dir: self.given.clone(),
+            path: folder.to_path_buf(),
+            source,
+        };
+        may_empty(folder).map_err(fail)?;
+        for e in fs::read_dir(folder).map_err(fail)? {
+            let e = e.map_err(fail)?;
+            if e.file_type().map_err(fail)?.is_dir() {
+                self.check_removable(&e.path())?;
+            }
+        }
+        Ok(())
+    }
+
     /// Starts the staging folder of this run, beside the output folder.
     pub fn stage(self) -> Result<Staging, OutputError> {
-        let tmp_dir = self.side_path("new");
-        fs::create_dir(&tmp_dir).map_err(io_at(&tmp_dir))?;
+        let tmp_dir = self.side_path(Side::New);
+        let made = fs::create_dir(&tmp_dir).and_then(|()| tmp_dir.symlink_metadata());
+        let id = made.map_err(|source| OutputError::ParentNotWritable {
+            dir: self.given.clone(),
+            path: tmp_dir.clone(),
+            what: "make a folder",
+            source,
+        })?;
         Ok(Staging {
             lock: self,
+            id: EntryId::of(&id),
             tmp_dir,
             files: Vec::new(),
             committed: false,
         })
     }
 
-    fn side_path(&self, what: &str) -> PathBuf {
-        self.parent.join(format!(
-            ".{}{SIDE_INFIX}{what}-{}",
-            self.name,
-            std::process::id()
+    fn side_path(&self, side: Side) -> PathBuf {
+        self.parent
+            .join(side_name(&self.name, side, std::process::id()))
+    }
+}
+
+/// Makes `folder` and its parents unless it is a folder already; a path through a file or a
+/// loop of symbolic links is named as such.
+fn make_folder(folder: &Path) -> io::Result<()> {
+    match fs::metadata(folder) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(io::Error::new(
+            io::ErrorKind::NotADirectory,
+            "exists and is not a folder",
+        )),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => fs::create_dir_all(folder),
+        Err(e) => Err(e),
+    }
+}
+
+/// Whether this process may list and empty `folder` (read, write and search permission; the
+/// kernel also refuses write access to an immutable folder or one on a read-only file system,
+/// for every user).
+#[cfg(unix)]
+fn may_empty(folder: &Path) -> io::Result<()> {
+    use std::ffi::CString;
+    use std::os::unix::ffi::OsStrExt;
+    let c = CString::new(folder.as_os_str().as_bytes()).map_err(io::Error::other)?;
+    // SAFETY: a valid NUL-terminated path that outlives the call.
+    let r = unsafe { libc::access(c.as_ptr(), libc::R_OK | libc::W_OK | libc::X_OK) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
+}
+
+/// Whether this process may list and empty `folder`: its read-only flag.
+#[cfg(not(unix))]
+fn may_empty(folder: &Path) -> io::Result<()> {
+    if fs::metadata(folder)?.permissions().readonly() {
+        Err(io::Error::new(
+            io::ErrorKind::PermissionDenied,
+            "the folder is read-only",
         ))
+    } else {
+        Ok(())
+    }
+}
+
+/// A folder's identity on its file system, to tell it from another made under the same name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct EntryId(u64, u64);
+
+impl EntryId {
+    #[cfg(unix)]
+    fn of(meta: &fs::Metadata) -> EntryId {
+        use std::os::unix::fs::MetadataExt;
+        EntryId(meta.dev(), meta.ino())
+    }
+
+    #[cfg(not(unix))]
+    fn of(_: &fs::Metadata) -> EntryId {
+        EntryId(0, 0)
+    }
+}
+
+/// Whether `a` and `b` name the same file (the same device and inode, so also through other
+/// spellings, symbolic links and hard links). False when either does not exist.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        match (fs::metadata(a), fs::metadata(b)) {
+            (Ok(a), Ok(b)) => EntryId::of(&a) == EntryId::of(&b),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        match (fs::canonicalize(a), fs::canonicalize(b)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        }
     }
 }
 
@@ -264,6 +507,9 @@ fn resolve_out_dir(out_dir: &Path) -> Result<PathBuf, OutputError> {
 /// until the staging folder is swapped in or dropped.
 pub struct Staging {
     lock: OutputLock,
+    /// The staging folder as made, so a folder made under its name by someone else is
+    /// never taken for it.
+    id: EntryId,
     tmp_dir: PathBuf,
     files: Vec<String>,
     committed: bool,
@@ -278,11 +524,42 @@ pub struct StagedWriter {
 impl StagedWriter {
     /// Writes `rel` (e.g. `previews/model.png`, parents created) into the staging folder.
     pub fn write(&self, rel: &str, bytes: &[u8]) -> io::Result<()> {
-        let p = self.tmp_dir.join(rel);
-        if let Some(parent) = p.parent() {
-            fs::create_dir_all(parent)?;
+        let p = staged_path(&self.tmp_dir, rel)?;
+        fs::write(p, bytes).map_err(|e| gone(&self.tmp_dir, e))
+    }
+}
+
+/// `rel` inside the staging folder `root`, its parent folders made. The staging folder itself
+/// is never made again: when another program removed it, writing fails instead of filling a
+/// new folder under its name.
+fn staged_path(root: &Path, rel: &str) -> io::Result<PathBuf> {
+    let mut p = root.to_path_buf();
+    if let Some(parent) = Path::new(rel).parent() {
+        for c in parent.components() {
+            p.push(c);
+            match fs::create_dir(&p) {
+                Ok(()) => {}
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists && p.is_dir() => {}
+                Err(e) => return Err(gone(root, e)),
+            }
         }
-        fs::write(p, bytes)
+    }
+    Ok(root.join(rel))
+}
+
+/// A write error, said plainly when the cause is that the staging folder is gone.
+fn gone(root: &Path, e: io::Error) -> io::Error {
+    if e.kind() == io::ErrorKind::NotFound && !root.is_dir() {
+        io::Error::new(
+            io::ErrorKind::NotFound,
+            format!(
+                "the run's staging folder {} was removed by another program while the run wrote \
+                 into it; the output folder is left as it was; run again",
+                root.display()
+            ),
+        )
+    } else {
+        e
     }
 }
 
@@ -299,10 +576,7 @@ impl Staging {
 
     /// Path in the staging folder for `rel` (e.g. `previews/model.png`); parents are created.
     pub fn path(&mut self, rel: &str) -> io::Result<PathBuf> {
-        let p = self.tmp_dir.join(rel);
-        if let Some(parent) = p.parent() {
-            fs::create_dir_all(parent)?;
-        }
+        let p = staged_path(&self.tmp_dir, rel)?;
         if !self.files.iter().any(|f| f == rel) {
             self.files.push(rel.to_string());
         }
@@ -312,7 +586,7 @@ impl Staging {
     /// Writes a whole file into the staging folder.
     pub fn write(&mut self, rel: &str, bytes: impl AsRef<[u8]>) -> io::Result<()> {
         let p = self.path(rel)?;
-        fs::write(p, bytes)
+        fs::write(p, bytes).map_err(|e| gone(&self.tmp_dir, e))
     }
 
     /// Relative names of the files staged so far, in order.
@@ -320,26 +594,115 @@ impl Staging {
         &self.files
     }
 
+    /// What is wrong with `folder` as this run's set, if anything: it must be the staging
+    /// folder this run made (moved or not) and hold exactly the files listed, no more.
+    fn check_own_set(&self, folder: &Path) -> Option<String> {
+        match folder.symlink_metadata() {
+            Ok(m) if m.is_dir() && EntryId::of(&m) == self.id => {}
+            _ => return Some("is no longer the folder the run made".into()),
+        }
+        let mut found = std::collections::BTreeSet::new();
+        let mut stack = vec![folder.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            let Ok(entries) = fs::read_dir(&d) else {
+                return Some(format!("cannot be read at {}", d.display()));
+            };
+            for e in entries {
+                let Ok(e) = e else {
+                    return Some(format!("cannot be read at {}", d.display()));
+                };
+                let p = e.path();
+                if e.file_type().is_ok_and(|t| t.is_dir()) {
+                    stack.push(p);
+                } else if let Ok(rel) = p.strip_prefix(folder) {
+                    found.insert(rel.to_string_lossy().replace('\\', "/"));
+                }
+            }
+        }
+        let missing: Vec<&String> = self.files.iter().filter(|f| !found.contains(*f)).collect();
+        if let Some(first) = missing.first() {
+            return Some(format!(
+                "lacks {first} ({} of the {} files the run wrote are missing)",
+                missing.len(),
+                self.files.len()
+            ));
+        }
+        let listed: std::collections::BTreeSet<&String> = self.files.iter().collect();
+        found
+            .iter()
+            .find(|f| !listed.contains(f))
+            .map(|f| format!("holds {f}, which the run did not write"))
+    }
+
     /// Swaps the staging folder in for the output folder in one step, then removes the
-    /// earlier run's set.
+    /// earlier run's set. The staging folder is checked to be this run's complete set before
+    /// the swap and the output folder after it; if the latter fails, the earlier set is put
+    /// back. The earlier set, once swapped out, is removed; if that fails (its permissions
+    /// changed during the run) it stays beside the folder under this run's staging name and the
+    /// next run into the folder removes it.
     pub fn commit(mut self) -> Result<Vec<String>, OutputError> {
         let dir = self.lock.dir.clone();
+        let not_own =
+            |problem: String, after: &'static str, staging: &Path| OutputError::NotOwnSet {
+                dir: self.lock.given.clone(),
+                staging: staging.to_path_buf(),
+                problem,
+                after,
+            };
+        if let Some(problem) = self.check_own_set(&self.tmp_dir) {
+            return Err(not_own(
+                problem,
+                "the output folder is left as it was",
+                &self.tmp_dir,
+            ));
+        }
         if dir.symlink_metadata().is_ok() {
-            let old = match exchange(&self.tmp_dir, &dir) {
-                Ok(()) => self.tmp_dir.clone(),
+            match exchange(&self.tmp_dir, &dir) {
+                Ok(()) => {
+                    if let Some(problem) = self.check_own_set(&dir) {
+                        // Put the earlier set back; the broken new set is then removed on drop.
+                        let after = match exchange(&self.tmp_dir, &dir) {
+                            Ok(()) => "the earlier output folder was put back",
+                            Err(_) => {
+                                self.committed = true;
+                                "the output folder holds the incomplete set"
+                            }
+                        };
+                        return Err(not_own(problem, after, &dir));
+                    }
+                    self.committed = true;
+                    let _ = fs::remove_dir_all(&self.tmp_dir);
+                }
                 Err(_) => {
                     // No atomic exchange here: move the old set aside first; a kill between the
                     // two renames is repaired by the next run (`clean_leftovers`).
-                    let old = self.lock.side_path("old");
+                    let old = self.lock.side_path(Side::Old);
                     fs::rename(&dir, &old).map_err(io_at(&dir))?;
                     fs::rename(&self.tmp_dir, &dir).map_err(io_at(&dir))?;
-                    old
+                    self.committed = true;
+                    if let Some(problem) = self.check_own_set(&dir) {
+                        return Err(not_own(
+                            problem,
+                            "the output folder holds the incomplete set",
+                            &dir,
+                        ));
+                    }
+                    let _ = fs::remove_dir_all(&old);
                 }
-            };
-            self.committed = true;
-            fs::remove_dir_all(&old).map_err(io_at(&old))?;
+            }
         } else {
             fs::rename(&self.tmp_dir, &dir).map_err(io_at(&dir))?;
+            if let Some(problem) = self.check_own_set(&dir) {
+                // Back to no output folder; the broken set is removed on drop.
+                let after = match fs::rename(&dir, &self.tmp_dir) {
+                    Ok(()) => "no output folder was made",
+                    Err(_) => {
+                        self.committed = true;
+                        "the output folder holds the incomplete set"
+                    }
+                };
+                return Err(not_own(problem, after, &dir));
+            }
             self.committed = true;
         }
         Ok(std::mem::take(&mut self.files))
@@ -348,7 +711,13 @@ impl Staging {
 
 impl Drop for Staging {
     fn drop(&mut self) {
-        if !self.committed {
+        // Only the folder this run made: never one made under its name by someone else.
+        if !self.committed
+            && self
+                .tmp_dir
+                .symlink_metadata()
+                .is_ok_and(|m| EntryId::of(&m) == self.id)
+        {
             let _ = fs::remove_dir_all(&self.tmp_dir);
         }
     }
@@ -529,6 +898,113 @@ mod tests {
         let err = OutputLock::acquire(&d.path().join("file"), &[]).unwrap_err();
         assert!(matches!(err, OutputError::NotAFolder { .. }), "{err}");
         assert_eq!(names(&out), ["roof.obj"]);
+    }
+
+    #[test]
+    fn side_names_read_back_to_their_own_folder_only() {
+        let folders = [
+            "x",
+            "x.panelize-2",
+            "x.panelize-new-5",
+            "x.panelize-old",
+            ".x",
+        ];
+        for own in folders {
+            for side in Side::ALL {
+                let entry = side_name(own, side, 4321);
+                for f in folders {
+                    let got = side_entry_of(&entry, f);
+                    assert_eq!(got.is_some(), f == own, "{entry} read as {f}'s");
+                }
+                assert_eq!(side_entry_of(&entry, own), Some((side, 4321)));
+            }
+        }
+        for other in [
+            ".x.panelize-lock",
+            ".x.panelize-new-",
+            ".x.panelize-new-12a",
+            ".x.panelize-newer-1",
+        ] {
+            assert_eq!(side_entry_of(other, "x"), None, "{other}");
+        }
+    }
+
+    #[test]
+    fn a_sibling_folders_staging_is_not_a_leftover() {
+        let d = tempfile::tempdir().unwrap();
+        let x = d.path().join("x");
+        let live = d.path().join(".x.panelize-2.panelize-new-4321");
+        fs::create_dir_all(live.join("nc1")).unwrap();
+        fs::write(live.join("nc1/B-0.nc1"), "x").unwrap();
+        let killed = d.path().join(".x.panelize-new-999999");
+        fs::create_dir_all(&killed).unwrap();
+        fs::write(d.path().join(".x.panelize-newer-1"), "someone's").unwrap();
+        run(&x, &[("report.json", "1")]);
+        assert_eq!(
+            names(d.path()),
+            [
+                ".x.panelize-2.panelize-new-4321",
+                ".x.panelize-lock",
+                ".x.panelize-newer-1",
+                "x"
+            ]
+        );
+        assert_eq!(names(&live.join("nc1")), ["B-0.nc1"]);
+    }
+
+    #[test]
+    fn a_staging_folder_changed_by_another_program_is_not_swapped_in() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        run(&out, &[("report.json", "old")]);
+        // Removed while the run writes: the next write fails, nothing is made again under its
+        // name, and the commit refuses.
+        let mut s = OutputLock::acquire(&out, &[]).unwrap().stage().unwrap();
+        s.write("report.json", "new").unwrap();
+        let tmp = s.tmp_dir.clone();
+        fs::remove_dir_all(&tmp).unwrap();
+        let err = s.write("nc1/B-0.nc1", "x").unwrap_err();
+        assert!(
+            err.to_string().contains("removed by another program"),
+            "{err}"
+        );
+        assert!(!tmp.exists());
+        let err = s.commit().unwrap_err();
+        assert!(err.to_string().contains("left as it was"), "{err}");
+        // Made again under its name by someone else: refused, and left to its maker.
+        let mut s = OutputLock::acquire(&out, &[]).unwrap().stage().unwrap();
+        s.write("report.json", "new").unwrap();
+        let tmp = s.tmp_dir.clone();
+        fs::remove_dir_all(&tmp).unwrap();
+        fs::create_dir(&tmp).unwrap();
+        fs::write(tmp.join("report.json"), "theirs").unwrap();
+        let err = s.commit().unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("no longer the folder the run made"),
+            "{err}"
+        );
+        assert_eq!(
+            fs::read_to_string(tmp.join("report.json")).unwrap(),
+            "theirs"
+        );
+        fs::remove_dir_all(&tmp).unwrap();
+        // A file gone or one more than the run wrote: refused.
+        for (change, expect) in [("remove", "lacks nc1/B-0.nc1"), ("add", "holds stray.txt")] {
+            let mut s = OutputLock::acquire(&out, &[]).unwrap().stage().unwrap();
+            s.write("report.json", "new").unwrap();
+            s.write("nc1/B-0.nc1", "x").unwrap();
+            if change == "remove" {
+                fs::remove_file(s.tmp_dir.join("nc1/B-0.nc1")).unwrap();
+            } else {
+                fs::write(s.tmp_dir.join("stray.txt"), "").unwrap();
+            }
+            let err = s.commit().unwrap_err();
+            assert!(err.to_string().contains(expect), "{err}");
+        }
+        assert_eq!(fs::read_to_string(out.join("report.json")).unwrap(), "old");
+        assert_eq!(names(&out), ["report.json"]);
+        assert_eq!(names(d.path()), [".out.panelize-lock", "out"]);
     }
 
     #[cfg(unix)]
