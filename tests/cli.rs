@@ -493,7 +493,11 @@ fn check_json_refuses_the_files_it_reads() {
     fs::copy(root().join("samples/roof.obj"), d.join("surface.obj")).unwrap();
     fs::create_dir(d.join("sub")).unwrap();
     std::os::unix::fs::symlink("mesh.obj", d.join("mesh-link.json")).unwrap();
-    std::os::unix::fs::symlink(d, d.join("sub/up")).unwrap();
+    // A link back up to the folder, kept outside it so the snapshot does not loop.
+    let elsewhere = tempfile::tempdir().unwrap();
+    std::os::unix::fs::symlink(d, elsewhere.path().join("up")).unwrap();
+    let via_link = |name: &str| elsewhere.path().join("up").join(name).display().to_string();
+    let (mesh_via_link, surface_via_link) = (via_link("mesh.obj"), via_link("surface.obj"));
     fs::hard_link(d.join("mesh.obj"), d.join("mesh-hard.json")).unwrap();
     fs::hard_link(d.join("surface.obj"), d.join("surface-hard.json")).unwrap();
     let before = snapshot(d);
@@ -503,11 +507,11 @@ fn check_json_refuses_the_files_it_reads() {
         ("./mesh.obj", "mesh.obj"),
         ("sub/../mesh.obj", "mesh.obj"),
         (abs_mesh.as_str(), "mesh.obj"),
-        ("sub/up/mesh.obj", "mesh.obj"),
+        (mesh_via_link.as_str(), "mesh.obj"),
         ("mesh-link.json", "mesh.obj"),
         ("mesh-hard.json", "mesh.obj"),
         ("surface.obj", "surface.obj"),
-        ("./sub/up/surface.obj", "surface.obj"),
+        (surface_via_link.as_str(), "surface.obj"),
         ("surface-hard.json", "surface.obj"),
     ] {
         let o = panelize(

@@ -438,18 +438,26 @@ fn one_quad_job(dir: &Path, name: &str) -> PathBuf {
 }
 
 /// A folder whose name begins like another folder's staging names (`x.panelize-2` beside `x`)
-/// is its own: runs into `x`, one after another while a run with a few hundred NC1 files goes
+/// is its own: runs into `x`, one after another while a run with over a hundred NC1 files goes
 /// into `x.panelize-2`, never remove a file of that live run, and every run that exits 0 or 1
-/// holds every file its report lists. Twenty rounds; each lasts one run of the larger job.
+/// holds every file its report lists. Twenty rounds; each lasts one run of the larger job. The
+/// test counts the runs into `x` that started while the other run's staging folder was there
+/// and requires some, so it cannot pass without the race it is about.
 #[test]
 fn runs_into_a_sibling_folder_never_remove_a_live_runs_files() {
     let d = tempfile::tempdir().unwrap();
     let o = d.path().join("o");
     std::fs::create_dir_all(&o).unwrap();
-    let long = conical_job(d.path(), "long", 1500.0, 1e-5);
+    let long = conical_job(d.path(), "long", 2500.0, 1e-5);
     let short = one_quad_job(d.path(), "short");
     let (x, sibling) = (o.join("x"), o.join("x.panelize-2"));
-    let mut shorts = 0;
+    let (mut shorts, mut during_staging) = (0, 0);
+    let staging_of_sibling = || {
+        std::fs::read_dir(&o).unwrap().any(|e| {
+            let n = e.unwrap().file_name().to_string_lossy().into_owned();
+            n.starts_with(".x.panelize-2.panelize-new-")
+        })
+    };
     for round in 0..20 {
         let mut child = Command::new(env!("CARGO_BIN_EXE_panelize"))
             .current_dir(d.path())
@@ -464,6 +472,7 @@ fn runs_into_a_sibling_folder_never_remove_a_live_runs_files() {
             .unwrap();
         // Short runs into `x` for as long as the long run lives (at least one per round).
         loop {
+            during_staging += usize::from(staging_of_sibling());
             let o = run_job(d.path(), &short, &x);
             assert_eq!(code(&o), 0, "round {round}: {}", text(&o));
             assert_eq!(assert_one_complete_run(&x), "short");
@@ -481,7 +490,14 @@ fn runs_into_a_sibling_folder_never_remove_a_live_runs_files() {
         );
         assert_eq!(assert_one_complete_run(&sibling), "long", "round {round}");
     }
-    eprintln!("{shorts} runs into x beside 20 runs into x.panelize-2");
+    eprintln!(
+        "{shorts} runs into x beside 20 runs into x.panelize-2, {during_staging} of them started \
+         while its staging folder was there"
+    );
+    assert!(
+        during_staging >= 3,
+        "only {during_staging} of {shorts} runs into x met the other run's staging folder"
+    );
     assert!(
         leftovers_beside(&x).is_empty(),
         "{:?}",

@@ -251,8 +251,10 @@ impl OutputLock {
             name,
             _lock: lock,
         };
-        claimed.probe_parent()?;
+        // Leftovers first: a killed run with this run's process ID (IDs repeat, in containers
+        // above all) may have left a staging folder under the name the probe renames to.
         claimed.clean_leftovers()?;
+        claimed.probe_parent()?;
         claimed.check_replaceable()?;
         if claimed.dir.symlink_metadata().is_ok() {
             claimed.check_removable(&claimed.dir)?;
@@ -300,7 +302,11 @@ impl OutputLock {
             .filter_map(Result::ok)
             .filter_map(|e| {
                 let n = e.file_name().to_string_lossy().into_owned();
-                side_entry_of(&n, &self.name).map(|(side, _)| (side, e.path()))
+                let side = side_entry_of(&n, &self.name)?;
+                // An entry with a lock file of its own was chosen as an output folder (a
+                // hidden one, named like a side entry): someone's, never a leftover.
+                let own_lock = self.parent.join(format!(".{n}{SIDE_INFIX}lock"));
+                (own_lock.symlink_metadata().is_err()).then(|| (side.0, e.path()))
             })
             .collect();
         leftovers.sort_by(|a, b| a.1.cmp(&b.1));
@@ -378,9 +384,13 @@ impl OutputLock {
             what: "make a folder",
             source,
         })?;
+        // Held open until the end: its file-system ID then cannot be handed to another folder
+        // made under the same name, even after this one is removed.
+        let held = File::open(&tmp_dir).ok();
         Ok(Staging {
             lock: self,
             id: EntryId::of(&id),
+            _held: held,
             tmp_dir,
             files: Vec::new(),
             committed: false,
@@ -510,6 +520,8 @@ pub struct Staging {
     /// The staging folder as made, so a folder made under its name by someone else is
     /// never taken for it.
     id: EntryId,
+    /// The staging folder, open (where folders can be opened), so its ID stays its own.
+    _held: Option<File>,
     tmp_dir: PathBuf,
     files: Vec<String>,
     committed: bool,
@@ -950,6 +962,33 @@ mod tests {
             ]
         );
         assert_eq!(names(&live.join("nc1")), ["B-0.nc1"]);
+    }
+
+    #[test]
+    fn an_output_folder_named_like_a_side_entry_is_not_a_leftover() {
+        let d = tempfile::tempdir().unwrap();
+        let hidden = d.path().join(".x.panelize-new-4321");
+        run(&hidden, &[("report.json", "theirs")]);
+        run(&d.path().join("x"), &[("report.json", "1")]);
+        assert_eq!(
+            fs::read_to_string(hidden.join("report.json")).unwrap(),
+            "theirs"
+        );
+    }
+
+    #[test]
+    fn a_killed_run_with_this_process_id_is_cleaned_before_the_probe() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        run(&out, &[("report.json", "1")]);
+        let killed = d
+            .path()
+            .join(side_name("out", Side::New, std::process::id()));
+        fs::create_dir_all(killed.join("nc1")).unwrap();
+        fs::write(killed.join("nc1/B-0.nc1"), "x").unwrap();
+        run(&out, &[("report.json", "2")]);
+        assert_eq!(fs::read_to_string(out.join("report.json")).unwrap(), "2");
+        assert_eq!(names(d.path()), [".out.panelize-lock", "out"]);
     }
 
     #[test]
