@@ -306,7 +306,10 @@ impl OutputLock {
                 // An entry with a lock file of its own was chosen as an output folder (a
                 // hidden one, named like a side entry): someone's, never a leftover.
                 let own_lock = self.parent.join(format!(".{n}{SIDE_INFIX}lock"));
-                (own_lock.symlink_metadata().is_err()).then(|| (side.0, e.path()))
+                own_lock
+                    .symlink_metadata()
+                    .is_err()
+                    .then(|| (side.0, e.path()))
             })
             .collect();
         leftovers.sort_by(|a, b| a.1.cmp(&b.1));
