@@ -143,6 +143,17 @@ pub enum Unit {
 }
 
 impl Unit {
+    /// The name in job files (`mm`, `m`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Unit::Mm => "mm",
+            Unit::Cm => "cm",
+            Unit::M => "m",
+            Unit::In => "in",
+            Unit::Ft => "ft",
+        }
+    }
+
     /// Millimetres per unit.
     pub fn to_mm(self) -> Real {
         match self {
@@ -499,6 +510,9 @@ pub struct Job {
     /// `model.offset`): every key of the top-level tables.
     #[serde(skip)]
     pub given_keys: Vec<String>,
+    /// The top-level tables the job file has (`solver`, `beams`), even empty ones.
+    #[serde(skip)]
+    pub given_tables: Vec<String>,
 }
 
 impl Job {
@@ -553,6 +567,7 @@ impl Job {
         if let Ok(toml::Value::Table(t)) = toml::from_str::<toml::Value>(text) {
             for (table, v) in &t {
                 if let toml::Value::Table(keys) = v {
+                    job.given_tables.push(table.clone());
                     job.given_keys
                         .extend(keys.keys().map(|k| format!("{table}.{k}")));
                     // And the keys of its own tables (`model.dstrip.init`).
@@ -652,10 +667,7 @@ impl Job {
         let m = &self.model;
         if let Some(c) = &m.conical {
             if m.kind != ModelKind::Conical {
-                return Err(self.invalid(
-                    "model.conical",
-                    "keys of conical models, but `model.kind` is not \"conical\"; remove the table",
-                ));
+                return Err(self.unread_table("model.conical", "conical"));
             }
             if c.offset.is_some() && self.given("model.offset") {
                 return Err(self.invalid(
@@ -771,23 +783,28 @@ impl Job {
                 "must be a fraction between 0 and 1 (0 turns the check off)",
             ));
         }
-        self.fabrication
-            .validate()
-            .map_err(|e| self.invalid("fabrication", e.to_string()))?;
+        use crate::fabricate::{BeamError, FabricationError};
+        self.fabrication.validate().map_err(|e| match e {
+            FabricationError::InvalidSetting { key, value, reason } => self.invalid(
+                &format!("fabrication.{key}"),
+                format!("is {}, but {reason}", number_text(value)),
+            ),
+            other => self.invalid("fabrication", other.to_string()),
+        })?;
         if let Some(b) = &self.beams {
-            b.validate()
-                .map_err(|e| self.invalid("beams", e.to_string()))?;
+            b.validate().map_err(|e| match e {
+                BeamError::InvalidSetting { key, value, reason } => self.invalid(
+                    &format!("beams.{key}"),
+                    format!("is {}, but {reason}", number_text(value)),
+                ),
+                other => self.invalid("beams", other.to_string()),
+            })?;
         }
         if let Some(n) = &self.nc1 {
             n.validate()
                 .map_err(|e| self.invalid("nc1", e.to_string()))?;
-            if m.kind == ModelKind::Pq && self.beams.is_none() {
-                return Err(self.invalid(
-                    "nc1",
-                    "NC1 files are written per beam, and a `pq` job lays out beams only with a [beams] table; add one",
-                ));
-            }
         }
+        self.validate_tables()?;
         self.validate_axes()?;
         if let Some(name) = s.builtin {
             let params = crate::surfaces::BuiltinParams {
@@ -801,17 +818,87 @@ impl Job {
             crate::surfaces::Builtin::from_name(name.name(), &params)
                 .map_err(|e| self.invalid(&format!("surface.{}", name.name()), e.to_string()))?;
         }
+        self.validate_shop_ranges()
+    }
+
+    /// Every top-level table the job has is read by its model kind (`model::kind::TableUse`):
+    /// a table the kind never reads, or reads only beside another table the job lacks, is
+    /// refused, naming the table and the kinds that read it.
+    fn validate_tables(&self) -> Result<(), JobError> {
+        use crate::model::kind::{TableUse, declared, kinds_reading};
+        let kind = declared(self.model.kind);
+        let has = |t: &str| self.given_tables.iter().any(|g| g == t);
+        for table in &self.given_tables {
+            let why = match kind.table_use(table) {
+                TableUse::Read => continue,
+                TableUse::With(other) if has(other) => continue,
+                TableUse::With(other) => format!(
+                    "a `{}` model reads this table only with a [{other}] table{}; add [{other}] or remove this table",
+                    kind.name(),
+                    if table == "nc1" {
+                        " (NC1 files are written per beam)"
+                    } else {
+                        ""
+                    }
+                ),
+                TableUse::Unread => return Err(self.unread_table(table, &kinds_reading(table))),
+            };
+            return Err(self.invalid(&format!("[{table}]"), why));
+        }
+        // `[solver]` is the PQ solve's; the strip solvers take its iteration limit alone.
+        let pq_solve = match self.model.kind {
+            ModelKind::Ruled => false,
+            ModelKind::Dstrip => {
+                self.model.init.is_none()
+                    && self
+                        .model
+                        .dstrip
+                        .as_ref()
+                        .is_some_and(|d| d.init == DstripInit::Pq)
+            }
+            _ => true,
+        };
+        if !pq_solve
+            && let Some(key) = self
+                .given_keys
+                .iter()
+                .find(|k| k.starts_with("solver.") && *k != "solver.max_iterations")
+        {
+            return Err(self.invalid(
+                key,
+                format!(
+                    "a `{}` model{} reads only solver.max_iterations of [solver] (the other keys \
+                     steer the planar-quad solve of pq, conical, gridshell, and dstrip with \
+                     model.dstrip.init = \"pq\"); remove it",
+                    kind.name(),
+                    if self.model.kind == ModelKind::Dstrip {
+                        " with curves from sections or model.init"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// The one message for a table the job's kind does not read: the table, the kind, and
+    /// the kinds that read it.
+    fn unread_table(&self, table: &str, readers: &str) -> JobError {
+        self.invalid(
+            &format!("[{table}]"),
+            format!(
+                "a `{}` model does not read this table (it is read by {readers}); remove it",
+                crate::model::kind::declared(self.model.kind).name()
+            ),
+        )
     }
 
     /// `[model.ruled]`: only for ruled models, every value in range.
     fn validate_ruled(&self) -> Result<(), JobError> {
         let m = &self.model;
         if m.ruled.is_some() && m.kind != ModelKind::Ruled {
-            return Err(self.invalid(
-                "model.ruled",
-                "keys of ruled models, but `model.kind` is not \"ruled\"; remove the table",
-            ));
+            return Err(self.unread_table("model.ruled", "ruled"));
         }
         if m.kind != ModelKind::Ruled {
             return Ok(());
@@ -833,10 +920,7 @@ impl Job {
     fn validate_dstrip(&self) -> Result<(), JobError> {
         let m = &self.model;
         if m.dstrip.is_some() && m.kind != ModelKind::Dstrip {
-            return Err(self.invalid(
-                "model.dstrip",
-                "keys of D-strip models, but `model.kind` is not \"dstrip\"; remove the table",
-            ));
+            return Err(self.unread_table("model.dstrip", "dstrip"));
         }
         if m.kind != ModelKind::Dstrip {
             return Ok(());
@@ -1172,6 +1256,391 @@ impl Job {
     }
 }
 
+/// The range of a numeric job key that a shop could use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyRange {
+    /// Dotted key; for an array (`model.dstrip.heights`) every element.
+    pub key: &'static str,
+    /// Least value.
+    pub least: Real,
+    /// Largest value.
+    pub most: Real,
+    /// Unit or meaning, for the message (` mm`, ` (a fraction of the bbox diagonal)`).
+    pub unit: &'static str,
+}
+
+/// Longest length of a built-in surface's parameters and of section heights (10 km: a
+/// design surface over 2 km already gets a warning); beyond it coordinates stop being
+/// anything a shop could build.
+pub const MAX_SURFACE_MM: Real = 1e7;
+
+const fn range(key: &'static str, least: Real, most: Real, unit: &'static str) -> KeyRange {
+    KeyRange {
+        key,
+        least,
+        most,
+        unit,
+    }
+}
+
+/// Every numeric key of the job file and the range a shop could use (`docs/job-file.md`,
+/// "Ranges and limits"). Inside it, exclusive bounds and relations between keys (a floor
+/// below its weight, twice the margin below the sheet) are checked where each table is
+/// validated; this list bounds what those checks leave open (a label 1e300 mm high, a
+/// tolerance of 1e-300).
+pub const RANGES: &[KeyRange] = &[
+    // [surface.fit]
+    range(
+        "surface.fit.tolerance",
+        1e-7,
+        0.1,
+        " (a fraction of the bbox diagonal)",
+    ),
+    range("surface.fit.fairness", 0.0, 1e3, ""),
+    range(
+        "surface.fit.max_control_points",
+        49.0,
+        1e6,
+        " control points",
+    ),
+    // Built-in surfaces: lengths in mm, angles in degrees.
+    range("surface.dome.semi_axis_x", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.dome.semi_axis_y", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.dome.semi_axis_z", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.dome.polar_min_deg", 0.0, 180.0, "°"),
+    range("surface.dome.polar_max_deg", 0.0, 180.0, "°"),
+    range("surface.dome.azimuth_min_deg", -360.0, 360.0, "°"),
+    range("surface.dome.azimuth_max_deg", -360.0, 360.0, "°"),
+    range("surface.torus.major_radius", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.torus.minor_radius", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.torus.major_min_deg", -360.0, 360.0, "°"),
+    range("surface.torus.major_max_deg", -360.0, 360.0, "°"),
+    range("surface.torus.minor_min_deg", -360.0, 360.0, "°"),
+    range("surface.torus.minor_max_deg", -360.0, 360.0, "°"),
+    range("surface.hypar.span_x", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.hypar.span_y", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.hypar.rise", -MAX_SURFACE_MM, MAX_SURFACE_MM, " mm"),
+    range(
+        "surface.hypar.height",
+        -MAX_SURFACE_MM,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range(
+        "surface.hyperboloid.waist_radius",
+        100.0,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range("surface.hyperboloid.c", 1.0, MAX_SURFACE_MM, " mm"),
+    range(
+        "surface.hyperboloid.height",
+        -MAX_SURFACE_MM,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range(
+        "surface.hyperboloid.z_min",
+        -MAX_SURFACE_MM,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range("surface.hyperboloid.z_span", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.hyperboloid.azimuth_min_deg", -360.0, 360.0, "°"),
+    range("surface.hyperboloid.azimuth_max_deg", -360.0, 360.0, "°"),
+    range(
+        "surface.revolution.profile",
+        -MAX_SURFACE_MM,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range("surface.revolution.azimuth_min_deg", -360.0, 360.0, "°"),
+    range("surface.revolution.azimuth_max_deg", -360.0, 360.0, "°"),
+    range("surface.wave.span_x", 100.0, MAX_SURFACE_MM, " mm"),
+    range("surface.wave.span_y", 100.0, MAX_SURFACE_MM, " mm"),
+    range(
+        "surface.wave.amplitude",
+        -MAX_SURFACE_MM,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range(
+        "surface.wave.wavelength_x",
+        100.0,
+        10.0 * MAX_SURFACE_MM,
+        " mm",
+    ),
+    range(
+        "surface.wave.wavelength_y",
+        100.0,
+        10.0 * MAX_SURFACE_MM,
+        " mm",
+    ),
+    range("surface.wave.phase_x_deg", -360.0, 360.0, "°"),
+    range(
+        "surface.wave.height",
+        -MAX_SURFACE_MM,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range("surface.wave.slope_x", -10.0, 10.0, " (rise over run)"),
+    range("surface.wave.slope_y", -10.0, 10.0, " (rise over run)"),
+    // [model]
+    range("model.panel_size", 10.0, 100_000.0, " mm"),
+    range("model.rows", 1.0, MAX_LAYOUT_COUNT, " rows"),
+    range("model.cols", 1.0, MAX_LAYOUT_COUNT, " columns"),
+    range("model.levels", 1.0, MAX_LEVELS as Real, " levels"),
+    range("model.offset", -100_000.0, 100_000.0, " mm"),
+    range("model.conical.offset", -100_000.0, 100_000.0, " mm"),
+    range(
+        "model.min_panel_fraction",
+        0.0,
+        1.0,
+        " (a fraction of panel_size²)",
+    ),
+    // [model.dstrip]
+    range("model.dstrip.direction", -1e6, 1e6, ""),
+    range(
+        "model.dstrip.heights",
+        -MAX_SURFACE_MM,
+        MAX_SURFACE_MM,
+        " mm",
+    ),
+    range("model.dstrip.spacing", 10.0, MAX_SURFACE_MM, " mm"),
+    range(
+        "model.dstrip.control_points",
+        4.0,
+        4096.0,
+        " control points",
+    ),
+    range("model.dstrip.samples_per_span", 1.0, 64.0, " samples"),
+    range("model.dstrip.closeness_weight", 0.0, 1e6, ""),
+    range("model.dstrip.fairness_weight", 0.0, 1e6, ""),
+    range("model.dstrip.developability_target_deg", 1e-9, 10.0, "°"),
+    range("model.dstrip.polish_below_deg", 1e-9, 90.0, "°"),
+    range("model.dstrip.projection_normal_stiffness", 0.0, 1e6, ""),
+    range("model.dstrip.projection_across_stiffness", 0.0, 1e6, ""),
+    // [model.ruled] (the machine profile's own keys are checked with the profile)
+    range("model.ruled.strips", 1.0, 2000.0, " strips"),
+    range("model.ruled.traced_curves", 3.0, 1000.0, " curves"),
+    range("model.ruled.control_points", 4.0, 1000.0, " control points"),
+    range("model.ruled.samples_per_span", 1.0, 64.0, " samples"),
+    range("model.ruled.closeness_weight", 0.0, 1e6, ""),
+    range("model.ruled.fairness_weight", 0.0, 1e6, ""),
+    range("model.ruled.kink_target_deg", 1e-9, 10.0, "°"),
+    range("model.ruled.rulings", 2.0, 10_000.0, " rulings"),
+    range("model.ruled.feed_mm_min", 1e-3, 10_000.0, " mm/min"),
+    range("model.ruled.margin_mm", 0.0, 1000.0, " mm"),
+    range("model.ruled.lead_in_mm", 20.0, 1000.0, " mm"),
+    range("model.ruled.lead_out_mm", 20.0, 1000.0, " mm"),
+    // [solver]
+    range(
+        "solver.max_iterations",
+        0.0,
+        MAX_ITERATIONS as Real,
+        " iterations",
+    ),
+    range("solver.planarity_target", 1e-12, 0.1, ""),
+    range("solver.conical_target", 1e-15, 0.1, " rad"),
+    range("solver.polish_below", 0.0, 1.0, ""),
+    range("solver.closeness_weight", 0.0, 1e6, ""),
+    range("solver.closeness_decay", 1e-6, 1.0, ""),
+    range("solver.closeness_floor", 0.0, 1e6, ""),
+    range(
+        "solver.closeness_band",
+        0.0,
+        1.0,
+        " (a fraction of the bbox diagonal)",
+    ),
+    range(
+        "solver.closeness_boundary_band",
+        0.0,
+        1.0,
+        " (a fraction of the bbox diagonal)",
+    ),
+    range("solver.fairness_weight", 0.0, 1e6, ""),
+    range("solver.fairness_decay", 1e-6, 1.0, ""),
+    range("solver.fairness_floor", 0.0, 1e6, ""),
+    range("solver.damping", 1e-9, 1e6, ""),
+    range("solver.max_step", 1e-6, 1e6, " mean edge lengths"),
+    range("solver.convexity_weight", 0.0, 1e6, ""),
+    range("solver.boundary_weight", 1e-9, 1e6, ""),
+    range(
+        "solver.stall_window",
+        1.0,
+        MAX_ITERATIONS as Real,
+        " iterations",
+    ),
+    range("solver.stall_improvement", 0.0, 1.0, ""),
+    // [tolerances]
+    range("tolerances.planarity", 1e-12, 1.0, ""),
+    range(
+        "tolerances.closeness_mean",
+        1e-12,
+        1.0,
+        " (a fraction of the bbox diagonal)",
+    ),
+    range(
+        "tolerances.closeness_max",
+        1e-12,
+        1.0,
+        " (a fraction of the bbox diagonal)",
+    ),
+    range("tolerances.angle_sum_defect", 1e-12, 6.3, " rad"),
+    range("tolerances.conical_defect", 1e-15, 6.3, " rad"),
+    range(
+        "tolerances.offset_error",
+        1e-15,
+        1.0,
+        " (relative to |model.offset|)",
+    ),
+    range("tolerances.offset_normal_angle_deg", 1e-12, 180.0, "°"),
+    range("tolerances.beam_twist_deg", 1e-12, 180.0, "°"),
+    range("tolerances.node_axis_normal_angle_deg", 1e-9, 180.0, "°"),
+    range("tolerances.beam_clash_mm", 1e-6, 1000.0, " mm"),
+    range("tolerances.coverage", 0.0, 1.0, ""),
+    range("tolerances.strip_developability_deg", 1e-12, 180.0, "°"),
+    range("tolerances.unroll_distortion", 1e-12, 1.0, ""),
+    range("tolerances.development_mismatch_mm", 1e-6, 1000.0, " mm"),
+    range("tolerances.ruled_kink_deg", 1e-9, 180.0, "°"),
+    range("tolerances.ruling_deviation_mm", 0.01, 1000.0, " mm"),
+    // [fabrication]
+    range("fabrication.joint_gap", 0.0, 100.0, " mm"),
+    range("fabrication.engrave_clearance", 0.0, 1000.0, " mm"),
+    range("fabrication.sheet_width", 100.0, 100_000.0, " mm"),
+    range("fabrication.sheet_height", 100.0, 100_000.0, " mm"),
+    range("fabrication.spacing", 0.0, 1000.0, " mm"),
+    range("fabrication.margin", 0.0, 1000.0, " mm"),
+    range("fabrication.sheet_gap", 0.0, 100_000.0, " mm"),
+    range("fabrication.label_height", 1.0, 1000.0, " mm"),
+    // [beams]
+    range("beams.h", 1.0, 5000.0, " mm"),
+    range("beams.w", 1.0, 5000.0, " mm"),
+    range("beams.clearance", 0.0, 10_000.0, " mm"),
+    range("beams.wall_thickness", 0.1, 500.0, " mm"),
+    range("beams.corner_radius", 0.0, 2500.0, " mm"),
+    range("beams.web_thickness", 0.1, 500.0, " mm"),
+    range("beams.web_sheet_width", 100.0, 100_000.0, " mm"),
+    range("beams.web_sheet_height", 100.0, 100_000.0, " mm"),
+    // [axes]
+    range(
+        "axes.iterations",
+        0.0,
+        MAX_ITERATIONS as Real,
+        " iterations",
+    ),
+    range("axes.power", 2.0, 64.0, ""),
+    range("axes.smoothness_weight", 0.0, 1e6, ""),
+    range("axes.normal_weight", 1e-9, 1e6, ""),
+    range("axes.damping", 1e-9, 1e6, ""),
+    range("axes.twist_target", 1e-15, 1.0, " rad"),
+    range(
+        "axes.stall_window",
+        1.0,
+        MAX_ITERATIONS as Real,
+        " iterations",
+    ),
+    range("axes.stall_improvement", 0.0, 1.0, ""),
+    // [output]
+    range("output.sheet_previews", 0.0, 10_000.0, " previews"),
+];
+
+/// Most rows or columns of a parameter grid (the layout size limit's faces in one row).
+const MAX_LAYOUT_COUNT: Real = crate::model::MAX_LAYOUT_FACES as Real;
+
+/// A number for a message: plain in the range people read (`0.01`, `100000`), else in
+/// scientific notation (`1e-12`, `1e300`).
+fn number_text(v: Real) -> String {
+    if v == 0.0 || (1e-3..1e7).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Every number of a TOML value under the dotted `prefix`, array elements under their
+/// array's key.
+fn numbers(prefix: &str, value: &toml::Value, out: &mut Vec<(String, Real)>) {
+    match value {
+        toml::Value::Integer(i) => out.push((prefix.to_string(), *i as Real)),
+        toml::Value::Float(f) => out.push((prefix.to_string(), *f)),
+        toml::Value::Array(items) => items.iter().for_each(|v| numbers(prefix, v, out)),
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                numbers(&key, v, out);
+            }
+        }
+        _ => {}
+    }
+}
+
+impl Job {
+    /// Every number of the job in effect (given or default) with its dotted key.
+    fn numeric_values(&self) -> Vec<(String, Real)> {
+        let mut out = Vec::new();
+        if let Ok(v) = toml::Value::try_from(self) {
+            numbers("", &v, &mut out);
+        }
+        out
+    }
+
+    /// Every numeric key inside its [`RANGES`] entry; the message names the key, the value,
+    /// the range and the default where there is one.
+    fn validate_shop_ranges(&self) -> Result<(), JobError> {
+        for (key, v) in self.numeric_values() {
+            let Some(r) = RANGES.iter().find(|r| r.key == key) else {
+                continue;
+            };
+            if v.is_finite() && (r.least..=r.most).contains(&v) {
+                continue;
+            }
+            let default = default_value(&key)
+                .map(|d| format!("; the default is {}", number_text(d)))
+                .unwrap_or_default();
+            return Err(self.invalid(
+                &key,
+                format!(
+                    "is {}, but a value a shop could use lies between {} and {}{}{default}",
+                    number_text(v),
+                    number_text(r.least),
+                    number_text(r.most),
+                    r.unit
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A job with every table, read without validation: the defaults of every key.
+fn all_tables_job() -> Option<Job> {
+    const EVERY_TABLE: &str = "[surface]\n[surface.fit]\n[surface.dome]\n[surface.torus]\n\
+        [surface.hypar]\n[surface.hyperboloid]\n[surface.revolution]\n[surface.wave]\n\
+        [model]\n[model.conical]\n[model.dstrip]\n[model.ruled]\n[solver]\n[tolerances]\n\
+        [fabrication]\n[beams]\n[axes]\n[nc1]\n[output]\n";
+    toml::from_str(EVERY_TABLE).ok()
+}
+
+/// The default of a numeric key (the first element of an array's), if it has one.
+fn default_value(key: &str) -> Option<Real> {
+    let values: Vec<Real> = all_tables_job()?
+        .numeric_values()
+        .into_iter()
+        .filter(|(k, _)| k == key)
+        .map(|(_, v)| v)
+        .collect();
+    // An array's elements have no one default.
+    match values[..] {
+        [v] => Some(v),
+        _ => None,
+    }
+}
+
 /// `text` with every `\r` not followed by `\n` replaced by `\n`.
 fn lone_cr_to_lf(text: &str) -> String {
     let b = text.as_bytes();
@@ -1296,7 +1765,12 @@ mod tests {
         let e = parse("[surface]\nbuiltin = \"wave\"\n[model.conical]\noffset = 150\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("model.conical:"), "{e}");
+        assert!(
+            e.contains(
+                "[model.conical]: a `pq` model does not read this table (it is read by conical)"
+            ),
+            "{e}"
+        );
     }
 
     #[test]
@@ -1378,6 +1852,92 @@ mod tests {
             parse("[surface]\nbuiltin = \"wave\"\n[model]\nlayout = \"parameter\"\nrows = 4\n")
                 .is_ok()
         );
+    }
+
+    #[test]
+    fn every_numeric_key_has_a_range_that_holds_its_default_and_is_documented() {
+        let job = all_tables_job().expect("every table parses");
+        let values = job.numeric_values();
+        assert!(values.len() > 100, "{}", values.len());
+        let doc = include_str!("../docs/job-file.md");
+        for (key, v) in &values {
+            let r = RANGES
+                .iter()
+                .find(|r| &r.key == key)
+                .unwrap_or_else(|| panic!("{key} has no range in job::RANGES"));
+            assert!(
+                (r.least..=r.most).contains(v),
+                "{key} default {v} outside {r:?}"
+            );
+        }
+        for r in RANGES {
+            assert!(r.least <= r.most, "{r:?}");
+            let (table, key) = r.key.rsplit_once('.').unwrap();
+            let line = doc
+                .lines()
+                .find(|l| l.starts_with(&format!("- `[{table}]`: ")))
+                .unwrap_or_else(|| panic!("docs/job-file.md lists no ranges of [{table}]"));
+            assert!(
+                line.contains(&format!("`{key}` ")),
+                "docs/job-file.md lacks the range of {}",
+                r.key
+            );
+        }
+        // Keys that are not set are not checked (no `model.rows` without rows).
+        assert!(values.iter().all(|(k, _)| k != "model.rows"));
+    }
+
+    #[test]
+    fn out_of_shop_range_values_name_key_range_and_default() {
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[fabrication]\nlabel_height = 1e300\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "job.toml: fabrication.label_height: is 1e300, but a value a shop could use lies between 1 and 1000 mm; the default is 50"
+        );
+        let e = parse("[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\nheights = [0, 1e300]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("model.dstrip.heights: is 1e300") && !e.contains("default"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn tables_the_kind_does_not_read_are_refused() {
+        let e = |kind: &str, table: &str| {
+            parse(&format!(
+                "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"{kind}\"\n{table}"
+            ))
+            .err()
+            .map(|e| e.to_string())
+        };
+        let beams = e("ruled", "[beams]\n").unwrap();
+        assert!(
+            beams.starts_with("job.toml: [beams]: a `ruled` model does not read this table")
+                && beams.contains("read by pq, conical, gridshell"),
+            "{beams}"
+        );
+        assert!(
+            e("ruled", "[fabrication]\n")
+                .unwrap()
+                .contains("pq, conical, gridshell, dstrip")
+        );
+        assert!(e("dstrip", "[axes]\n").is_some());
+        assert!(e("conical", "[axes]\n").is_some());
+        assert!(
+            e("pq", "[axes]\n")
+                .unwrap()
+                .contains("only with a [beams] table")
+        );
+        // Where the kind reads them, even partly.
+        assert_eq!(e("pq", "[beams]\n[axes]\n[nc1]\n"), None);
+        assert_eq!(e("gridshell", "[axes]\n[nc1]\n"), None);
+        assert_eq!(e("conical", "[beams]\n[nc1]\n"), None);
+        assert_eq!(e("dstrip", "[fabrication]\n[solver]\n[output]\n"), None);
+        assert_eq!(e("ruled", "[solver]\nmax_iterations = 5\n[output]\n"), None);
     }
 
     #[test]

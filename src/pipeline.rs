@@ -94,6 +94,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         let path = job.resolve(given);
         let (mesh, surface) =
             input::read_mesh_with(&path, s.unit.to_mm(), false, MeshSurface::new)?;
+        input::check_building_size(&path, &mesh, s.unit.name())?;
         let surface = surface.map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
         let mut description = format!(
             "mesh {} ({} vertices, {} faces)",
@@ -363,6 +364,27 @@ fn initial_mesh(
     }
     let levels = if as_given { 1 } else { job.model.levels };
     let m = &job.model;
+    // The panel size against the surface the layout is laid on, grown by an amount that
+    // depends on the panel size: checked (and any advice searched) on the grown surfaces.
+    if let Some(d) = design.surface.parametric()
+        && m.rows.is_none()
+        && m.cols.is_none()
+    {
+        let faces_on = |p: Real| {
+            let grown = extended.and(extended_surface(job, design, p));
+            let s = grown
+                .as_ref()
+                .map_or(d, |g| g.parametric() as &dyn ParametricSurface);
+            match m.layout {
+                Layout::Principal => {
+                    model::principal::principal_faces(model::init::surface_area(s))(p)
+                }
+                Layout::Parameter => model::init::parameter_faces(s, levels)(p),
+            }
+        };
+        model::check_generated_panel_size(d, m.panel_size, &faces_on)
+            .map_err(|e| model_error(&e))?;
+    }
     if let Some(param) = extended.or(design.surface.parametric()) {
         let mesh = match m.layout {
             Layout::Parameter => {
@@ -532,7 +554,7 @@ fn run_mesh(
     progress: &mut dyn Progress,
 ) -> Result<Report, Error> {
     let kind = job.kind();
-    let init = read_init(job)?;
+    let init = read_init(job, design)?;
     // Panel size of the trim: a designer's grid's own spacing when it is trimmed.
     let panel_size = match &init {
         Some(m) if job.model.trim_init => m.mean_edge_length(),
@@ -970,15 +992,25 @@ fn extended_surface(
 const INIT_EXTENSION_LINES: usize = 1;
 
 /// The designer's layout (`model.init`), if the job gives one.
-fn read_init(job: &Job) -> Result<Option<PolyMesh>, Error> {
+fn read_init(job: &Job, design: &Design) -> Result<Option<PolyMesh>, Error> {
     let Some(init) = &job.model.init else {
         return Ok(None);
     };
     let path = job.resolve(init);
-    let mesh = input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
+    let mesh = read_layout(job, design, &path)?;
     model::check_layout_faces(mesh.faces.len())
         .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
     Ok(Some(mesh))
+}
+
+/// The designer's layout `path` (`model.init`, quads), checked to be a building surface's
+/// size and drawn on the design surface.
+fn read_layout(job: &Job, design: &Design, path: &Path) -> Result<PolyMesh, Error> {
+    let unit = job.surface.unit;
+    let mesh = input::read_mesh(path, unit.to_mm(), true)?;
+    input::check_building_size(path, &mesh, unit.name())?;
+    input::check_layout_placement(path, &mesh, &design.surface.surface().bbox(), unit.name())?;
+    Ok(mesh)
 }
 
 /// A designer's grid extended past the design boundary (`model.trim_init`): every grid line

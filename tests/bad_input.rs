@@ -48,27 +48,34 @@ fn refused_in(what: &str, d: &Path, job: &str, expected: &[&str]) {
 fn oversized_layouts_are_refused_naming_the_key_and_the_size_needed() {
     let tri: &[(&str, &[u8])] = &[("tri.obj", TRIANGLE.as_bytes())];
     refused(
-        "panel_size 1e-3 on a design mesh",
+        "panel_size 10 mm on a design mesh",
         tri,
-        "[surface]\nmesh = \"tri.obj\"\n[model]\npanel_size = 1e-3\n",
+        "[surface]\nmesh = \"tri.obj\"\n[model]\npanel_size = 10\nlevels = 1\n",
         &["j.toml", "model.panel_size", "limit of 2000000", "at least"],
     );
     refused(
         "rows = 1e9",
         &[],
         "[surface]\nbuiltin = \"wave\"\n[model]\nlayout = \"parameter\"\nrows = 1000000000\n",
-        &["j.toml", "model.rows = 1000000000", "faces"],
+        &["j.toml", "model.rows: is 1e9", "between 1 and 2000000"],
     );
     refused(
         "rows and cols at the top of usize",
         &[],
         "[surface]\nbuiltin = \"hypar\"\n[model]\nlayout = \"parameter\"\nrows = 9223372036854775807\ncols = 9223372036854775807\nlevels = 6\n",
-        &["j.toml", "model.rows × model.cols"],
+        &["j.toml", "is 9.223372036854776e18", "between 1 and 2000000"],
+    );
+    // Each in range, their product over the limit.
+    refused(
+        "rows × cols over the limit",
+        &[],
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nlayout = \"parameter\"\nrows = 2000\ncols = 2000\nlevels = 2\n",
+        &["j.toml", "model.rows × model.cols", "faces"],
     );
     refused(
-        "principal net at panel_size 1e-3",
+        "principal net at panel_size 10 mm",
         &[],
-        "[surface]\nbuiltin = \"wave\"\n[model]\npanel_size = 1e-3\n",
+        "[surface]\nbuiltin = \"wave\"\n[model]\npanel_size = 10\n",
         &["j.toml", "model.panel_size", "at least"],
     );
     refused(
@@ -207,7 +214,11 @@ fn every_out_of_range_key_is_named() {
         refused(
             line,
             &[],
-            &format!("[surface]\nbuiltin = \"wave\"\n[{table}]\n{line}\n"),
+            // `[axes]` is read by a `pq` model beside `[beams]`.
+            &format!(
+                "[surface]\nbuiltin = \"wave\"\n{}[{table}]\n{line}\n",
+                if *table == "axes" { "[beams]\n" } else { "" }
+            ),
             &["j.toml", &format!("{table}.{key}")],
         );
     }
@@ -355,5 +366,340 @@ fn byte_order_marks_and_any_line_endings_are_read() {
         &[],
         "\u{feff}[surface]\rbuiltin = \"wave\"\r[model]\rpanel_sise = 3\r",
         &["j.toml:4:", "panel_sise"],
+    );
+}
+
+/// As [`refused`], with an earlier run's folder in place: it must be left as it was.
+fn refused_keeping_earlier(what: &str, files: &[(&str, &[u8])], job: &str, expected: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (name, body) in files {
+        fs::write(d.join(name), body).unwrap();
+    }
+    fs::write(d.join("j.toml"), job).unwrap();
+    fs::create_dir(d.join("out")).unwrap();
+    fs::write(d.join("out/report.json"), "{\"earlier\": true}").unwrap();
+    let started = std::time::Instant::now();
+    let o = panelize(d, &["run", "j.toml", "--out", "out", "--quiet"]);
+    // "Under a second" on an idle machine; generous for a loaded CI runner.
+    let took = started.elapsed().as_secs_f64();
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(code(&o), 2, "{what}: {}", text(&o));
+    assert!(took < 10.0, "{what}: refused only after {took:.1} s");
+    for e in expected {
+        assert!(stderr.contains(e), "{what}: message lacks `{e}`: {stderr}");
+    }
+    for internal in ["NaN", "inf ", "panicked", "18446744073709551615"] {
+        assert!(!stderr.contains(internal), "{what}: {stderr}");
+    }
+    assert_eq!(stderr.trim().lines().count(), 1, "{what}: {stderr}");
+    assert!(stderr.len() < 500, "{what}: a short message: {stderr}");
+    let names: Vec<_> = fs::read_dir(d.join("out")).unwrap().collect();
+    assert_eq!(names.len(), 1, "{what}: the earlier folder changed");
+    assert_eq!(
+        fs::read_to_string(d.join("out/report.json")).unwrap(),
+        "{\"earlier\": true}",
+        "{what}: the earlier report was touched"
+    );
+}
+
+/// The number after `prefix` in `message` (a value the message advises).
+fn advised(message: &str, prefix: &str) -> String {
+    let at = message
+        .find(prefix)
+        .unwrap_or_else(|| panic!("no `{prefix}` in {message}"));
+    message[at + prefix.len()..]
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == 'e' || *c == '-')
+        .collect()
+}
+
+#[test]
+fn strip_sections_are_bounded_before_any_is_made() {
+    // The 18 m tower of samples/facade-strips.toml.
+    let dstrip = |table: &str| {
+        format!(
+            "[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\n{table}"
+        )
+    };
+    // Out of any shop's range: refused as the job is read.
+    for spacing in ["1e-300", "1e-9", "0.001"] {
+        refused_keeping_earlier(
+            &format!("spacing {spacing}"),
+            &[],
+            &dstrip(&format!("spacing = {spacing}\n")),
+            &["j.toml", "model.dstrip.spacing", "between 10 and"],
+        );
+    }
+    // In range, but too many sections over this surface: counted before any is made.
+    let job = dstrip("spacing = 10\n");
+    refused_keeping_earlier(
+        "spacing 10",
+        &[],
+        &job,
+        &[
+            "j.toml",
+            "model.dstrip.spacing",
+            "more than the limit",
+            "at least",
+        ],
+    );
+    // The documented largest list of heights: too many sections for the default model.
+    let heights: Vec<String> = (0..10_000).map(|k| format!("{}", 1000 + k)).collect();
+    let job = dstrip(&format!("heights = [{}]\n", heights.join(", ")));
+    refused_keeping_earlier(
+        "10,000 heights",
+        &[],
+        &job,
+        &["j.toml", "model.dstrip.heights", "give at most"],
+    );
+}
+
+#[test]
+fn every_numeric_key_has_a_range_a_shop_could_use() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("fabrication", "label_height = 1e300", "1000"),
+        ("fabrication", "label_height = 1e-300", "between 1 and"),
+        ("fabrication", "sheet_width = 1e300", "100000"),
+        ("fabrication", "joint_gap = 1e9", "between 0 and 100"),
+        ("model", "panel_size = 1e308", "between 10 and"),
+        ("solver", "planarity_target = 1e-300", "1e-12"),
+        ("tolerances", "planarity = 1e-300", "1e-12"),
+        ("axes", "power = 1e9", "64"),
+        ("output", "sheet_previews = 1000000000", "10000"),
+        ("surface.wave", "span_x = 1e300", "1e7"),
+    ];
+    for (table, line, range) in cases {
+        let key = line.split(' ').next().unwrap();
+        refused_keeping_earlier(
+            line,
+            &[],
+            &format!(
+                "[surface]\nbuiltin = \"wave\"\n{}[{table}]\n{line}\n",
+                if *table == "axes" { "[beams]\n" } else { "" }
+            ),
+            &["j.toml", &format!("{table}.{key}: is "), range],
+        );
+    }
+    // Defaults are named where a key has one.
+    refused(
+        "label 1e300 high",
+        &[],
+        "[surface]\nbuiltin = \"wave\"\n[fabrication]\nlabel_height = 1e300\n",
+        &["the default is 50"],
+    );
+    // Ruled tolerances a hot wire can hold.
+    refused_keeping_earlier(
+        "ruling deviation 1e-300",
+        &[],
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"ruled\"\n[tolerances]\nruling_deviation_mm = 1e-300\n",
+        &[
+            "j.toml",
+            "tolerances.ruling_deviation_mm",
+            "between 0.01 and",
+        ],
+    );
+}
+
+#[test]
+fn hostile_sizes_name_the_key_and_a_value_that_works() {
+    // The 24 m hypar of samples/hypar.toml.
+    let hypar = |model: &str| format!("[surface]\nbuiltin = \"hypar\"\n[model]\n{model}");
+    refused_keeping_earlier(
+        "panel_size 1e6 on a 24 m hypar",
+        &[],
+        &hypar("panel_size = 1e6\n"),
+        &[
+            "j.toml",
+            "model.panel_size: is 1000000",
+            "between 10 and 100000 mm",
+            "default is",
+        ],
+    );
+    refused_keeping_earlier(
+        "panel_size 1e308",
+        &[],
+        &hypar("panel_size = 1e308\n"),
+        &["j.toml", "model.panel_size: is 1e308", "between 10 and"],
+    );
+    // Ruled: a tolerance needing more strips than a model is built with names the least that fits.
+    let ruled =
+        |extra: &str| format!("[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"ruled\"\n{extra}");
+    refused_keeping_earlier(
+        "2000 strips of 100 control points",
+        &[],
+        &ruled("[model.ruled]\nstrips = 2000\ntraced_curves = 100\ncontrol_points = 100\n"),
+        &[
+            "j.toml",
+            "model.ruled.control_points",
+            "more than the limit",
+            "at most 53",
+        ],
+    );
+    refused_keeping_earlier(
+        "10,000 rulings on 2000 strips",
+        &[],
+        &ruled("[model.ruled]\nstrips = 2000\nrulings = 10000\n"),
+        &["j.toml", "model.ruled.rulings", "at most 500"],
+    );
+}
+
+#[test]
+fn a_panel_size_longer_than_the_surface_is_refused_with_one_that_fits() {
+    let job = |p: &str| format!("[surface]\nbuiltin = \"hypar\"\n[model]\npanel_size = {p}\n");
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fs::write(d.join("j.toml"), job("50000")).unwrap();
+    let o = panelize(d, &["run", "j.toml", "--out", "out", "--quiet"]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    let message = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(
+        message.contains("j.toml") && message.contains("model.panel_size = 50000 mm"),
+        "{message}"
+    );
+    let most = advised(&message, "give model.panel_size of at most ");
+    refused_keeping_earlier(
+        "panel 50 m on a 24 m hypar",
+        &[],
+        &job("50000"),
+        &["model.panel_size", "longer than the design surface"],
+    );
+    // The size advised runs (on sheets its panels fit: the sheet is a key of its own).
+    fs::write(
+        d.join("j.toml"),
+        job(&most) + "levels = 1\n[fabrication]\nsheet_width = 100000\nsheet_height = 100000\n",
+    )
+    .unwrap();
+    let o = panelize(d, &["run", "j.toml", "--out", "out", "--quiet"]);
+    assert!(
+        code(&o) == 0 || code(&o) == 1,
+        "panel_size {most}: {}",
+        text(&o)
+    );
+}
+
+#[test]
+fn tables_a_kind_does_not_read_are_refused_naming_the_kinds_that_do() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "ruled",
+            "[beams]\n",
+            &["[beams]", "`ruled`", "pq, conical, gridshell"],
+        ),
+        (
+            "ruled",
+            "[nc1]\n",
+            &["[nc1]", "`ruled`", "conical, gridshell"],
+        ),
+        (
+            "ruled",
+            "[axes]\n",
+            &["[axes]", "`ruled`", "pq (with [beams]), gridshell"],
+        ),
+        (
+            "ruled",
+            "[fabrication]\nlabel_height = 20\n",
+            &["[fabrication]", "`ruled`", "dstrip"],
+        ),
+        (
+            "dstrip",
+            "[beams]\n",
+            &["[beams]", "`dstrip`", "pq, conical, gridshell"],
+        ),
+        ("dstrip", "[nc1]\n", &["[nc1]", "`dstrip`"]),
+        ("conical", "[axes]\n", &["[axes]", "`conical`", "gridshell"]),
+        (
+            "pq",
+            "[model.dstrip]\n",
+            &["[model.dstrip]", "`pq`", "read by dstrip"],
+        ),
+        (
+            "dstrip",
+            "[model.ruled]\n",
+            &["[model.ruled]", "`dstrip`", "read by ruled"],
+        ),
+        (
+            "ruled",
+            "[solver]\nmax_iterations = 20\nplanarity_target = 1e-6\n",
+            &[
+                "solver.planarity_target",
+                "`ruled`",
+                "only solver.max_iterations",
+            ],
+        ),
+        (
+            "dstrip",
+            "[solver]\ndamping = 0.1\n",
+            &["solver.damping", "`dstrip`", "model.dstrip.init = \"pq\""],
+        ),
+        (
+            "pq",
+            "[axes]\n",
+            &["[axes]", "`pq`", "with a [beams] table"],
+        ),
+    ];
+    // A dstrip model whose curves come from its own PQ solve reads the whole [solver].
+    let own_pq = "[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"dstrip\"\n[model.dstrip]\n\
+                  init = \"pq\"\n[solver]\ndamping = 0.1\n";
+    panelize::job::Job::parse(own_pq, Path::new("j.toml"), Path::new(".")).unwrap();
+    for (kind, table, expected) in cases {
+        let surface = if *kind == "ruled" { "hypar" } else { "wave" };
+        refused_keeping_earlier(
+            &format!("{table} on {kind}"),
+            &[],
+            &format!("[surface]\nbuiltin = \"{surface}\"\n[model]\nkind = \"{kind}\"\n{table}"),
+            &[&["j.toml"][..], expected].concat(),
+        );
+    }
+}
+
+#[test]
+fn meshes_that_are_no_building_surface_are_named_in_lengths() {
+    // A quad mesh a micrometre wide: no building surface in millimetres.
+    let tiny = "v 0 0 0\nv 0.000001 0 0\nv 0.000001 0.000001 0\nv 0 0.000001 0\nf 1 2 3 4\n";
+    refused_keeping_earlier(
+        "a quad mesh 1e-6 mm wide",
+        &[("t.obj", tiny.as_bytes())],
+        "[surface]\nmesh = \"t.obj\"\n",
+        &[
+            "t.obj",
+            "too small to be a building surface",
+            "surface.unit = \"mm\"",
+        ],
+    );
+    // A strip a micrometre wide and a metre long.
+    let thin = "v 0 0 0\nv 1000 0 0\nv 1000 0.000001 0\nv 0 0.000001 0\nf 1 2 3 4\n";
+    refused_keeping_earlier(
+        "a quad mesh 1e-6 mm wide and 1 m long",
+        &[("t.obj", thin.as_bytes())],
+        "[surface]\nmesh = \"t.obj\"\n",
+        &["t.obj", "too small to be a building surface"],
+    );
+    // The same as a designer's layout on a real surface.
+    refused_keeping_earlier(
+        "a layout 1e-6 mm wide",
+        &[("t.obj", tiny.as_bytes())],
+        "[surface]\nbuiltin = \"hypar\"\n[model]\ninit = \"t.obj\"\n",
+        &["t.obj", "too small to be a building surface"],
+    );
+    // A layout drawn a million metres from the surface.
+    let far = "v 1e9 0 0\nv 1000001000 0 0\nv 1000001000 1000 0\nv 1e9 1000 0\nf 1 2 3 4\n";
+    refused_keeping_earlier(
+        "a layout 1e9 mm away",
+        &[("far.obj", far.as_bytes())],
+        "[surface]\nbuiltin = \"hypar\"\n[model]\ninit = \"far.obj\"\n",
+        &[
+            "far.obj",
+            "the layout lies",
+            "mm from the design surface",
+            "surface.unit",
+        ],
+    );
+    // And as the curves of a D-strip model.
+    refused_keeping_earlier(
+        "a D-strip layout 1e9 mm away",
+        &[("far.obj", far.as_bytes())],
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"dstrip\"\ninit = \"far.obj\"\n",
+        &["far.obj", "the layout lies"],
     );
 }

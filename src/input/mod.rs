@@ -17,6 +17,106 @@ pub use text::{ReadError, excerpt};
 /// (`model::MAX_LAYOUT_FACES`), while the whole text still fits in memory next to the mesh.
 pub const MAX_MESH_BYTES: u64 = 1 << 30;
 
+/// Least width of a design surface or layout, mm: the smaller of the two largest sides of
+/// its bounding box. A building surface is metres across; a mesh a millimetre wide is one in
+/// another unit (or a drawing error), and below it the size-relative tolerances (vertices
+/// closer than 1e-9 of the size are one vertex) stop telling its vertices apart.
+pub const MIN_MESH_MM: Real = 1.0;
+
+/// Largest side of a design surface or layout, mm (100 km).
+pub const MAX_MESH_MM: Real = 1e8;
+
+/// Farthest a designer's layout may lie from its design surface, as a fraction of the
+/// surface's bounding-box diagonal (the gap between the two bounding boxes): a layout drawn
+/// on the surface lies on it, give or take its facets.
+pub const MAX_LAYOUT_GAP: Real = 0.1;
+
+/// Refuses a mesh that is no building surface in the job's unit: narrower than
+/// [`MIN_MESH_MM`] or larger than [`MAX_MESH_MM`] (after `surface.unit`, named `unit`).
+pub fn check_building_size(file: &Path, mesh: &PolyMesh, unit: &str) -> Result<(), InputError> {
+    let Some(b) = crate::math::Aabb::from_points(&mesh.vertices) else {
+        return Ok(());
+    };
+    let d = b.max - b.min;
+    let mut sides = [d.x, d.y, d.z];
+    sides.sort_by(Real::total_cmp);
+    let size = format!("{} × {} × {} mm", mm_text(d.x), mm_text(d.y), mm_text(d.z));
+    let what = if sides[1] < MIN_MESH_MM {
+        format!(
+            "too small to be a building surface (its two largest sides must be at least {MIN_MESH_MM} mm)"
+        )
+    } else if sides[2] > MAX_MESH_MM {
+        format!(
+            "too large to be a building surface (at most {} km across)",
+            MAX_MESH_MM / 1e6
+        )
+    } else {
+        return Ok(());
+    };
+    Err(InputError::Placement {
+        file: file.to_path_buf(),
+        message: format!(
+            "the mesh is {size} with surface.unit = \"{unit}\": {what}; check its coordinates, or give the unit they are in as surface.unit (mm, cm, m, in, ft)"
+        ),
+    })
+}
+
+/// Refuses a designer's layout that lies far from its design surface (bounding box
+/// `surface`): the gap between the two boxes over [`MAX_LAYOUT_GAP`] of the surface's
+/// diagonal.
+pub fn check_layout_placement(
+    file: &Path,
+    layout: &PolyMesh,
+    surface: &crate::math::Aabb,
+    unit: &str,
+) -> Result<(), InputError> {
+    let Some(b) = crate::math::Aabb::from_points(&layout.vertices) else {
+        return Ok(());
+    };
+    let gap = (0..3)
+        .map(|k| {
+            (b.min[k] - surface.max[k])
+                .max(surface.min[k] - b.max[k])
+                .max(0.0)
+        })
+        .map(|g| g * g)
+        .sum::<Real>()
+        .sqrt();
+    let diag = surface.diagonal();
+    if gap <= MAX_LAYOUT_GAP * diag {
+        return Ok(());
+    }
+    let centre = |a: &crate::math::Aabb| (a.min + a.max) * 0.5;
+    let (c, s) = (centre(&b), centre(surface));
+    Err(InputError::Placement {
+        file: file.to_path_buf(),
+        message: format!(
+            "the layout lies {} mm from the design surface (the gap between their bounding boxes; \
+             the surface is {} mm across, centred at ({}, {}, {}) mm, the layout at ({}, {}, {}) \
+             mm, with surface.unit = \"{unit}\"); a designer's layout must be drawn on the surface: \
+             move it there, or check that both are in the same coordinates and unit",
+            mm_text(gap),
+            mm_text(diag),
+            mm_text(s.x),
+            mm_text(s.y),
+            mm_text(s.z),
+            mm_text(c.x),
+            mm_text(c.y),
+            mm_text(c.z),
+        ),
+    })
+}
+
+/// A length in mm for a message: whole millimetres in the range people read, else three
+/// significant digits in scientific notation.
+fn mm_text(x: Real) -> String {
+    if x == 0.0 || (1.0..1e7).contains(&x.abs()) {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
 /// A problem with an input file, located as precisely as possible.
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
@@ -47,6 +147,15 @@ pub enum InputError {
         line: Option<usize>,
         /// The structural problem.
         source: MeshError,
+    },
+    /// The mesh is too small or too large to be a building surface in the job's unit, or
+    /// lies far from the design surface it is a layout of.
+    #[error("{file}: {message}")]
+    Placement {
+        /// File path as given.
+        file: PathBuf,
+        /// What is wrong, in lengths, and what to check.
+        message: String,
     },
     /// The extension is neither `.obj` nor `.off`.
     #[error("{file}: unknown mesh format; use a .obj or .off file")]

@@ -37,23 +37,38 @@ pub fn grid_size_for_panel(
     surface: &dyn ParametricSurface,
     panel_size: Real,
 ) -> Result<(usize, usize), InitError> {
-    let (rows, cols, area) = grid_size_unchecked(surface, panel_size)?;
-    check_panel_layout(rows * cols, area)?;
+    let (rows, cols) = grid_size_unchecked(surface, panel_size)?;
+    let lengths = line_lengths(surface);
+    check_panel_layout(panel_size, &|p| {
+        let (r, c) = counts(lengths, p);
+        r * c
+    })?;
     Ok((rows as usize, cols as usize))
 }
 
-/// Rows, columns (as reals: they may be astronomically large) and the `lv · lu` area they
-/// were found from.
+/// Rows and columns (as reals: they may be astronomically large) of a grid spaced by
+/// `panel_size`.
 fn grid_size_unchecked(
     surface: &dyn ParametricSurface,
     panel_size: Real,
-) -> Result<(Real, Real, Real), InitError> {
+) -> Result<(Real, Real), InitError> {
     if !(panel_size.is_finite() && panel_size > 0.0) {
         return Err(InitError::BadLength {
             param: "panel_size",
             value: panel_size,
         });
     }
+    Ok(counts(line_lengths(surface), panel_size))
+}
+
+/// Rows and columns from the longest `u` and `v` line lengths at a panel size.
+fn counts((lu, lv): (Real, Real), panel_size: Real) -> (Real, Real) {
+    let n = |l: Real| (l / panel_size).ceil().max(1.0);
+    (n(lv), n(lu))
+}
+
+/// The longest of the measured `u` lines and of the `v` lines, mm.
+pub fn line_lengths(surface: &dyn ParametricSurface) -> (Real, Real) {
     let ([u0, u1], [v0, v1]) = surface.domain();
     let length = |f: &dyn Fn(Real) -> Vec3| {
         let mut l = 0.0;
@@ -74,8 +89,20 @@ fn grid_size_unchecked(
         lu = lu.max(length(&|t| surface.eval(u0 + (u1 - u0) * t, v)));
         lv = lv.max(length(&|t| surface.eval(u, v0 + (v1 - v0) * t)));
     }
-    let n = |l: Real| (l / panel_size).ceil().max(1.0);
-    Ok((n(lv), n(lu), lu * lv))
+    (lu, lv)
+}
+
+/// Finest-level faces of a `levels`-level parameter grid spaced by any panel size (the size
+/// check of [`parameter_layout`] without `rows` and `cols`): the coarsest level's counts
+/// rounded up, quadrupled per level.
+pub fn parameter_faces(surface: &dyn ParametricSurface, levels: usize) -> impl Fn(Real) -> Real {
+    let lengths = line_lengths(surface);
+    let coarsen = (1usize << (levels.clamp(1, MAX_LEVELS) - 1)) as Real;
+    move |p| {
+        let (r, c) = counts(lengths, p);
+        let coarse = |n: Real| (n / coarsen).ceil().max(1.0);
+        finest_faces(coarse(r) * coarse(c), levels.clamp(1, MAX_LEVELS))
+    }
 }
 
 /// Samples per direction of [`surface_area`]: within a few per cent on the built-in surfaces,
@@ -113,9 +140,9 @@ pub fn parameter_layout(
     let (r, c) = match (rows, cols) {
         (Some(r), Some(c)) => (r as Real, c as Real),
         _ => {
-            let (pr, pc, area) = grid_size_unchecked(surface, panel_size)?;
+            let (pr, pc) = grid_size_unchecked(surface, panel_size)?;
             if rows.is_none() && cols.is_none() {
-                check_panel_layout(pr * pc, area)?;
+                check_panel_layout(panel_size, &parameter_faces(surface, levels))?;
             }
             (
                 rows.map_or(pr, |r| r as Real),

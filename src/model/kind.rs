@@ -94,6 +94,17 @@ pub trait Kind: Sync {
         ]
     }
 
+    /// How a run of this kind reads the top-level job table `table` (see [`TableUse`]): the
+    /// beam tables only where beams are laid out, `[axes]` only where node axes are optimised
+    /// (cone axes are not).
+    fn table_use(&self, table: &str) -> TableUse {
+        match table {
+            "axes" if self.has_offset() => TableUse::Unread,
+            "nc1" | "axes" if !self.always_beams() => TableUse::With("beams"),
+            _ => TableUse::Read,
+        }
+    }
+
     /// Whether a run of `job` reports figure `name` (a tolerance the job sets for a figure it
     /// does not report is an error).
     fn reports(&self, name: &str, job: &Job) -> bool {
@@ -121,6 +132,46 @@ pub trait Declared: Sync {
     fn fits_design_mesh(&self, _mesh: &PolyMesh) -> bool {
         true
     }
+    /// How a run of this kind reads the top-level job table `table` (`solver`,
+    /// `fabrication`, `beams`, `axes`, `nc1`, ...): a table a kind never reads is refused
+    /// when the job is read, rather than silently ignored.
+    fn table_use(&self, table: &str) -> TableUse;
+}
+
+/// How a model kind reads a top-level table of the job file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableUse {
+    /// Read (even partly: a route that reads one key of it uses the table).
+    Read,
+    /// Read only when the job also has the named table (`[axes]` of a `pq` job with `[beams]`).
+    With(&'static str),
+    /// Never read by this kind.
+    Unread,
+}
+
+/// Every `model.kind`, in the order the messages list them.
+pub const ALL_KINDS: [ModelKind; 5] = [
+    ModelKind::Pq,
+    ModelKind::Conical,
+    ModelKind::Gridshell,
+    ModelKind::Dstrip,
+    ModelKind::Ruled,
+];
+
+/// The kinds that read `table`, for a message: `pq (with [beams]), conical, gridshell`.
+pub fn kinds_reading(table: &str) -> String {
+    ALL_KINDS
+        .iter()
+        .filter_map(|&k| {
+            let d = declared(k);
+            match d.table_use(table) {
+                TableUse::Read => Some(d.name().to_string()),
+                TableUse::With(other) => Some(format!("{} (with [{other}])", d.name())),
+                TableUse::Unread => None,
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 impl<T: Kind> Declared for T {
@@ -132,6 +183,9 @@ impl<T: Kind> Declared for T {
     }
     fn fits_design_mesh(&self, mesh: &PolyMesh) -> bool {
         !self.design_mesh_is_layout() && !mesh.is_quad()
+    }
+    fn table_use(&self, table: &str) -> TableUse {
+        Kind::table_use(self, table)
     }
 }
 

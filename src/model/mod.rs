@@ -43,22 +43,73 @@ pub fn finest_faces(coarse: Real, levels: usize) -> Real {
     coarse * (4.0 as Real).powi(levels.saturating_sub(1) as i32)
 }
 
-/// Refuses a layout spaced by `model.panel_size` whose finest level would have more than
-/// [`MAX_LAYOUT_FACES`] faces; `area` (mm²) is what the panels cover, which sets the smallest
-/// panel size that fits.
-pub fn check_panel_layout(faces: Real, area: Real) -> Result<(), InitError> {
-    if faces <= MAX_LAYOUT_FACES as Real {
+/// Refuses a layout spaced by `model.panel_size = panel_size` whose finest level would have
+/// more than [`MAX_LAYOUT_FACES`] faces. `faces` gives the finest level's faces at any panel
+/// size, the estimate the layout itself is checked with, so the panel size advised (the
+/// smallest with three significant digits that `faces` accepts, [`panel_size_that_fits`])
+/// passes when given.
+pub fn check_panel_layout(panel_size: Real, faces: &dyn Fn(Real) -> Real) -> Result<(), InitError> {
+    let at_given = faces(panel_size);
+    if at_given <= MAX_LAYOUT_FACES as Real {
         return Ok(());
     }
-    let needed = (area / MAX_LAYOUT_FACES as Real).sqrt();
+    let advice = match panel_size_that_fits(faces, panel_size) {
+        Some(p) => format!(
+            "give model.panel_size of at least {} mm",
+            three_digits_up(p)
+        ),
+        None => "no panel size makes it fit; give fewer model.levels".to_string(),
+    };
     Err(InitError::TooLarge {
         what: "model.panel_size".into(),
-        faces,
-        advice: format!(
-            "give model.panel_size of at least {} mm",
-            three_digits_up(needed * 1.01)
-        ),
+        faces: at_given,
+        advice,
     })
+}
+
+/// Refuses a generated layout's panel size before anything is built: longer than the design
+/// surface `design` along both parameter directions (no whole panel lies on it; a trimmed
+/// net would be cut to nothing), or a finest level over [`MAX_LAYOUT_FACES`] by
+/// `faces_on(p)`, the faces of the layout laid at panel size `p` on the surface it is laid
+/// on (grown past the boundary by an amount that depends on `p`, so the advice is searched
+/// on the grown surfaces themselves and passes when given).
+pub fn check_generated_panel_size(
+    design: &dyn crate::surfaces::ParametricSurface,
+    panel_size: Real,
+    faces_on: &dyn Fn(Real) -> Real,
+) -> Result<(), InitError> {
+    let (lu, lv) = init::line_lengths(design);
+    if panel_size > lu.max(lv) {
+        return Err(InitError::PanelLongerThanSurface {
+            panel_size,
+            lu,
+            lv,
+            most: three_digits_down(lu.max(lv) / 2.0),
+        });
+    }
+    check_panel_layout(panel_size, faces_on)
+}
+
+/// The smallest panel size of three significant digits above `from` at which `faces` is
+/// within [`MAX_LAYOUT_FACES`]: started at `from` scaled by the square root of the excess
+/// (faces fall as the square of the panel size), then raised 5 % at a time, each candidate
+/// checked as it would be when given. `None` past 100 km.
+pub fn panel_size_that_fits(faces: &dyn Fn(Real) -> Real, from: Real) -> Option<Real> {
+    let limit = MAX_LAYOUT_FACES as Real;
+    let excess = faces(from) / limit;
+    let mut p = if excess.is_finite() && excess > 1.0 {
+        from * excess.sqrt()
+    } else {
+        from
+    };
+    while p.is_finite() && p <= 1e8 {
+        let rounded: Real = three_digits_up(p).parse().ok()?;
+        if faces(rounded) <= limit {
+            return Some(rounded);
+        }
+        p = rounded * 1.05;
+    }
+    None
 }
 
 /// Refuses a given layout (`model.init`, a quad design mesh, a gridshell's design mesh) with
@@ -75,7 +126,7 @@ pub fn check_layout_faces(faces: usize) -> Result<(), InitError> {
 }
 
 /// `x` rounded up to three significant digits and written so, for sizes quoted in messages.
-fn three_digits_up(x: Real) -> String {
+pub(crate) fn three_digits_up(x: Real) -> String {
     if !(x.is_finite() && x > 0.0) {
         return format!("{x}");
     }
@@ -83,6 +134,18 @@ fn three_digits_up(x: Real) -> String {
     let unit = (10.0 as Real).powi(exponent);
     let decimals = (-exponent).max(0) as usize;
     format!("{:.*}", decimals, (x / unit).ceil() * unit)
+}
+
+/// `x` rounded down to three significant digits and written so, for largest values quoted in
+/// messages.
+pub(crate) fn three_digits_down(x: Real) -> String {
+    if !(x.is_finite() && x > 0.0) {
+        return format!("{x}");
+    }
+    let exponent = x.log10().floor() as i32 - 2;
+    let unit = (10.0 as Real).powi(exponent);
+    let decimals = (-exponent).max(0) as usize;
+    format!("{:.*}", decimals, (x / unit).floor() * unit)
 }
 
 /// A face count for a message: exact below a trillion, else in scientific notation.
@@ -127,6 +190,22 @@ pub enum InitError {
         /// What to give instead.
         advice: String,
     },
+    /// The panel size is longer than the design surface.
+    #[error(
+        "model.panel_size = {panel_size} mm is longer than the design surface ({lu:.0} × {lv:.0} \
+         mm along its parameter lines), so no whole panel lies on it; give model.panel_size of at \
+         most {most} mm"
+    )]
+    PanelLongerThanSurface {
+        /// The panel size given.
+        panel_size: Real,
+        /// Longest `u` line, mm.
+        lu: Real,
+        /// Longest `v` line, mm.
+        lv: Real,
+        /// A panel size that fits, for the message.
+        most: String,
+    },
     /// The design mesh is a vertical strip or a single point in plan.
     #[error("the design surface has no extent in plan (x/y); give a quad layout as `model.init`")]
     NoPlanExtent,
@@ -148,4 +227,51 @@ pub enum InitError {
     /// Subdivision needs a quad mesh.
     #[error("face {face} has {n} vertices; quad subdivision needs quadrilaterals only")]
     NotQuad { face: usize, n: usize },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surfaces::{Grown, Hypar, HyparParams, ParametricSurface};
+
+    /// A net laid on a surface grown by 1.5 panels past its boundary covers more area the
+    /// larger the panels: the panel size advised is checked on the surface grown for it, so
+    /// giving it passes.
+    #[test]
+    fn the_advised_panel_size_passes_on_the_surface_grown_for_it() {
+        let p = HyparParams {
+            span_x: 2400.0,
+            span_y: 2400.0,
+            rise: 1200.0,
+            height: 0.0,
+        };
+        let hypar = Hypar::new(p).unwrap();
+        let grown = |panel: Real| {
+            let dom = hypar.domain();
+            Grown::new(hypar.clone(), trim::GROWTH * panel, [false, false], dom)
+        };
+        let faces_on =
+            |panel: Real| principal::principal_faces(init::surface_area(&grown(panel)))(panel);
+        let e = check_generated_panel_size(&hypar, 0.5, &faces_on).unwrap_err();
+        let text = e.to_string();
+        let advised: Real = text
+            .rsplit("at least ")
+            .next()
+            .and_then(|t| t.trim_end_matches(" mm").parse().ok())
+            .unwrap_or_else(|| panic!("{text}"));
+        assert!(faces_on(advised) <= MAX_LAYOUT_FACES as Real, "{text}");
+        check_generated_panel_size(&hypar, advised, &faces_on).unwrap();
+        // A panel longer than the surface is refused, with a size that fits.
+        let e = check_generated_panel_size(&hypar, 1e5, &faces_on).unwrap_err();
+        assert!(matches!(e, InitError::PanelLongerThanSurface { .. }), "{e}");
+    }
+
+    #[test]
+    fn panel_size_search_holds_where_faces_do_not_fall_with_the_square() {
+        // Faces that fall slowly, then rise again: the first size that fits is found.
+        let faces = |p: Real| 4e6 / p + if p > 50.0 { 1e9 } else { 0.0 };
+        let p = panel_size_that_fits(&faces, 1.0).unwrap();
+        assert!(faces(p) <= MAX_LAYOUT_FACES as Real && p <= 2.1, "{p}");
+        assert_eq!(panel_size_that_fits(&|_| 1e9, 1.0), None);
+    }
 }

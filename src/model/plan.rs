@@ -110,9 +110,12 @@ pub fn plan_grid(
         return Err(InitError::NoPlanExtent);
     }
     let levels = levels.clamp(1, MAX_LEVELS);
-    let cell = panel_size * (1usize << (levels - 1)) as Real;
-    let count = |l: Real| (l / cell).round().max(1.0);
-    check_panel_layout(finest_faces(count(w) * count(h), levels), w * h)?;
+    let coarsen = (1usize << (levels - 1)) as Real;
+    let count_at = |l: Real, p: Real| (l / (p * coarsen)).round().max(1.0);
+    check_panel_layout(panel_size, &|p| {
+        finest_faces(count_at(w, p) * count_at(h, p), levels)
+    })?;
+    let count = |l: Real| count_at(l, panel_size);
     let (cols, rows) = (count(w) as usize, count(h) as usize);
     let index = PlanIndex::new(surface);
     // Pull sample points a hair inside the plan box so boundary rows still hit.

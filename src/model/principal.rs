@@ -286,6 +286,12 @@ const MAX_CORNER_COS: Real = 0.5;
 /// Umbilic test grid per direction, for the totally-umbilic check and the seed search.
 const UMBILIC_SAMPLES: usize = 12;
 
+/// Finest-level faces of a principal net over `area` mm² at any panel size: the area over
+/// the panel's square (the size check of [`principal_layout`]).
+pub fn principal_faces(area: Real) -> impl Fn(Real) -> Real {
+    move |panel_size| area / (panel_size * panel_size)
+}
+
 /// The coarsest level of a `levels`-level layout along principal curvature lines with panels
 /// of about `panel_size` at the finest level (`1 ≤ levels ≤` [`MAX_LEVELS`]). The surface's
 /// area bounds the size before any line is traced: a finest level over [`MAX_LAYOUT_FACES`]
@@ -303,8 +309,7 @@ pub fn principal_layout(
         });
     }
     let levels = levels.clamp(1, MAX_LEVELS);
-    let area = surface_area(surface);
-    check_panel_layout(area / (panel_size * panel_size), area)?;
+    check_panel_layout(panel_size, &principal_faces(surface_area(surface)))?;
     let coarsen = (1usize << (levels - 1)) as Real;
     let opts = PrincipalOptions {
         edge_length: panel_size * coarsen,

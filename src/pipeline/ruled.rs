@@ -55,6 +55,7 @@ pub(super) fn run_ruled(
     };
     let (start, analysis) = ruled::init::initial_model(param, &init)
         .map_err(|e| model_error(&format!("surface {}: {e}", design.description)))?;
+    ruled::init::check_rulings(analysis.strips, section.rulings).map_err(|e| model_error(&e))?;
     laps.lap("surface_and_init_s");
     let surface = design.surface.surface();
     let settings = ruled::RuledSettings {

@@ -36,7 +36,7 @@ fn initial_strips(
     // A given quad mesh: its rows are the curves (the paper's Figure 11).
     if let Some(init) = &job.model.init {
         let path = job.resolve(init);
-        let mesh = crate::input::read_mesh(&path, job.surface.unit.to_mm(), true)?;
+        let mesh = super::read_layout(job, design, &path)?;
         let file_error =
             |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", path.display()));
         model::check_layout_faces(mesh.faces.len()).map_err(|e| file_error(&e))?;
@@ -45,6 +45,14 @@ fn initial_strips(
             section.along,
             section.control_points,
             section.cover,
+        )
+        .map_err(|e| file_error(&e))?;
+        model::dstrip::init::check_strip_size(
+            (start.model.strips() + 1) as Real,
+            section.control_points,
+            job.model.levels,
+            "model.init",
+            "give a layout of fewer rows",
         )
         .map_err(|e| file_error(&e))?;
         progress.stage(&format!(
@@ -68,26 +76,28 @@ fn initial_strips(
         crate::job::DstripInit::Sections => {
             let d = section.direction;
             let dir = Vec3::new(d[0], d[1], d[2]).normalize();
+            let (control, levels) = (section.control_points, job.model.levels);
             let heights = match &section.heights {
-                Some(h) => h.clone(),
+                Some(h) => {
+                    let most = model::dstrip::init::max_start_curves(control, levels);
+                    model::dstrip::init::check_strip_size(
+                        h.len() as Real,
+                        control,
+                        levels,
+                        "model.dstrip.heights",
+                        &format!("give at most {most} heights"),
+                    )
+                    .map_err(|e| model_error(&e))?;
+                    h.clone()
+                }
                 None => {
                     let tess = design.surface.surface().tessellate(1e-3);
                     let along = tess.vertices.iter().map(|p| dir.dot(p));
                     let (lo, hi) = along.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
                         (a.min(v), b.max(v))
                     });
-                    let count = ((hi - lo) / section.spacing).floor() as usize;
-                    if count < 2 {
-                        return Err(model_error(&format!(
-                            "model.dstrip.spacing: {} mm leaves fewer than 2 sections over the surface's {:.0} mm; give a smaller spacing",
-                            section.spacing,
-                            hi - lo
-                        )));
-                    }
-                    let inset = 0.5 * (hi - lo - (count - 1) as Real * section.spacing);
-                    (0..count)
-                        .map(|k| lo + inset + k as Real * section.spacing)
-                        .collect()
+                    model::dstrip::init::section_heights(lo, hi, section.spacing, control, levels)
+                        .map_err(|e| model_error(&e))?
                 }
             };
             let (m, planes) = model::dstrip::init::from_sections_within(
@@ -111,6 +121,15 @@ fn initial_strips(
             let m = &job.model;
             let mesh = model::parameter_layout(param, m.rows, m.cols, m.panel_size, 1)
                 .map_err(|e| model_error(&e))?;
+            let rows = mesh.grid.map_or(mesh.faces.len(), |g| g.rows);
+            model::dstrip::init::check_strip_size(
+                (rows + 1) as Real,
+                section.control_points,
+                m.levels,
+                "model.panel_size",
+                "give a larger model.panel_size or fewer model.rows",
+            )
+            .map_err(|e| model_error(&e))?;
             let pq = solver::planarize(
                 &mesh,
                 design.surface.surface(),

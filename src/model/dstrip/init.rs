@@ -68,6 +68,110 @@ pub fn fit_curve_over(pts: &[Vec3], ts: &[Real], control: usize, range: [Real; 2
         .collect()
 }
 
+/// Most strips of a D-strip model at its finest level. Each strip is unrolled, certified,
+/// split into pieces, nested and drawn (a quarter to half a second per strip measured on two
+/// cores: 118 strips of a 18 m tower took 35 s of figures and 32 s of outputs), so this is
+/// already a quarter of an hour; the ruled models have the same limit.
+pub const MAX_DSTRIP_STRIPS: usize = 2000;
+
+/// Most strip spans (strips times curve spans, the strip model's faces) at the finest level:
+/// every span couples eight control points on two curves in the solve.
+pub const MAX_STRIP_SPANS: usize = 100_000;
+
+/// Strips and strip spans at the finest level of a `levels`-level model that starts with
+/// `curves` curves of `control` control points: each level doubles the strips and the spans
+/// of every curve.
+pub fn finest_strip_size(curves: Real, control: usize, levels: usize) -> (Real, Real) {
+    let scale = (2.0 as Real).powi(levels.saturating_sub(1) as i32);
+    let strips = (curves - 1.0).max(0.0) * scale;
+    (
+        strips,
+        strips * control.saturating_sub(3).max(1) as Real * scale,
+    )
+}
+
+/// Most curves a `levels`-level model of `control` control points per curve may start with
+/// ([`MAX_DSTRIP_STRIPS`] and [`MAX_STRIP_SPANS`] at the finest level).
+pub fn max_start_curves(control: usize, levels: usize) -> usize {
+    let (strips, spans) = finest_strip_size(2.0, control, levels);
+    let most = (MAX_DSTRIP_STRIPS as Real / strips).min(MAX_STRIP_SPANS as Real / spans);
+    most.floor() as usize + 1
+}
+
+/// Refuses a start of `curves` curves whose finest level would exceed [`MAX_DSTRIP_STRIPS`]
+/// or [`MAX_STRIP_SPANS`]; `what` names the key that sets the count, `advice` what to give
+/// instead.
+pub fn check_strip_size(
+    curves: Real,
+    control: usize,
+    levels: usize,
+    what: &str,
+    advice: &str,
+) -> Result<(), StripInitError> {
+    let (strips, spans) = finest_strip_size(curves, control, levels);
+    let count = |x: Real| {
+        if x < 1e12 {
+            format!("{x:.0}")
+        } else {
+            format!("{x:.2e}")
+        }
+    };
+    let over = if strips > MAX_DSTRIP_STRIPS as Real {
+        format!(
+            "{} strips, more than the limit of {MAX_DSTRIP_STRIPS}",
+            count(strips)
+        )
+    } else if spans > MAX_STRIP_SPANS as Real {
+        format!(
+            "{} strip spans, more than the limit of {MAX_STRIP_SPANS}",
+            count(spans)
+        )
+    } else {
+        return Ok(());
+    };
+    Err(StripInitError::Size(format!(
+        "{what}: {} curves of {control} control points over {levels} level(s) make {over} at \
+         the finest level; {advice}, or fewer model.levels or model.dstrip.control_points",
+        count(curves),
+    )))
+}
+
+/// The heights of section planes `spacing` apart across `[lo, hi]`, inset by half of what
+/// is left over at both ends; refused, naming `model.dstrip.spacing`, when they are fewer
+/// than 2 or more than a `levels`-level model of `control` control points may start with
+/// (counted before any is made: a tiny spacing asks for astronomically many).
+pub fn section_heights(
+    lo: Real,
+    hi: Real,
+    spacing: Real,
+    control: usize,
+    levels: usize,
+) -> Result<Vec<Real>, StripInitError> {
+    let extent = hi - lo;
+    let count = (extent / spacing).floor();
+    if count.is_nan() || count < 2.0 {
+        return Err(StripInitError::Size(format!(
+            "model.dstrip.spacing: {spacing} mm leaves fewer than 2 sections over the surface's              {extent:.0} mm; give model.dstrip.spacing of at most {} mm",
+            crate::model::three_digits_down(extent / 2.0)
+        )));
+    }
+    let most = max_start_curves(control, levels);
+    let advice = if most >= 2 {
+        format!(
+            "give model.dstrip.spacing of at least {} mm",
+            crate::model::three_digits_up(1.01 * extent / most as Real)
+        )
+    } else {
+        "no spacing makes it fit".to_string()
+    };
+    check_strip_size(count, control, levels, "model.dstrip.spacing", &advice)?;
+    let count = count as usize;
+    let inset = 0.5 * (extent - (count - 1) as Real * spacing);
+    Ok((0..count)
+        .map(|k| lo + inset + k as Real * spacing)
+        .collect())
+}
+
 /// Why an initial strip model could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StripInitError {
@@ -255,6 +359,35 @@ pub fn from_grid_rows(mesh: &PolyMesh, control: usize) -> Result<StripModel, Str
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The section spacing advised for a model too large passes the same check when given,
+    /// and a spacing wider than the surface names the largest that gives two sections.
+    #[test]
+    fn section_spacing_advice_passes_when_given() {
+        for (control, levels) in [(16, 2), (4, 1), (4096, 1), (12, 3)] {
+            let e = section_heights(0.0, 18_000.0, 10.0, control, levels)
+                .unwrap_err()
+                .to_string();
+            let advised: Real = e
+                .split("at least ")
+                .nth(1)
+                .and_then(|t| t.split(' ').next())
+                .and_then(|t| t.parse().ok())
+                .unwrap_or_else(|| panic!("{e}"));
+            let h = section_heights(0.0, 18_000.0, advised, control, levels).unwrap();
+            assert!(h.len() >= 2, "{e}");
+        }
+        let e = section_heights(0.0, 18_000.0, 1e6, 16, 2)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at most 9000 mm"), "{e}");
+        assert_eq!(
+            section_heights(0.0, 18_000.0, 9000.0, 16, 2).unwrap().len(),
+            2
+        );
+        // Astronomically many sections are counted, not made.
+        assert!(section_heights(0.0, 18_000.0, 1e-300, 16, 2).is_err());
+    }
     use crate::surfaces::dome::{Dome, DomeParams};
 
     /// A dome's horizontal sections are its parallels (`u = const`): they are matched along

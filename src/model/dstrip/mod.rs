@@ -41,6 +41,14 @@ impl crate::model::kind::Declared for Dstrip {
     fn reports(&self, name: &str, _job: &crate::job::Job) -> bool {
         REPORTED_FIGURES.contains(&name)
     }
+    fn table_use(&self, table: &str) -> crate::model::kind::TableUse {
+        // No beams; `[solver]` gives the iteration limit (and, for curves from the run's own
+        // PQ mesh, its whole solve), `[fabrication]` the sheets the strips are nested on.
+        match table {
+            "beams" | "nc1" | "axes" => crate::model::kind::TableUse::Unread,
+            _ => crate::model::kind::TableUse::Read,
+        }
+    }
 }
 
 /// Fewest control points per curve (one span).

@@ -6,7 +6,7 @@
 
 use crate::math::{Real, Vec3};
 use crate::model::dstrip::StripModel;
-use crate::model::dstrip::init::fit_curve;
+use crate::model::dstrip::init::{MAX_STRIP_SPANS, fit_curve};
 use crate::surfaces::ParametricSurface;
 use crate::surfaces::curvature::{self, CurvatureGrid, Region};
 
@@ -198,13 +198,21 @@ pub fn initial_model(
             }
             1
         }
-        None => (envelope_bound.max(lower_bound) - 1e-9).ceil().max(1.0) as usize,
+        None => {
+            // Counted as a real first: a tiny tolerance needs astronomically many strips.
+            let needed = (envelope_bound.max(lower_bound) - 1e-9).ceil().max(1.0);
+            if needed.is_nan() || needed > MAX_STRIPS as Real {
+                return Err(too_many_strips(needed, tol));
+            }
+            needed as usize
+        }
     };
     if strips > MAX_STRIPS {
         return Err(RuledInitError::Other(format!(
-            "{strips} strips are needed for a wire deviation of {tol} mm (more than {MAX_STRIPS}); raise the tolerance"
+            "model.ruled.strips: {strips} strips are more than the {MAX_STRIPS} a ruled model is built with; give at most {MAX_STRIPS}"
         )));
     }
+    check_spans(strips, settings.control_points, settings.strips.is_some())?;
     let max_ruling_curvature = pts.iter().map(|c| bound_of(c, tol).1).fold(0.0, Real::max);
     // Split values of the progress parameter: equal shares of ∫ (envelope + η).
     let eta = 0.05 * envelope_bound / (hi - lo) + 1e-12;
@@ -266,6 +274,82 @@ pub fn initial_model(
             max_ruling_curvature,
             traced,
         },
+    ))
+}
+
+/// Refuses a model of `strips` strips between curves of `control` control points over
+/// [`MAX_STRIP_SPANS`] strip spans (the D-strip models' limit: every span couples eight
+/// control points in the solve), before any curve is fitted; `given` says whether the strip
+/// count is the job's own (`model.ruled.strips`) or the tolerance's.
+pub fn check_spans(strips: usize, control: usize, given: bool) -> Result<(), RuledInitError> {
+    let per_strip = control.saturating_sub(3).max(1);
+    let spans = strips.saturating_mul(per_strip);
+    if spans <= MAX_STRIP_SPANS {
+        return Ok(());
+    }
+    // Most control points that fit this many strips (at least 4: one span per curve).
+    let most_control = MAX_STRIP_SPANS / strips + 3;
+    let fewer_strips = if given {
+        format!(
+            ", or at most {} model.ruled.strips",
+            MAX_STRIP_SPANS / per_strip
+        )
+    } else {
+        String::new()
+    };
+    let advice = if most_control >= 4 {
+        format!("give model.ruled.control_points of at most {most_control}{fewer_strips}")
+    } else {
+        format!(
+            "give fewer model.ruled.strips (at most {})",
+            MAX_STRIP_SPANS / per_strip
+        )
+    };
+    Err(RuledInitError::Other(format!(
+        "model.ruled.control_points: {strips} strips between curves of {control} control points \
+         make {spans} strip spans, more than the limit of {MAX_STRIP_SPANS}; {advice}"
+    )))
+}
+
+/// Most rulings of a ruled model, all strips together (`model.ruled.rulings` per strip): each
+/// is a wire position of a G-code program, a row of `rulings.csv` and a deviation measured on
+/// the design surface.
+pub const MAX_RULINGS: usize = 1_000_000;
+
+/// Refuses `rulings` per strip over `strips` strips past [`MAX_RULINGS`], naming the key and
+/// the most rulings per strip that fit.
+pub fn check_rulings(strips: usize, rulings: usize) -> Result<(), RuledInitError> {
+    let total = strips.saturating_mul(rulings);
+    if total <= MAX_RULINGS {
+        return Ok(());
+    }
+    Err(RuledInitError::Other(format!(
+        "model.ruled.rulings: {rulings} rulings on each of {strips} strips make {total}, more \
+         than the limit of {MAX_RULINGS}; give model.ruled.rulings of at most {}",
+        (MAX_RULINGS / strips).max(2)
+    )))
+}
+
+/// The strip count from the curvature falls as `1 / √tol` (a chord of length `L` deviates
+/// by `κ L² / 8`): the tolerance at which `needed` strips at `tol` become [`MAX_STRIPS`].
+fn too_many_strips(needed: Real, tol: Real) -> RuledInitError {
+    let count = if needed < 1e12 {
+        format!("{needed:.0}")
+    } else {
+        format!("{needed:.2e}")
+    };
+    // 1 % above the exact value, so the advised tolerance passes when given.
+    let works = tol * (needed / MAX_STRIPS as Real).powi(2) * 1.01;
+    let works = if works.is_finite() {
+        format!(
+            "give tolerances.ruling_deviation_mm of at least {} mm",
+            crate::model::three_digits_up(works)
+        )
+    } else {
+        "give a larger tolerances.ruling_deviation_mm".to_string()
+    };
+    RuledInitError::Other(format!(
+        "tolerances.ruling_deviation_mm: a wire deviation of {tol} mm needs {count} strips on this surface, more than the {MAX_STRIPS} a ruled model is built with; {works}, or set model.ruled.strips"
     ))
 }
 

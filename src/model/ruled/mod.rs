@@ -41,6 +41,14 @@ impl crate::model::kind::Declared for Ruled {
     fn reports(&self, name: &str, _job: &crate::job::Job) -> bool {
         REPORTED_FIGURES.contains(&name)
     }
+    fn table_use(&self, table: &str) -> crate::model::kind::TableUse {
+        // Moulds are cut by hot wire from foam blocks: no beams, no sheets; `[solver]` gives
+        // the iteration limit.
+        match table {
+            "beams" | "nc1" | "axes" | "fabrication" => crate::model::kind::TableUse::Unread,
+            _ => crate::model::kind::TableUse::Read,
+        }
+    }
 }
 
 /// Ruled-strip kink (DESIGN section 4) in degrees at every sample `us` of every inner curve,
