@@ -1838,7 +1838,7 @@ mod tests {
                 "solver.closeness_floor",
             ),
             ("[solver]\nstall_window = 0\n", "solver.stall_window"),
-            ("[axes]\ntwist_target = nan\n", "axes.twist_target"),
+            ("[beams]\n[axes]\ntwist_target = nan\n", "axes.twist_target"),
             ("[model]\nrows = 4\n", "model.rows"),
             ("[model]\nlayout = \"parameter\"\ncols = 0\n", "model.cols"),
             ("[model]\nlevels = 0\n", "model.levels"),
@@ -1863,7 +1863,7 @@ mod tests {
         for (key, v) in &values {
             let r = RANGES
                 .iter()
-                .find(|r| &r.key == key)
+                .find(|r| r.key == key)
                 .unwrap_or_else(|| panic!("{key} has no range in job::RANGES"));
             assert!(
                 (r.least..=r.most).contains(v),

@@ -364,7 +364,7 @@ mod tests {
     /// and a spacing wider than the surface names the largest that gives two sections.
     #[test]
     fn section_spacing_advice_passes_when_given() {
-        for (control, levels) in [(16, 2), (4, 1), (4096, 1), (12, 3)] {
+        for (control, levels) in [(16, 2), (4, 2), (4096, 1), (12, 3)] {
             let e = section_heights(0.0, 18_000.0, 10.0, control, levels)
                 .unwrap_err()
                 .to_string();
