@@ -118,7 +118,7 @@ fn rerun_with_fewer_beams_or_a_missed_tolerance_leaves_no_earlier_file() {
     let out = d.path().join("out");
     let many = conical_job(d.path(), "many", 1500.0, 1e-5);
     let few = conical_job(d.path(), "few", 1800.0, 1e-5);
-    let missed = conical_job(d.path(), "missed", 1800.0, 1e-30);
+    let missed = conical_job(d.path(), "missed", 1800.0, 1e-12);
 
     let o = run_job(d.path(), &many, &out);
     assert_eq!(code(&o), 0, "{}", text(&o));
@@ -395,7 +395,7 @@ fn check_json_writes_only_regular_files() {
 fn a_closed_or_full_stdout_keeps_the_exit_code() {
     let d = tempfile::tempdir().unwrap();
     let ok = conical_job(d.path(), "ok", 1800.0, 1e-5);
-    let missed = conical_job(d.path(), "missed", 1800.0, 1e-30);
+    let missed = conical_job(d.path(), "missed", 1800.0, 1e-12);
     let bin = env!("CARGO_BIN_EXE_panelize");
     for (job, expect) in [(&ok, 0), (&missed, 1)] {
         for redirect in [">&-", ">/dev/full", "| true"] {
