@@ -1,7 +1,7 @@
 //! One run, stage after stage: surface → initial model → solver → fabrication → export.
 
 use crate::error::Error;
-use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
+use crate::export::{self, marking::Marking, obj::mesh_to_obj, stage::OutputLock};
 use crate::fabricate::{self, PanelLayout};
 use crate::input;
 use crate::job::{Builtin, Job, Layout};
@@ -1323,11 +1323,13 @@ fn installation_plan(
     job: &Job,
     layout: &PanelLayout,
     mesh: &PolyMesh,
+    report: &Report,
     path: &std::path::Path,
 ) -> Result<Vec<OutputFile>, Error> {
     let shapes = export::install::installation_shapes(layout, mesh);
     let options = export::dxf::DxfOptions {
         version: job.output.dxf_version,
+        for_fabrication: report.for_fabrication,
         ..Default::default()
     };
     let io = |source| Error::Output {
@@ -1385,15 +1387,7 @@ fn text_outputs<'a>(
     report: &Report,
     clock: &OutputClock,
 ) -> Result<Vec<OutputFile>, Error> {
-    let marking = if report.for_fabrication {
-        "for fabrication"
-    } else {
-        "NOT FOR FABRICATION: tolerances missed, see report.html"
-    };
-    let header = vec![
-        format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
-        marking.to_string(),
-    ];
+    let header = export::marking::file_header(&report.job, Marking::of(report.for_fabrication));
     let dxf_options = export::dxf::DxfOptions {
         version: job.output.dxf_version,
         for_fabrication: report.for_fabrication,
@@ -1812,7 +1806,7 @@ fn write_outputs(
             })?;
             match &install_path {
                 Some(path) => store(clock.time("installation.dxf", || {
-                    installation_plan(job, layout, mesh, path)
+                    installation_plan(job, layout, mesh, report, path)
                 })?),
                 None => Ok(Vec::new()),
             }
@@ -1835,13 +1829,16 @@ fn write_outputs(
             .map(|mut f| {
                 // The 3D viewer's model (model.glb, model.js) of the panels.
                 f.extend(clock.time("model.glb", || {
-                    export::viewer::viewer_files(&export::viewer::mesh_model(
-                        mesh,
-                        layout,
-                        &angle_defects,
-                        structure.map(|st| &st.beams),
-                        structure.and_then(|st| st.curvature.as_deref()),
-                    ))
+                    export::viewer::viewer_files(&export::glb::Model {
+                        marking: Marking::of(report.for_fabrication),
+                        ..export::viewer::mesh_model(
+                            mesh,
+                            layout,
+                            &angle_defects,
+                            structure.map(|st| &st.beams),
+                            structure.and_then(|st| st.curvature.as_deref()),
+                        )
+                    })
                 }));
                 (f, t.elapsed().as_secs_f64())
             })
@@ -1917,6 +1914,11 @@ fn write_outputs(
     }
     laps.within("output_cpu_s".into(), process_cpu_s() - cpu_start);
     report.previews = previews;
+    if let Some((name, bytes)) = Marking::of(report.for_fabrication).folder_file(report) {
+        stage
+            .write(&name, bytes)
+            .map_err(io(&out_dir.join(&name)))?;
+    }
     report.files = stage.files().to_vec();
     report
         .files
@@ -1997,7 +1999,7 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
         None => writeln!(
             s,
             "job {}: {} panels covering {:.1} % of the design surface, on {} sheets (utilisation {:.1} %)",
-            report.job,
+            crate::export::marking::job_line(&report.job),
             report.faces,
             100.0 * report.coverage,
             report.sheets.len(),
@@ -2060,8 +2062,9 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
         }
         let _ = writeln!(
             s,
-            "outputs in {} are marked NOT FOR FABRICATION",
-            out_dir.display()
+            "outputs in {} are marked {}",
+            out_dir.display(),
+            export::marking::NOT_FOR_FABRICATION
         );
     }
     s
@@ -2083,7 +2086,8 @@ fn write_staged(
         }
     };
     let mut stage = out_lock.stage()?;
-    for (name, bytes) in files {
+    let mark = Marking::of(report.for_fabrication).folder_file(&report);
+    for (name, bytes) in files.iter().chain(&mark) {
         stage.write(name, bytes).map_err(io(out_dir.join(name)))?;
     }
     report.files = stage.files().to_vec();

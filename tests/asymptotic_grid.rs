@@ -56,7 +56,10 @@ fn check_asymptotic_grid(name: &str, n: usize, range: (f64, f64), z: fn(f64, f64
     assert!(out.join("previews/conjugacy.png").is_file(), "{name}");
     // The panel schedule says so too.
     let csv = std::fs::read_to_string(out.join("panels.csv")).unwrap();
-    assert!(csv.starts_with("# NOT FOR FABRICATION"), "{name}");
+    assert!(
+        csv.starts_with("status,") && csv.contains("\nNOT FOR FABRICATION,"),
+        "{name}"
+    );
     // Re-measured from the file: no corner of any panel turns against its normal, and no
     // angle-sum defect of a fold (folds of such grids measured 1.6 rad; the skew but unfolded
     // quads left here, planarity up to 5e-2, have up to 0.15 rad).

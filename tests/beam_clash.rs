@@ -346,7 +346,7 @@ fn cutting_at_the_clearance_alone_misses_the_clash_tolerance() {
         .expect("the clash is a miss");
     let depth = miss["value"].as_f64().unwrap();
     let beams_csv = std::fs::read_to_string(out.join("beams.csv")).unwrap();
-    assert!(beams_csv.starts_with('#') && beams_csv.contains("NOT FOR FABRICATION"));
+    assert!(beams_csv.starts_with("status,") && beams_csv.contains("\nNOT FOR FABRICATION,"));
     let notes = report["structure"]["notes"].to_string();
     assert!(notes.contains("overlap another beam"), "{notes}");
     // Re-measured from the files: every end cut on the node axis, and most of them clash.

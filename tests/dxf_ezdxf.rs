@@ -183,13 +183,21 @@ fn check_ezdxf(version: DxfVersion, gap: Real, for_fabrication: bool) {
         errors.is_empty() && fixes.is_empty(),
         "{version:?}: ezdxf audit errors {errors:?} fixes {fixes:?}"
     );
+    // Units in both versions (R12 defines no unit variable; readers that know one take it).
+    assert_eq!(r["insunits"], 4, "{version:?}");
+    assert_eq!(r["measurement"], 1, "{version:?}");
     if version == DxfVersion::R2000 {
         assert_eq!(r["version"], "AC1015");
-        assert_eq!(r["insunits"], 4);
-        assert_eq!(r["measurement"], 1);
     } else {
         assert_eq!(r["version"], "AC1009");
     }
+    // The warning has a layer of its own, only when the run is not for fabrication.
+    let (mark, mark_colour) = panelize::export::marking::DXF_LAYER;
+    assert_eq!(
+        r["layers"].get(mark).and_then(|c| c.as_i64()),
+        (!for_fabrication).then_some(i64::from(mark_colour)),
+        "{version:?}: layer {mark}"
+    );
     for (name, colour) in [
         ("CUT", 1),
         ("MARK", 5),
@@ -234,8 +242,18 @@ fn check_ezdxf(version: DxfVersion, gap: Real, for_fabrication: bool) {
         assert!(labels.contains(&p.id.as_str()), "label {} missing", p.id);
     }
     check_engraving(ents, &cuts, settings.engrave_clearance);
-    let warned = ents.iter().any(|e| e["text"] == "NOT FOR FABRICATION");
+    let warned = ents
+        .iter()
+        .any(|e| e["text"] == "NOT FOR FABRICATION" && e["layer"] == mark);
     assert_eq!(warned, !for_fabrication);
+    assert!(
+        ents.iter()
+            .filter(|e| e["text"]
+                .as_str()
+                .is_some_and(|t| t.contains("NOT FOR FABRICATION")))
+            .all(|e| e["layer"] == mark),
+        "the warning lies on its own layer only"
+    );
 }
 
 fn point_in(p: [Real; 2], poly: &[[Real; 2]]) -> bool {

@@ -231,6 +231,100 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f6
     }
 }
 
+/// Every file of a passing run in `out` as its own reader takes it: every DXF (R2000 or R12)
+/// through ezdxf's audit with zero errors and zero fixes and with its units (mm, metric);
+/// `model.glb` through the Khronos glTF validator with no error, and loaded with its node
+/// transforms applied, standing Y-up: its extents in metres are those of `model.obj` with
+/// the model's height (z) on +Y and its y on −Z. A passing run carries no mark: no
+/// `NOT-FOR-FABRICATION` file or DXF layer, no `status` column, no mark in `asset.extras`.
+fn assert_files_read_clean(out: &Path, label: &str) {
+    use panelize::export::marking;
+    assert!(
+        !out.join(marking::FILE_NAME).exists(),
+        "{label}: a passing run is marked"
+    );
+    let dxfs = files_with_ext(out, "dxf");
+    if let Some(read) = ezdxf_read_all(&dxfs) {
+        for r in &read {
+            let file = r["path"].as_str().unwrap();
+            assert!(
+                r["errors"].as_array().unwrap().is_empty()
+                    && r["fixes"].as_array().unwrap().is_empty(),
+                "{label}: ezdxf audit of {file} ({}): errors {} fixes {}",
+                r["version"],
+                r["errors"],
+                r["fixes"]
+            );
+            assert_eq!(r["insunits"], 4, "{label}: {file} $INSUNITS");
+            assert_eq!(r["measurement"], 1, "{label}: {file} $MEASUREMENT");
+            assert!(
+                !r["layers"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|l| l == marking::DXF_LAYER.0),
+                "{label}: {file} of a passing run has the mark layer"
+            );
+        }
+        eprintln!("{label}: {} DXF files audited clean by ezdxf", read.len());
+    }
+    for csv_path in files_with_ext(out, "csv") {
+        let mut r = csv::Reader::from_path(&csv_path).unwrap();
+        assert!(
+            r.headers()
+                .unwrap()
+                .iter()
+                .all(|h| h != marking::CSV_COLUMN),
+            "{label}: {} of a passing run has a status column",
+            csv_path.display()
+        );
+    }
+    let glb = out.join("model.glb");
+    if !glb.exists() {
+        return;
+    }
+    let (json, _) = read_glb(&glb);
+    assert!(
+        json["asset"].get("extras").is_none(),
+        "{label}: glTF marked"
+    );
+    // Y-up with node transforms applied: glTF (X, Y, Z) = (x, z, −y) / 1000 of the model.
+    let world = glb_world_positions(&glb);
+    assert!(!world.is_empty(), "{label}: model.glb has no positions");
+    let model = read_obj(&out.join("model.obj"));
+    let used: std::collections::BTreeSet<usize> = model.faces.iter().flatten().copied().collect();
+    for (axis, model_axis, sign) in [(0, 0, 1.0), (1, 2, 1.0), (2, 1, -1.0)] {
+        let (lo, hi) = world
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p[axis]), b.max(p[axis]))
+            });
+        let (mlo, mhi) = used
+            .iter()
+            .map(|&v| sign * model.vertices[v][model_axis] / 1000.0)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                (a.min(c), b.max(c))
+            });
+        let tol = 1e-6 * (1.0 + mlo.abs().max(mhi.abs()));
+        assert!(
+            (lo - mlo).abs() <= tol && (hi - mhi).abs() <= tol,
+            "{label}: model.glb axis {axis} spans {lo}..{hi} m, model.obj gives {mlo}..{mhi} m"
+        );
+    }
+    if let Some(report) = gltf_validate(&[glb]) {
+        let r = &report[0];
+        assert_eq!(
+            r["errors"], 0,
+            "{label}: glTF validator errors: {}",
+            r["messages"]
+        );
+        eprintln!(
+            "{label}: model.glb valid glTF ({} warnings), Y-up",
+            r["warnings"]
+        );
+    }
+}
+
 fn bbox(p: &[panelize::math::Vec2]) -> (panelize::math::Vec2, panelize::math::Vec2) {
     let mut lo = p[0];
     let mut hi = p[0];
@@ -270,6 +364,7 @@ fn default_run_meets_the_bars() {
     let clearance = panelize::fabricate::FabricationSettings::default().engrave_clearance;
     assert_pq_bars(&run.out, "default", gap, clearance);
     assert_covers(&run.out, "default");
+    assert_files_read_clean(&run.out, "default");
 }
 
 /// The embedded default job's run (`panelize run`, no job file), shared by the tests here.
@@ -292,7 +387,7 @@ fn every_sample_job_meets_the_bars() {
         let out = run.out.clone();
         assert_eq!(run.code, 0, "{name}: {}", run.text);
         let loaded = panelize::job::Job::load(&job).unwrap();
-        // Strip models have their own bars (tests/dstrip.rs).
+        assert_files_read_clean(&out, &name);
         // Strip models have bars of their own (tests/dstrip.rs, tests/ruled.rs).
         if matches!(
             loaded.model.kind,

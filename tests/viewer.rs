@@ -113,13 +113,14 @@ fn check_viewer(chrome: &Path, sample: &str) -> Vec<String> {
 
     // It drew the model as written: every triangle of model.glb, every part of panels.csv.
     let (triangles, ids) = glb_contents(&out.join("model.glb"));
-    let csv = std::fs::read_to_string(out.join("panels.csv")).unwrap();
-    let csv_ids: Vec<&str> = csv
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .map(|l| l.split(',').next().unwrap())
-        .collect();
+    let mut csv = csv::Reader::from_path(out.join("panels.csv")).unwrap();
+    let id = csv
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "id")
+        .unwrap();
+    let csv_ids: Vec<String> = csv.records().map(|r| r.unwrap()[id].to_string()).collect();
     assert_eq!(ids, csv_ids, "{sample}: model.glb parts are the panels");
     let num = |name: &str| -> usize {
         attr(status, name)

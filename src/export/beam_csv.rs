@@ -5,7 +5,7 @@
 //! 0.01 mm, angles to 0.001°, unit vectors to 1e-6, weights to 0.001 kg. `report.json` keeps
 //! the figures at full precision.
 
-use super::csv::NOT_FOR_FABRICATION;
+use super::marking::Marking;
 use crate::fabricate::beams::BeamGroup;
 use crate::fabricate::{BeamLayout, Panel};
 use crate::math::Real;
@@ -96,19 +96,19 @@ fn clean(cell: String) -> String {
     }
 }
 
-/// A CSV writer over a buffer that starts with the not-for-fabrication line when needed.
-fn writer(for_fabrication: bool) -> csv::Writer<Vec<u8>> {
-    let mut out = Vec::new();
-    if !for_fabrication {
-        out.extend_from_slice(NOT_FOR_FABRICATION.as_bytes());
-        out.push(b'\n');
-    }
-    csv::Writer::from_writer(out)
+/// A CSV writer over a buffer.
+fn writer() -> csv::Writer<Vec<u8>> {
+    csv::Writer::from_writer(Vec::new())
+}
+
+/// The written file, with the status column when not `for_fabrication` ([`Marking::csv`]).
+fn finish(w: csv::Writer<Vec<u8>>, for_fabrication: bool) -> Vec<u8> {
+    Marking::of(for_fabrication).csv(w.into_inner().unwrap_or_default())
 }
 
 /// The node list: one row per node, in vertex order.
 pub fn nodes_csv(layout: &BeamLayout, for_fabrication: bool) -> Vec<u8> {
-    let mut w = writer(for_fabrication);
+    let mut w = writer();
     // Writing into a Vec cannot fail.
     let _ = w.write_record(NODE_COLUMNS);
     for n in &layout.nodes {
@@ -124,7 +124,7 @@ pub fn nodes_csv(layout: &BeamLayout, for_fabrication: bool) -> Vec<u8> {
             n.valence.to_string(),
         ]);
     }
-    w.into_inner().unwrap_or_default()
+    finish(w, for_fabrication)
 }
 
 /// Group mark and "reversed" flag of every beam, in beam order.
@@ -140,7 +140,7 @@ fn group_of(layout: &BeamLayout, groups: &[BeamGroup]) -> Vec<(String, bool)> {
 
 /// The beam cut list: one row per beam, in beam order; angles in degrees.
 pub fn beams_csv(layout: &BeamLayout, groups: &[BeamGroup], for_fabrication: bool) -> Vec<u8> {
-    let mut w = writer(for_fabrication);
+    let mut w = writer();
     let _ = w.write_record(BEAM_COLUMNS);
     let s = &layout.settings;
     let (section, profile) = (s.section(), s.profile());
@@ -179,7 +179,7 @@ pub fn beams_csv(layout: &BeamLayout, groups: &[BeamGroup], for_fabrication: boo
             node(if reversed { b.end } else { b.start }),
         ]);
     }
-    w.into_inner().unwrap_or_default()
+    finish(w, for_fabrication)
 }
 
 /// The beam groups: one row per group of identical beams, with its quantity and beams.
@@ -188,7 +188,7 @@ pub fn beam_groups_csv(
     groups: &[BeamGroup],
     for_fabrication: bool,
 ) -> Vec<u8> {
-    let mut w = writer(for_fabrication);
+    let mut w = writer();
     let _ = w.write_record(GROUP_COLUMNS);
     let s = &layout.settings;
     for g in groups {
@@ -213,7 +213,7 @@ pub fn beam_groups_csv(
             ids.join(" "),
         ]);
     }
-    w.into_inner().unwrap_or_default()
+    finish(w, for_fabrication)
 }
 
 /// What the steel of a layout weighs: beams by profile, web plates by thickness, in total.
@@ -255,7 +255,7 @@ impl Tonnage {
 
 /// The tonnage summary: a row for the beams, one for the web plates (when made) and the total.
 pub fn tonnage_csv(layout: &BeamLayout, webs: Option<&[Panel]>, for_fabrication: bool) -> Vec<u8> {
-    let mut w = writer(for_fabrication);
+    let mut w = writer();
     let _ = w.write_record(TONNAGE_COLUMNS);
     let s = &layout.settings;
     let t = Tonnage::of(layout, webs);
@@ -288,7 +288,7 @@ pub fn tonnage_csv(layout: &BeamLayout, webs: Option<&[Panel]>, for_fabrication:
         String::new(),
         kg(t.total_kg()),
     ]);
-    w.into_inner().unwrap_or_default()
+    finish(w, for_fabrication)
 }
 
 #[cfg(test)]
@@ -321,9 +321,7 @@ mod tests {
     }
 
     fn parse(bytes: &[u8]) -> (Vec<String>, Vec<csv::StringRecord>) {
-        let mut r = csv::ReaderBuilder::new()
-            .comment(Some(b'#'))
-            .from_reader(bytes);
+        let mut r = csv::ReaderBuilder::new().from_reader(bytes);
         let header = r.headers().unwrap().iter().map(str::to_string).collect();
         let rows = r.records().map(|x| x.unwrap()).collect();
         (header, rows)
@@ -449,13 +447,18 @@ mod tests {
             tonnage_csv(&layout, None, false),
         ] {
             let text = String::from_utf8(bytes).unwrap();
-            assert_eq!(text.lines().next(), Some(NOT_FOR_FABRICATION));
-            assert!(!parse(text.as_bytes()).1.is_empty());
+            let (h, rows) = parse(text.as_bytes());
+            assert_eq!(h[0], crate::export::marking::CSV_COLUMN);
+            assert!(!rows.is_empty());
+            assert!(
+                rows.iter()
+                    .all(|r| &r[0] == crate::export::marking::NOT_FOR_FABRICATION)
+            );
         }
         assert!(
             !String::from_utf8(beams_csv(&layout, &groups, true))
                 .unwrap()
-                .contains('#')
+                .contains("FABRICATION")
         );
     }
 

@@ -2,11 +2,9 @@
 
 use crate::export::dxf::IdPlacement;
 use crate::export::fmt;
+use crate::export::marking::Marking;
 use crate::fabricate::PanelLayout;
 use crate::math::Real;
-
-/// Marker line written first when the outputs are not for fabrication.
-pub const NOT_FOR_FABRICATION: &str = "# NOT FOR FABRICATION: tolerances missed, see report.html";
 
 /// Columns of the panel schedule.
 const HEADER: [&str; 20] = [
@@ -34,7 +32,8 @@ const HEADER: [&str; 20] = [
 
 /// The panel schedule. `angle_defects` is per face and `ids` (where each part's ID is
 /// engraved, `None` for a part too small to hold it at the set clearance) per part, both in
-/// the order of the layout's panels.
+/// the order of the layout's panels. Not `for_fabrication`, every row says so in a first
+/// column `status` ([`Marking::csv`]).
 pub fn panels_csv(
     layout: &PanelLayout,
     angle_defects: &[Real],
@@ -44,10 +43,6 @@ pub fn panels_csv(
     // Rows are formatted straight into one buffer: with a string per field, a schedule of
     // 250,000 parts was a large share of a run's output time.
     let mut text: Vec<u8> = Vec::with_capacity(160 * (layout.panels.len() + 1));
-    if !for_fabrication {
-        text.extend_from_slice(NOT_FOR_FABRICATION.as_bytes());
-        text.push(b'\n');
-    }
     text.extend_from_slice(HEADER.join(",").as_bytes());
     text.push(b'\n');
     let origins: std::collections::BTreeMap<usize, crate::math::Vec2> =
@@ -100,7 +95,7 @@ pub fn panels_csv(
         }
         text.push(b'\n');
     }
-    text
+    Marking::of(for_fabrication).csv(text)
 }
 
 /// Appends a CSV field, quoted when it holds a comma, a quote or a line break.

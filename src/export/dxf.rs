@@ -4,7 +4,7 @@
 //! owner and subclass marker is under our control: the file is byte-identical for the same
 //! input and passes a strict reader's audit without repairs.
 
-use crate::export::stroke_font;
+use crate::export::{marking, stroke_font};
 use crate::fabricate::geometry::{
     bounds, centroid, cross, point_in_polygon, segment_distance, segments_intersect,
 };
@@ -24,7 +24,10 @@ pub enum DxfVersion {
     /// AutoCAD 2000 (AC1015) with LWPOLYLINE.
     #[default]
     R2000,
-    /// AutoCAD R12 (AC1009) with POLYLINE/VERTEX, for old controllers. R12 has no unit header.
+    /// AutoCAD R12 (AC1009) with POLYLINE/VERTEX, for old controllers. R12 defines no unit
+    /// variable: the file carries `$INSUNITS` and `$MEASUREMENT` all the same, which readers
+    /// that know them (ezdxf, LibreCAD, later AutoCAD releases) take and older ones skip as
+    /// unknown header variables.
     R12,
 }
 
@@ -68,7 +71,8 @@ pub struct DxfOptions {
     pub version: DxfVersion,
     /// Unit of the coordinates.
     pub units: DxfUnits,
-    /// False when the run missed a tolerance: every sheet then carries "NOT FOR FABRICATION".
+    /// False when the run is not for fabrication: the file then has the layer
+    /// [`marking::DXF_LAYER`] with the warning above the drawing and across every sheet.
     pub for_fabrication: bool,
 }
 
@@ -111,7 +115,7 @@ pub const LAYERS: [(&str, u8); 5] = [
 ];
 
 /// Warning put on every sheet of a drawing that must not be cut.
-pub const NOT_FOR_FABRICATION: &str = "NOT FOR FABRICATION";
+pub const NOT_FOR_FABRICATION: &str = marking::NOT_FOR_FABRICATION;
 
 /// Length of the origin cross arms as a fraction of the smaller sheet side.
 const ORIGIN_MARK_FRACTION: Real = 0.03;
@@ -626,6 +630,17 @@ impl<'a> CutSheets<'a> {
                 dry.count(&it);
             });
         }
+        // The warning above the drawing of a run that is not for fabrication.
+        let banner = if options.for_fabrication {
+            Vec::new()
+        } else {
+            drawing_warning(ext.unwrap_or((Vec2::zeros(), Vec2::zeros())))
+        };
+        for sh in &banner {
+            let it = sh.item();
+            grow(&mut ext, &it);
+            dry.count(&it);
+        }
         let mut blocks: Vec<&str> = tokens.into_iter().collect();
         blocks.sort_unstable();
         let mut o = Out::counting();
@@ -649,6 +664,9 @@ impl<'a> CutSheets<'a> {
         wr.blocks(&mut o, &blocks);
         o.g(0, "SECTION");
         o.g(2, "ENTITIES");
+        for sh in &banner {
+            wr.entity(&mut o, &sh.item());
+        }
         for s in &sheets {
             self.sheet_items(s, shift, options, &mut |it| wr.entity(&mut o, &it));
         }
@@ -681,7 +699,7 @@ impl<'a> CutSheets<'a> {
             o + Vec2::new(w, h),
             o + Vec2::new(0.0, h),
         ];
-        emit(Item::poly("SHEET", corners.clone(), true));
+        emit(Item::poly("SHEET", corners, true));
         let arm = ORIGIN_MARK_FRACTION * w.min(h);
         emit(Item::poly(
             "SHEET",
@@ -712,30 +730,9 @@ impl<'a> CutSheets<'a> {
             title,
         ));
         if !options.for_fabrication {
-            emit(Item::poly("SHEET", vec![corners[0], corners[2]], false));
-            emit(Item::poly("SHEET", vec![corners[1], corners[3]], false));
-            let wh = (WARNING_HEIGHT_FRACTION * h)
-                .min(WARNING_WIDTH_SHARE * w / stroke_font::text_width(NOT_FOR_FABRICATION, 1.0));
-            let centre = o + Vec2::new(0.5 * w, 0.5 * h);
-            let at = centre
-                - Vec2::new(
-                    0.5 * stroke_font::text_width(NOT_FOR_FABRICATION, wh),
-                    0.5 * wh,
-                );
-            emit(Item::text("SHEET", at, wh, NOT_FOR_FABRICATION.into()));
-            for s in stroke_font::text_strokes(
-                NOT_FOR_FABRICATION,
-                at - Vec2::new(0.0, (1.0 + 2.0 * LINE_GAP) * wh),
-                wh,
-            ) {
-                emit(Item::poly("SHEET", s, false));
+            for shape in sheet_warning(o, w, h, th) {
+                emit(shape.item());
             }
-            emit(Item::text(
-                "SHEET",
-                o + Vec2::new(0.0, h + (1.0 + 2.0 * LINE_GAP) * th),
-                th,
-                NOT_FOR_FABRICATION.into(),
-            ));
         }
         for &i in &sheet.parts {
             let (Some(panel), Some(place)) = (layout.panels.get(i), layout.placements.get(i))
@@ -799,6 +796,99 @@ impl<'a> CutSheets<'a> {
                 ));
             }
         }
+    }
+}
+
+/// The warning across one stock sheet (lower-left corner `o`, `w` × `h`) of a drawing that
+/// is not for fabrication, on the layer [`marking::DXF_LAYER`]: both diagonals of the sheet,
+/// the warning at its centre as TEXT and as single-stroke polylines (for machines that ignore
+/// text), and as TEXT above the sheet's title (of letter height `title_height`).
+pub fn sheet_warning(o: Vec2, w: Real, h: Real, title_height: Real) -> Vec<Shape> {
+    let layer = marking::DXF_LAYER.0;
+    let corners = [
+        o,
+        o + Vec2::new(w, 0.0),
+        o + Vec2::new(w, h),
+        o + Vec2::new(0.0, h),
+    ];
+    let line = |points: Vec<Vec2>| Shape::Line {
+        layer,
+        points,
+        closed: false,
+    };
+    let wh = (WARNING_HEIGHT_FRACTION * h)
+        .min(WARNING_WIDTH_SHARE * w / stroke_font::text_width(NOT_FOR_FABRICATION, 1.0));
+    let at = o + Vec2::new(0.5 * w, 0.5 * h)
+        - Vec2::new(
+            0.5 * stroke_font::text_width(NOT_FOR_FABRICATION, wh),
+            0.5 * wh,
+        );
+    let mut shapes = vec![
+        line(vec![corners[0], corners[2]]),
+        line(vec![corners[1], corners[3]]),
+        Shape::Text {
+            layer,
+            at,
+            height: wh,
+            text: NOT_FOR_FABRICATION.into(),
+        },
+    ];
+    shapes.extend(
+        stroke_font::text_strokes(
+            NOT_FOR_FABRICATION,
+            at - Vec2::new(0.0, (1.0 + 2.0 * LINE_GAP) * wh),
+            wh,
+        )
+        .into_iter()
+        .map(line),
+    );
+    shapes.push(Shape::Text {
+        layer,
+        at: o + Vec2::new(0.0, h + (1.0 + 2.0 * LINE_GAP) * title_height),
+        height: title_height,
+        text: NOT_FOR_FABRICATION.into(),
+    });
+    shapes
+}
+
+/// Letter height of the warning above a whole drawing, as a fraction of the drawing's larger
+/// side: it reads when the whole drawing is in view.
+const BANNER_HEIGHT_FRACTION: Real = 0.025;
+
+/// The warning above a whole drawing that is not for fabrication and whose entities span
+/// `ext`, on the layer [`marking::DXF_LAYER`]: [`NOT_FOR_FABRICATION`] in single-stroke
+/// polylines and, below it, the warning with its reason ([`marking::WARNING`]) as TEXT, both
+/// left-aligned above the drawing's upper-left corner.
+fn drawing_warning(ext: (Vec2, Vec2)) -> Vec<Shape> {
+    let layer = marking::DXF_LAYER.0;
+    let size = ext.1 - ext.0;
+    let h = (BANNER_HEIGHT_FRACTION * size.x.max(size.y)).max(1.0);
+    let text_at = Vec2::new(ext.0.x, ext.1.y + h);
+    let strokes_at = text_at + Vec2::new(0.0, (1.0 + 2.0 * LINE_GAP) * h);
+    let mut shapes: Vec<Shape> = stroke_font::text_strokes(NOT_FOR_FABRICATION, strokes_at, h)
+        .into_iter()
+        .map(|points| Shape::Line {
+            layer,
+            points,
+            closed: false,
+        })
+        .collect();
+    shapes.push(Shape::Text {
+        layer,
+        at: text_at,
+        height: h,
+        text: marking::WARNING.into(),
+    });
+    shapes
+}
+
+/// Grows the extents `ext` by those of `it`.
+fn grow(ext: &mut Option<(Vec2, Vec2)>, it: &Item) {
+    if let Some((lo, hi)) = it.extent() {
+        *ext = Some(match *ext {
+            Some((a, b)) => (a.inf(&lo), b.sup(&hi)),
+            None => (lo, hi),
+        });
     }
 }
 
@@ -948,6 +1038,17 @@ pub fn write_drawing(
         }
         dry.entity(&mut o, &it);
     }
+    // The warning above the drawing of a run that is not for fabrication.
+    let banner = if options.for_fabrication {
+        Vec::new()
+    } else {
+        drawing_warning(ext.unwrap_or((Vec2::zeros(), Vec2::zeros())))
+    };
+    for sh in &banner {
+        let it = sh.item();
+        grow(&mut ext, &it);
+        dry.entity(&mut o, &it);
+    }
     let ext = ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
     let mut wr = DxfWriter::new(options);
     wr.layers = layers;
@@ -963,7 +1064,7 @@ pub fn write_drawing(
     wr.blocks(&mut o, &[]);
     o.g(0, "SECTION");
     o.g(2, "ENTITIES");
-    for sh in shapes {
+    for sh in banner.iter().chain(shapes) {
         wr.entity(&mut o, &sh.item());
     }
     o.g(0, "ENDSEC");
@@ -1009,6 +1110,8 @@ const TABLES: [&str; 9] = [
 struct DxfWriter {
     r2000: bool,
     units: DxfUnits,
+    /// Not for fabrication: the layer table has [`marking::DXF_LAYER`] too.
+    marked: bool,
     next: u64,
     fixed: Fixed,
     /// Handles of the ID blocks' BLOCK_RECORD entries, in block order.
@@ -1272,6 +1375,7 @@ impl DxfWriter {
         DxfWriter {
             r2000: options.version == DxfVersion::R2000,
             units: options.units,
+            marked: !options.for_fabrication,
             next,
             fixed,
             block_records: Vec::new(),
@@ -1342,12 +1446,12 @@ impl DxfWriter {
             o.f(20, p.y);
             o.f(30, 0.0);
         }
-        if self.r2000 {
-            o.g(9, "$INSUNITS");
-            o.g(70, self.units.insunits());
-            o.g(9, "$MEASUREMENT");
-            o.g(70, self.units.measurement());
-        } else {
+        // Written in R12 too, which defines neither (see [`DxfVersion::R12`]).
+        o.g(9, "$INSUNITS");
+        o.g(70, self.units.insunits());
+        o.g(9, "$MEASUREMENT");
+        o.g(70, self.units.measurement());
+        if !self.r2000 {
             o.g(9, "$HANDLING");
             o.g(70, 1);
         }
@@ -1439,8 +1543,9 @@ impl DxfWriter {
         }
         o.g(0, "ENDTAB");
         // LAYER
-        self.table_head(o, 2, self.layers.len() + 1);
-        for &(name, colour) in std::iter::once(&("0", 7)).chain(self.layers) {
+        let mark = self.marked.then_some(&marking::DXF_LAYER);
+        self.table_head(o, 2, self.layers.len() + 1 + usize::from(self.marked));
+        for &(name, colour) in std::iter::once(&("0", 7)).chain(self.layers).chain(mark) {
             self.record_head(o, "LAYER", 2, "AcDbLayerTableRecord");
             o.g(2, name);
             o.g(70, 0);

@@ -14,9 +14,25 @@
 //!
 //! `figures` of a part are in the order of the figure list, `null` where the part has no
 //! value. The same input gives the same bytes.
+//!
+//! The positions keep the model's axes (z up); the scene's one node turns them into glTF's
+//! own frame, +Y up, with the matrix [`Z_UP_TO_Y_UP`]: a model point `(x, y, z)` is shown at
+//! `(x, z, −y)`, so the roof stands on the ground of any glTF viewer, seen from the front
+//! (model −y) with x to the right. A model that is not for fabrication says so in
+//! `asset.extras` (`{"for_fabrication": false, "warning": ..}`) and in the node's name.
 
+use crate::export::marking::{self, Marking};
 use crate::math::{Real, Vec3};
 use serde::Serialize;
+
+/// The node matrix (column-major, as glTF stores it) that turns the model's z-up coordinates
+/// into glTF's y-up frame: x stays, z becomes +Y and y becomes −Z (a quarter turn about x).
+pub const Z_UP_TO_Y_UP: [f32; 16] = [
+    1.0, 0.0, 0.0, 0.0, //
+    0.0, 0.0, -1.0, 0.0, //
+    0.0, 1.0, 0.0, 0.0, //
+    0.0, 0.0, 0.0, 1.0,
+];
 
 /// `glTF` in little-endian: the file's magic number.
 pub const MAGIC: u32 = 0x4654_6C67;
@@ -50,6 +66,8 @@ pub struct Part {
 pub struct Model {
     pub figures: Vec<Figure>,
     pub parts: Vec<Part>,
+    /// Whether the run's files are for fabrication (written into `asset.extras` when not).
+    pub marking: Marking,
 }
 
 #[derive(Serialize)]
@@ -192,7 +210,21 @@ pub fn glb(model: &Model) -> Vec<u8> {
         #[serde(flatten)]
         geometry: serde_json::Map<String, serde_json::Value>,
     }
-    let mut nodes = serde_json::json!([{"name": "model"}]);
+    let name = match model.marking {
+        Marking::ForFabrication => "model".to_string(),
+        Marking::NotForFabrication => format!("model {}", marking::NOT_FOR_FABRICATION),
+    };
+    let mut nodes = serde_json::json!([{"name": name, "matrix": Z_UP_TO_Y_UP}]);
+    let mut asset = serde_json::json!({
+        "version": "2.0",
+        "generator": concat!("panelize ", env!("CARGO_PKG_VERSION"))
+    });
+    if !model.marking.for_fabrication() {
+        asset["extras"] = serde_json::json!({
+            "for_fabrication": false,
+            "warning": marking::WARNING,
+        });
+    }
     let mut geometry = serde_json::Map::new();
     // glTF forbids empty primitives and accessors: an empty model is a node without a mesh.
     if n_vertices > 0 {
@@ -224,10 +256,7 @@ pub fn glb(model: &Model) -> Vec<u8> {
         );
     }
     let json = Gltf {
-        asset: serde_json::json!({
-            "version": "2.0",
-            "generator": concat!("panelize ", env!("CARGO_PKG_VERSION"))
-        }),
+        asset,
         scene: 0,
         scenes: serde_json::json!([{"nodes": [0]}]),
         nodes,
@@ -405,6 +434,7 @@ mod tests {
                     figures: vec![0.0],
                 },
             ],
+            ..Model::default()
         }
     }
 
@@ -477,6 +507,38 @@ mod tests {
         assert_eq!(extras["figures"][1]["min"], 0.5);
         // Deterministic.
         assert_eq!(bytes, glb(&m));
+    }
+
+    #[test]
+    fn node_turns_the_model_y_up_and_marks_it() {
+        let mut m = sample();
+        let r = read(&glb(&m));
+        let node = &r.json["nodes"][0];
+        assert_eq!(node["name"], "model");
+        assert!(r.json["asset"].get("extras").is_none());
+        let mat: Vec<f64> = node["matrix"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        // Column-major: the image of model z (third column) is glTF +Y, of model y is −Z.
+        let apply = |p: [f64; 3]| -> [f64; 3] {
+            std::array::from_fn(|row| (0..3).map(|c| mat[4 * c + row] * p[c]).sum::<f64>())
+        };
+        assert_eq!(apply([0.0, 0.0, 1.0]), [0.0, 1.0, 0.0]);
+        assert_eq!(apply([0.0, 1.0, 0.0]), [0.0, 0.0, -1.0]);
+        assert_eq!(apply([1.0, 0.0, 0.0]), [1.0, 0.0, 0.0]);
+        m.marking = Marking::NotForFabrication;
+        let r = read(&glb(&m));
+        assert_eq!(r.json["asset"]["extras"]["for_fabrication"], false);
+        assert_eq!(r.json["asset"]["extras"]["warning"], marking::WARNING);
+        assert!(
+            r.json["nodes"][0]["name"]
+                .as_str()
+                .unwrap()
+                .contains(marking::NOT_FOR_FABRICATION)
+        );
     }
 
     #[test]

@@ -348,10 +348,12 @@ impl Page {
             }
         }
         let total: Real = r.timings.total_s;
-        let job = if r.job.is_empty() {
+        // The name heads the page and its title: one line, like every file header.
+        let job = crate::export::marking::job_line(&r.job);
+        let job = if job.is_empty() {
             "unnamed job".to_string()
         } else {
-            r.job.clone()
+            job
         };
         Page {
             title: format!("{job} — {} report", r.model),

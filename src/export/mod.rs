@@ -9,6 +9,7 @@ pub mod gcode;
 pub mod glb;
 pub mod html;
 pub mod install;
+pub mod marking;
 pub mod nc1;
 pub mod obj;
 pub mod png;

@@ -7,6 +7,7 @@
 //! starts with two spaces, empty text fields included. Field meanings and the sign convention
 //! are in `docs/beams.md`.
 
+use crate::export::marking;
 use crate::fabricate::beams::BeamGroup;
 use crate::fabricate::{Beam, BeamLayout};
 use crate::math::Real;
@@ -87,12 +88,10 @@ impl Nc1Options {
     }
 }
 
-/// Comment written below `ST` when the run missed a tolerance.
-pub const NOT_FOR_FABRICATION_COMMENT: &str =
-    "** NOT FOR FABRICATION: tolerances missed, see report.html";
-
-/// Text written into the first free text field of every header when the run missed a tolerance.
-pub const NOT_FOR_FABRICATION_TEXT: &str = "NOT-FOR-FABRICATION";
+/// Text written into the first free text field of every header when the run is not for
+/// fabrication (one word: text fields hold no spaces); a comment below `ST` gives the
+/// warning in full ([`marking::WARNING`]).
+pub const NOT_FOR_FABRICATION_TEXT: &str = marking::TOKEN;
 
 /// File name of a beam's NC1 file: `<beam id>.nc1`.
 pub fn nc1_file_name(beam: &Beam) -> String {
@@ -205,7 +204,7 @@ fn piece_nc1(
     line("ST");
     line(&format!("** {}.nc1", piece.mark));
     if !for_fabrication {
-        line(NOT_FOR_FABRICATION_COMMENT);
+        line(&format!("** {}", marking::WARNING));
     }
     let profile = nc1_profile(s);
     let quantity = piece.quantity.to_string();
@@ -395,7 +394,7 @@ mod tests {
             ..Default::default()
         };
         let text = beam_nc1(&layout, &layout.beams[1], &opts, false).unwrap();
-        assert!(text.contains(NOT_FOR_FABRICATION_COMMENT));
+        assert!(text.contains(&format!("\n** {}\n", marking::WARNING)));
         let f = fields(&text);
         assert_eq!(&f[..4], ["P-2031", "D7", "2", "B-1"]);
         assert_eq!(f[21], NOT_FOR_FABRICATION_TEXT);

@@ -1,6 +1,7 @@
 //! OBJ writer: vertices with fixed precision so files are byte-identical for the same input.
 
 use crate::export::fmt;
+use crate::export::marking::header_text;
 use crate::mesh::PolyMesh;
 use std::io::Write;
 
@@ -15,12 +16,14 @@ pub struct ObjGroup<'a> {
     pub faces: &'a [usize],
 }
 
-/// Formats a mesh as OBJ text; `header` lines become comments. With `groups`, faces are written
-/// group by group under `g` statements, otherwise in mesh order (so face k is OBJ face k+1).
+/// Formats a mesh as OBJ text; `header` lines become comments, each kept to one line
+/// ([`header_text`]: a line break in a job name cannot start a statement). With `groups`,
+/// faces are written group by group under `g` statements, otherwise in mesh order (so face k
+/// is OBJ face k+1).
 pub fn mesh_to_obj(mesh: &PolyMesh, header: &[String], groups: Option<&[ObjGroup]>) -> String {
     let mut s: Vec<u8> = Vec::with_capacity(mesh.vertices.len() * 40 + mesh.faces.len() * 24);
     for h in header {
-        let _ = writeln!(s, "# {h}");
+        let _ = writeln!(s, "# {}", header_text(h, usize::MAX));
     }
     for v in &mesh.vertices {
         // As `{:.6}` would write each coordinate (see `export::fmt`).
@@ -80,8 +83,9 @@ mod tests {
             ],
             vec![vec![0, 1, 2, 3]],
         );
-        let text = mesh_to_obj(&m, &["panelize test".into()], None);
+        let text = mesh_to_obj(&m, &["panelize test\nv 1 2 3\r# x".into()], None);
         assert!(!text.contains("-0.000000"));
+        assert!(text.starts_with("# panelize test v 1 2 3 # x\nv "));
         let back = parse_obj(&text, std::path::Path::new("x.obj"))
             .unwrap()
             .mesh;

@@ -18,11 +18,10 @@
 //! write_strip_previews(&fab, 1600, &dir.join("previews")).unwrap();
 //! ```
 
-use crate::export::csv::NOT_FOR_FABRICATION as CSV_NOT_FOR_FABRICATION;
 use crate::export::dxf::{
-    DxfError, DxfOptions, LAYERS, Linetype, MIN_ID_HEIGHT, NOT_FOR_FABRICATION, Shape,
-    write_drawing,
+    DxfError, DxfOptions, LAYERS, Linetype, MIN_ID_HEIGHT, Shape, sheet_warning, write_drawing,
 };
+use crate::export::marking::Marking;
 use crate::export::png::{PngError, StripPreviewPart, strip_sheet_preview};
 use crate::export::stroke_font;
 use crate::fabricate::geometry::{point_in_polygon, point_segment_distance, segments_intersect};
@@ -61,9 +60,6 @@ const GAP_MM: Real = 6.0;
 const ORIGIN_MARK_FRACTION: Real = 0.03;
 /// Sheet-number text height as a multiple of the label height.
 const SHEET_TEXT_FACTOR: Real = 2.0;
-/// Warning text height as a fraction of the sheet height, and its largest share of the width.
-const WARNING_HEIGHT_FRACTION: Real = 0.05;
-const WARNING_WIDTH_SHARE: Real = 0.8;
 /// Space between the engraved ID and the label, as a fraction of the letter height.
 const LINE_GAP: Real = 0.5;
 /// Largest share of the local strip width one line of ID may take.
@@ -251,7 +247,7 @@ fn build_drawing(fab: &StripFabrication, options: &DxfOptions) -> Vec<Shape> {
             o + Vec2::new(w, h),
             o + Vec2::new(0.0, h),
         ];
-        items.push(line("SHEET", corners.clone(), true));
+        items.push(line("SHEET", corners, true));
         let arm = ORIGIN_MARK_FRACTION * w.min(h);
         items.push(line(
             "SHEET",
@@ -279,23 +275,7 @@ fn build_drawing(fab: &StripFabrication, options: &DxfOptions) -> Vec<Shape> {
             &title,
         ));
         if !options.for_fabrication {
-            items.push(line("SHEET", vec![corners[0], corners[2]], false));
-            items.push(line("SHEET", vec![corners[1], corners[3]], false));
-            let wh = (WARNING_HEIGHT_FRACTION * h)
-                .min(WARNING_WIDTH_SHARE * w / stroke_font::text_width(NOT_FOR_FABRICATION, 1.0));
-            let at = o + Vec2::new(0.5 * w, 0.5 * h)
-                - Vec2::new(
-                    0.5 * stroke_font::text_width(NOT_FOR_FABRICATION, wh),
-                    0.5 * wh,
-                );
-            items.push(text("SHEET", at, wh, 0.0, NOT_FOR_FABRICATION));
-            items.push(text(
-                "SHEET",
-                o + Vec2::new(0.0, h + (1.0 + 2.0 * LINE_GAP) * th),
-                th,
-                0.0,
-                NOT_FOR_FABRICATION,
-            ));
+            items.extend(sheet_warning(o, w, h, th));
         }
         for &i in &sheet.parts {
             let (Some(panel), Some(place), Some(piece)) = (
@@ -388,12 +368,7 @@ pub fn write_strips_dxf(
 /// of the folds of the rulings nearest to that bend line, signed as
 /// [`UnrolledStrip::fold_deg`]).
 pub fn strips_csv(fab: &StripFabrication, for_fabrication: bool) -> Vec<u8> {
-    let mut out = Vec::new();
-    if !for_fabrication {
-        out.extend_from_slice(CSV_NOT_FOR_FABRICATION.as_bytes());
-        out.push(b'\n');
-    }
-    let mut w = csv::Writer::from_writer(out);
+    let mut w = csv::Writer::from_writer(Vec::new());
     // Writing into a Vec cannot fail.
     let _ = w.write_record(STRIP_COLUMNS);
     let join = |v: Vec<String>| v.join(";");
@@ -444,7 +419,7 @@ pub fn strips_csv(fab: &StripFabrication, for_fabrication: bool) -> Vec<u8> {
             join(bend_deg),
         ]);
     }
-    w.into_inner().unwrap_or_default()
+    Marking::of(for_fabrication).csv(w.into_inner().unwrap_or_default())
 }
 
 /// A length (mm) or area (mm²) at shop precision: 0.01 mm (mm²).

@@ -161,7 +161,11 @@ pub fn mesh_model(
             })
         })
         .collect();
-    Model { figures, parts }
+    Model {
+        figures,
+        parts,
+        ..Model::default()
+    }
 }
 
 /// `model.glb`, and `model.js` when the GLB is at most [`MAX_INLINE_GLB_BYTES`].

@@ -179,15 +179,8 @@ pub(super) fn run_ruled(
     laps.lap("figures_s");
 
     progress.stage("writing outputs");
-    let marking = if report.for_fabrication {
-        "for fabrication"
-    } else {
-        "NOT FOR FABRICATION: see report.html"
-    };
-    let header = vec![
-        format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
-        marking.to_string(),
-    ];
+    let marking = export::marking::Marking::of(report.for_fabrication);
+    let header = export::marking::file_header(&report.job, marking);
     let names: Vec<String> = (0..strips).map(|k| format!("S-{k}")).collect();
     let faces: Vec<Vec<usize>> = (0..strips)
         .map(|k| (k * (row - 1)..(k + 1) * (row - 1)).collect())
@@ -255,7 +248,9 @@ pub(super) fn run_ruled(
     for m in &plan.moulds {
         files.push((
             format!("hotwire/{}.gcode", m.id),
-            export::gcode::mould_gcode(m, &profile).into_bytes(),
+            marking
+                .gcode(export::gcode::mould_gcode(m, &profile))
+                .into_bytes(),
         ));
         let name = format!("previews/{}-towers.png", m.id);
         let png = export::gcode::mould_preview(m, &profile).map_err(|e| output_error(&name, e))?;
@@ -264,11 +259,11 @@ pub(super) fn run_ruled(
     }
     files.push((
         "hotwire/rulings.csv".into(),
-        export::gcode::rulings_csv(&plan).into_bytes(),
+        marking.csv(export::gcode::rulings_csv(&plan).into_bytes()),
     ));
     files.push((
         "moulds.csv".into(),
-        export::gcode::moulds_csv(&plan).into_bytes(),
+        marking.csv(export::gcode::moulds_csv(&plan).into_bytes()),
     ));
     let per_mould = |f: fn(&crate::fabricate::hotwire::MouldPlan) -> Real| {
         Stats::of(&plan.moulds.iter().map(f).collect::<Vec<_>>())
@@ -291,7 +286,7 @@ pub(crate) fn headline(report: &Report) -> Option<String> {
     let r = report.ruled.as_ref()?;
     Some(format!(
         "job {}: {} ruled strips (at least {:.2} from the curvature) covering {:.1} % of the design surface, cut as {} foam moulds on the {} profile",
-        report.job,
+        crate::export::marking::job_line(&report.job),
         r.strips,
         r.lower_bound,
         100.0 * report.coverage,

@@ -330,15 +330,8 @@ pub(super) fn run_strips(
 
     laps.lap("figures_s");
     progress.stage("writing outputs");
-    let marking = if report.for_fabrication {
-        "for fabrication"
-    } else {
-        "NOT FOR FABRICATION: see report.html"
-    };
-    let header = vec![
-        format!("panelize {} job {}", env!("CARGO_PKG_VERSION"), report.job),
-        marking.to_string(),
-    ];
+    let marking = export::marking::Marking::of(report.for_fabrication);
+    let header = export::marking::file_header(&report.job, marking);
     let names: Vec<String> = (0..strips.strips()).map(|k| format!("S-{k}")).collect();
     let groups: Vec<export::obj::ObjGroup> = names
         .iter()
@@ -630,7 +623,7 @@ pub(crate) fn headline(report: &Report) -> Option<String> {
     let strips = report.levels.last().map_or(0, |l| l.faces);
     Some(format!(
         "job {}: {strips} strips covering {:.1} % of the design surface, cut into {} pieces on {} sheets (utilisation {:.1} %)",
-        report.job,
+        crate::export::marking::job_line(&report.job),
         100.0 * report.coverage,
         report.panels.len(),
         report.sheets.len(),

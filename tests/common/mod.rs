@@ -678,3 +678,247 @@ pub fn grid_obj(
     }
     std::fs::write(path, s).unwrap();
 }
+
+/// Reads DXF files with ezdxf (one Python process for all): per file, in order, its audit
+/// errors and fixes, version, `$INSUNITS`, `$MEASUREMENT`, layer names, and the layer, type
+/// and text of every model-space entity. `None` only when Python 3 is missing.
+pub fn ezdxf_read_all(paths: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
+    const SCRIPT: &str = r#"
+import json, sys
+import ezdxf
+out = []
+for path in sys.argv[1:]:
+    doc = ezdxf.readfile(path)
+    a = doc.audit()
+    ents = [{"layer": e.dxf.layer, "type": e.dxftype(),
+             "text": e.dxf.text if e.dxftype() == "TEXT" else None} for e in doc.modelspace()]
+    out.append({"path": path, "errors": [str(e.message) for e in a.errors],
+                "fixes": [str(e.message) for e in a.fixes], "version": doc.dxfversion,
+                "insunits": doc.header.get("$INSUNITS", None),
+                "measurement": doc.header.get("$MEASUREMENT", None),
+                "layers": [l.dxf.name for l in doc.layers], "entities": ents})
+print(json.dumps(out))
+"#;
+    if paths.is_empty() {
+        return Some(Vec::new());
+    }
+    let out = python_with(&["ezdxf"])?
+        .args(["-c", SCRIPT])
+        .args(paths)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "ezdxf could not read {paths:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_slice(&out.stdout).expect("the ezdxf script prints JSON"))
+}
+
+/// Every file under `dir` whose name ends with `.ext`, sorted.
+pub fn files_with_ext(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                todo.push(p);
+            } else if p.extension().is_some_and(|x| x == ext) {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// A `node` command whose `require` finds `packages` (npm names): installed with npm under
+/// `target/test-node` on first use (under a file lock, shared by the test binaries), run with
+/// that folder as the working directory. `None`, with a message, when node or npm is missing.
+pub fn node_with(packages: &[&str]) -> Option<Command> {
+    for tool in ["node", "npm"] {
+        if Command::new(tool).arg("--version").output().is_err() {
+            eprintln!(
+                "SKIPPED: {tool} is not installed, so the check that needs {packages:?} does not run"
+            );
+            return None;
+        }
+    }
+    let base = target_dir().join("test-node");
+    std::fs::create_dir_all(&base).expect("create target/test-node");
+    let lock = std::fs::File::create(base.join("lock")).expect("create the lock file");
+    lock.lock().expect("lock target/test-node");
+    let missing: Vec<&str> = packages
+        .iter()
+        .copied()
+        .filter(|p| {
+            !base
+                .join("node_modules")
+                .join(p)
+                .join("package.json")
+                .is_file()
+        })
+        .collect();
+    if !missing.is_empty() {
+        let out = Command::new("npm")
+            .args(["install", "--no-save", "--no-package-lock", "--prefix"])
+            .arg(&base)
+            .args(&missing)
+            .output()
+            .expect("npm runs");
+        assert!(
+            out.status.success(),
+            "npm install {missing:?} for the tests failed:\n{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    drop(lock);
+    let mut c = Command::new("node");
+    c.current_dir(&base);
+    Some(c)
+}
+
+/// Validates glTF files with the Khronos glTF validator (npm `gltf-validator`): per file, in
+/// order, its report's issue counts and the error messages. `None` when node is missing.
+pub fn gltf_validate(paths: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
+    const SCRIPT: &str = r#"
+const validator = require("gltf-validator");
+const fs = require("fs");
+(async () => {
+  const out = [];
+  for (const path of process.argv.slice(1)) {
+    const r = await validator.validateBytes(new Uint8Array(fs.readFileSync(path)));
+    out.push({ path, errors: r.issues.numErrors, warnings: r.issues.numWarnings,
+      messages: r.issues.messages.filter((m) => m.severity === 0)
+        .map((m) => m.code + " " + m.message + " " + (m.pointer || "")) });
+  }
+  console.log(JSON.stringify(out));
+})().catch((e) => { console.error(e); process.exit(1); });
+"#;
+    let out = node_with(&["gltf-validator"])?
+        .args(["-e", SCRIPT])
+        .args(paths)
+        .output()
+        .expect("node runs");
+    assert!(
+        out.status.success(),
+        "the glTF validator failed on {paths:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_slice(&out.stdout).expect("the validator script prints JSON"))
+}
+
+/// A GLB file read back: its JSON chunk and its BIN chunk.
+pub fn read_glb(path: &Path) -> (serde_json::Value, Vec<u8>) {
+    let b = std::fs::read(path).unwrap();
+    let u32_at = |at: usize| u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) as usize;
+    assert_eq!(&b[0..4], b"glTF", "{}: not a GLB", path.display());
+    assert_eq!(u32_at(8), b.len(), "{}: header length", path.display());
+    let json_len = u32_at(12);
+    let json = serde_json::from_slice(&b[20..20 + json_len]).unwrap();
+    let at = 20 + json_len;
+    let bin = if at < b.len() {
+        b[at + 8..at + 8 + u32_at(at)].to_vec()
+    } else {
+        Vec::new()
+    };
+    (json, bin)
+}
+
+/// The positions of every mesh of a GLB's default scene in the glTF frame, node transforms
+/// applied (`matrix`, or translation, rotation and scale, down the node tree), as a glTF
+/// viewer places them.
+pub fn glb_world_positions(path: &Path) -> Vec<[f64; 3]> {
+    let (json, bin) = read_glb(path);
+    type M = [[f64; 4]; 4];
+    let mul = |a: &M, b: &M| -> M {
+        std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|k| a[i][k] * b[k][j]).sum()))
+    };
+    let local = |node: &serde_json::Value| -> M {
+        let num = |v: &serde_json::Value| v.as_f64().unwrap();
+        if let Some(m) = node["matrix"].as_array() {
+            // Column-major.
+            return std::array::from_fn(|i| std::array::from_fn(|j| num(&m[4 * j + i])));
+        }
+        let t: Vec<f64> = node["translation"]
+            .as_array()
+            .map_or(vec![0.0; 3], |a| a.iter().map(num).collect());
+        let q: Vec<f64> = node["rotation"]
+            .as_array()
+            .map_or(vec![0.0, 0.0, 0.0, 1.0], |a| a.iter().map(num).collect());
+        let s: Vec<f64> = node["scale"]
+            .as_array()
+            .map_or(vec![1.0; 3], |a| a.iter().map(num).collect());
+        let (x, y, z, w) = (q[0], q[1], q[2], q[3]);
+        let r = [
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - z * w),
+                2.0 * (x * z + y * w),
+            ],
+            [
+                2.0 * (x * y + z * w),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - x * w),
+            ],
+            [
+                2.0 * (x * z - y * w),
+                2.0 * (y * z + x * w),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
+        ];
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| match (i, j) {
+                (3, 3) => 1.0,
+                (3, _) => 0.0,
+                (_, 3) => t[i],
+                _ => r[i][j] * s[j],
+            })
+        })
+    };
+    let floats = |a: usize| -> Vec<f32> {
+        let acc = &json["accessors"][a];
+        let view = &json["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
+        let off = view["byteOffset"].as_u64().unwrap_or(0) as usize
+            + acc["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let n = acc["count"].as_u64().unwrap() as usize * 3;
+        bin[off..off + 4 * n]
+            .chunks(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    };
+    let identity: M = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(i == j)));
+    let scene = json["scene"].as_u64().unwrap_or(0) as usize;
+    let mut todo: Vec<(usize, M)> = json["scenes"][scene]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| (n.as_u64().unwrap() as usize, identity))
+        .collect();
+    let mut out = Vec::new();
+    while let Some((k, parent)) = todo.pop() {
+        let node = &json["nodes"][k];
+        let world = mul(&parent, &local(node));
+        for c in node["children"].as_array().into_iter().flatten() {
+            todo.push((c.as_u64().unwrap() as usize, world));
+        }
+        let Some(mesh) = node["mesh"].as_u64() else {
+            continue;
+        };
+        for prim in json["meshes"][mesh as usize]["primitives"]
+            .as_array()
+            .unwrap()
+        {
+            let p = floats(prim["attributes"]["POSITION"].as_u64().unwrap() as usize);
+            for v in p.chunks(3) {
+                let v = [f64::from(v[0]), f64::from(v[1]), f64::from(v[2]), 1.0];
+                out.push(std::array::from_fn(|i| {
+                    (0..4).map(|k| world[i][k] * v[k]).sum()
+                }));
+            }
+        }
+    }
+    out
+}
