@@ -126,6 +126,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             statistic: "max".into(),
             value: 3.2e-4,
             tolerance: 1e-5,
+            detail: None,
         });
     }
     r.levels.push(Level {

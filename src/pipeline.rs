@@ -198,6 +198,7 @@ fn add_fit_figure(report: &mut Report, f: &FitSummary) {
             statistic: "max".into(),
             value: stats.max,
             tolerance: f.tolerance,
+            detail: None,
         });
     }
 }
@@ -794,14 +795,14 @@ fn run_mesh(
     let (layout, unfit) =
         match fabricate::nesting::layout_panels_with_ids(&mesh, ids.clone(), &job.fabrication) {
             Ok(layout) => (layout, unfit::Unfit::default()),
-            // The input faces were valid, so a folded panel, or one too small for the joint, is
-            // the optimisation's doing: an outcome reported like a missed tolerance.
+            // The input faces were valid, so a folded panel, one too small for the joint or one
+            // larger than the sheet is an outcome of the design with its fabrication settings,
+            // for every kind: reported like a missed tolerance (`pipeline::unfit`).
             Err(
                 fabricate::FabricationError::SelfIntersecting { .. }
-                | fabricate::FabricationError::InsetCollapsed { .. },
-            ) if kind.optimises_shape() => {
-                unfit::layout_despite(&mesh, ids, &job.fabrication).map_err(Error::Fabrication)?
-            }
+                | fabricate::FabricationError::InsetCollapsed { .. }
+                | fabricate::FabricationError::PartTooLarge { .. },
+            ) => unfit::layout_despite(&mesh, ids, &job.fabrication).map_err(Error::Fabrication)?,
             Err(e) => return Err(Error::Fabrication(e)),
         };
     let structure = if job.beams.is_some() || kind.always_beams() {
@@ -846,21 +847,32 @@ fn run_mesh(
     if let Some(fit) = design.surface.fitted() {
         add_fit_figure(&mut report, fit.summary());
     }
-    // Coverage is checked by default where boundary panels are trimmed: layouts generated on a
-    // built-in surface or on a design mesh's fit (a height field with a rectangular plan, or
-    // a parametrisation). A designer's layout (`model.init`, a quad design mesh) is kept as
-    // drawn, so its coverage is only reported.
-    let generated = kind.trims_boundary()
-        && job.model.init.is_none()
-        && (design.mesh.is_none() || report.trim.is_some());
-    check_tolerances(job, generated, &mut report);
+    // Coverage is checked by default for every generated layout, on a built-in surface or a
+    // design mesh, trimmed or not, whatever the kind; a designer's own layout (`model.init`,
+    // or a design mesh that is its own layout) is kept as drawn: checked only when the job
+    // sets `tolerances.coverage`, else a warning below `OWN_LAYOUT_COVERAGE_WARNING`.
+    let own_layout = job.model.init.is_some()
+        || design
+            .mesh
+            .as_ref()
+            .is_some_and(|m| !model::kind::declared(job.model.kind).fits_design_mesh(m));
+    check_tolerances(job, !own_layout, &mut report);
+    name_bare_regions(job, own_layout, &mesh, &surface_mesh, &mut report);
+    if let Some(st) = &structure {
+        report.misses.extend(st.misses.iter().cloned());
+        report.warnings.extend(st.warnings.iter().cloned());
+    }
     report.notes.extend(refine_notes);
     if !unfit.is_empty() {
         let ids: Vec<String> = layout.panels.iter().map(|p| p.id.clone()).collect();
-        let gap = job.fabrication.joint_gap();
+        let faces = mesh.faces.len();
+        let st = &job.fabrication;
         report
             .warnings
-            .extend(unfit.warnings(&ids, mesh.faces.len(), gap));
+            .extend(unfit.warnings(&ids, faces, st, kind.optimises_shape()));
+        report.misses.extend(unfit.misses(&ids, faces, st));
+    }
+    if !report.misses.is_empty() {
         report.ok = false;
         report.for_fabrication = false;
     }
@@ -1033,6 +1045,10 @@ struct Structure {
     webs: Option<PanelLayout>,
     figures: BTreeMap<String, Stats>,
     summary: StructureSummary,
+    /// What the structure could not make (web plates larger than their stock), as misses.
+    misses: Vec<Miss>,
+    /// The same for people, with what to do.
+    warnings: Vec<String>,
 }
 
 /// Beam twist in degrees over the beams between interior nodes and over those touching the
@@ -1112,6 +1128,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
     let clash_tolerance = clash_tolerance.unwrap_or(fabricate::clash::CLASH_TOLERANCE_MM);
     notes.extend(fabricate::clash::clash_note(&beams, clash_tolerance));
     let (mut offset, mut curvature, mut webs) = (None, None, None);
+    let (mut misses, mut warnings) = (Vec::new(), Vec::new());
     if conical {
         let d = job.model.offset_mm();
         let off = fabricate::axes::offset_mesh(mesh, &axes, d)
@@ -1136,8 +1153,40 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
             sheet_height: settings.web_sheet_height,
             ..job.fabrication.clone()
         };
-        let nested = fabricate::nest_panels(plates, &stock)?;
+        // A plate larger than its stock is an outcome like a panel larger than the sheet.
+        let (nested, oversize) = fabricate::nesting::nest_panels_oversize(plates, &stock)?;
         fabricate::verify_layout(&nested)?;
+        if let Some(largest) = oversize.first() {
+            let (w, h) = unfit::sheet_needed(&oversize, &stock);
+            let ids: Vec<&str> = oversize
+                .iter()
+                .map(|o| nested.panels[o.panel].id.as_str())
+                .collect();
+            let detail = format!(
+                "{} of {} web plates ({}) fit no plate of beams.web_sheet_width × \
+                 web_sheet_height = {} × {}; the largest, {}, needs {:.1} × {:.1}: give \
+                 beams.web_sheet_width ≥ {w:.0} and beams.web_sheet_height ≥ {h:.0}",
+                oversize.len(),
+                nested.panels.len(),
+                ids[..ids.len().min(5)].join(", "),
+                stock.sheet_width,
+                stock.sheet_height,
+                ids[0],
+                largest.width,
+                largest.height,
+            );
+            warnings.push(format!(
+                "{detail}; each is drawn alone in beam-webs.dxf on a plate of its own size, \
+                 which is not the stock"
+            ));
+            misses.push(Miss {
+                figure: "web_plates_too_large_for_sheet".into(),
+                statistic: "count".into(),
+                value: oversize.len() as Real,
+                tolerance: 0.0,
+                detail: Some(detail),
+            });
+        }
         offset = Some(off);
         curvature = Some(curv);
         webs = Some(nested);
@@ -1175,6 +1224,8 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
         webs,
         figures,
         summary,
+        misses,
+        warnings,
     })
 }
 
@@ -1197,8 +1248,8 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
         |key| kind.default_tolerance(key),
         |figure| kind.reports(figure, job),
     );
-    // Coverage: a least value. Generated pq and conical layouts are trimmed to the
-    // boundary, so they must cover it; a designer's layout and a gridshell only when asked.
+    // Coverage: a least value. A generated layout must cover the design surface; a
+    // designer's own layout only when asked.
     if let Some(least) = t.coverage.or(generated.then_some(COVERAGE_DEFAULT)) {
         report.tolerances.insert("coverage".into(), least);
         if report.coverage.is_nan() || report.coverage < least {
@@ -1207,6 +1258,7 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
                 statistic: "min".into(),
                 value: report.coverage,
                 tolerance: least,
+                detail: None,
             });
         }
     }
@@ -1253,6 +1305,7 @@ fn check_figures(
                     statistic: statistic.as_str().into(),
                     value,
                     tolerance,
+                    detail: None,
                 });
             }
         }
@@ -1276,10 +1329,109 @@ fn finish_checks(report: &mut Report, checked: &mut std::collections::BTreeSet<&
     report.for_fabrication = report.ok;
 }
 
-/// Least coverage of a generated `pq` layout when the job sets none: trimmed boundary
-/// panels leave only the slivers below `model.min_panel_fraction` and the chord-versus-arc
+/// Least coverage of a generated layout when the job sets none: trimmed boundary panels
+/// leave only the slivers below `model.min_panel_fraction` and the chord-versus-arc
 /// difference of the panels bare.
 const COVERAGE_DEFAULT: Real = 0.995;
+
+/// Coverage below which a designer's own layout, unchecked unless the job sets
+/// `tolerances.coverage`, gets a warning naming the bare regions.
+pub const OWN_LAYOUT_COVERAGE_WARNING: Real = 0.99;
+
+/// Bare regions named one by one in a warning; the rest are counted.
+const BARE_REGIONS_NAMED: usize = 5;
+
+/// Where the model leaves the design surface bare, when its coverage is below the tolerance
+/// checked (the miss's detail and a warning) or, for a designer's own layout the job sets no
+/// tolerance for, below [`OWN_LAYOUT_COVERAGE_WARNING`] (a warning): each region's area,
+/// centroid and bounding box in the job's unit (`surface.unit`), largest first.
+fn name_bare_regions(
+    job: &Job,
+    own_layout: bool,
+    mesh: &PolyMesh,
+    surface_mesh: &PolyMesh,
+    report: &mut Report,
+) {
+    let least = match report.tolerances.get("coverage") {
+        Some(&t) => t,
+        None if own_layout => OWN_LAYOUT_COVERAGE_WARNING,
+        None => return,
+    };
+    if report.coverage >= least {
+        return;
+    }
+    let regions = match MeshSurface::new(mesh) {
+        Ok(model) => quality::bare_regions(surface_mesh, &model),
+        Err(_) => Vec::new(),
+    };
+    let unit = job.surface.unit;
+    let (name, per_mm) = (format!("{unit:?}").to_lowercase(), 1.0 / unit.to_mm());
+    let total: Real = regions.iter().map(|r| r.area).sum();
+    let surface_area = surface_mesh.area();
+    let at = |p: &Vec3| {
+        let p = p * per_mm;
+        format!("({:.2}, {:.2}, {:.2})", p.x, p.y, p.z)
+    };
+    let named: Vec<String> = regions
+        .iter()
+        .take(BARE_REGIONS_NAMED)
+        .map(|r| {
+            let (lo, hi) = (r.min * per_mm, r.max * per_mm);
+            format!(
+                "{:.2} {name}² around {} {name} (x {:.2} to {:.2}, y {:.2} to {:.2}, z {:.2} to {:.2})",
+                r.area * per_mm * per_mm,
+                at(&r.centroid),
+                lo.x,
+                hi.x,
+                lo.y,
+                hi.y,
+                lo.z,
+                hi.z
+            )
+        })
+        .collect();
+    let whom = if own_layout {
+        "the designer's layout"
+    } else {
+        "the generated layout"
+    };
+    let mut regions_text = if regions.is_empty() {
+        "no bare region was found beyond the model's edge (the model's area is smaller than the \
+         surface's where its panels span folds or wrinkles of the surface)"
+            .to_string()
+    } else {
+        format!(
+            "{} bare region(s), {:.2} {name}² in all ({:.1} % of the surface), largest first: {}",
+            regions.len(),
+            total * per_mm * per_mm,
+            100.0 * total / surface_area.max(Real::MIN_POSITIVE),
+            named.join("; ")
+        )
+    };
+    if regions.len() > BARE_REGIONS_NAMED {
+        let _ = write!(
+            regions_text,
+            "; and {} smaller",
+            regions.len() - BARE_REGIONS_NAMED
+        );
+    }
+    let what_to_do = if own_layout {
+        "extend the layout over them (or set tolerances.coverage to check it)"
+    } else {
+        "give a smaller model.panel_size, another model.layout, or a lower tolerances.coverage \
+         if the design leaves them open"
+    };
+    let missed = report.misses.iter_mut().find(|m| m.figure == "coverage");
+    if let Some(m) = missed {
+        m.detail = Some(regions_text.clone());
+    }
+    report.warnings.push(format!(
+        "{whom} covers {:.1} % of the design surface (below {:.1} %): {regions_text}; \
+         {what_to_do}",
+        100.0 * report.coverage,
+        100.0 * least
+    ));
+}
 
 fn fill_fabrication(report: &mut Report, layout: &PanelLayout) {
     report.sheets = layout.sheet_summaries();
@@ -2041,6 +2193,11 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
         let _ = writeln!(s, "all tolerances met; outputs in {}", out_dir.display());
     } else {
         for m in &report.misses {
+            if m.statistic == "count" {
+                let detail = m.detail.as_deref().unwrap_or("none may be");
+                let _ = writeln!(s, "MISSED {}: {detail}", m.figure);
+                continue;
+            }
             let (op, factor) = if m.statistic == "min" {
                 ("<", m.tolerance / m.value)
             } else {
@@ -2048,11 +2205,15 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
             };
             let _ = writeln!(
                 s,
-                "MISSED {} {} = {} {op} tolerance {} ({factor:.1}x)",
+                "MISSED {} {} = {} {op} tolerance {} ({factor:.1}x){}",
                 m.statistic,
                 m.figure,
                 figure_value(&m.figure, m.value),
                 figure_value(&m.figure, m.tolerance),
+                m.detail
+                    .as_deref()
+                    .map(|d| format!(": {d}"))
+                    .unwrap_or_default()
             );
         }
         if let Some(d) = &report.diagnosis {

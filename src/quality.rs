@@ -278,6 +278,111 @@ pub fn mesh_figures(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> Vec<(&'st
     out
 }
 
+/// A connected part of a design surface that a model leaves bare.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BareRegion {
+    /// Its area (the design surface's faces whose centre the model does not cover).
+    pub area: Real,
+    /// Area centroid.
+    pub centroid: Vec3,
+    /// Bounding box: least corner.
+    pub min: Vec3,
+    /// Bounding box: largest corner.
+    pub max: Vec3,
+}
+
+/// The regions of `surface` (a tessellation of the design surface) that `model` leaves bare,
+/// largest first. A face of `surface` is bare when the point of `model` closest to its centre
+/// lies on the model's boundary and is not the centre itself: the centre is beyond the
+/// model's edge, not under or over a panel. Bare faces sharing a vertex form one region.
+pub fn bare_regions(surface: &PolyMesh, model: &dyn Surface) -> Vec<BareRegion> {
+    let eps = 1e-9 * model.bbox().diagonal().max(surface.bbox().diagonal());
+    let centres: Vec<Vec3> = (0..surface.faces.len())
+        .map(|f| {
+            let p = surface.face_points(f);
+            p.iter().sum::<Vec3>() / p.len().max(1) as Real
+        })
+        .collect();
+    let bare_at = |c: &Vec3| {
+        let foot = model.closest_point(c).point;
+        (foot - c).norm() > 1e3 * eps
+            && model
+                .closest_boundary_point(c)
+                .is_some_and(|b| (b - foot).norm() <= 1e3 * eps)
+    };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let chunk = centres.len().div_ceil(threads).max(1);
+    let bare: Vec<bool> = std::thread::scope(|scope| {
+        let parts: Vec<_> = centres
+            .chunks(chunk)
+            .map(|part| scope.spawn(move || part.iter().map(bare_at).collect::<Vec<bool>>()))
+            .collect();
+        parts
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    // Union-find over the bare faces, joined through shared vertices.
+    let mut parent: Vec<usize> = (0..surface.faces.len()).collect();
+    fn root(parent: &mut [usize], mut f: usize) -> usize {
+        while parent[f] != f {
+            parent[f] = parent[parent[f]];
+            f = parent[f];
+        }
+        f
+    }
+    let mut owner: Vec<Option<usize>> = vec![None; surface.vertices.len()];
+    for (f, face) in surface.faces.iter().enumerate() {
+        if !bare[f] {
+            continue;
+        }
+        for &v in face {
+            match owner.get(v).copied().flatten() {
+                Some(g) => {
+                    let (a, b) = (root(&mut parent, f), root(&mut parent, g));
+                    parent[a.max(b)] = a.min(b);
+                }
+                None => {
+                    if let Some(o) = owner.get_mut(v) {
+                        *o = Some(f);
+                    }
+                }
+            }
+        }
+    }
+    let mut regions: std::collections::BTreeMap<usize, BareRegion> = Default::default();
+    for f in (0..surface.faces.len()).filter(|&f| bare[f]) {
+        let r = root(&mut parent, f);
+        let pts = surface.face_points(f);
+        let area = crate::mesh::vector_area(&pts).norm();
+        let e = regions.entry(r).or_insert(BareRegion {
+            area: 0.0,
+            centroid: Vec3::zeros(),
+            min: Vec3::repeat(Real::INFINITY),
+            max: Vec3::repeat(Real::NEG_INFINITY),
+        });
+        e.area += area;
+        e.centroid += centres[f] * area;
+        for p in &pts {
+            e.min = e.min.inf(p);
+            e.max = e.max.sup(p);
+        }
+    }
+    let mut out: Vec<BareRegion> = regions
+        .into_values()
+        .map(|mut r| {
+            if r.area > 0.0 {
+                r.centroid /= r.area;
+            } else {
+                r.centroid = 0.5 * (r.min + r.max);
+            }
+            r
+        })
+        .collect();
+    out.sort_by(|a, b| b.area.total_cmp(&a.area));
+    out
+}
+
 /// Which statistic of a figure a tolerance bounds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Statistic {

@@ -6,17 +6,22 @@ use crate::solver::IterationRecord;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// A figure that missed its tolerance.
+/// A figure that missed its tolerance, or parts the result could not make.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Miss {
-    /// Figure name (e.g. `planarity`).
+    /// Figure name (e.g. `planarity`; for parts that could not be made, what they are, e.g.
+    /// `parts_too_large_for_sheet`).
     pub figure: String,
-    /// Which statistic was checked (`max` or `mean`).
+    /// Which statistic was checked (`max`, `mean`, `min` for a least value, `count` for parts
+    /// that could not be made: none may be).
     pub statistic: String,
     /// Measured value.
     pub value: Real,
     /// Required value.
     pub tolerance: Real,
+    /// Which parts or regions, and the job keys that change it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detail: Option<String>,
 }
 
 /// One optimisation level (coarse-to-fine).

@@ -1107,6 +1107,7 @@ mod tests {
                 statistic: "max".into(),
                 value: 3.2e-4,
                 tolerance: 1e-5,
+                detail: None,
             });
         }
         r.levels.push(Level {

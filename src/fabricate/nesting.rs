@@ -610,6 +610,135 @@ fn make_units(panels: &[Panel], gap: Real) -> Vec<Unit> {
     units
 }
 
+/// A part that fits no empty sheet in any orientation, and the rectangle it needs (its
+/// smallest bounding rectangle, long side first).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Oversize {
+    /// Index of the part.
+    pub panel: usize,
+    /// Long side of the rectangle the part needs.
+    pub width: Real,
+    /// Short side.
+    pub height: Real,
+}
+
+/// The smallest bounding rectangle of a cut outline, long side first.
+fn needed_size(cut: &[Vec2]) -> (Real, Real) {
+    let polys = [cut.to_vec()];
+    let hull = geometry::convex_hull(cut);
+    let (lo, hi) = oriented(&polys, geometry::min_area_rect_angle(&hull));
+    let (a, b) = (hi.x - lo.x, hi.y - lo.y);
+    (a.max(b), a.min(b))
+}
+
+/// The parts of `panels` that fit no empty sheet of `settings` in any orientation, largest
+/// first (by the area of the rectangle each needs; ties by part order).
+pub fn oversize_parts(panels: &[Panel], settings: &FabricationSettings) -> Vec<Oversize> {
+    let (uw, uh) = (
+        settings.sheet_width - 2.0 * settings.margin,
+        settings.sheet_height - 2.0 * settings.margin,
+    );
+    let mut out: Vec<Oversize> = (0..panels.len())
+        .filter(|&i| orient_fit(&single_unit(panels, i), uw, uh).is_none())
+        .map(|i| {
+            let (width, height) = needed_size(&panels[i].cut);
+            Oversize {
+                panel: i,
+                width,
+                height,
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| {
+        (b.width * b.height)
+            .total_cmp(&(a.width * a.height))
+            .then(a.panel.cmp(&b.panel))
+    });
+    out
+}
+
+/// [`nest_panels`] that is not stopped by parts too large for the sheet: the parts that fit
+/// are nested as usual, and each one that fits no sheet ([`oversize_parts`]) is drawn alone
+/// after them on a sheet of the size it needs (its rectangle plus the margin), so the whole
+/// layout can still be drawn and reported, not for fabrication. Returns the layout and the
+/// oversize parts, largest first (empty: the layout is [`nest_panels`]'s).
+pub fn nest_panels_oversize(
+    panels: Vec<Panel>,
+    settings: &FabricationSettings,
+) -> Result<(PanelLayout, Vec<Oversize>), FabricationError> {
+    settings.validate()?;
+    let over = oversize_parts(&panels, settings);
+    if over.is_empty() {
+        return Ok((nest_panels(panels, settings)?, over));
+    }
+    let mut too_large = vec![false; panels.len()];
+    for o in &over {
+        too_large[o.panel] = true;
+    }
+    let fitting: Vec<usize> = (0..panels.len()).filter(|&i| !too_large[i]).collect();
+    let mut placements: Vec<Option<Placement>> = vec![None; panels.len()];
+    let mut sheets = Vec::new();
+    if !fitting.is_empty() {
+        let subset = fitting.iter().map(|&i| panels[i].clone()).collect();
+        let nested = nest_panels(subset, settings)?;
+        for p in nested.placements {
+            let panel = fitting[p.panel];
+            placements[panel] = Some(Placement { panel, ..p });
+        }
+        sheets = nested.sheets;
+        for sheet in &mut sheets {
+            sheet.parts.iter_mut().for_each(|i| *i = fitting[*i]);
+        }
+    }
+    let m = settings.margin;
+    // In part order after the nested sheets, each turned to its smallest rectangle.
+    let mut alone: Vec<&Oversize> = over.iter().collect();
+    alone.sort_by_key(|o| o.panel);
+    for o in alone {
+        let cut = &panels[o.panel].cut;
+        let hull = geometry::convex_hull(cut);
+        let mut rotation = geometry::min_area_rect_angle(&hull);
+        let polys = [cut.clone()];
+        let (lo, hi) = oriented(&polys, rotation);
+        if hi.x - lo.x < hi.y - lo.y {
+            rotation += FRAC_PI_2;
+        }
+        let (lo, hi) = oriented(&polys, rotation);
+        let origin = sheets.last().map_or(Vec2::zeros(), |s: &Sheet| {
+            Vec2::new(s.origin.x + s.width + settings.sheet_gap, 0.0)
+        });
+        let (width, height) = (hi.x - lo.x + 2.0 * m, hi.y - lo.y + 2.0 * m);
+        let translation = origin + Vec2::repeat(m) - lo;
+        let area = panels[o.panel].area;
+        sheets.push(Sheet {
+            number: sheets.len() + 1,
+            origin,
+            width,
+            height,
+            parts: vec![o.panel],
+            part_area: area,
+            utilisation: area / (width * height),
+        });
+        placements[o.panel] = Some(Placement {
+            panel: o.panel,
+            sheet: sheets.len(),
+            rotation,
+            translation,
+            outline: cut
+                .iter()
+                .map(|c| rotate(c, rotation) + translation)
+                .collect(),
+        });
+    }
+    let layout = PanelLayout {
+        panels,
+        placements: placements.into_iter().flatten().collect(),
+        sheets,
+        settings: settings.clone(),
+    };
+    Ok((layout, over))
+}
+
 /// Nests already flattened panels (see [`layout_panels`]). Deterministic: triangles of
 /// similar size are paired into near-parallelograms, units go onto shelves first-fit by
 /// decreasing height (ties by panel order), a pair that no shelf holds may fill the ends of
@@ -1201,22 +1330,22 @@ fn nest_in_shelves(
                 }
             }
             None => {
-                let panel = &panels[units[k].members[0].0];
-                let (lo, hi) = oriented(&units[k].polys, 0.0);
-                let r = geometry::min_area_rect_angle(&panel.cut);
-                let (rlo, rhi) = oriented(&units[k].polys, r);
-                let (w, h) = if (rhi - rlo).x * (rhi - rlo).y < (hi - lo).x * (hi - lo).y {
-                    (
-                        (rhi - rlo).x.max((rhi - rlo).y),
-                        (rhi - rlo).x.min((rhi - rlo).y),
-                    )
-                } else {
-                    ((hi - lo).x.max((hi - lo).y), (hi - lo).x.min((hi - lo).y))
-                };
+                // Named: the largest of the parts that fit no sheet, not merely the first.
+                let over = oversize_parts(&panels, settings);
+                let largest = over.first().cloned().unwrap_or_else(|| {
+                    let i = units[k].members[0].0;
+                    let (width, height) = needed_size(&panels[i].cut);
+                    Oversize {
+                        panel: i,
+                        width,
+                        height,
+                    }
+                });
                 return Err(FabricationError::PartTooLarge {
-                    id: panel.id.clone(),
-                    width: w,
-                    height: h,
+                    id: panels[largest.panel].id.clone(),
+                    width: largest.width,
+                    height: largest.height,
+                    count: over.len().max(1),
                     sheet_width: sw,
                     sheet_height: sh,
                     margin: m,

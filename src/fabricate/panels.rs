@@ -172,14 +172,17 @@ pub enum FabricationError {
         "panel {id} (face {face}) collapses when its edges are moved in by half the joint gap ({gap} / 2)"
     )]
     InsetCollapsed { id: String, face: usize, gap: Real },
-    /// The part does not fit an empty sheet in any orientation.
+    /// Parts do not fit an empty sheet in any orientation: the largest of them, and how many.
     #[error(
-        "panel {id} needs {width:.1} × {height:.1} but the sheet {sheet_width} × {sheet_height} with margin {margin} leaves {usable_width:.1} × {usable_height:.1}"
+        "{count} part(s) fit no sheet; the largest, {id}, needs {width:.1} × {height:.1} but the sheet {sheet_width} × {sheet_height} with margin {margin} leaves {usable_width:.1} × {usable_height:.1}: give sheet_width ≥ {:.0} and sheet_height ≥ {:.0}",
+        (width + 2.0 * margin).max(*sheet_width).ceil(),
+        (height + 2.0 * margin).max(*sheet_height).ceil()
     )]
     PartTooLarge {
         id: String,
         width: Real,
         height: Real,
+        count: usize,
         sheet_width: Real,
         sheet_height: Real,
         margin: Real,

@@ -127,14 +127,16 @@ fn initial_strips(
 /// The strips unrolled, certified, split and nested (`fabricate::unroll`): each strip's two
 /// boundary polylines, sampled at the same parameters (ruling `s` joins point `s` of one to
 /// point `s` of the other), named `S-<k>`. A strip that cannot be developed was valid when
-/// laid out, so it collapsed in the optimisation: it is left out of the cutting patterns and
-/// named in the returned list (a warning of a run whose outputs are not for fabrication);
-/// only when every strip collapsed does the run stop. Pieces keep their strip's index.
+/// laid out, so it collapsed in the optimisation, and one with a part between two rulings
+/// larger than the sheet needs more stock or closer curves: either is left out of the cutting
+/// patterns and named in the returned warnings and misses (a run whose outputs are not for
+/// fabrication), so the run writes its report even when no strip is left. Pieces keep their
+/// strip's index.
 fn fabricate_strips(
     job: &Job,
     boundaries: Vec<(Vec<Vec3>, Vec<Vec3>)>,
     marks: Vec<[Vec<Real>; 2]>,
-) -> Result<(fabricate::unroll::StripFabrication, Vec<String>), Error> {
+) -> Result<(fabricate::unroll::StripFabrication, Vec<String>, Vec<Miss>), Error> {
     let inputs: Vec<fabricate::unroll::StripInput> = boundaries
         .into_iter()
         .zip(marks)
@@ -153,40 +155,175 @@ fn fabricate_strips(
         ..Default::default()
     };
     use fabricate::unroll::UnrollError;
-    let what_to_do = "lay the curves another way (another `model.dstrip.spacing`, `heights` or \
-                      `direction`) or give fewer `model.dstrip.control_points`";
-    let why = |e: &UnrollError| match e {
-        UnrollError::QuadTooLarge { .. } => {
-            "the optimisation widened the strip past the sheet (or the sheet is smaller than \
-             the strips: give a larger fabrication.sheet_width and sheet_height)"
-        }
-        _ => "the strip collapsed in the optimisation while being made developable",
-    };
-    match fabricate::unroll::fabricate_strips_leaving_out(&inputs, &settings) {
-        Ok((fabricated, left_out)) => {
-            let warnings = left_out
-                .iter()
-                .map(|e| {
-                    format!(
-                        "{e}: {}; it is left out of strips.dxf and strips.csv; {what_to_do}",
-                        why(e)
-                    )
-                })
-                .collect();
-            Ok((fabricated, warnings))
-        }
-        Err(e @ (UnrollError::BadStrip { .. } | UnrollError::QuadTooLarge { .. })) => {
-            Err(Error::Unfabricable(format!(
-                "{}: strip unrolling: {e} after optimisation: {}; {what_to_do}",
-                job.source.display(),
-                why(&e)
-            )))
-        }
-        Err(other) => Err(Error::Model(format!(
-            "{}: strip unrolling: {other}",
-            job.source.display()
-        ))),
+    let (fabricated, left_out) =
+        match fabricate::unroll::fabricate_strips_leaving_out(&inputs, &settings) {
+            Ok(done) => done,
+            // Every strip was left out: each one's reason, and nothing to nest.
+            Err(UnrollError::BadStrip { .. } | UnrollError::QuadTooLarge { .. }) => {
+                let left_out = inputs
+                    .iter()
+                    .filter_map(|i| {
+                        fabricate::unroll::fabricate_strips_leaving_out(
+                            std::slice::from_ref(i),
+                            &settings,
+                        )
+                        .err()
+                    })
+                    .collect();
+                let layout = fabricate::PanelLayout {
+                    panels: Vec::new(),
+                    placements: Vec::new(),
+                    sheets: Vec::new(),
+                    settings: settings.sheet.clone(),
+                };
+                let empty = fabricate::unroll::StripFabrication {
+                    strips: Vec::new(),
+                    pieces: Vec::new(),
+                    layout,
+                    settings: settings.clone(),
+                };
+                (empty, left_out)
+            }
+            Err(other) => {
+                return Err(Error::Model(format!(
+                    "{}: strip unrolling: {other}",
+                    job.source.display()
+                )));
+            }
+        };
+    let total = inputs.len();
+    let mut warnings = Vec::new();
+    let mut misses = Vec::new();
+    // Strips that collapsed while being made developable: the optimisation's result.
+    let collapsed: Vec<&UnrollError> = left_out
+        .iter()
+        .filter(|e| !matches!(e, UnrollError::QuadTooLarge { .. }))
+        .collect();
+    for e in &collapsed {
+        warnings.push(format!(
+            "{e}; it is left out of strips.dxf and strips.csv: the strip collapsed in the \
+             optimisation while being made developable: lay the curves another way (another \
+             `model.dstrip.spacing`, `heights` or `direction`) or give fewer \
+             `model.dstrip.control_points`"
+        ));
     }
+    if !collapsed.is_empty() {
+        misses.push(Miss {
+            figure: "strips_collapsed".into(),
+            statistic: "count".into(),
+            value: collapsed.len() as Real,
+            tolerance: 0.0,
+            detail: Some(format!(
+                "{} of {total} strips ({}) collapsed while being made developable and are left \
+                 out of the cutting patterns: lay the curves another way (model.dstrip.spacing, \
+                 heights, direction) or give fewer model.dstrip.control_points",
+                collapsed.len(),
+                strip_names(collapsed.iter().copied())
+            )),
+        });
+    }
+    // Strips with a part between two rulings larger than the sheet: the stock's doing (or
+    // curves too far apart), not the optimisation's. The sheet asked for holds every part
+    // between two rulings of these strips, so each of their pieces can hold at least one.
+    let too_large: Vec<&UnrollError> = left_out
+        .iter()
+        .filter(|e| matches!(e, UnrollError::QuadTooLarge { .. }))
+        .collect();
+    if !too_large.is_empty() {
+        let (mut long, mut short, mut largest) = (0.0 as Real, 0.0 as Real, None);
+        for e in &too_large {
+            let UnrollError::QuadTooLarge { strip, .. } = e else {
+                continue;
+            };
+            let Some(input) = inputs.iter().find(|i| &i.id == strip) else {
+                continue;
+            };
+            for r in 0..input.a.len().saturating_sub(1) {
+                if let Some((w, h)) = quad_size(input, r) {
+                    long = long.max(w);
+                    short = short.max(h);
+                    if largest
+                        .as_ref()
+                        .is_none_or(|(_, _, lw, lh)| w * h > lw * lh)
+                    {
+                        largest = Some((strip.clone(), r, w, h));
+                    }
+                }
+            }
+        }
+        let sheet = &settings.sheet;
+        let m = 2.0 * settings.seam_allowance + 2.0 * sheet.margin + 0.5;
+        let (need_w, need_h) = (
+            (long + m).max(sheet.sheet_width).ceil(),
+            (short + m).max(sheet.sheet_height).ceil(),
+        );
+        let (id, r, w, h) = largest.unwrap_or_default();
+        let detail = format!(
+            "{} of {total} strips ({}) have a part between two rulings that fits no sheet of \
+             fabrication.sheet_width × sheet_height = {} × {} with margin {}; the largest, \
+             strip {id} between rulings {r} and {}, needs about {w:.1} × {h:.1}: give \
+             fabrication.sheet_width ≥ {need_w:.0} and fabrication.sheet_height ≥ \
+             {need_h:.0}, or lay the curves closer together (a smaller model.dstrip.spacing, \
+             more heights)",
+            too_large.len(),
+            strip_names(too_large.iter().copied()),
+            sheet.sheet_width,
+            sheet.sheet_height,
+            sheet.margin,
+            r + 1,
+        );
+        warnings.push(format!(
+            "{detail}; they are left out of strips.dxf and strips.csv"
+        ));
+        misses.push(Miss {
+            figure: "strips_too_large_for_sheet".into(),
+            statistic: "count".into(),
+            value: too_large.len() as Real,
+            tolerance: 0.0,
+            detail: Some(detail),
+        });
+    }
+    Ok((fabricated, warnings, misses))
+}
+
+/// The first few strips of `errors` by ID, for a miss.
+fn strip_names<'a>(errors: impl Iterator<Item = &'a fabricate::unroll::UnrollError>) -> String {
+    use fabricate::unroll::UnrollError;
+    let ids: Vec<&str> = errors
+        .filter_map(|e| match e {
+            UnrollError::QuadTooLarge { strip, .. } | UnrollError::BadStrip { strip, .. } => {
+                Some(strip.as_str())
+            }
+            _ => None,
+        })
+        .collect();
+    let more = if ids.len() > 5 { ", …" } else { "" };
+    format!("{}{more}", ids[..ids.len().min(5)].join(", "))
+}
+
+/// The rectangle (long side first) the quad between rulings `r` and `r + 1` of a strip needs
+/// when laid flat in its least-squares plane.
+fn quad_size(input: &fabricate::unroll::StripInput, r: usize) -> Option<(Real, Real)> {
+    use fabricate::geometry::{bounds, convex_hull, min_area_rect_angle, rotate};
+    let pts = [
+        *input.a.get(r)?,
+        *input.a.get(r + 1)?,
+        *input.b.get(r + 1)?,
+        *input.b.get(r)?,
+    ];
+    let (c, n) = crate::quality::fit_plane(&pts);
+    let x = (pts[1] - pts[0]).try_normalize(0.0)?;
+    let y = n.cross(&x);
+    let flat: Vec<crate::math::Vec2> = pts
+        .iter()
+        .map(|p| crate::math::Vec2::new((p - c).dot(&x), (p - c).dot(&y)))
+        .collect();
+    let hull = convex_hull(&flat);
+    let angle = min_area_rect_angle(&hull);
+    let turned: Vec<crate::math::Vec2> = hull.iter().map(|p| rotate(p, angle)).collect();
+    let (lo, hi) = bounds(&turned)?;
+    let (a, b) = (hi.x - lo.x, hi.y - lo.y);
+    Some((a.max(b), a.min(b)))
 }
 
 /// Samples per span at which the report measures the strips: eight times the solver's
@@ -270,7 +407,7 @@ pub(super) fn run_strips(
         count,
         fabricate::unroll::StripSettings::default().match_spacing,
     );
-    let (fabricated, collapsed) = fabricate_strips(job, boundaries, marks)?;
+    let (fabricated, left_out, left_out_misses) = fabricate_strips(job, boundaries, marks)?;
 
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
     let mut report = Report {
@@ -312,8 +449,9 @@ pub(super) fn run_strips(
         &fabricated,
         &report.misses,
     );
-    if !collapsed.is_empty() {
-        report.warnings.extend(collapsed);
+    if !left_out_misses.is_empty() {
+        report.misses.extend(left_out_misses);
+        report.warnings.extend(left_out);
         report.ok = false;
         report.for_fabrication = false;
     }
