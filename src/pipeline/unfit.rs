@@ -329,10 +329,17 @@ mod tests {
         let v = |x: Real, y: Real| Vec3::new(x, y, 0.0);
         let rect = |x: Real, w: Real, h: Real| [v(x, 0.0), v(x + w, 0.0), v(x + w, h), v(x, h)];
         let mut vertices = Vec::new();
-        for (x, w, h) in [(0.0, 500.0, 400.0), (1000.0, 3000.0, 100.0), (5000.0, 2000.0, 1500.0)] {
+        for (x, w, h) in [
+            (0.0, 500.0, 400.0),
+            (1000.0, 3000.0, 100.0),
+            (5000.0, 2000.0, 1500.0),
+        ] {
             vertices.extend(rect(x, w, h));
         }
-        let mesh = PolyMesh::new(vertices, vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7], vec![8, 9, 10, 11]]);
+        let mesh = PolyMesh::new(
+            vertices,
+            vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7], vec![8, 9, 10, 11]],
+        );
         let ids: Vec<String> = (0..3).map(|f| format!("P-{f}")).collect();
         let s = FabricationSettings {
             sheet_width: 1000.0,
@@ -349,16 +356,25 @@ mod tests {
             let sheet = &layout.sheets[p.sheet - 1];
             let (lo, hi) = fabricate::geometry::bounds(&p.outline).unwrap();
             assert!(lo.x >= sheet.origin.x + s.margin - 1e-6, "{p:?}");
-            assert!(hi.x <= sheet.origin.x + sheet.width - s.margin + 1e-6, "{p:?}");
+            assert!(
+                hi.x <= sheet.origin.x + sheet.width - s.margin + 1e-6,
+                "{p:?}"
+            );
             assert!(lo.y >= sheet.origin.y + s.margin - 1e-6, "{p:?}");
-            assert!(hi.y <= sheet.origin.y + sheet.height - s.margin + 1e-6, "{p:?}");
+            assert!(
+                hi.y <= sheet.origin.y + sheet.height - s.margin + 1e-6,
+                "{p:?}"
+            );
         }
         // The sheet asked for holds the longest (face 1) and the widest (face 2).
         assert_eq!(sheet_needed(&unfit.oversize, &s), (3041.0, 1541.0));
         let misses = unfit.misses(&ids, 3, &s);
         assert_eq!(misses.len(), 1);
         let detail = misses[0].detail.as_deref().unwrap();
-        assert!(detail.contains("the largest, P-2, needs 2000.0 × 1500.0"), "{detail}");
+        assert!(
+            detail.contains("the largest, P-2, needs 2000.0 × 1500.0"),
+            "{detail}"
+        );
         assert!(
             detail.contains("fabrication.sheet_width ≥ 3041")
                 && detail.contains("fabrication.sheet_height ≥ 1541"),
