@@ -554,6 +554,42 @@ pub fn tolerance_figure(job_key: &str) -> Option<&'static FigureDef> {
 mod tests {
     use super::*;
 
+    /// An `n × n` grid of unit quads over `[x0, x0 + n] × [0, n]` in the plane z = 0.
+    fn flat_grid(x0: Real, nx: usize, ny: usize) -> PolyMesh {
+        let vertices = (0..=ny)
+            .flat_map(|j| (0..=nx).map(move |i| Vec3::new(x0 + i as Real, j as Real, 0.0)))
+            .collect();
+        let faces = (0..ny)
+            .flat_map(|j| {
+                (0..nx).map(move |i| {
+                    let a = j * (nx + 1) + i;
+                    vec![a, a + 1, a + nx + 2, a + nx + 1]
+                })
+            })
+            .collect();
+        PolyMesh::new(vertices, faces)
+    }
+
+    #[test]
+    fn bare_regions_of_a_model_over_part_of_the_surface() {
+        // The surface: 10 × 10; the model covers x 0..6; one strip 4 × 10 is bare.
+        let surface = flat_grid(0.0, 10, 10);
+        let model = crate::surfaces::MeshSurface::new(&flat_grid(0.0, 6, 10)).unwrap();
+        let regions = bare_regions(&surface, &model);
+        assert_eq!(regions.len(), 1, "{regions:?}");
+        let r = &regions[0];
+        assert!((r.area - 40.0).abs() < 1e-9, "{r:?}");
+        assert!(
+            (r.centroid - Vec3::new(8.0, 5.0, 0.0)).norm() < 1e-9,
+            "{r:?}"
+        );
+        assert!((r.min - Vec3::new(6.0, 0.0, 0.0)).norm() < 1e-9, "{r:?}");
+        assert!((r.max - Vec3::new(10.0, 10.0, 0.0)).norm() < 1e-9, "{r:?}");
+        // A model over all of it leaves nothing bare.
+        let whole = crate::surfaces::MeshSurface::new(&surface).unwrap();
+        assert!(bare_regions(&surface, &whole).is_empty());
+    }
+
     #[test]
     fn planar_square_is_zero() {
         let q = [
