@@ -1523,7 +1523,12 @@ pub const RANGES: &[KeyRange] = &[
     range("beams.web_sheet_width", 100.0, 100_000.0, " mm"),
     range("beams.web_sheet_height", 100.0, 100_000.0, " mm"),
     range("beams.min_cut_length", 0.0, 10_000.0, " mm"),
-    range("beams.max_setback_share", 0.01, 1.0, " of the beam's length"),
+    range(
+        "beams.max_setback_share",
+        0.01,
+        1.0,
+        " of the beam's length",
+    ),
     // [axes]
     range(
         "axes.iterations",

@@ -283,13 +283,59 @@ fn part_too_large_for_the_sheet_is_exit_1_naming_the_largest_and_the_keys() {
     assert!(miss(&read_report(&out2), "parts_too_large_for_sheet").is_none());
 }
 
-/// "A part too small for the joint" ends the same for a kind that optimises (pq) and one built
-/// as laid out (gridshell): exit 1, outputs written, a `MISSED` line naming the key.
+/// "A part too small for the joint" ends the same for a kind that optimises (pq, on the
+/// designer's layout) and one built as laid out (gridshell): 80 mm panels under the largest
+/// joint a shop range allows (100 mm) exit 1, outputs written, a `MISSED` line naming the
+/// key. A joint past that range is refused alike on both (exit 2, naming the key).
 #[test]
 fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
     let dir = tempfile::tempdir().unwrap();
-    for name in ["hypar", "gridshell"] {
-        let job = sample_job(dir.path(), name, "[fabrication]\njoint_gap = 100000.0\n");
+    let gentle = |x: f64, y: f64| 1e-4 * (x * x - y * y);
+    grid_obj(
+        &dir.path().join("quads.obj"),
+        6,
+        (0.0, 480.0),
+        gentle,
+        false,
+    );
+    grid_obj(
+        &dir.path().join("triangles.obj"),
+        6,
+        (0.0, 480.0),
+        gentle,
+        true,
+    );
+    let jobs = [
+        (
+            "pq",
+            "[surface]\nmesh = \"quads.obj\"\n[model]\nkind = \"pq\"\ninit = \"quads.obj\"\n",
+        ),
+        (
+            "gridshell",
+            "[surface]\nmesh = \"triangles.obj\"\n[model]\nkind = \"gridshell\"\n\
+             [beams]\nh = 20.0\nw = 10.0\nwall_thickness = 1.0\ncorner_radius = 1.0\n",
+        ),
+    ];
+    for (name, table) in jobs {
+        let refused = dir.path().join(format!("{name}-refused.toml"));
+        std::fs::write(
+            &refused,
+            format!("{table}[fabrication]\njoint_gap = 100000.0\n"),
+        )
+        .unwrap();
+        let o = run_loud(
+            dir.path(),
+            &refused,
+            &dir.path().join(format!("refused-{name}")),
+        );
+        assert_eq!(code(&o), 2, "{name}: {}", text(&o));
+        assert!(
+            text(&o).contains("fabrication.joint_gap"),
+            "{name}: {}",
+            text(&o)
+        );
+        let job = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&job, format!("{table}[fabrication]\njoint_gap = 100.0\n")).unwrap();
         let out = dir.path().join(format!("out-{name}"));
         let o = run_loud(dir.path(), &job, &out);
         assert_eq!(code(&o), 1, "{name}: {}", text(&o));
@@ -299,7 +345,7 @@ fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
         assert_eq!(
             m["value"].as_f64().unwrap() as u64,
             report["faces"].as_u64().unwrap(),
-            "{name}: every panel collapses under a 100 m joint"
+            "{name}: every 80 mm panel collapses under a 100 mm joint"
         );
         let stdout = String::from_utf8_lossy(&o.stdout);
         assert!(
