@@ -822,6 +822,16 @@ impl Job {
                 "ruled models start from the asymptotic curves of the design surface; remove `model.init`",
             ));
         }
+        // The wire deviation sets the strip count: bounded before any work.
+        let [lo, hi] = crate::fabricate::hotwire::RULING_DEVIATION_RANGE_MM;
+        if let Some(t) = self.tolerances.ruling_deviation_mm
+            && !(lo..=hi).contains(&t)
+        {
+            return Err(self.invalid(
+                "tolerances.ruling_deviation_mm",
+                format!("{t} mm is out of range: give {lo} to {hi} mm (1 is the default)"),
+            ));
+        }
         m.ruled
             .clone()
             .unwrap_or_default()

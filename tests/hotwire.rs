@@ -5,6 +5,7 @@
 mod common;
 use common::{csv_real as f, read_csv};
 mod linuxcnc;
+mod rapids;
 
 use panelize::export::gcode::write_hotwire;
 use panelize::fabricate::hotwire::{
@@ -293,6 +294,20 @@ fn check_case(case: &Case, dir: &Path) -> Real {
             }
         }
     }
+    // Every program's rapids, replayed from both top corners and from every program's end,
+    // stay 10 mm clear of the block; LinuxCNC traverses the same rapids.
+    let (clear, replays) = rapids::assert_rapids_clear(dir, p);
+    println!(
+        "{}: {replays} replays of {} programs, rapids at least {clear:.1} mm from the block",
+        p.name,
+        moulds.len()
+    );
+    if let Some(n) = rapids::assert_linuxcnc_rapids(dir, p) {
+        println!(
+            "{}: LinuxCNC traverses the same rapids in {n} programs",
+            p.name
+        );
+    }
     let mut max_dev: Real = 0.0;
     // Re-measured deviation: samples along each ruling of rulings.csv.
     for r in &rulings {
@@ -319,7 +334,25 @@ fn check_case(case: &Case, dir: &Path) -> Real {
                 .collect();
             [w[0], w[1], w[2], w[3]]
         };
-        // Every move carries all four axes and lies inside both envelopes.
+        // The first move rises on the two vertical axes alone, to the top of the envelopes;
+        // every other move carries all four axes and lies inside both envelopes.
+        let top = p.first_tower.y_max_mm.min(p.second_tower.y_max_mm);
+        let rise = &moves[0];
+        assert!(rise.rapid, "{id}: the program does not open with a rapid");
+        assert_eq!(
+            rise.words.keys().copied().collect::<Vec<_>>(),
+            {
+                let mut v = vec![p.axes[1], p.axes[3]];
+                v.sort();
+                v
+            },
+            "{id}: the first move is not a rise: {rise:?}"
+        );
+        assert!(
+            rise.words.values().all(|v| (v - top).abs() < 1e-9),
+            "{id}: {rise:?}"
+        );
+        let moves = &moves[1..];
         for mv in moves {
             let q = pos(mv);
             assert!(
@@ -732,4 +765,267 @@ fn linuxcnc_interpreter_is_a_strict_xyuv_machine() {
     let moves = lcnc.read_rs274(&xyza, ['X', 'Y', 'Z', 'A']).unwrap();
     assert_eq!(moves.len(), 2, "{moves:?}");
     assert_eq!(moves[1].pos, [5.0, 2.0, 7.0, 4.0]);
+}
+
+/// The built-in `linuxcnc-xyuv` profile as a user's file, with `from` replaced by `to`.
+fn edited_profile(from: &str, to: &str) -> String {
+    let text = panelize::fabricate::hotwire::BUILTIN_PROFILES[0].1;
+    assert!(text.contains(from), "`{from}` is not in the profile");
+    text.replacen(from, to, 1)
+}
+
+/// A ruled job cut on the user profile `mine.toml`.
+const PROFILE_JOB: &str = "[surface]\nbuiltin = \"hypar\"\n[surface.hypar]\nspan_x = 640.0\nspan_y = 600.0\nrise = 100.0\nheight = 300.0\n[model]\nkind = \"ruled\"\n[model.ruled]\nsingle_patch = true\nmachine = \"mine.toml\"\n";
+
+/// The job on `profile` through the real binary: exit 2, one message naming the profile file
+/// and every `expected` piece, and nothing written.
+fn profile_refused(what: &str, profile: &str, expected: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("mine.toml"), profile).unwrap();
+    std::fs::write(d.join("j.toml"), PROFILE_JOB).unwrap();
+    let o = common::panelize(d, &["run", "j.toml", "--out", "out", "--quiet"]);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(common::code(&o), 2, "{what}: {}", common::text(&o));
+    assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{what}: {stderr}");
+    assert!(stderr.len() < 400, "{what}: a short message: {stderr}");
+    for e in ["j.toml", "model.ruled.machine", "mine.toml"]
+        .iter()
+        .chain(expected)
+    {
+        assert!(stderr.contains(e), "{what}: message lacks `{e}`: {stderr}");
+    }
+    assert!(
+        !d.join("out").exists(),
+        "{what}: an output folder was written"
+    );
+}
+
+/// The line of the profile text where `needle` first appears (from 1).
+fn line_of(text: &str, needle: &str) -> String {
+    let at = text.find(needle).unwrap();
+    format!("line {}", text[..at].matches('\n').count() + 1)
+}
+
+#[test]
+fn a_feed_that_cannot_cut_is_refused() {
+    profile_refused(
+        "nominal_feed_mm_min = 1e-9",
+        &edited_profile("nominal_feed_mm_min = 300.0", "nominal_feed_mm_min = 1e-9"),
+        &[
+            "`nominal_feed_mm_min` = 0.000000001",
+            "give 10 to 10000 mm/min",
+        ],
+    );
+}
+
+#[test]
+fn a_header_in_inches_is_refused() {
+    let p = edited_profile("G64 P0.01\n", "G64 P0.01\nG20\n");
+    profile_refused(
+        "G20 in the header",
+        &p,
+        &[&line_of(&p, "G20\n"), "`program.header` \"G20\"", "use G21"],
+    );
+}
+
+#[test]
+fn a_program_end_before_the_cut_is_refused() {
+    let p = edited_profile("G64 P0.01\n", "G64 P0.01\nM30\n");
+    profile_refused(
+        "M30 in the header",
+        &p,
+        &[
+            &line_of(&p, "M30\n"),
+            "`program.header` \"M30\"",
+            "end it in `program.footer`",
+        ],
+    );
+}
+
+#[test]
+fn a_header_move_outside_the_envelope_is_refused() {
+    let p = edited_profile("G64 P0.01\n", "G64 P0.01\nG0 X1500 Y600 U0 V600\n");
+    profile_refused(
+        "G0 outside the envelope",
+        &p,
+        &[
+            &line_of(&p, "G0 X1500"),
+            "X1500 is outside the first tower's envelope (0 to 1000)",
+        ],
+    );
+    // Inside the envelope but down at the table, where the foam is: the programs expect the
+    // wire at the top.
+    let p = edited_profile("G64 P0.01\n", "G64 P0.01\nG0 X0 Y0 U0 V0\n");
+    profile_refused("G0 to the table", &p, &["give Y600 V600"]);
+    let p = edited_profile("M2\n", "G0 X500 Y20 U500 V20\nM2\n");
+    profile_refused(
+        "G0 into the block in the footer",
+        &p,
+        &["`program.footer`", "give Y600 V600"],
+    );
+}
+
+#[test]
+fn a_header_line_of_60000_characters_is_refused() {
+    let long = format!("G17 ({})\n", "x".repeat(60_000));
+    let p = edited_profile("G64 P0.01\n", &format!("G64 P0.01\n{long}"));
+    profile_refused(
+        "a 60,000-character header line",
+        &p,
+        &[
+            &line_of(&p, "G17 (x"),
+            "`program.header`",
+            "60006 characters: a block has at most 200",
+        ],
+    );
+}
+
+/// Every key's range, and the wire blocks read as G-code: each out-of-range value names its
+/// key and a range that works.
+#[test]
+fn every_profile_value_out_of_range_is_refused_with_a_range_that_works() {
+    for (from, to, expected) in [
+        (
+            "tower_separation_mm = 1200.0",
+            "tower_separation_mm = 0.001",
+            &["`tower_separation_mm` = 0.001", "give 100 to 10000 mm"][..],
+        ),
+        (
+            "nominal_feed_mm_min = 300.0",
+            "nominal_feed_mm_min = 1e9",
+            &["`nominal_feed_mm_min`", "give 10 to 10000 mm/min"],
+        ),
+        (
+            "preheat_dwell_s = 3.0",
+            "preheat_dwell_s = 1e7",
+            &["`preheat_dwell_s`", "give 0 to 600 s"],
+        ),
+        (
+            "decimals = 4",
+            "decimals = 1",
+            &["`decimals` = 1", "give 3 to 6"],
+        ),
+        (
+            "slow_mm = 1.6",
+            "slow_mm = 40.0",
+            &["`kerf.slow_mm` = 40", "give 0 to 10 mm"],
+        ),
+        (
+            "slow_feed_mm_min = 150.0",
+            "slow_feed_mm_min = 1e-9",
+            &["`kerf.slow_feed_mm_min`", "give 10 to 10000 mm/min"],
+        ),
+        (
+            "x_max_mm = 1000.0",
+            "x_max_mm = 1e12",
+            &["`first_tower.x_max_mm`", "give -10000 to 10000 mm"],
+        ),
+        (
+            "on = \"M3 S60\"",
+            "on = \"M5\"",
+            &["`wire.on` \"M5\"", "M5 switches off", "M3 S.."],
+        ),
+        (
+            "on = \"M3 S60\"",
+            "on = \"G0 X0 Y0 U0 V0\"",
+            &["`wire.on`", "no G code"],
+        ),
+        (
+            "off = \"M5\"",
+            "off = \"M3 S60\"",
+            &["`wire.off` \"M3 S60\"", "M5 or M9"],
+        ),
+        (
+            "G21 G90 G17 G40 G49 G80",
+            "G17 G40 G49 G80",
+            &["`program.header` does not set G21 and G90", "\"G21 G90\""],
+        ),
+        (
+            "G21 G90 G17 G40 G49 G80",
+            "G21 G91",
+            &["`program.header` \"G21 G91\"", "use G90"],
+        ),
+        (
+            "G64 P0.01\n",
+            "G64 P0.01\n#1 = 3\n",
+            &["`program.header`", "write the number"],
+        ),
+        (
+            "M2\n",
+            "M2\nM5\n",
+            &["`program.footer` \"M5\"", "follows the program end"],
+        ),
+    ] {
+        profile_refused(
+            &format!("{from} → {to}"),
+            &edited_profile(from, to),
+            expected,
+        );
+    }
+}
+
+/// A bad profile leaves the folder of an earlier run as it was.
+#[test]
+fn a_bad_profile_leaves_the_earlier_output_folder_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("mine.toml"), edited_profile("", "")).unwrap();
+    std::fs::write(d.join("j.toml"), PROFILE_JOB).unwrap();
+    let o = common::panelize(d, &["run", "j.toml", "--out", "out", "--quiet"]);
+    assert_eq!(common::code(&o), 0, "{}", common::text(&o));
+    let snapshot = |root: &Path| -> BTreeMap<String, Vec<u8>> {
+        let mut files = BTreeMap::new();
+        let mut stack = vec![root.to_path_buf()];
+        while let Some(p) = stack.pop() {
+            for e in std::fs::read_dir(&p).unwrap() {
+                let e = e.unwrap().path();
+                if e.is_dir() {
+                    stack.push(e);
+                } else {
+                    let rel = e.strip_prefix(root).unwrap().display().to_string();
+                    files.insert(rel, std::fs::read(&e).unwrap());
+                }
+            }
+        }
+        files
+    };
+    let before = snapshot(&d.join("out"));
+    assert!(
+        before.contains_key("hotwire/M-0.gcode"),
+        "{:?}",
+        before.keys()
+    );
+    std::fs::write(
+        d.join("mine.toml"),
+        edited_profile("G64 P0.01\n", "G64 P0.01\nG20\n"),
+    )
+    .unwrap();
+    let o = common::panelize(d, &["run", "j.toml", "--out", "out", "--quiet"]);
+    assert_eq!(common::code(&o), 2, "{}", common::text(&o));
+    assert!(
+        before == snapshot(&d.join("out")),
+        "the earlier folder changed"
+    );
+}
+
+/// A hot-wire setting out of range names the job key it came from.
+#[test]
+fn a_wire_tolerance_out_of_range_names_the_job_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let job = PROFILE_JOB.replace("mine.toml", "linuxcnc-xyuv")
+        + "[tolerances]\nruling_deviation_mm = 1e6\n";
+    std::fs::write(d.join("j.toml"), job).unwrap();
+    let o = common::panelize(d, &["run", "j.toml", "--out", "out", "--quiet"]);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(common::code(&o), 2, "{}", common::text(&o));
+    assert!(
+        stderr.contains("j.toml")
+            && stderr.contains("tolerances.ruling_deviation_mm")
+            && !stderr.contains("tolerance_mm`"),
+        "{stderr}"
+    );
+    assert!(!d.join("out").exists());
 }

@@ -5,6 +5,7 @@
 mod common;
 use common::{csv_real as f, read_csv};
 mod linuxcnc;
+mod rapids;
 
 use panelize::math::{Real, Vec3};
 use panelize::surfaces::{MeshSurface, Surface};
@@ -187,6 +188,44 @@ fn sample_gcode_runs_in_linuxcnc_through_the_rulings() {
     }
 }
 
+/// Every hot-wire sample (`kind = "ruled"`): each program's rapids, replayed from the written
+/// G-code against its block of `moulds.csv` from both top corners of the envelopes and from
+/// every program's end, keep the wire 10 mm clear of the block; LinuxCNC's interpreter
+/// traverses the same rapids.
+#[test]
+fn sample_rapids_keep_the_wire_clear_of_every_block() {
+    let root = common::root();
+    let mut samples: Vec<String> = std::fs::read_dir(root.join("samples"))
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.unwrap().path();
+            let text = std::fs::read_to_string(&p).ok()?;
+            (p.extension()? == "toml" && text.lines().any(|l| l.trim() == "kind = \"ruled\""))
+                .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
+        })
+        .collect();
+    samples.sort();
+    assert!(samples.len() >= 3, "{samples:?}");
+    for sample in &samples {
+        let (_tmp, out, _) = run_sample(sample);
+        let moulds = read_csv(&out.join("moulds.csv"));
+        let profile =
+            panelize::fabricate::hotwire::MachineProfile::builtin(&moulds[0]["profile"]).unwrap();
+        let (clear, replays) = rapids::assert_rapids_clear(&out, &profile);
+        let lcnc = rapids::assert_linuxcnc_rapids(&out, &profile);
+        println!(
+            "{sample}: {} programs on {}, {replays} replays, rapids at least {clear:.1} mm from the block{}",
+            moulds.len(),
+            profile.name,
+            if lcnc.is_some() {
+                ", the same in LinuxCNC"
+            } else {
+                ""
+            }
+        );
+    }
+}
+
 /// pygcode reads every sample program; every move carries all four axes; the cutting path
 /// passes through every ruling's tower positions of rulings.csv within 0.01 mm.
 #[test]
@@ -225,7 +264,17 @@ print(json.dumps(out))
             let moves: Vec<(bool, BTreeMap<String, Real>)> =
                 serde_json::from_slice(&o.stdout).unwrap();
             let mut cut = Vec::new();
-            for (rapid, words) in &moves {
+            // The first move rises on the vertical axes alone; every other carries all four.
+            let (rapid, words) = &moves[0];
+            let mut rise: Vec<&String> = words.keys().collect();
+            rise.sort();
+            let mut vertical = vec![axes[1].to_string(), axes[3].to_string()];
+            vertical.sort();
+            assert!(
+                *rapid && rise == vertical.iter().collect::<Vec<_>>(),
+                "{m}: the first move is not a rise: {words:?}"
+            );
+            for (rapid, words) in &moves[1..] {
                 for a in axes {
                     assert!(
                         words.contains_key(&a.to_string()),
@@ -318,4 +367,49 @@ fn impossible_jobs_stop_with_the_mould_or_region_named() {
         "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"pq\"\n[model.ruled]\nstrips = 2\n",
         &["model.ruled"],
     );
+}
+
+/// A wire tolerance no wire can hold stops before any work, naming the key and a range that
+/// works, with nothing written; the smallest value of that range runs.
+#[test]
+fn a_wire_tolerance_out_of_range_names_the_key_and_a_value_that_works() {
+    let job = |tol: &str| {
+        format!(
+            "[surface]\nbuiltin = \"hypar\"\n[surface.hypar]\nspan_x = 640.0\nspan_y = 600.0\nrise = 100.0\nheight = 300.0\n[model]\nkind = \"ruled\"\n[tolerances]\nruling_deviation_mm = {tol}\n"
+        )
+    };
+    for tol in ["1e-300", "0.0009", "1e5"] {
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("job.toml");
+        std::fs::write(&path, job(tol)).unwrap();
+        let out = tmp.path().join("out");
+        let t0 = std::time::Instant::now();
+        let o = common::run_job(tmp.path(), &path, &out);
+        let took = t0.elapsed().as_secs_f64();
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(common::code(&o), 2, "{tol}: {}", common::text(&o));
+        assert_eq!(stderr.trim().lines().count(), 1, "{tol}: {stderr}");
+        for e in [
+            "job.toml",
+            "tolerances.ruling_deviation_mm",
+            "give 0.001 to 10000 mm",
+        ] {
+            assert!(stderr.contains(e), "{tol}: `{e}` not in {stderr}");
+        }
+        assert!(!stderr.contains("18446744073709551615"), "{stderr}");
+        assert!(
+            !stderr.contains("tolerance_mm"),
+            "an internal name: {stderr}"
+        );
+        assert!(!out.exists(), "{tol}: an output folder was written");
+        // Generous: the refusal comes before any analysis.
+        assert!(took < 5.0, "{tol}: refused after {took:.1} s");
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("job.toml");
+    std::fs::write(&path, job("0.001")).unwrap();
+    let out = tmp.path().join("out");
+    let o = common::run_job(tmp.path(), &path, &out);
+    assert!(common::code(&o) <= 1, "0.001: {}", common::text(&o));
+    assert!(out.join("moulds.csv").exists());
 }

@@ -20,6 +20,17 @@ fn num(v: Real, decimals: usize) -> String {
     }
 }
 
+/// An F word with four decimals, more below 1 so that it keeps five significant digits
+/// (a slow inverse-time block never reads as `F0`).
+fn feed_word(f: Real) -> String {
+    let extra = if f > 0.0 && f < 1.0 {
+        (-f.log10().floor()) as usize
+    } else {
+        0
+    };
+    num(f, 4 + extra.min(8))
+}
+
 fn axes_words(profile: &MachineProfile, p: &[Real; 4]) -> String {
     let d = profile.decimals;
     (0..4)
@@ -28,7 +39,9 @@ fn axes_words(profile: &MachineProfile, p: &[Real; 4]) -> String {
         .join(" ")
 }
 
-/// The G-code program of one mould. Every move carries all four axes; the wire is switched
+/// The G-code program of one mould. It opens with the approach (straight up to the top of the
+/// envelopes, the one move with only the two vertical axes, then across and down beside the
+/// block); every other move carries all four axes; the wire is switched
 /// on once before the pre-heat dwell and off once after the lead-out.
 pub fn mould_gcode(m: &MouldPlan, profile: &MachineProfile) -> String {
     let mut s = String::new();
@@ -46,6 +59,22 @@ pub fn mould_gcode(m: &MouldPlan, profile: &MachineProfile) -> String {
         num(m.feed_mm_min, 1),
         num(m.cut_time_s, 1)
     );
+    // Where the program expects the wire, and how it gets from there to the cut.
+    let top = profile
+        .first_tower
+        .y_max_mm
+        .min(profile.second_tower.y_max_mm);
+    let d = profile.decimals;
+    let [h1, v1, h2, v2] = profile.axes;
+    let _ = writeln!(
+        s,
+        "(start: wire at the top, {v1}{t} {v2}{t}, at any {h1} {h2} inside the envelopes)",
+        t = num(top, d)
+    );
+    let _ = writeln!(
+        s,
+        "(approach: up to the top, across above the block, down beside it)"
+    );
     for l in &profile.header {
         let _ = writeln!(s, "{l}");
     }
@@ -53,12 +82,29 @@ pub fn mould_gcode(m: &MouldPlan, profile: &MachineProfile) -> String {
         FeedMode::InverseTime => "G93",
         FeedMode::UnitsPerMinute => "G94",
     };
+    // The header may leave inverse time on: the first rapid switches to G94 on G93 machines.
+    let mut inverse = profile.feed_mode == FeedMode::InverseTime;
     for step in &m.steps {
         match step {
-            Step::Rapid(p) => {
+            Step::Rise([y, v]) => {
                 // G93 needs no F on rapids; leave inverse time only for the cut.
-                if profile.feed_mode == FeedMode::InverseTime {
+                if inverse {
                     let _ = writeln!(s, "G94");
+                    inverse = false;
+                }
+                let _ = writeln!(
+                    s,
+                    "G0 {}{} {}{}",
+                    profile.axes[1],
+                    num(*y, d),
+                    profile.axes[3],
+                    num(*v, d)
+                );
+            }
+            Step::Rapid(p) => {
+                if inverse {
+                    let _ = writeln!(s, "G94");
+                    inverse = false;
                 }
                 let _ = writeln!(s, "G0 {}", axes_words(profile, p));
             }
@@ -68,9 +114,10 @@ pub fn mould_gcode(m: &MouldPlan, profile: &MachineProfile) -> String {
             Step::Dwell(t) => {
                 let _ = writeln!(s, "G4 P{}", num(*t, 3));
                 let _ = writeln!(s, "{mode}");
+                inverse = profile.feed_mode == FeedMode::InverseTime;
             }
             Step::Cut { to, feed, .. } => {
-                let _ = writeln!(s, "G1 {} F{}", axes_words(profile, to), num(*feed, 4));
+                let _ = writeln!(s, "G1 {} F{}", axes_words(profile, to), feed_word(*feed));
             }
             Step::WireOff => {
                 let _ = writeln!(s, "{}", profile.wire_off);

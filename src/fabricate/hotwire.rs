@@ -31,6 +31,9 @@ use crate::surfaces::Surface;
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
+mod blocks;
+pub use blocks::{MAX_BLOCK_CHARS, MAX_PROGRAM_LINES};
+
 /// Profiles shipped in the binary, by name.
 pub const BUILTIN_PROFILES: [(&str, &str); 2] = [
     (
@@ -42,6 +45,20 @@ pub const BUILTIN_PROFILES: [(&str, &str); 2] = [
         include_str!("../../templates/hotwire/grbl-xyza.toml"),
     ),
 ];
+
+/// Feeds a profile or a job may give (the faster tower's, and the kerf calibration's), mm/min.
+pub const FEED_RANGE_MM_MIN: [Real; 2] = [10.0, 10_000.0];
+/// Tower separations a profile may give, mm.
+pub const TOWER_SEPARATION_RANGE_MM: [Real; 2] = [100.0, 10_000.0];
+/// Largest envelope coordinate a profile may give (either sign), mm.
+pub const ENVELOPE_LIMIT_MM: Real = 10_000.0;
+/// Kerf widths a profile may give, mm.
+pub const KERF_RANGE_MM: [Real; 2] = [0.0, 10.0];
+/// Pre-heat dwells a profile may give, s.
+pub const PREHEAT_RANGE_S: [Real; 2] = [0.0, 600.0];
+/// Wire deviations a job may ask for (`tolerances.ruling_deviation_mm`), mm: a hot wire cuts
+/// no finer than a micrometre, and past 10 m nothing is checked.
+pub const RULING_DEVIATION_RANGE_MM: [Real; 2] = [0.001, 10_000.0];
 
 /// Segments closer than this (mm) to a straight move are merged into it.
 pub const MERGE_TOLERANCE_MM: Real = 0.005;
@@ -165,7 +182,7 @@ pub enum HotwireError {
     },
     /// The wire deviates too far from the design surface.
     #[error(
-        "mould {mould} ruling {ruling}: wire deviates {deviation_mm:.4} mm from the design surface (tolerance {tolerance_mm} mm)"
+        "mould {mould} ruling {ruling}: wire deviates {deviation_mm:.4} mm from the design surface (`tolerances.ruling_deviation_mm` = {tolerance_mm} mm)"
     )]
     Deviation {
         /// Mould ID.
@@ -179,7 +196,7 @@ pub enum HotwireError {
     },
     /// The design surface is positively curved where a ruling should follow it.
     #[error(
-        "mould {mould} ruling {ruling}: the design surface is positively curved there (K = {gaussian:.3e} /mm²), no straight wire follows it (deviation {deviation_mm:.4} mm, tolerance {tolerance_mm} mm)"
+        "mould {mould} ruling {ruling}: the design surface is positively curved there (K = {gaussian:.3e} /mm²), no straight wire follows it (deviation {deviation_mm:.4} mm, `tolerances.ruling_deviation_mm` = {tolerance_mm} mm)"
     )]
     PositivelyCurved {
         /// Mould ID.
@@ -283,8 +300,8 @@ impl Envelope {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct WireToml {
-    on: String,
-    off: String,
+    on: toml::Spanned<String>,
+    off: toml::Spanned<String>,
 }
 
 #[derive(Deserialize)]
@@ -300,8 +317,8 @@ struct KerfToml {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ProgramToml {
-    header: String,
-    footer: String,
+    header: toml::Spanned<String>,
+    footer: toml::Spanned<String>,
 }
 
 #[derive(Deserialize)]
@@ -357,24 +374,29 @@ pub struct MachineProfile {
     pub footer: Vec<String>,
 }
 
-fn check_block(source: &str, key: &str, line: &str) -> Result<(), HotwireError> {
-    let ok_chars = line
-        .chars()
-        .all(|c| c.is_ascii_alphanumeric() || " .-+()#[]=_,;".contains(c));
-    let first = line.trim_start().chars().next();
-    if line.trim().is_empty()
-        || !ok_chars
-        || !first.is_some_and(|c| c.is_ascii_alphabetic() || c == '(' || c == ';')
-    {
-        return Err(profile_err(
-            source,
-            format!(
-                "`{key}`: \"{}\" is not a G-code block (letters, numbers and comments on one line)",
-                line.escape_default()
-            ),
-        ));
+/// The file line (from 1) of a string value's first line: a multi-line string's opening
+/// `"""` followed by a line break starts on the next line.
+fn value_line(text: &str, span: std::ops::Range<usize>) -> usize {
+    let start = span.start.min(text.len());
+    let line = text.as_bytes()[..start]
+        .iter()
+        .filter(|b| **b == b'\n')
+        .count()
+        + 1;
+    let rest = text.get(start..).unwrap_or("");
+    let opens_block = ["\"\"\"\n", "\"\"\"\r\n", "'''\n", "'''\r\n"]
+        .iter()
+        .any(|q| rest.starts_with(q));
+    line + usize::from(opens_block)
+}
+
+/// A block as quoted in an error: at most 60 characters, escaped.
+fn excerpt(line: &str) -> String {
+    let mut s: String = line.chars().take(60).collect();
+    if line.chars().count() > 60 {
+        s.push_str("...");
     }
-    Ok(())
+    s.escape_default().to_string()
 }
 
 impl MachineProfile {
@@ -427,14 +449,15 @@ impl MachineProfile {
     pub fn from_toml(text: &str, source: &str) -> Result<MachineProfile, HotwireError> {
         let raw: ProfileToml = toml::from_str(text)
             .map_err(|e| profile_err(source, e.to_string().trim().to_string()))?;
-        let pos = |key: &str, v: Real, max: Real| -> Result<(), HotwireError> {
-            if !(v.is_finite() && v > 0.0 && v <= max) {
-                return Err(profile_err(
+        let range = |key: &str, v: Real, [lo, hi]: [Real; 2], unit: &str| {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(v)
+            } else {
+                Err(profile_err(
                     source,
-                    format!("`{key}` = {v} is out of range (0 < value ≤ {max})"),
-                ));
+                    format!("`{key}` = {v} is out of range: give {lo} to {hi}{unit}"),
+                ))
             }
-            Ok(())
         };
         if raw.axes.len() != 4 {
             return Err(profile_err(source, "`axes` must list four letters"));
@@ -459,21 +482,31 @@ impl MachineProfile {
         if (0..4).any(|i| (i + 1..4).any(|j| axes[i] == axes[j])) {
             return Err(profile_err(source, "`axes`: the four letters must differ"));
         }
-        pos("tower_separation_mm", raw.tower_separation_mm, 1e5)?;
-        pos("nominal_feed_mm_min", raw.nominal_feed_mm_min, 1e5)?;
-        if !(raw.preheat_dwell_s.is_finite() && (0.0..=600.0).contains(&raw.preheat_dwell_s)) {
+        range(
+            "tower_separation_mm",
+            raw.tower_separation_mm,
+            TOWER_SEPARATION_RANGE_MM,
+            " mm",
+        )?;
+        range(
+            "nominal_feed_mm_min",
+            raw.nominal_feed_mm_min,
+            FEED_RANGE_MM_MIN,
+            " mm/min",
+        )?;
+        range(
+            "preheat_dwell_s",
+            raw.preheat_dwell_s,
+            PREHEAT_RANGE_S,
+            " s",
+        )?;
+        if !(3..=6).contains(&raw.decimals) {
             return Err(profile_err(
                 source,
                 format!(
-                    "`preheat_dwell_s` = {} is out of range (0..=600)",
-                    raw.preheat_dwell_s
+                    "`decimals` = {} is out of range: give 3 to 6 (3 keeps every position within 0.0005 mm)",
+                    raw.decimals
                 ),
-            ));
-        }
-        if !(2..=6).contains(&raw.decimals) {
-            return Err(profile_err(
-                source,
-                format!("`decimals` = {} is out of range (2..=6)", raw.decimals),
             ));
         }
         let feed_mode = match raw.feed_mode.as_str() {
@@ -502,18 +535,9 @@ impl MachineProfile {
                 ));
             }
         };
-        check_block(source, "wire.on", &raw.wire.on)?;
-        check_block(source, "wire.off", &raw.wire.off)?;
         let k = &raw.kerf;
-        let kerf_range = |key: &str, v: Real| -> Result<Real, HotwireError> {
-            if !(v.is_finite() && (0.0..=20.0).contains(&v)) {
-                return Err(profile_err(
-                    source,
-                    format!("`kerf.{key}` = {v} is out of range (0..=20 mm)"),
-                ));
-            }
-            Ok(v)
-        };
+        let kerf_range =
+            |key: &str, v: Real| range(&format!("kerf.{key}"), v, KERF_RANGE_MM, " mm");
         let kerf = match (
             k.mm,
             k.slow_feed_mm_min,
@@ -523,8 +547,8 @@ impl MachineProfile {
         ) {
             (Some(w), None, None, None, None) => Kerf::Constant(kerf_range("mm", w)?),
             (None, Some(sf), Some(sw), Some(ff), Some(fw)) => {
-                pos("kerf.slow_feed_mm_min", sf, 1e5)?;
-                pos("kerf.fast_feed_mm_min", ff, 1e5)?;
+                range("kerf.slow_feed_mm_min", sf, FEED_RANGE_MM_MIN, " mm/min")?;
+                range("kerf.fast_feed_mm_min", ff, FEED_RANGE_MM_MIN, " mm/min")?;
                 if ff <= sf {
                     return Err(profile_err(
                         source,
@@ -555,12 +579,12 @@ impl MachineProfile {
                 ("y_min_mm", e.y_min_mm),
                 ("y_max_mm", e.y_max_mm),
             ] {
-                if !(v.is_finite() && v.abs() <= 1e5) {
-                    return Err(profile_err(
-                        source,
-                        format!("`{name}.{key}` = {v} is out of range (|value| ≤ 100000)"),
-                    ));
-                }
+                range(
+                    &format!("{name}.{key}"),
+                    v,
+                    [-ENVELOPE_LIMIT_MM, ENVELOPE_LIMIT_MM],
+                    " mm",
+                )?;
             }
             if e.x_max_mm <= e.x_min_mm || e.y_max_mm <= e.y_min_mm {
                 return Err(profile_err(
@@ -569,22 +593,87 @@ impl MachineProfile {
                 ));
             }
         }
-        let lines = |key: &str, t: &str| -> Result<Vec<String>, HotwireError> {
-            let v: Vec<String> = t
-                .lines()
-                .map(|l| l.trim().to_string())
-                .filter(|l| !l.is_empty())
-                .collect();
-            if v.len() > 200 {
-                return Err(profile_err(source, format!("`{key}`: at most 200 lines")));
+        // The G-code blocks, read as G-code against the envelopes.
+        let machine = blocks::Machine {
+            axes,
+            first: &raw.first_tower,
+            second: &raw.second_tower,
+        };
+        for (key, place, value) in [
+            ("wire.on", blocks::Place::WireOn, &raw.wire.on),
+            ("wire.off", blocks::Place::WireOff, &raw.wire.off),
+        ] {
+            let line = value.get_ref().trim();
+            let at = value_line(text, value.span());
+            if line.lines().count() > 1 {
+                return Err(profile_err(
+                    source,
+                    format!(
+                        "line {at}, `{key}`: one block on one line, such as \"M3 S60\" or \"M5\""
+                    ),
+                ));
             }
-            for l in &v {
-                check_block(source, key, l)?;
+            blocks::check(place, line, &machine, &mut blocks::State::default()).map_err(|e| {
+                profile_err(
+                    source,
+                    format!("line {at}, `{key}` \"{}\": {e}", excerpt(line)),
+                )
+            })?;
+        }
+        let lines = |key: &str,
+                     place: blocks::Place,
+                     value: &toml::Spanned<String>|
+         -> Result<Vec<String>, HotwireError> {
+            let mut state = blocks::State::default();
+            let mut v = Vec::new();
+            let first = value_line(text, value.span());
+            // A multi-line string has its lines on the file's lines; any other is on one.
+            let rest = text.get(value.span().start..).unwrap_or("");
+            let multi = rest.starts_with("\"\"\"") || rest.starts_with("'''");
+            for (k, l) in value.get_ref().lines().enumerate() {
+                let l = l.trim();
+                if l.is_empty() {
+                    continue;
+                }
+                if v.len() == blocks::MAX_PROGRAM_LINES {
+                    return Err(profile_err(
+                        source,
+                        format!("`{key}`: at most {} lines", blocks::MAX_PROGRAM_LINES),
+                    ));
+                }
+                blocks::check(place, l, &machine, &mut state).map_err(|e| {
+                    profile_err(
+                        source,
+                        format!(
+                            "line {}, `{key}` \"{}\": {e}",
+                            if multi { first + k } else { first },
+                            excerpt(l)
+                        ),
+                    )
+                })?;
+                v.push(l.to_string());
+            }
+            if place == blocks::Place::Header && !(state.millimetres && state.absolute) {
+                return Err(profile_err(
+                    source,
+                    format!(
+                        "line {first}, `{key}` does not set {}: the programs give absolute positions in millimetres, start the header with \"G21 G90\"",
+                        match (state.millimetres, state.absolute) {
+                            (false, false) => "G21 and G90",
+                            (false, true) => "G21",
+                            _ => "G90",
+                        }
+                    ),
+                ));
             }
             Ok(v)
         };
-        let header = lines("program.header", &raw.program.header)?;
-        let footer = lines("program.footer", &raw.program.footer)?;
+        let header = lines("program.header", blocks::Place::Header, &raw.program.header)?;
+        let footer = lines("program.footer", blocks::Place::Footer, &raw.program.footer)?;
+        let (wire_on, wire_off) = (
+            raw.wire.on.into_inner().trim().to_string(),
+            raw.wire.off.into_inner().trim().to_string(),
+        );
         if raw.name.trim().is_empty()
             || raw.name.len() > 64
             || !raw
@@ -606,8 +695,8 @@ impl MachineProfile {
             nominal_feed_mm_min: raw.nominal_feed_mm_min,
             preheat_dwell_s: raw.preheat_dwell_s,
             decimals: raw.decimals as usize,
-            wire_on: raw.wire.on.trim().to_string(),
-            wire_off: raw.wire.off.trim().to_string(),
+            wire_on,
+            wire_off,
             kerf,
             first_tower: raw.first_tower,
             second_tower: raw.second_tower,
@@ -657,6 +746,9 @@ impl Default for HotwireSettings {
 /// One step of a mould's program.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Step {
+    /// Rapid straight up to `[y, v]`, the top of the envelopes, from wherever the wire is:
+    /// only the two vertical axes move (the program's first move).
+    Rise([Real; 2]),
     /// Rapid to `[x, y, u, v]` (outside the block plus 10 mm).
     Rapid([Real; 4]),
     /// Wire on.
@@ -766,13 +858,17 @@ fn check_settings(s: &HotwireSettings) -> Result<(), HotwireError> {
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
         } else {
-            Err(bad(key, format!("{v} is out of range ({lo}..={hi})")))
+            Err(bad(
+                key,
+                format!("{v} is out of range: give {lo} to {hi} mm"),
+            ))
         }
     };
     r("margin_mm", s.margin_mm, 0.0, 1e4)?;
     r("lead_in_mm", s.lead_in_mm, MIN_LEAD_MM, 1e4)?;
     r("lead_out_mm", s.lead_out_mm, MIN_LEAD_MM, 1e4)?;
-    r("tolerance_mm", s.tolerance_mm, 1e-9, 1e4)?;
+    let [lo, hi] = RULING_DEVIATION_RANGE_MM;
+    r("tolerance_mm", s.tolerance_mm, lo, hi)?;
     if !(1..=1000).contains(&s.deviation_samples) {
         return Err(bad(
             "deviation_samples",
@@ -780,7 +876,7 @@ fn check_settings(s: &HotwireSettings) -> Result<(), HotwireError> {
         ));
     }
     if let Some(f) = s.feed_mm_min {
-        r("feed_mm_min", f, 1e-3, 1e5)?;
+        r("feed_mm_min", f, FEED_RANGE_MM_MIN[0], FEED_RANGE_MM_MIN[1])?;
     }
     Ok(())
 }
@@ -1125,6 +1221,14 @@ fn place(
             p.y += dy;
         }
     }
+    // The approach and the retract pass over the block at the top of the envelopes.
+    if block_min_rel.y + size.y + RAPID_CLEARANCE_MM > top {
+        return Err(too_large(format!(
+            "{:.1} mm high on a riser of {:.1} mm (its tilted wires reach below the table at the towers), the wire cannot pass {RAPID_CLEARANCE_MM} mm above it at the top of the envelopes ({top} mm)",
+            size.y,
+            block_min_rel.y - table,
+        )));
+    }
     // Valid sweep: consecutive wires do not meet between the block's end faces.
     let (z0, z1) = (block_min_rel.z, block_min_rel.z + size.z);
     for i in 0..n - 1 {
@@ -1211,6 +1315,10 @@ fn place(
         path.push((sh(ka[i]), sh(kb[i])));
     }
     path.push((sh(end.0), sh(end.1)));
+    // The approach: from the top of the envelopes (where the wire is expected, anywhere along
+    // x) across at that height, above the block, then straight down to the lead-in's start
+    // beside it; the retract goes straight up from the lead-out's end.
+    let approach = (Vec2::new(path[0].0.x, top), Vec2::new(path[0].1.x, top));
     let retract = (
         Vec2::new(path[n + 1].0.x, top),
         Vec2::new(path[n + 1].1.x, top),
@@ -1220,9 +1328,11 @@ fn place(
         0 => "lead-in".to_string(),
         k if k == n + 1 => "lead-out".to_string(),
         k if k == n + 2 => "retract".to_string(),
+        k if k == n + 3 => "approach".to_string(),
         k => format!("ruling {}", k - 1),
     };
-    for (k, (a, b)) in path.iter().chain(std::iter::once(&retract)).enumerate() {
+    let positions = path.iter().chain([&retract, &approach]);
+    for (k, (a, b)) in positions.enumerate() {
         for (tower, env, p) in [("first", env_a, a), ("second", env_b, b)] {
             if !env.contains(*p) {
                 return Err(HotwireError::OutsideEnvelope {
@@ -1243,6 +1353,8 @@ fn place(
     let keep = merge(&path, MERGE_TOLERANCE_MM);
     let four = |(a, b): (Vec2, Vec2)| [a.x, a.y, b.x, b.y];
     let mut steps = vec![
+        Step::Rise([top, top]),
+        Step::Rapid(four(approach)),
         Step::Rapid(four(path[0])),
         Step::WireOn,
         Step::Dwell(profile.preheat_dwell_s),
@@ -1394,7 +1506,10 @@ mod tests {
         let m = &plan.moulds[0];
         assert_eq!(m.rulings.len(), 31);
         assert!(m.max_blocks_per_s <= MAX_BLOCKS_PER_S + 1e-9);
-        assert!(matches!(m.steps[0], Step::Rapid(_)));
+        // The approach: straight up, across at the top, down beside the block.
+        assert_eq!(m.steps[0], Step::Rise([600.0, 600.0]));
+        assert!(matches!(m.steps[1], Step::Rapid([_, 600.0, _, 600.0])));
+        assert!(matches!(m.steps[2], Step::Rapid(_)));
     }
 
     #[test]

@@ -8,7 +8,9 @@ use super::{
 };
 use crate::error::Error;
 use crate::export::{self, obj::mesh_to_obj, stage::OutputLock};
-use crate::fabricate::hotwire::{HotwireSettings, MachineProfile, RuledStripInput, plan_moulds};
+use crate::fabricate::hotwire::{
+    HotwireError, HotwireSettings, MachineProfile, RuledStripInput, plan_moulds,
+};
 use crate::job::Job;
 use crate::math::Real;
 use crate::mesh::PolyMesh;
@@ -100,6 +102,14 @@ pub(super) fn run_ruled(
     };
     let plan = plan_moulds(&inputs, Some(surface), &profile, &hw)
         .map_err(|e| {
+            // A setting is named by the job key it came from.
+            if let HotwireError::Setting { key, message } = &e {
+                return Error::Job(crate::job::JobError::Invalid {
+                    file: job.source.clone(),
+                    key: setting_key(key),
+                    message: message.clone(),
+                });
+            }
             model_error(&format!(
                 "hot-wire cut ({} strips, rulings along asymptotic family {}, strip-count bounds {:.2} and {:.2}): {e}",
                 strips, analysis.family, analysis.family_bounds[0], analysis.family_bounds[1]
@@ -283,6 +293,14 @@ pub(super) fn run_ruled(
     ));
 
     super::write_staged(out_lock, &files, report, laps)
+}
+
+/// The job key a hot-wire setting comes from (`HotwireSettings` field → job key).
+fn setting_key(setting: &str) -> String {
+    match setting {
+        "tolerance_mm" => "tolerances.ruling_deviation_mm".into(),
+        k => format!("model.ruled.{k}"),
+    }
 }
 
 /// The first line of the command-line summary of a ruled run (`None` for other models): strips,

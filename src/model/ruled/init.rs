@@ -193,16 +193,32 @@ pub fn initial_model(
         None if settings.single_patch => {
             if lower_bound > 1.0 + 1e-9 {
                 return Err(RuledInitError::Other(format!(
-                    "model.ruled.single_patch: the asymptotic curves are too curved for one patch within {tol} mm (at least {lower_bound:.2} strips); remove the key or raise the tolerance"
+                    "model.ruled.single_patch: the asymptotic curves are too curved for one patch within {tol} mm (at least {lower_bound:.2} strips); remove the key or give `tolerances.ruling_deviation_mm` = {}",
+                    tolerance_for(tol, lower_bound, 1)
                 )));
             }
             1
         }
-        None => (envelope_bound.max(lower_bound) - 1e-9).ceil().max(1.0) as usize,
+        None => {
+            // Compared as a number first: a tiny tolerance gives a count no integer holds.
+            let needed = (envelope_bound.max(lower_bound) - 1e-9).ceil().max(1.0);
+            if !(needed <= MAX_STRIPS as Real) {
+                return Err(RuledInitError::Other(format!(
+                    "tolerances.ruling_deviation_mm = {tol} mm needs {} strips, at most {MAX_STRIPS} are made: give `tolerances.ruling_deviation_mm` = {} or more, or `model.ruled.strips`",
+                    if needed < 1e9 {
+                        format!("{needed:.0}")
+                    } else {
+                        format!("{needed:.1e}")
+                    },
+                    tolerance_for(tol, envelope_bound.max(lower_bound), MAX_STRIPS)
+                )));
+            }
+            needed as usize
+        }
     };
     if strips > MAX_STRIPS {
         return Err(RuledInitError::Other(format!(
-            "{strips} strips are needed for a wire deviation of {tol} mm (more than {MAX_STRIPS}); raise the tolerance"
+            "model.ruled.strips = {strips}: at most {MAX_STRIPS}"
         )));
     }
     let max_ruling_curvature = pts.iter().map(|c| bound_of(c, tol).1).fold(0.0, Real::max);
@@ -267,6 +283,18 @@ pub fn initial_model(
             traced,
         },
     ))
+}
+
+/// A tolerance, rounded up to two significant digits, at which a strip-count bound of
+/// `bound` at `tol` falls to `strips` (the bound scales as `1 / √tol`).
+fn tolerance_for(tol: Real, bound: Real, strips: usize) -> String {
+    let t = tol * (bound / strips as Real).powi(2) * 1.02;
+    if !(t.is_finite() && t > 0.0) {
+        return "1".into();
+    }
+    let e = t.log10().floor() as i32 - 1;
+    let v = (t / 10f64.powi(e)).ceil() * 10f64.powi(e);
+    format!("{v:.*}", (-e).max(0) as usize)
 }
 
 fn positive_error(

@@ -109,13 +109,14 @@ impl RuledSection {
                 "give a built-in profile (`linuxcnc-xyuv`, `grbl-xyza`) or a profile file",
             );
         }
+        let [lo, hi] = crate::fabricate::hotwire::FEED_RANGE_MM_MIN;
         if let Some(f) = self.feed_mm_min
-            && !(f.is_finite() && f > 0.0 && f <= 10_000.0)
+            && !(f.is_finite() && (lo..=hi).contains(&f))
         {
-            return bad(
-                "feed_mm_min",
-                "must be a feed in mm/min above 0 and at most 10,000",
-            );
+            return Err((
+                "model.ruled.feed_mm_min".into(),
+                format!("must be a feed in mm/min from {lo} to {hi}"),
+            ));
         }
         if !(self.margin_mm.is_finite() && (0.0..=1000.0).contains(&self.margin_mm)) {
             return bad("margin_mm", "must be between 0 and 1000 mm");

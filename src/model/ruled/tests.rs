@@ -153,3 +153,64 @@ fn single_patch_is_refused_where_the_curves_bend() {
     let e = initial_model(&Saddle, &settings).unwrap_err();
     assert!(e.to_string().contains("single_patch"), "{e}");
 }
+
+/// The value a refusal suggests for `key`: the number after "give `key` = ".
+fn suggested(message: &str, key: &str) -> Real {
+    let at = message
+        .find(&format!("give `{key}` = "))
+        .unwrap_or_else(|| panic!("no value for {key} in: {message}"));
+    let rest = &message[at + key.len() + 9..];
+    let end = rest
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(rest.len());
+    rest[..end]
+        .parse()
+        .unwrap_or_else(|_| panic!("{rest:?} in: {message}"))
+}
+
+#[test]
+fn a_tolerance_needing_too_many_strips_names_the_key_and_a_tolerance_that_works() {
+    for tol in [1e-300, 1e-9, 1e-6] {
+        let settings = RuledInit {
+            tolerance_mm: tol,
+            ..Default::default()
+        };
+        let e = initial_model(&Saddle, &settings).unwrap_err().to_string();
+        assert!(!e.contains("18446744073709551615"), "{e}");
+        assert!(e.contains("tolerances.ruling_deviation_mm"), "{e}");
+        let works = suggested(&e, "tolerances.ruling_deviation_mm");
+        assert!(works > tol && works.is_finite(), "{tol}: {e}");
+        let (_, a) = initial_model(
+            &Saddle,
+            &RuledInit {
+                tolerance_mm: works,
+                ..Default::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{tol}: the suggested {works} mm fails: {e}"));
+        // Close to the limit, not a tolerance far coarser than needed.
+        assert!(
+            a.strips <= init::MAX_STRIPS && a.strips >= init::MAX_STRIPS * 9 / 10,
+            "{tol}: {works} mm gives {} strips",
+            a.strips
+        );
+    }
+}
+
+#[test]
+fn single_patch_suggests_a_tolerance_that_makes_one_patch() {
+    let settings = RuledInit {
+        single_patch: true,
+        ..Default::default()
+    };
+    let e = initial_model(&Saddle, &settings).unwrap_err().to_string();
+    let works = suggested(&e, "tolerances.ruling_deviation_mm");
+    initial_model(
+        &Saddle,
+        &RuledInit {
+            tolerance_mm: works,
+            ..settings
+        },
+    )
+    .unwrap_or_else(|e| panic!("the suggested {works} mm fails: {e}"));
+}
