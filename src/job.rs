@@ -829,7 +829,14 @@ impl Job {
         {
             return Err(self.invalid(
                 "tolerances.ruling_deviation_mm",
-                format!("{t} mm is out of range: give {lo} to {hi} mm (1 is the default)"),
+                format!(
+                    "{} mm is out of range: give {lo} to {hi} mm (1 is the default)",
+                    if (1e-4..1e7).contains(&t) {
+                        t.to_string()
+                    } else {
+                        format!("{t:e}")
+                    }
+                ),
             ));
         }
         m.ruled

@@ -1029,3 +1029,41 @@ fn a_wire_tolerance_out_of_range_names_the_job_key() {
     );
     assert!(!d.join("out").exists());
 }
+
+/// The replay of `tests/rapids` catches a rapid through the block: the old opening, one
+/// four-axis diagonal G0 from a top corner straight to the lead-in's start, fails it, and the
+/// rise, traverse and descent to the same start pass.
+#[test]
+fn the_rapid_replay_catches_a_diagonal_through_the_block() {
+    let axes = ['X', 'Y', 'U', 'V'];
+    // A block 400 × 80 × 300 mm on the table, the wire's towers 1200 mm apart.
+    let (lo, hi) = ([300.0, 0.0, 450.0], [700.0, 80.0, 750.0]);
+    let start = "G0 X289 Y40 U289 V40\nG1 X711 Y40 U711 V40 F300\n";
+    let diagonal = start.to_string();
+    let safe = format!("G0 Y600 V600\nG0 X289 Y600 U289 V600\n{start}");
+    for (name, corner) in [
+        ("high corner", [1000.0, 600.0, 1000.0, 600.0]),
+        ("low corner", [0.0, 600.0, 0.0, 600.0]),
+    ] {
+        let r = rapids::replay(&rapids::parse(&diagonal, axes), corner, 1200.0, lo, hi);
+        let s = rapids::replay(&rapids::parse(&safe, axes), corner, 1200.0, lo, hi);
+        println!(
+            "from the {name}: diagonal {:.1} mm, rise-traverse-descent {:.1} mm",
+            r.clearance, s.clearance
+        );
+        assert!((s.clearance - 11.0).abs() < 1e-6, "{name}: {}", s.clearance);
+        if name == "high corner" {
+            // Straight across the block's top from x = 1000 down to x = 289.
+            assert!(r.clearance < 10.0, "{name}: {}", r.clearance);
+        }
+    }
+    // From the previous program's end beside the block's far side, down at the table.
+    let end = [711.0, 40.0, 711.0, 40.0];
+    let r = rapids::replay(&rapids::parse(&diagonal, axes), end, 1200.0, lo, hi);
+    assert_eq!(
+        r.clearance, 0.0,
+        "the diagonal from the far side passes through the block"
+    );
+    let s = rapids::replay(&rapids::parse(&safe, axes), end, 1200.0, lo, hi);
+    assert!(s.clearance >= 10.0, "{}", s.clearance);
+}

@@ -397,6 +397,7 @@ fn a_wire_tolerance_out_of_range_names_the_key_and_a_value_that_works() {
             assert!(stderr.contains(e), "{tol}: `{e}` not in {stderr}");
         }
         assert!(!stderr.contains("18446744073709551615"), "{stderr}");
+        assert!(stderr.len() < 300, "{tol}: a short message: {stderr}");
         assert!(
             !stderr.contains("tolerance_mm"),
             "an internal name: {stderr}"

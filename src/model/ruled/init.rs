@@ -193,7 +193,8 @@ pub fn initial_model(
         None if settings.single_patch => {
             if lower_bound > 1.0 + 1e-9 {
                 return Err(RuledInitError::Other(format!(
-                    "model.ruled.single_patch: the asymptotic curves are too curved for one patch within {tol} mm (at least {lower_bound:.2} strips); remove the key or give `tolerances.ruling_deviation_mm` = {}",
+                    "model.ruled.single_patch: the asymptotic curves are too curved for one patch within {} mm (at least {lower_bound:.2} strips); remove the key or give `tolerances.ruling_deviation_mm` = {}",
+                    short(tol),
                     tolerance_for(tol, lower_bound, 1)
                 )));
             }
@@ -204,7 +205,8 @@ pub fn initial_model(
             let needed = (envelope_bound.max(lower_bound) - 1e-9).ceil().max(1.0);
             if !(needed <= MAX_STRIPS as Real) {
                 return Err(RuledInitError::Other(format!(
-                    "tolerances.ruling_deviation_mm = {tol} mm needs {} strips, at most {MAX_STRIPS} are made: give `tolerances.ruling_deviation_mm` = {} or more, or `model.ruled.strips`",
+                    "tolerances.ruling_deviation_mm = {} mm needs {} strips, at most {MAX_STRIPS} are made: give `tolerances.ruling_deviation_mm` = {} or more, or `model.ruled.strips`",
+                    short(tol),
                     if needed < 1e9 {
                         format!("{needed:.0}")
                     } else {
@@ -283,6 +285,15 @@ pub fn initial_model(
             traced,
         },
     ))
+}
+
+/// A number as a message shows it: exponent notation when plain digits would run long.
+fn short(v: Real) -> String {
+    if v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 /// A tolerance, rounded up to two significant digits, at which a strip-count bound of

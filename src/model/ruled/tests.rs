@@ -159,7 +159,7 @@ fn suggested(message: &str, key: &str) -> Real {
     let at = message
         .find(&format!("give `{key}` = "))
         .unwrap_or_else(|| panic!("no value for {key} in: {message}"));
-    let rest = &message[at + key.len() + 9..];
+    let rest = &message[at + key.len() + 10..];
     let end = rest
         .find(|c: char| !(c.is_ascii_digit() || c == '.'))
         .unwrap_or(rest.len());
