@@ -268,7 +268,7 @@ print(json.dumps(out))
             let (rapid, words) = &moves[0];
             let mut rise: Vec<&String> = words.keys().collect();
             rise.sort();
-            let mut vertical = vec![axes[1].to_string(), axes[3].to_string()];
+            let mut vertical = [axes[1].to_string(), axes[3].to_string()];
             vertical.sort();
             assert!(
                 *rapid && rise == vertical.iter().collect::<Vec<_>>(),

@@ -203,7 +203,7 @@ pub fn initial_model(
         None => {
             // Compared as a number first: a tiny tolerance gives a count no integer holds.
             let needed = (envelope_bound.max(lower_bound) - 1e-9).ceil().max(1.0);
-            if !(needed <= MAX_STRIPS as Real) {
+            if needed.is_nan() || needed > MAX_STRIPS as Real {
                 return Err(RuledInitError::Other(format!(
                     "tolerances.ruling_deviation_mm = {} mm needs {} strips, at most {MAX_STRIPS} are made: give `tolerances.ruling_deviation_mm` = {} or more, or `model.ruled.strips`",
                     short(tol),
