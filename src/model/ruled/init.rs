@@ -193,7 +193,9 @@ pub fn initial_model(
         None if settings.single_patch => {
             if lower_bound > 1.0 + 1e-9 {
                 return Err(RuledInitError::Other(format!(
-                    "model.ruled.single_patch: the asymptotic curves are too curved for one patch within {tol} mm (at least {lower_bound:.2} strips); remove the key or raise the tolerance"
+                    "model.ruled.single_patch: the asymptotic curves are too curved for one patch within {} mm (at least {lower_bound:.2} strips); remove the key or give `tolerances.ruling_deviation_mm` = {}",
+                    short(tol),
+                    tolerance_for(tol, lower_bound, 1)
                 )));
             }
             1
@@ -338,19 +340,34 @@ fn too_many_strips(needed: Real, tol: Real) -> RuledInitError {
     } else {
         format!("{needed:.2e}")
     };
-    // 1 % above the exact value, so the advised tolerance passes when given.
-    let works = tol * (needed / MAX_STRIPS as Real).powi(2) * 1.01;
-    let works = if works.is_finite() {
-        format!(
-            "give tolerances.ruling_deviation_mm of at least {} mm",
-            crate::model::three_digits_up(works)
-        )
-    } else {
-        "give a larger tolerances.ruling_deviation_mm".to_string()
-    };
+    let works = format!(
+        "give `tolerances.ruling_deviation_mm` = {} mm or more",
+        tolerance_for(tol, needed, MAX_STRIPS)
+    );
     RuledInitError::Other(format!(
         "tolerances.ruling_deviation_mm: a wire deviation of {tol} mm needs {count} strips on this surface, more than the {MAX_STRIPS} a ruled model is built with; {works}, or set model.ruled.strips"
     ))
+}
+
+/// A number as a message shows it: exponent notation when plain digits would run long.
+fn short(v: Real) -> String {
+    if v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A tolerance, rounded up to two significant digits, at which a strip-count bound of
+/// `bound` at `tol` falls to `strips` (the bound scales as `1 / √tol`).
+fn tolerance_for(tol: Real, bound: Real, strips: usize) -> String {
+    let t = tol * (bound / strips as Real).powi(2) * 1.02;
+    if !(t.is_finite() && t > 0.0) {
+        return "1".into();
+    }
+    let e = t.log10().floor() as i32 - 1;
+    let v = (t / 10f64.powi(e)).ceil() * 10f64.powi(e);
+    format!("{v:.*}", (-e).max(0) as usize)
 }
 
 fn positive_error(
