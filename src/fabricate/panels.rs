@@ -277,6 +277,10 @@ pub fn panel_ids(mesh: &PolyMesh) -> Vec<String> {
 
 /// Edges shorter than this fraction of the face size count as zero length.
 const DEGENERATE_EDGE: Real = 1e-9;
+/// Least width (`2·area / perimeter`) a cut outline keeps of its panel's after the joint inset:
+/// below it the inset has all but closed the part (a 100 mm panel under a 100 mm joint keeps
+/// a sliver 0.001 mm wide), which no shop cuts, so it counts as collapsed.
+const MIN_INSET_WIDTH_SHARE: Real = 1e-3;
 
 /// Lays every face flat in its least-squares plane and insets it by half the joint gap.
 pub fn make_panels(
@@ -432,6 +436,10 @@ pub(crate) fn flatten_part_as(
             return Err(FlattenFailure::InsetCollapsed);
         }
     };
+    let width = |p: &[Vec2]| 2.0 * geometry::signed_area(p) / geometry::perimeter(p);
+    if width(&cut) < MIN_INSET_WIDTH_SHARE * width(&outline) {
+        return Err(FlattenFailure::InsetCollapsed);
+    }
     let flatten_deviation = pts
         .iter()
         .map(|p| (p - centre).dot(&normal).abs())
@@ -516,6 +524,25 @@ pub(crate) mod tests {
         let (lo, hi) = geometry::bounds(&p.cut).unwrap();
         assert!(((hi.x - lo.x) - 790.0).abs() < 1e-9 && ((hi.y - lo.y) - 490.0).abs() < 1e-9);
         assert!((p.area - 790.0 * 490.0).abs() < 1e-6);
+    }
+
+    /// A joint that leaves a square a hair's breadth of its width collapses it; one that leaves
+    /// a fifth does not.
+    #[test]
+    fn joint_that_all_but_closes_a_part_collapses_it() {
+        let m = flat_grid(1, 1, 100.0, 100.0);
+        for (gap, collapses) in [(99.99, true), (100.0, true), (80.0, false)] {
+            let s = FabricationSettings {
+                joint_gap: Some(gap),
+                ..Default::default()
+            };
+            let r = make_panels(&m, &s);
+            assert_eq!(
+                matches!(r, Err(FabricationError::InsetCollapsed { .. })),
+                collapses,
+                "gap {gap}: {r:?}"
+            );
+        }
     }
 
     #[test]
