@@ -909,23 +909,6 @@ impl Job {
                 "ruled models start from the asymptotic curves of the design surface; remove `model.init`",
             ));
         }
-        // The wire deviation sets the strip count: bounded before any work.
-        let [lo, hi] = crate::fabricate::hotwire::RULING_DEVIATION_RANGE_MM;
-        if let Some(t) = self.tolerances.ruling_deviation_mm
-            && !(lo..=hi).contains(&t)
-        {
-            return Err(self.invalid(
-                "tolerances.ruling_deviation_mm",
-                format!(
-                    "{} mm is out of range: give {lo} to {hi} mm (1 is the default)",
-                    if (1e-4..1e7).contains(&t) {
-                        t.to_string()
-                    } else {
-                        format!("{t:e}")
-                    }
-                ),
-            ));
-        }
         m.ruled
             .clone()
             .unwrap_or_default()
@@ -1520,7 +1503,12 @@ pub const RANGES: &[KeyRange] = &[
     range("tolerances.unroll_distortion", 1e-12, 1.0, ""),
     range("tolerances.development_mismatch_mm", 1e-6, 1000.0, " mm"),
     range("tolerances.ruled_kink_deg", 1e-9, 180.0, "°"),
-    range("tolerances.ruling_deviation_mm", 0.01, 1000.0, " mm"),
+    range(
+        "tolerances.ruling_deviation_mm",
+        crate::fabricate::hotwire::RULING_DEVIATION_RANGE_MM[0],
+        crate::fabricate::hotwire::RULING_DEVIATION_RANGE_MM[1],
+        " mm",
+    ),
     // [fabrication]
     range("fabrication.joint_gap", 0.0, 100.0, " mm"),
     range("fabrication.engrave_clearance", 0.0, 1000.0, " mm"),

@@ -14,15 +14,16 @@ use std::time::{Duration, Instant};
 
 /// A conical roof with beams and one NC1 file per beam; `panel_size` sets how many. On the
 /// default wave its net leaves pockets a conical model does not fill, so its coverage bar is
-/// relaxed: this test is about folders.
-fn conical_job(dir: &Path, name: &str, panel_size: f64, planarity_tol: f64) -> PathBuf {
+/// relaxed: this test is about folders. `conical_tol` is its conical-defect tolerance: the
+/// solver reaches about 1e-11, so 1e-15 is missed.
+fn conical_job(dir: &Path, name: &str, panel_size: f64, conical_tol: f64) -> PathBuf {
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(
         &path,
         format!(
             "name = \"{name}\"\n[surface]\nbuiltin = \"wave\"\n[model]\nkind = \"conical\"\n\
              panel_size = {panel_size}\nlevels = 1\noffset = 150.0\n[beams]\nh = 160.0\nw = 80.0\n\
-             clearance = 20.0\n[nc1]\norder = \"T\"\n[tolerances]\nplanarity = {planarity_tol:e}\n\
+             clearance = 20.0\n[nc1]\norder = \"T\"\n[tolerances]\nconical_defect = {conical_tol:e}\n\
              coverage = 0.3\n"
         ),
     )
@@ -118,7 +119,7 @@ fn rerun_with_fewer_beams_or_a_missed_tolerance_leaves_no_earlier_file() {
     let out = d.path().join("out");
     let many = conical_job(d.path(), "many", 1500.0, 1e-5);
     let few = conical_job(d.path(), "few", 1800.0, 1e-5);
-    let missed = conical_job(d.path(), "missed", 1800.0, 1e-12);
+    let missed = conical_job(d.path(), "missed", 1800.0, 1e-15);
 
     let o = run_job(d.path(), &many, &out);
     assert_eq!(code(&o), 0, "{}", text(&o));
@@ -395,7 +396,7 @@ fn check_json_writes_only_regular_files() {
 fn a_closed_or_full_stdout_keeps_the_exit_code() {
     let d = tempfile::tempdir().unwrap();
     let ok = conical_job(d.path(), "ok", 1800.0, 1e-5);
-    let missed = conical_job(d.path(), "missed", 1800.0, 1e-12);
+    let missed = conical_job(d.path(), "missed", 1800.0, 1e-15);
     let bin = env!("CARGO_BIN_EXE_panelize");
     for (job, expect) in [(&ok, 0), (&missed, 1)] {
         for redirect in [">&-", ">/dev/full", "| true"] {

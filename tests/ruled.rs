@@ -378,7 +378,7 @@ fn a_wire_tolerance_out_of_range_names_the_key_and_a_value_that_works() {
             "[surface]\nbuiltin = \"hypar\"\n[surface.hypar]\nspan_x = 640.0\nspan_y = 600.0\nrise = 100.0\nheight = 300.0\n[model]\nkind = \"ruled\"\n[tolerances]\nruling_deviation_mm = {tol}\n"
         )
     };
-    for tol in ["1e-300", "0.0009", "1e5"] {
+    for tol in ["1e-300", "0.009", "1e4"] {
         let tmp = tempfile::tempdir().unwrap();
         let path = tmp.path().join("job.toml");
         std::fs::write(&path, job(tol)).unwrap();
@@ -392,7 +392,7 @@ fn a_wire_tolerance_out_of_range_names_the_key_and_a_value_that_works() {
         for e in [
             "job.toml",
             "tolerances.ruling_deviation_mm",
-            "give 0.001 to 10000 mm",
+            "lies between 0.01 and 1000 mm",
         ] {
             assert!(stderr.contains(e), "{tol}: `{e}` not in {stderr}");
         }
@@ -408,9 +408,9 @@ fn a_wire_tolerance_out_of_range_names_the_key_and_a_value_that_works() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("job.toml");
-    std::fs::write(&path, job("0.001")).unwrap();
+    std::fs::write(&path, job("0.01")).unwrap();
     let out = tmp.path().join("out");
     let o = common::run_job(tmp.path(), &path, &out);
-    assert!(common::code(&o) <= 1, "0.001: {}", common::text(&o));
+    assert!(common::code(&o) <= 1, "0.01: {}", common::text(&o));
     assert!(out.join("moulds.csv").exists());
 }

@@ -56,9 +56,10 @@ pub const ENVELOPE_LIMIT_MM: Real = 10_000.0;
 pub const KERF_RANGE_MM: [Real; 2] = [0.0, 10.0];
 /// Pre-heat dwells a profile may give, s.
 pub const PREHEAT_RANGE_S: [Real; 2] = [0.0, 600.0];
-/// Wire deviations a job may ask for (`tolerances.ruling_deviation_mm`), mm: a hot wire cuts
-/// no finer than a micrometre, and past 10 m nothing is checked.
-pub const RULING_DEVIATION_RANGE_MM: [Real; 2] = [0.001, 10_000.0];
+/// Wire deviations a job may ask for (`tolerances.ruling_deviation_mm`, its entry in
+/// `job::RANGES`), mm: a hot wire in foam holds no finer than a hundredth of a millimetre,
+/// and past a metre the mould is no longer the design.
+pub const RULING_DEVIATION_RANGE_MM: [Real; 2] = [0.01, 1000.0];
 
 /// Segments closer than this (mm) to a straight move are merged into it.
 pub const MERGE_TOLERANCE_MM: Real = 0.005;
