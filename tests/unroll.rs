@@ -504,8 +504,16 @@ fn check_written(f: &StripFabrication, inputs: &[StripInput], seam: Real, dir: &
             }
         }
     }
-    // Bend lines: DASHED on MARK, one per ruling mark.
-    let dashed = layer(&r, "MARK")
+    // Bend lines: DASHED on BEND, one per ruling mark, and no other kind of line there.
+    assert!(
+        layer(&r, "BEND").iter().all(|e| e["linetype"] == "DASHED"),
+        "only bend lines on BEND"
+    );
+    assert!(
+        layer(&r, "MARK").iter().all(|e| e["linetype"] != "DASHED"),
+        "no bend line left on MARK"
+    );
+    let dashed = layer(&r, "BEND")
         .iter()
         .filter(|e| e["linetype"] == "DASHED")
         .count();
@@ -698,7 +706,7 @@ fn r12_and_not_for_fabrication_read_clean() {
         );
         let cuts = layer(&r, "CUT").len();
         assert_eq!(cuts, f.pieces.len(), "{name}");
-        let dashed = layer(&r, "MARK")
+        let dashed = layer(&r, "BEND")
             .iter()
             .filter(|e| e["linetype"] == "DASHED")
             .count();

@@ -224,6 +224,17 @@ fn text(layer: &'static str, at: Vec2, height: Real, degrees: Real, text: &str) 
     }
 }
 
+/// The layers of `panels.dxf` and `BEND`, the bend lines on a layer of their own (cyan), so a
+/// CAM import can route them to a press brake or a scoring tool apart from the marks.
+const STRIP_LAYERS: [(&str, u8); 6] = [
+    LAYERS[0],
+    LAYERS[1],
+    LAYERS[2],
+    LAYERS[3],
+    LAYERS[4],
+    ("BEND", 4),
+];
+
 /// The linetype of the bend lines.
 const LINETYPES: [Linetype; 1] = [Linetype {
     name: DASHED,
@@ -232,7 +243,7 @@ const LINETYPES: [Linetype; 1] = [Linetype {
 }];
 
 /// Every sheet's outline and title, then its pieces: CUT outline, the nominal outline on MARK
-/// when there is a seam allowance, bend lines (MARK, DASHED), match and cut marks (MARK), the
+/// when there is a seam allowance, bend lines (BEND, DASHED), match and cut marks (MARK), the
 /// engraved ID (ENGRAVE) and the ID as TEXT (LABEL).
 fn build_drawing(fab: &StripFabrication, options: &DxfOptions) -> Vec<Shape> {
     let layout = &fab.layout;
@@ -308,7 +319,7 @@ fn piece_items(
         let points = map(&m.points);
         items.push(if matches!(m.kind, MarkKind::Ruling { .. }) {
             Shape::Patterned {
-                layer: "MARK",
+                layer: "BEND",
                 points,
                 closed: false,
                 linetype: DASHED,
@@ -339,7 +350,7 @@ fn piece_items(
 pub fn strips_dxf_string(fab: &StripFabrication, options: &DxfOptions) -> Result<String, DxfError> {
     let mut bytes = Vec::new();
     write_drawing(
-        &LAYERS,
+        &STRIP_LAYERS,
         &LINETYPES,
         &build_drawing(fab, options),
         options,
