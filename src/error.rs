@@ -1,7 +1,8 @@
 //! The crate's error: one variant per stage, each carrying that stage's structured error.
 
-/// Anything that stops a run before its outputs are written. All but `Unfabricable` are bad
-/// input or usage (exit code 2); a run that only misses tolerances is not an error.
+/// Anything that stops a run before its outputs are written: bad input or usage (exit code 2).
+/// An outcome of the design (a missed tolerance, parts that cannot be made with the job's
+/// settings) is not an error: the outputs are written, marked, and the run exits 1.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// Job file problem.
@@ -16,10 +17,6 @@ pub enum Error {
     /// The initial model could not be built.
     #[error("model: {0}")]
     Model(String),
-    /// The optimisation's result cannot be fabricated (a panel folded, a beam that cannot be
-    /// cut): an outcome of the run, not bad input, so the CLI exits 1 like a missed tolerance.
-    #[error("result: {0}")]
-    Unfabricable(String),
     /// The solver failed.
     #[error("solver: {0}")]
     Solver(#[from] crate::solver::SolverError),

@@ -96,11 +96,8 @@ fn main() -> ExitCode {
                 Some(err) => say_err(&format!("error: {err}")),
                 None => say_err(&format!("error: {e:#}")),
             }
-            // Exit 2 is for bad input; a result that cannot be made is an outcome (exit 1).
-            match e.downcast_ref::<panelize::Error>() {
-                Some(panelize::Error::Unfabricable(_)) => ExitCode::from(1),
-                _ => ExitCode::from(2),
-            }
+            // An error is bad input or usage; outcomes of the design are written and exit 1.
+            ExitCode::from(2)
         }
     }
 }
