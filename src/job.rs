@@ -787,7 +787,7 @@ impl Job {
         self.fabrication.validate().map_err(|e| match e {
             FabricationError::InvalidSetting { key, value, reason } => self.invalid(
                 &format!("fabrication.{key}"),
-                format!("is {}, but {reason}", number_text(value)),
+                format!("is {}, but {reason}", crate::model::number_text(value)),
             ),
             other => self.invalid("fabrication", other.to_string()),
         })?;
@@ -795,7 +795,7 @@ impl Job {
             b.validate().map_err(|e| match e {
                 BeamError::InvalidSetting { key, value, reason } => self.invalid(
                     &format!("beams.{key}"),
-                    format!("is {}, but {reason}", number_text(value)),
+                    format!("is {}, but {reason}", crate::model::number_text(value)),
                 ),
                 other => self.invalid("beams", other.to_string()),
             })?;
@@ -1560,16 +1560,6 @@ pub const RANGES: &[KeyRange] = &[
 /// Most rows or columns of a parameter grid (the layout size limit's faces in one row).
 const MAX_LAYOUT_COUNT: Real = crate::model::MAX_LAYOUT_FACES as Real;
 
-/// A number for a message: plain in the range people read (`0.01`, `100000`), else in
-/// scientific notation (`1e-12`, `1e300`).
-fn number_text(v: Real) -> String {
-    if v == 0.0 || (1e-3..1e7).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
 /// Every number of a TOML value under the dotted `prefix`, array elements under their
 /// array's key.
 fn numbers(prefix: &str, value: &toml::Value, out: &mut Vec<(String, Real)>) {
@@ -1612,15 +1602,15 @@ impl Job {
                 continue;
             }
             let default = default_value(&key)
-                .map(|d| format!("; the default is {}", number_text(d)))
+                .map(|d| format!("; the default is {}", crate::model::number_text(d)))
                 .unwrap_or_default();
             return Err(self.invalid(
                 &key,
                 format!(
                     "is {}, but a value a shop could use lies between {} and {}{}{default}",
-                    number_text(v),
-                    number_text(r.least),
-                    number_text(r.most),
+                    crate::model::number_text(v),
+                    crate::model::number_text(r.least),
+                    crate::model::number_text(r.most),
                     r.unit
                 ),
             ));

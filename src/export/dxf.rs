@@ -630,12 +630,7 @@ impl<'a> CutSheets<'a> {
                 dry.count(&it);
             });
         }
-        // The warning above the drawing of a run that is not for fabrication.
-        let banner = if options.for_fabrication {
-            Vec::new()
-        } else {
-            drawing_warning(ext.unwrap_or((Vec2::zeros(), Vec2::zeros())))
-        };
+        let banner = banner(options, ext);
         for sh in &banner {
             let it = sh.item();
             grow(&mut ext, &it);
@@ -796,6 +791,15 @@ impl<'a> CutSheets<'a> {
                 ));
             }
         }
+    }
+}
+
+/// The warning above a drawing with extents `ext` when the run is not for fabrication.
+fn banner(options: &DxfOptions, ext: Option<(Vec2, Vec2)>) -> Vec<Shape> {
+    if options.for_fabrication {
+        Vec::new()
+    } else {
+        drawing_warning(ext.unwrap_or((Vec2::zeros(), Vec2::zeros())))
     }
 }
 
@@ -1038,12 +1042,7 @@ pub fn write_drawing(
         }
         dry.entity(&mut o, &it);
     }
-    // The warning above the drawing of a run that is not for fabrication.
-    let banner = if options.for_fabrication {
-        Vec::new()
-    } else {
-        drawing_warning(ext.unwrap_or((Vec2::zeros(), Vec2::zeros())))
-    };
+    let banner = banner(options, ext);
     for sh in &banner {
         let it = sh.item();
         grow(&mut ext, &it);

@@ -125,6 +125,16 @@ pub fn check_layout_faces(faces: usize) -> Result<(), InitError> {
     })
 }
 
+/// A number for a message: plain in the range people read (`0.01`, `100000`), else in
+/// scientific notation (`1e-12`, `1e300`).
+pub(crate) fn number_text(v: Real) -> String {
+    if v == 0.0 || (1e-3..1e7).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// `x` rounded up to three significant digits and written so, for sizes quoted in messages.
 pub(crate) fn three_digits_up(x: Real) -> String {
     if !(x.is_finite() && x > 0.0) {

@@ -194,7 +194,7 @@ pub fn initial_model(
             if lower_bound > 1.0 + 1e-9 {
                 return Err(RuledInitError::Other(format!(
                     "model.ruled.single_patch: the asymptotic curves are too curved for one patch within {} mm (at least {lower_bound:.2} strips); remove the key or give `tolerances.ruling_deviation_mm` = {}",
-                    short(tol),
+                    crate::model::number_text(tol),
                     tolerance_for(tol, lower_bound, 1)
                 )));
             }
@@ -349,25 +349,14 @@ fn too_many_strips(needed: Real, tol: Real) -> RuledInitError {
     ))
 }
 
-/// A number as a message shows it: exponent notation when plain digits would run long.
-fn short(v: Real) -> String {
-    if v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
-/// A tolerance, rounded up to two significant digits, at which a strip-count bound of
-/// `bound` at `tol` falls to `strips` (the bound scales as `1 / √tol`).
+/// A tolerance, rounded up, at which a strip-count bound of `bound` at `tol` falls to
+/// `strips` (the bound scales as `1 / √tol`).
 fn tolerance_for(tol: Real, bound: Real, strips: usize) -> String {
     let t = tol * (bound / strips as Real).powi(2) * 1.02;
     if !(t.is_finite() && t > 0.0) {
         return "1".into();
     }
-    let e = t.log10().floor() as i32 - 1;
-    let v = (t / 10f64.powi(e)).ceil() * 10f64.powi(e);
-    format!("{v:.*}", (-e).max(0) as usize)
+    crate::model::three_digits_up(t)
 }
 
 fn positive_error(
