@@ -213,8 +213,8 @@ fn main() {
         match std::fs::read_to_string(&path) {
             Ok(text) => match panelize::input::parse_off(&text, &path) {
                 Ok(parsed) => match MeshSurface::new(&parsed.mesh) {
-                    // The pipeline's defaults for a quad design mesh that is its own layout
-                    // (the `Closeness::OwnFacets` settings of src/pipeline.rs).
+                    // The pipeline's defaults for a designer's layout that is no rectangular
+                    // grid (the `Closeness::Anchored` settings of src/pipeline.rs).
                     Ok(s) => run(
                         "off inspired_mesh_quads_Conjugate",
                         &parsed.mesh,

@@ -1038,7 +1038,8 @@ impl Job {
                     format!("{why}; rows and cols set only the parameter grid of a generated layout: remove them"),
                 ));
             }
-            if m.layout == Layout::Parameter {
+            // Either value: a `layout` beside the designer's layout would be silently unused.
+            if m.layout == Layout::Parameter || self.given("model.layout") {
                 return Err(self.invalid(
                     "model.layout",
                     format!(

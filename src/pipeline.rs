@@ -105,8 +105,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         // A layout is generated on the mesh (rather than given, or the mesh itself): it is
         // traced on a smooth surface fitted to the mesh. Strip models (no mesh kind) are
         // curves traced on the fit unless `model.init` gives them.
-        let generated = (job.model.init.is_none() || job.model.trim_init)
-            && crate::model::kind::declared(job.model.kind).fits_design_mesh(&mesh);
+        let generated = layout_on_fit(job, &mesh);
         let surface = if generated {
             let opts = s.fit.clone().unwrap_or_default();
             // A designer's grid trimmed to the outline: vertically over a height field.
@@ -286,60 +285,154 @@ impl Refine {
     }
 }
 
-/// How closeness to the design surface is weighted by default, chosen from the input; a
+/// How closeness to the design surface is weighted by default, chosen from the layout; a
 /// `[solver]` key the job sets itself always wins.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Closeness {
     /// A generated layout lies on the surface already: the pull decays as panels flatten.
     Decayed,
-    /// A designer's layout (`model.init`) must slide along the surface as a whole: closeness
-    /// is held within its band throughout.
+    /// A designer's rectangular grid becomes planar by shearing along the surface as a whole
+    /// (its lines slide): closeness is held within its band throughout, so the grid slides
+    /// instead of leaving the surface (a 40 × 40 x/y grid over a spherical cap leaves it by
+    /// 2.4e-2 of the diagonal when the pull decays).
     Held,
-    /// A quad design mesh that is its own layout must leave its own facets to become planar
-    /// (held closeness stalls the real roof mesh at planarity 6e-3): the pull keeps a floor
-    /// of [`OWN_FACETS_CLOSENESS_FLOOR`] so the mesh stays near its design, and convexity rows
-    /// keep boundary panels from folding under that pull.
-    OwnFacets,
+    /// A designer's net that is no rectangular grid (a ragged boundary with corners in one
+    /// quad, skewed quads): held closeness leaves it only tangential moves, and those
+    /// straighten corners before they make panels planar (a quad whose corner lies on its
+    /// diagonal has planarity 0), so the fold guard undoes step after step and the damping
+    /// climbs until the level stalls (`samples/inspired-roof.off` over itself: 14 steps undone,
+    /// damping 2.5e-3 to 3.3e2, planarity stalled at 7.4e-3). Such a net becomes planar by
+    /// leaving the surface a little (6.6e-4 of the diagonal on average on that roof, inside
+    /// the tolerance, six times the held band): the pull decays to a floor of
+    /// [`ANCHORED_CLOSENESS_FLOOR`] that keeps it near its design, and convexity rows keep
+    /// every corner from straightening.
+    Anchored,
 }
 
-/// Closeness weight floor for a quad design mesh that is its own layout.
-const OWN_FACETS_CLOSENESS_FLOOR: Real = 1e-3;
-/// Convexity weight for a quad design mesh that is its own layout.
-const OWN_FACETS_CONVEXITY_WEIGHT: Real = 1.0;
+/// Closeness weight floor for a designer's net that is no rectangular grid.
+const ANCHORED_CLOSENESS_FLOOR: Real = 1e-3;
+/// Convexity weight for a designer's net that is no rectangular grid.
+const ANCHORED_CONVEXITY_WEIGHT: Real = 1.0;
 
 impl Closeness {
+    /// A designer's layout (`model.init`, or a quad design mesh that is its own layout): chosen
+    /// from what the net is, the same whichever way it was given.
+    fn of_designer_layout(mesh: &PolyMesh) -> Closeness {
+        match model::hierarchy::GridIndex::of(mesh) {
+            Some(_) => Closeness::Held,
+            None => Closeness::Anchored,
+        }
+    }
+
     /// The job's solver settings with this input's defaults filled in.
     fn settings(self, job: &Job) -> solver::SolverSettings {
         let mut s = job.solver.clone();
-        let unset = |key: &str| !job.given_keys.iter().any(|k| k == &format!("solver.{key}"));
+        let unset = |key: &str| !job.given(&format!("solver.{key}"));
         if unset("hold_closeness") {
             s.hold_closeness = Some(self == Closeness::Held);
         }
-        if self == Closeness::OwnFacets {
+        if self == Closeness::Anchored {
             if unset("closeness_floor") {
-                s.closeness_floor = OWN_FACETS_CLOSENESS_FLOOR.min(s.closeness_weight);
+                s.closeness_floor = ANCHORED_CLOSENESS_FLOOR.min(s.closeness_weight);
             }
             if unset("convexity_weight") {
-                s.convexity_weight = OWN_FACETS_CONVEXITY_WEIGHT;
+                s.convexity_weight = ANCHORED_CONVEXITY_WEIGHT;
             }
         }
         s
     }
+
+    /// How the report names these defaults.
+    fn describe(self) -> &'static str {
+        match self {
+            Closeness::Decayed => "closeness pull decaying as panels flatten",
+            Closeness::Held => {
+                "a rectangular grid: closeness held, the grid slides along the surface"
+            }
+            Closeness::Anchored => {
+                "no rectangular grid: closeness pull decaying to a floor, corners kept convex"
+            }
+        }
+    }
 }
 
-/// A designer's layout (`model.init`, or a quad design mesh that is its own layout): a grid
-/// is optimised coarse-to-fine on its own lines, anything else in one level.
-fn designer_start(mesh: PolyMesh) -> (PolyMesh, usize, Refine) {
+/// A designer's layout (`model.init`, or a quad design mesh that is its own layout), one path
+/// whichever way it was given: a grid is optimised coarse-to-fine on its own lines, anything
+/// else in one level; closeness by what the net is ([`Closeness::of_designer_layout`]).
+fn designer_start(mesh: PolyMesh) -> (PolyMesh, usize, Refine, Closeness) {
+    let closeness = Closeness::of_designer_layout(&mesh);
     match model::Hierarchy::new(&mesh) {
-        Some(h) if h.len() > 1 => (h.coarsest(), h.len(), Refine::Designer(h)),
-        _ => (mesh, 1, Refine::Subdivide),
+        Some(h) if h.len() > 1 => (h.coarsest(), h.len(), Refine::Designer(h), closeness),
+        _ => (mesh, 1, Refine::Subdivide, closeness),
+    }
+}
+
+/// Whether a design mesh is fitted by a smooth surface and the layout generated on the fit:
+/// a triangle or polygon mesh for every kind that fits one, a quad mesh only when the job asks
+/// for a layout with `model.layout` (without it a quad mesh is its own layout), never with
+/// `model.init` (unless it is trimmed, which needs the fit's outline).
+pub fn layout_on_fit(job: &Job, mesh: &PolyMesh) -> bool {
+    if job.model.init.is_some() && !job.model.trim_init {
+        return false;
+    }
+    let declared = model::kind::declared(job.model.kind);
+    declared.fits_design_mesh(mesh)
+        || (mesh.is_quad()
+            && job.given("model.layout")
+            && model::kind::of(job.model.kind).is_some_and(|k| !k.design_mesh_is_layout()))
+}
+
+/// Which layout a run uses and why, for the report.
+fn layout_description(job: &Job, design: &Design, closeness: Closeness) -> String {
+    let layout = match job.model.layout {
+        Layout::Principal => "principal curvature lines",
+        Layout::Parameter => "parameter lines",
+    };
+    let on = match &design.surface {
+        DesignSurface::Analytic(_) => "the built-in surface",
+        _ => "the design mesh's fitted surface",
+    };
+    let why = |default: &str| match job.given("model.layout") {
+        true => "model.layout given".to_string(),
+        false => format!("{default}; model.layout not given"),
+    };
+    let quads = design.mesh.as_ref().is_some_and(|m| m.is_quad());
+    if let Some(init) = &job.model.init {
+        let trimmed = match job.model.trim_init {
+            true => ", extended past the boundary and trimmed (model.trim_init)",
+            false => "",
+        };
+        format!(
+            "the designer's layout {} (model.init){trimmed}; {}",
+            init.display(),
+            closeness.describe()
+        )
+    } else if closeness != Closeness::Decayed && quads {
+        format!(
+            "the design mesh's own quads (no model.layout given); {}",
+            closeness.describe()
+        )
+    } else if design.surface.parametric().is_none() {
+        match job.kind().design_mesh_is_layout() {
+            true => "the design mesh as given".into(),
+            false => "a plan grid over the design mesh".into(),
+        }
+    } else if quads {
+        format!(
+            "a generated layout along {layout} on {on} ({}: the design mesh's quads are triangulated for the fit and not used as panels)",
+            why("the default")
+        )
+    } else {
+        format!(
+            "a generated layout along {layout} on {on} ({})",
+            why("the default")
+        )
     }
 }
 
 /// The initial mesh at the coarsest level, how many levels to run, how each level is refined,
-/// and whether closeness is held by default (a designer's layout given in `model.init`); a
-/// generated layout is laid out on `extended` when given (the design surface grown past its
-/// boundary).
+/// and how closeness is weighted by default (from what the layout is); a generated layout is
+/// laid out on `extended` when given (the design surface grown past its boundary).
 fn initial_mesh(
     job: &Job,
     design: &Design,
@@ -349,8 +442,7 @@ fn initial_mesh(
     let model_error =
         |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", job.source.display()));
     if let Some(mesh) = init {
-        let (mesh, levels, refine) = designer_start(mesh);
-        return Ok((mesh, levels, refine, Closeness::Held));
+        return Ok(designer_start(mesh));
     }
     let design_mesh_error = |e: &dyn std::fmt::Display| {
         let file = job.surface.mesh.as_deref().map(|m| job.resolve(m));
@@ -444,20 +536,20 @@ fn initial_mesh(
         .expect("a surface without parametrisation is a mesh");
     if mesh.is_quad() {
         model::check_layout_faces(mesh.faces.len()).map_err(|e| design_mesh_error(&e))?;
-        let key = match (m.rows, m.cols, m.layout) {
-            (Some(_), _, _) => Some("model.rows"),
-            (None, Some(_), _) => Some("model.cols"),
-            (None, None, Layout::Parameter) => Some("model.layout"),
+        // With `model.layout` the mesh is fitted and laid out above; here it is its own layout.
+        let key = match (m.rows, m.cols) {
+            (Some(_), _) => Some("model.rows"),
+            (None, Some(_)) => Some("model.cols"),
             _ => None,
         };
         if let Some(key) = key {
             return Err(model_error(&format!(
-                "{key}: the design mesh is quads, so it is its own layout; `rows`, `cols` and \
-                 `layout` shape only generated layouts (on a triangle design mesh's fit): remove it"
+                "{key}: the design mesh is quads, so without `model.layout` it is its own layout; \
+                 `rows` and `cols` shape only generated layouts: add `layout = \"parameter\"` \
+                 to lay a grid on the mesh's fitted surface, or remove it"
             )));
         }
-        let (mesh, levels, refine) = designer_start(mesh.clone());
-        return Ok((mesh, levels, refine, Closeness::OwnFacets));
+        return Ok(designer_start(mesh.clone()));
     }
     // A triangle or polygon design mesh: lay a plan grid over it, coarse-to-fine.
     let grid = model::plan::plan_grid(mesh, m.panel_size, levels).map_err(|e| model_error(&e))?;
@@ -575,6 +667,7 @@ fn run_mesh(
         init,
     )?;
     let settings = closeness.settings(job);
+    let layout_used = layout_description(job, design, closeness);
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
     if kind.optimises_shape() {
@@ -844,6 +937,7 @@ fn run_mesh(
         levels: level_reports,
         coverage: coverage(&mesh, &surface_mesh),
         trim: trim_summary,
+        layout: layout_used,
         ..report_head(job, design)
     };
     for (name, stats) in kind.model_figures(&mesh) {
@@ -874,11 +968,8 @@ fn run_mesh(
     // design mesh, trimmed or not, whatever the kind; a designer's own layout (`model.init`,
     // or a design mesh that is its own layout) is kept as drawn: checked only when the job
     // sets `tolerances.coverage`, else a warning below `OWN_LAYOUT_COVERAGE_WARNING`.
-    let own_layout = job.model.init.is_some()
-        || design
-            .mesh
-            .as_ref()
-            .is_some_and(|m| !model::kind::declared(job.model.kind).fits_design_mesh(m));
+    let own_layout =
+        job.model.init.is_some() || design.mesh.as_ref().is_some_and(|m| !layout_on_fit(job, m));
     check_tolerances(job, !own_layout, &mut report);
     name_bare_regions(job, own_layout, &mesh, &surface_mesh, &mut report);
     if let Some(st) = &structure {
@@ -2210,6 +2301,9 @@ pub fn summary(report: &Report, out_dir: &Path) -> String {
             st.beam_weight_kg,
             st.total_weight_kg * 1e-3
         );
+    }
+    if !report.layout.is_empty() {
+        let _ = writeln!(s, "layout: {}", report.layout);
     }
     for w in &report.warnings {
         let _ = writeln!(s, "WARNING {w}");

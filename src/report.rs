@@ -157,6 +157,10 @@ pub struct Report {
     pub units: String,
     /// Description of the design surface.
     pub surface: String,
+    /// Which layout the run optimised and why (a designer's, the design mesh's own quads, or
+    /// a generated one and on what), with the closeness defaults that follow from it.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub layout: String,
     /// Vertices of the final model.
     pub vertices: usize,
     /// Faces of the final model.
