@@ -239,11 +239,13 @@ fn keys_that_do_not_shape_the_layout_are_refused() {
         "[surface]\nbuiltin = \"dome\"\n[model]\nlayout = \"principal\"\ncols = 12\n",
         &["j.toml", "model.cols", "principal"],
     );
+    // Without `model.layout` a quad design mesh is its own layout (with it, a layout is
+    // generated on its fit: tests/given_layout.rs).
     refused(
-        "rows with a design mesh",
+        "rows with a quad design mesh that is its own layout",
         quad,
-        "[surface]\nmesh = \"q.obj\"\n[model]\nlayout = \"parameter\"\nrows = 3\ncols = 3\n",
-        &["j.toml", "model.rows", "mesh is quads"],
+        "[surface]\nmesh = \"q.obj\"\n[model]\nrows = 3\n",
+        &["j.toml", "model.rows", "layout = \"parameter\""],
     );
     refused(
         "rows with model.init",
@@ -252,10 +254,10 @@ fn keys_that_do_not_shape_the_layout_are_refused() {
         &["j.toml", "model.rows", "model.init"],
     );
     refused(
-        "parameter layout of a quad design mesh",
+        "a layout beside model.init",
         quad,
-        "[surface]\nmesh = \"q.obj\"\n[model]\nlayout = \"parameter\"\n",
-        &["j.toml", "model.layout"],
+        "[surface]\nmesh = \"q.obj\"\n[model]\ninit = \"q.obj\"\nlayout = \"principal\"\n",
+        &["j.toml", "model.layout", "model.init"],
     );
 }
 

@@ -66,7 +66,16 @@ fn run(dir: &Path, name: &str, job: &str, design_mm: &PolyMesh) -> Run {
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, job).unwrap();
     let out = dir.join(format!("out-{name}"));
-    let o = run_job(dir, &path, &out);
+    // Not quiet: the summary with its `layout:` and `MISSED` lines is what a user reads.
+    let o = panelize(
+        dir,
+        &[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
     let model = read_obj(&out.join("model.obj"));
     let surface = MeshSurface::new(design_mm).unwrap();
     Run {
@@ -223,13 +232,14 @@ fn a_shuffled_noisy_copy_of_the_roof_as_model_init_meets_the_bars() {
     assert_eq!(r.model.faces.len(), roof.faces.len());
 }
 
-/// A quad design mesh: a 16 × 16 grid over a paraboloid, 12 m across (metres).
+/// A quad design mesh: a 16 × 16 grid over an elliptic paraboloid, 12 m across (metres; two
+/// curvatures at its middle, so principal lines from there are no umbilic's).
 fn paraboloid(dir: &Path) {
     grid_obj(
         &dir.join("dish.obj"),
         16,
         (-6.0, 6.0),
-        |x, y| 0.02 * (x * x + y * y),
+        |x, y| 0.02 * x * x + 0.01 * y * y,
         false,
     );
 }
