@@ -114,7 +114,7 @@ impl Builtin {
     }
 }
 
-/// How the initial quad layout of an analytic surface is made.
+/// How the initial quad layout is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Layout {
@@ -123,6 +123,9 @@ pub enum Layout {
     Principal,
     /// Along the surface's parameter lines.
     Parameter,
+    /// Laid on a design mesh itself by a cross field along the principal directions and a
+    /// position field of the panel size (`model::field`): any topology, no fitted chart.
+    Field,
 }
 
 /// Length unit of an input mesh.

@@ -106,6 +106,7 @@ pub fn design_surface(job: &Job) -> Result<Design, Error> {
         // traced on a smooth surface fitted to the mesh. Strip models (no mesh kind) are
         // curves traced on the fit unless `model.init` gives them.
         let generated = (job.model.init.is_none() || job.model.trim_init)
+            && job.model.layout != Layout::Field
             && crate::model::kind::declared(job.model.kind).fits_design_mesh(&mesh);
         let surface = if generated {
             let opts = s.fit.clone().unwrap_or_default();
@@ -381,6 +382,7 @@ fn initial_mesh(
                     model::principal::principal_faces(model::init::surface_area(s))(p)
                 }
                 Layout::Parameter => model::init::parameter_faces(s, levels)(p),
+                Layout::Field => unreachable!("field layouts are laid by `field_layout`"),
             }
         };
         model::check_generated_panel_size(d, m.panel_size, &faces_on)
@@ -414,6 +416,7 @@ fn initial_mesh(
                 model::parameter_layout(param, rows, cols, m.panel_size, levels)
                     .map_err(|e| model_error(&e))?
             }
+            Layout::Field => unreachable!("field layouts are laid by `field_layout`"),
             Layout::Principal => {
                 model::principal_layout(
                     param,
@@ -462,6 +465,47 @@ fn initial_mesh(
     // A triangle or polygon design mesh: lay a plan grid over it, coarse-to-fine.
     let grid = model::plan::plan_grid(mesh, m.panel_size, levels).map_err(|e| model_error(&e))?;
     Ok((grid, levels, Refine::Subdivide, Closeness::Decayed))
+}
+
+/// The field layout of a job whose `model.layout` is `field`, laid on its design mesh or a
+/// built-in's tessellation (`model::field`), unless `model.init` gives the layout; its size is checked first from the
+/// mesh's area, grown by the band the net reaches past the boundary.
+fn field_layout(
+    job: &Job,
+    design: &Design,
+    no_init: bool,
+) -> Result<Option<model::field::FieldLayout>, Error> {
+    let m = &job.model;
+    if m.layout != Layout::Field || !no_init {
+        return Ok(None);
+    }
+    // A built-in surface is laid on its tessellation, as fine as the outputs' surface mesh.
+    let tessellated;
+    let mesh = match &design.mesh {
+        Some(mesh) => mesh,
+        None => {
+            tessellated = design.surface.surface().tessellate(SURFACE_OBJ_ACCURACY);
+            &tessellated
+        }
+    };
+    let file = job.surface.mesh.as_deref().map(|f| job.resolve(f));
+    let error = |e: &dyn std::fmt::Display| {
+        Error::Model(format!(
+            "{}: {e}",
+            file.clone().unwrap_or_default().display()
+        ))
+    };
+    let area = mesh.area();
+    let boundary: Real = mesh
+        .boundary_edges()
+        .iter()
+        .map(|&(a, b)| (mesh.vertices[a] - mesh.vertices[b]).norm())
+        .sum();
+    let faces = |p: Real| (area + boundary * model::trim::GROWTH * p) / (p * p);
+    model::check_panel_layout(m.panel_size, &faces).map_err(|e| error(&e))?;
+    model::field::field_layout(mesh, m.panel_size)
+        .map(Some)
+        .map_err(|e| error(&e))
 }
 
 /// Smallest plausible size (largest bounding-box side, mm) of a design surface: below it the
@@ -561,23 +605,31 @@ fn run_mesh(
         Some(m) if job.model.trim_init => m.mean_edge_length(),
         _ => job.model.panel_size,
     };
-    let extended = extended_surface(job, design, panel_size);
+    let field = field_layout(job, design, init.is_none())?;
+    let extended = match field {
+        Some(_) => None,
+        None => extended_surface(job, design, panel_size),
+    };
     let init = match init {
         Some(m) if job.model.trim_init => Some(extend_init(job, m, extended.as_ref())?),
         other => other,
     };
-    let (mesh, levels, refine, closeness) = initial_mesh(
-        job,
-        design,
-        extended
-            .as_ref()
-            .map(|e| e.parametric() as &dyn ParametricSurface),
-        init,
-    )?;
+    let (mesh, levels, refine, closeness) = match &field {
+        // Laid at the finest panel size on the mesh itself: one level.
+        Some(f) => (f.net.clone(), 1, Refine::Subdivide, Closeness::Decayed),
+        None => initial_mesh(
+            job,
+            design,
+            extended
+                .as_ref()
+                .map(|e| e.parametric() as &dyn ParametricSurface),
+            init,
+        )?,
+    };
     let settings = closeness.settings(job);
     // Closed surfaces (a full-turn dome) give grids with a seam of duplicate vertices.
     let mut mesh = mesh.weld(WELD_TOLERANCE * design.surface.surface().bbox().diagonal());
-    if kind.optimises_shape() {
+    if kind.optimises_shape() && field.is_none() {
         mesh.validate_quads()
     } else {
         mesh.validate()
@@ -589,9 +641,10 @@ fn run_mesh(
     let surface = design.surface.surface();
     // A trimmed layout is optimised on the extended surface, so vertices past the boundary
     // stay on the surface's continuation instead of being pulled back onto its edge.
-    let work_surface: &dyn Surface = match &extended {
-        Some(e) => e,
-        None => surface,
+    let work_surface: &dyn Surface = match (&extended, &field) {
+        (Some(e), _) => e,
+        (None, Some(f)) => &f.grown,
+        (None, None) => surface,
     };
     let initial_mesh = mesh.clone();
 
@@ -665,23 +718,31 @@ fn run_mesh(
     // Boundary panels are cut by the boundary curtain after the last level.
     let mut ids = None;
     let mut trim_summary = None;
-    if let Some(ext) = &extended {
-        progress.stage("trimming boundary panels to the design boundary");
-        // The boundary: a built-in's domain, or the outline of a design mesh's fit; `plan`
-        // is the surface over plan x and y (pockets at the corners are filled then).
-        let (mut curtain, plan): (_, Option<(_, &dyn ParametricSurface)>) = match &design.surface {
-            DesignSurface::Analytic(a) => {
-                let b = a.parametric();
-                let c = model::trim::design_curtain(b, ext, a.periodic());
-                (c, b.plan_parameters().then_some((b.domain(), b as _)))
-            }
-            DesignSurface::Fitted { fit, .. } => {
-                let f = fit.parametric();
-                let c = model::trim::fit_curtain(f, ext, fit.periodic());
-                (c, f.plan_parameters().then_some((f.domain(), f as _)))
-            }
-            DesignSurface::Mesh(_) => unreachable!("no extended surface without a parametrisation"),
+    let curtain: Option<(model::trim::Curtain, Option<(_, &dyn ParametricSurface)>)> =
+        match (&extended, &field) {
+            // The boundary: a built-in's domain, or the outline of a design mesh's fit; `plan`
+            // is the surface over plan x and y (pockets at the corners are filled then).
+            (Some(ext), _) => Some(match &design.surface {
+                DesignSurface::Analytic(a) => {
+                    let b = a.parametric();
+                    let c = model::trim::design_curtain(b, ext, a.periodic());
+                    (c, b.plan_parameters().then_some((b.domain(), b as _)))
+                }
+                DesignSurface::Fitted { fit, .. } => {
+                    let f = fit.parametric();
+                    let c = model::trim::fit_curtain(f, ext, fit.periodic());
+                    (c, f.plan_parameters().then_some((f.domain(), f as _)))
+                }
+                DesignSurface::Mesh(_) => {
+                    unreachable!("no extended surface without a parametrisation")
+                }
+            }),
+            // A field layout: the design mesh's own boundary, every loop of it.
+            (None, Some(_)) => Some((model::field::boundary_curtain(surface), None)),
+            (None, None) => None,
         };
+    if let Some((mut curtain, plan)) = curtain {
+        progress.stage("trimming boundary panels to the design boundary");
         // With beams, no cut net edge may be shorter than a beam's end cuts need.
         if curtain.linear && (job.beams.is_some() || kind.always_beams()) {
             curtain.snap = model::trim::SNAP * panel_size;
@@ -874,11 +935,12 @@ fn run_mesh(
     // design mesh, trimmed or not, whatever the kind; a designer's own layout (`model.init`,
     // or a design mesh that is its own layout) is kept as drawn: checked only when the job
     // sets `tolerances.coverage`, else a warning below `OWN_LAYOUT_COVERAGE_WARNING`.
-    let own_layout = job.model.init.is_some()
-        || design
-            .mesh
-            .as_ref()
-            .is_some_and(|m| !model::kind::declared(job.model.kind).fits_design_mesh(m));
+    let own_layout = field.is_none()
+        && (job.model.init.is_some()
+            || design
+                .mesh
+                .as_ref()
+                .is_some_and(|m| !model::kind::declared(job.model.kind).fits_design_mesh(m)));
     check_tolerances(job, !own_layout, &mut report);
     name_bare_regions(job, own_layout, &mesh, &surface_mesh, &mut report);
     if let Some(st) = &structure {

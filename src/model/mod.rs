@@ -5,6 +5,7 @@ pub mod bays;
 pub mod conical;
 pub mod conjugacy;
 pub mod dstrip;
+pub mod field;
 pub mod fill;
 pub mod gridshell;
 pub mod hierarchy;
