@@ -718,3 +718,86 @@ fn a_parent_or_earlier_set_the_user_cannot_write_is_exit_2_and_left_as_it_was() 
     assert_eq!(code(&o), 0, "{}", text(&o));
     assert_one_complete_run(&out);
 }
+
+/// The sticky-folder case: a shared folder with the sticky bit (mode 1777, like /tmp)
+/// holding an earlier output folder of another user, open to everyone (mode 777, so the
+/// earlier set could be emptied): only its owner may rename it there, so the swap at the end
+/// would fail. The run is refused before any work, naming the folder, and nothing is written
+/// (not even the lock file); once the folder is this user's the same run goes through. Runs
+/// the binary as `nobody` when the tests run as root (root passes the sticky rule), else as
+/// this user; skipped with the reason when neither can meet the rule.
+#[cfg(unix)]
+#[test]
+fn an_earlier_folder_of_another_user_in_a_sticky_folder_is_exit_2_before_any_work() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = tempfile::tempdir().unwrap();
+    let job = one_quad_job(d.path(), "quad");
+    let shared = d.path().join("shared");
+    let out = shared.join("out");
+    std::fs::create_dir_all(&shared).unwrap();
+    let (argv, uid) = match unprivileged() {
+        Ok(found) => found,
+        Err(reason) => {
+            eprintln!("skipped: {reason}");
+            return;
+        }
+    };
+    let Some(uid) = uid else {
+        eprintln!("skipped: not root, so no folder of another user can be made for the test");
+        return;
+    };
+    let mode = |path: &Path, m: u32| {
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(m)).unwrap()
+    };
+    mode(d.path(), 0o755);
+    mode(&shared, 0o1777);
+    // The earlier set is root's (another user for `nobody`), every folder and the lock open.
+    let o = run_job(d.path(), &job, &out);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    fn open_all(dir: &Path) {
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o777)).unwrap();
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                open_all(&p);
+            }
+        }
+    }
+    open_all(&out);
+    let lock = shared.join(".out.panelize-lock");
+    std::fs::remove_file(&lock).unwrap();
+    let as_user = || {
+        Command::new(&argv[0])
+            .args(&argv[1..])
+            .current_dir(d.path())
+            .arg("run")
+            .arg(&job)
+            .arg("--out")
+            .arg(&out)
+            .arg("--quiet")
+            .output()
+            .unwrap()
+    };
+    let before = tree(&shared);
+    let o = as_user();
+    assert_refused(&o, &out, "another user's folder in a sticky folder");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("sticky bit") && err.contains("belongs to user 0"),
+        "{err}"
+    );
+    assert_eq!(tree(&shared), before, "nothing written");
+    // The same folder given to this user: the sticky rule no longer binds, the run replaces it.
+    fn give(path: &Path, uid: u32) {
+        std::os::unix::fs::chown(path, Some(uid), Some(uid)).unwrap();
+        if path.is_dir() {
+            for e in std::fs::read_dir(path).unwrap() {
+                give(&e.unwrap().path(), uid);
+            }
+        }
+    }
+    give(&out, uid);
+    let o = as_user();
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_one_complete_run(&out);
+}

@@ -91,6 +91,28 @@ pub enum OutputError {
         /// Underlying error.
         source: io::Error,
     },
+    /// The earlier output folder (or an entry of the earlier set) lies in a folder with the
+    /// sticky bit and belongs to another user: only its owner may rename or remove it there.
+    #[error(
+        "{path}: belongs to user {owner} and lies in {parent}, a folder with the sticky bit \
+         (mode {mode:o}, like /tmp) where only an entry's owner may rename or remove it, and a \
+         run replaces the output folder {dir} as a whole; remove it as its owner (or give it to \
+         this user, uid {user}) or choose another --out"
+    )]
+    NotOwnedInSticky {
+        /// The output folder.
+        dir: PathBuf,
+        /// The entry this user may not rename or remove.
+        path: PathBuf,
+        /// The sticky folder holding it.
+        parent: PathBuf,
+        /// Owner of `path` (uid).
+        owner: u32,
+        /// Permission bits of `parent`.
+        mode: u32,
+        /// This process's effective uid.
+        user: u32,
+    },
     /// The staging folder lost or gained files while the run wrote into it (another program
     /// changed it), so it is not this run's set.
     #[error(
@@ -207,6 +229,8 @@ impl OutputLock {
                 });
             }
         }
+        // Before the lock file is made: nothing is written when the swap is bound to fail.
+        check_sticky(&dir, out_dir)?;
         let not_writable = |path: &Path, what: &'static str| {
             let path = path.to_path_buf();
             move |source| OutputError::ParentNotWritable {
@@ -370,6 +394,8 @@ impl OutputLock {
         may_empty(folder).map_err(fail)?;
         for e in fs::read_dir(folder).map_err(fail)? {
             let e = e.map_err(fail)?;
+            // A sticky folder inside the earlier set lets only each entry's owner remove it.
+            check_sticky(&e.path(), &self.given)?;
             if e.file_type().map_err(fail)?.is_dir() {
                 self.check_removable(&e.path())?;
             }
@@ -448,6 +474,50 @@ fn may_empty(folder: &Path) -> io::Result<()> {
     } else {
         Ok(())
     }
+}
+
+/// The sticky bit of a folder's mode (`S_ISVTX`).
+const STICKY_BIT: u32 = 0o1000;
+
+/// Whether the kernel's sticky-folder rule keeps `user` from renaming or removing an entry
+/// owned by `entry_owner` in a folder of mode `parent_mode` owned by `parent_owner`: in a
+/// sticky folder only the entry's owner, the folder's owner or root may. Decided from the
+/// metadata alone, so it can be tested for users the tests cannot become.
+pub fn sticky_forbids(parent_mode: u32, parent_owner: u32, entry_owner: u32, user: u32) -> bool {
+    parent_mode & STICKY_BIT != 0 && user != 0 && user != parent_owner && user != entry_owner
+}
+
+/// Refuses `path` (an existing entry a run renames or removes) when it lies in a sticky
+/// folder and belongs to another user ([`sticky_forbids`]); `given` is the output folder as
+/// the user named it. A path that does not exist yet passes.
+#[cfg(unix)]
+fn check_sticky(path: &Path, given: &Path) -> Result<(), OutputError> {
+    use std::os::unix::fs::MetadataExt;
+    let (Ok(entry), Some(parent)) = (path.symlink_metadata(), path.parent()) else {
+        return Ok(());
+    };
+    let Ok(folder) = parent.metadata() else {
+        return Ok(());
+    };
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let user = unsafe { libc::geteuid() };
+    if sticky_forbids(folder.mode(), folder.uid(), entry.uid(), user) {
+        return Err(OutputError::NotOwnedInSticky {
+            dir: given.to_path_buf(),
+            path: path.to_path_buf(),
+            parent: parent.to_path_buf(),
+            owner: entry.uid(),
+            mode: folder.mode() & 0o7777,
+            user,
+        });
+    }
+    Ok(())
+}
+
+/// Folders have no sticky bit here.
+#[cfg(not(unix))]
+fn check_sticky(_: &Path, _: &Path) -> Result<(), OutputError> {
+    Ok(())
 }
 
 /// A folder's identity on its file system, to tell it from another made under the same name.
@@ -1084,5 +1154,48 @@ mod tests {
         assert!(write_atomic(Path::new("/dev/null"), b"3").is_err());
         assert_eq!(fs::read_to_string(&target).unwrap(), "2");
         assert_eq!(names(d.path()), ["l.json", "t.json"]);
+    }
+
+    /// The sticky-folder rule from the metadata it reads: the mode bits of the parent, the
+    /// owners of the parent and of the entry, and the user. Root passes every check, so the
+    /// cases other users meet are decided here, not by the file system of the test.
+    #[test]
+    fn a_sticky_folder_lets_only_the_owners_rename_an_entry() {
+        let (tmp, plain) = (0o41777, 0o40777);
+        let (root, alice, bob) = (0, 1000, 1001);
+        // /tmp, owned by root: an entry of alice's is hers alone.
+        assert!(sticky_forbids(tmp, root, alice, bob));
+        assert!(!sticky_forbids(tmp, root, alice, alice));
+        assert!(!sticky_forbids(tmp, root, alice, root));
+        // The sticky folder's owner may rename every entry in it.
+        assert!(!sticky_forbids(tmp, bob, alice, bob));
+        // Without the sticky bit write permission on the folder decides, not the owner.
+        assert!(!sticky_forbids(plain, root, alice, bob));
+        // The sticky bit alone decides, whatever the other permission bits.
+        assert!(sticky_forbids(0o1700, root, alice, bob));
+    }
+
+    /// The message names the folder, its owner, the sticky folder and what to do.
+    #[cfg(unix)]
+    #[test]
+    fn the_sticky_refusal_names_the_folder_and_what_to_do() {
+        let e = OutputError::NotOwnedInSticky {
+            dir: PathBuf::from("shared/out"),
+            path: PathBuf::from("/srv/shared/out"),
+            parent: PathBuf::from("/srv/shared"),
+            owner: 1000,
+            mode: 0o1777,
+            user: 1001,
+        }
+        .to_string();
+        for want in [
+            "/srv/shared/out: belongs to user 1000",
+            "/srv/shared, a folder with the sticky bit (mode 1777",
+            "remove it as its owner",
+            "uid 1001",
+            "choose another --out",
+        ] {
+            assert!(e.contains(want), "{want}: {e}");
+        }
     }
 }
