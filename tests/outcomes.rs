@@ -364,27 +364,38 @@ fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
     }
 }
 
-/// A strip sheet too small is the stock's doing, not the optimisation's: exit 1, the report
-/// written, a `MISSED` line naming the largest part between two rulings, its size and the keys;
-/// with the sheet it asks for, no strip is too large.
+/// A strip sheet too small is the stock's doing, not the optimisation's, and ends like a
+/// panel too large for the sheet: exit 1, everything written (no strip left out of
+/// `strips.dxf` or `strips.csv`), each piece that fits no sheet drawn alone on a sheet of its
+/// own size, and a `MISSED` line naming the largest piece, its size and the keys with a sheet
+/// that holds it; with that sheet every piece is nested on stock, exit 0.
 #[test]
-fn strip_sheet_too_small_names_the_sheet_not_the_optimisation() {
+fn strip_sheet_too_small_draws_each_oversize_piece_alone_and_names_the_sheet() {
     let dir = tempfile::tempdir().unwrap();
+    let (stock_w, stock_h) = (600.0, 400.0);
     let job = sample_job(
         dir.path(),
         "roof-strips",
-        "[fabrication]\nsheet_width = 600.0\nsheet_height = 400.0\n",
+        &format!("[fabrication]\nsheet_width = {stock_w:.1}\nsheet_height = {stock_h:.1}\n"),
     );
     let out = dir.path().join("out");
     let o = run_loud(dir.path(), &job, &out);
     assert_eq!(code(&o), 1, "{}", text(&o));
-    assert_written_not_for_fabrication(&out, &["model.obj", "report.json"], "strips");
+    assert_written_not_for_fabrication(
+        &out,
+        &["model.obj", "report.json", "strips.dxf", "strips.csv"],
+        "strips",
+    );
     let all = text(&o);
-    assert!(!all.contains("widened"), "{all}");
+    assert!(
+        !all.contains("widened") && !all.contains("left out"),
+        "{all}"
+    );
     let report = read_report(&out);
+    assert!(miss(&report, "strips_collapsed").is_none());
     let m = miss(&report, "strips_too_large_for_sheet").expect("strips_too_large_for_sheet");
     let detail = m["detail"].as_str().unwrap();
-    assert!(detail.contains("the largest, strip S-"), "{detail}");
+    assert!(detail.contains("the largest, S-"), "{detail}");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         stdout
@@ -392,9 +403,81 @@ fn strip_sheet_too_small_names_the_sheet_not_the_optimisation() {
             .any(|l| l.starts_with("MISSED strips_too_large_for_sheet") && l.contains(detail)),
         "{stdout}"
     );
+    let size = detail.split("needs").nth(1).unwrap();
+    let (w, h) = (number_after(size, ""), number_after(size, "×"));
+    let margin = number_after(detail, "with margin");
     let need_w = number_after(detail, "fabrication.sheet_width ≥");
     let need_h = number_after(detail, "fabrication.sheet_height ≥");
-    assert!(need_w > 600.0, "{detail}");
+    assert!(need_w > stock_w || need_h > stock_h, "{detail}");
+
+    // Every strip is in strips.csv, and every piece in strips.dxf.
+    let strips = report["levels"].as_array().unwrap().last().unwrap()["faces"]
+        .as_u64()
+        .unwrap() as usize;
+    let rows = read_csv(&out.join("strips.csv"));
+    assert_eq!(rows.len(), strips, "a row per strip");
+    let pieces: usize = rows
+        .iter()
+        .map(|r| r["pieces"].parse::<usize>().unwrap())
+        .sum();
+    let cuts = cut_outlines(&out.join("strips.dxf"));
+    assert_eq!(cuts.len(), pieces, "a cut outline per piece");
+    // The oversize pieces: named and counted as the DXF shows them, the largest the one named,
+    // each alone on its sheet, and the sheet asked for holds every piece.
+    let rects: Vec<(Real, Real)> = cuts.iter().map(|p| min_rect(p)).collect();
+    let over: Vec<usize> = (0..cuts.len())
+        .filter(|&k| rects[k].0 > stock_w - 2.0 * margin || rects[k].1 > stock_h - 2.0 * margin)
+        .collect();
+    assert!(!over.is_empty());
+    assert_eq!(
+        m["value"].as_f64().unwrap() as usize,
+        over.len(),
+        "{detail}"
+    );
+    let largest = over
+        .iter()
+        .map(|&k| rects[k].0 * rects[k].1)
+        .fold(0.0, Real::max);
+    assert!(
+        (largest - w * h).abs() <= 2e-3 * largest,
+        "largest rectangle {largest} mm², named {w} × {h}"
+    );
+    for (a, b) in &rects {
+        assert!(
+            *a <= need_w - 2.0 * margin && *b <= need_h - 2.0 * margin,
+            "{a} × {b} vs {need_w} × {need_h}"
+        );
+    }
+    let sheets: Vec<(Vec2, Vec2)> = read_dxf_polylines(&out.join("strips.dxf"))
+        .into_iter()
+        .filter(|p| p.layer == "SHEET" && p.closed)
+        .map(|p| {
+            let lo = p
+                .points
+                .iter()
+                .fold(Vec2::repeat(Real::INFINITY), |a, q| a.inf(q));
+            let hi = p
+                .points
+                .iter()
+                .fold(Vec2::repeat(Real::NEG_INFINITY), |a, q| a.sup(q));
+            (lo, hi)
+        })
+        .collect();
+    let inside = |cut: &[Vec2], (lo, hi): &(Vec2, Vec2)| {
+        cut.iter().all(|q| {
+            q.x >= lo.x - 1e-6 && q.x <= hi.x + 1e-6 && q.y >= lo.y - 1e-6 && q.y <= hi.y + 1e-6
+        })
+    };
+    for &k in &over {
+        let sheet = sheets
+            .iter()
+            .find(|s| inside(&cuts[k], s))
+            .unwrap_or_else(|| panic!("piece {k} on no sheet"));
+        let on_it = cuts.iter().filter(|c| inside(c, sheet)).count();
+        assert_eq!(on_it, 1, "an oversize piece is alone on its sheet");
+        let (sw, sh) = (sheet.1.x - sheet.0.x, sheet.1.y - sheet.0.y);
+        assert!(sw.max(sh) > stock_w.max(stock_h) || sw.min(sh) > stock_w.min(stock_h));
+    }
 
     let job = sample_job(
         dir.path(),
@@ -406,8 +489,6 @@ fn strip_sheet_too_small_names_the_sheet_not_the_optimisation() {
     assert_eq!(code(&o), 0, "{}", text(&o));
     let report = read_report(&out2);
     assert!(miss(&report, "strips_too_large_for_sheet").is_none());
-    assert!(
-        !cut_outlines(&out2.join("strips.dxf")).is_empty(),
-        "strips.dxf holds the strips"
-    );
+    let rows = read_csv(&out2.join("strips.csv"));
+    assert_eq!(rows.len(), strips, "a row per strip");
 }

@@ -623,7 +623,7 @@ pub struct Oversize {
 }
 
 /// The smallest bounding rectangle of a cut outline, long side first.
-fn needed_size(cut: &[Vec2]) -> (Real, Real) {
+pub fn needed_size(cut: &[Vec2]) -> (Real, Real) {
     let polys = [cut.to_vec()];
     let hull = geometry::convex_hull(cut);
     let (lo, hi) = oriented(&polys, geometry::min_area_rect_angle(&hull));
@@ -655,6 +655,21 @@ pub fn oversize_parts(panels: &[Panel], settings: &FabricationSettings) -> Vec<O
             .then(a.panel.cmp(&b.panel))
     });
     out
+}
+
+/// A sheet size (width, height) that holds every one of `parts` with the margin (each with its
+/// long side along the width) and is no smaller than the sheet set: the values to give
+/// `fabrication.sheet_width` and `sheet_height`. Every part, not only the largest by area: a
+/// narrower part may still be the longest.
+pub fn sheet_holding(parts: &[Oversize], settings: &FabricationSettings) -> (Real, Real) {
+    // Half a millimetre over the rectangle, so rounding of the outline never decides the fit.
+    let m = 2.0 * settings.margin + 0.5;
+    let long = parts.iter().map(|p| p.width).fold(0.0, Real::max);
+    let short = parts.iter().map(|p| p.height).fold(0.0, Real::max);
+    (
+        (long + m).max(settings.sheet_width).ceil(),
+        (short + m).max(settings.sheet_height).ceil(),
+    )
 }
 
 /// [`nest_panels`] that is not stopped by parts too large for the sheet: the parts that fit

@@ -56,7 +56,10 @@
 //! ```
 
 use super::geometry::{self, bounds, min_area_rect_angle, rotate};
-use super::nesting::{PanelLayout, nest_panels, verify_layout};
+use super::nesting::{
+    Oversize, PanelLayout, needed_size, nest_panels, nest_panels_oversize, sheet_holding,
+    verify_layout,
+};
 use super::panels::{FabricationError, FabricationSettings, Panel, PartKind};
 use crate::math::{Real, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
@@ -265,6 +268,14 @@ pub struct StripFabrication {
     pub layout: PanelLayout,
     /// Settings used.
     pub settings: StripSettings,
+    /// Pieces that fit no stock sheet, largest first (`panel` is the piece's index), each
+    /// drawn alone after the nested sheets on a sheet of its own size (only from
+    /// [`fabricate_strips_leaving_out`]; empty when every piece fits).
+    pub oversize: Vec<Oversize>,
+    /// With [`oversize`](Self::oversize): the sheet (width, height) that holds every piece
+    /// drawn and every part between two rulings of their strips, so a run on it splits and
+    /// nests every strip on stock.
+    pub sheet_needed: Option<(Real, Real)>,
 }
 
 /// Relative size under which a length, area or distance counts as zero.
@@ -818,14 +829,39 @@ pub fn fabricate_strips(
     fabricate(strips, settings, false).map(|(fabricated, _)| fabricated)
 }
 
-/// [`fabricate_strips`], leaving out every strip that cannot be developed or has a quad
-/// larger than the sheet, returned with why; fails with the first such error only when no
-/// strip is left. Pieces keep their strip's index in `strips` as `face`.
+/// [`fabricate_strips`], leaving out every strip that cannot be developed, returned with why,
+/// and not stopped by stock too small: a strip with a part between two rulings larger than
+/// the sheet is split as on the sheet that holds every such part
+/// ([`StripFabrication::sheet_needed`]), and each piece that fits no stock sheet is drawn
+/// alone on a sheet of its own size ([`nest_panels_oversize`], as panels are). Fails with the
+/// first error only when no strip is left. Pieces keep their strip's index in `strips` as
+/// `face`.
 pub fn fabricate_strips_leaving_out(
     strips: &[StripInput],
     settings: &StripSettings,
 ) -> Result<(StripFabrication, Vec<UnrollError>), UnrollError> {
     fabricate(strips, settings, true)
+}
+
+/// The parts between two rulings of `strip` whose cut outline fits no sheet of `settings`,
+/// each as the rectangle it needs (`panel` is `strip_index`).
+fn oversize_quads(
+    strip: &UnrolledStrip,
+    strip_index: usize,
+    settings: &StripSettings,
+) -> Vec<Oversize> {
+    (0..strip.flat_a.len().saturating_sub(1))
+        .filter_map(|r| cut_outline(&strip.outline(r, r + 1), settings.seam_allowance))
+        .filter(|cut| !fits_sheet(cut, &settings.sheet))
+        .map(|cut| {
+            let (width, height) = needed_size(&cut);
+            Oversize {
+                panel: strip_index,
+                width,
+                height,
+            }
+        })
+        .collect()
 }
 
 fn fabricate(
@@ -834,24 +870,60 @@ fn fabricate(
     leave_out: bool,
 ) -> Result<(StripFabrication, Vec<UnrollError>), UnrollError> {
     settings.validate()?;
+    let mut left_out = Vec::new();
+    // Developed and split on the stock; strips with a part too large for it wait (`None`).
+    let mut developed: Vec<Option<(UnrolledStrip, Option<Vec<SplitPiece>>)>> =
+        Vec::with_capacity(strips.len());
+    let mut wide = Vec::new();
+    for (k, input) in strips.iter().enumerate() {
+        let done = unroll(input).and_then(|strip| match split(&strip, settings) {
+            Ok(parts) => Ok((strip, Some(parts))),
+            Err(UnrollError::QuadTooLarge { .. }) if leave_out => {
+                wide.extend(oversize_quads(&strip, k, settings));
+                Ok((strip, None))
+            }
+            Err(e) => Err(e),
+        });
+        match done {
+            Ok(d) => developed.push(Some(d)),
+            Err(e @ UnrollError::BadStrip { .. }) if leave_out => {
+                left_out.push(e);
+                developed.push(None);
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    // The sheet that holds every part between two rulings: the wide strips are split on it,
+    // as a run with that sheet would split them.
+    let grown = (!wide.is_empty()).then(|| {
+        let (sheet_width, sheet_height) = sheet_holding(&wide, &settings.sheet);
+        StripSettings {
+            sheet: FabricationSettings {
+                sheet_width,
+                sheet_height,
+                ..settings.sheet.clone()
+            },
+            ..settings.clone()
+        }
+    });
     let mut unrolled = Vec::with_capacity(strips.len());
     let mut pieces = Vec::new();
     let mut panels = Vec::new();
-    let mut left_out = Vec::new();
-    for (k, input) in strips.iter().enumerate() {
-        let developed = unroll(input).and_then(|strip| {
-            let parts = split(&strip, settings)?;
-            Ok((strip, parts))
-        });
-        let (mut strip, parts) = match developed {
-            Ok(developed) => developed,
-            Err(e @ (UnrollError::BadStrip { .. } | UnrollError::QuadTooLarge { .. }))
-                if leave_out =>
-            {
-                left_out.push(e);
-                continue;
-            }
-            Err(e) => return Err(e),
+    for (k, d) in developed.into_iter().enumerate() {
+        let Some((mut strip, parts)) = d else {
+            continue;
+        };
+        let input = &strips[k];
+        let parts = match (parts, &grown) {
+            (Some(parts), _) => parts,
+            (None, Some(grown)) => match split(&strip, grown) {
+                Ok(parts) => parts,
+                Err(e) => {
+                    left_out.push(e);
+                    continue;
+                }
+            },
+            (None, None) => continue,
         };
         let many = parts.len() > 1;
         for (j, (start, end, tris, cut)) in parts.into_iter().enumerate() {
@@ -906,13 +978,24 @@ fn fabricate(
     if unrolled.is_empty() && !left_out.is_empty() {
         return Err(left_out.swap_remove(0));
     }
-    let layout = nest_panels(panels, &settings.sheet)?;
+    let (layout, oversize) = if leave_out {
+        nest_panels_oversize(panels, &settings.sheet)?
+    } else {
+        (nest_panels(panels, &settings.sheet)?, Vec::new())
+    };
     verify_layout(&layout)?;
+    let sheet_needed = (!oversize.is_empty()).then(|| {
+        let mut parts = wide;
+        parts.extend(oversize.iter().cloned());
+        sheet_holding(&parts, &settings.sheet)
+    });
     let fabricated = StripFabrication {
         strips: unrolled,
         pieces,
         layout,
         settings: settings.clone(),
+        oversize,
+        sheet_needed,
     };
     Ok((fabricated, left_out))
 }

@@ -146,11 +146,11 @@ fn initial_strips(
 /// The strips unrolled, certified, split and nested (`fabricate::unroll`): each strip's two
 /// boundary polylines, sampled at the same parameters (ruling `s` joins point `s` of one to
 /// point `s` of the other), named `S-<k>`. A strip that cannot be developed was valid when
-/// laid out, so it collapsed in the optimisation, and one with a part between two rulings
-/// larger than the sheet needs more stock or closer curves: either is left out of the cutting
-/// patterns and named in the returned warnings and misses (a run whose outputs are not for
-/// fabrication), so the run writes its report even when no strip is left. Pieces keep their
-/// strip's index.
+/// laid out, so it collapsed in the optimisation: it is left out of the cutting patterns. A
+/// piece larger than the sheet needs more stock or closer curves: it is drawn alone on a sheet
+/// of its own size, as an oversize panel is. Either is named in the returned warnings and
+/// misses (a run whose outputs are not for fabrication), so the run writes its report even
+/// when no strip is left. Pieces keep their strip's index.
 fn fabricate_strips(
     job: &Job,
     boundaries: Vec<(Vec<Vec3>, Vec<Vec3>)>,
@@ -200,6 +200,8 @@ fn fabricate_strips(
                     pieces: Vec::new(),
                     layout,
                     settings: settings.clone(),
+                    oversize: Vec::new(),
+                    sheet_needed: None,
                 };
                 (empty, left_out)
             }
@@ -241,65 +243,77 @@ fn fabricate_strips(
             )),
         });
     }
-    // Strips with a part between two rulings larger than the sheet: the stock's doing (or
-    // curves too far apart), not the optimisation's. The sheet asked for holds every part
-    // between two rulings of these strips, so each of their pieces can hold at least one.
-    let too_large: Vec<&UnrollError> = left_out
-        .iter()
-        .filter(|e| matches!(e, UnrollError::QuadTooLarge { .. }))
-        .collect();
-    if !too_large.is_empty() {
-        let (mut long, mut short, mut largest) = (0.0 as Real, 0.0 as Real, None);
-        for e in &too_large {
-            let UnrollError::QuadTooLarge { strip, .. } = e else {
-                continue;
-            };
-            let Some(input) = inputs.iter().find(|i| &i.id == strip) else {
-                continue;
-            };
-            for r in 0..input.a.len().saturating_sub(1) {
-                if let Some((w, h)) = quad_size(input, r) {
-                    long = long.max(w);
-                    short = short.max(h);
-                    if largest
-                        .as_ref()
-                        .is_none_or(|(_, _, lw, lh)| w * h > lw * lh)
-                    {
-                        largest = Some((strip.clone(), r, w, h));
-                    }
-                }
-            }
-        }
+    // Pieces larger than the sheet: the stock's doing (or curves too far apart), not the
+    // optimisation's. Each is drawn alone on a sheet of its own size, as oversize panels are;
+    // the sheet asked for holds every part between two rulings, so a rerun on it nests every
+    // piece on stock.
+    if let (Some(largest), Some((need_w, need_h))) =
+        (fabricated.oversize.first(), fabricated.sheet_needed)
+    {
         let sheet = &settings.sheet;
-        let m = 2.0 * settings.seam_allowance + 2.0 * sheet.margin + 0.5;
-        let (need_w, need_h) = (
-            (long + m).max(sheet.sheet_width).ceil(),
-            (short + m).max(sheet.sheet_height).ceil(),
-        );
-        let (id, r, w, h) = largest.unwrap_or_default();
+        let id = |o: &fabricate::nesting::Oversize| fabricated.layout.panels[o.panel].id.as_str();
+        let mut strips: Vec<usize> = fabricated
+            .oversize
+            .iter()
+            .map(|o| fabricated.pieces[o.panel].strip)
+            .collect();
+        strips.sort_unstable();
+        strips.dedup();
+        let ids: Vec<&str> = fabricated.oversize.iter().map(id).collect();
+        let more = if ids.len() > 5 { ", …" } else { "" };
         let detail = format!(
-            "{} of {total} strips ({}) have a part between two rulings that fits no sheet of \
-             fabrication.sheet_width × sheet_height = {} × {} with margin {}; the largest, \
-             strip {id} between rulings {r} and {}, needs about {w:.1} × {h:.1}: give \
-             fabrication.sheet_width ≥ {need_w:.0} and fabrication.sheet_height ≥ \
-             {need_h:.0}, or lay the curves closer together (a smaller model.dstrip.spacing, \
-             more heights)",
-            too_large.len(),
-            strip_names(too_large.iter().copied()),
+            "{} of {} pieces ({}{more}) of {} of {total} strips fit no sheet of \
+             fabrication.sheet_width × sheet_height = {} × {} with margin {}; the largest, {}, \
+             needs {:.1} × {:.1}: give fabrication.sheet_width ≥ {need_w:.0} and \
+             fabrication.sheet_height ≥ {need_h:.0}, or lay the curves closer together (a \
+             smaller model.dstrip.spacing, more heights)",
+            ids.len(),
+            fabricated.pieces.len(),
+            ids[..ids.len().min(5)].join(", "),
+            strips.len(),
             sheet.sheet_width,
             sheet.sheet_height,
             sheet.margin,
-            r + 1,
+            id(largest),
+            largest.width,
+            largest.height,
         );
         warnings.push(format!(
-            "{detail}; they are left out of strips.dxf and strips.csv"
+            "{detail}; each is drawn alone in strips.dxf on a sheet of its own size, which is \
+             not the stock"
         ));
         misses.push(Miss {
             figure: "strips_too_large_for_sheet".into(),
             statistic: "count".into(),
-            value: too_large.len() as Real,
+            value: ids.len() as Real,
             tolerance: 0.0,
             detail: Some(detail),
+        });
+    }
+    // A strip that fits not even the sheet asked for (rounding at the sheet's edge): left out
+    // and named, never passed over in silence.
+    let unplaced: Vec<&UnrollError> = left_out
+        .iter()
+        .filter(|e| matches!(e, UnrollError::QuadTooLarge { .. }))
+        .collect();
+    for e in &unplaced {
+        warnings.push(format!(
+            "{e}; it is left out of strips.dxf and strips.csv: give a larger \
+             fabrication.sheet_width and sheet_height"
+        ));
+    }
+    if !unplaced.is_empty() && fabricated.oversize.is_empty() {
+        misses.push(Miss {
+            figure: "strips_too_large_for_sheet".into(),
+            statistic: "count".into(),
+            value: unplaced.len() as Real,
+            tolerance: 0.0,
+            detail: Some(format!(
+                "{} of {total} strips ({}) have a part between two rulings that fits no sheet: \
+                 give a larger fabrication.sheet_width and sheet_height",
+                unplaced.len(),
+                strip_names(unplaced.iter().copied())
+            )),
         });
     }
     Ok((fabricated, warnings, misses))
@@ -318,31 +332,6 @@ fn strip_names<'a>(errors: impl Iterator<Item = &'a fabricate::unroll::UnrollErr
         .collect();
     let more = if ids.len() > 5 { ", …" } else { "" };
     format!("{}{more}", ids[..ids.len().min(5)].join(", "))
-}
-
-/// The rectangle (long side first) the quad between rulings `r` and `r + 1` of a strip needs
-/// when laid flat in its least-squares plane.
-fn quad_size(input: &fabricate::unroll::StripInput, r: usize) -> Option<(Real, Real)> {
-    use fabricate::geometry::{bounds, convex_hull, min_area_rect_angle, rotate};
-    let pts = [
-        *input.a.get(r)?,
-        *input.a.get(r + 1)?,
-        *input.b.get(r + 1)?,
-        *input.b.get(r)?,
-    ];
-    let (c, n) = crate::quality::fit_plane(&pts);
-    let x = (pts[1] - pts[0]).try_normalize(0.0)?;
-    let y = n.cross(&x);
-    let flat: Vec<crate::math::Vec2> = pts
-        .iter()
-        .map(|p| crate::math::Vec2::new((p - c).dot(&x), (p - c).dot(&y)))
-        .collect();
-    let hull = convex_hull(&flat);
-    let angle = min_area_rect_angle(&hull);
-    let turned: Vec<crate::math::Vec2> = hull.iter().map(|p| rotate(p, angle)).collect();
-    let (lo, hi) = bounds(&turned)?;
-    let (a, b) = (hi.x - lo.x, hi.y - lo.y);
-    Some((a.max(b), a.min(b)))
 }
 
 /// Samples per span at which the report measures the strips: eight times the solver's

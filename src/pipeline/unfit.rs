@@ -8,7 +8,7 @@
 //! they end like any other missed tolerance, for every model kind: exit 1, a `MISSED` line and
 //! a miss in the report naming the parts and the keys, a warning saying what to do.
 
-use crate::fabricate::nesting::Oversize;
+use crate::fabricate::nesting::{self, Oversize};
 use crate::fabricate::panels::{FlattenFailure, PartKind, flatten_part_as};
 use crate::fabricate::{self, FabricationError, FabricationSettings, Panel, PanelLayout};
 use crate::math::{Real, Vec3};
@@ -173,19 +173,10 @@ impl Unfit {
     }
 }
 
-/// A sheet size (width, height) that holds every one of `parts` with the margin (each with its
-/// long side along the width) and is no smaller than the sheet set: the values to give
-/// `fabrication.sheet_width` and `sheet_height`. Every part, not only the largest by area: a
-/// narrower part may still be the longest.
+/// The sheet that holds every one of `parts` ([`nesting::sheet_holding`]): one rule for
+/// panels, web plates and strip pieces.
 pub(super) fn sheet_needed(parts: &[Oversize], settings: &FabricationSettings) -> (Real, Real) {
-    // Half a millimetre over the rectangle, so rounding of the outline never decides the fit.
-    let m = 2.0 * settings.margin + 0.5;
-    let long = parts.iter().map(|p| p.width).fold(0.0, Real::max);
-    let short = parts.iter().map(|p| p.height).fold(0.0, Real::max);
-    (
-        (long + m).max(settings.sheet_width).ceil(),
-        (short + m).max(settings.sheet_height).ceil(),
-    )
+    nesting::sheet_holding(parts, settings)
 }
 
 /// The panels of `mesh` laid out on sheets, each face's panel made as usual where it can be,
