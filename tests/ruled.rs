@@ -414,3 +414,90 @@ fn a_wire_tolerance_out_of_range_names_the_key_and_a_value_that_works() {
     assert!(common::code(&o) <= 1, "0.01: {}", common::text(&o));
     assert!(out.join("moulds.csv").exists());
 }
+
+/// A foam block longer along the wire than the towers are apart stops before anything is
+/// written (splitting a mould into blocks is not supported), and the message names both ways
+/// out with a value that works: the machine profile's `tower_separation_mm`, and the strip
+/// count `model.ruled.strips` that makes every block fit along the wire. Each value given
+/// runs, exit 0.
+#[test]
+fn a_block_too_long_for_the_wire_names_the_strip_count_and_the_tower_separation_that_fit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let builtin = common::root().join("templates/hotwire/linuxcnc-xyuv.toml");
+    let profile = |sep: &str| {
+        let text = std::fs::read_to_string(&builtin).unwrap();
+        let text = text
+            .replace("name = \"linuxcnc-xyuv\"", "name = \"narrow\"")
+            .replace(
+                "tower_separation_mm = 1200.0",
+                &format!("tower_separation_mm = {sep}"),
+            );
+        assert!(text.contains(&format!("tower_separation_mm = {sep}")));
+        let path = tmp.path().join(format!("narrow-{sep}.toml"));
+        std::fs::write(&path, text).unwrap();
+        path.file_name().unwrap().to_string_lossy().into_owned()
+    };
+    let job = |machine: &str, extra: &str| {
+        format!(
+            "[surface]\nbuiltin = \"hypar\"\n[surface.hypar]\nspan_x = 640.0\nspan_y = 600.0\n\
+             rise = 100.0\nheight = 300.0\n[model]\nkind = \"ruled\"\n[model.ruled]\n\
+             machine = \"{machine}\"\n{extra}"
+        )
+    };
+    let run = |name: &str, text: &str| {
+        let path = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = tmp.path().join(name);
+        let o = common::run_job(tmp.path(), &path, &out);
+        (o, out)
+    };
+    let narrow = profile("400.0");
+    let (o, out) = run("refused", &job(&narrow, ""));
+    let all = common::text(&o);
+    assert_eq!(common::code(&o), 2, "{all}");
+    assert!(!out.exists(), "an output folder was written: {all}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "one message: {err}");
+    assert!(
+        err.contains("block larger than the machine") && err.contains("along the wire"),
+        "{err}"
+    );
+    assert!(err.contains("model.ruled.machine"), "{err}");
+    let value_after = |key: &str| -> Real {
+        let at = err.find(key).unwrap_or_else(|| panic!("{key} in {err}")) + key.len();
+        err[at..]
+            .trim_start()
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || *c == '.')
+            .collect::<String>()
+            .parse()
+            .unwrap_or_else(|_| panic!("a number after {key} in {err}"))
+    };
+    let strips = value_after("model.ruled.strips =");
+    let separation = value_after("tower_separation_mm ≥");
+    assert!(strips >= 2.0 && strips.fract() == 0.0, "{err}");
+    assert!(separation > 400.0 && separation <= 10_000.0, "{err}");
+
+    // The strip count given: every block fits along the wire.
+    let (o, out) = run("strips", &job(&narrow, &format!("strips = {strips}\n")));
+    assert_eq!(
+        common::code(&o),
+        0,
+        "strips = {strips}: {}",
+        common::text(&o)
+    );
+    let moulds = read_csv(&out.join("moulds.csv"));
+    assert_eq!(moulds.len(), strips as usize);
+    for m in &moulds {
+        assert!(f(m, "block_z_mm") <= 400.0 - 20.0, "{m:?}");
+    }
+    // The tower separation given: the strips as before, on a wider machine.
+    let wide = profile(&format!("{separation}"));
+    let (o, _) = run("separation", &job(&wide, ""));
+    assert_eq!(
+        common::code(&o),
+        0,
+        "tower_separation_mm = {separation}: {}",
+        common::text(&o)
+    );
+}

@@ -78,6 +78,29 @@ pub const MAX_RULINGS: usize = 1_000_000;
 /// Largest user profile file, bytes.
 pub const MAX_PROFILE_BYTES: u64 = 64 * 1024;
 
+/// Which size of a foam block exceeds the machine ([`HotwireError::BlockTooLarge`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BlockLimit {
+    /// The block's length along the wire (margins included) against the most the towers
+    /// take: their separation less the rapid clearance at either end.
+    AlongWire {
+        /// Length of the block along the wire, mm.
+        length_mm: Real,
+        /// Most a block may have, mm.
+        room_mm: Real,
+    },
+    /// The block is too high: the top of both envelopes (`y_max_mm`) that holds it.
+    Height {
+        /// Least `y_max_mm` of both towers that holds the block, mm.
+        y_max_mm: Real,
+    },
+    /// The block with its leads is wider than the common x travel of the towers.
+    Width {
+        /// Least common x travel (`x_max_mm − x_min_mm` of both towers), mm.
+        travel_mm: Real,
+    },
+}
+
 /// Errors of the hot-wire stage; each names the profile key, or the mould and ruling.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HotwireError {
@@ -139,13 +162,16 @@ pub enum HotwireError {
         /// Angle between the ruling and the tower axis.
         angle_deg: Real,
     },
-    /// The foam block does not fit the machine.
+    /// The foam block does not fit the machine. Along the wire, the longest block of all
+    /// moulds is named, so one change makes every block fit.
     #[error("mould {mould}: block larger than the machine: {message}")]
     BlockTooLarge {
         /// Mould ID.
         mould: String,
-        /// Which size does not fit.
+        /// Which size does not fit, and the profile key and value that hold it.
         message: String,
+        /// The size that does not fit and what would hold it, for advice in job keys.
+        limit: BlockLimit,
     },
     /// A wire position lies outside a tower's envelope.
     #[error(
@@ -894,11 +920,33 @@ pub fn plan_moulds(
     if strips.is_empty() {
         return Err(HotwireError::NoStrips);
     }
-    let moulds = strips
-        .iter()
-        .enumerate()
-        .map(|(k, s)| plan_mould(&format!("M-{k}"), s, surface, profile, settings))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut moulds = Vec::with_capacity(strips.len());
+    // The first error stops the plan, except a block too long along the wire: then every
+    // mould is measured and the longest named, so the advice holds for all of them.
+    let mut longest: Option<(Real, HotwireError)> = None;
+    for (k, s) in strips.iter().enumerate() {
+        match plan_mould(&format!("M-{k}"), s, surface, profile, settings) {
+            Ok(m) => moulds.push(m),
+            Err(e) => {
+                let HotwireError::BlockTooLarge {
+                    limit: BlockLimit::AlongWire { length_mm, .. },
+                    ..
+                } = e
+                else {
+                    if longest.is_none() {
+                        return Err(e);
+                    }
+                    continue;
+                };
+                if longest.as_ref().is_none_or(|(l, _)| length_mm > *l) {
+                    longest = Some((length_mm, e));
+                }
+            }
+        }
+    }
+    if let Some((_, e)) = longest {
+        return Err(e);
+    }
     Ok(HotwirePlan { moulds })
 }
 
@@ -1155,36 +1203,68 @@ fn place(
     }
     let m = settings.margin_mm;
     let size = hi - lo + Vec3::repeat(2.0 * m);
-    let too_large = |message: String| HotwireError::BlockTooLarge {
+    let too_large = |message: String, limit| HotwireError::BlockTooLarge {
         mould: id.to_string(),
         message,
+        limit,
     };
-    if size.z > sep - 2.0 * RAPID_CLEARANCE_MM {
-        return Err(too_large(format!(
-            "{:.1} mm along the wire, the towers are {sep} mm apart",
-            size.z
-        )));
+    // Whole millimetres up, with a millimetre to spare, for a value that holds the block.
+    let up = |v: Real| (v + 1.0).ceil();
+    let room = sep - 2.0 * RAPID_CLEARANCE_MM;
+    if size.z > room {
+        return Err(too_large(
+            format!(
+                "{:.1} mm along the wire, the towers are {sep} mm apart (at most {room:.1} mm \
+                 with {RAPID_CLEARANCE_MM} mm clear at each end): give the profile \
+                 tower_separation_mm ≥ {}",
+                size.z,
+                up(size.z + 2.0 * RAPID_CLEARANCE_MM)
+            ),
+            BlockLimit::AlongWire {
+                length_mm: size.z,
+                room_mm: room,
+            },
+        ));
     }
     let table = env_a.y_min_mm.max(env_b.y_min_mm);
     let top = env_a.y_max_mm.min(env_b.y_max_mm);
+    let envelope_top = |y: Real| {
+        format!(
+            "give the profile first_tower.y_max_mm and second_tower.y_max_mm ≥ {y}, or a smaller model.ruled.margin_mm"
+        )
+    };
     if size.y + RAPID_CLEARANCE_MM > top - table {
-        return Err(too_large(format!(
-            "{:.1} mm high, the towers travel {:.1} mm above the table",
-            size.y,
-            top - table
-        )));
+        let y_max_mm = up(table + size.y + RAPID_CLEARANCE_MM);
+        return Err(too_large(
+            format!(
+                "{:.1} mm high, the towers travel {:.1} mm above the table and the wire passes \
+                 {RAPID_CLEARANCE_MM} mm above the block: {}",
+                size.y,
+                top - table,
+                envelope_top(y_max_mm)
+            ),
+            BlockLimit::Height { y_max_mm },
+        ));
     }
     let x0 = env_a.x_min_mm.max(env_b.x_min_mm);
     let x1 = env_a.x_max_mm.min(env_b.x_max_mm);
     let leads = settings.lead_in_mm.max(RAPID_CLEARANCE_MM + 1.0 + m)
         + settings.lead_out_mm.max(RAPID_CLEARANCE_MM + 1.0 + m);
     if size.x + leads > x1 - x0 {
-        return Err(too_large(format!(
-            "{:.1} mm wide plus {:.1} mm of leads, the towers travel {:.1} mm",
-            size.x,
-            leads,
-            x1 - x0
-        )));
+        let travel_mm = up(size.x + leads);
+        return Err(too_large(
+            format!(
+                "{:.1} mm wide plus {:.1} mm of leads, the towers travel {:.1} mm in common: \
+                 give the profile first_tower.x_max_mm and second_tower.x_max_mm ≥ {} (a common \
+                 x travel of {travel_mm} mm), or shorter model.ruled.lead_in_mm and lead_out_mm \
+                 (at least 20) or a smaller model.ruled.margin_mm",
+                size.x,
+                leads,
+                x1 - x0,
+                x0 + travel_mm
+            ),
+            BlockLimit::Width { travel_mm },
+        ));
     }
     // Block: lowest corner on the table, centred between the towers; x fixed below.
     let block_lo = lo - Vec3::repeat(m);
@@ -1224,11 +1304,16 @@ fn place(
     }
     // The approach and the retract pass over the block at the top of the envelopes.
     if block_min_rel.y + size.y + RAPID_CLEARANCE_MM > top {
-        return Err(too_large(format!(
-            "{:.1} mm high on a riser of {:.1} mm (its tilted wires reach below the table at the towers), the wire cannot pass {RAPID_CLEARANCE_MM} mm above it at the top of the envelopes ({top} mm)",
-            size.y,
-            block_min_rel.y - table,
-        )));
+        let y_max_mm = up(block_min_rel.y + size.y + RAPID_CLEARANCE_MM);
+        return Err(too_large(
+            format!(
+                "{:.1} mm high on a riser of {:.1} mm (its tilted wires reach below the table at the towers), the wire cannot pass {RAPID_CLEARANCE_MM} mm above it at the top of the envelopes ({top} mm): {}",
+                size.y,
+                block_min_rel.y - table,
+                envelope_top(y_max_mm)
+            ),
+            BlockLimit::Height { y_max_mm },
+        ));
     }
     // Valid sweep: consecutive wires do not meet between the block's end faces.
     let (z0, z1) = (block_min_rel.z, block_min_rel.z + size.z);

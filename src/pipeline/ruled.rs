@@ -111,8 +111,9 @@ pub(super) fn run_ruled(
                     message: message.clone(),
                 });
             }
+            let advice = block_advice(&e, strips, &profile.name, section.margin_mm);
             model_error(&format!(
-                "hot-wire cut ({} strips, rulings along asymptotic family {}, strip-count bounds {:.2} and {:.2}): {e}",
+                "hot-wire cut ({} strips, rulings along asymptotic family {}, strip-count bounds {:.2} and {:.2}): {e}{advice}",
                 strips, analysis.family, analysis.family_bounds[0], analysis.family_bounds[1]
             ))
         })?;
@@ -289,6 +290,56 @@ pub(super) fn run_ruled(
     ));
 
     super::write_staged(out_lock, &files, report, laps)
+}
+
+/// Safety factor on the strip count that shortens every block to the room along the wire:
+/// the strips are spaced evenly, but the optimisation moves their curves a little.
+const STRIP_COUNT_SPARE: Real = 1.1;
+
+/// The strip count that makes every block of a ruled model of `strips` strips fit along a
+/// wire with `room_mm` between the towers, when the longest block is `length_mm` (margins
+/// `margin_mm` included): each strip's rulings, and so its block along the wire, shorten as
+/// the strips get narrower. `None` when no strip count holds the margins alone, or more than
+/// a ruled model is built with.
+pub(crate) fn strips_that_fit(
+    strips: usize,
+    length_mm: Real,
+    room_mm: Real,
+    margin_mm: Real,
+) -> Option<usize> {
+    let (strip, room) = (length_mm - 2.0 * margin_mm, room_mm - 2.0 * margin_mm);
+    if !(strip > 0.0 && room > 0.0) {
+        return None;
+    }
+    let needed = (strips as Real * strip / room * STRIP_COUNT_SPARE).ceil();
+    (needed.is_finite() && needed <= ruled::init::MAX_STRIPS as Real)
+        .then_some((needed as usize).max(strips + 1))
+}
+
+/// The job keys and values that hold a foam block too large for the machine, beyond the
+/// profile's own keys the hot-wire error names: the strip count for a block too long along
+/// the wire, and the profile key the job chooses.
+fn block_advice(e: &HotwireError, strips: usize, profile: &str, margin_mm: Real) -> String {
+    use crate::fabricate::hotwire::BlockLimit;
+    let HotwireError::BlockTooLarge { limit, .. } = e else {
+        return String::new();
+    };
+    let machine =
+        format!(" (in a machine profile file given as model.ruled.machine; now {profile})");
+    match *limit {
+        BlockLimit::AlongWire { length_mm, room_mm } => {
+            match strips_that_fit(strips, length_mm, room_mm, margin_mm) {
+                Some(n) => format!(
+                    "{machine}; or give model.ruled.strips = {n}: narrower strips, each block \
+                     shorter along the wire"
+                ),
+                None => machine,
+            }
+        }
+        BlockLimit::Height { .. } | BlockLimit::Width { .. } => {
+            format!("{machine}; splitting a mould into blocks is not supported yet")
+        }
+    }
 }
 
 /// The job key a hot-wire setting comes from (`HotwireSettings` field → job key).
