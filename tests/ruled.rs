@@ -501,3 +501,59 @@ fn a_block_too_long_for_the_wire_names_the_strip_count_and_the_tower_separation_
         common::text(&o)
     );
 }
+
+/// A block too long along the wire, too high and too wide for the towers' travel: one message
+/// names every size with the profile key and value for each (more strips would not make it
+/// narrower, so no strip count is offered), and a profile with these values runs, exit 0.
+#[test]
+fn a_block_too_large_every_way_names_every_profile_key_that_holds_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let builtin = common::root().join("templates/hotwire/linuxcnc-xyuv.toml");
+    let job = "[surface]\nbuiltin = \"hypar\"\n[surface.hypar]\nspan_x = 3000.0\n\
+               span_y = 2000.0\nrise = 300.0\nheight = 500.0\n[model]\nkind = \"ruled\"\n\
+               [model.ruled]\nmachine = \"big.toml\"\n";
+    let path = tmp.path().join("job.toml");
+    std::fs::write(&path, job).unwrap();
+    let run = |profile: String, out: &str| {
+        std::fs::write(tmp.path().join("big.toml"), profile).unwrap();
+        let out = tmp.path().join(out);
+        (common::run_job(tmp.path(), &path, &out), out)
+    };
+    let text = std::fs::read_to_string(&builtin).unwrap();
+    let (o, out) = run(text.clone(), "refused");
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(common::code(&o), 2, "{}", common::text(&o));
+    assert!(!out.exists(), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one message: {err}");
+    assert!(!err.contains("model.ruled.strips ="), "{err}");
+    let value_after = |key: &str| -> Real {
+        let at = err.find(key).unwrap_or_else(|| panic!("{key} in {err}")) + key.len();
+        err[at..]
+            .trim_start()
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || *c == '.')
+            .collect::<String>()
+            .parse()
+            .unwrap_or_else(|_| panic!("a number after {key} in {err}"))
+    };
+    let separation = value_after("tower_separation_mm ≥");
+    let x_max = value_after("second_tower.x_max_mm ≥");
+    let y_max = value_after("second_tower.y_max_mm ≥");
+    assert!(
+        separation > 1200.0 && x_max > 1000.0 && y_max > 600.0,
+        "{err}"
+    );
+    let fits = text
+        .replace(
+            "tower_separation_mm = 1200.0",
+            &format!("tower_separation_mm = {separation}"),
+        )
+        .replace("x_max_mm = 1000.0", &format!("x_max_mm = {x_max}"))
+        .replace("y_max_mm = 600.0", &format!("y_max_mm = {y_max}"));
+    assert_eq!(fits.matches(&format!("x_max_mm = {x_max}")).count(), 2);
+    assert_eq!(fits.matches(&format!("y_max_mm = {y_max}")).count(), 2);
+    let (o, out) = run(fits, "fits");
+    assert_eq!(common::code(&o), 0, "{}", common::text(&o));
+    let moulds = read_csv(&out.join("moulds.csv"));
+    assert!(f(&moulds[0], "block_z_mm") <= separation - 20.0);
+}

@@ -168,10 +168,10 @@ pub enum HotwireError {
     BlockTooLarge {
         /// Mould ID.
         mould: String,
-        /// Which size does not fit, and the profile key and value that hold it.
+        /// Which sizes do not fit, and the profile keys and values that hold them.
         message: String,
-        /// The size that does not fit and what would hold it, for advice in job keys.
-        limit: BlockLimit,
+        /// Every size that does not fit and what would hold it, for advice in job keys.
+        limits: Vec<BlockLimit>,
     },
     /// A wire position lies outside a tower's envelope.
     #[error(
@@ -928,11 +928,16 @@ pub fn plan_moulds(
         match plan_mould(&format!("M-{k}"), s, surface, profile, settings) {
             Ok(m) => moulds.push(m),
             Err(e) => {
-                let HotwireError::BlockTooLarge {
-                    limit: BlockLimit::AlongWire { length_mm, .. },
-                    ..
-                } = e
-                else {
+                let along = match &e {
+                    HotwireError::BlockTooLarge { limits, .. } => {
+                        limits.iter().find_map(|l| match l {
+                            BlockLimit::AlongWire { length_mm, .. } => Some(*length_mm),
+                            _ => None,
+                        })
+                    }
+                    _ => None,
+                };
+                let Some(length_mm) = along else {
                     if longest.is_none() {
                         return Err(e);
                     }
@@ -1203,16 +1208,21 @@ fn place(
     }
     let m = settings.margin_mm;
     let size = hi - lo + Vec3::repeat(2.0 * m);
-    let too_large = |message: String, limit| HotwireError::BlockTooLarge {
-        mould: id.to_string(),
-        message,
-        limit,
+    let too_large = |found: Vec<(String, BlockLimit)>| {
+        let (messages, limits): (Vec<String>, Vec<BlockLimit>) = found.into_iter().unzip();
+        HotwireError::BlockTooLarge {
+            mould: id.to_string(),
+            message: messages.join("; and "),
+            limits,
+        }
     };
     // Whole millimetres up, with a millimetre to spare, for a value that holds the block.
     let up = |v: Real| (v + 1.0).ceil();
+    // Every size that does not fit, so one change of the job holds the block.
+    let mut found = Vec::new();
     let room = sep - 2.0 * RAPID_CLEARANCE_MM;
     if size.z > room {
-        return Err(too_large(
+        found.push((
             format!(
                 "{:.1} mm along the wire, the towers are {sep} mm apart (at most {room:.1} mm \
                  with {RAPID_CLEARANCE_MM} mm clear at each end): give the profile \
@@ -1230,12 +1240,13 @@ fn place(
     let top = env_a.y_max_mm.min(env_b.y_max_mm);
     let envelope_top = |y: Real| {
         format!(
-            "give the profile first_tower.y_max_mm and second_tower.y_max_mm ≥ {y}, or a smaller model.ruled.margin_mm"
+            "give the profile first_tower.y_max_mm and second_tower.y_max_mm ≥ {y}, or a \
+             smaller model.ruled.margin_mm"
         )
     };
     if size.y + RAPID_CLEARANCE_MM > top - table {
         let y_max_mm = up(table + size.y + RAPID_CLEARANCE_MM);
-        return Err(too_large(
+        found.push((
             format!(
                 "{:.1} mm high, the towers travel {:.1} mm above the table and the wire passes \
                  {RAPID_CLEARANCE_MM} mm above the block: {}",
@@ -1252,7 +1263,7 @@ fn place(
         + settings.lead_out_mm.max(RAPID_CLEARANCE_MM + 1.0 + m);
     if size.x + leads > x1 - x0 {
         let travel_mm = up(size.x + leads);
-        return Err(too_large(
+        found.push((
             format!(
                 "{:.1} mm wide plus {:.1} mm of leads, the towers travel {:.1} mm in common: \
                  give the profile first_tower.x_max_mm and second_tower.x_max_mm ≥ {} (a common \
@@ -1265,6 +1276,9 @@ fn place(
             ),
             BlockLimit::Width { travel_mm },
         ));
+    }
+    if !found.is_empty() {
+        return Err(too_large(found));
     }
     // Block: lowest corner on the table, centred between the towers; x fixed below.
     let block_lo = lo - Vec3::repeat(m);
@@ -1305,7 +1319,7 @@ fn place(
     // The approach and the retract pass over the block at the top of the envelopes.
     if block_min_rel.y + size.y + RAPID_CLEARANCE_MM > top {
         let y_max_mm = up(block_min_rel.y + size.y + RAPID_CLEARANCE_MM);
-        return Err(too_large(
+        return Err(too_large(vec![(
             format!(
                 "{:.1} mm high on a riser of {:.1} mm (its tilted wires reach below the table at the towers), the wire cannot pass {RAPID_CLEARANCE_MM} mm above it at the top of the envelopes ({top} mm): {}",
                 size.y,
@@ -1313,7 +1327,7 @@ fn place(
                 envelope_top(y_max_mm)
             ),
             BlockLimit::Height { y_max_mm },
-        ));
+        )]));
     }
     // Valid sweep: consecutive wires do not meet between the block's end faces.
     let (z0, z1) = (block_min_rel.z, block_min_rel.z + size.z);

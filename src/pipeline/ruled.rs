@@ -321,14 +321,15 @@ pub(crate) fn strips_that_fit(
 /// the wire, and the profile key the job chooses.
 fn block_advice(e: &HotwireError, strips: usize, profile: &str, margin_mm: Real) -> String {
     use crate::fabricate::hotwire::BlockLimit;
-    let HotwireError::BlockTooLarge { limit, .. } = e else {
+    let HotwireError::BlockTooLarge { limits, .. } = e else {
         return String::new();
     };
     let machine =
         format!(" (in a machine profile file given as model.ruled.machine; now {profile})");
-    match *limit {
-        BlockLimit::AlongWire { length_mm, room_mm } => {
-            match strips_that_fit(strips, length_mm, room_mm, margin_mm) {
+    match limits.as_slice() {
+        // Only too long along the wire: narrower strips hold it too.
+        [BlockLimit::AlongWire { length_mm, room_mm }] => {
+            match strips_that_fit(strips, *length_mm, *room_mm, margin_mm) {
                 Some(n) => format!(
                     "{machine}; or give model.ruled.strips = {n}: narrower strips, each block \
                      shorter along the wire"
@@ -336,9 +337,10 @@ fn block_advice(e: &HotwireError, strips: usize, profile: &str, margin_mm: Real)
                 None => machine,
             }
         }
-        BlockLimit::Height { .. } | BlockLimit::Width { .. } => {
-            format!("{machine}; splitting a mould into blocks is not supported yet")
-        }
+        _ => format!(
+            "{machine}; more strips shorten a block only along the wire, and a mould is not \
+             split into blocks"
+        ),
     }
 }
 
