@@ -1095,6 +1095,108 @@ fn twist_split(mesh: &PolyMesh, axes: &[Vec3]) -> (Stats, Stats) {
     }))
 }
 
+/// The largest offset magnitude below `d` at which no web plate's offset edge turns back
+/// against its base edge (the plate would cross itself): per beam, with both ends moved in by
+/// their setbacks, the edge `E` and its change `Δ` per unit of offset meet `(E + tΔ)·E = 0`
+/// at `t = |E|² / (−Δ·E)`. `None` when no edge turns back before `|d|`.
+fn web_turn_back(
+    mesh: &PolyMesh,
+    off: &PolyMesh,
+    beams: &fabricate::BeamLayout,
+    d: Real,
+) -> Option<Real> {
+    let unit = |v: usize| (off.vertices[v] - mesh.vertices[v]) / d.abs();
+    beams
+        .beams
+        .iter()
+        .filter_map(|b| {
+            let w = b.direction * (b.start_setback + b.end_setback);
+            let e = mesh.vertices[b.end] - mesh.vertices[b.start] - w;
+            let change = unit(b.end) - unit(b.start);
+            let along = change.dot(&e);
+            (along < 0.0).then(|| e.norm_squared() / -along)
+        })
+        .filter(|t| *t <= d.abs())
+        .reduce(Real::min)
+}
+
+/// The misses and warnings of an offset layer past where node axes meet: panels of the offset
+/// layer that fold (`folded`, first to fold first, with the distance), web plates that cross
+/// themselves (`crossed`, redrawn in convex order), and one `model.offset` for both that folds
+/// and crosses none: 95 % of the least such distance (`safe_at`), in the sign of `d` (without
+/// one, a smaller offset is asked for).
+fn offset_fold_misses(
+    mesh: &PolyMesh,
+    folded: &[(usize, Real)],
+    plates: &[fabricate::Panel],
+    crossed: &[usize],
+    d: Real,
+    safe_at: Option<Real>,
+) -> (Vec<Miss>, Vec<String>) {
+    let give = match safe_at {
+        Some(t) => format!(
+            "give model.offset = {} or less in magnitude",
+            model::number_text((0.95 * t).floor().max(1.0) * d.signum())
+        ),
+        None => "give a smaller model.offset".to_string(),
+    };
+    let named = |ids: Vec<&str>, total: usize| {
+        let more = if total > 5 { ", …" } else { "" };
+        format!("{}{more}", ids.join(", "))
+    };
+    let (mut misses, mut warnings) = (Vec::new(), Vec::new());
+    let miss = |figure: &str, value: usize, detail: &String| Miss {
+        figure: figure.into(),
+        statistic: "count".into(),
+        value: value as Real,
+        tolerance: 0.0,
+        detail: Some(detail.clone()),
+    };
+    if !folded.is_empty() {
+        let ids = fabricate::panel_ids(mesh);
+        let shown: Vec<&str> = folded
+            .iter()
+            .take(5)
+            .map(|&(f, _)| ids[f].as_str())
+            .collect();
+        let detail = format!(
+            "{} of {} panels ({}) fold or collapse in the offset layer at model.offset = {} mm: \
+             their node axes meet before that distance (the first, {}, at about {:.1} mm); {give}",
+            folded.len(),
+            mesh.faces.len(),
+            named(shown.clone(), folded.len()),
+            model::number_text(d),
+            shown[0],
+            folded[0].1,
+        );
+        warnings.push(format!(
+            "{detail}; offset.obj holds the layer as the node axes give it, folded there"
+        ));
+        misses.push(miss("offset_panels_folded", folded.len(), &detail));
+    }
+    if !crossed.is_empty() {
+        let shown: Vec<&str> = crossed
+            .iter()
+            .take(5)
+            .map(|&k| plates[k].id.as_str())
+            .collect();
+        let detail = format!(
+            "{} of {} web plates ({}) cross themselves when laid flat at model.offset = {} mm: \
+             their offset edge turns back against the base edge; {give}",
+            crossed.len(),
+            plates.len(),
+            named(shown, crossed.len()),
+            model::number_text(d),
+        );
+        warnings.push(format!(
+            "{detail}; they are drawn in beam-webs.dxf with their corners in convex order, not \
+             as designed"
+        ));
+        misses.push(miss("web_plates_crossed", crossed.len(), &detail));
+    }
+    (misses, warnings)
+}
+
 /// Chooses node axes (cone axes on conical meshes, optimised ones otherwise), lays out the
 /// beams, and for conical meshes makes the exact offset, its curvature and the web plates.
 fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
@@ -1164,7 +1266,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
     let (mut misses, mut warnings) = (Vec::new(), Vec::new());
     if conical {
         let d = job.model.offset_mm();
-        let off = fabricate::axes::offset_mesh(mesh, &axes, d)
+        let (off, folded) = fabricate::axes::offset_mesh_folding(mesh, &axes, d)
             .map_err(|e| Error::Model(format!("offset layer (model.offset = {d} mm): {e}")))?;
         let errors = quality::offset_errors(mesh, &off, d);
         let dist: Vec<Real> = errors.iter().map(|e| e.0).collect();
@@ -1176,8 +1278,23 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
         let k: Vec<Real> = curv.iter().map(|c| c.1).collect();
         figures.insert("mean_curvature_per_mm".into(), Stats::of(&h));
         figures.insert("gaussian_curvature_per_mm2".into(), Stats::of(&k));
-        let plates = fabricate::beam_webs(mesh, &off, &beams)
+        // Past where node axes meet, a plate's offset edge turns back: drawn with its corners
+        // in convex order, as a folded panel is. Folded panels and crossed plates are an
+        // outcome of the design: written, marked, named with a model.offset that works.
+        let convex = |q: &[Vec3]| Some(unfit::convex_order(q));
+        let (plates, crossed) = fabricate::beams::beam_webs_redrawing(mesh, &off, &beams, convex)
             .map_err(|e| Error::Model(format!("beam web plates: {e}")))?;
+        let turn_back = web_turn_back(mesh, &off, &beams, d);
+        let safe_at = folded
+            .iter()
+            .map(|f| f.1)
+            .chain(turn_back)
+            .reduce(Real::min);
+        if !folded.is_empty() || !crossed.is_empty() {
+            let (m, w) = offset_fold_misses(mesh, &folded, &plates, &crossed, d, safe_at);
+            misses.extend(m);
+            warnings.extend(w);
+        }
         let web_planarity: Vec<Real> = plates.iter().map(|p| p.planarity).collect();
         figures.insert("web_planarity".into(), Stats::of(&web_planarity));
         // Web plates are steel: nested on their own stock plates, not on the panel sheets.

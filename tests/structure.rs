@@ -306,19 +306,83 @@ fn conical_on_triangles_is_refused_naming_the_face() {
     assert!(!dir.path().join("out").exists());
 }
 
+/// An offset past the distance where node axes meet folds panels of the offset layer: an
+/// outcome of the design, so exit 1 with every output written and marked not for fabrication,
+/// the layer as the axes give it, web plates that cross themselves drawn in convex order, and
+/// a `MISSED offset_panels_folded` line naming the panels and a `model.offset` that folds none;
+/// with that value no panel folds and no web plate crosses itself.
 #[test]
-fn an_offset_that_folds_panels_is_reported_not_written() {
+fn an_offset_that_folds_panels_is_exit_1_naming_the_panels_and_an_offset_that_works() {
     let dir = tempfile::tempdir().unwrap();
-    let body = std::fs::read_to_string(root().join("samples/conical-roof.toml"))
-        .unwrap()
-        .replace("offset = 150.0", "offset = -100000.0")
-        .replace("[nc1]\norder = \"ROOF-1\"\nphase = \"1\"\n", "");
-    let job = job_in(dir.path(), &body);
+    let job_with = |offset: &str| {
+        let body = std::fs::read_to_string(root().join("samples/conical-roof.toml"))
+            .unwrap()
+            .replace("offset = 150.0", &format!("offset = {offset}"))
+            .replace("[nc1]\norder = \"ROOF-1\"\nphase = \"1\"\n", "");
+        assert!(body.contains(&format!("offset = {offset}")));
+        job_in(dir.path(), &body)
+    };
+    let job = job_with("-70000.0");
     let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", "out"]);
-    assert_eq!(code(&o), 2, "{}", text(&o));
-    let t = text(&o);
-    assert!(t.contains("offset") && t.contains("P-"), "{t}");
-    assert!(!dir.path().join("out").exists());
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let out = dir.path().join("out");
+    for f in [
+        "model.obj",
+        "offset.obj",
+        "beam-webs.dxf",
+        "panels.dxf",
+        "report.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f} not written");
+    }
+    let report = read_report(&out);
+    assert_eq!(report["for_fabrication"], false);
+    let m = report["misses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["figure"] == "offset_panels_folded")
+        .unwrap_or_else(|| panic!("no offset_panels_folded miss: {}", text(&o)));
+    let detail = m["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("P-") && detail.contains("model.offset"),
+        "{detail}"
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout
+            .lines()
+            .any(|l| l.starts_with("MISSED offset_panels_folded") && l.contains(detail)),
+        "{stdout}"
+    );
+    // The layer written is the offset the axes give, with as many faces as the net.
+    let base = read_obj(&out.join("model.obj"));
+    let offset = read_obj(&out.join("offset.obj"));
+    assert_eq!(offset.faces.len(), base.faces.len());
+    let folded = m["value"].as_f64().unwrap() as usize;
+    assert!(folded >= 1 && folded <= base.faces.len(), "{detail}");
+    // The value given folds none.
+    let at = detail.find("give model.offset =").unwrap() + "give model.offset =".len();
+    let value: String = detail[at..]
+        .trim_start()
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == '-')
+        .collect();
+    let works: f64 = value.parse().unwrap();
+    assert!(works < 0.0 && works > -70000.0, "{detail}");
+    let job = job_with(&format!("{works:.1}"));
+    let o = panelize(dir.path(), &["run", job.to_str().unwrap(), "--out", "out2"]);
+    assert!(code(&o) <= 1, "{}", text(&o));
+    let report = read_report(&dir.path().join("out2"));
+    assert!(
+        !report["misses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|m| m["figure"] == "offset_panels_folded" || m["figure"] == "web_plates_crossed"),
+        "{}",
+        text(&o)
+    );
 }
 
 /// A DSTV NC1 file as the standard lays it out: `ST`, the 24 header fields one per line, then

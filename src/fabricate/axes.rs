@@ -333,6 +333,27 @@ fn collapse_distance(n: &Vec3, p: &[Vec3], s: &[Vec3]) -> Option<Real> {
 /// [`COLLAPSE_RATIO`] of the base value — which also catches faces pushed through their focal
 /// point); the error names the first face to collapse and the largest safe distance.
 pub fn offset_mesh(mesh: &PolyMesh, axes: &[Vec3], d: Real) -> Result<PolyMesh, OffsetError> {
+    let (off, folded) = offset_mesh_folding(mesh, axes, d)?;
+    match folded.first() {
+        Some(&(face, max_safe)) => Err(OffsetError::Folded {
+            panel: panel_ids(mesh)[face].clone(),
+            face,
+            d,
+            max_safe,
+        }),
+        None => Ok(off),
+    }
+}
+
+/// [`offset_mesh`] that is not stopped by faces that fold or collapse: the offset as the axes
+/// give it, and every face that folds or collapses on the way from 0 to `d` with the
+/// distance at which it does, the first to fold first (ties by face). For a run that reports
+/// the folded faces as an outcome of the design instead of stopping.
+pub fn offset_mesh_folding(
+    mesh: &PolyMesh,
+    axes: &[Vec3],
+    d: Real,
+) -> Result<(PolyMesh, Vec<(usize, Real)>), OffsetError> {
     if !d.is_finite() || d == 0.0 {
         return Err(OffsetError::BadDistance { d });
     }
@@ -373,34 +394,26 @@ pub fn offset_mesh(mesh: &PolyMesh, axes: &[Vec3], d: Real) -> Result<PolyMesh, 
             }
         })
         .collect();
-    let mut worst: Option<(Real, usize)> = None;
+    let mut folded = Vec::new();
     for (f, face) in mesh.faces.iter().enumerate() {
         let p: Vec<Vec3> = face.iter().map(|&v| mesh.vertices[v]).collect();
         let s: Vec<Vec3> = face.iter().map(|&v| step[v]).collect();
         if let Some(t) = collapse_distance(&normals[f], &p, &s)
-            && worst.is_none_or(|(w, _)| t < w)
+            && t <= d.abs()
         {
-            worst = Some((t, f));
+            folded.push((f, t));
         }
     }
-    if let Some((t, f)) = worst
-        && t <= d.abs()
-    {
-        return Err(OffsetError::Folded {
-            panel: ids[f].clone(),
-            face: f,
-            d,
-            max_safe: t,
-        });
-    }
+    folded.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
     let vertices = (0..nv)
         .map(|v| mesh.vertices[v] + step[v] * d.abs())
         .collect();
-    Ok(PolyMesh {
+    let off = PolyMesh {
         vertices,
         faces: mesh.faces.clone(),
         grid: mesh.grid,
-    })
+    };
+    Ok((off, folded))
 }
 
 /// Per-face mean and Gaussian curvature `(H, K)` from a base mesh and its offset at distance

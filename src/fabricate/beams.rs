@@ -827,6 +827,18 @@ pub fn beam_webs(
     offset: &PolyMesh,
     layout: &BeamLayout,
 ) -> Result<Vec<Panel>, BeamError> {
+    beam_webs_redrawing(base, offset, layout, |_| None).map(|(webs, _)| webs)
+}
+
+/// [`beam_webs`] where a plate that crosses itself when laid flat (its offset edge turned
+/// back, past a folded offset face) is laid flat through the corners `redraw` gives it
+/// instead, when it gives any; returns the plates and the beams so redrawn.
+pub fn beam_webs_redrawing(
+    base: &PolyMesh,
+    offset: &PolyMesh,
+    layout: &BeamLayout,
+    redraw: impl Fn(&[Vec3]) -> Option<Vec<Vec3>>,
+) -> Result<(Vec<Panel>, Vec<usize>), BeamError> {
     if offset.vertices.len() != base.vertices.len() {
         return Err(BeamError::OffsetMismatch {
             base: base.vertices.len(),
@@ -855,16 +867,30 @@ pub fn beam_webs(
                 corner(offset, beam.end)? - end,
                 corner(offset, beam.start)? + start,
             ];
-            flatten_part(&quad, beam.id.clone(), k, 0.0).map_err(|f| BeamError::BadWeb {
+            let bad = |f| BeamError::BadWeb {
                 beam: beam.id.clone(),
                 reason: match f {
                     FlattenFailure::Bad(reason) => reason,
                     FlattenFailure::SelfIntersecting => "it crosses itself when laid flat",
                     FlattenFailure::InsetCollapsed => "it collapses",
                 },
-            })
+            };
+            match flatten_part(&quad, beam.id.clone(), k, 0.0) {
+                Ok(p) => Ok((p, false)),
+                Err(FlattenFailure::SelfIntersecting) => match redraw(&quad) {
+                    Some(corners) => flatten_part(&corners, beam.id.clone(), k, 0.0)
+                        .map(|p| (p, true))
+                        .map_err(bad),
+                    None => Err(bad(FlattenFailure::SelfIntersecting)),
+                },
+                Err(f) => Err(bad(f)),
+            }
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()
+        .map(|plates| {
+            let redrawn = (0..plates.len()).filter(|&k| plates[k].1).collect();
+            (plates.into_iter().map(|(p, _)| p).collect(), redrawn)
+        })
 }
 
 #[cfg(test)]

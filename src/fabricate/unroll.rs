@@ -864,6 +864,10 @@ fn oversize_quads(
         .collect()
 }
 
+/// A strip developed, with its pieces when it was split on the stock (`None`: a part between
+/// two rulings is too large for it).
+type Developed = (UnrolledStrip, Option<Vec<SplitPiece>>);
+
 fn fabricate(
     strips: &[StripInput],
     settings: &StripSettings,
@@ -872,8 +876,7 @@ fn fabricate(
     settings.validate()?;
     let mut left_out = Vec::new();
     // Developed and split on the stock; strips with a part too large for it wait (`None`).
-    let mut developed: Vec<Option<(UnrolledStrip, Option<Vec<SplitPiece>>)>> =
-        Vec::with_capacity(strips.len());
+    let mut developed: Vec<Option<Developed>> = Vec::with_capacity(strips.len());
     let mut wide = Vec::new();
     for (k, input) in strips.iter().enumerate() {
         let done = unroll(input).and_then(|strip| match split(&strip, settings) {

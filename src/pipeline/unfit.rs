@@ -226,7 +226,7 @@ pub(super) fn layout_despite(
 
 /// The corners of a polygon sorted by their angle about its centre in its least-squares plane:
 /// a folded (self-intersecting) outline becomes a simple one through the same corners.
-fn convex_order(pts: &[Vec3]) -> Vec<Vec3> {
+pub(super) fn convex_order(pts: &[Vec3]) -> Vec<Vec3> {
     let (centre, normal) = crate::quality::fit_plane(pts);
     let x = (pts[0] - centre).normalize();
     let y = normal.cross(&x);
