@@ -448,8 +448,15 @@ pub struct OutputSection {
     pub dxf_version: DxfVersion,
     /// Sheets drawn as PNG previews (the first ones; the DXF always has every sheet).
     pub sheet_previews: usize,
-    /// Also write each sheet as its own DXF (`sheets/sheet-<n>.dxf`, the sheet at the origin).
+    /// Write each sheet as its own DXF at the origin (`sheets/sheet-<n>.dxf`,
+    /// `sheets/strip-sheet-<n>.dxf`, `sheets/web-sheet-<n>.dxf`): what a shop loads onto one
+    /// machine bed.
     pub dxf_per_sheet: bool,
+    /// Also write every sheet side by side in one DXF (`panels.dxf`, `strips.dxf`,
+    /// `beam-webs.dxf`), for looking over the whole job.
+    pub dxf_combined: bool,
+    /// Drawing revision stated in every sheet title (free short text, one line).
+    pub revision: String,
     /// Write the installation plan (`installation.dxf`, `previews/installation.png`).
     pub installation: bool,
 }
@@ -460,11 +467,19 @@ impl Default for OutputSection {
             dir: None,
             dxf_version: DxfVersion::default(),
             sheet_previews: 40,
-            dxf_per_sheet: false,
+            dxf_per_sheet: true,
+            dxf_combined: false,
+            revision: DEFAULT_REVISION.to_string(),
             installation: true,
         }
     }
 }
+
+/// Revision of the cut files when the job gives none.
+pub const DEFAULT_REVISION: &str = "A";
+
+/// Most characters of `output.revision`: it shares one title line with the job name.
+pub const MAX_REVISION_CHARS: usize = 16;
 
 /// A whole job file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -791,6 +806,7 @@ impl Job {
             ),
             other => self.invalid("fabrication", other.to_string()),
         })?;
+        self.validate_cut_files()?;
         if let Some(b) = &self.beams {
             b.validate().map_err(|e| match e {
                 BeamError::InvalidSetting { key, value, reason } => self.invalid(
@@ -819,6 +835,91 @@ impl Job {
                 .map_err(|e| self.invalid(&format!("surface.{}", name.name()), e.to_string()))?;
         }
         self.validate_shop_ranges()
+    }
+
+    /// The cut files' keys: a revision of one short line, at least one form of DXF, and a
+    /// kerf and lead-in only for a process that burns one, both within the room between parts.
+    fn validate_cut_files(&self) -> Result<(), JobError> {
+        let o = &self.output;
+        let rev = &o.revision;
+        if rev.trim().is_empty()
+            || rev.chars().count() > MAX_REVISION_CHARS
+            || rev.chars().any(|c| c.is_control())
+            || rev.trim() != rev
+        {
+            return Err(self.invalid(
+                "output.revision",
+                format!(
+                    "is {:?}, but must be one line of 1 to {MAX_REVISION_CHARS} characters \
+                     without leading or trailing spaces, e.g. \"B\" or \"2026-12-25\" \
+                     (the default is \"{DEFAULT_REVISION}\")",
+                    crate::export::marking::header_text(rev, 40)
+                ),
+            ));
+        }
+        if !o.dxf_per_sheet && !o.dxf_combined {
+            return Err(self.invalid(
+                "output.dxf_per_sheet",
+                "is false and output.dxf_combined is false too, which writes no cut file; \
+                 keep dxf_per_sheet = true (the default) or set dxf_combined = true",
+            ));
+        }
+        let f = &self.fabrication;
+        let process = f.process.name();
+        if f.process == crate::fabricate::CutProcess::Nominal {
+            for (key, given) in [
+                ("fabrication.kerf", f.kerf),
+                ("fabrication.lead_in", f.lead_in),
+            ] {
+                if let Some(v) = given {
+                    return Err(self.invalid(
+                        key,
+                        format!(
+                            "is {}, but fabrication.process = \"nominal\" (glass, water jet) cuts \
+                             the nominal outline with no kerf or lead-in; remove it or set \
+                             fabrication.process = \"laser\" or \"plasma\"",
+                            crate::model::number_text(v)
+                        ),
+                    ));
+                }
+            }
+            return Ok(());
+        }
+        let (kerf, lead) = (f.kerf(), f.lead_in());
+        if kerf >= f.spacing {
+            return Err(self.invalid(
+                "fabrication.kerf",
+                format!(
+                    "is {} mm ({process}), but the parts are only fabrication.spacing = {} mm \
+                     apart, so the kerfs of neighbouring parts would meet; give a kerf below {} \
+                     mm or a spacing above {} mm",
+                    crate::model::number_text(kerf),
+                    crate::model::number_text(f.spacing),
+                    crate::model::number_text(f.spacing),
+                    crate::model::number_text(kerf)
+                ),
+            ));
+        }
+        // The pierce point lies lead_in beyond the tool path: clear of the neighbour's tool
+        // path and inside the sheet.
+        let room = (f.spacing - kerf).min(f.margin - 0.5 * kerf);
+        if lead > room {
+            return Err(self.invalid(
+                "fabrication.lead_in",
+                format!(
+                    "is {} mm ({process}), but its pierce point must stay clear of the next part's \
+                     kerf and inside the sheet: with fabrication.spacing = {}, margin = {} and \
+                     kerf = {} mm the longest lead-in is {} mm; give that or less, or more \
+                     spacing and margin",
+                    crate::model::number_text(lead),
+                    crate::model::number_text(f.spacing),
+                    crate::model::number_text(f.margin),
+                    crate::model::number_text(kerf),
+                    crate::model::number_text(room.max(0.0))
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Every top-level table the job has is read by its model kind (`model::kind::TableUse`):
@@ -1518,6 +1619,9 @@ pub const RANGES: &[KeyRange] = &[
     range("fabrication.margin", 0.0, 1000.0, " mm"),
     range("fabrication.sheet_gap", 0.0, 100_000.0, " mm"),
     range("fabrication.label_height", 1.0, 1000.0, " mm"),
+    range("fabrication.kerf", 0.01, 20.0, " mm"),
+    range("fabrication.lead_in", 0.0, 200.0, " mm"),
+    range("fabrication.thickness", 0.1, 1000.0, " mm"),
     // [beams]
     range("beams.h", 1.0, 5000.0, " mm"),
     range("beams.w", 1.0, 5000.0, " mm"),

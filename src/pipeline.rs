@@ -1475,11 +1475,45 @@ fn fill_fabrication(report: &mut Report, layout: &PanelLayout) {
 /// A formatted output file: name relative to the output folder, and its bytes.
 type OutputFile = (String, Vec<u8>);
 
-/// The cut sheets, streamed into the staging folder: `panels.dxf` with every sheet and, with
-/// `output.dxf_per_sheet`, `sheets/sheet-<n>.dxf` with one sheet each at the origin.
+/// The cut files of one kind of part as (file name, sheet number; `None`: every sheet side
+/// by side): with `output.dxf_per_sheet` (the default) `sheets/<prefix>sheet-<n>.dxf` per
+/// sheet at the origin, with `output.dxf_combined` also `combined`.
+fn cut_file_names(
+    job: &Job,
+    prefix: &str,
+    combined: &str,
+    sheets: &[fabricate::Sheet],
+) -> Vec<(String, Option<usize>)> {
+    let mut names = Vec::new();
+    if job.output.dxf_combined {
+        names.push((combined.to_string(), None));
+    }
+    if job.output.dxf_per_sheet {
+        names.extend(sheets.iter().map(|s| {
+            (
+                format!("sheets/{prefix}sheet-{}.dxf", s.number),
+                Some(s.number),
+            )
+        }));
+    }
+    names
+}
+
+/// The title of the panel cut sheets.
+fn panel_title(job: &Job, report: &Report, layout: &PanelLayout) -> export::dxf::SheetTitle {
+    export::dxf::SheetTitle::of(
+        &report.job,
+        "PANELS",
+        &layout.settings,
+        &job.output.revision,
+    )
+}
+
+/// The cut sheets, streamed into the staging folder (see [`cut_file_names`]).
 fn write_cut_sheets(
     job: &Job,
     sheets: &export::dxf::CutSheets,
+    title: &export::dxf::SheetTitle,
     report: &Report,
     paths: &[(String, std::path::PathBuf, Option<usize>)],
 ) -> Result<(), Error> {
@@ -1496,7 +1530,7 @@ fn write_cut_sheets(
         let file = std::fs::File::create(path).map_err(io)?;
         let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
         sheets
-            .write(&options, *sheet, &mut w)
+            .write(&options, *sheet, title, &mut w)
             .map_err(|e| output_error(name, e))?;
         std::io::Write::flush(&mut w).map_err(io)?;
     }
@@ -1627,9 +1661,23 @@ fn text_outputs<'a>(
         ));
     }
     if let Some(webs) = &st.webs {
-        let dxf = export::dxf::panels_dxf_string(webs, &dxf_options)
-            .map_err(|e| output_error("beam-webs.dxf", e))?;
-        files.push(("beam-webs.dxf".into(), dxf.into_bytes()));
+        let beams = job.beams.clone().unwrap_or_default();
+        let title = export::dxf::SheetTitle {
+            material: "STEEL".into(),
+            thickness: Some(beams.web_thickness),
+            ..export::dxf::SheetTitle::of(
+                &report.job,
+                "WEB PLATES",
+                &webs.settings,
+                &job.output.revision,
+            )
+        };
+        let sheets = export::dxf::CutSheets::new(webs);
+        for (name, sheet) in cut_file_names(job, "web-", "beam-webs.dxf", &webs.sheets) {
+            let dxf = export::dxf::sheets_dxf_string(&sheets, &dxf_options, sheet, &title)
+                .map_err(|e| output_error(&name, e))?;
+            files.push((name, dxf.into_bytes()));
+        }
     }
     if let Some(nc1) = &job.nc1 {
         for (name, bytes) in export::nc1::nc1_files(&st.beams, &st.groups, nc1, fab)
@@ -1935,20 +1983,12 @@ fn write_outputs(
     let out_dir = &out_lock.dir().to_path_buf();
     let mut stage = out_lock.stage()?;
     // The cut sheets are the largest files: streamed straight into the staging folder.
-    let mut dxf_paths = vec![(
-        "panels.dxf".to_string(),
-        stage
-            .path("panels.dxf")
-            .map_err(io(&out_dir.join("panels.dxf")))?,
-        None,
-    )];
-    if job.output.dxf_per_sheet {
-        for sheet in &layout.sheets {
-            let name = format!("sheets/sheet-{}.dxf", sheet.number);
-            let path = stage.path(&name).map_err(io(&out_dir.join(&name)))?;
-            dxf_paths.push((name, path, Some(sheet.number)));
-        }
+    let mut dxf_paths = Vec::new();
+    for (name, sheet) in cut_file_names(job, "", "panels.dxf", &layout.sheets) {
+        let path = stage.path(&name).map_err(io(&out_dir.join(&name)))?;
+        dxf_paths.push((name, path, sheet));
     }
+    let title = panel_title(job, report, layout);
     let install_path = if job.output.installation {
         Some(
             stage
@@ -1986,8 +2026,8 @@ fn write_outputs(
         let dxf = scope.spawn(|| {
             let sheets = cut_sheets
                 .get_or_init(|| clock.time("id_placement", || export::dxf::CutSheets::new(layout)));
-            clock.time("panels.dxf", || {
-                write_cut_sheets(job, sheets, report, &dxf_paths)
+            clock.time("cut sheets", || {
+                write_cut_sheets(job, sheets, &title, report, &dxf_paths)
             })?;
             match &install_path {
                 Some(path) => store(clock.time("installation.dxf", || {

@@ -6,9 +6,12 @@
 
 use crate::export::{marking, stroke_font};
 use crate::fabricate::geometry::{
-    bounds, centroid, cross, point_in_polygon, segment_distance, segments_intersect,
+    bounds, centroid, cross, point_in_polygon, rotate, segment_distance, segments_intersect,
+    signed_area,
 };
-use crate::fabricate::{EngravePosition, PanelLayout, Sheet, SheetSide};
+use crate::fabricate::{
+    CutProcess, EngravePosition, FabricationSettings, Material, PanelLayout, Sheet, SheetSide,
+};
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -101,7 +104,7 @@ pub enum DxfError {
 }
 
 /// Layers, their ACI colours and what they carry.
-pub const LAYERS: [(&str, u8); 5] = [
+pub const LAYERS: [(&str, u8); 6] = [
     // Closed part outlines.
     ("CUT", 1),
     // Alignment and match marks.
@@ -110,9 +113,244 @@ pub const LAYERS: [(&str, u8); 5] = [
     ("ENGRAVE", 3),
     // Part IDs as TEXT.
     ("LABEL", 6),
-    // Stock sheet outline, origin and sheet number.
+    // Stock sheet outline and origin.
     ("SHEET", 8),
+    // The sheet title: job, material, thickness, sheet, parts, revision, process.
+    ("TITLE", 7),
 ];
+
+/// The tool path of a thermal process, outside the part by half the kerf ([`THERMAL_LAYERS`]).
+pub const KERF_LAYER: (&str, u8) = ("KERF", 2);
+/// The lead-in from the pierce point in the scrap to the tool path.
+pub const LEAD_LAYER: (&str, u8) = ("LEAD", 4);
+
+/// [`LAYERS`] and the layers of a process that burns a kerf.
+pub const THERMAL_LAYERS: [(&str, u8); 8] = [
+    LAYERS[0], LAYERS[1], LAYERS[2], LAYERS[3], LAYERS[4], LAYERS[5], KERF_LAYER, LEAD_LAYER,
+];
+
+/// What every sheet title of a cut file states besides the sheet's own numbers and size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SheetTitle {
+    /// The job name, one line ([`marking::job_line`]).
+    pub job: String,
+    /// What the parts are, in the title (`PANELS`, `STRIPS`, `WEB PLATES`).
+    pub parts: &'static str,
+    /// The stock material.
+    pub material: String,
+    /// Stock thickness (mm); `None`: not given.
+    pub thickness: Option<Real>,
+    /// Drawing revision.
+    pub revision: String,
+    /// How the parts are cut.
+    pub process: CutProcess,
+    /// Kerf width (mm), 0 for the nominal process.
+    pub kerf: Real,
+    /// Lead-in length (mm), 0 for the nominal process.
+    pub lead_in: Real,
+}
+
+impl SheetTitle {
+    /// The title of cut sheets of `parts` cut as `settings` say, for job `job`.
+    pub fn of(
+        job: &str,
+        parts: &'static str,
+        settings: &FabricationSettings,
+        revision: &str,
+    ) -> Self {
+        let thermal = settings.process != CutProcess::Nominal;
+        SheetTitle {
+            job: marking::job_line(job),
+            parts,
+            material: match settings.material {
+                Material::Glass => "GLASS",
+                Material::Metal => "METAL",
+            }
+            .to_string(),
+            thickness: settings.thickness,
+            revision: marking::header_text(revision, 40),
+            process: settings.process,
+            kerf: if thermal { settings.kerf() } else { 0.0 },
+            lead_in: if thermal { settings.lead_in() } else { 0.0 },
+        }
+    }
+
+    /// Whether the files carry a tool path and lead-ins.
+    pub fn thermal(&self) -> bool {
+        self.process != CutProcess::Nominal && (self.kerf > 0.0 || self.lead_in > 0.0)
+    }
+
+    /// The title's lines for sheet `number` of `count`, `w` × `h`, holding `parts` parts of
+    /// which `used` is the share of its area.
+    pub fn lines(
+        &self,
+        number: usize,
+        count: usize,
+        w: Real,
+        h: Real,
+        parts: usize,
+        used: Real,
+    ) -> [String; 3] {
+        let mm = crate::model::number_text;
+        let thickness = match self.thickness {
+            Some(t) => format!("{} MM THICK", mm(t)),
+            None => "THICKNESS NOT GIVEN".to_string(),
+        };
+        let process = if self.process == CutProcess::Nominal {
+            "PROCESS NOMINAL: CUT ON THE CUT OUTLINE, NO KERF, NO LEAD-IN".to_string()
+        } else {
+            format!(
+                "PROCESS {}: KERF {} MM, TOOL PATH {} MM OUTSIDE ON LAYER KERF, LEAD-IN {} MM ON LAYER LEAD",
+                self.process.name().to_uppercase(),
+                mm(self.kerf),
+                mm(0.5 * self.kerf),
+                mm(self.lead_in)
+            )
+        };
+        let job = if self.job.is_empty() {
+            String::new()
+        } else {
+            format!("{}  ", self.job)
+        };
+        [
+            format!(
+                "{job}REV {}  {}  SHEET {number} OF {count}",
+                self.revision, self.parts
+            ),
+            format!(
+                "{}  {thickness}  SHEET {} X {} MM  {parts} {}  {:.0}% USED",
+                self.material,
+                mm(w),
+                mm(h),
+                if parts == 1 { "PART" } else { "PARTS" },
+                100.0 * used
+            ),
+            process,
+        ]
+    }
+}
+
+impl Default for SheetTitle {
+    fn default() -> Self {
+        SheetTitle::of("", "PANELS", &FabricationSettings::default(), "A")
+    }
+}
+
+/// The tool path of a part with the closed `outline` cut with `kerf`: every edge moved
+/// outward by half of it, corners mitred (bevelled where the mitre would run out past twice
+/// the offset), starting at the middle of the longest edge, where the lead-in joins it. Also
+/// returns the lead-in, from the pierce point `lead_in` beyond the start along the outward
+/// normal to the start. `None` for fewer than three corners or a zero-area outline.
+pub fn kerf_path(outline: &[Vec2], kerf: Real, lead_in: Real) -> Option<(Vec<Vec2>, [Vec2; 2])> {
+    let n = outline.len();
+    let area = signed_area(outline);
+    if n < 3 || !(area.abs() > 0.0) {
+        return None;
+    }
+    // Outward is right of a counter-clockwise edge.
+    let side = if area > 0.0 { 1.0 } else { -1.0 };
+    let d = 0.5 * kerf;
+    let normal = |a: Vec2, b: Vec2| -> Option<Vec2> {
+        let e = (b - a).try_normalize(1e-12)?;
+        Some(Vec2::new(e.y, -e.x) * side)
+    };
+    let mut path = Vec::with_capacity(n + 2);
+    for k in 0..n {
+        let (p, c, q) = (outline[(k + n - 1) % n], outline[k], outline[(k + 1) % n]);
+        let (Some(n0), Some(n1)) = (normal(p, c), normal(c, q)) else {
+            continue;
+        };
+        let m = n0 + n1;
+        let cos_half = (0.5 * m.norm()).min(1.0);
+        if d == 0.0 {
+            path.push(c);
+        } else if cos_half > 0.5 && cross(&(c - p), &(q - c)) * side >= 0.0 {
+            // Convex corner, not sharper than 60°: the mitre point.
+            path.push(c + m.normalize() * (d / cos_half));
+        } else if cos_half > 1e-9 && cross(&(c - p), &(q - c)) * side < 0.0 {
+            // Reflex corner: the offset edges meet inside the mitre.
+            path.push(c + m.normalize() * (d / cos_half).min(4.0 * d));
+        } else {
+            path.push(c + n0 * d);
+            path.push(c + n1 * d);
+        }
+    }
+    // Start at the middle of the longest edge of the outline, offset with it.
+    let longest = (0..n).max_by(|&a, &b| {
+        let la = (outline[(a + 1) % n] - outline[a]).norm();
+        let lb = (outline[(b + 1) % n] - outline[b]).norm();
+        la.total_cmp(&lb).then(b.cmp(&a))
+    })?;
+    let (a, b) = (outline[longest], outline[(longest + 1) % n]);
+    let nrm = normal(a, b)?;
+    let start = 0.5 * (a + b) + nrm * d;
+    // The path's corner after that edge: the one nearest to `b`.
+    let after = (0..path.len()).min_by(|&i, &j| {
+        (path[i] - b)
+            .norm()
+            .total_cmp(&(path[j] - b).norm())
+            .then(i.cmp(&j))
+    })?;
+    let mut ordered = Vec::with_capacity(path.len() + 1);
+    ordered.push(start);
+    ordered.extend(path[after..].iter().chain(&path[..after]).copied());
+    Some((ordered, [start + nrm * lead_in, start]))
+}
+
+/// Block names for part IDs: the ID where it is a valid DXF name (letters, digits, `-` and
+/// `_`, at most 255 characters), else with every other character written as `_`; a name
+/// already taken (names compare without case, and `taken` holds the ID engraving blocks)
+/// gets `_2`, `_3`, ... until it is free.
+pub fn part_block_names<'i>(
+    ids: impl IntoIterator<Item = &'i str>,
+    taken: &[String],
+) -> Vec<String> {
+    let mut used: HashSet<String> = taken.iter().map(|t| t.to_ascii_uppercase()).collect();
+    ids.into_iter()
+        .map(|id| {
+            let mut base: String = id
+                .chars()
+                .take(240)
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            if base.is_empty() || base.starts_with('*') {
+                base = "PART".to_string();
+            }
+            let mut name = base.clone();
+            let mut k = 2;
+            while !used.insert(name.to_ascii_uppercase()) {
+                name = format!("{base}_{k}");
+                k += 1;
+            }
+            name
+        })
+        .collect()
+}
+
+/// Text as DXF TEXT holds it: ASCII as is, any other character as `\U+XXXX`, which AutoCAD,
+/// ezdxf and LibreCAD decode.
+fn dxf_text(text: &str) -> Cow<'_, str> {
+    if text.is_ascii() {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if c.is_ascii() {
+            out.push(c);
+        } else if (c as u32) <= 0xFFFF {
+            let _ = std::fmt::Write::write_fmt(&mut out, format_args!("\\U+{:04X}", c as u32));
+        } else {
+            out.push('?');
+        }
+    }
+    Cow::Owned(out)
+}
 
 /// Warning put on every sheet of a drawing that must not be cut.
 pub const NOT_FOR_FABRICATION: &str = marking::NOT_FOR_FABRICATION;
@@ -147,14 +385,26 @@ pub fn write_panels_dxf(
     };
     let file = std::fs::File::create(path).map_err(io)?;
     let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-    CutSheets::new(layout).write(options, None, &mut w)?;
+    let title = SheetTitle::of("", "PANELS", &layout.settings, crate::job::DEFAULT_REVISION);
+    CutSheets::new(layout).write(options, None, &title, &mut w)?;
     w.flush().map_err(io)
 }
 
-/// The DXF text of the layout's cut sheets.
+/// The DXF text of the layout's cut sheets, every sheet side by side.
 pub fn panels_dxf_string(layout: &PanelLayout, options: &DxfOptions) -> Result<String, DxfError> {
+    let title = SheetTitle::of("", "PANELS", &layout.settings, crate::job::DEFAULT_REVISION);
+    sheets_dxf_string(&CutSheets::new(layout), options, None, &title)
+}
+
+/// The DXF text of `sheets`: all of them (`sheet` None) or the one numbered `sheet`.
+pub fn sheets_dxf_string(
+    sheets: &CutSheets,
+    options: &DxfOptions,
+    sheet: Option<usize>,
+    title: &SheetTitle,
+) -> Result<String, DxfError> {
     let mut out = Vec::new();
-    CutSheets::new(layout).write(options, None, &mut out)?;
+    sheets.write(options, sheet, title, &mut out)?;
     Ok(String::from_utf8(out).unwrap_or_default())
 }
 
@@ -451,11 +701,21 @@ enum Item<'a> {
         height: Real,
         text: Cow<'a, str>,
     },
-    /// An engraved piece of ID: its block at `at`, scaled to capital height `height`.
+    /// An engraved piece of ID: its block at `at`, scaled to capital height `height` and
+    /// turned by `rotation` degrees.
     Insert {
         token: &'a str,
         at: Vec2,
         height: Real,
+        rotation: Real,
+    },
+    /// A part: its block `name` (outline, engraving, marks in the part's own frame) placed at
+    /// `at` and turned by `rotation` degrees; `extent` is what it covers on the sheet.
+    Part {
+        name: &'a str,
+        at: Vec2,
+        rotation: Real,
+        extent: (Vec2, Vec2),
     },
 }
 
@@ -469,6 +729,7 @@ impl Item<'_> {
         }
     }
 
+    #[cfg(test)]
     fn text(layer: &'static str, at: Vec2, height: Real, text: String) -> Item<'static> {
         Item::Text {
             layer,
@@ -481,6 +742,11 @@ impl Item<'_> {
 
     /// Corners of what it draws, for the drawing extents.
     fn extent(&self) -> Option<(Vec2, Vec2)> {
+        let turned = |at: Vec2, rotation: Real, w: Real, h: Real| {
+            let (sin, cos) = rotation.to_radians().sin_cos();
+            let turn = |x: Real, y: Real| at + Vec2::new(cos * x - sin * y, sin * x + cos * y);
+            bounds(&[turn(0.0, 0.0), turn(w, 0.0), turn(w, h), turn(0.0, h)])
+        };
         match self {
             Item::Poly { points, .. } => bounds(points),
             Item::Text {
@@ -489,27 +755,30 @@ impl Item<'_> {
                 text,
                 rotation,
                 ..
-            } => {
-                let (sin, cos) = rotation.to_radians().sin_cos();
-                let turn = |x: Real, y: Real| at + Vec2::new(cos * x - sin * y, sin * x + cos * y);
-                let w = stroke_font::text_width(text, *height);
-                bounds(&[
-                    turn(0.0, 0.0),
-                    turn(w, 0.0),
-                    turn(w, *height),
-                    turn(0.0, *height),
-                ])
-            }
-            Item::Insert { token, at, height } => Some((
+            } => turned(
                 *at,
-                at + Vec2::new(stroke_font::text_width(token, *height), *height),
-            )),
+                *rotation,
+                stroke_font::text_width(text, *height),
+                *height,
+            ),
+            Item::Insert {
+                token,
+                at,
+                height,
+                rotation,
+            } => turned(
+                *at,
+                *rotation,
+                stroke_font::text_width(token, *height),
+                *height,
+            ),
             Item::Centred {
                 at, height, text, ..
             } => {
                 let half = Vec2::new(0.5 * stroke_font::text_width(text, *height), 0.5 * height);
                 Some((at - half, at + half))
             }
+            Item::Part { extent, .. } => Some(*extent),
         }
     }
 
@@ -520,6 +789,33 @@ impl Item<'_> {
                 format!("{text} on layer {layer}")
             }
             Item::Insert { token, .. } => format!("engraved {token} on layer ENGRAVE"),
+            Item::Part { name, .. } => format!("part {name}"),
+        }
+    }
+}
+
+/// Extent and finiteness of the items of one drawing, gathered in the dry run.
+#[derive(Default)]
+struct Extents {
+    ext: Option<(Vec2, Vec2)>,
+    bad: Option<String>,
+}
+
+impl Extents {
+    fn add(&mut self, it: &Item) {
+        if let Some((lo, hi)) = it.extent() {
+            if !(lo.x.is_finite() && lo.y.is_finite() && hi.x.is_finite() && hi.y.is_finite()) {
+                self.bad.get_or_insert_with(|| it.describe());
+            }
+            self.ext = Some(match self.ext {
+                Some((a, b)) => (a.inf(&lo), b.sup(&hi)),
+                None => (lo, hi),
+            });
+        }
+        if let Item::Text { height, .. } | Item::Insert { height, .. } = it
+            && !height.is_finite()
+        {
+            self.bad.get_or_insert_with(|| it.describe());
         }
     }
 }
@@ -574,12 +870,14 @@ impl<'a> CutSheets<'a> {
         &self.ids
     }
 
-    /// Writes every sheet (`sheet` None), or the one sheet with that 1-based number moved to
-    /// the origin, to `w` as a complete DXF file.
+    /// Writes every sheet side by side (`sheet` None), or the one sheet with that 1-based
+    /// number moved to the origin, to `w` as a complete DXF file titled by `title`. Every
+    /// part is a block named by its ID ([`part_block_names`]), inserted at its place.
     pub fn write(
         &self,
         options: &DxfOptions,
         sheet: Option<usize>,
+        title: &SheetTitle,
         w: &mut dyn Write,
     ) -> Result<(), DxfError> {
         let sheets: Vec<&Sheet> = self
@@ -592,62 +890,75 @@ impl<'a> CutSheets<'a> {
             (Some(_), Some(s)) => -s.origin,
             _ => Vec2::zeros(),
         };
+        let parts: Vec<usize> = sheets
+            .iter()
+            .flat_map(|s| s.parts.iter().copied())
+            .collect();
         // A dry run counts the handles ($HANDSEED comes first), finds the extents and the
-        // blocks: the engraved pieces of ID on these sheets, sorted, each defined once. Sheet
-        // by sheet, so that a sheet's parts are read while they are still in the cache.
-        let mut dry = DxfWriter::new(options);
+        // blocks: the engraved pieces of ID on these sheets, sorted, each defined once, and
+        // one block per part. Sheet by sheet, so that a sheet's parts are read while they are
+        // still in the cache.
         let mut tokens = HashSet::new();
-        let mut ext: Option<(Vec2, Vec2)> = None;
-        let mut bad = None;
-        for s in &sheets {
-            for &i in &s.parts {
-                if let (Some(Some(_)), Some((a, b))) = (self.ids.get(i), self.pieces(i)) {
-                    tokens.insert(a);
-                    if !b.is_empty() {
-                        tokens.insert(b);
-                    }
+        for &i in &parts {
+            if let (Some(Some(_)), Some((a, b))) = (self.ids.get(i), self.pieces(i)) {
+                tokens.insert(a);
+                if !b.is_empty() {
+                    tokens.insert(b);
                 }
             }
-            self.sheet_items(s, shift, options, &mut |it| {
-                if let Some((lo, hi)) = it.extent() {
-                    if !(lo.x.is_finite()
-                        && lo.y.is_finite()
-                        && hi.x.is_finite()
-                        && hi.y.is_finite())
-                    {
-                        bad.get_or_insert_with(|| it.describe());
-                    }
-                    ext = Some(match ext {
-                        Some((a, b)) => (a.inf(&lo), b.sup(&hi)),
-                        None => (lo, hi),
-                    });
-                }
-                if let Item::Text { height, .. } | Item::Insert { height, .. } = &it
-                    && !height.is_finite()
-                {
-                    bad.get_or_insert_with(|| it.describe());
-                }
+        }
+        let mut tokens: Vec<&str> = tokens.into_iter().collect();
+        tokens.sort_unstable();
+        let token_names: Vec<String> = tokens.iter().map(|t| block_name(t)).collect();
+        let part_names = part_block_names(
+            parts
+                .iter()
+                .map(|&i| self.layout.panels.get(i).map_or("PART", |p| p.id.as_str())),
+            &token_names,
+        );
+        let layers: &'static [(&'static str, u8)] = if title.thermal() {
+            &THERMAL_LAYERS
+        } else {
+            &LAYERS
+        };
+        let mut dry = DxfWriter::new(options);
+        dry.layers = layers;
+        let mut ext = Extents::default();
+        let mut k = 0;
+        for s in &sheets {
+            self.sheet_items(s, shift, options, title, &part_names[k..], &mut |it| {
+                ext.add(&it);
                 dry.count(&it);
             });
+            k += s.parts.len();
         }
-        let banner = banner(options, ext);
+        let banner = banner(options, ext.ext);
         for sh in &banner {
             let it = sh.item();
-            grow(&mut ext, &it);
+            ext.add(&it);
             dry.count(&it);
         }
-        let mut blocks: Vec<&str> = tokens.into_iter().collect();
-        blocks.sort_unstable();
         let mut o = Out::counting();
-        dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &blocks);
-        dry.blocks(&mut o, &blocks);
-        if let Some(what) = bad {
+        let names: Vec<&str> = token_names
+            .iter()
+            .chain(&part_names)
+            .map(String::as_str)
+            .collect();
+        dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &names);
+        dry.blocks(&mut o, &tokens);
+        for (k, &i) in parts.iter().enumerate() {
+            dry.part_block(&mut o, &part_names[k], tokens.len() + k, &mut |emit| {
+                self.part_items(i, title, emit)
+            });
+        }
+        if let Some(what) = ext.bad {
             return Err(DxfError::NonFinite { what });
         }
         let seed = dry.next;
-        let ext = ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
+        let ext = ext.ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
 
         let mut wr = DxfWriter::new(options);
+        wr.layers = layers;
         let mut o = Out::new(w);
         wr.header(&mut o, ext, seed);
         if wr.r2000 {
@@ -655,15 +966,25 @@ impl<'a> CutSheets<'a> {
             o.g(2, "CLASSES");
             o.g(0, "ENDSEC");
         }
-        wr.tables(&mut o, ext, &blocks);
-        wr.blocks(&mut o, &blocks);
+        wr.tables(&mut o, ext, &names);
+        wr.blocks_open(&mut o, &tokens);
+        for (k, &i) in parts.iter().enumerate() {
+            wr.part_block(&mut o, &part_names[k], tokens.len() + k, &mut |emit| {
+                self.part_items(i, title, emit)
+            });
+        }
+        o.g(0, "ENDSEC");
         o.g(0, "SECTION");
         o.g(2, "ENTITIES");
         for sh in &banner {
             wr.entity(&mut o, &sh.item());
         }
+        let mut k = 0;
         for s in &sheets {
-            self.sheet_items(s, shift, options, &mut |it| wr.entity(&mut o, &it));
+            self.sheet_items(s, shift, options, title, &part_names[k..], &mut |it| {
+                wr.entity(&mut o, &it)
+            });
+            k += s.parts.len();
         }
         o.g(0, "ENDSEC");
         if wr.r2000 {
@@ -676,120 +997,176 @@ impl<'a> CutSheets<'a> {
         })
     }
 
-    /// Everything on one sheet, in a fixed order: its outline and labels, then its parts.
+    /// Everything on one sheet, in a fixed order: its outline and title, then one INSERT per
+    /// part (`names`: the parts' block names, from this sheet's first part on).
     fn sheet_items(
         &self,
         sheet: &Sheet,
         shift: Vec2,
         options: &DxfOptions,
+        title: &SheetTitle,
+        names: &[String],
         emit: &mut dyn FnMut(Item<'_>),
     ) {
         let layout = self.layout;
         let st = &layout.settings;
-        let n_sheets = layout.sheets.len();
         let (o, w, h) = (sheet.origin + shift, sheet.width, sheet.height);
-        let corners = vec![
-            o,
-            o + Vec2::new(w, 0.0),
-            o + Vec2::new(w, h),
-            o + Vec2::new(0.0, h),
-        ];
-        emit(Item::poly("SHEET", corners, true));
-        let arm = ORIGIN_MARK_FRACTION * w.min(h);
-        emit(Item::poly(
-            "SHEET",
-            vec![o - Vec2::new(arm, 0.0), o + Vec2::new(arm, 0.0)],
-            false,
-        ));
-        emit(Item::poly(
-            "SHEET",
-            vec![o - Vec2::new(0.0, arm), o + Vec2::new(0.0, arm)],
-            false,
-        ));
         let th = SHEET_TEXT_FACTOR * st.label_height;
         let side = match st.sheet_side {
             SheetSide::Front => "SEEN FROM FRONT",
             SheetSide::Back => "SEEN FROM BACK, MIRRORED",
         };
-        let title = format!(
-            "SHEET {} OF {}  {} PARTS  {:.0}% USED  {side}",
+        let mut lines = title.lines(
             sheet.number,
-            n_sheets,
+            layout.sheets.len(),
+            w,
+            h,
             sheet.parts.len(),
-            100.0 * sheet.utilisation
+            sheet.utilisation,
         );
-        emit(Item::text(
-            "SHEET",
-            o + Vec2::new(0.0, h + LINE_GAP * th),
-            th,
-            title,
-        ));
-        if !options.for_fabrication {
-            for shape in sheet_warning(o, w, h, th) {
-                emit(shape.item());
+        lines[1] = format!("{}  {side}", lines[1]);
+        sheet_frame(o, w, h, th, &lines, options, &mut |sh| emit(sh.item()));
+        let pad = 0.5 * title.kerf + title.lead_in;
+        for (&i, name) in sheet.parts.iter().zip(names) {
+            let Some(place) = layout.placements.get(i) else {
+                continue;
+            };
+            let Some((lo, hi)) = bounds(&place.outline) else {
+                continue;
+            };
+            emit(Item::Part {
+                name,
+                at: place.translation + shift,
+                rotation: place.rotation.to_degrees(),
+                extent: (
+                    lo + shift - Vec2::repeat(pad),
+                    hi + shift + Vec2::repeat(pad),
+                ),
+            });
+        }
+    }
+
+    /// The contents of part `i`'s block, in the panel's own frame (its cut outline as it is
+    /// in [`crate::fabricate::Panel::cut`]): the CUT outline, with a thermal process the tool
+    /// path (KERF) and lead-in (LEAD), the engraved ID (ENGRAVE), its label (LABEL) and the
+    /// match mark on the first edge (MARK). The engraving was placed on the sheet, upright:
+    /// it is turned back by the part's rotation here, so that it stands upright once more
+    /// when the part is inserted.
+    fn part_items(&self, i: usize, title: &SheetTitle, emit: &mut dyn FnMut(Item<'_>)) {
+        let layout = self.layout;
+        let (Some(panel), Some(place)) = (layout.panels.get(i), layout.placements.get(i)) else {
+            return;
+        };
+        let local = |p: Vec2| rotate(&(p - place.translation), -place.rotation);
+        let turn = -place.rotation.to_degrees();
+        emit(Item::Poly {
+            layer: "CUT",
+            points: Cow::Borrowed(&panel.cut),
+            closed: true,
+            linetype: None,
+        });
+        if title.thermal()
+            && let Some((path, lead)) = kerf_path(&panel.cut, title.kerf, title.lead_in)
+        {
+            emit(Item::poly(KERF_LAYER.0, path, true));
+            if title.lead_in > 0.0 {
+                emit(Item::poly(LEAD_LAYER.0, lead.to_vec(), false));
             }
         }
-        for &i in &sheet.parts {
-            let (Some(panel), Some(place)) = (layout.panels.get(i), layout.placements.get(i))
-            else {
-                continue;
-            };
-            let moved = |p: &Vec2| p + shift;
-            if shift == Vec2::zeros() {
-                emit(Item::Poly {
-                    layer: "CUT",
-                    points: Cow::Borrowed(&place.outline),
-                    closed: true,
-                    linetype: None,
-                });
-            } else {
-                emit(Item::poly(
-                    "CUT",
-                    place.outline.iter().map(moved).collect(),
-                    true,
-                ));
-            }
-            let Some(Some(id)) = self.ids.get(i) else {
-                continue;
-            };
-            let at = id.at + shift;
-            let (a, b) = self.pieces(i).unwrap_or((&panel.id, ""));
+        let Some(Some(id)) = self.ids.get(i) else {
+            return;
+        };
+        let (a, b) = self.pieces(i).unwrap_or((&panel.id, ""));
+        emit(Item::Insert {
+            token: a,
+            at: local(id.at),
+            height: id.height,
+            rotation: turn,
+        });
+        if !b.is_empty() {
+            let dx =
+                a.chars().count() as Real * stroke_font::ADVANCE_UNITS / stroke_font::CAP_UNITS;
             emit(Item::Insert {
-                token: a,
-                at,
+                token: b,
+                at: local(id.at + Vec2::new(dx * id.height, 0.0)),
                 height: id.height,
+                rotation: turn,
             });
-            if !b.is_empty() {
-                let dx =
-                    a.chars().count() as Real * stroke_font::ADVANCE_UNITS / stroke_font::CAP_UNITS;
-                emit(Item::Insert {
-                    token: b,
-                    at: at + Vec2::new(dx * id.height, 0.0),
-                    height: id.height,
-                });
-            }
-            emit(Item::Text {
-                layer: "LABEL",
-                at: id.label_at() + shift,
-                height: id.height,
-                text: Cow::Borrowed(&panel.id),
-                rotation: 0.0,
-            });
-            // Tick from the middle of the face's first edge towards the inside: the panel's
-            // x axis edge, from its first corner to its second.
-            let n = place.outline.len();
-            let second = if panel.mirrored { n - 1 } else { 1 };
-            let (p, q) = (place.outline[0], place.outline[second % n]);
-            let e = if panel.mirrored { p - q } else { q - p };
-            if e.norm() > 0.0 {
-                let inward = Vec2::new(-e.y, e.x).normalize();
-                let m = 0.5 * (p + q) + shift;
-                emit(Item::poly(
-                    "MARK",
-                    vec![m, m + inward * (MATCH_MARK_FACTOR * id.height)],
-                    false,
-                ));
-            }
+        }
+        emit(Item::Text {
+            layer: "LABEL",
+            at: local(id.label_at()),
+            height: id.height,
+            text: Cow::Borrowed(&panel.id),
+            rotation: turn,
+        });
+        // Tick from the middle of the face's first edge towards the inside: the panel's
+        // x axis edge, from its first corner to its second.
+        let cut = &panel.cut;
+        let n = cut.len();
+        let second = if panel.mirrored { n - 1 } else { 1 };
+        let (p, q) = (cut[0], cut[second % n]);
+        let e = if panel.mirrored { p - q } else { q - p };
+        if e.norm() > 0.0 {
+            // Inward on the sheet is inward in the part's frame: the placement is rigid.
+            let inward = Vec2::new(-e.y, e.x).normalize();
+            let m = 0.5 * (p + q);
+            emit(Item::poly(
+                "MARK",
+                vec![m, m + inward * (MATCH_MARK_FACTOR * id.height)],
+                false,
+            ));
+        }
+    }
+}
+
+/// The outline, origin cross and title of one stock sheet (lower-left corner `o`, `w` × `h`):
+/// the title's `lines` on layer TITLE above the sheet, first line on top, in letters `th`
+/// high; when the run is not for fabrication, the warning across the sheet.
+pub fn sheet_frame(
+    o: Vec2,
+    w: Real,
+    h: Real,
+    th: Real,
+    lines: &[String],
+    options: &DxfOptions,
+    emit: &mut dyn FnMut(Shape),
+) {
+    let corners = vec![
+        o,
+        o + Vec2::new(w, 0.0),
+        o + Vec2::new(w, h),
+        o + Vec2::new(0.0, h),
+    ];
+    emit(Shape::Line {
+        layer: "SHEET",
+        points: corners,
+        closed: true,
+    });
+    let arm = ORIGIN_MARK_FRACTION * w.min(h);
+    emit(Shape::Line {
+        layer: "SHEET",
+        points: vec![o - Vec2::new(arm, 0.0), o + Vec2::new(arm, 0.0)],
+        closed: false,
+    });
+    emit(Shape::Line {
+        layer: "SHEET",
+        points: vec![o - Vec2::new(0.0, arm), o + Vec2::new(0.0, arm)],
+        closed: false,
+    });
+    let step = (1.0 + LINE_GAP) * th;
+    for (k, line) in lines.iter().enumerate() {
+        let row = (lines.len() - 1 - k) as Real;
+        emit(Shape::Text {
+            layer: "TITLE",
+            at: o + Vec2::new(0.0, h + LINE_GAP * th + row * step),
+            height: th,
+            text: line.clone(),
+        });
+    }
+    if !options.for_fabrication {
+        for shape in sheet_warning(o, w, h, th, lines.len()) {
+            emit(shape);
         }
     }
 }
@@ -806,8 +1183,15 @@ fn banner(options: &DxfOptions, ext: Option<(Vec2, Vec2)>) -> Vec<Shape> {
 /// The warning across one stock sheet (lower-left corner `o`, `w` × `h`) of a drawing that
 /// is not for fabrication, on the layer [`marking::DXF_LAYER`]: both diagonals of the sheet,
 /// the warning at its centre as TEXT and as single-stroke polylines (for machines that ignore
-/// text), and as TEXT above the sheet's title (of letter height `title_height`).
-pub fn sheet_warning(o: Vec2, w: Real, h: Real, title_height: Real) -> Vec<Shape> {
+/// text), and as TEXT above the sheet's title (`title_lines` lines of letter height
+/// `title_height`).
+pub fn sheet_warning(
+    o: Vec2,
+    w: Real,
+    h: Real,
+    title_height: Real,
+    title_lines: usize,
+) -> Vec<Shape> {
     let layer = marking::DXF_LAYER.0;
     let corners = [
         o,
@@ -848,7 +1232,11 @@ pub fn sheet_warning(o: Vec2, w: Real, h: Real, title_height: Real) -> Vec<Shape
     );
     shapes.push(Shape::Text {
         layer,
-        at: o + Vec2::new(0.0, h + (1.0 + 2.0 * LINE_GAP) * title_height),
+        at: o + Vec2::new(
+            0.0,
+            h + (1.0 + 2.0 * LINE_GAP) * title_height
+                + title_lines.saturating_sub(1) as Real * (1.0 + LINE_GAP) * title_height,
+        ),
         height: title_height,
         text: NOT_FOR_FABRICATION.into(),
     });
@@ -884,16 +1272,6 @@ fn drawing_warning(ext: (Vec2, Vec2)) -> Vec<Shape> {
         text: marking::WARNING.into(),
     });
     shapes
-}
-
-/// Grows the extents `ext` by those of `it`.
-fn grow(ext: &mut Option<(Vec2, Vec2)>, it: &Item) {
-    if let Some((lo, hi)) = it.extent() {
-        *ext = Some(match *ext {
-            Some((a, b)) => (a.inf(&lo), b.sup(&hi)),
-            None => (lo, hi),
-        });
-    }
 }
 
 /// One entity of a plain drawing (see [`write_drawing`]).
@@ -934,6 +1312,14 @@ pub enum Shape {
         text: String,
         degrees: Real,
     },
+    /// The drawing's block `name` (see [`write_drawing_blocks`]) at `at`, turned by `degrees`;
+    /// `extent` is what it covers.
+    Insert {
+        name: String,
+        at: Vec2,
+        degrees: Real,
+        extent: (Vec2, Vec2),
+    },
 }
 
 /// A dashed linetype a drawing defines in its LTYPE table.
@@ -950,6 +1336,17 @@ pub struct Linetype {
 impl Shape {
     fn item(&self) -> Item<'_> {
         match self {
+            Shape::Insert {
+                name,
+                at,
+                degrees,
+                extent,
+            } => Item::Part {
+                name,
+                at: *at,
+                rotation: *degrees,
+                extent: *extent,
+            },
             Shape::Line {
                 layer,
                 points,
@@ -1020,35 +1417,55 @@ pub fn write_drawing(
     options: &DxfOptions,
     w: &mut dyn Write,
 ) -> Result<(), DxfError> {
+    write_drawing_blocks(layers, linetypes, &[], shapes, options, w)
+}
+
+/// [`write_drawing`] with `blocks`, each a name (a valid DXF name, unique without case, see
+/// [`part_block_names`]) and its shapes in the block's own frame, which [`Shape::Insert`]s
+/// among `shapes` place.
+pub fn write_drawing_blocks(
+    layers: &'static [(&'static str, u8)],
+    linetypes: &'static [Linetype],
+    blocks: &[(String, Vec<Shape>)],
+    shapes: &[Shape],
+    options: &DxfOptions,
+    w: &mut dyn Write,
+) -> Result<(), DxfError> {
+    let names: Vec<&str> = blocks.iter().map(|(n, _)| n.as_str()).collect();
     let mut dry = DxfWriter::new(options);
     dry.layers = layers;
     dry.linetypes = linetypes;
     let mut o = Out::counting();
-    let mut ext: Option<(Vec2, Vec2)> = None;
-    dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &[]);
+    let mut ext = Extents::default();
+    dry.tables(&mut o, (Vec2::zeros(), Vec2::zeros()), &names);
     dry.blocks(&mut o, &[]);
+    for (k, (name, inside)) in blocks.iter().enumerate() {
+        for sh in inside {
+            let mut probe = Extents::default();
+            probe.add(&sh.item());
+            if let Some(what) = probe.bad {
+                return Err(DxfError::NonFinite { what });
+            }
+        }
+        dry.part_block(&mut o, name, k, &mut |emit| {
+            inside.iter().for_each(|sh| emit(sh.item()))
+        });
+    }
     for sh in shapes {
         let it = sh.item();
-        if let Some((lo, hi)) = it.extent() {
-            if !(lo.x.is_finite() && lo.y.is_finite() && hi.x.is_finite() && hi.y.is_finite()) {
-                return Err(DxfError::NonFinite {
-                    what: it.describe(),
-                });
-            }
-            ext = Some(match ext {
-                Some((a, b)) => (a.inf(&lo), b.sup(&hi)),
-                None => (lo, hi),
-            });
-        }
-        dry.entity(&mut o, &it);
+        ext.add(&it);
+        dry.count(&it);
     }
-    let banner = banner(options, ext);
+    if let Some(what) = ext.bad {
+        return Err(DxfError::NonFinite { what });
+    }
+    let banner = banner(options, ext.ext);
     for sh in &banner {
         let it = sh.item();
-        grow(&mut ext, &it);
-        dry.entity(&mut o, &it);
+        ext.add(&it);
+        dry.count(&it);
     }
-    let ext = ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
+    let ext = ext.ext.unwrap_or((Vec2::zeros(), Vec2::zeros()));
     let mut wr = DxfWriter::new(options);
     wr.layers = layers;
     wr.linetypes = linetypes;
@@ -1059,8 +1476,14 @@ pub fn write_drawing(
         o.g(2, "CLASSES");
         o.g(0, "ENDSEC");
     }
-    wr.tables(&mut o, ext, &[]);
-    wr.blocks(&mut o, &[]);
+    wr.tables(&mut o, ext, &names);
+    wr.blocks_open(&mut o, &[]);
+    for (k, (name, inside)) in blocks.iter().enumerate() {
+        wr.part_block(&mut o, name, k, &mut |emit| {
+            inside.iter().for_each(|sh| emit(sh.item()))
+        });
+    }
+    o.g(0, "ENDSEC");
     o.g(0, "SECTION");
     o.g(2, "ENTITIES");
     for sh in banner.iter().chain(shapes) {
@@ -1314,6 +1737,24 @@ impl<'w> Out<'w> {
         }
         self.code(code);
         push_num(&mut self.buf, v);
+        self.end_value();
+    }
+
+    /// An angle in degrees, written only when it is not zero, to 1e-9 degrees: a part's turn
+    /// rounded to the coordinates' 1e-4 would move the far corner of a 6 m part by 0.01 mm.
+    fn angle(&mut self, code: i32, degrees: Real) {
+        let d = if degrees.abs() < 5e-10 { 0.0 } else { degrees };
+        if d == 0.0 || self.sink.is_none() {
+            return;
+        }
+        self.code(code);
+        let _ = write!(self.buf, "{d:.9}");
+        while self.buf.last() == Some(&b'0') {
+            self.buf.pop();
+        }
+        if self.buf.last() == Some(&b'.') {
+            self.buf.push(b'0');
+        }
         self.end_value();
     }
 
@@ -1610,7 +2051,7 @@ impl DxfWriter {
                 o.h(330, self.fixed.tables[8]);
                 o.g(100, "AcDbSymbolTableRecord");
                 o.g(100, "AcDbBlockTableRecord");
-                o.g(2, block_name(token));
+                o.g(2, token);
                 o.h(340, 0);
             }
             o.g(0, "ENDTAB");
@@ -1655,6 +2096,12 @@ impl DxfWriter {
     /// The model and paper space blocks, then one block per engraved piece of ID: its
     /// strokes on layer ENGRAVE in font units (capital height [`stroke_font::CAP_UNITS`]).
     fn blocks(&mut self, o: &mut Out, blocks: &[&str]) {
+        self.blocks_open(o, blocks);
+        o.g(0, "ENDSEC");
+    }
+
+    /// [`DxfWriter::blocks`] without the section's end: more blocks follow.
+    fn blocks_open(&mut self, o: &mut Out, blocks: &[&str]) {
         o.g(0, "SECTION");
         o.g(2, "BLOCKS");
         let spaces = if self.r2000 {
@@ -1683,7 +2130,6 @@ impl DxfWriter {
             let end = self.handle();
             self.block_end(o, owner, end);
         }
-        o.g(0, "ENDSEC");
     }
 
     fn polyline(
@@ -1734,12 +2180,22 @@ impl DxfWriter {
         self.next += match it {
             // R12: the POLYLINE, a VERTEX per point and the SEQEND.
             Item::Poly { points, .. } if !self.r2000 => points.len() as u64 + 2,
-            Item::Poly { .. } | Item::Text { .. } | Item::Centred { .. } | Item::Insert { .. } => 1,
+            Item::Poly { .. }
+            | Item::Text { .. }
+            | Item::Centred { .. }
+            | Item::Insert { .. }
+            | Item::Part { .. } => 1,
         };
     }
 
+    /// Writes `it` into model space.
     fn entity(&mut self, o: &mut Out, it: &Item) {
         let owner = self.fixed.model_br;
+        self.entity_owned(o, it, owner);
+    }
+
+    /// Writes `it` into the block (or space) whose block record is `owner`.
+    fn entity_owned(&mut self, o: &mut Out, it: &Item, owner: u64) {
         match it {
             Item::Poly {
                 layer,
@@ -1763,7 +2219,7 @@ impl DxfWriter {
                 o.f(20, at.y);
                 o.f(30, 0.0);
                 o.f(40, *height);
-                o.s(1, text);
+                o.s(1, &dxf_text(text));
                 if *rotation != 0.0 {
                     o.f(50, *rotation);
                 }
@@ -1797,7 +2253,12 @@ impl DxfWriter {
                 }
                 o.i(73, 2);
             }
-            Item::Insert { token, at, height } => {
+            Item::Insert {
+                token,
+                at,
+                height,
+                rotation,
+            } => {
                 self.entity_head(o, "INSERT", "ENGRAVE", owner);
                 if self.r2000 {
                     o.s(100, "AcDbBlockReference");
@@ -1810,8 +2271,39 @@ impl DxfWriter {
                 o.f(41, scale);
                 o.f(42, scale);
                 o.f(43, 1.0);
+                o.angle(50, *rotation);
+            }
+            Item::Part {
+                name, at, rotation, ..
+            } => {
+                self.entity_head(o, "INSERT", "0", owner);
+                if self.r2000 {
+                    o.s(100, "AcDbBlockReference");
+                }
+                o.s(2, name);
+                o.f(10, at.x);
+                o.f(20, at.y);
+                o.f(30, 0.0);
+                o.angle(50, *rotation);
             }
         }
+    }
+
+    /// One part's block: its record is the `record`-th block record after the two spaces
+    /// (see [`DxfWriter::tables`]); `items` emits its entities.
+    fn part_block(
+        &mut self,
+        o: &mut Out,
+        name: &str,
+        record: usize,
+        items: &mut dyn FnMut(&mut dyn FnMut(Item<'_>)),
+    ) {
+        let owner = self.block_records.get(record).copied().unwrap_or(0);
+        let begin = self.handle();
+        self.block_begin(o, name, owner, begin);
+        items(&mut |it| self.entity_owned(o, &it, owner));
+        let end = self.handle();
+        self.block_end(o, owner, end);
     }
 
     fn objects(&self, o: &mut Out) {
@@ -2041,6 +2533,13 @@ mod tests {
                 token: "P-1-",
                 at: Vec2::zeros(),
                 height: 5.0,
+                rotation: 30.0,
+            },
+            Item::Part {
+                name: "P-1",
+                at: Vec2::zeros(),
+                rotation: 12.5,
+                extent: (Vec2::zeros(), Vec2::zeros()),
             },
         ];
         for version in [DxfVersion::R2000, DxfVersion::R12] {

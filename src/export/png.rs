@@ -689,6 +689,9 @@ pub fn drawing_preview(
             Shape::Line { points, .. } | Shape::Patterned { points, .. } => {
                 points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()
             }
+            Shape::Insert { extent, .. } => {
+                vec![[extent.0.x, extent.0.y], [extent.1.x, extent.1.y]]
+            }
             Shape::Text {
                 at, height, text, ..
             }
@@ -778,7 +781,7 @@ pub fn drawing_preview(
             Shape::Centred {
                 at, height, text, ..
             } => (at, height, text, true, [20, 60, 160]),
-            Shape::Line { .. } | Shape::Patterned { .. } => continue,
+            Shape::Line { .. } | Shape::Patterned { .. } | Shape::Insert { .. } => continue,
         };
         let size = (height * fit.scale) as f32;
         if size < 5.0 {

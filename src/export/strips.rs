@@ -19,14 +19,16 @@
 //! ```
 
 use crate::export::dxf::{
-    DxfError, DxfOptions, LAYERS, Linetype, MIN_ID_HEIGHT, Shape, sheet_warning, write_drawing,
+    DxfError, DxfOptions, KERF_LAYER, LAYERS, LEAD_LAYER, Linetype, MIN_ID_HEIGHT, Shape,
+    SheetTitle, kerf_path, part_block_names, sheet_frame, write_drawing_blocks,
 };
 use crate::export::marking::Marking;
 use crate::export::png::{PngError, StripPreviewPart, strip_sheet_preview};
 use crate::export::stroke_font;
+use crate::fabricate::Panel;
+use crate::fabricate::geometry::bounds;
 use crate::fabricate::geometry::{point_in_polygon, point_segment_distance, segments_intersect};
 use crate::fabricate::unroll::{MarkKind, StripFabrication, StripPiece, UnrolledStrip};
-use crate::fabricate::{Panel, Placement};
 use crate::math::{Real, Vec2};
 use std::path::{Path, PathBuf};
 
@@ -56,8 +58,6 @@ pub const DASHED: &str = "DASHED";
 /// Dash and gap of [`DASHED`], drawing units.
 const DASH_MM: Real = 12.0;
 const GAP_MM: Real = 6.0;
-/// Origin cross arms as a fraction of the smaller sheet side.
-const ORIGIN_MARK_FRACTION: Real = 0.03;
 /// Sheet-number text height as a multiple of the label height.
 const SHEET_TEXT_FACTOR: Real = 2.0;
 /// Space between the engraved ID and the label, as a fraction of the letter height.
@@ -224,15 +224,30 @@ fn text(layer: &'static str, at: Vec2, height: Real, degrees: Real, text: &str) 
     }
 }
 
-/// The layers of `panels.dxf` and `BEND`, the bend lines on a layer of their own (cyan), so a
-/// CAM import can route them to a press brake or a scoring tool apart from the marks.
-const STRIP_LAYERS: [(&str, u8); 6] = [
+/// The layers of the panel cut sheets and `BEND`, the bend lines on a layer of their own
+/// (cyan), so a CAM import can route them to a press brake or a scoring tool apart from the
+/// marks.
+const STRIP_LAYERS: [(&str, u8); 7] = [
     LAYERS[0],
     LAYERS[1],
     LAYERS[2],
     LAYERS[3],
     LAYERS[4],
+    LAYERS[5],
     ("BEND", 4),
+];
+
+/// [`STRIP_LAYERS`] and the tool path and lead-in layers of a thermal process.
+const THERMAL_STRIP_LAYERS: [(&str, u8); 9] = [
+    LAYERS[0],
+    LAYERS[1],
+    LAYERS[2],
+    LAYERS[3],
+    LAYERS[4],
+    LAYERS[5],
+    ("BEND", 4),
+    KERF_LAYER,
+    LEAD_LAYER,
 ];
 
 /// The linetype of the bend lines.
@@ -242,53 +257,58 @@ const LINETYPES: [Linetype; 1] = [Linetype {
     pattern: &[DASH_MM, -GAP_MM],
 }];
 
-/// Every sheet's outline and title, then its pieces: CUT outline, the nominal outline on MARK
-/// when there is a seam allowance, bend lines (BEND, DASHED), match and cut marks (MARK), the
-/// engraved ID (ENGRAVE) and the ID as TEXT (LABEL).
-fn build_drawing(fab: &StripFabrication, options: &DxfOptions) -> Vec<Shape> {
+/// The sheets (all side by side, or the one numbered `only` at the origin): each sheet's
+/// outline and title, then one INSERT per piece; and the pieces' blocks, in the pieces' own
+/// frame: CUT outline, the nominal outline on MARK when there is a seam allowance, with a
+/// thermal process the tool path (KERF) and lead-in (LEAD), bend lines (BEND, DASHED), match
+/// and cut marks (MARK), the engraved ID (ENGRAVE) and the ID as TEXT (LABEL).
+fn build_drawing(
+    fab: &StripFabrication,
+    options: &DxfOptions,
+    title: &SheetTitle,
+    only: Option<usize>,
+) -> (Vec<(String, Vec<Shape>)>, Vec<Shape>) {
     let layout = &fab.layout;
     let st = &layout.settings;
     let mut items = Vec::new();
     let n_sheets = layout.sheets.len();
-    for sheet in &layout.sheets {
-        let (o, w, h) = (sheet.origin, sheet.width, sheet.height);
-        let corners = vec![
-            o,
-            o + Vec2::new(w, 0.0),
-            o + Vec2::new(w, h),
-            o + Vec2::new(0.0, h),
-        ];
-        items.push(line("SHEET", corners, true));
-        let arm = ORIGIN_MARK_FRACTION * w.min(h);
-        items.push(line(
-            "SHEET",
-            vec![o - Vec2::new(arm, 0.0), o + Vec2::new(arm, 0.0)],
-            false,
-        ));
-        items.push(line(
-            "SHEET",
-            vec![o - Vec2::new(0.0, arm), o + Vec2::new(0.0, arm)],
-            false,
-        ));
+    let sheets: Vec<_> = layout
+        .sheets
+        .iter()
+        .filter(|s| only.is_none_or(|n| s.number == n))
+        .collect();
+    let shift = match (only, sheets.first()) {
+        (Some(_), Some(s)) => -s.origin,
+        _ => Vec2::zeros(),
+    };
+    let parts: Vec<usize> = sheets
+        .iter()
+        .flat_map(|s| s.parts.iter().copied())
+        .collect();
+    let names = part_block_names(
+        parts
+            .iter()
+            .map(|&i| fab.pieces.get(i).map_or("PIECE", |p| p.id.as_str())),
+        &[],
+    );
+    let mut blocks = Vec::with_capacity(parts.len());
+    let mut k = 0;
+    let pad = 0.5 * title.kerf + title.lead_in;
+    for sheet in sheets {
+        let (o, w, h) = (sheet.origin + shift, sheet.width, sheet.height);
         let th = SHEET_TEXT_FACTOR * st.label_height;
-        let title = format!(
-            "STRIPS SHEET {} OF {}  {} PIECES  {:.0}% USED",
+        let lines = title.lines(
             sheet.number,
             n_sheets,
+            w,
+            h,
             sheet.parts.len(),
-            100.0 * sheet.utilisation
+            sheet.utilisation,
         );
-        items.push(text(
-            "SHEET",
-            o + Vec2::new(0.0, h + LINE_GAP * th),
-            th,
-            0.0,
-            &title,
-        ));
-        if !options.for_fabrication {
-            items.extend(sheet_warning(o, w, h, th));
-        }
+        sheet_frame(o, w, h, th, &lines, options, &mut |sh| items.push(sh));
         for &i in &sheet.parts {
+            let name = names[k].clone();
+            k += 1;
             let (Some(panel), Some(place), Some(piece)) = (
                 layout.panels.get(i),
                 layout.placements.get(i),
@@ -296,27 +316,49 @@ fn build_drawing(fab: &StripFabrication, options: &DxfOptions) -> Vec<Shape> {
             ) else {
                 continue;
             };
-            piece_items(&mut items, fab, panel, place, piece, st.label_height);
+            let Some((lo, hi)) = bounds(&place.outline) else {
+                continue;
+            };
+            let mut inside = Vec::new();
+            piece_items(&mut inside, fab, panel, piece, st.label_height, title);
+            blocks.push((name.clone(), inside));
+            items.push(Shape::Insert {
+                name,
+                at: place.translation + shift,
+                degrees: place.rotation.to_degrees(),
+                extent: (
+                    lo + shift - Vec2::repeat(pad),
+                    hi + shift + Vec2::repeat(pad),
+                ),
+            });
         }
     }
-    items
+    (blocks, items)
 }
 
+/// One piece's block contents, in the piece's own frame (its panel coordinates).
 fn piece_items(
     items: &mut Vec<Shape>,
     fab: &StripFabrication,
     panel: &Panel,
-    place: &Placement,
     piece: &StripPiece,
     max_height: Real,
+    title: &SheetTitle,
 ) {
-    let map = |pts: &[Vec2]| -> Vec<Vec2> { pts.iter().map(|p| place.apply(p)).collect() };
-    items.push(line("CUT", place.outline.clone(), true));
+    items.push(line("CUT", panel.cut.clone(), true));
+    if title.thermal()
+        && let Some((path, lead)) = kerf_path(&panel.cut, title.kerf, title.lead_in)
+    {
+        items.push(line(KERF_LAYER.0, path, true));
+        if title.lead_in > 0.0 {
+            items.push(line(LEAD_LAYER.0, lead.to_vec(), false));
+        }
+    }
     if fab.settings.seam_allowance > 0.0 {
-        items.push(line("MARK", map(&panel.outline), true));
+        items.push(line("MARK", panel.outline.clone(), true));
     }
     for m in &piece.marks {
-        let points = map(&m.points);
+        let points = m.points.to_vec();
         items.push(if matches!(m.kind, MarkKind::Ruling { .. }) {
             Shape::Patterned {
                 layer: "BEND",
@@ -334,28 +376,46 @@ fn piece_items(
     let clearance = fab.layout.settings.engrave_clearance;
     if let Some(lp) = place_label(strip, piece, &panel.outline, max_height, clearance) {
         for s in label_strokes(&piece.id, &lp) {
-            items.push(line("ENGRAVE", map(&s), false));
+            items.push(line("ENGRAVE", s, false));
         }
         items.push(text(
             "LABEL",
-            place.apply(&lp.text_at),
+            lp.text_at,
             lp.height,
-            (lp.angle + place.rotation).to_degrees(),
+            lp.angle.to_degrees(),
             &piece.id,
         ));
     }
 }
 
-/// The DXF text of the strip cutting patterns.
+/// The DXF text of the strip cutting patterns, every sheet side by side, titled by `title`.
 pub fn strips_dxf_string(fab: &StripFabrication, options: &DxfOptions) -> Result<String, DxfError> {
+    let title = SheetTitle::of(
+        "",
+        "STRIPS",
+        &fab.layout.settings,
+        crate::job::DEFAULT_REVISION,
+    );
+    strips_dxf_sheet(fab, options, &title, None)
+}
+
+/// The DXF text of the strip cutting patterns: every sheet side by side (`sheet` None) or
+/// the one numbered `sheet` at the origin, titled by `title`; each piece a block named by its
+/// ID.
+pub fn strips_dxf_sheet(
+    fab: &StripFabrication,
+    options: &DxfOptions,
+    title: &SheetTitle,
+    sheet: Option<usize>,
+) -> Result<String, DxfError> {
     let mut bytes = Vec::new();
-    write_drawing(
-        &STRIP_LAYERS,
-        &LINETYPES,
-        &build_drawing(fab, options),
-        options,
-        &mut bytes,
-    )?;
+    let layers: &'static [(&'static str, u8)] = if title.thermal() {
+        &THERMAL_STRIP_LAYERS
+    } else {
+        &STRIP_LAYERS
+    };
+    let (blocks, shapes) = build_drawing(fab, options, title, sheet);
+    write_drawing_blocks(layers, &LINETYPES, &blocks, &shapes, options, &mut bytes)?;
     Ok(String::from_utf8(bytes).expect("the DXF writer writes ASCII"))
 }
 

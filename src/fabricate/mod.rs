@@ -17,6 +17,6 @@ pub use beams::{
 };
 pub use nesting::{PanelLayout, Placement, Sheet, layout_panels, nest_panels, verify_layout};
 pub use panels::{
-    EngravePosition, FabricationError, FabricationSettings, Material, Panel, PartKind, SheetSide,
-    make_panels, panel_ids,
+    CutProcess, EngravePosition, FabricationError, FabricationSettings, Material, Panel, PartKind,
+    SheetSide, make_panels, panel_ids,
 };

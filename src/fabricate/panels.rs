@@ -27,6 +27,49 @@ impl Material {
     }
 }
 
+/// How the parts are cut, for the cut files: a thermal beam burns away a kerf and must pierce
+/// off the part, a glass cutter or water jet is driven along the nominal outline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CutProcess {
+    /// Glass cutting or water jet: the CUT outline is the tool path, no kerf, no lead-in.
+    #[default]
+    Nominal,
+    /// Laser: a kerf path outside the part and a lead-in from the scrap.
+    Laser,
+    /// Plasma: as laser, with a wider kerf and a longer lead-in.
+    Plasma,
+}
+
+impl CutProcess {
+    /// The name as the job file spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            CutProcess::Nominal => "nominal",
+            CutProcess::Laser => "laser",
+            CutProcess::Plasma => "plasma",
+        }
+    }
+
+    /// Default kerf width (mm): a fibre laser's in thin sheet, an air plasma's at mid current.
+    pub fn kerf(self) -> Real {
+        match self {
+            CutProcess::Nominal => 0.0,
+            CutProcess::Laser => 0.2,
+            CutProcess::Plasma => 1.5,
+        }
+    }
+
+    /// Default lead-in length (mm): room for the pierce off the part.
+    pub fn lead_in(self) -> Real {
+        match self {
+            CutProcess::Nominal => 0.0,
+            CutProcess::Laser => 3.0,
+            CutProcess::Plasma => 6.0,
+        }
+    }
+}
+
 /// Where on its part the ID is engraved and labelled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -58,6 +101,16 @@ pub enum SheetSide {
 pub struct FabricationSettings {
     /// What the panels are cut from (sets the default joint width).
     pub material: Material,
+    /// How the parts are cut (kerf and lead-in on the cut files for laser and plasma).
+    pub process: CutProcess,
+    /// Kerf width (mm): the tool path runs outside the part by half of it. `None`: the
+    /// process's default ([`CutProcess::kerf`]).
+    pub kerf: Option<Real>,
+    /// Lead-in length (mm) from the pierce point in the scrap to the tool path. `None`: the
+    /// process's default ([`CutProcess::lead_in`]).
+    pub lead_in: Option<Real>,
+    /// Stock thickness (mm) stated in the sheet titles; `None`: not given.
+    pub thickness: Option<Real>,
     /// Joint width between neighbouring panels; every cut edge is moved inward by half of it.
     /// `None`: the material's default ([`Material::joint_gap`]).
     pub joint_gap: Option<Real>,
@@ -86,6 +139,10 @@ impl Default for FabricationSettings {
     fn default() -> Self {
         FabricationSettings {
             material: Material::Glass,
+            process: CutProcess::Nominal,
+            kerf: None,
+            lead_in: None,
+            thickness: None,
             joint_gap: None,
             engrave_at: EngravePosition::Corner,
             engrave_clearance: 15.0,
@@ -104,6 +161,16 @@ impl FabricationSettings {
     /// The joint width in use: `joint_gap`, else the material's default.
     pub fn joint_gap(&self) -> Real {
         self.joint_gap.unwrap_or(self.material.joint_gap())
+    }
+
+    /// The kerf in use: `kerf`, else the process's default.
+    pub fn kerf(&self) -> Real {
+        self.kerf.unwrap_or(self.process.kerf())
+    }
+
+    /// The lead-in length in use: `lead_in`, else the process's default.
+    pub fn lead_in(&self) -> Real {
+        self.lead_in.unwrap_or(self.process.lead_in())
     }
 
     /// Rejects non-finite, negative or zero values, naming the key.

@@ -536,9 +536,19 @@ pub(super) fn run_strips(
         for_fabrication: report.for_fabrication,
         ..Default::default()
     };
-    let dxf = export::strips::strips_dxf_string(&fabricated, &dxf_options)
-        .map_err(|e| output_error("strips.dxf", e))?;
-    files.push(("strips.dxf".into(), dxf.into_bytes()));
+    let title = export::dxf::SheetTitle::of(
+        &report.job,
+        "STRIPS",
+        &fabricated.layout.settings,
+        &job.output.revision,
+    );
+    for (name, sheet) in
+        super::cut_file_names(job, "strip-", "strips.dxf", &fabricated.layout.sheets)
+    {
+        let dxf = export::strips::strips_dxf_sheet(&fabricated, &dxf_options, &title, sheet)
+            .map_err(|e| output_error(&name, e))?;
+        files.push((name, dxf.into_bytes()));
+    }
     files.push((
         "strips.csv".into(),
         export::strips::strips_csv(&fabricated, report.for_fabrication),

@@ -79,22 +79,29 @@ fn group_pairs(text: &str) -> Vec<(i32, &str)> {
         .collect()
 }
 
-/// A deliberately independent, minimal DXF reader: group-code/value pairs, LWPOLYLINE and
-/// POLYLINE/VERTEX entities of the ENTITIES section.
-pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let pairs = group_pairs(&text);
-    let start = pairs
-        .iter()
-        .position(|&(c, v)| c == 2 && v == "ENTITIES")
-        .expect("ENTITIES section");
+/// One entity of a DXF file as the minimal reader below sees it.
+#[derive(Debug, Clone)]
+enum DxfEntity {
+    Poly(DxfPolyline),
+    Text {
+        layer: String,
+        text: String,
+        at: Vec2,
+    },
+    Insert {
+        layer: String,
+        name: String,
+        at: Vec2,
+        scale: Vec2,
+        degrees: f64,
+    },
+}
+
+/// The entities from `pairs[i]` up to the group `(0, end)` (`ENDSEC` or `ENDBLK`).
+fn read_entities(pairs: &[(i32, &str)], mut i: usize, end: &str) -> (Vec<DxfEntity>, usize) {
     let mut out = Vec::new();
-    let mut i = start + 1;
-    while i < pairs.len() {
+    while i < pairs.len() && pairs[i] != (0, end) {
         let (c, v) = pairs[i];
-        if c == 0 && v == "ENDSEC" {
-            break;
-        }
         if c == 0 && v == "LWPOLYLINE" {
             let mut p = DxfPolyline {
                 layer: String::new(),
@@ -118,7 +125,7 @@ pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
                 }
                 i += 1;
             }
-            out.push(p);
+            out.push(DxfEntity::Poly(p));
             continue;
         }
         if c == 0 && v == "POLYLINE" {
@@ -150,41 +157,231 @@ pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
                     i += 1;
                 }
             }
-            out.push(p);
+            out.push(DxfEntity::Poly(p));
             continue;
         }
-        i += 1;
-    }
-    out
-}
-
-/// TEXT entities of a layer: (text, insertion point).
-pub fn read_dxf_texts(path: &Path, layer: &str) -> Vec<(String, Vec2)> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let pairs = group_pairs(&text);
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < pairs.len() {
-        if pairs[i] == (0, "TEXT") {
-            let (mut l, mut s, mut x, mut y) = (String::new(), String::new(), 0.0, 0.0);
+        if c == 0 && v == "TEXT" {
+            let (mut layer, mut text, mut at) = (String::new(), String::new(), Vec2::zeros());
             i += 1;
             while i < pairs.len() && pairs[i].0 != 0 {
                 match pairs[i] {
-                    (8, v) => l = v.to_string(),
-                    (1, v) => s = v.to_string(),
-                    (10, v) => x = v.parse().unwrap(),
-                    (20, v) => y = v.parse().unwrap(),
+                    (8, v) => layer = v.to_string(),
+                    (1, v) => text = v.to_string(),
+                    (10, v) => at.x = v.parse().unwrap(),
+                    (20, v) => at.y = v.parse().unwrap(),
                     _ => {}
                 }
                 i += 1;
             }
-            if l == layer {
-                out.push((s, Vec2::new(x, y)));
+            out.push(DxfEntity::Text { layer, text, at });
+            continue;
+        }
+        if c == 0 && v == "INSERT" {
+            let (mut layer, mut name) = (String::new(), String::new());
+            let (mut at, mut scale, mut degrees) = (Vec2::zeros(), Vec2::new(1.0, 1.0), 0.0);
+            i += 1;
+            while i < pairs.len() && pairs[i].0 != 0 {
+                match pairs[i] {
+                    (8, v) => layer = v.to_string(),
+                    (2, v) => name = v.to_string(),
+                    (10, v) => at.x = v.parse().unwrap(),
+                    (20, v) => at.y = v.parse().unwrap(),
+                    (41, v) => scale.x = v.parse().unwrap(),
+                    (42, v) => scale.y = v.parse().unwrap(),
+                    (50, v) => degrees = v.parse().unwrap(),
+                    _ => {}
+                }
+                i += 1;
             }
+            out.push(DxfEntity::Insert {
+                layer,
+                name,
+                at,
+                scale,
+                degrees,
+            });
             continue;
         }
         i += 1;
     }
+    (out, i)
+}
+
+/// A DXF file read by the minimal reader: its blocks by name (base point, entities) and its
+/// model-space entities.
+struct DxfFile {
+    blocks: std::collections::BTreeMap<String, (Vec2, Vec<DxfEntity>)>,
+    entities: Vec<DxfEntity>,
+}
+
+fn read_dxf_file(path: &Path) -> DxfFile {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let pairs = group_pairs(&text);
+    let mut blocks = std::collections::BTreeMap::new();
+    let mut i = 0;
+    while i < pairs.len() && pairs[i] != (2, "ENTITIES") {
+        if pairs[i] == (0, "BLOCK") {
+            let (mut name, mut base) = (String::new(), Vec2::zeros());
+            i += 1;
+            while i < pairs.len() && pairs[i].0 != 0 {
+                match pairs[i] {
+                    (2, v) => name = v.to_string(),
+                    (10, v) => base.x = v.parse().unwrap(),
+                    (20, v) => base.y = v.parse().unwrap(),
+                    _ => {}
+                }
+                i += 1;
+            }
+            let (ents, end) = read_entities(&pairs, i, "ENDBLK");
+            blocks.insert(name, (base, ents));
+            i = end;
+        }
+        i += 1;
+    }
+    assert!(i < pairs.len(), "{}: no ENTITIES section", path.display());
+    let (entities, _) = read_entities(&pairs, i + 1, "ENDSEC");
+    DxfFile { blocks, entities }
+}
+
+/// A placement of a block: `p` maps to `at + R(degrees) (scale ∘ (p - base))`.
+#[derive(Clone, Copy)]
+struct Frame {
+    at: Vec2,
+    cos: f64,
+    sin: f64,
+    scale: Vec2,
+}
+
+impl Frame {
+    fn identity() -> Frame {
+        Frame {
+            at: Vec2::zeros(),
+            cos: 1.0,
+            sin: 0.0,
+            scale: Vec2::new(1.0, 1.0),
+        }
+    }
+
+    fn apply(&self, p: Vec2) -> Vec2 {
+        let q = p.component_mul(&self.scale);
+        self.at + Vec2::new(self.cos * q.x - self.sin * q.y, self.sin * q.x + self.cos * q.y)
+    }
+
+    /// This frame after an INSERT at `at`, turned and scaled, of a block with base `base`.
+    fn then(&self, at: Vec2, degrees: f64, scale: Vec2, base: Vec2) -> Frame {
+        let (s, c) = degrees.to_radians().sin_cos();
+        // Inner: p -> at + R (scale ∘ (p - base)); outer applied after it. Only uniform
+        // scales are nested, so the composition stays of this form.
+        let inner_at = at - {
+            let q = base.component_mul(&scale);
+            Vec2::new(c * q.x - s * q.y, s * q.x + c * q.y)
+        };
+        Frame {
+            at: self.apply(inner_at),
+            cos: self.cos * c - self.sin * s,
+            sin: self.sin * c + self.cos * s,
+            scale: self.scale.component_mul(&scale),
+        }
+    }
+}
+
+/// Every entity of the file in drawing coordinates, INSERTs exploded (recursively); `visit`
+/// gets each with the chain of INSERTs (layer, block name) it came through, outermost first.
+fn explode(path: &Path, visit: &mut dyn FnMut(&DxfEntity, &[(String, String)])) {
+    fn walk(
+        file: &DxfFile,
+        ents: &[DxfEntity],
+        frame: Frame,
+        chain: &mut Vec<(String, String)>,
+        visit: &mut dyn FnMut(&DxfEntity, &[(String, String)]),
+    ) {
+        for e in ents {
+            match e {
+                DxfEntity::Poly(p) => visit(
+                    &DxfEntity::Poly(DxfPolyline {
+                        points: p.points.iter().map(|q| frame.apply(*q)).collect(),
+                        ..p.clone()
+                    }),
+                    chain,
+                ),
+                DxfEntity::Text { layer, text, at } => visit(
+                    &DxfEntity::Text {
+                        layer: layer.clone(),
+                        text: text.clone(),
+                        at: frame.apply(*at),
+                    },
+                    chain,
+                ),
+                DxfEntity::Insert {
+                    layer,
+                    name,
+                    at,
+                    scale,
+                    degrees,
+                } => {
+                    let (base, inner) = file
+                        .blocks
+                        .get(name)
+                        .unwrap_or_else(|| panic!("INSERT of undefined block {name}"));
+                    chain.push((layer.clone(), name.clone()));
+                    let f = frame.then(*at, *degrees, *scale, *base);
+                    walk(file, inner, f, chain, visit);
+                    chain.pop();
+                }
+            }
+        }
+    }
+    let file = read_dxf_file(path);
+    walk(&file, &file.entities, Frame::identity(), &mut Vec::new(), visit);
+}
+
+/// A deliberately independent, minimal DXF reader: group-code/value pairs, LWPOLYLINE and
+/// POLYLINE/VERTEX entities of the ENTITIES section, with every INSERT exploded (its block's
+/// polylines moved, turned and scaled into place).
+pub fn read_dxf_polylines(path: &Path) -> Vec<DxfPolyline> {
+    let mut out = Vec::new();
+    explode(path, &mut |e, _| {
+        if let DxfEntity::Poly(p) = e {
+            out.push(p.clone());
+        }
+    });
+    out
+}
+
+/// The parts of a cut-sheet DXF: per INSERT of model space, its block name and its exploded
+/// polylines in drawing coordinates.
+pub fn read_dxf_parts(path: &Path) -> Vec<(String, Vec<DxfPolyline>)> {
+    let mut out: Vec<(String, Vec<DxfPolyline>)> = Vec::new();
+    let mut last: Option<usize> = None;
+    explode(path, &mut |e, chain| {
+        let Some((_, name)) = chain.first() else {
+            last = None;
+            return;
+        };
+        if let DxfEntity::Poly(p) = e {
+            // Entities of one INSERT come one after another; part names are unique.
+            if last.is_none_or(|k| out[k].0 != *name) {
+                out.push((name.clone(), Vec::new()));
+                last = Some(out.len() - 1);
+            }
+            if let Some(k) = last {
+                out[k].1.push(p.clone());
+            }
+        }
+    });
+    out
+}
+
+/// TEXT entities of a layer, INSERTs exploded: (text, insertion point).
+pub fn read_dxf_texts(path: &Path, layer: &str) -> Vec<(String, Vec2)> {
+    let mut out = Vec::new();
+    explode(path, &mut |e, _| {
+        if let DxfEntity::Text { layer: l, text, at } = e
+            && l == layer
+        {
+            out.push((text.clone(), *at));
+        }
+    });
     out
 }
 
@@ -388,100 +585,31 @@ pub fn inset_edge_lengths(pts: &[Vec3], d: f64) -> Vec<f64> {
     outline_edge_lengths(&inset)
 }
 
-/// The engraved strokes of a DXF file's ENGRAVE INSERTs, each block's polylines moved to its
-/// insertion point and scaled (the INSERTs exploded by hand): one entry per INSERT, its
-/// strokes as polylines in drawing coordinates.
+/// The engraved strokes of a DXF file's ENGRAVE INSERTs (ID blocks, at any depth of
+/// INSERTs), exploded by hand: one entry per ENGRAVE INSERT, its strokes as polylines in
+/// drawing coordinates.
 pub fn read_dxf_engravings(path: &Path) -> Vec<Vec<Vec<Vec2>>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let pairs = group_pairs(&text);
-    // Block name -> (base point, strokes).
-    let mut blocks: std::collections::BTreeMap<String, (Vec2, Vec<Vec<Vec2>>)> = Default::default();
-    let mut inserts = Vec::new();
-    let mut i = 0;
-    while i < pairs.len() {
-        match pairs[i] {
-            (0, "BLOCK") => {
-                let (mut name, mut base) = (String::new(), Vec2::zeros());
-                i += 1;
-                while i < pairs.len() && pairs[i].0 != 0 {
-                    match pairs[i] {
-                        (2, v) => name = v.to_string(),
-                        (10, v) => base.x = v.parse().unwrap(),
-                        (20, v) => base.y = v.parse().unwrap(),
-                        _ => {}
-                    }
-                    i += 1;
-                }
-                let mut strokes: Vec<Vec<Vec2>> = Vec::new();
-                // An R12 POLYLINE head carries a dummy point before its VERTEX entities.
-                let mut head = false;
-                while i < pairs.len() && pairs[i] != (0, "ENDBLK") {
-                    let (c, v) = pairs[i];
-                    if c == 0 {
-                        head = v == "POLYLINE";
-                        if v == "LWPOLYLINE" || v == "POLYLINE" {
-                            strokes.push(Vec::new());
-                        }
-                    }
-                    match (c, v) {
-                        (10 | 20, _) if head => {}
-                        (10, v) => strokes
-                            .last_mut()
-                            .expect("block coordinates belong to a polyline")
-                            .push(Vec2::new(v.parse().unwrap(), f64::NAN)),
-                        (20, v) => {
-                            if let Some(p) = strokes.last_mut().and_then(|s| s.last_mut()) {
-                                p.y = v.parse().unwrap();
-                            }
-                        }
-                        _ => {}
-                    }
-                    i += 1;
-                }
-                blocks.insert(name, (base, strokes));
-            }
-            (0, "INSERT") => {
-                let (mut layer, mut name) = (String::new(), String::new());
-                let (mut at, mut scale) = (Vec2::zeros(), Vec2::new(1.0, 1.0));
-                i += 1;
-                while i < pairs.len() && pairs[i].0 != 0 {
-                    match pairs[i] {
-                        (8, v) => layer = v.to_string(),
-                        (2, v) => name = v.to_string(),
-                        (10, v) => at.x = v.parse().unwrap(),
-                        (20, v) => at.y = v.parse().unwrap(),
-                        (41, v) => scale.x = v.parse().unwrap(),
-                        (42, v) => scale.y = v.parse().unwrap(),
-                        (50, v) => assert_eq!(v.parse::<f64>().unwrap(), 0.0, "turned INSERT"),
-                        _ => {}
-                    }
-                    i += 1;
-                }
-                if layer == "ENGRAVE" {
-                    inserts.push((name, at, scale));
-                }
-                continue;
-            }
-            _ => {}
+    let mut out: Vec<Vec<Vec<Vec2>>> = Vec::new();
+    // The chain position of the ENGRAVE INSERT the last stroke came from.
+    let mut current: Option<Vec<(String, String)>> = None;
+    let mut started = false;
+    explode(path, &mut |e, chain| {
+        let DxfEntity::Poly(p) = e else {
+            return;
+        };
+        let Some(k) = chain.iter().position(|(layer, _)| layer == "ENGRAVE") else {
+            return;
+        };
+        let here = chain[..=k].to_vec();
+        // A new INSERT starts with its block's first stroke: count the strokes per entry.
+        if !started || current.as_ref() != Some(&here) || out.last().is_none() {
+            out.push(Vec::new());
+            started = true;
         }
-        i += 1;
-    }
-    inserts
-        .into_iter()
-        .map(|(name, at, scale)| {
-            let (base, strokes) = blocks
-                .get(&name)
-                .unwrap_or_else(|| panic!("INSERT of undefined block {name}"));
-            strokes
-                .iter()
-                .map(|s| {
-                    s.iter()
-                        .map(|p| at + (p - base).component_mul(&scale))
-                        .collect()
-                })
-                .collect()
-        })
-        .collect()
+        current = Some(here);
+        out.last_mut().unwrap().push(p.points.clone());
+    });
+    out
 }
 
 /// Distance from `p` to the segment `a`–`b`.
