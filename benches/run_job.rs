@@ -110,11 +110,19 @@ fn main() {
         // The output stage and the size of the cut sheets per panel (issue 13: under 3 s and
         // under 1 KB per panel on the 250,000-panel torus grid).
         let faces = report["faces"].as_f64().unwrap_or(f64::NAN);
-        let dxf_bytes = std::fs::metadata(out.join("panels.dxf")).map_or(0, |m| m.len());
+        // The panel sheets, one file each (sheets/sheet-<n>.dxf).
+        let dxf_bytes: u64 = std::fs::read_dir(out.join("sheets"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with("sheet-"))
+            .filter_map(|e| e.metadata().ok())
+            .map(|m| m.len())
+            .sum();
         let within = &report["timings"]["within"];
         let get = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
         println!(
-            "  output stage {:.2} s wall, {:.2} s cpu (user + system, all threads), panels.dxf {:.1} MB = {:.0} bytes per panel",
+            "  output stage {:.2} s wall, {:.2} s cpu (user + system, all threads), sheets/sheet-*.dxf {:.1} MB = {:.0} bytes per panel",
             get(&report["timings"]["output_s"]),
             get(&within["output_cpu_s"]),
             dxf_bytes as f64 / 1e6,

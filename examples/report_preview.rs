@@ -196,7 +196,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "report.html",
         "surface.obj",
         "model.obj",
-        "panels.dxf",
+        "sheets/sheet-1.dxf",
         "panels.csv",
     ]
     .iter()

@@ -1663,7 +1663,7 @@ fn text_outputs<'a>(
     if let Some(webs) = &st.webs {
         let beams = job.beams.clone().unwrap_or_default();
         let title = export::dxf::SheetTitle {
-            material: "STEEL".into(),
+            material: export::marking::header_text(&beams.web_material, 40).to_uppercase(),
             thickness: Some(beams.web_thickness),
             ..export::dxf::SheetTitle::of(
                 &report.job,

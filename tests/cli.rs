@@ -266,7 +266,7 @@ fn impossible_tolerance_exits_1_and_marks_outputs() {
     );
     let html = fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("NOT FOR FABRICATION"));
-    let dxf = fs::read_to_string(out.join("panels.dxf")).unwrap();
+    let dxf = fs::read_to_string(out.join("sheets/sheet-1.dxf")).unwrap();
     assert!(dxf.contains("NOT FOR FABRICATION"));
     let csv = fs::read_to_string(out.join("panels.csv")).unwrap();
     assert!(csv.contains("NOT FOR FABRICATION"));

@@ -1,7 +1,7 @@
 //! D-strip samples reach the strip bars, re-measured from the files: closeness of `model.obj`
 //! against `surface.obj`, one `g S-<k>` group per strip, strip developability in the report
 //! and at every ruling of `model.obj`,
-//! and the cut outlines of `strips.dxf` as long as the strips' boundaries in `model.obj`.
+//! and the cut outlines of the strip sheet files as long as the strips' boundaries in `model.obj`.
 //! Bad `[model.dstrip]` keys are exit 2 naming the key.
 
 mod common;
@@ -75,7 +75,7 @@ fn check_files(
     for (k, g) in groups.iter().enumerate() {
         assert_eq!(*g, format!("S-{k}"));
     }
-    assert!(!out.join("panels.dxf").exists());
+    assert!(!out.join("panels.dxf").exists() && sheet_files(out, "").is_empty());
     // Every strip is a band of quads, one per ruling interval, faces in ruling order (each
     // strip over its own range, so with its own count): its boundary is the two curves and
     // the end rulings; a piece cut at ruling `s` adds that ruling twice to the cut outlines.
@@ -116,8 +116,11 @@ fn check_files(
             cuts += 2.0 * len(faces[s][0], faces[s][3]);
         }
     }
-    let flat: f64 = read_dxf_polylines(&out.join("strips.dxf"))
+    let files = sheet_files(out, "strip-");
+    assert!(!files.is_empty(), "{name}: no sheets/strip-sheet-<n>.dxf");
+    let flat: f64 = files
         .iter()
+        .flat_map(|f| read_dxf_polylines(f))
         .filter(|p| p.layer == "CUT")
         .map(|p| {
             let n = p.points.len();
@@ -135,10 +138,18 @@ fn check_files(
     // Every engraved ID inside its piece, the clearance from every cut line; a piece without
     // its ID is named in the report.
     let clearance = panelize::fabricate::FabricationSettings::default().engrave_clearance;
-    let (engraved, least) = assert_engraving_clearance(&out.join("strips.dxf"), clearance, name);
+    let (mut engraved, mut least) = (0, f64::INFINITY);
+    for f in &files {
+        let (n, l) = assert_engraving_clearance(f, clearance, name);
+        engraved += n;
+        least = least.min(l);
+    }
     eprintln!("{name}: {engraved} engraved strokes, at least {least:.2} mm from the cut");
     assert!(engraved > 0, "{name}: nothing engraved");
-    let labels = read_dxf_texts(&out.join("strips.dxf"), "LABEL");
+    let labels: Vec<_> = files
+        .iter()
+        .flat_map(|f| read_dxf_texts(f, "LABEL"))
+        .collect();
     let warnings = report["warnings"].to_string();
     let pieces = csv
         .lines()
@@ -377,7 +388,7 @@ fn strips_on_a_design_mesh_are_traced_on_its_fit() {
         c.mean <= 2.0 * reported + 1e-6 && c.mean >= 0.5 * reported - 1e-6,
         "{c:?} vs {reported}"
     );
-    assert!(out.join("strips.dxf").is_file());
+    assert!(out.join("sheets/strip-sheet-1.dxf").is_file());
 }
 
 /// Close horizontal sections of the canopy mesh: the optimisation collapses a strip, which is
@@ -405,7 +416,7 @@ fn a_strip_the_optimisation_collapsed_is_exit_1_naming_it() {
     let collapsed: Vec<&str> = warnings
         .split("strip S-")
         .skip(1)
-        .filter(|w| w.contains("left out of strips.dxf"))
+        .filter(|w| w.contains("left out of the strip cut files"))
         .map(|w| w.split(|c: char| !c.is_ascii_digit()).next().unwrap())
         .collect();
     eprintln!("collapsed strips: {collapsed:?}");
@@ -427,7 +438,7 @@ fn a_strip_the_optimisation_collapsed_is_exit_1_naming_it() {
             "collapsed S-{k} has a row in strips.csv"
         );
     }
-    assert!(out.join("model.obj").is_file() && out.join("strips.dxf").is_file());
+    assert!(out.join("model.obj").is_file() && out.join("sheets/strip-sheet-1.dxf").is_file());
 }
 
 #[test]

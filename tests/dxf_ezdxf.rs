@@ -70,7 +70,15 @@ out = {"errors": [str(e.message) for e in a.errors], "fixes": [str(e.message) fo
        "version": doc.dxfversion,
        "insunits": doc.header.get("$INSUNITS", None), "measurement": doc.header.get("$MEASUREMENT", None),
        "layers": {l.dxf.name: l.dxf.color for l in doc.layers}, "entities": []}
-for e in doc.modelspace():
+def flat(space):
+    # Every part is a block on layer 0: its entities moved into place (the engraved ID
+    # blocks inside stay INSERTs).
+    for e in space:
+        if e.dxftype() == "INSERT" and e.dxf.layer == "0":
+            yield from e.virtual_entities()
+        else:
+            yield e
+for e in flat(doc.modelspace()):
     d = {"type": e.dxftype(), "layer": e.dxf.layer, "color": e.dxf.get("color", 256)}
     if e.dxftype() == "LWPOLYLINE":
         d["points"] = [list(p) for p in e.get_points("xy")]
@@ -412,15 +420,34 @@ fn dxf_crate_reads_same_lengths() {
         );
         let d = dxf::Drawing::load_file(&path).expect("dxf crate reads the file");
         let mut cuts = Vec::new();
-        for e in d.entities().filter(|e| e.common.layer == "CUT") {
-            match &e.specific {
-                dxf::entities::EntityType::LwPolyline(p) => {
-                    cuts.push(p.vertices.iter().map(|v| [v.x, v.y]).collect())
+        // Each outline lies in its part's block, which an INSERT places on the sheet.
+        for e in d.entities() {
+            let dxf::entities::EntityType::Insert(ins) = &e.specific else {
+                continue;
+            };
+            let block = d
+                .blocks()
+                .find(|b| b.name == ins.name)
+                .unwrap_or_else(|| panic!("INSERT of undefined block {}", ins.name));
+            let (s, c) = ins.rotation.to_radians().sin_cos();
+            let place = |x: Real, y: Real| {
+                [
+                    ins.location.x + c * x - s * y,
+                    ins.location.y + s * x + c * y,
+                ]
+            };
+            for e in block.entities.iter().filter(|e| e.common.layer == "CUT") {
+                match &e.specific {
+                    dxf::entities::EntityType::LwPolyline(p) => {
+                        cuts.push(p.vertices.iter().map(|v| place(v.x, v.y)).collect())
+                    }
+                    dxf::entities::EntityType::Polyline(p) => cuts.push(
+                        p.vertices()
+                            .map(|v| place(v.location.x, v.location.y))
+                            .collect(),
+                    ),
+                    other => panic!("unexpected CUT entity {other:?}"),
                 }
-                dxf::entities::EntityType::Polyline(p) => {
-                    cuts.push(p.vertices().map(|v| [v.location.x, v.location.y]).collect())
-                }
-                other => panic!("unexpected CUT entity {other:?}"),
             }
         }
         check_cut_lengths(&layout, &m, gap, &cuts);

@@ -46,7 +46,7 @@ fn conical_passing() -> &'static SharedRun {
     run_variant(
         "conical-pass",
         "conical-roof",
-        "[output]\ndxf_per_sheet = true\n",
+        "[output]\ndxf_combined = true\n",
     )
 }
 
@@ -54,7 +54,7 @@ fn conical_missing() -> &'static SharedRun {
     run_variant(
         "conical-miss",
         "conical-roof",
-        &format!("{MISS}[output]\ndxf_per_sheet = true\ndxf_version = \"r12\"\n"),
+        &format!("{MISS}[output]\ndxf_combined = true\ndxf_version = \"r12\"\n"),
     )
 }
 
@@ -405,6 +405,7 @@ fn a_mesh_run_that_misses_marks_every_file() {
         "installation.dxf",
         "beam-webs.dxf",
         "sheets/sheet-1.dxf",
+        "sheets/web-sheet-1.dxf",
     ] {
         assert!(out.join(name).is_file(), "{name}");
     }
@@ -437,7 +438,9 @@ fn a_mesh_run_that_misses_marks_every_file() {
 fn a_strip_run_that_misses_marks_every_file() {
     let run = strips_missing();
     assert_marked(run, "strips");
-    assert!(run.out.join("strips.csv").is_file() && run.out.join("strips.dxf").is_file());
+    assert!(
+        run.out.join("strips.csv").is_file() && run.out.join("sheets/strip-sheet-1.dxf").is_file()
+    );
 }
 
 #[test]

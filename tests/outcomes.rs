@@ -2,7 +2,7 @@
 //! design surface bare, parts too large for the sheet, parts too small for the joint and strips
 //! too wide for the sheet all end with exit 1, the outputs written and marked not for
 //! fabrication, and one `MISSED` line naming the figure, the parts and the keys with a value
-//! that works. Checked from what the run wrote: `model.obj`, `report.json`, `panels.dxf`.
+//! that works. Checked from what the run wrote: `model.obj`, `report.json`, the sheet files.
 
 mod common;
 use common::*;
@@ -98,9 +98,10 @@ fn min_rect(points: &[Vec2]) -> (Real, Real) {
 }
 
 /// The cut outlines of a panels DXF.
-fn cut_outlines(path: &Path) -> Vec<Vec<Vec2>> {
-    read_dxf_polylines(path)
-        .into_iter()
+fn cut_outlines(out: &Path, prefix: &str) -> Vec<Vec<Vec2>> {
+    sheet_files(out, prefix)
+        .iter()
+        .flat_map(|f| read_dxf_polylines(f))
         .filter(|p| p.layer == "CUT" && p.closed)
         .map(|p| p.points)
         .collect()
@@ -140,7 +141,12 @@ fn generated_layout_on_a_real_mesh_that_leaves_it_bare_never_exits_0() {
     assert_eq!(code(&o), 1, "{}", text(&o));
     assert_written_not_for_fabrication(
         &out,
-        &["model.obj", "report.json", "report.html", "panels.dxf"],
+        &[
+            "model.obj",
+            "report.json",
+            "report.html",
+            "sheets/sheet-1.dxf",
+        ],
         "lilium",
     );
     let model = read_obj(&out.join("model.obj"));
@@ -200,7 +206,7 @@ fn sample_layouts_on_design_meshes_meet_the_default_coverage() {
 
 /// A panel larger than the sheet is an outcome, not bad input: exit 1, every output written
 /// (the oversize parts each alone on a sheet of their own size), and a `MISSED` line naming
-/// the largest part with its size (checked against the cut outlines in `panels.dxf`) and the
+/// the largest part with its size (checked against the cut outlines of the sheet files) and the
 /// keys with a sheet size that holds every part; run again with that size, nothing is too
 /// large.
 #[test]
@@ -220,7 +226,7 @@ fn part_too_large_for_the_sheet_is_exit_1_naming_the_largest_and_the_keys() {
             "model.obj",
             "report.json",
             "report.html",
-            "panels.dxf",
+            "sheets/sheet-1.dxf",
             "panels.csv",
             "installation.dxf",
             "previews/sheet-1.png",
@@ -248,10 +254,7 @@ fn part_too_large_for_the_sheet_is_exit_1_naming_the_largest_and_the_keys() {
 
     // From the cut outlines: the largest part's rectangle is the one named, and the sheet
     // asked for holds every part with the margin.
-    let rects: Vec<(Real, Real)> = cut_outlines(&out.join("panels.dxf"))
-        .iter()
-        .map(|p| min_rect(p))
-        .collect();
+    let rects: Vec<(Real, Real)> = cut_outlines(&out, "").iter().map(|p| min_rect(p)).collect();
     assert_eq!(rects.len(), report["faces"].as_u64().unwrap() as usize);
     let largest = rects.iter().map(|r| r.0 * r.1).fold(0.0, Real::max);
     assert!(
@@ -339,7 +342,11 @@ fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
         let out = dir.path().join(format!("out-{name}"));
         let o = run_loud(dir.path(), &job, &out);
         assert_eq!(code(&o), 1, "{name}: {}", text(&o));
-        assert_written_not_for_fabrication(&out, &["model.obj", "report.json", "panels.dxf"], name);
+        assert_written_not_for_fabrication(
+            &out,
+            &["model.obj", "report.json", "sheets/sheet-1.dxf"],
+            name,
+        );
         let report = read_report(&out);
         let m = miss(&report, "panels_too_small_for_joint").expect("panels_too_small_for_joint");
         assert_eq!(
@@ -357,7 +364,7 @@ fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
         );
         // Drawn without the inset: one cut outline per panel.
         assert_eq!(
-            cut_outlines(&out.join("panels.dxf")).len() as u64,
+            cut_outlines(&out, "").len() as u64,
             report["faces"].as_u64().unwrap(),
             "{name}"
         );
@@ -407,7 +414,7 @@ fn strip_sheet_too_small_names_the_sheet_not_the_optimisation() {
     let report = read_report(&out2);
     assert!(miss(&report, "strips_too_large_for_sheet").is_none());
     assert!(
-        !cut_outlines(&out2.join("strips.dxf")).is_empty(),
-        "strips.dxf holds the strips"
+        !cut_outlines(&out2, "strip-").is_empty(),
+        "the strip sheets hold the strips"
     );
 }

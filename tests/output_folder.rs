@@ -90,8 +90,13 @@ fn assert_one_complete_run(dir: &Path) -> String {
     let faces = report["faces"].as_u64().unwrap() as usize;
     assert_eq!(read_obj(&dir.join("model.obj")).faces.len(), faces);
     assert_eq!(csv_rows(&dir.join("panels.csv")), faces);
-    let dxf = std::fs::read_to_string(dir.join("panels.dxf")).unwrap();
-    assert!(dxf.trim_end().ends_with("EOF"), "panels.dxf is complete");
+    // Every sheet's cut file is complete.
+    let sheets = report["sheets"].as_array().map_or(0, |s| s.len());
+    for n in 1..=sheets {
+        let name = format!("sheets/sheet-{n}.dxf");
+        let dxf = std::fs::read_to_string(dir.join(&name)).unwrap();
+        assert!(dxf.trim_end().ends_with("EOF"), "{name} is complete");
+    }
     if listed.contains("beams.csv") {
         let nc1 = listed.iter().filter(|f| f.starts_with("nc1/")).count();
         assert_eq!(

@@ -4,6 +4,7 @@
 
 mod common;
 use common::*;
+use panelize::math::Vec2;
 use panelize::quality::{self, Stats};
 use panelize::surfaces::{MeshSurface, Surface};
 use std::path::Path;
@@ -60,15 +61,24 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f6
         planarity.max
     );
 
-    // DXF: one CUT outline per face whose edges equal the face's projected edges (gap 0) within 0.01 mm.
-    let polylines = read_dxf_polylines(&out.join("panels.dxf"));
-    let cuts: Vec<_> = polylines.iter().filter(|p| p.layer == "CUT").collect();
+    // DXF: one CUT outline per face whose edges equal the face's projected edges (gap 0)
+    // within 0.01 mm, each on one sheet file, each sheet at the origin of its own file.
+    let files = sheet_files(out, "");
+    assert!(!files.is_empty(), "{label}: no sheets/sheet-<n>.dxf");
+    let per_file: Vec<(Vec<DxfPolyline>, Vec<(String, Vec2)>)> = files
+        .iter()
+        .map(|f| (read_dxf_polylines(f), read_dxf_texts(f, "LABEL")))
+        .collect();
+    let cut_count: usize = per_file
+        .iter()
+        .map(|(p, _)| p.iter().filter(|p| p.layer == "CUT").count())
+        .sum();
     assert_eq!(
-        cuts.len(),
+        cut_count,
         model.faces.len(),
         "{label}: one CUT outline per face"
     );
-    let labels = read_dxf_texts(&out.join("panels.dxf"), "LABEL");
+    let labels: Vec<(String, Vec2)> = per_file.iter().flat_map(|(_, l)| l.clone()).collect();
     let csv_text = std::fs::read_to_string(out.join("panels.csv")).unwrap();
     let mut rdr = csv::Reader::from_reader(csv_text.as_bytes());
     let headers = rdr.headers().unwrap().clone();
@@ -91,8 +101,12 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f6
     let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
     // Every engraved ID inside its part, the set clearance from every cut line, re-measured
     // from the exploded INSERTs; a part without ID says so in panels.csv and the report.
-    let (engraved, least) =
-        assert_engraving_clearance(&out.join("panels.dxf"), engrave_clearance, label);
+    let (mut engraved, mut least) = (0, f64::INFINITY);
+    for f in &files {
+        let (n, l) = assert_engraving_clearance(f, engrave_clearance, label);
+        engraved += n;
+        least = least.min(l);
+    }
     let bare: Vec<&str> = rows
         .iter()
         .filter(|r| r[col("id_height_mm")].is_empty())
@@ -125,12 +139,14 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f6
             continue;
         }
         let face: usize = row[col("face")].parse().unwrap();
-        let (_, at) = labels
+        let (polylines, file_labels) = per_file
             .iter()
-            .find(|(t, _)| t == id)
+            .find(|(_, l)| l.iter().any(|(t, _)| t == id))
             .unwrap_or_else(|| panic!("{label}: no LABEL {id}"));
-        let holding: Vec<_> = cuts
+        let (_, at) = file_labels.iter().find(|(t, _)| t == id).unwrap();
+        let holding: Vec<_> = polylines
             .iter()
+            .filter(|p| p.layer == "CUT")
             .filter(|c| c.closed && point_in_polygon(at, &c.points))
             .collect();
         assert_eq!(
@@ -164,47 +180,52 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f6
     }
     assert_eq!(matched, model.faces.len());
 
-    // A real DXF reader opens the cut sheets without complaint.
-    if let Some((errors, fixes, version)) = ezdxf_audit(&out.join("panels.dxf")) {
+    // A real DXF reader opens the cut sheets without complaint (every DXF of the run is
+    // audited in `assert_files_read_clean`).
+    if let Some((errors, fixes, version)) = ezdxf_audit(&files[0]) {
         assert_eq!(
             (errors, fixes),
             (0, 0),
-            "{label}: ezdxf audit of panels.dxf ({version})"
+            "{label}: ezdxf audit of {} ({version})",
+            files[0].display()
         );
     }
 
-    // Nesting: parts inside their sheet, no two parts overlap.
-    let sheets: Vec<_> = polylines
-        .iter()
-        .filter(|p| p.layer == "SHEET" && p.closed && p.points.len() == 4)
-        .collect();
-    assert!(!sheets.is_empty(), "{label}: no SHEET outline");
-    let inside = |c: &DxfPolyline, s: &DxfPolyline| {
-        let (lo, hi) = bbox(&s.points);
-        c.points.iter().all(|p| {
-            p.x >= lo.x - 1e-6 && p.y >= lo.y - 1e-6 && p.x <= hi.x + 1e-6 && p.y <= hi.y + 1e-6
-        })
-    };
-    let mut by_sheet = vec![Vec::new(); sheets.len()];
-    for c in &cuts {
-        let k = sheets
+    // Nesting: parts inside their sheet, no two parts overlap, sheet by sheet.
+    for (polylines, _) in &per_file {
+        let cuts: Vec<_> = polylines.iter().filter(|p| p.layer == "CUT").collect();
+        let sheets: Vec<_> = polylines
             .iter()
-            .position(|s| inside(c, s))
-            .unwrap_or_else(|| panic!("{label}: a CUT outline lies on no sheet"));
-        by_sheet[k].push(c);
-    }
-    for parts in &by_sheet {
-        for i in 0..parts.len() {
-            let (lo_i, hi_i) = bbox(&parts[i].points);
-            for j in i + 1..parts.len() {
-                let (lo_j, hi_j) = bbox(&parts[j].points);
-                if lo_i.x > hi_j.x || lo_j.x > hi_i.x || lo_i.y > hi_j.y || lo_j.y > hi_i.y {
-                    continue;
+            .filter(|p| p.layer == "SHEET" && p.closed && p.points.len() == 4)
+            .collect();
+        assert_eq!(sheets.len(), 1, "{label}: one SHEET outline per sheet file");
+        let inside = |c: &DxfPolyline, s: &DxfPolyline| {
+            let (lo, hi) = bbox(&s.points);
+            c.points.iter().all(|p| {
+                p.x >= lo.x - 1e-6 && p.y >= lo.y - 1e-6 && p.x <= hi.x + 1e-6 && p.y <= hi.y + 1e-6
+            })
+        };
+        let mut by_sheet = vec![Vec::new(); sheets.len()];
+        for c in &cuts {
+            let k = sheets
+                .iter()
+                .position(|s| inside(c, s))
+                .unwrap_or_else(|| panic!("{label}: a CUT outline lies on no sheet"));
+            by_sheet[k].push(c);
+        }
+        for parts in &by_sheet {
+            for i in 0..parts.len() {
+                let (lo_i, hi_i) = bbox(&parts[i].points);
+                for j in i + 1..parts.len() {
+                    let (lo_j, hi_j) = bbox(&parts[j].points);
+                    if lo_i.x > hi_j.x || lo_j.x > hi_i.x || lo_i.y > hi_j.y || lo_j.y > hi_i.y {
+                        continue;
+                    }
+                    assert!(
+                        !polygons_overlap(&parts[i].points, &parts[j].points),
+                        "{label}: two parts overlap"
+                    );
                 }
-                assert!(
-                    !polygons_overlap(&parts[i].points, &parts[j].points),
-                    "{label}: two parts overlap"
-                );
             }
         }
     }
@@ -601,14 +622,25 @@ fn segments_meet(
     d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
 
-/// The gridshell's triangles, re-measured from `panels.dxf`: every cut outline lies on one
+/// The gridshell's triangles, re-measured from the sheet files: every cut outline lies on one
 /// sheet, none overlaps another, and every sheet but the last is more than 75 % used.
 #[test]
 fn gridshell_triangles_nest_without_overlap() {
     let run = sample_run("gridshell");
     let out = &run.out;
     assert!(run.code <= 1, "{}", run.text);
-    let polylines = read_dxf_polylines(&out.join("panels.dxf"));
+    // Each file has its sheet at the origin: laid side by side again, far apart.
+    let polylines: Vec<DxfPolyline> = sheet_files(out, "")
+        .iter()
+        .enumerate()
+        .flat_map(|(k, f)| {
+            let shift = Vec2::new(k as f64 * 2e5, 0.0);
+            read_dxf_polylines(f).into_iter().map(move |p| DxfPolyline {
+                points: p.points.iter().map(|q| q + shift).collect(),
+                ..p
+            })
+        })
+        .collect();
     let sheets: Vec<_> = polylines
         .iter()
         .filter(|p| p.layer == "SHEET" && p.closed)
@@ -732,15 +764,16 @@ fn installation_plan_puts_every_id_at_its_part() {
     assert!(png.starts_with(b"\x89PNG"), "installation.png is a PNG");
 }
 
-/// `output.dxf_per_sheet` writes each sheet on its own at the origin, and
-/// `fabrication.sheet_side = "back"` mirrors every part: its cut edges run in reverse face order.
+/// Each sheet is written on its own at the origin (and with `output.dxf_combined` all side by
+/// side in `panels.dxf` too), and `fabrication.sheet_side = "back"` mirrors every part: its
+/// cut edges run in reverse face order.
 #[test]
 fn one_dxf_per_sheet_and_mirrored_parts() {
     let dir = tempfile::tempdir().unwrap();
     let job = dir.path().join("job.toml");
     std::fs::write(
         &job,
-        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"pq\"\n[fabrication]\njoint_gap = 0.0\nsheet_side = \"back\"\n[output]\ndxf_per_sheet = true\n",
+        "[surface]\nbuiltin = \"hypar\"\n[model]\nkind = \"pq\"\n[fabrication]\njoint_gap = 0.0\nsheet_side = \"back\"\n[output]\ndxf_combined = true\n",
     )
     .unwrap();
     let out = dir.path().join("out");
@@ -806,6 +839,12 @@ fn one_dxf_per_sheet_and_mirrored_parts() {
     assert_eq!(total, rows.len());
     let whole = std::fs::read_to_string(out.join("panels.dxf")).unwrap();
     assert!(whole.contains("SEEN FROM BACK, MIRRORED"));
+    let combined = read_dxf_polylines(&out.join("panels.dxf"));
+    assert_eq!(
+        combined.iter().filter(|p| p.layer == "CUT").count(),
+        rows.len(),
+        "panels.dxf holds every part once"
+    );
 }
 
 /// Stubs and deep setbacks, re-measured from `beams.csv`: every beam shorter after its end cuts

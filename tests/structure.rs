@@ -1,5 +1,5 @@
 //! Conical meshes, offsets, node axes and beams, re-measured from the written files:
-//! `model.obj`, `offset.obj`, `nodes.csv`, `beams.csv`, `beam-webs.dxf` and the NC1 files.
+//! `model.obj`, `offset.obj`, `nodes.csv`, `beams.csv`, the web plate sheets and the NC1 files.
 
 mod common;
 use common::*;
@@ -217,17 +217,25 @@ fn conical_roof_has_exact_offsets_and_torsion_free_beams() {
     );
 
     // Web plates: one per beam, a clean DXF, and planar (the layout is torsion-free).
-    if let Some((errors, fixes, log)) = ezdxf_audit(&out.join("beam-webs.dxf")) {
-        assert_eq!((errors, fixes), (0, 0), "{log}");
+    let webs = sheet_files(&out, "web-");
+    assert!(!webs.is_empty(), "no sheets/web-sheet-<n>.dxf");
+    for f in &webs {
+        if let Some((errors, fixes, log)) = ezdxf_audit(f) {
+            assert_eq!((errors, fixes), (0, 0), "{}: {log}", f.display());
+        }
     }
-    let cut: Vec<_> = read_dxf_polylines(&out.join("beam-webs.dxf"))
-        .into_iter()
+    let cut: Vec<_> = webs
+        .iter()
+        .flat_map(|f| read_dxf_polylines(f))
         .filter(|p| p.layer == "CUT")
         .collect();
     assert_eq!(cut.len(), model.edges().len());
     // Every engraved web ID inside its plate, the clearance from its cut lines.
     let clearance = panelize::fabricate::FabricationSettings::default().engrave_clearance;
-    let (engraved, _) = assert_engraving_clearance(&out.join("beam-webs.dxf"), clearance, "webs");
+    let engraved: usize = webs
+        .iter()
+        .map(|f| assert_engraving_clearance(f, clearance, "webs").0)
+        .sum();
     assert!(engraved > 0);
     let web = report["figures"]["web_planarity"]["max"].as_f64().unwrap();
     assert!(web <= 1e-6, "web planarity {web:e}");
@@ -540,13 +548,23 @@ fn steel_schedules_and_nc1_files_read_back() {
     check_steel_files(&out, 0.5, 10.0, Some(("ROOF-1", "1")));
     // Web plates: between the two setbacks, on their own steel stock.
     let beams = read_beams(&out.join("beams.csv"));
-    let labels = read_dxf_texts(&out.join("beam-webs.dxf"), "LABEL");
-    let cuts: Vec<_> = read_dxf_polylines(&out.join("beam-webs.dxf"))
-        .into_iter()
-        .filter(|p| p.layer == "CUT")
+    // Each sheet file at the origin: labels and outlines matched within their file.
+    let files: Vec<_> = sheet_files(&out, "web-")
+        .iter()
+        .map(|f| {
+            let cuts: Vec<_> = read_dxf_polylines(f)
+                .into_iter()
+                .filter(|p| p.layer == "CUT")
+                .collect();
+            (read_dxf_texts(f, "LABEL"), cuts)
+        })
         .collect();
     let mut worst: f64 = 0.0;
     for b in &beams {
+        let (labels, cuts) = files
+            .iter()
+            .find(|(l, _)| l.iter().any(|(t, _)| *t == b.id))
+            .unwrap_or_else(|| panic!("{}: no web label", b.id));
         let (_, at) = labels.iter().find(|(t, _)| *t == b.id).unwrap();
         let web = cuts
             .iter()
@@ -578,8 +596,9 @@ fn steel_schedules_and_nc1_files_read_back() {
     let plates = &report["structure"]["web_plates"];
     assert_eq!(plates["thickness_mm"], 10.0);
     assert_eq!(plates["material"], "S355");
-    let sheets: Vec<_> = read_dxf_polylines(&out.join("beam-webs.dxf"))
-        .into_iter()
+    let sheets: Vec<_> = sheet_files(&out, "web-")
+        .iter()
+        .flat_map(|f| read_dxf_polylines(f))
         .filter(|p| p.layer == "SHEET" && p.closed && p.points.len() == 4)
         .collect();
     assert!(!sheets.is_empty());

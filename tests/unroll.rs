@@ -295,11 +295,13 @@ fn stack() -> Vec<StripInput> {
 const SCRIPT: &str = r#"
 import json, sys
 import ezdxf
+from ezdxf.disassemble import recursive_decompose
 doc = ezdxf.readfile(sys.argv[1])
 a = doc.audit()
 out = {"errors": [str(e.message) for e in a.errors], "fixes": [str(e.message) for e in a.fixes],
        "linetypes": [l.dxf.name for l in doc.linetypes], "entities": []}
-for e in doc.modelspace():
+# Every part is a block: its entities exploded into place, as CAM reads them.
+for e in recursive_decompose(doc.modelspace()):
     d = {"type": e.dxftype(), "layer": e.dxf.layer, "linetype": e.dxf.get("linetype", "BYLAYER")}
     if e.dxftype() == "LWPOLYLINE":
         d["points"] = [list(p) for p in e.get_points("xy")]

@@ -237,8 +237,8 @@ impl Default for SheetTitle {
 }
 
 /// The tool path of a part with the closed `outline` cut with `kerf`: every edge moved
-/// outward by half of it, corners mitred (bevelled where the mitre would run out past twice
-/// the offset), starting at the middle of the longest edge, where the lead-in joins it. Also
+/// outward by half of it, convex corners rounded on tangent lines (so the beam never comes
+/// nearer the part than half the kerf, nor far off it), starting at the middle of the longest edge, where the lead-in joins it. Also
 /// returns the lead-in, from the pierce point `lead_in` beyond the start along the outward
 /// normal to the start. `None` for fewer than three corners or a zero-area outline.
 pub fn kerf_path(outline: &[Vec2], kerf: Real, lead_in: Real) -> Option<(Vec<Vec2>, [Vec2; 2])> {
@@ -255,21 +255,36 @@ pub fn kerf_path(outline: &[Vec2], kerf: Real, lead_in: Real) -> Option<(Vec<Vec
         Some(Vec2::new(e.y, -e.x) * side)
     };
     let mut path = Vec::with_capacity(n + 2);
+    // Where each corner's points begin in `path`.
+    let mut first = Vec::with_capacity(n);
     for k in 0..n {
+        first.push(path.len());
         let (p, c, q) = (outline[(k + n - 1) % n], outline[k], outline[(k + 1) % n]);
         let (Some(n0), Some(n1)) = (normal(p, c), normal(c, q)) else {
             continue;
         };
         let m = n0 + n1;
         let cos_half = (0.5 * m.norm()).min(1.0);
-        if d == 0.0 {
-            path.push(c);
-        } else if cos_half > 0.5 && cross(&(c - p), &(q - c)) * side >= 0.0 {
-            // Convex corner, not sharper than 60°: the mitre point.
+        let convex = cross(&(c - p), &(q - c)) * side >= 0.0;
+        if d == 0.0 || cos_half >= 1.0 - 1e-12 {
+            path.push(c + n0 * d);
+        } else if convex {
+            // Around the corner on lines tangent to the circle of radius d about it, each
+            // turning at most 90°: never nearer the part than d, at most 1.42 d from it.
+            let turn = 2.0 * cos_half.acos();
+            let k = (turn / std::f64::consts::FRAC_PI_2).ceil().max(1.0);
+            let step = turn / k;
+            let a0 = n0.y.atan2(n0.x);
+            let reach = d / (0.5 * step).cos();
+            path.push(c + n0 * d);
+            for i in 0..k as usize {
+                let a = a0 + side * (i as Real + 0.5) * step;
+                path.push(c + Vec2::new(a.cos(), a.sin()) * reach);
+            }
+            path.push(c + n1 * d);
+        } else if cos_half > 1e-3 {
+            // Reflex corner: where the two offset edges meet.
             path.push(c + m.normalize() * (d / cos_half));
-        } else if cos_half > 1e-9 && cross(&(c - p), &(q - c)) * side < 0.0 {
-            // Reflex corner: the offset edges meet inside the mitre.
-            path.push(c + m.normalize() * (d / cos_half).min(4.0 * d));
         } else {
             path.push(c + n0 * d);
             path.push(c + n1 * d);
@@ -284,13 +299,8 @@ pub fn kerf_path(outline: &[Vec2], kerf: Real, lead_in: Real) -> Option<(Vec<Vec
     let (a, b) = (outline[longest], outline[(longest + 1) % n]);
     let nrm = normal(a, b)?;
     let start = 0.5 * (a + b) + nrm * d;
-    // The path's corner after that edge: the one nearest to `b`.
-    let after = (0..path.len()).min_by(|&i, &j| {
-        (path[i] - b)
-            .norm()
-            .total_cmp(&(path[j] - b).norm())
-            .then(i.cmp(&j))
-    })?;
+    // The path's points from the corner that ends that edge on.
+    let after = first[(longest + 1) % n] % path.len().max(1);
     let mut ordered = Vec::with_capacity(path.len() + 1);
     ordered.push(start);
     ordered.extend(path[after..].iter().chain(&path[..after]).copied());
@@ -2493,6 +2503,50 @@ mod tests {
                 && !r12.contains("LWPOLYLINE")
                 && r12.contains(NOT_FOR_FABRICATION)
         );
+    }
+
+    #[test]
+    fn part_block_names_are_valid_and_unique() {
+        let names = part_block_names(
+            ["P-1", "p-1", "A B/1", "", "ID_X", "S-3a"],
+            &["ID_X".to_string()],
+        );
+        assert_eq!(names, ["P-1", "p-1_2", "A_B_1", "PART", "ID_X_2", "S-3a"]);
+    }
+
+    #[test]
+    fn kerf_path_runs_half_a_kerf_outside_and_starts_at_the_lead_in() {
+        // A clockwise square: outward is found from the winding, not assumed.
+        let square = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.0, 100.0),
+            Vec2::new(200.0, 100.0),
+            Vec2::new(200.0, 0.0),
+        ];
+        let (path, lead) = kerf_path(&square, 2.0, 5.0).unwrap();
+        let (lo, hi) = bounds(&path).unwrap();
+        assert!((lo - Vec2::new(-1.0, -1.0)).norm() < 1e-12);
+        assert!((hi - Vec2::new(201.0, 101.0)).norm() < 1e-12);
+        // Starts at the middle of a longest edge, the lead-in 5 beyond it.
+        assert_eq!(path[0], lead[1]);
+        assert!((lead[0] - lead[1]).norm() - 5.0 < 1e-12);
+        assert!(lead[0].x == 100.0 && (lead[0].y == 106.0 || lead[0].y == -6.0));
+        // Each corner: the two tangent points and the mitre between them, never nearer the
+        // square than the half kerf.
+        assert_eq!(path.len(), 13);
+        for p in &path {
+            let inside = Vec2::new(p.x.clamp(0.0, 200.0), p.y.clamp(0.0, 100.0));
+            assert!((p - inside).norm() >= 1.0 - 1e-12, "{p:?}");
+        }
+        assert!(kerf_path(&square[..2], 2.0, 5.0).is_none());
+    }
+
+    #[test]
+    fn sheet_titles_say_one_part_and_many_parts() {
+        let t = SheetTitle::default();
+        assert!(t.lines(1, 2, 6000.0, 3210.0, 1, 0.5)[1].contains(" 1 PART "));
+        assert!(t.lines(2, 2, 6000.0, 3210.0, 3, 0.5)[1].contains(" 3 PARTS "));
+        assert!(t.lines(2, 2, 6000.0, 3210.0, 3, 0.5)[0].contains("REV A  PANELS  SHEET 2 OF 2"));
     }
 
     #[test]

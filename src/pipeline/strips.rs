@@ -220,7 +220,7 @@ fn fabricate_strips(
         .collect();
     for e in &collapsed {
         warnings.push(format!(
-            "{e}; it is left out of strips.dxf and strips.csv: the strip collapsed in the \
+            "{e}; it is left out of the strip cut files and strips.csv: the strip collapsed in the \
              optimisation while being made developable: lay the curves another way (another \
              `model.dstrip.spacing`, `heights` or `direction`) or give fewer \
              `model.dstrip.control_points`"
@@ -292,7 +292,7 @@ fn fabricate_strips(
             r + 1,
         );
         warnings.push(format!(
-            "{detail}; they are left out of strips.dxf and strips.csv"
+            "{detail}; they are left out of the strip cut files and strips.csv"
         ));
         misses.push(Miss {
             figure: "strips_too_large_for_sheet".into(),
@@ -481,7 +481,7 @@ pub(super) fn run_strips(
         report.warnings.push(unengraved_warning(
             &ids,
             &fabricated.layout.settings,
-            "no ENGRAVE or LABEL in strips.dxf",
+            "no ENGRAVE or LABEL in the strip cut files",
         ));
     }
 

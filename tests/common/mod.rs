@@ -264,7 +264,11 @@ impl Frame {
 
     fn apply(&self, p: Vec2) -> Vec2 {
         let q = p.component_mul(&self.scale);
-        self.at + Vec2::new(self.cos * q.x - self.sin * q.y, self.sin * q.x + self.cos * q.y)
+        self.at
+            + Vec2::new(
+                self.cos * q.x - self.sin * q.y,
+                self.sin * q.x + self.cos * q.y,
+            )
     }
 
     /// This frame after an INSERT at `at`, turned and scaled, of a block with base `base`.
@@ -332,7 +336,13 @@ fn explode(path: &Path, visit: &mut dyn FnMut(&DxfEntity, &[(String, String)])) 
         }
     }
     let file = read_dxf_file(path);
-    walk(&file, &file.entities, Frame::identity(), &mut Vec::new(), visit);
+    walk(
+        &file,
+        &file.entities,
+        Frame::identity(),
+        &mut Vec::new(),
+        visit,
+    );
 }
 
 /// A deliberately independent, minimal DXF reader: group-code/value pairs, LWPOLYLINE and
@@ -841,6 +851,28 @@ print(json.dumps(out))
         String::from_utf8_lossy(&out.stderr)
     );
     Some(serde_json::from_slice(&out.stdout).expect("the ezdxf script prints JSON"))
+}
+
+/// The per-sheet cut files of a run in `out`, `sheets/<prefix>sheet-<n>.dxf` (prefix `""`
+/// for panels, `"strip-"`, `"web-"`), in sheet order.
+pub fn sheet_files(out: &Path, prefix: &str) -> Vec<PathBuf> {
+    let mut found: Vec<(usize, PathBuf)> = std::fs::read_dir(out.join("sheets"))
+        .map(|d| {
+            d.flatten()
+                .filter_map(|e| {
+                    let name = e.file_name().to_string_lossy().to_string();
+                    let n = name
+                        .strip_prefix(&format!("{prefix}sheet-"))?
+                        .strip_suffix(".dxf")?
+                        .parse()
+                        .ok()?;
+                    Some((n, e.path()))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    found.sort();
+    found.into_iter().map(|(_, p)| p).collect()
 }
 
 /// Every file under `dir` whose name ends with `.ext`, sorted.
