@@ -1209,7 +1209,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
                 largest.height,
             );
             warnings.push(format!(
-                "{detail}; each is drawn alone in beam-webs.dxf on a plate of its own size, \
+                "{detail}; each is drawn alone on a plate of its own size (sheets/web-sheet-<n>.dxf), \
                  which is not the stock"
             ));
             misses.push(Miss {
@@ -2026,7 +2026,7 @@ fn write_outputs(
         let dxf = scope.spawn(|| {
             let sheets = cut_sheets
                 .get_or_init(|| clock.time("id_placement", || export::dxf::CutSheets::new(layout)));
-            clock.time("cut sheets", || {
+            clock.time("sheets/*.dxf", || {
                 write_cut_sheets(job, sheets, &title, report, &dxf_paths)
             })?;
             match &install_path {
@@ -2095,7 +2095,7 @@ fn write_outputs(
             );
             Ok((files, s))
         });
-        let (previews, text) = match dxf.join().unwrap_or_else(|_| Err(failed("panels.dxf"))) {
+        let (previews, text) = match dxf.join().unwrap_or_else(|_| Err(failed("cut sheets"))) {
             Ok(plan) => (
                 previews.map(|(mut files, s)| {
                     files.extend(plan);

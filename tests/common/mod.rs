@@ -595,29 +595,33 @@ pub fn inset_edge_lengths(pts: &[Vec3], d: f64) -> Vec<f64> {
     outline_edge_lengths(&inset)
 }
 
-/// The engraved strokes of a DXF file's ENGRAVE INSERTs (ID blocks, at any depth of
-/// INSERTs), exploded by hand: one entry per ENGRAVE INSERT, its strokes as polylines in
-/// drawing coordinates.
+/// The engraved pieces of a DXF file, INSERTs exploded by hand: one entry per ENGRAVE INSERT
+/// (an ID block, at any depth of INSERTs) with its strokes, and one per ENGRAVE polyline that
+/// lies in no such INSERT, as polylines in drawing coordinates.
 pub fn read_dxf_engravings(path: &Path) -> Vec<Vec<Vec<Vec2>>> {
     let mut out: Vec<Vec<Vec<Vec2>>> = Vec::new();
-    // The chain position of the ENGRAVE INSERT the last stroke came from.
+    // The INSERT chain down to the ENGRAVE INSERT the last stroke came from.
     let mut current: Option<Vec<(String, String)>> = None;
-    let mut started = false;
     explode(path, &mut |e, chain| {
         let DxfEntity::Poly(p) = e else {
             return;
         };
-        let Some(k) = chain.iter().position(|(layer, _)| layer == "ENGRAVE") else {
-            return;
-        };
-        let here = chain[..=k].to_vec();
-        // A new INSERT starts with its block's first stroke: count the strokes per entry.
-        if !started || current.as_ref() != Some(&here) || out.last().is_none() {
-            out.push(Vec::new());
-            started = true;
+        match chain.iter().position(|(layer, _)| layer == "ENGRAVE") {
+            Some(k) => {
+                let here = chain[..=k].to_vec();
+                if current.as_ref() != Some(&here) {
+                    out.push(Vec::new());
+                }
+                current = Some(here);
+                out.last_mut().unwrap().push(p.points.clone());
+            }
+            None => {
+                current = None;
+                if p.layer == "ENGRAVE" {
+                    out.push(vec![p.points.clone()]);
+                }
+            }
         }
-        current = Some(here);
-        out.last_mut().unwrap().push(p.points.clone());
     });
     out
 }
@@ -644,13 +648,7 @@ pub fn assert_engraving_clearance(path: &Path, clearance: f64, label: &str) -> (
         .iter()
         .filter(|p| p.layer == "CUT" && p.closed)
         .collect();
-    let mut engravings = read_dxf_engravings(path);
-    engravings.extend(
-        polylines
-            .iter()
-            .filter(|p| p.layer == "ENGRAVE")
-            .map(|p| vec![p.points.clone()]),
-    );
+    let engravings = read_dxf_engravings(path);
     let mut least = f64::INFINITY;
     for strokes in &engravings {
         let first = strokes
