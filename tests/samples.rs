@@ -9,6 +9,9 @@ use panelize::quality::{self, Stats};
 use panelize::surfaces::{MeshSurface, Surface};
 use std::path::Path;
 
+/// One sheet file as read: its polylines (INSERTs exploded) and its LABEL texts.
+type SheetRead = (Vec<DxfPolyline>, Vec<(String, Vec2)>);
+
 /// Checks one finished run in `out` against the bars.
 fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f64) {
     let report = read_report(out);
@@ -65,7 +68,8 @@ fn assert_pq_bars(out: &Path, label: &str, joint_gap: f64, engrave_clearance: f6
     // within 0.01 mm, each on one sheet file, each sheet at the origin of its own file.
     let files = sheet_files(out, "");
     assert!(!files.is_empty(), "{label}: no sheets/sheet-<n>.dxf");
-    let per_file: Vec<(Vec<DxfPolyline>, Vec<(String, Vec2)>)> = files
+    // Per sheet file: its polylines and its labels.
+    let per_file: Vec<SheetRead> = files
         .iter()
         .map(|f| (read_dxf_polylines(f), read_dxf_texts(f, "LABEL")))
         .collect();

@@ -244,7 +244,7 @@ impl Default for SheetTitle {
 pub fn kerf_path(outline: &[Vec2], kerf: Real, lead_in: Real) -> Option<(Vec<Vec2>, [Vec2; 2])> {
     let n = outline.len();
     let area = signed_area(outline);
-    if n < 3 || !(area.abs() > 0.0) {
+    if n < 3 || area == 0.0 || !area.is_finite() {
         return None;
     }
     // Outward is right of a counter-clockwise edge.
@@ -803,6 +803,9 @@ impl Item<'_> {
         }
     }
 }
+
+/// What emits a block's entities, each to the callback it is given.
+type BlockItems<'e> = dyn FnMut(&mut dyn FnMut(Item<'_>)) + 'e;
 
 /// Extent and finiteness of the items of one drawing, gathered in the dry run.
 #[derive(Default)]
@@ -2301,13 +2304,7 @@ impl DxfWriter {
 
     /// One part's block: its record is the `record`-th block record after the two spaces
     /// (see [`DxfWriter::tables`]); `items` emits its entities.
-    fn part_block(
-        &mut self,
-        o: &mut Out,
-        name: &str,
-        record: usize,
-        items: &mut dyn FnMut(&mut dyn FnMut(Item<'_>)),
-    ) {
+    fn part_block(&mut self, o: &mut Out, name: &str, record: usize, items: &mut BlockItems<'_>) {
         let owner = self.block_records.get(record).copied().unwrap_or(0);
         let begin = self.handle();
         self.block_begin(o, name, owner, begin);

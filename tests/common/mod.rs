@@ -289,15 +289,18 @@ impl Frame {
     }
 }
 
+/// What sees each exploded entity with its chain of INSERTs (layer, block name).
+type Visit<'v> = dyn FnMut(&DxfEntity, &[(String, String)]) + 'v;
+
 /// Every entity of the file in drawing coordinates, INSERTs exploded (recursively); `visit`
 /// gets each with the chain of INSERTs (layer, block name) it came through, outermost first.
-fn explode(path: &Path, visit: &mut dyn FnMut(&DxfEntity, &[(String, String)])) {
+fn explode(path: &Path, visit: &mut Visit<'_>) {
     fn walk(
         file: &DxfFile,
         ents: &[DxfEntity],
         frame: Frame,
         chain: &mut Vec<(String, String)>,
-        visit: &mut dyn FnMut(&DxfEntity, &[(String, String)]),
+        visit: &mut Visit<'_>,
     ) {
         for e in ents {
             match e {
