@@ -2,7 +2,7 @@
 //! design surface bare, parts too large for the sheet, parts too small for the joint and strips
 //! too wide for the sheet all end with exit 1, the outputs written and marked not for
 //! fabrication, and one `MISSED` line naming the figure, the parts and the keys with a value
-//! that works. Checked from what the run wrote: `model.obj`, `report.json`, `panels.dxf`.
+//! that works. Checked from what the run wrote: `model.obj`, `report.json`, the sheet files.
 
 mod common;
 use common::*;
@@ -98,9 +98,10 @@ fn min_rect(points: &[Vec2]) -> (Real, Real) {
 }
 
 /// The cut outlines of a panels DXF.
-fn cut_outlines(path: &Path) -> Vec<Vec<Vec2>> {
-    read_dxf_polylines(path)
-        .into_iter()
+fn cut_outlines(out: &Path, prefix: &str) -> Vec<Vec<Vec2>> {
+    sheet_files(out, prefix)
+        .iter()
+        .flat_map(|f| read_dxf_polylines(f))
         .filter(|p| p.layer == "CUT" && p.closed)
         .map(|p| p.points)
         .collect()
@@ -140,7 +141,12 @@ fn generated_layout_on_a_real_mesh_that_leaves_it_bare_never_exits_0() {
     assert_eq!(code(&o), 1, "{}", text(&o));
     assert_written_not_for_fabrication(
         &out,
-        &["model.obj", "report.json", "report.html", "panels.dxf"],
+        &[
+            "model.obj",
+            "report.json",
+            "report.html",
+            "sheets/sheet-1.dxf",
+        ],
         "lilium",
     );
     let model = read_obj(&out.join("model.obj"));
@@ -200,7 +206,7 @@ fn sample_layouts_on_design_meshes_meet_the_default_coverage() {
 
 /// A panel larger than the sheet is an outcome, not bad input: exit 1, every output written
 /// (the oversize parts each alone on a sheet of their own size), and a `MISSED` line naming
-/// the largest part with its size (checked against the cut outlines in `panels.dxf`) and the
+/// the largest part with its size (checked against the cut outlines of the sheet files) and the
 /// keys with a sheet size that holds every part; run again with that size, nothing is too
 /// large.
 #[test]
@@ -220,7 +226,7 @@ fn part_too_large_for_the_sheet_is_exit_1_naming_the_largest_and_the_keys() {
             "model.obj",
             "report.json",
             "report.html",
-            "panels.dxf",
+            "sheets/sheet-1.dxf",
             "panels.csv",
             "installation.dxf",
             "previews/sheet-1.png",
@@ -248,10 +254,7 @@ fn part_too_large_for_the_sheet_is_exit_1_naming_the_largest_and_the_keys() {
 
     // From the cut outlines: the largest part's rectangle is the one named, and the sheet
     // asked for holds every part with the margin.
-    let rects: Vec<(Real, Real)> = cut_outlines(&out.join("panels.dxf"))
-        .iter()
-        .map(|p| min_rect(p))
-        .collect();
+    let rects: Vec<(Real, Real)> = cut_outlines(&out, "").iter().map(|p| min_rect(p)).collect();
     assert_eq!(rects.len(), report["faces"].as_u64().unwrap() as usize);
     let largest = rects.iter().map(|r| r.0 * r.1).fold(0.0, Real::max);
     assert!(
@@ -339,7 +342,11 @@ fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
         let out = dir.path().join(format!("out-{name}"));
         let o = run_loud(dir.path(), &job, &out);
         assert_eq!(code(&o), 1, "{name}: {}", text(&o));
-        assert_written_not_for_fabrication(&out, &["model.obj", "report.json", "panels.dxf"], name);
+        assert_written_not_for_fabrication(
+            &out,
+            &["model.obj", "report.json", "sheets/sheet-1.dxf"],
+            name,
+        );
         let report = read_report(&out);
         let m = miss(&report, "panels_too_small_for_joint").expect("panels_too_small_for_joint");
         assert_eq!(
@@ -357,7 +364,7 @@ fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
         );
         // Drawn without the inset: one cut outline per panel.
         assert_eq!(
-            cut_outlines(&out.join("panels.dxf")).len() as u64,
+            cut_outlines(&out, "").len() as u64,
             report["faces"].as_u64().unwrap(),
             "{name}"
         );
@@ -365,8 +372,8 @@ fn part_too_small_for_the_joint_is_exit_1_for_every_kind() {
 }
 
 /// A strip sheet too small is the stock's doing, not the optimisation's, and ends like a
-/// panel too large for the sheet: exit 1, everything written (no strip left out of
-/// `strips.dxf` or `strips.csv`), each piece that fits no sheet drawn alone on a sheet of its
+/// panel too large for the sheet: exit 1, everything written (no strip left out of the
+/// strip cut files or `strips.csv`), each piece that fits no sheet drawn alone on a sheet of its
 /// own size, and a `MISSED` line naming the largest piece, its size and the keys with a sheet
 /// that holds it; with that sheet every piece is nested on stock, exit 0.
 #[test]
@@ -383,7 +390,12 @@ fn strip_sheet_too_small_draws_each_oversize_piece_alone_and_names_the_sheet() {
     assert_eq!(code(&o), 1, "{}", text(&o));
     assert_written_not_for_fabrication(
         &out,
-        &["model.obj", "report.json", "strips.dxf", "strips.csv"],
+        &[
+            "model.obj",
+            "report.json",
+            "sheets/strip-sheet-1.dxf",
+            "strips.csv",
+        ],
         "strips",
     );
     let all = text(&o);
@@ -410,7 +422,7 @@ fn strip_sheet_too_small_draws_each_oversize_piece_alone_and_names_the_sheet() {
     let need_h = number_after(detail, "fabrication.sheet_height ≥");
     assert!(need_w > stock_w || need_h > stock_h, "{detail}");
 
-    // Every strip is in strips.csv, and every piece in strips.dxf.
+    // Every strip is in strips.csv, and every piece in the strip sheet files.
     let strips = report["levels"].as_array().unwrap().last().unwrap()["faces"]
         .as_u64()
         .unwrap() as usize;
@@ -420,7 +432,31 @@ fn strip_sheet_too_small_draws_each_oversize_piece_alone_and_names_the_sheet() {
         .iter()
         .map(|r| r["pieces"].parse::<usize>().unwrap())
         .sum();
-    let cuts = cut_outlines(&out.join("strips.dxf"));
+    // One sheet per file, at the origin: each file's cut outlines and its sheet rectangle.
+    let bounds = |pts: &[Vec2]| {
+        let lo = pts
+            .iter()
+            .fold(Vec2::repeat(Real::INFINITY), |a, q| a.inf(q));
+        let hi = pts
+            .iter()
+            .fold(Vec2::repeat(Real::NEG_INFINITY), |a, q| a.sup(q));
+        (lo, hi)
+    };
+    let mut cuts: Vec<Vec<Vec2>> = Vec::new();
+    let mut file_of: Vec<usize> = Vec::new();
+    let mut sheets: Vec<(Vec2, Vec2)> = Vec::new();
+    for (k, f) in sheet_files(&out, "strip-").iter().enumerate() {
+        let polys = read_dxf_polylines(f);
+        let sheet = polys
+            .iter()
+            .find(|p| p.layer == "SHEET" && p.closed)
+            .unwrap_or_else(|| panic!("{} has no sheet outline", f.display()));
+        sheets.push(bounds(&sheet.points));
+        for p in polys.into_iter().filter(|p| p.layer == "CUT" && p.closed) {
+            cuts.push(p.points);
+            file_of.push(k);
+        }
+    }
     assert_eq!(cuts.len(), pieces, "a cut outline per piece");
     // The oversize pieces: named and counted as the DXF shows them, the largest the one named,
     // each alone on its sheet, and the sheet asked for holds every piece.
@@ -448,35 +484,20 @@ fn strip_sheet_too_small_draws_each_oversize_piece_alone_and_names_the_sheet() {
             "{a} × {b} vs {need_w} × {need_h}"
         );
     }
-    let sheets: Vec<(Vec2, Vec2)> = read_dxf_polylines(&out.join("strips.dxf"))
-        .into_iter()
-        .filter(|p| p.layer == "SHEET" && p.closed)
-        .map(|p| {
-            let lo = p
-                .points
-                .iter()
-                .fold(Vec2::repeat(Real::INFINITY), |a, q| a.inf(q));
-            let hi = p
-                .points
-                .iter()
-                .fold(Vec2::repeat(Real::NEG_INFINITY), |a, q| a.sup(q));
-            (lo, hi)
-        })
-        .collect();
-    let inside = |cut: &[Vec2], (lo, hi): &(Vec2, Vec2)| {
-        cut.iter().all(|q| {
-            q.x >= lo.x - 1e-6 && q.x <= hi.x + 1e-6 && q.y >= lo.y - 1e-6 && q.y <= hi.y + 1e-6
-        })
-    };
     for &k in &over {
-        let sheet = sheets
-            .iter()
-            .find(|s| inside(&cuts[k], s))
-            .unwrap_or_else(|| panic!("piece {k} on no sheet"));
-        let on_it = cuts.iter().filter(|c| inside(c, sheet)).count();
+        let on_it = file_of.iter().filter(|&&f| f == file_of[k]).count();
         assert_eq!(on_it, 1, "an oversize piece is alone on its sheet");
+        let sheet = sheets[file_of[k]];
         let (sw, sh) = (sheet.1.x - sheet.0.x, sheet.1.y - sheet.0.y);
         assert!(sw.max(sh) > stock_w.max(stock_h) || sw.min(sh) > stock_w.min(stock_h));
+        let (lo, hi) = bounds(&cuts[k]);
+        assert!(
+            lo.x >= sheet.0.x - 1e-6
+                && lo.y >= sheet.0.y - 1e-6
+                && hi.x <= sheet.1.x + 1e-6
+                && hi.y <= sheet.1.y + 1e-6,
+            "piece {k} inside its sheet"
+        );
     }
 
     let job = sample_job(
@@ -491,4 +512,8 @@ fn strip_sheet_too_small_draws_each_oversize_piece_alone_and_names_the_sheet() {
     assert!(miss(&report, "strips_too_large_for_sheet").is_none());
     let rows = read_csv(&out2.join("strips.csv"));
     assert_eq!(rows.len(), strips, "a row per strip");
+    assert!(
+        !cut_outlines(&out2, "strip-").is_empty(),
+        "the strip sheets hold the strips"
+    );
 }

@@ -2,7 +2,7 @@
 //! curves, not meshes, so they have their own stages after the design surface: initial
 //! curves, design by subdivision, unrolling with a certificate (`fabricate::unroll`), figures,
 //! tolerances and the strip outputs (`model.obj` with one group `S-<k>` per strip,
-//! `strips.dxf`, `strips.csv`, previews, the report).
+//! the strip cut files (`sheets/strip-sheet-<n>.dxf`), `strips.csv`, previews, the report).
 
 use super::Progress;
 use super::{
@@ -222,7 +222,7 @@ fn fabricate_strips(
         .collect();
     for e in &collapsed {
         warnings.push(format!(
-            "{e}; it is left out of strips.dxf and strips.csv: the strip collapsed in the \
+            "{e}; it is left out of the strip cut files and strips.csv: the strip collapsed in the \
              optimisation while being made developable: lay the curves another way (another \
              `model.dstrip.spacing`, `heights` or `direction`) or give fewer \
              `model.dstrip.control_points`"
@@ -279,7 +279,7 @@ fn fabricate_strips(
             largest.height,
         );
         warnings.push(format!(
-            "{detail}; each is drawn alone in strips.dxf on a sheet of its own size, which is \
+            "{detail}; each is drawn alone in the strip cut files on a sheet of its own size, which is \
              not the stock"
         ));
         misses.push(Miss {
@@ -298,7 +298,7 @@ fn fabricate_strips(
         .collect();
     for e in &unplaced {
         warnings.push(format!(
-            "{e}; it is left out of strips.dxf and strips.csv: give a larger \
+            "{e}; it is left out of the strip cut files and strips.csv: give a larger \
              fabrication.sheet_width and sheet_height"
         ));
     }
@@ -470,7 +470,7 @@ pub(super) fn run_strips(
         report.warnings.push(unengraved_warning(
             &ids,
             &fabricated.layout.settings,
-            "no ENGRAVE or LABEL in strips.dxf",
+            "no ENGRAVE or LABEL in the strip cut files",
         ));
     }
 
@@ -525,9 +525,19 @@ pub(super) fn run_strips(
         for_fabrication: report.for_fabrication,
         ..Default::default()
     };
-    let dxf = export::strips::strips_dxf_string(&fabricated, &dxf_options)
-        .map_err(|e| output_error("strips.dxf", e))?;
-    files.push(("strips.dxf".into(), dxf.into_bytes()));
+    let title = export::dxf::SheetTitle::of(
+        &report.job,
+        "STRIPS",
+        &fabricated.layout.settings,
+        &job.output.revision,
+    );
+    for (name, sheet) in
+        super::cut_file_names(job, "strip-", "strips.dxf", &fabricated.layout.sheets)
+    {
+        let dxf = export::strips::strips_dxf_sheet(&fabricated, &dxf_options, &title, sheet)
+            .map_err(|e| output_error(&name, e))?;
+        files.push((name, dxf.into_bytes()));
+    }
     files.push((
         "strips.csv".into(),
         export::strips::strips_csv(&fabricated, report.for_fabrication),
