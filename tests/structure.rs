@@ -337,8 +337,8 @@ fn an_offset_that_folds_panels_is_exit_1_naming_the_panels_and_an_offset_that_wo
     for f in [
         "model.obj",
         "offset.obj",
-        "beam-webs.dxf",
-        "panels.dxf",
+        "sheets/web-sheet-1.dxf",
+        "sheets/sheet-1.dxf",
         "report.json",
     ] {
         assert!(out.join(f).is_file(), "{f} not written");
