@@ -344,8 +344,13 @@ pub fn part_block_names<'i>(
 }
 
 /// Text as DXF TEXT holds it: ASCII as is, any other character as `\U+XXXX`, which AutoCAD,
-/// ezdxf and LibreCAD decode.
+/// ezdxf and LibreCAD decode. Where the text holds `%%`, the start of a control code (`%%c`
+/// draws ⌀), every `%` is written `%%%`, the code for a plain percent sign, so a job named
+/// `roof %%c` reads as typed.
 fn dxf_text(text: &str) -> Cow<'_, str> {
+    if text.contains("%%") {
+        return Cow::Owned(dxf_text(&text.replace('%', "\u{1}")).replace('\u{1}', "%%%"));
+    }
     if text.is_ascii() {
         return Cow::Borrowed(text);
     }
@@ -2446,6 +2451,13 @@ impl DxfWriter {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn percent_codes_in_text_are_written_as_plain_percent_signs() {
+        assert_eq!(super::dxf_text("roof 50%"), "roof 50%");
+        assert_eq!(super::dxf_text("a %%c b"), "a %%%%%%c b");
+        assert_eq!(super::dxf_text("%%ü"), "%%%%%%\\U+00FC");
+    }
+
     use super::*;
     use crate::fabricate::{FabricationSettings, layout_panels};
     use crate::math::Vec3;
