@@ -10,6 +10,10 @@ use crate::math::{Real, Vec3};
 use crate::mesh::{PolyMesh, vector_area};
 use std::collections::{BTreeSet, HashMap, HashSet};
 
+/// Least area of a face, in panel areas: a smaller loop is two lattice points met in one
+/// place, not a panel.
+const MIN_AREA: Real = 1e-3;
+
 /// Longest face loop kept as one face: irregular faces beside singularities have up to six
 /// sides.
 const MAX_SIDES: usize = 6;
@@ -151,7 +155,8 @@ pub fn extract(mesh: &Prepared, cross: &[Vec3], o: &[Vec3], h: Real) -> PolyMesh
             }
             let pts: Vec<Vec3> = face.iter().map(|&v| points[v]).collect();
             let up: Vec3 = face.iter().map(|&v| normals[v]).sum();
-            if vector_area(&pts).dot(&up) <= 0.0 {
+            // Turned against the surface, or of no area (two lattice points met in one place).
+            if vector_area(&pts).dot(&up.normalize()) <= MIN_AREA * h * h {
                 continue;
             }
             if face.len() <= MAX_SIDES {

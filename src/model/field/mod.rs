@@ -1,7 +1,7 @@
 //! Layouts computed on the design mesh itself, for any mesh a building has (discs, several
 //! boundary loops, tubes, steep and overhanging parts): no chart of the surface is needed.
 //!
-//! The mesh is refined until its edges are a quarter of the panel size and grown past its
+//! The mesh is refined until its edges are a third of the panel size and grown past its
 //! boundary by [`trim::GROWTH`] panels; on it a cross field follows the principal curvature
 //! directions (`cross`, from the fitted second fundamental forms of `curvature`), a position
 //! field lays a lattice of the panel size along the cross field (`position`), and the net is
@@ -21,9 +21,12 @@ use crate::surfaces::Surface;
 use crate::surfaces::mesh_surface::MeshSurface;
 use std::collections::HashMap;
 
-/// Mesh edges per panel edge the fields are computed at: fine enough that every lattice cell
-/// holds several vertices, so neighbouring lattice points are told apart.
-const EDGES_PER_PANEL: Real = 4.0;
+/// Mesh edges per panel edge the fields are computed at: enough that every lattice cell
+/// holds several vertices, so neighbouring lattice points are told apart, and no more, since
+/// the position field's sweeps spread the lattice one vertex at a time (at 3 the lilium shell
+/// is covered 99.3 % with 91 triangles among 933 faces; at 4, 97.0 % with 144 of 876; at 8
+/// the sweeps no longer settle, 72 %).
+const EDGES_PER_PANEL: Real = 3.0;
 /// Most triangles the refined mesh may have: refinement stops before it.
 const MAX_TRIANGLES: usize = 1_500_000;
 /// Gauss-Seidel sweeps of the position field.
@@ -301,7 +304,9 @@ mod tests {
     fn trimmed(mesh: &PolyMesh, h: Real) -> PolyMesh {
         let surface = MeshSurface::new(mesh).unwrap();
         let layout = field_layout(mesh, h).unwrap();
-        trim::trim(&layout.net, &boundary_curtain(&surface), 0.0).mesh
+        // Pieces below a thousandth of a panel are slivers, as the pipeline's trim leaves
+        // them to `model::slivers`.
+        trim::trim(&layout.net, &boundary_curtain(&surface), 1e-3 * h * h).mesh
     }
 
     /// A plane of 10 × 8 m: the net is the square grid of the panel size over it, every panel
@@ -332,7 +337,7 @@ mod tests {
     /// A plane with an opening (two boundary loops) is covered up to both loops, and not over
     /// the opening. The bands grown into an opening of 3 × 2 m from its four sides meet a
     /// metre in, where their lattices disagree, so the panels along the opening are not all
-    /// whole yet: 97.0 % measured.
+    /// whole yet: 98.3 % measured.
     #[test]
     fn a_plane_with_an_opening_is_covered_to_both_boundaries() {
         let mesh = plane(40, 32, |i, j| {
@@ -346,7 +351,7 @@ mod tests {
         let net = trimmed(&mesh, 1000.0);
         net.validate().unwrap();
         let covered = net.area() / mesh.area();
-        assert!(covered > 0.965 && covered < 1.0 + 1e-6, "{covered}");
+        assert!(covered > 0.975 && covered < 1.0 + 1e-6, "{covered}");
         // Nothing over the opening (3 × 2 m at x 3.5…6.5, y 3…5 m).
         for f in 0..net.faces.len() {
             let pts = net.face_points(f);
