@@ -8,23 +8,6 @@
 
 mod common;
 use common::*;
-use std::path::Path;
-
-/// The mesh at `src` written as OBJ to `dst`, its coordinates scaled by `scale`.
-fn write_scaled(src: &Path, dst: &Path, scale: f64) -> panelize::mesh::PolyMesh {
-    let (mut mesh, _) = panelize::input::read_mesh_with(src, 1.0, false, |_| ()).unwrap();
-    mesh.vertices.iter_mut().for_each(|v| *v *= scale);
-    let mut s = String::new();
-    for v in &mesh.vertices {
-        s += &format!("v {:.6} {:.6} {:.6}\n", v.x, v.y, v.z);
-    }
-    for f in &mesh.faces {
-        let idx: Vec<String> = f.iter().map(|i| (i + 1).to_string()).collect();
-        s += &format!("f {}\n", idx.join(" "));
-    }
-    std::fs::write(dst, s).unwrap();
-    mesh
-}
 
 /// Runs a field layout on `mesh` (metres) and returns the design mesh, the written net and
 /// the report.

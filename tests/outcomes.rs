@@ -110,18 +110,7 @@ fn cut_outlines(out: &Path, prefix: &str) -> Vec<Vec<Vec2>> {
 /// `tests/fixtures/lilium.obj` (a real freeform shell, triangle mesh, about 2 × 2 × 0.55 units)
 /// scaled by 20 to a 40 m roof in metres, written to `path`.
 fn write_lilium(path: &Path) -> PolyMesh {
-    let mut mesh = read_obj(&root().join("tests/fixtures/lilium.obj"));
-    mesh.vertices.iter_mut().for_each(|v| *v *= 20.0);
-    let mut s = String::new();
-    for v in &mesh.vertices {
-        s += &format!("v {:.6} {:.6} {:.6}\n", v.x, v.y, v.z);
-    }
-    for f in &mesh.faces {
-        let idx: Vec<String> = f.iter().map(|i| (i + 1).to_string()).collect();
-        s += &format!("f {}\n", idx.join(" "));
-    }
-    std::fs::write(path, s).unwrap();
-    mesh
+    write_scaled(&root().join("tests/fixtures/lilium.obj"), path, 20.0)
 }
 
 /// The bar: a generated layout that covers less than 99.5 % of a real design mesh never exits

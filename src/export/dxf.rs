@@ -343,6 +343,21 @@ pub fn part_block_names<'i>(
         .collect()
 }
 
+/// The sheets a drawing holds (every sheet side by side, or the one numbered `only`), the
+/// shift that puts that one sheet at the origin, and the parts on them in sheet order.
+pub fn sheets_drawn(sheets: &[Sheet], only: Option<usize>) -> (Vec<&Sheet>, Vec2, Vec<usize>) {
+    let drawn: Vec<&Sheet> = sheets
+        .iter()
+        .filter(|s| only.is_none_or(|n| s.number == n))
+        .collect();
+    let shift = match (only, drawn.first()) {
+        (Some(_), Some(s)) => -s.origin,
+        _ => Vec2::zeros(),
+    };
+    let parts = drawn.iter().flat_map(|s| s.parts.iter().copied()).collect();
+    (drawn, shift, parts)
+}
+
 /// Text as DXF TEXT holds it: ASCII as is, any other character as `\U+XXXX`, which AutoCAD,
 /// ezdxf and LibreCAD decode. Where the text holds `%%`, the start of a control code (`%%c`
 /// draws ⌀), every `%` is written `%%%`, the code for a plain percent sign, so a job named
@@ -898,20 +913,7 @@ impl<'a> CutSheets<'a> {
         title: &SheetTitle,
         w: &mut dyn Write,
     ) -> Result<(), DxfError> {
-        let sheets: Vec<&Sheet> = self
-            .layout
-            .sheets
-            .iter()
-            .filter(|s| sheet.is_none_or(|n| s.number == n))
-            .collect();
-        let shift = match (sheet, sheets.first()) {
-            (Some(_), Some(s)) => -s.origin,
-            _ => Vec2::zeros(),
-        };
-        let parts: Vec<usize> = sheets
-            .iter()
-            .flat_map(|s| s.parts.iter().copied())
-            .collect();
+        let (sheets, shift, parts) = sheets_drawn(&self.layout.sheets, sheet);
         // A dry run counts the handles ($HANDSEED comes first), finds the extents and the
         // blocks: the engraved pieces of ID on these sheets, sorted, each defined once, and
         // one block per part. Sheet by sheet, so that a sheet's parts are read while they are

@@ -20,7 +20,7 @@
 
 use crate::export::dxf::{
     DxfError, DxfOptions, KERF_LAYER, LAYERS, LEAD_LAYER, Linetype, MIN_ID_HEIGHT, Shape,
-    SheetTitle, kerf_path, part_block_names, sheet_frame, write_drawing_blocks,
+    SheetTitle, kerf_path, part_block_names, sheet_frame, sheets_drawn, write_drawing_blocks,
 };
 use crate::export::marking::Marking;
 use crate::export::png::{PngError, StripPreviewPart, strip_sheet_preview};
@@ -272,19 +272,7 @@ fn build_drawing(
     let st = &layout.settings;
     let mut items = Vec::new();
     let n_sheets = layout.sheets.len();
-    let sheets: Vec<_> = layout
-        .sheets
-        .iter()
-        .filter(|s| only.is_none_or(|n| s.number == n))
-        .collect();
-    let shift = match (only, sheets.first()) {
-        (Some(_), Some(s)) => -s.origin,
-        _ => Vec2::zeros(),
-    };
-    let parts: Vec<usize> = sheets
-        .iter()
-        .flat_map(|s| s.parts.iter().copied())
-        .collect();
+    let (sheets, shift, parts) = sheets_drawn(&layout.sheets, only);
     let names = part_block_names(
         parts
             .iter()

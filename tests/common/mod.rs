@@ -53,6 +53,23 @@ pub fn read_obj(path: &Path) -> PolyMesh {
     panelize::input::parse_obj(&text, path).unwrap().mesh
 }
 
+/// The mesh of `src` (OBJ or OFF) written as OBJ to `dst` with its coordinates scaled by
+/// `scale` (a real mesh given in other units, or at building size); returns the scaled mesh.
+pub fn write_scaled(src: &Path, dst: &Path, scale: f64) -> PolyMesh {
+    let (mut mesh, _) = panelize::input::read_mesh_with(src, 1.0, false, |_| ()).unwrap();
+    mesh.vertices.iter_mut().for_each(|v| *v *= scale);
+    let mut s = String::new();
+    for v in &mesh.vertices {
+        s += &format!("v {:.6} {:.6} {:.6}\n", v.x, v.y, v.z);
+    }
+    for f in &mesh.faces {
+        let idx: Vec<String> = f.iter().map(|i| (i + 1).to_string()).collect();
+        s += &format!("f {}\n", idx.join(" "));
+    }
+    std::fs::write(dst, s).unwrap();
+    mesh
+}
+
 /// The report as JSON.
 pub fn read_report(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("report.json")).unwrap();
