@@ -307,12 +307,19 @@ enum Closeness {
     /// [`ANCHORED_CLOSENESS_FLOOR`] that keeps it near its design, and convexity rows keep
     /// every corner from straightening.
     Anchored,
+    /// A field layout: a quad-dominant net with irregular vertices and faces, laid on the
+    /// surface. The pull decays as for generated layouts, and convexity rows keep every corner
+    /// from straightening: without them the panels beside irregular vertices flatten by
+    /// folding or stall (lilium ×20: planarity stalled at 1.9e-2; with the rows 1e-7).
+    Field,
 }
 
 /// Closeness weight floor for a designer's net that is no rectangular grid.
 const ANCHORED_CLOSENESS_FLOOR: Real = 1e-3;
 /// Convexity weight for a designer's net that is no rectangular grid.
 const ANCHORED_CONVEXITY_WEIGHT: Real = 1.0;
+/// Convexity weight for a field layout.
+const FIELD_CONVEXITY_WEIGHT: Real = 1.0;
 
 impl Closeness {
     /// A designer's layout (`model.init`, or a quad design mesh that is its own layout): chosen
@@ -339,6 +346,9 @@ impl Closeness {
                 s.convexity_weight = ANCHORED_CONVEXITY_WEIGHT;
             }
         }
+        if self == Closeness::Field && unset("convexity_weight") {
+            s.convexity_weight = FIELD_CONVEXITY_WEIGHT;
+        }
         s
     }
 
@@ -352,6 +362,7 @@ impl Closeness {
             Closeness::Anchored => {
                 "no rectangular grid: closeness pull decaying to a floor, corners kept convex"
             }
+            Closeness::Field => "closeness pull decaying as panels flatten, corners kept convex",
         }
     }
 }
@@ -405,7 +416,8 @@ fn layout_description(job: &Job, design: &Design, closeness: Closeness) -> Strin
             None => "the built-in surface's tessellation",
         };
         return format!(
-            "a generated layout along {layout} on {on}, trimmed to every boundary loop (model.layout given)"
+            "a generated layout along {layout} on {on}, trimmed to every boundary loop (model.layout given); {}",
+            closeness.describe()
         );
     }
     if let Some(init) = &job.model.init {
@@ -718,7 +730,7 @@ fn run_mesh(
     };
     let (mesh, levels, refine, closeness) = match &field {
         // Laid at the finest panel size on the mesh itself: one level.
-        Some(f) => (f.net.clone(), 1, Refine::Subdivide, Closeness::Decayed),
+        Some(f) => (f.net.clone(), 1, Refine::Subdivide, Closeness::Field),
         None => initial_mesh(
             job,
             design,
