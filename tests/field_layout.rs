@@ -45,8 +45,8 @@ fn run_field(
 /// Three boundary loops, steep and overhanging: refused by the fitted layouts (no height
 /// field, no disc with four corners); with `layout = "field"` its quads are not taken as the
 /// layout, a layout is generated on it and covers it up to all three loops with planar
-/// panels. Measured: 92 % covered (a miss of the default coverage, so exit 1), max planarity
-/// below 1e-6.
+/// panels, none folded. Measured: 92 % covered (a miss of the default coverage, so exit 1),
+/// max planarity 4.6e-7.
 #[test]
 fn a_mesh_with_three_boundary_loops_gets_a_planar_layout() {
     let (design, net, report, o) =
@@ -57,6 +57,12 @@ fn a_mesh_with_three_boundary_loops_gets_a_planar_layout() {
     assert!((reported - covered).abs() < 0.02, "{reported} vs {covered}");
     let planarity = report["figures"]["planarity"]["max"].as_f64().unwrap();
     assert!(planarity <= 1e-4, "max planarity {planarity}");
+    let (written, folded) = worst_panels(&net);
+    assert!(
+        written <= 1e-4,
+        "max planarity {written} of the written net"
+    );
+    assert_eq!(folded, 0, "folded panels: {}", text(&o));
     // Below the default coverage of a generated layout: a miss, named, exit 1.
     if covered < 0.995 {
         assert_eq!(code(&o), 1, "{}", text(&o));
@@ -67,6 +73,45 @@ fn a_mesh_with_three_boundary_loops_gets_a_planar_layout() {
             text(&o)
         );
     }
+}
+
+/// The panels of a written net: each face's planarity (DESIGN.md's definition) and whether
+/// it is convex (angle-sum defect within the default tolerance), so it cuts as designed.
+fn worst_panels(net: &panelize::mesh::PolyMesh) -> (f64, usize) {
+    let planarity = panelize::quality::planarity(net)
+        .into_iter()
+        .fold(0.0, f64::max);
+    let folded = panelize::quality::angle_defects(net)
+        .iter()
+        .filter(|&&d| d > 1e-2)
+        .count();
+    (planarity, folded)
+}
+
+/// The shell's panels beside the field's irregular vertices become planar without folding:
+/// a face of the lattice with a corner turned inward is cut into triangles, and convexity
+/// rows keep every corner from straightening while the net flattens (before, the
+/// optimisation stalled at max planarity 1e-2 with four folded pentagons). Measured: max
+/// planarity 3.3e-7, every panel convex.
+#[test]
+fn a_real_shell_gets_planar_convex_panels() {
+    let (_, net, report, o) = run_field("lilium.obj", 20.0, "[tolerances]\nplanarity = 1e-4\n");
+    let (planarity, folded) = worst_panels(&net);
+    assert!(
+        planarity <= 1e-4,
+        "max planarity {planarity} of the written net"
+    );
+    assert_eq!(folded, 0, "folded panels: {}", text(&o));
+    let missed = report["misses"].as_array().unwrap();
+    for figure in ["planarity", "panels_folded", "angle_sum_defect"] {
+        assert!(
+            !missed.iter().any(|m| m["figure"] == figure),
+            "{figure}: {}",
+            text(&o)
+        );
+    }
+    // Whatever is still missed is named.
+    assert_eq!(code(&o) == 1, !missed.is_empty(), "{report}");
 }
 
 /// A 40 m freeform shell: the parameter-line layout over its fit covers about 72 % of it (see

@@ -160,7 +160,17 @@ pub fn extract(mesh: &Prepared, cross: &[Vec3], o: &[Vec3], h: Real) -> PolyMesh
                 continue;
             }
             if face.len() <= MAX_SIDES {
-                faces.push(face);
+                if convex(&pts, &up) {
+                    faces.push(face);
+                } else {
+                    // A corner turned inward (a lattice point pulled across its neighbours'
+                    // edge): such a panel folds when it is made planar, its triangles do not.
+                    faces.extend(
+                        ears(&pts, &up)
+                            .into_iter()
+                            .map(|t| t.map(|k| face[k]).to_vec()),
+                    );
+                }
             } else {
                 // A fan of triangles about the hole's centre: planar whatever the hole's shape.
                 let centre = pts.iter().sum::<Vec3>() / pts.len() as Real;
@@ -174,6 +184,46 @@ pub fn extract(mesh: &Prepared, cross: &[Vec3], o: &[Vec3], h: Real) -> PolyMesh
         }
     }
     compact(points, manifold(faces))
+}
+
+/// Whether the polygon `pts` turns left at every corner about `up`.
+fn convex(pts: &[Vec3], up: &Vec3) -> bool {
+    let n = pts.len();
+    (0..n).all(|k| turn(&pts[(k + n - 1) % n], &pts[k], &pts[(k + 1) % n], up) > 0.0)
+}
+
+/// How far the path `a → b → c` turns left about `up` (twice the signed triangle area).
+fn turn(a: &Vec3, b: &Vec3, c: &Vec3, up: &Vec3) -> Real {
+    (b - a).cross(&(c - b)).dot(up)
+}
+
+/// The polygon `pts` (turning left about `up` as a whole) cut into triangles by ear clipping,
+/// as corner indices; none where no ear is left (a polygon that crosses itself).
+fn ears(pts: &[Vec3], up: &Vec3) -> Vec<[usize; 3]> {
+    let mut left: Vec<usize> = (0..pts.len()).collect();
+    let mut out = Vec::new();
+    while left.len() > 3 {
+        let m = left.len();
+        let ear = (0..m).find(|&k| {
+            let (a, b, c) = (left[(k + m - 1) % m], left[k], left[(k + 1) % m]);
+            turn(&pts[a], &pts[b], &pts[c], up) > 0.0
+                && left.iter().all(|&v| {
+                    v == a
+                        || v == b
+                        || v == c
+                        || turn(&pts[a], &pts[b], &pts[v], up) < 0.0
+                        || turn(&pts[b], &pts[c], &pts[v], up) < 0.0
+                        || turn(&pts[c], &pts[a], &pts[v], up) < 0.0
+                })
+        });
+        let Some(k) = ear else {
+            return Vec::new();
+        };
+        out.push([left[(k + m - 1) % m], left[k], left[(k + 1) % m]]);
+        left.remove(k);
+    }
+    out.push([left[0], left[1], left[2]]);
+    out
 }
 
 /// `faces` without any face that would make an edge border a third face or a second face in
