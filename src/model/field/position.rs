@@ -6,6 +6,9 @@
 use super::Prepared;
 use crate::math::{Real, Vec3};
 
+/// Largest move of a sweep, in panel sizes, below which the position field has settled.
+const SETTLED: Real = 1e-9;
+
 /// The direction among `q`'s four turns about `n` nearest to `reference`.
 pub fn turned_towards(q: &Vec3, n: &Vec3, reference: &Vec3) -> Vec3 {
     let t = n.cross(q);
@@ -19,11 +22,22 @@ pub fn turned_towards(q: &Vec3, n: &Vec3, reference: &Vec3) -> Vec3 {
     }
 }
 
+/// `x` to the nearest integer (ties to even) by adding and taking away 1.5 · 2⁵²: `round` is a
+/// library call on baseline x86-64 and was a fifth of the position field's time.
+fn round(x: Real) -> Real {
+    const SHIFT: Real = 6_755_399_441_055_744.0;
+    if x.abs() < 1e15 {
+        (x + SHIFT) - SHIFT
+    } else {
+        x.round()
+    }
+}
+
 /// The lattice point `o + h (i q + j t)` nearest `p` (in the tangent plane), and `(i, j)`.
 pub fn nearest_lattice_point(o: &Vec3, q: &Vec3, t: &Vec3, h: Real, p: &Vec3) -> (Vec3, [i64; 2]) {
     let d = p - o;
-    let i = (d.dot(q) / h).round();
-    let j = (d.dot(t) / h).round();
+    let i = round(d.dot(q) / h);
+    let j = round(d.dot(t) / h);
     (o + q * (i * h) + t * (j * h), [i as i64, j as i64])
 }
 
@@ -54,11 +68,56 @@ pub fn agreeing_points(
     let m = middle(pi, ni, pj, nj);
     let ti = ni.cross(qi);
     let tj = nj.cross(qj);
-    let (a, si) = nearest_lattice_point(oi, qi, &ti, h, &m);
+    agreeing_at(&m, [qi, &ti], oi, [qj, &tj], oj, h)
+}
+
+/// [`agreeing_points`] from the edge's middle `m` and both lattices' axes, which do not
+/// change between sweeps.
+fn agreeing_at(
+    m: &Vec3,
+    axes_i: [&Vec3; 2],
+    oi: &Vec3,
+    axes_j: [&Vec3; 2],
+    oj: &Vec3,
+    h: Real,
+) -> (Vec3, Vec3, [i64; 2], [i64; 2]) {
+    let (a, si) = nearest_lattice_point(oi, axes_i[0], axes_i[1], h, m);
     // `j`'s point nearest `i`'s, not nearest the middle: where the middle lies half way
     // between lattice points the two would round apart.
-    let (b, sj) = nearest_lattice_point(oj, qj, &tj, h, &a);
+    let (b, sj) = nearest_lattice_point(oj, axes_j[0], axes_j[1], h, &a);
     (a, b, si, sj)
+}
+
+/// Per vertex, for each neighbour `j`: the edge's middle and `j`'s lattice axes turned to
+/// agree with the vertex's, as the sweeps use them (fixed by the mesh and the cross field).
+struct Edges {
+    start: Vec<usize>,
+    to: Vec<usize>,
+    middle: Vec<Vec3>,
+    axes: Vec<[Vec3; 2]>,
+}
+
+impl Edges {
+    fn new(mesh: &Prepared, cross: &[Vec3]) -> Edges {
+        let mut e = Edges {
+            start: vec![0],
+            to: Vec::new(),
+            middle: Vec::new(),
+            axes: Vec::new(),
+        };
+        for i in 0..mesh.points.len() {
+            let (pi, ni, qi) = (mesh.points[i], mesh.normals[i], cross[i]);
+            for &j in &mesh.neighbours[i] {
+                let (pj, nj) = (mesh.points[j], mesh.normals[j]);
+                let qj = turned_towards(&cross[j], &nj, &qi);
+                e.to.push(j);
+                e.middle.push(middle(&pi, &ni, &pj, &nj));
+                e.axes.push([qj, nj.cross(&qj)]);
+            }
+            e.start.push(e.to.len());
+        }
+        e
+    }
 }
 
 /// The position field at spacing `h`: Gauss-Seidel sweeps in which each vertex takes the
@@ -73,27 +132,23 @@ pub fn position_field(mesh: &Prepared, cross: &[Vec3], h: Real, sweeps: usize) -
     // would never settle into one lattice.
     let order = breadth_first(mesh);
     let mut placed = vec![false; n];
+    let edges = Edges::new(mesh, cross);
+    let tangents: Vec<Vec3> = (0..n).map(|i| mesh.normals[i].cross(&cross[i])).collect();
     for sweep in 0..sweeps.max(1) {
+        let mut moved: Real = 0.0;
         for &i in &order {
             let (pi, ni, qi) = (mesh.points[i], mesh.normals[i], cross[i]);
+            let ti = tangents[i];
             let mut sum = o[i];
             let mut weight = if sweep == 0 { 0.0 } else { 1.0 };
-            for &j in &mesh.neighbours[i] {
+            for k in edges.start[i]..edges.start[i + 1] {
+                let j = edges.to[k];
                 if sweep == 0 && !placed[j] {
                     continue;
                 }
-                let qj = turned_towards(&cross[j], &mesh.normals[j], &qi);
-                let (a, b, _, _) = agreeing_points(
-                    &pi,
-                    &ni,
-                    &qi,
-                    &sum,
-                    &mesh.points[j],
-                    &mesh.normals[j],
-                    &qj,
-                    &o[j],
-                    h,
-                );
+                let [qj, tj] = &edges.axes[k];
+                let (a, b, _, _) =
+                    agreeing_at(&edges.middle[k], [&qi, &ti], &sum, [qj, tj], &o[j], h);
                 sum = if weight == 0.0 {
                     b
                 } else {
@@ -102,9 +157,14 @@ pub fn position_field(mesh: &Prepared, cross: &[Vec3], h: Real, sweeps: usize) -
                 weight += 1.0;
                 sum -= ni * ni.dot(&(sum - pi));
             }
-            let ti = ni.cross(&qi);
-            o[i] = nearest_lattice_point(&sum, &qi, &ti, h, &pi).0;
+            let next = nearest_lattice_point(&sum, &qi, &ti, h, &pi).0;
+            moved = moved.max((next - o[i]).norm());
+            o[i] = next;
             placed[i] = true;
+        }
+        // Settled: a sweep that moves nothing leaves every later sweep the same.
+        if sweep > 0 && moved <= SETTLED * h {
+            break;
         }
     }
     o
