@@ -1626,6 +1626,7 @@ pub const RANGES: &[KeyRange] = &[
     range("fabrication.kerf", 0.01, 20.0, " mm"),
     range("fabrication.lead_in", 0.0, 200.0, " mm"),
     range("fabrication.thickness", 0.1, 1000.0, " mm"),
+    range("fabrication.nesting_seconds", 0.0, 3600.0, " s"),
     // [beams]
     range("beams.h", 1.0, 5000.0, " mm"),
     range("beams.w", 1.0, 5000.0, " mm"),

@@ -978,25 +978,45 @@ fn run_mesh(
 
     progress.stage("making panels and nesting them on sheets");
     let ids = ids.unwrap_or_else(|| fabricate::panel_ids(&mesh));
-    let (layout, unfit) =
-        match fabricate::nesting::layout_panels_with_ids(&mesh, ids.clone(), &job.fabrication) {
-            Ok(layout) => (layout, unfit::Unfit::default()),
-            // The input faces were valid, so a folded panel, one too small for the joint or one
-            // larger than the sheet is an outcome of the design with its fabrication settings,
-            // for every kind: reported like a missed tolerance (`pipeline::unfit`).
-            Err(
-                fabricate::FabricationError::SelfIntersecting { .. }
-                | fabricate::FabricationError::InsetCollapsed { .. }
-                | fabricate::FabricationError::PartTooLarge { .. },
-            ) => unfit::layout_despite(&mesh, ids, &job.fabrication).map_err(Error::Fabrication)?,
-            Err(e) => return Err(Error::Fabrication(e)),
-        };
+    let nesting_start = Instant::now();
+    let mut panel_work = None;
+    let (layout, unfit) = match fabricate::nesting::layout_panels_with_ids_counted(
+        &mesh,
+        ids.clone(),
+        &job.fabrication,
+    ) {
+        Ok((layout, work)) => {
+            panel_work = Some(work);
+            (layout, unfit::Unfit::default())
+        }
+        // The input faces were valid, so a folded panel, one too small for the joint or one
+        // larger than the sheet is an outcome of the design with its fabrication settings,
+        // for every kind: reported like a missed tolerance (`pipeline::unfit`).
+        Err(
+            fabricate::FabricationError::SelfIntersecting { .. }
+            | fabricate::FabricationError::InsetCollapsed { .. }
+            | fabricate::FabricationError::PartTooLarge { .. },
+        ) => unfit::layout_despite(&mesh, ids, &job.fabrication).map_err(Error::Fabrication)?,
+        Err(e) => return Err(Error::Fabrication(e)),
+    };
+    laps.within("nesting_s".into(), nesting_start.elapsed().as_secs_f64());
+    // The web plates take what the panels left of the nesting budget.
+    let web_seconds = (job.fabrication.nesting_seconds
+        - panel_work.map_or(0.0, |w| {
+            w.spent as Real / fabricate::nesting::WORK_PER_SECOND
+        }))
+    .max(0.0);
     let structure = if job.beams.is_some() || kind.always_beams() {
         progress.stage("choosing node axes and laying out beams");
-        Some(build_structure(job, &mesh)?)
+        Some(build_structure(job, &mesh, web_seconds)?)
     } else {
         None
     };
+    if let Some(st) = &structure {
+        if let Some(s) = st.web_nesting_s {
+            laps.within("web_nesting_s".into(), s);
+        }
+    }
     laps.lap("fabrication_s");
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
 
@@ -1011,6 +1031,16 @@ fn run_mesh(
         layout: layout_used,
         ..report_head(job, design)
     };
+    report.nesting = panel_work
+        .map(|w| w.summary("panels", job.fabrication.nesting_seconds))
+        .into_iter()
+        .chain(
+            structure
+                .as_ref()
+                .and_then(|st| st.web_work)
+                .map(|w| w.summary("web plates", web_seconds)),
+        )
+        .collect();
     for (name, stats) in kind.model_figures(&mesh) {
         report.figures.insert(name.into(), stats);
     }
@@ -1239,6 +1269,9 @@ struct Structure {
     /// Mean and Gaussian curvature per face from the offset (1/mm, 1/mm²).
     curvature: Option<Vec<(Real, Real)>>,
     webs: Option<PanelLayout>,
+    /// What the web plates' nesting budget bought, and the seconds it took.
+    web_work: Option<fabricate::nesting::NestingWork>,
+    web_nesting_s: Option<Real>,
     figures: BTreeMap<String, Stats>,
     summary: StructureSummary,
     /// What the structure could not make (web plates larger than their stock), as misses.
@@ -1362,7 +1395,8 @@ fn offset_fold_misses(
 
 /// Chooses node axes (cone axes on conical meshes, optimised ones otherwise), lays out the
 /// beams, and for conical meshes makes the exact offset, its curvature and the web plates.
-fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
+/// The beam layout; the web plates are nested within `web_seconds` of the nesting budget.
+fn build_structure(job: &Job, mesh: &PolyMesh, web_seconds: Real) -> Result<Structure, Error> {
     // Cone axes and the exact offset layer: kinds with an offset (conical).
     let conical = job.kind().has_offset();
     let settings = job.beams.clone().unwrap_or_default();
@@ -1426,6 +1460,7 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
     let clash_tolerance = clash_tolerance.unwrap_or(fabricate::clash::CLASH_TOLERANCE_MM);
     notes.extend(fabricate::clash::clash_note(&beams, clash_tolerance));
     let (mut offset, mut curvature, mut webs) = (None, None, None);
+    let (mut web_nesting_s, mut web_work) = (None, None);
     let (mut misses, mut warnings) = (Vec::new(), Vec::new());
     if conical {
         let d = job.model.offset_mm();
@@ -1464,10 +1499,15 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
         let stock = fabricate::FabricationSettings {
             sheet_width: settings.web_sheet_width,
             sheet_height: settings.web_sheet_height,
+            nesting_seconds: web_seconds,
             ..job.fabrication.clone()
         };
         // A plate larger than its stock is an outcome like a panel larger than the sheet.
-        let (nested, oversize) = fabricate::nesting::nest_panels_oversize(plates, &stock)?;
+        let nest_start = Instant::now();
+        let (nested, oversize, work) =
+            fabricate::nesting::nest_panels_oversize_counted(plates, &stock)?;
+        web_nesting_s = Some(nest_start.elapsed().as_secs_f64());
+        web_work = Some(work);
         fabricate::verify_layout(&nested)?;
         if let Some(largest) = oversize.first() {
             let (w, h) = unfit::sheet_needed(&oversize, &stock);
@@ -1535,6 +1575,8 @@ fn build_structure(job: &Job, mesh: &PolyMesh) -> Result<Structure, Error> {
         offset,
         curvature,
         webs,
+        web_work,
+        web_nesting_s,
         figures,
         summary,
         misses,

@@ -209,11 +209,44 @@ pub struct Report {
     /// What the run could not do, for people (empty for most runs).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// What each nesting's budget (`fabrication.nesting_seconds`) bought: the panels', then
+    /// the web plates' (empty where nothing was nested by the mesh route).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nesting: Vec<NestingSummary>,
     /// Ruled models: the curvature analysis and the strip count.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ruled: Option<RuledSummary>,
     /// Wall-clock seconds per stage; the only non-deterministic part of the outputs.
     pub timings: Timings,
+}
+
+/// One nesting: its budget, the work spent, and the sheets of the shelves alone against
+/// those kept after the passes the budget paid for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct NestingSummary {
+    /// What was nested: `panels` or `web plates`.
+    pub parts: String,
+    /// Seconds of the budget (`fabrication.nesting_seconds`; the web plates take what the
+    /// panels left).
+    pub budget_s: Real,
+    /// The budget as placement work, the count that keeps reruns identical.
+    pub work_budget: u64,
+    /// Placement work spent.
+    pub work_spent: u64,
+    /// Whether the budget ended the passes (a longer one may buy more).
+    pub cut_short: bool,
+    /// Sheets of the shelves alone.
+    pub shelf_sheets: usize,
+    /// Utilisation of the shelves alone.
+    pub shelf_utilisation: Real,
+    /// Utilisation of the emptiest sheet but the last, shelves alone.
+    pub shelf_emptiest: Real,
+    /// Sheets kept.
+    pub sheets: usize,
+    /// Utilisation kept.
+    pub utilisation: Real,
+    /// Utilisation of the emptiest sheet but the last, kept.
+    pub emptiest: Real,
 }
 
 /// What a ruled run found in the curvature of its design surface.

@@ -314,10 +314,15 @@ fn lowest_spot(
         Vec2::new((xmax + EPS).min(limit), ymax + EPS)
     };
     let mut sums = Vec::new();
+    // Vertex sums of the Minkowski sums and edge pairs tested for crossings, for the work
+    // charged.
+    let mut sum_work = 0u64;
+    let mut cross_work = 0u64;
     let nfps: Vec<Nfp> = placed
         .iter()
         .filter(|a| first(&(a.lo - turn.size)) <= limit + PRUNE_SLACK)
         .map(|a| {
+            sum_work += (a.grown.len() * neg.len()) as u64;
             let poly = minkowski(&a.grown, &neg, &mut sums);
             let n = poly.len();
             let spans: Vec<Span> = (0..n)
@@ -343,17 +348,24 @@ fn lowest_spot(
     // The polygon that held the last candidate is tried first: the next one in order is
     // often held by it too.
     let blocker = std::cell::Cell::new(0usize);
+    // Containment tests made, for the work charged.
+    let tests = std::cell::Cell::new(0u64);
     let free = |p: &Vec2| {
         let b = blocker.get();
+        tests.set(tests.get() + 1);
         if b < nfps.len() && !nfps[b].clears(p) {
             return false;
         }
         match nfps.iter().position(|f| !f.clears(p)) {
             Some(k) => {
+                tests.set(tests.get() + k as u64 + 1);
                 blocker.set(k);
                 false
             }
-            None => true,
+            None => {
+                tests.set(tests.get() + nfps.len() as u64);
+                true
+            }
         }
     };
     let mut candidates: Vec<Vec2> = vec![
@@ -393,6 +405,7 @@ fn lowest_spot(
                     continue;
                 }
                 let m = o.poly.len();
+                cross_work += m as u64;
                 for j in 0..m {
                     let s = &o.spans[j];
                     if o.reach[j] && span.near(&s.lo, &s.hi) {
@@ -402,18 +415,36 @@ fn lowest_spot(
             }
         }
     }
+    let generated = candidates.len() as u64;
     candidates.retain(|p| inside(p));
-    charge((nfps.len() as u64 + 1) * (candidates.len() as u64 + 1));
+    let c = candidates.len() as u64;
     if rows {
         candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
     } else {
         candidates.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     }
-    candidates
+    let found = candidates
         .into_iter()
         .find(|p| free(p))
-        .map(|p| Vec2::new(p.x.clamp(0.0, xmax), p.y.clamp(0.0, ymax)))
+        .map(|p| Vec2::new(p.x.clamp(0.0, xmax), p.y.clamp(0.0, ymax)));
+    // What the search did, each step weighted by its measured cost: the sums and hulls of the
+    // no-fit polygons, the edge pairs tested, the candidates made and sorted, the
+    // containment tests.
+    charge(
+        WORK_PER_SEARCH
+            + SUM_WORK * sum_work
+            + cross_work
+            + generated
+            + c * (64 - c.leading_zeros() as u64)
+            + tests.get(),
+    );
+    found
 }
+
+/// Fixed work of one search (the turn's setup), in units of one edge pair tested.
+const WORK_PER_SEARCH: u64 = 64;
+/// Work of one vertex sum of a Minkowski sum (it is sorted and hulled), in the same units.
+const SUM_WORK: u64 = 4;
 
 /// One sheet's usable area (origin at its lower-left corner) and the parts on it.
 #[derive(Clone)]

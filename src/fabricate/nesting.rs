@@ -124,8 +124,17 @@ pub fn layout_panels_with_ids(
     ids: Vec<String>,
     settings: &FabricationSettings,
 ) -> Result<PanelLayout, FabricationError> {
+    Ok(layout_panels_with_ids_counted(mesh, ids, settings)?.0)
+}
+
+/// [`layout_panels_with_ids`] with what the nesting's budget bought.
+pub fn layout_panels_with_ids_counted(
+    mesh: &PolyMesh,
+    ids: Vec<String>,
+    settings: &FabricationSettings,
+) -> Result<(PanelLayout, NestingWork), FabricationError> {
     let panels = super::panels::make_panels_with_ids(mesh, ids, settings)?;
-    nest_panels(panels, settings)
+    nest_panels_counted(panels, settings)
 }
 
 /// A unit of nesting: one part, or two triangles paired along their longest edges into a
@@ -681,10 +690,20 @@ pub fn nest_panels_oversize(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
 ) -> Result<(PanelLayout, Vec<Oversize>), FabricationError> {
+    let (layout, over, _) = nest_panels_oversize_counted(panels, settings)?;
+    Ok((layout, over))
+}
+
+/// [`nest_panels_oversize`] with what the nesting's budget bought.
+pub fn nest_panels_oversize_counted(
+    panels: Vec<Panel>,
+    settings: &FabricationSettings,
+) -> Result<(PanelLayout, Vec<Oversize>, NestingWork), FabricationError> {
     settings.validate()?;
     let over = oversize_parts(&panels, settings);
     if over.is_empty() {
-        return Ok((nest_panels(panels, settings)?, over));
+        let (layout, work) = nest_panels_counted(panels, settings)?;
+        return Ok((layout, over, work));
     }
     let mut too_large = vec![false; panels.len()];
     for o in &over {
@@ -693,9 +712,11 @@ pub fn nest_panels_oversize(
     let fitting: Vec<usize> = (0..panels.len()).filter(|&i| !too_large[i]).collect();
     let mut placements: Vec<Option<Placement>> = vec![None; panels.len()];
     let mut sheets = Vec::new();
+    let mut work = NestingWork::default();
     if !fitting.is_empty() {
         let subset = fitting.iter().map(|&i| panels[i].clone()).collect();
-        let nested = nest_panels(subset, settings)?;
+        let (nested, counted) = nest_panels_counted(subset, settings)?;
+        work = counted;
         for p in nested.placements {
             let panel = fitting[p.panel];
             placements[panel] = Some(Placement { panel, ..p });
@@ -751,7 +772,7 @@ pub fn nest_panels_oversize(
         sheets,
         settings: settings.clone(),
     };
-    Ok((layout, over))
+    Ok((layout, over, work))
 }
 
 /// Nests already flattened panels (see [`layout_panels`]). Deterministic: triangles of
@@ -762,12 +783,76 @@ pub fn nest_panels_oversize(
 /// sheets are numbered fullest first. Up to [`BOTTOM_LEFT_MAX_PARTS`] parts, the last sheets
 /// are then emptied into the room the rows leave ([`empty_last_sheets`]), and the emptiest
 /// sheets but the last raised ([`even_out`]), kept when that gives fewer sheets or a fuller
-/// emptiest sheet but the last ([`rank`]); both within [`NEST_WORK_BUDGET`].
+/// emptiest sheet but the last ([`rank`]); both within the budget of
+/// `settings.nesting_seconds` ([`work_budget`]).
 pub fn nest_panels(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
 ) -> Result<PanelLayout, FabricationError> {
-    nest_within(panels, settings, NEST_WORK_BUDGET)
+    Ok(nest_panels_counted(panels, settings)?.0)
+}
+
+/// [`nest_panels`] with what its budget bought.
+pub fn nest_panels_counted(
+    panels: Vec<Panel>,
+    settings: &FabricationSettings,
+) -> Result<(PanelLayout, NestingWork), FabricationError> {
+    nest_within(panels, settings, work_budget(settings.nesting_seconds))
+}
+
+/// Placement work ([`bottom_left::work_done`]) of one second of nesting: measured on the
+/// samples on a loaded 2-core machine (50 to 95 million units a second over the passes of
+/// the default, conical-roof and gridshell samples and the conical roof's web plates), the
+/// lowest taken so that a budget is rarely overrun. Work, not time, is what the budget
+/// counts, so a rerun gives the same sheets.
+pub const WORK_PER_SECOND: Real = 50e6;
+
+/// The placement work of `seconds` of nesting ([`WORK_PER_SECOND`]).
+pub fn work_budget(seconds: Real) -> u64 {
+    (seconds.max(0.0) * WORK_PER_SECOND).min(u64::MAX as Real) as u64
+}
+
+/// What the passes after the shelves did within their budget: the layout the shelves gave,
+/// the one kept, and the work spent, so a report can say what a longer budget bought.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NestingWork {
+    /// Placement work allowed ([`work_budget`]).
+    pub budget: u64,
+    /// Placement work spent.
+    pub spent: u64,
+    /// Whether the budget ended the passes (a longer one may give a better layout).
+    pub cut_short: bool,
+    /// Sheets of the shelves alone.
+    pub shelf_sheets: usize,
+    /// Utilisation of the shelves alone.
+    pub shelf_utilisation: Real,
+    /// Utilisation of the emptiest sheet but the last, on the shelves alone (1 with one sheet).
+    pub shelf_emptiest: Real,
+    /// Sheets kept.
+    pub sheets: usize,
+    /// Utilisation kept.
+    pub utilisation: Real,
+    /// Utilisation of the emptiest sheet but the last, kept.
+    pub emptiest: Real,
+}
+
+impl NestingWork {
+    /// The report's summary of this nesting of `parts` with a budget of `budget_s` seconds.
+    pub fn summary(&self, parts: &str, budget_s: Real) -> crate::report::NestingSummary {
+        crate::report::NestingSummary {
+            parts: parts.to_string(),
+            budget_s,
+            work_budget: self.budget,
+            work_spent: self.spent,
+            cut_short: self.cut_short,
+            shelf_sheets: self.shelf_sheets,
+            shelf_utilisation: self.shelf_utilisation,
+            shelf_emptiest: self.shelf_emptiest,
+            sheets: self.sheets,
+            utilisation: self.utilisation,
+            emptiest: self.emptiest,
+        }
+    }
 }
 
 /// [`nest_panels`] with the passes after the shelves bounded by `work` units of placement
@@ -776,8 +861,11 @@ fn nest_within(
     panels: Vec<Panel>,
     settings: &FabricationSettings,
     work: u64,
-) -> Result<PanelLayout, FabricationError> {
+) -> Result<(PanelLayout, NestingWork), FabricationError> {
     let mut layout = nest_in_shelves(panels, settings)?;
+    let start = bottom_left::work_done();
+    let shelves = rank(&layout);
+    let shelf_utilisation = layout.utilisation();
     // Only for panels and plates: no-fit polygons of long developed strips cost more than
     // moving them could gain.
     let movable = |layout: &PanelLayout| {
@@ -788,8 +876,9 @@ fn nest_within(
                 .iter()
                 .all(|p| geometry::convex_hull(&p.cut).len() <= MAX_MOVED_HULL)
     };
-    if movable(&layout) {
-        let budget = Budget::from_now(work);
+    let budget = Budget::from_now(work);
+    let passes = movable(&layout);
+    if passes {
         let before = layout.clone();
         if empty_last_sheets(&mut layout, &budget) && verify_layout(&layout).is_err() {
             layout = before;
@@ -802,7 +891,20 @@ fn nest_within(
             layout = even;
         }
     }
-    Ok(layout)
+    let spent = bottom_left::work_done() - start;
+    let kept = rank(&layout);
+    let counted = NestingWork {
+        budget: work,
+        spent,
+        cut_short: passes && budget.spent(),
+        shelf_sheets: shelves.0,
+        shelf_utilisation,
+        shelf_emptiest: -shelves.1,
+        sheets: kept.0,
+        utilisation: layout.utilisation(),
+        emptiest: -kept.1,
+    };
+    Ok((layout, counted))
 }
 
 /// How good a layout is, smaller first: fewer sheets, then a fuller emptiest sheet but the
@@ -815,14 +917,6 @@ fn rank(layout: &PanelLayout) -> (usize, Real) {
         .fold(1.0, Real::min);
     (n, -worst)
 }
-
-/// Placement work ([`bottom_left::work_done`]) the passes after the shelves may spend per
-/// nesting: above the most any sample needs (1.6e9, the conical-roof sample's 618 web
-/// plates), so the samples nest as without a bound, and where parts are many and small (1,496
-/// web plates of a 720-panel conical surface of revolution: 4.5e10 unbounded, 330 s on a
-/// loaded 2-core machine) it cuts the search to seconds. Counted in work, not time, so a
-/// rerun gives the same sheets.
-const NEST_WORK_BUDGET: u64 = 2_500_000_000;
 
 /// The end of a work budget on this thread ([`bottom_left::work_done`]).
 struct Budget {
@@ -1222,7 +1316,7 @@ fn even_out(layout: &mut PanelLayout, budget: &Budget) -> bool {
             for &s in &partners {
                 let mut mine: Vec<usize> = on[w].iter().chain(&on[s]).copied().collect();
                 mine.sort_unstable();
-                if refills >= EVEN_MAX_REFILLS {
+                if refills >= EVEN_MAX_REFILLS || budget.spent() {
                     break;
                 }
                 refills += 2;
@@ -1740,7 +1834,7 @@ mod tests {
 
     /// The budget bounds the passes after the shelves: none at all leaves the shelves' layout,
     /// a small one stops them part way with a valid layout no worse than the shelves', the
-    /// same on every run, and the default lets them finish here.
+    /// same on every run, and the default lets them finish here; what each bought is counted.
     #[test]
     fn work_budget_bounds_the_passes_deterministically() {
         let m = jittered_mesh();
@@ -1750,20 +1844,47 @@ mod tests {
         };
         let panels = make_panels(&m, &s).unwrap();
         let shelves = nest_in_shelves(panels.clone(), &s).unwrap();
-        assert_eq!(nest_within(panels.clone(), &s, 0).unwrap(), shelves);
-        let start = bottom_left::work_done();
-        let full = nest_panels(panels.clone(), &s).unwrap();
-        let spent = bottom_left::work_done() - start;
-        assert!(spent > 0 && spent < NEST_WORK_BUDGET, "{spent}");
-        let part = nest_within(panels.clone(), &s, spent / 10).unwrap();
+        let (none, none_work) = nest_within(panels.clone(), &s, 0).unwrap();
+        assert_eq!(none, shelves);
+        assert!(none_work.cut_short && none_work.spent == 0);
+        assert_eq!(none_work.sheets, shelves.sheets.len());
+        // The default budget ends the evening out here, a step or so past its end.
+        let (_, default) = nest_panels_counted(panels.clone(), &s).unwrap();
+        assert_eq!(default.budget, work_budget(s.nesting_seconds));
+        assert!(default.cut_short, "{default:?}");
+        assert!(
+            default.spent <= default.budget + default.budget / 2,
+            "{default:?}"
+        );
+        // A minute lets every pass finish.
+        let long = FabricationSettings {
+            nesting_seconds: 60.0,
+            ..s.clone()
+        };
+        let (full, counted) = nest_panels_counted(panels.clone(), &long).unwrap();
+        let spent = counted.spent;
+        assert!(spent > 0 && !counted.cut_short, "{counted:?}");
+        assert!(
+            counted.emptiest >= default.emptiest,
+            "{counted:?} {default:?}"
+        );
+        assert_eq!(counted.shelf_sheets, shelves.sheets.len());
+        assert_eq!(counted.sheets, full.sheets.len());
+        assert!((counted.utilisation - full.utilisation()).abs() < 1e-12);
+        assert!((counted.shelf_utilisation - shelves.utilisation()).abs() < 1e-12);
+        let (part, part_work) = nest_within(panels.clone(), &s, spent / 10).unwrap();
         verify_layout(&part).unwrap();
+        assert!(part_work.cut_short, "{part_work:?}");
         assert!(part.sheets.len() <= shelves.sheets.len());
         assert!(full.sheets.len() <= part.sheets.len());
-        assert_eq!(part, nest_within(panels, &s, spent / 10).unwrap());
+        assert_eq!(
+            (part, part_work),
+            nest_within(panels, &s, spent / 10).unwrap()
+        );
         eprintln!(
             "sheets: shelves {}, a tenth of the work {}, all of it {} ({spent} units)",
             shelves.sheets.len(),
-            part.sheets.len(),
+            part_work.sheets,
             full.sheets.len()
         );
     }

@@ -132,7 +132,16 @@ pub struct FabricationSettings {
     pub sheet_gap: Real,
     /// Largest letter height of part IDs (smaller on parts too small for it).
     pub label_height: Real,
+    /// Seconds the nesting passes after the shelves may take, counted as placement work
+    /// ([`super::nesting::work_budget`]) so that a rerun gives the same sheets; the web
+    /// plates take what the panels leave.
+    pub nesting_seconds: Real,
 }
+
+/// Default of `fabrication.nesting_seconds`: enough for the samples' sheet counts (the
+/// gridshell's 27 sheets take the most, about 0.3 s of work), well under what writing
+/// their outputs takes.
+pub const DEFAULT_NESTING_SECONDS: Real = 0.5;
 
 impl Default for FabricationSettings {
     /// A jumbo float-glass sheet (6000 × 3210 mm) with 20 mm between parts and from the edge.
@@ -153,6 +162,7 @@ impl Default for FabricationSettings {
             margin: 20.0,
             sheet_gap: 500.0,
             label_height: 50.0,
+            nesting_seconds: DEFAULT_NESTING_SECONDS,
         }
     }
 }
@@ -194,6 +204,7 @@ impl FabricationSettings {
             ("spacing", self.spacing),
             ("margin", self.margin),
             ("sheet_gap", self.sheet_gap),
+            ("nesting_seconds", self.nesting_seconds),
         ];
         for (key, value) in non_negative {
             if !value.is_finite() || value < 0.0 {
