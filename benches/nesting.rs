@@ -1,0 +1,205 @@
+//! Nesting at scale. Two parts:
+//!
+//! - 40,000 parts (30,000 irregular quads and 10,000 triangles, 250 to 900 mm) nested on
+//!   glass sheets with the default settings: prints the size, sheets, utilisation, the work
+//!   budget and the work spent, the best wall time of a few runs (the machine is shared) and
+//!   the peak memory. The bar: under 3 s.
+//! - A conical job on a surface of revolution with a designer's 30 × 30 grid of meridians and
+//!   parallels as `model.init` (900 panels, beams and web plates), run by the real binary:
+//!   prints faces, sheets, utilisation, what each nesting's budget bought, the nesting and
+//!   output seconds and the whole run's wall time. The bar: under 60 s.
+//!
+//! Run with `cargo bench --bench nesting`.
+
+use panelize::fabricate::FabricationSettings;
+use panelize::fabricate::nesting::{nest_panels_counted, verify_layout};
+use panelize::fabricate::panels::make_panels;
+use panelize::math::{Real, Vec3};
+use panelize::mesh::PolyMesh;
+use panelize::surfaces::{ParametricSurface, Revolution, RevolutionParams};
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+#[path = "common/mod.rs"]
+mod common;
+
+const COLS: usize = 200;
+const ROWS: usize = 200;
+/// Rows of the grid whose quads are split into two triangles each.
+const TRIANGLE_ROWS: usize = 25;
+const RUNS: usize = 3;
+
+/// Deterministic numbers in [0, 1) (a 64-bit LCG).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> Real {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as Real / (1u64 << 53) as Real
+    }
+}
+
+/// A flat grid of irregular quads 600 mm apart, its corners moved up to 150 mm; the first
+/// [`TRIANGLE_ROWS`] rows split into triangles: 40,000 parts.
+fn parts_mesh() -> PolyMesh {
+    let mut rng = Lcg(11);
+    let mut vertices = Vec::with_capacity((COLS + 1) * (ROWS + 1));
+    for j in 0..=ROWS {
+        for i in 0..=COLS {
+            vertices.push(Vec3::new(
+                600.0 * i as Real + (rng.next() - 0.5) * 300.0,
+                600.0 * j as Real + (rng.next() - 0.5) * 300.0,
+                0.0,
+            ));
+        }
+    }
+    let at = |i: usize, j: usize| j * (COLS + 1) + i;
+    let mut faces = Vec::new();
+    for j in 0..ROWS {
+        for i in 0..COLS {
+            let q = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
+            if j < TRIANGLE_ROWS {
+                faces.push(vec![q[0], q[1], q[2]]);
+                faces.push(vec![q[0], q[2], q[3]]);
+            } else if j >= TRIANGLE_ROWS && faces.len() < 40_000 {
+                faces.push(q.to_vec());
+            }
+        }
+    }
+    PolyMesh::new(vertices, faces)
+}
+
+fn forty_thousand() {
+    let mesh = parts_mesh();
+    let settings = FabricationSettings {
+        joint_gap: Some(8.0),
+        ..Default::default()
+    };
+    let panels = make_panels(&mesh, &settings).expect("panels");
+    let mut best = Real::INFINITY;
+    let mut kept = None;
+    for _ in 0..RUNS {
+        let t = Instant::now();
+        let nested = nest_panels_counted(panels.clone(), &settings).expect("nests");
+        best = best.min(t.elapsed().as_secs_f64());
+        kept = Some(nested);
+    }
+    let (layout, work) = kept.expect("ran");
+    verify_layout(&layout).expect("a valid layout");
+    println!(
+        "nesting {} parts ({} triangles): {} sheets (shelves {}), utilisation {:.1} % (shelves {:.1} %), work {} of {} ({}), best of {RUNS} {best:.2} s, peak memory {:.0} MB",
+        layout.panels.len(),
+        layout.panels.iter().filter(|p| p.cut.len() == 3).count(),
+        layout.sheets.len(),
+        work.shelf_sheets,
+        100.0 * layout.utilisation(),
+        100.0 * work.shelf_utilisation,
+        work.spent,
+        work.budget,
+        if work.cut_short {
+            "cut short"
+        } else {
+            "finished"
+        },
+        common::peak_memory_mb()
+    );
+}
+
+/// The designer's grid: 30 × 30 quads between the meridians and parallels of the default
+/// surface of revolution (its principal lines, so the net is conical as drawn).
+fn revolution_grid_obj() -> String {
+    let surface = Revolution::new(RevolutionParams::default()).expect("the default surface");
+    let ([u0, u1], [v0, v1]) = surface.domain();
+    let n = 30;
+    let mut obj = String::from("# 30 x 30 meridians and parallels of the default revolution\n");
+    for j in 0..=n {
+        for i in 0..=n {
+            let u = u0 + (u1 - u0) * i as Real / n as Real;
+            let v = v0 + (v1 - v0) * j as Real / n as Real;
+            let p = surface.eval(u, v);
+            obj.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
+        }
+    }
+    let at = |i: usize, j: usize| j * (n + 1) + i + 1;
+    for j in 0..n {
+        for i in 0..n {
+            obj.push_str(&format!(
+                "f {} {} {} {}\n",
+                at(i, j),
+                at(i + 1, j),
+                at(i + 1, j + 1),
+                at(i, j + 1)
+            ));
+        }
+    }
+    obj
+}
+
+fn binary(root: &std::path::Path) -> PathBuf {
+    let status = Command::new(env!("CARGO"))
+        .args(["build", "--release", "--quiet", "--bin", "panelize"])
+        .current_dir(root)
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "building the binary failed");
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(|d| root.join(d))
+        .unwrap_or_else(|| root.join("target"));
+    target.join("release/panelize")
+}
+
+fn conical_revolution() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let bin = binary(&root);
+    let dir = std::env::temp_dir().join("panelize-bench-nesting");
+    std::fs::create_dir_all(&dir).expect("a scratch folder");
+    std::fs::write(dir.join("grid.obj"), revolution_grid_obj()).expect("grid written");
+    let job = "name = \"conical-revolution-900\"\n[surface]\nbuiltin = \"revolution\"\n\
+        [model]\nkind = \"conical\"\ninit = \"grid.obj\"\noffset = 150.0\n\
+        [beams]\nh = 160.0\nw = 80.0\nclearance = 20.0\n";
+    std::fs::write(dir.join("job.toml"), job).expect("job written");
+    let out = dir.join("out");
+    let t = Instant::now();
+    let status = Command::new(&bin)
+        .args(["run", "job.toml", "--quiet", "--out"])
+        .arg(&out)
+        .current_dir(&dir)
+        .status()
+        .expect("binary runs");
+    let secs = t.elapsed().as_secs_f64();
+    let report: serde_json::Value = match std::fs::read_to_string(out.join("report.json")) {
+        Ok(text) => serde_json::from_str(&text).expect("report.json parses"),
+        Err(e) => {
+            println!(
+                "conical revolution: exit {:?}, no report ({e})",
+                status.code()
+            );
+            return;
+        }
+    };
+    let t = &report["timings"];
+    let get = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    println!(
+        "conical revolution, 30 x 30 designer's grid: faces {}, sheets {}, utilisation {:.1} %, web sheets {}, exit {:?}, whole run {secs:.1} s (nesting {:.2} s, web plates {:.2} s, fabrication {:.2} s, output {:.2} s)",
+        report["faces"],
+        report["sheets"].as_array().map_or(0, |s| s.len()),
+        100.0 * get(&report["utilisation"]),
+        report["structure"]["web_sheets"],
+        status.code(),
+        get(&t["within"]["nesting_s"]),
+        get(&t["within"]["web_nesting_s"]),
+        get(&t["fabrication_s"]),
+        get(&t["output_s"]),
+    );
+    for n in report["nesting"].as_array().into_iter().flatten() {
+        println!("  {n}");
+    }
+}
+
+fn main() {
+    forty_thousand();
+    conical_revolution();
+}
