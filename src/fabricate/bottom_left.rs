@@ -23,9 +23,11 @@ thread_local! {
     static WORK: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
-/// Placement work done on this thread so far: per search, the candidates times the no-fit
-/// polygons they may be tested against. A measure of effort that, unlike the clock, is the
-/// same on every run, so a budget counted in it keeps the nesting deterministic.
+/// Placement work done on this thread so far: per search, its steps (vertex sums of the
+/// no-fit polygons, edge pairs tested for crossings, candidates made and sorted, containment
+/// tests), each weighted by its measured cost so the count follows the time. A measure of
+/// effort that, unlike the clock, is the same on every run, so a budget counted in it keeps
+/// the nesting deterministic.
 pub fn work_done() -> u64 {
     WORK.with(std::cell::Cell::get)
 }
