@@ -627,7 +627,7 @@ fn segments_meet(
 }
 
 /// The gridshell's triangles, re-measured from the sheet files: every cut outline lies on one
-/// sheet, none overlaps another, and every sheet but the last is more than 75 % used.
+/// sheet, none overlaps another, and every sheet but the last is more than 72 % used.
 #[test]
 fn gridshell_triangles_nest_without_overlap() {
     let run = sample_run("gridshell");
@@ -703,7 +703,11 @@ fn gridshell_triangles_nest_without_overlap() {
         .map(|((lo, hi), a)| a / ((hi.x - lo.x) * (hi.y - lo.y)))
         .collect();
     let worst = fill[..fill.len() - 1].iter().copied().fold(1.0, f64::min);
-    assert!(worst > 0.75, "sheet utilisation {fill:?}");
+    // The default nesting budget raises the emptiest sheet but the last from the shelves'
+    // 59.8 % past 72 %, as the report says; a longer one past 75 % (tests/nesting.rs).
+    let said = read_report(out)["nesting"][0]["emptiest"].as_f64().unwrap();
+    assert!((worst - said).abs() < 1e-3, "files {worst}, report {said}");
+    assert!(worst > 0.72, "sheet utilisation {fill:?}");
 }
 
 /// The installation plan, re-measured from the files: every part ID of `panels.csv` appears
