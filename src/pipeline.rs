@@ -1012,10 +1012,8 @@ fn run_mesh(
     } else {
         None
     };
-    if let Some(st) = &structure {
-        if let Some(s) = st.web_nesting_s {
-            laps.within("web_nesting_s".into(), s);
-        }
+    if let Some(s) = structure.as_ref().and_then(|st| st.web_nesting_s) {
+        laps.within("web_nesting_s".into(), s);
     }
     laps.lap("fabrication_s");
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
