@@ -255,8 +255,8 @@ pub struct DstripSection {
     pub direction: [Real; 3],
     /// Section planes at these heights along `direction` (mm, ascending); overrides `spacing`.
     pub heights: Option<Vec<Real>>,
-    /// Distance between section planes (mm) when no `heights` are given: planes from the
-    /// lowest to the highest point of the surface, inset by half a spacing.
+    /// Largest distance between section planes (mm) when no `heights` are given: planes
+    /// from the lowest to the highest point of the surface, both included, evenly spaced.
     pub spacing: Real,
     /// Hold the section curves in their planes (the floor slabs of the paper's Figure 9).
     pub planar_sections: bool,

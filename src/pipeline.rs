@@ -1043,7 +1043,13 @@ fn run_mesh(
         && (job.model.init.is_some()
             || design.mesh.as_ref().is_some_and(|m| !layout_on_fit(job, m)));
     check_tolerances(job, !own_layout, &mut report);
-    name_bare_regions(job, own_layout, &mesh, &surface_mesh, &mut report);
+    let advice = if own_layout {
+        "extend the layout over them (or set tolerances.coverage to check it)"
+    } else {
+        "give a smaller model.panel_size, another model.layout, or a lower tolerances.coverage \
+         if the design leaves them open"
+    };
+    name_bare_regions(job, own_layout, &mesh, &surface_mesh, advice, &mut report);
     if let Some(st) = &structure {
         report.misses.extend(st.misses.iter().cloned());
         report.warnings.extend(st.warnings.iter().cloned());
@@ -1553,7 +1559,6 @@ fn figure_map(mesh: &PolyMesh, surface: Option<&dyn Surface>) -> BTreeMap<String
 /// Compares figures with the job's tolerances and records every miss; `generated`: the
 /// layout was generated (not the designer's), so coverage is checked by default.
 fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
-    let t = &job.tolerances;
     let kind = job.kind();
     let mut checked = check_figures(
         job,
@@ -1561,9 +1566,18 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
         |key| kind.default_tolerance(key),
         |figure| kind.reports(figure, job),
     );
-    // Coverage: a least value. A generated layout must cover the design surface; a
-    // designer's own layout only when asked.
-    if let Some(least) = t.coverage.or(generated.then_some(COVERAGE_DEFAULT)) {
+    check_coverage(job, generated, report);
+    finish_checks(report, &mut checked);
+}
+
+/// Coverage: a least value. A generated layout (panels or strips) must cover the design
+/// surface; a designer's own layout only when asked (`tolerances.coverage`).
+fn check_coverage(job: &Job, generated: bool, report: &mut Report) {
+    if let Some(least) = job
+        .tolerances
+        .coverage
+        .or(generated.then_some(COVERAGE_DEFAULT))
+    {
         report.tolerances.insert("coverage".into(), least);
         if report.coverage.is_nan() || report.coverage < least {
             report.misses.push(Miss {
@@ -1575,7 +1589,6 @@ fn check_tolerances(job: &Job, generated: bool, report: &mut Report) {
             });
         }
     }
-    finish_checks(report, &mut checked);
 }
 
 /// Checks every declared figure (`quality::FIGURES`, in declaration order) against its
@@ -1657,12 +1670,14 @@ const BARE_REGIONS_NAMED: usize = 5;
 /// Where the model leaves the design surface bare, when its coverage is below the tolerance
 /// checked (the miss's detail and a warning) or, for a designer's own layout the job sets no
 /// tolerance for, below [`OWN_LAYOUT_COVERAGE_WARNING`] (a warning): each region's area,
-/// centroid and bounding box in the job's unit (`surface.unit`), largest first.
+/// centroid and bounding box in the job's unit (`surface.unit`), largest first, then
+/// `what_to_do`.
 fn name_bare_regions(
     job: &Job,
     own_layout: bool,
     mesh: &PolyMesh,
     surface_mesh: &PolyMesh,
+    what_to_do: &str,
     report: &mut Report,
 ) {
     let least = match report.tolerances.get("coverage") {
@@ -1728,12 +1743,6 @@ fn name_bare_regions(
             regions.len() - BARE_REGIONS_NAMED
         );
     }
-    let what_to_do = if own_layout {
-        "extend the layout over them (or set tolerances.coverage to check it)"
-    } else {
-        "give a smaller model.panel_size, another model.layout, or a lower tolerances.coverage \
-         if the design leaves them open"
-    };
     let missed = report.misses.iter_mut().find(|m| m.figure == "coverage");
     if let Some(m) = missed {
         m.detail = Some(regions_text.clone());

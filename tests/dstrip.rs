@@ -29,6 +29,72 @@ fn check_sample(name: &str) {
     );
     assert_eq!(report["for_fabrication"], serde_json::Value::Bool(true));
     check_files(name, &out, &report, 1e-3);
+    // Generated strips cover the design surface, re-measured from the files: the strips'
+    // sampled quads against the surface's tessellation, at the default tolerance.
+    assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+    let ratio = read_obj(&out.join("model.obj")).area() / read_obj(&out.join("surface.obj")).area();
+    eprintln!("{name}: coverage re-measured {:.2} %", 100.0 * ratio);
+    assert!(ratio >= 0.995, "{name}: the strips cover {ratio}");
+}
+
+/// Sections over part of a surface leave the rest bare: a generated strip layout that covers
+/// less than 99.5 % is exit 1 with a MISSED coverage line naming the bare band, its outputs
+/// written and marked; the same job with a `tolerances.coverage` it meets is exit 0.
+#[test]
+fn strips_over_part_of_the_surface_miss_coverage_naming_the_bare_band() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("half.toml");
+    let body = "name = \"half\"\n[surface]\nbuiltin = \"revolution\"\n[model]\nkind = \"dstrip\"\n\
+                levels = 1\n[model.dstrip]\ninit = \"sections\"\ndirection = [0.0, 0.0, 1.0]\n\
+                heights = [3000.0, 6000.0, 9000.0]\ncontrol_points = 12\n";
+    std::fs::write(&job, body).unwrap();
+    let out = dir.path().join("out");
+    let o = panelize(
+        dir.path(),
+        &["run", job.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let report = read_report(&out);
+    let cov = report["coverage"].as_f64().unwrap();
+    let ratio = read_obj(&out.join("model.obj")).area() / read_obj(&out.join("surface.obj")).area();
+    assert!((cov - ratio).abs() < 1e-3, "report {cov}, files {ratio}");
+    assert!(cov < 0.6, "{cov}");
+    let line = text(&o)
+        .lines()
+        .find(|l| l.starts_with("MISSED") && l.contains("coverage"))
+        .unwrap_or_else(|| panic!("no coverage miss: {}", text(&o)))
+        .to_string();
+    assert!(line.contains("bare region"), "{line}");
+    assert!(out.join("NOT-FOR-FABRICATION").exists());
+    assert!(out.join("strips.csv").exists() && out.join("model.obj").exists());
+    // The bare bands are below 3 m and above 9 m: the largest named lies outside the strips.
+    let detail = report["misses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["figure"] == "coverage")
+        .and_then(|m| m["detail"].as_str())
+        .unwrap()
+        .to_string();
+    let z: Vec<f64> = detail
+        .split("z ")
+        .nth(1)
+        .unwrap()
+        .split(|c: char| c == ')' || c == ';')
+        .next()
+        .unwrap()
+        .split(" to ")
+        .map(|t| t.trim().parse::<f64>().unwrap())
+        .collect();
+    assert!(z[1] <= 3100.0 || z[0] >= 8900.0, "{detail}");
+    std::fs::write(
+        &job,
+        format!("{body}[tolerances]\ncoverage = {:.3}\n", cov - 0.01),
+    )
+    .unwrap();
+    let out2 = dir.path().join("out2");
+    let o = run_job(dir.path(), &job, &out2);
+    assert_eq!(code(&o), 0, "{}", text(&o));
 }
 
 /// The strip bars re-measured from the written files, mean closeness against `closeness_bar`;
@@ -537,11 +603,17 @@ fn too_few_strips_on_a_doubly_curved_surface_are_named_per_strip() {
     let worst = diagnosis.split("worst first: ").nth(1).unwrap();
     let first = worst.split("; ").next().unwrap();
     assert!(html.contains(first), "report.html lacks {first}");
-    // Every missed figure is named for at least one strip.
+    // Every missed figure of the strips is named for at least one strip (coverage, a figure
+    // of the whole model, names its bare regions in its own line).
     for m in report["misses"].as_array().unwrap() {
         let figure = m["figure"].as_str().unwrap();
+        if figure == "coverage" {
+            continue;
+        }
+        // The first 12 worst entries are named, the rest counted: a figure missed by less
+        // may be among those counted.
         assert!(
-            diagnosis.contains(&format!(" {figure} ")),
+            diagnosis.contains(&format!(" {figure} ")) || diagnosis.contains(" more. "),
             "{figure} not named: {diagnosis}"
         );
     }

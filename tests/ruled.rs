@@ -70,6 +70,79 @@ fn hypar_shell_is_one_patch_of_its_true_rulings() {
         assert!(f(r, "deviation_mm") <= 1e-6 * diag);
     }
     assert!(max_figure(&report, "ruling_deviation_mm") <= 1e-6 * diag);
+    // The one patch covers the shell, re-measured from the rulings: the ruled surface swept
+    // between consecutive rulings, each piece short along the wire, against the hypar's area.
+    assert_eq!(report["tolerances"]["coverage"].as_f64(), Some(0.995));
+    let (n, pieces) = (rows.len(), 64);
+    let mut swept = 0.0;
+    for w in 0..n - 1 {
+        let ([a0, b0], [a1, b1]) = (ends(&rows[w]), ends(&rows[w + 1]));
+        for k in 0..pieces {
+            let at = |a: Vec3, b: Vec3, t: Real| a + (b - a) * t;
+            let (t0, t1) = (k as Real / pieces as Real, (k + 1) as Real / pieces as Real);
+            let (p, q, r, t) = (
+                at(a0, b0, t0),
+                at(a1, b1, t0),
+                at(a1, b1, t1),
+                at(a0, b0, t1),
+            );
+            swept += 0.5 * ((q - p).cross(&(t - p)).norm() + (q - r).cross(&(t - r)).norm());
+        }
+    }
+    let steps = 400;
+    let mut exact = 0.0;
+    let k = 4.0 * rise / (sx * sy);
+    for i in 0..steps {
+        for j in 0..steps {
+            let x = -0.5 * sx + sx * (i as Real + 0.5) / steps as Real;
+            let y = -0.5 * sy + sy * (j as Real + 0.5) / steps as Real;
+            exact += (1.0 + k * k * (x * x + y * y)).sqrt()
+                * (sx / steps as Real)
+                * (sy / steps as Real);
+        }
+    }
+    eprintln!(
+        "hypar-shell: swept {:.4} of the shell, report {}",
+        swept / exact,
+        report["coverage"]
+    );
+    assert!(swept / exact >= 0.995, "swept {swept} of {exact}");
+    let cov = report["coverage"].as_f64().unwrap();
+    assert!(
+        (cov - swept / exact).abs() <= 2e-3,
+        "report {cov}, re-measured {}",
+        swept / exact
+    );
+}
+
+/// Moulds that cover only part of the design surface are exit 1 with a MISSED coverage line,
+/// every output written and marked: the hyperboloid quarter without the sample's lowered
+/// coverage (its rulings cross from bottom to top only in a band between the corners).
+#[test]
+fn moulds_over_part_of_the_surface_miss_coverage() {
+    let root = common::root();
+    let tmp = tempfile::tempdir().unwrap();
+    let sample = std::fs::read_to_string(root.join("samples/hyperboloid-mould.toml")).unwrap();
+    let cut = sample.find("[tolerances]").unwrap();
+    let job = tmp.path().join("band.toml");
+    std::fs::write(&job, &sample[..cut]).unwrap();
+    let out = tmp.path().join("out");
+    let o = common::panelize(
+        tmp.path(),
+        &["run", job.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    assert_eq!(common::code(&o), 1, "{}", common::text(&o));
+    let t = common::text(&o);
+    assert!(
+        t.lines().any(|l| l.starts_with("MISSED")
+            && l.contains("coverage")
+            && l.contains("bare region")),
+        "{t}"
+    );
+    assert!(out.join("NOT-FOR-FABRICATION").exists());
+    assert!(out.join("moulds.csv").exists() && out.join("hotwire/M-0.gcode").exists());
+    let report = common::read_report(&out);
+    assert!(report["coverage"].as_f64().unwrap() < 0.5);
 }
 
 #[test]

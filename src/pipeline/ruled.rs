@@ -131,6 +131,7 @@ pub(super) fn run_ruled(
         }
     }
     let surface_mesh = surface.tessellate(SURFACE_OBJ_ACCURACY);
+    let covering = along_rulings(&mesh, COVERAGE_PIECES_PER_RULING);
     let levels = vec![Level {
         level: 1,
         faces: strips,
@@ -155,7 +156,7 @@ pub(super) fn run_ruled(
         vertices: mesh.vertices.len(),
         faces: mesh.faces.len(),
         levels,
-        coverage: coverage(&mesh, &surface_mesh),
+        coverage: coverage(&covering, &surface_mesh),
         ruled: Some(RuledSummary {
             strips,
             lower_bound: analysis.lower_bound,
@@ -187,7 +188,18 @@ pub(super) fn run_ruled(
     }
     // A figure the model cannot form (the kink of a single strip) is not a miss.
     let mut checked = super::check_figures(job, &mut report, |_| None, |_| false);
+    // Coverage as for every generated layout: the moulds must cover the design surface.
+    super::check_coverage(job, true, &mut report);
     super::finish_checks(&mut report, &mut checked);
+    super::name_bare_regions(
+        job,
+        false,
+        &covering,
+        &surface_mesh,
+        "trace the strips over the whole surface, or set a lower tolerances.coverage if the \
+         design leaves them open",
+        &mut report,
+    );
     laps.lap("figures_s");
 
     progress.stage("writing outputs");
@@ -290,6 +302,34 @@ pub(super) fn run_ruled(
     ));
 
     super::write_staged(out_lock, &files, report, laps)
+}
+
+/// Pieces each ruling quad of `model.obj` is cut into along its rulings when the model's
+/// area is measured for coverage.
+const COVERAGE_PIECES_PER_RULING: usize = 32;
+
+/// The ruled strips of `mesh` (quads `a, a + 1, b + 1, b` between rulings `a b` and
+/// `a+1 b+1`) with every quad cut into `pieces` along its rulings, the ruled surface between
+/// two rulings sampled as it is cut (the wire sweeps straight lines between them). A quad
+/// between two rulings of a doubly curved strip is twisted along its length, so its vector
+/// area falls short of the surface's (1.5 % on the hypar shell) and its two triangles
+/// exceed it (3 %); a piece short along the ruling is flat to within a part in 10⁴.
+fn along_rulings(mesh: &PolyMesh, pieces: usize) -> PolyMesh {
+    let mut out = PolyMesh::default();
+    for f in &mesh.faces {
+        let [a0, a1, b1, b0] = [f[0], f[1], f[2], f[3]].map(|i| mesh.vertices[i]);
+        let base = out.vertices.len();
+        for t in 0..=pieces {
+            let t = t as Real / pieces as Real;
+            out.vertices.push(a0 + (b0 - a0) * t);
+            out.vertices.push(a1 + (b1 - a1) * t);
+        }
+        for k in 0..pieces {
+            let (p, q) = (base + 2 * k, base + 2 * k + 2);
+            out.faces.push(vec![p, p + 1, q + 1, q]);
+        }
+    }
+    out
 }
 
 /// Safety factor on the strip count that shortens every block to the room along the wire:

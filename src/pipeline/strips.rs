@@ -77,7 +77,10 @@ fn initial_strips(
             let d = section.direction;
             let dir = Vec3::new(d[0], d[1], d[2]).normalize();
             let (control, levels) = (section.control_points, job.model.levels);
-            let heights = match &section.heights {
+            // Given heights are kept; else sections from the lowest to the highest point,
+            // and where a plane through an extreme misses the surface (its lowest or highest
+            // point is a single point, not a level boundary), the sections inset as before.
+            let (heights, fallback) = match &section.heights {
                 Some(h) => {
                     let most = model::dstrip::init::max_start_curves(control, levels);
                     model::dstrip::init::check_strip_size(
@@ -88,7 +91,7 @@ fn initial_strips(
                         &format!("give at most {most} heights"),
                     )
                     .map_err(|e| model_error(&e))?;
-                    h.clone()
+                    (h.clone(), None)
                 }
                 None => {
                     let tess = design.surface.surface().tessellate(1e-3);
@@ -96,18 +99,33 @@ fn initial_strips(
                     let (lo, hi) = along.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
                         (a.min(v), b.max(v))
                     });
-                    model::dstrip::init::section_heights(lo, hi, section.spacing, control, levels)
-                        .map_err(|e| model_error(&e))?
+                    let h = model::dstrip::init::section_heights(
+                        lo,
+                        hi,
+                        section.spacing,
+                        control,
+                        levels,
+                    )
+                    .map_err(|e| model_error(&e))?;
+                    let inset = model::dstrip::init::inset_section_heights(lo, hi, section.spacing);
+                    (h, Some(inset))
                 }
             };
-            let (m, planes) = model::dstrip::init::from_sections_within(
-                param,
-                covers.as_ref().map(|c| c as &dyn Fn(Real, Real) -> bool),
-                dir,
-                &heights,
-                section.control_points,
-            )
-            .map_err(|e| model_error(&e))?;
+            let covers = covers.as_ref().map(|c| c as &dyn Fn(Real, Real) -> bool);
+            let sections = |heights: &[Real]| {
+                model::dstrip::init::from_sections_within(
+                    param,
+                    covers,
+                    dir,
+                    heights,
+                    section.control_points,
+                )
+            };
+            let (m, planes) = match (sections(&heights), fallback) {
+                (Ok(done), _) => done,
+                (Err(first), Some(inset)) => sections(&inset).map_err(|_| model_error(&first))?,
+                (Err(e), None) => return Err(model_error(&e)),
+            };
             Ok((
                 m,
                 if section.planar_sections {
@@ -449,7 +467,24 @@ pub(super) fn run_strips(
     if let Some(fit) = design.surface.fitted() {
         super::add_fit_figure(&mut report, fit.summary());
     }
+    // Coverage as for panels: strips the tool lays out (sections, the run's own PQ rows, or
+    // the largest block of a given mesh's quads) must cover the design surface; strips on
+    // every quad of a designer's own mesh (`cover = "all"`) are the designer's layout,
+    // checked only when the job sets `tolerances.coverage`.
+    let own_layout = job.model.init.is_some() && section.cover == model::dstrip::grid::Cover::All;
+    super::check_coverage(job, !own_layout, &mut report);
     super::finish_checks(&mut report, &mut checked);
+    let advice = if own_layout {
+        "extend the layout over them (or set tolerances.coverage to check it)"
+    } else if job.model.init.is_some() {
+        "start the strips on every quad (model.dstrip.cover = \"all\"), or set a lower \
+         tolerances.coverage if the design leaves them open"
+    } else {
+        "lay the sections over the whole surface (model.dstrip.heights from its lowest to its \
+         highest point, another model.dstrip.direction), or set a lower tolerances.coverage if \
+         the design leaves them open"
+    };
+    super::name_bare_regions(job, own_layout, &mesh, &surface_mesh, advice, &mut report);
     report.diagnosis = strip_diagnosis(
         &strips,
         surface,

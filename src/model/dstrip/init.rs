@@ -136,10 +136,13 @@ pub fn check_strip_size(
     )))
 }
 
-/// The heights of section planes `spacing` apart across `[lo, hi]`, inset by half of what
-/// is left over at both ends; refused, naming `model.dstrip.spacing`, when they are fewer
-/// than 2 or more than a `levels`-level model of `control` control points may start with
-/// (counted before any is made: a tiny spacing asks for astronomically many).
+/// The heights of section planes at most `spacing` apart from `lo` to `hi`, both ends
+/// included (pulled in by [`END_SECTION_INSET`] of the extent, so a plane through the
+/// surface's lowest or highest boundary still crosses it) and evenly spaced between: the
+/// strips span the surface's whole extent along the direction, so no band is left bare at
+/// either end. Refused, naming `model.dstrip.spacing`, when they are more than a
+/// `levels`-level model of `control` control points may start with (counted before any is
+/// made: a tiny spacing asks for astronomically many).
 pub fn section_heights(
     lo: Real,
     hi: Real,
@@ -148,28 +151,47 @@ pub fn section_heights(
     levels: usize,
 ) -> Result<Vec<Real>, StripInitError> {
     let extent = hi - lo;
-    let count = (extent / spacing).floor();
-    if count.is_nan() || count < 2.0 {
+    let strips = (extent / spacing * (1.0 - 1e-9)).ceil().max(1.0);
+    if strips.is_nan() || !(extent > 0.0) {
         return Err(StripInitError::Size(format!(
-            "model.dstrip.spacing: {spacing} mm leaves fewer than 2 sections over the surface's              {extent:.0} mm; give model.dstrip.spacing of at most {} mm",
-            crate::model::three_digits_down(extent / 2.0)
+            "model.dstrip.spacing: the surface has no extent along model.dstrip.direction \
+             ({extent:.0} mm) to lay sections across; give another direction"
         )));
     }
+    let count = strips + 1.0;
     let most = max_start_curves(control, levels);
     let advice = if most >= 2 {
         format!(
             "give model.dstrip.spacing of at least {} mm",
-            crate::model::three_digits_up(1.01 * extent / most as Real)
+            crate::model::three_digits_up(1.01 * extent / (most - 1).max(1) as Real)
         )
     } else {
         "no spacing makes it fit".to_string()
     };
     check_strip_size(count, control, levels, "model.dstrip.spacing", &advice)?;
-    let count = count as usize;
-    let inset = 0.5 * (extent - (count - 1) as Real * spacing);
-    Ok((0..count)
-        .map(|k| lo + inset + k as Real * spacing)
+    let strips = strips as usize;
+    let inset = END_SECTION_INSET * extent;
+    let (a, b) = (lo + inset, hi - inset);
+    Ok((0..=strips)
+        .map(|k| a + (b - a) * k as Real / strips as Real)
         .collect())
+}
+
+/// How far the first and last section planes are pulled in from the surface's extreme
+/// points, as a share of the extent: a plane exactly through a level boundary meets it only
+/// up to rounding.
+pub const END_SECTION_INSET: Real = 1e-7;
+
+/// The heights of the sections before [`section_heights`] reached the boundary: `spacing`
+/// apart, inset by half of what is left over at both ends. A design surface whose lowest or
+/// highest point is a single point (not a level boundary) has no section there; the route
+/// falls back to these.
+pub fn inset_section_heights(lo: Real, hi: Real, spacing: Real) -> Vec<Real> {
+    let extent = hi - lo;
+    let count = (extent / spacing).floor().max(2.0) as usize;
+    let step = (extent / (count - 1) as Real).min(spacing);
+    let inset = 0.5 * (extent - (count - 1) as Real * step);
+    (0..count).map(|k| lo + inset + k as Real * step).collect()
 }
 
 /// Why an initial strip model could not be made.
@@ -361,7 +383,7 @@ mod tests {
     use super::*;
 
     /// The section spacing advised for a model too large passes the same check when given,
-    /// and a spacing wider than the surface names the largest that gives two sections.
+    /// and the sections reach both ends of the surface.
     #[test]
     fn section_spacing_advice_passes_when_given() {
         for (control, levels) in [(16, 2), (4, 2), (4096, 1), (12, 3)] {
@@ -377,13 +399,16 @@ mod tests {
             let h = section_heights(0.0, 18_000.0, advised, control, levels).unwrap();
             assert!(h.len() >= 2, "{e}");
         }
-        let e = section_heights(0.0, 18_000.0, 1e6, 16, 2)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("at most 9000 mm"), "{e}");
-        assert_eq!(
-            section_heights(0.0, 18_000.0, 9000.0, 16, 2).unwrap().len(),
-            2
+        // A spacing wider than the surface is one strip over all of it; the ends are the
+        // surface's own extremes, the sections between evenly spaced at most `spacing` apart.
+        let h = section_heights(0.0, 18_000.0, 1e6, 16, 2).unwrap();
+        assert_eq!(h.len(), 2);
+        let h = section_heights(0.0, 18_000.0, 4000.0, 16, 2).unwrap();
+        assert_eq!(h.len(), 6, "{h:?}");
+        assert!(h[0].abs() < 0.01 && (h[5] - 18_000.0).abs() < 0.01, "{h:?}");
+        assert!(
+            h.windows(2).all(|w| (w[1] - w[0] - 3600.0).abs() < 0.01),
+            "{h:?}"
         );
         // Astronomically many sections are counted, not made.
         assert!(section_heights(0.0, 18_000.0, 1e-300, 16, 2).is_err());
