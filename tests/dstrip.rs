@@ -115,6 +115,27 @@ fn check_files(
     }
     let dev = &report["figures"]["strip_developability_deg"];
     assert!(dev["max"].as_f64().unwrap() <= 0.01, "{name}: {dev}");
+    // Every strip label reads upright on its sheet: its writing, the TEXT's own rotation
+    // and its piece's INSERT together, runs at most 90° from the sheet's x axis.
+    let sheets = sheet_files(out, "strip-");
+    assert!(!sheets.is_empty(), "{name}: no strip sheets");
+    let mut labels = 0;
+    for sheet in &sheets {
+        for (id, _, degrees) in read_dxf_turned_texts(sheet, "LABEL") {
+            let a = (degrees + 180.0).rem_euclid(360.0) - 180.0;
+            assert!(
+                a.abs() <= 90.0 + 1e-6,
+                "{name}: {id} on {} turned {a:.1}°",
+                sheet.display()
+            );
+            labels += 1;
+        }
+    }
+    eprintln!(
+        "{name}: {labels} strip labels upright on {} sheets",
+        sheets.len()
+    );
+    assert!(labels > 0, "{name}: no labels");
     let model = read_obj(&out.join("model.obj"));
     let surface = read_obj(&out.join("surface.obj"));
     let closeness = Stats::of(&quality::closeness(

@@ -156,6 +156,33 @@ pub fn place_label(
     None
 }
 
+impl LabelPlace {
+    /// The same place written the other way round when the piece, turned by `turn` radians
+    /// on its sheet, would show `id` upside down: the writing then runs at most 90° from the
+    /// sheet's x axis, so a person reads every label without turning the sheet. The block is
+    /// symmetric about its centre, so the turned label stays inside it.
+    pub fn upright(&self, id: &str, turn: Real) -> LabelPlace {
+        let on_sheet = (self.angle + turn).sin_cos();
+        // Upright when the writing points right on the sheet, or straight up.
+        if on_sheet.1 > 1e-9 || (on_sheet.1 >= -1e-9 && on_sheet.0 > 0.0) {
+            return *self;
+        }
+        let angle = self.angle + std::f64::consts::PI;
+        let (sa, ca) = angle.sin_cos();
+        let (t, nrm) = (Vec2::new(ca, sa), Vec2::new(-sa, ca));
+        let c = 0.25 * (self.block[0] + self.block[1] + self.block[2] + self.block[3]);
+        let h = self.height;
+        let left = c - t * (0.5 * stroke_font::text_width(id, h));
+        LabelPlace {
+            engrave_at: left + nrm * (0.5 * LINE_GAP * h),
+            text_at: left - nrm * ((1.0 + 0.5 * LINE_GAP) * h),
+            angle,
+            height: h,
+            block: self.block,
+        }
+    }
+}
+
 /// Whether the boundaries of `block` and `outline`, which do not cross, are at least
 /// `clearance` apart: the least distance of either's corners from the other's edges.
 fn clear_of(block: &[Vec2; 4], outline: &[Vec2], clearance: Real) -> bool {
@@ -308,7 +335,15 @@ fn build_drawing(
                 continue;
             };
             let mut inside = Vec::new();
-            piece_items(&mut inside, fab, panel, piece, st.label_height, title);
+            piece_items(
+                &mut inside,
+                fab,
+                panel,
+                piece,
+                st.label_height,
+                place.rotation,
+                title,
+            );
             blocks.push((name.clone(), inside));
             items.push(Shape::Insert {
                 name,
@@ -324,13 +359,15 @@ fn build_drawing(
     (blocks, items)
 }
 
-/// One piece's block contents, in the piece's own frame (its panel coordinates).
+/// One piece's block contents, in the piece's own frame (its panel coordinates); the piece
+/// is turned by `turn` radians on its sheet, so its ID is written to read upright there.
 fn piece_items(
     items: &mut Vec<Shape>,
     fab: &StripFabrication,
     panel: &Panel,
     piece: &StripPiece,
     max_height: Real,
+    turn: Real,
     title: &SheetTitle,
 ) {
     items.push(line("CUT", panel.cut.clone(), true));
@@ -363,6 +400,7 @@ fn piece_items(
     };
     let clearance = fab.layout.settings.engrave_clearance;
     if let Some(lp) = place_label(strip, piece, &panel.outline, max_height, clearance) {
+        let lp = lp.upright(&piece.id, turn);
         for s in label_strokes(&piece.id, &lp) {
             items.push(line("ENGRAVE", s, false));
         }
@@ -537,10 +575,15 @@ pub fn strip_sheet_previews(
             })
             .collect();
         let title = format!(
-            "strips: sheet {} of {}, {} pieces, {:.0}% used",
+            "strips: sheet {} of {}, {} {}, {:.0}% used",
             sheet.number,
             layout.sheets.len(),
             sheet.parts.len(),
+            if sheet.parts.len() == 1 {
+                "piece"
+            } else {
+                "pieces"
+            },
             100.0 * sheet.utilisation
         );
         let png = strip_sheet_preview(sheet.width, sheet.height, &parts, width, &title)?;

@@ -104,6 +104,8 @@ enum DxfEntity {
         layer: String,
         text: String,
         at: Vec2,
+        /// Rotation (group code 50), degrees.
+        degrees: f64,
     },
     Insert {
         layer: String,
@@ -179,6 +181,7 @@ fn read_entities(pairs: &[(i32, &str)], mut i: usize, end: &str) -> (Vec<DxfEnti
         }
         if c == 0 && v == "TEXT" {
             let (mut layer, mut text, mut at) = (String::new(), String::new(), Vec2::zeros());
+            let mut degrees = 0.0;
             i += 1;
             while i < pairs.len() && pairs[i].0 != 0 {
                 match pairs[i] {
@@ -186,11 +189,17 @@ fn read_entities(pairs: &[(i32, &str)], mut i: usize, end: &str) -> (Vec<DxfEnti
                     (1, v) => text = v.to_string(),
                     (10, v) => at.x = v.parse().unwrap(),
                     (20, v) => at.y = v.parse().unwrap(),
+                    (50, v) => degrees = v.parse().unwrap(),
                     _ => {}
                 }
                 i += 1;
             }
-            out.push(DxfEntity::Text { layer, text, at });
+            out.push(DxfEntity::Text {
+                layer,
+                text,
+                at,
+                degrees,
+            });
             continue;
         }
         if c == 0 && v == "INSERT" {
@@ -328,11 +337,17 @@ fn explode(path: &Path, visit: &mut Visit<'_>) {
                     }),
                     chain,
                 ),
-                DxfEntity::Text { layer, text, at } => visit(
+                DxfEntity::Text {
+                    layer,
+                    text,
+                    at,
+                    degrees,
+                } => visit(
                     &DxfEntity::Text {
                         layer: layer.clone(),
                         text: text.clone(),
                         at: frame.apply(*at),
+                        degrees: degrees + frame.sin.atan2(frame.cos).to_degrees(),
                     },
                     chain,
                 ),
@@ -406,10 +421,31 @@ pub fn read_dxf_parts(path: &Path) -> Vec<(String, Vec<DxfPolyline>)> {
 pub fn read_dxf_texts(path: &Path, layer: &str) -> Vec<(String, Vec2)> {
     let mut out = Vec::new();
     explode(path, &mut |e, _| {
-        if let DxfEntity::Text { layer: l, text, at } = e
+        if let DxfEntity::Text {
+            layer: l, text, at, ..
+        } = e
             && l == layer
         {
             out.push((text.clone(), *at));
+        }
+    });
+    out
+}
+
+/// TEXT entities of a layer, INSERTs exploded: (text, insertion point, rotation on the
+/// drawing in degrees, the text's own rotation plus every INSERT's it came through).
+pub fn read_dxf_turned_texts(path: &Path, layer: &str) -> Vec<(String, Vec2, f64)> {
+    let mut out = Vec::new();
+    explode(path, &mut |e, _| {
+        if let DxfEntity::Text {
+            layer: l,
+            text,
+            at,
+            degrees,
+        } = e
+            && l == layer
+        {
+            out.push((text.clone(), *at, *degrees));
         }
     });
     out
