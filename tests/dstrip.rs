@@ -80,7 +80,7 @@ fn strips_over_part_of_the_surface_miss_coverage_naming_the_bare_band() {
         .split("z ")
         .nth(1)
         .unwrap()
-        .split(|c: char| c == ')' || c == ';')
+        .split([')', ';'])
         .next()
         .unwrap()
         .split(" to ")

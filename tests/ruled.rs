@@ -630,3 +630,89 @@ fn a_block_too_large_every_way_names_every_profile_key_that_holds_it() {
     let moulds = read_csv(&out.join("moulds.csv"));
     assert!(f(&moulds[0], "block_z_mm") <= separation - 20.0);
 }
+
+/// The saddle roof (a triangle mesh) with a wire tolerance job by job: the strip count the
+/// tool picks meets its own deviation check, re-measured from `rulings.csv` against the given
+/// mesh; a tolerance below what the mesh allows (its rulings cannot come closer than about
+/// 0.3 mm however many strips) is an outcome, exit 1 with every output written and marked,
+/// and the MISSED line names the worst mould and ruling and a tolerance that holds.
+#[test]
+fn the_strip_count_meets_its_own_wire_tolerance_or_the_miss_is_exit_1() {
+    let root = common::root();
+    let tmp = tempfile::tempdir().unwrap();
+    let sample = std::fs::read_to_string(root.join("samples/saddle-roof.toml")).unwrap();
+    let mesh_path = root.join("samples/saddle-roof.obj");
+    let mesh = common::read_obj(&mesh_path);
+    let given = MeshSurface::new(&mesh).unwrap();
+    for (k, tol) in ["0.5", "3.0", "0.05"].into_iter().enumerate() {
+        let job = tmp.path().join(format!("saddle-{k}.toml"));
+        let text = sample
+            .replace(
+                "ruling_deviation_mm = 1.0",
+                &format!("ruling_deviation_mm = {tol}"),
+            )
+            .replace(
+                "\"saddle-roof.obj\"",
+                &format!("{:?}", mesh_path.display().to_string()),
+            );
+        std::fs::write(&job, text).unwrap();
+        let out = tmp.path().join(format!("out-{k}"));
+        let o = common::panelize(
+            tmp.path(),
+            &["run", job.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        );
+        let t = common::text(&o);
+        let tol: Real = tol.parse().unwrap();
+        let rows = read_csv(&out.join("hotwire/rulings.csv"));
+        assert!(!rows.is_empty(), "{tol}: no rulings: {t}");
+        let worst = rows
+            .iter()
+            .map(|r| deviation(&given, &ends(r)))
+            .fold(0.0, Real::max);
+        let listed = rows
+            .iter()
+            .map(|r| f(r, "deviation_mm"))
+            .fold(0.0, Real::max);
+        eprintln!(
+            "saddle-roof at {tol} mm: worst ruling {worst:.3} mm from the mesh, listed {listed:.3} mm"
+        );
+        let report = common::read_report(&out);
+        let moulds = read_csv(&out.join("moulds.csv"));
+        for m in &moulds {
+            assert!(
+                out.join(format!("hotwire/{}.gcode", m["id"])).exists(),
+                "{tol}: {}",
+                m["id"]
+            );
+        }
+        if tol >= 0.5 {
+            assert_eq!(common::code(&o), 0, "{tol}: {t}");
+            assert!(
+                listed <= tol && worst <= tol + 0.02,
+                "{tol}: {listed} {worst}"
+            );
+        } else {
+            assert_eq!(common::code(&o), 1, "{tol}: {t}");
+            assert!(listed > tol, "{listed}");
+            let line = t
+                .lines()
+                .find(|l| l.starts_with("MISSED") && l.contains("ruling_deviation_mm"))
+                .unwrap_or_else(|| panic!("no MISSED line: {t}"));
+            assert!(
+                line.contains("mould M-") && line.contains("ruling "),
+                "{line}"
+            );
+            let at_least: Real = line
+                .split("tolerances.ruling_deviation_mm of at least ")
+                .nth(1)
+                .and_then(|s| s.split_whitespace().next())
+                .and_then(|s| s.trim_end_matches([',', '.', ';']).parse().ok())
+                .unwrap_or_else(|| panic!("no tolerance named: {line}"));
+            assert!(at_least >= listed, "{line}");
+            assert_eq!(report["ok"], serde_json::Value::Bool(false));
+            assert!(out.join("NOT-FOR-FABRICATION").exists());
+            assert!(out.join("previews/ruling-deviation.png").exists());
+            assert!(out.join("report.html").exists());
+        }
+    }
+}

@@ -755,6 +755,10 @@ pub struct HotwireSettings {
     pub deviation_samples: usize,
     /// The job's feed of the faster tower, mm/min; `None`: the profile's nominal feed.
     pub feed_mm_min: Option<Real>,
+    /// Whether a ruling beyond `tolerance_mm` stops the plan (an error naming it); `false`:
+    /// the plan is made, each ruling's deviation recorded, and the caller judges it (a run
+    /// reports a miss as an outcome of the design).
+    pub refuse_deviation: bool,
 }
 
 impl Default for HotwireSettings {
@@ -766,6 +770,7 @@ impl Default for HotwireSettings {
             tolerance_mm: 1.0,
             deviation_samples: 16,
             feed_mm_min: None,
+            refuse_deviation: true,
         }
     }
 }
@@ -1080,7 +1085,7 @@ fn plan_mould(
     if let Some(s) = surface {
         for (i, [a, b]) in strip.rulings.iter().enumerate() {
             let d = ruling_deviation(s, a, b, settings.deviation_samples);
-            if d.is_nan() || d > settings.tolerance_mm {
+            if settings.refuse_deviation && (d.is_nan() || d > settings.tolerance_mm) {
                 let mid = (a + b) * 0.5;
                 let k = gaussian_near(s, &mid, &(b - a), 0.25 * (b - a).norm());
                 if let Some(k) = k.filter(|k| *k > 0.0) {

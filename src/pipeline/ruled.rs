@@ -47,18 +47,6 @@ pub(super) fn run_ruled(
         )
     })?;
     progress.stage("analysing the curvature of the design surface");
-    let init = RuledInit {
-        tolerance_mm: tolerance,
-        strips: section.strips,
-        single_patch: section.single_patch,
-        traced_curves: section.traced_curves,
-        control_points: section.control_points,
-        ..Default::default()
-    };
-    let (start, analysis) = ruled::init::initial_model(param, &init)
-        .map_err(|e| model_error(&format!("surface {}: {e}", design.description)))?;
-    ruled::init::check_rulings(analysis.strips, section.rulings).map_err(|e| model_error(&e))?;
-    laps.lap("surface_and_init_s");
     let surface = design.surface.surface();
     let settings = ruled::RuledSettings {
         max_iterations: job.solver.max_iterations,
@@ -71,19 +59,66 @@ pub(super) fn run_ruled(
         figure_rulings: section.rulings,
         ..Default::default()
     };
-    progress.stage(&format!(
-        "optimising {} ruled strips (curvature lower bound {:.2})",
-        analysis.strips, analysis.lower_bound
-    ));
-    let outcome = ruled::solve(&start, surface, &settings).map_err(|e| model_error(&e))?;
-    laps.lap("solve_s");
-    let model = outcome.model.clone();
-    let strips = model.strips();
-
     // The rulings handed to the cut, shared by model.obj, rulings.csv and the figures.
     let us: Vec<Real> = (0..section.rulings)
         .map(|s| s as Real / (section.rulings - 1) as Real)
         .collect();
+    // The strip count from the curvature is a bound from the traced curves; the solved model's
+    // own rulings decide. Where they miss the wire tolerance and the job left the count to
+    // the tool, the count is raised by the square root of the excess (a chord's deviation
+    // grows with the square of its length) and the model made again, up to
+    // `STRIP_COUNT_ROUNDS` times.
+    let mut strips_asked = section.strips;
+    let mut rounds = 0;
+    // The model before the last raise, and its worst deviation: kept when more strips do not
+    // bring the rulings closer (a design mesh's own noise, or its fit's deviation, is a floor
+    // that no strip count goes below).
+    let mut before: Option<(_, _, _, Real)> = None;
+    let (start, analysis, outcome) = loop {
+        let init = RuledInit {
+            tolerance_mm: tolerance,
+            strips: strips_asked,
+            single_patch: section.single_patch,
+            traced_curves: section.traced_curves,
+            control_points: section.control_points,
+            ..Default::default()
+        };
+        let (start, analysis) = ruled::init::initial_model(param, &init)
+            .map_err(|e| model_error(&format!("surface {}: {e}", design.description)))?;
+        ruled::init::check_rulings(analysis.strips, section.rulings)
+            .map_err(|e| model_error(&e))?;
+        progress.stage(&format!(
+            "optimising {} ruled strips (curvature lower bound {:.2})",
+            analysis.strips, analysis.lower_bound
+        ));
+        let outcome = ruled::solve(&start, surface, &settings).map_err(|e| model_error(&e))?;
+        let worst = worst_deviation(&outcome.model, surface, &us);
+        if let Some((_, _, _, was)) = &before
+            && (worst.is_nan() || worst >= RAISE_GAIN * *was)
+        {
+            let (start, analysis, outcome, _) = before.take().expect("checked");
+            break (start, analysis, outcome);
+        }
+        let chosen = section.strips.is_none() && !section.single_patch;
+        match strips_for(analysis.strips, worst, tolerance) {
+            Some(n) if chosen && rounds < STRIP_COUNT_ROUNDS => {
+                progress.stage(&format!(
+                    "{} strips deviate up to {worst:.3} mm from the design surface (tolerance \
+                     {tolerance} mm): {n} strips",
+                    analysis.strips
+                ));
+                strips_asked = Some(n);
+                rounds += 1;
+                before = Some((start, analysis, outcome, worst));
+            }
+            _ => break (start, analysis, outcome),
+        }
+    };
+    laps.lap("surface_and_init_s");
+    laps.lap("solve_s");
+    let model = outcome.model.clone();
+    let strips = model.strips();
+
     let inputs: Vec<RuledStripInput> = (0..strips)
         .map(|k| RuledStripInput {
             rulings: ruled::rulings(&model, k, &us),
@@ -99,6 +134,8 @@ pub(super) fn run_ruled(
         lead_out_mm: section.lead_out_mm,
         tolerance_mm: tolerance,
         feed_mm_min: section.feed_mm_min,
+        // A wire beyond the tolerance is a miss of the run (exit 1, everything written).
+        refuse_deviation: false,
         ..Default::default()
     };
     let plan = plan_moulds(&inputs, Some(surface), &profile, &hw)
@@ -187,7 +224,19 @@ pub(super) fn run_ruled(
         report.initial_figures.insert(name.into(), stats);
     }
     // A figure the model cannot form (the kink of a single strip) is not a miss.
-    let mut checked = super::check_figures(job, &mut report, |_| None, |_| false);
+    let mut checked = super::check_figures(
+        job,
+        &mut report,
+        |key| (key == "ruling_deviation_mm").then_some(tolerance),
+        |_| false,
+    );
+    if let Some(m) = report
+        .misses
+        .iter_mut()
+        .find(|m| m.figure == "ruling_deviation_mm")
+    {
+        m.detail = Some(deviation_detail(&plan, strips, tolerance, rounds > 0));
+    }
     // Coverage as for every generated layout: the moulds must cover the design surface.
     super::check_coverage(job, true, &mut report);
     super::finish_checks(&mut report, &mut checked);
@@ -302,6 +351,77 @@ pub(super) fn run_ruled(
     ));
 
     super::write_staged(out_lock, &files, report, laps)
+}
+
+/// Times the strip count the tool chose is raised when its solved rulings miss the wire
+/// tolerance.
+const STRIP_COUNT_ROUNDS: usize = 3;
+
+/// Spare on the strip count raised for a deviation: the deviation falls with the square of
+/// the strip width only roughly, since the optimisation moves the curves.
+const STRIP_RAISE_SPARE: Real = 1.05;
+
+/// The largest deviation (mm) from `surface` of the rulings of `model` at `us`.
+fn worst_deviation(
+    model: &crate::model::dstrip::StripModel,
+    surface: &dyn crate::surfaces::Surface,
+    us: &[Real],
+) -> Real {
+    (0..model.strips())
+        .flat_map(|k| ruled::rulings(model, k, us))
+        .map(|r| ruled::ruling_deviation_mm(surface, &r, 16))
+        .fold(0.0, Real::max)
+}
+
+/// The strip count that brings rulings deviating `worst` mm down to `tolerance`, from
+/// `strips`: the deviation of a chord grows with the square of its length. `None` when none
+/// is needed or more than a ruled model is built with.
+fn strips_for(strips: usize, worst: Real, tolerance: Real) -> Option<usize> {
+    if worst.is_nan() || worst <= tolerance {
+        return None;
+    }
+    let n = (strips as Real * (worst / tolerance).sqrt() * STRIP_RAISE_SPARE).ceil();
+    (n.is_finite() && n <= ruled::init::MAX_STRIPS as Real).then_some((n as usize).max(strips + 1))
+}
+
+/// A raise of the strip count is kept only when it cuts the worst deviation below this
+/// share of what it was.
+const RAISE_GAIN: Real = 0.75;
+
+/// What a ruling-deviation miss says: the worst ruling and what to do; `raised`: the tool
+/// raised its strip count for the tolerance and more strips no longer helped.
+fn deviation_detail(
+    plan: &crate::fabricate::hotwire::HotwirePlan,
+    strips: usize,
+    tolerance: Real,
+    raised: bool,
+) -> String {
+    let mut worst: Option<(&str, usize, Real)> = None;
+    for m in &plan.moulds {
+        for (i, r) in m.rulings.iter().enumerate() {
+            let d = r.deviation_mm.unwrap_or(0.0);
+            if worst.is_none_or(|w| d > w.2 || d.is_nan()) {
+                worst = Some((m.id.as_str(), i, d));
+            }
+        }
+    }
+    let Some((id, i, d)) = worst else {
+        return String::new();
+    };
+    let more = match strips_for(strips, d, tolerance) {
+        Some(_) if raised => format!(
+            "more strips did not bring the rulings closer (the design surface is not ruled \
+             that closely there: its noise or curvature); give tolerances.ruling_deviation_mm \
+             of at least {}",
+            crate::model::three_digits_up(1.01 * d)
+        ),
+        Some(n) => format!(
+            "give model.ruled.strips = {n} (narrower strips), or a larger \
+             tolerances.ruling_deviation_mm"
+        ),
+        None => "give a larger tolerances.ruling_deviation_mm".into(),
+    };
+    format!("mould {id} ruling {i} deviates {d:.4} mm from the design surface; {more}")
 }
 
 /// Pieces each ruling quad of `model.obj` is cut into along its rulings when the model's

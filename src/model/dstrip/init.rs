@@ -152,7 +152,7 @@ pub fn section_heights(
 ) -> Result<Vec<Real>, StripInitError> {
     let extent = hi - lo;
     let strips = (extent / spacing * (1.0 - 1e-9)).ceil().max(1.0);
-    if strips.is_nan() || !(extent > 0.0) {
+    if strips.is_nan() || extent.is_nan() || extent <= 0.0 {
         return Err(StripInitError::Size(format!(
             "model.dstrip.spacing: the surface has no extent along model.dstrip.direction \
              ({extent:.0} mm) to lay sections across; give another direction"
