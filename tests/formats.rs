@@ -19,23 +19,40 @@ fn hostile_name() -> String {
     )
 }
 
-/// `samples/<sample>.toml` with the hostile name and `extra` appended, run once per test
-/// binary under `key`.
+/// `samples/<sample>.toml` with the hostile name and the tables of `extra` added, run once per
+/// test binary under `key`. A table the sample already has gets `extra`'s keys inside it, so a
+/// sample's own `[tolerances]` is kept and not repeated (TOML refuses a table twice).
 fn run_variant(key: &str, sample: &str, extra: &str) -> &'static SharedRun {
-    let text = std::fs::read_to_string(root().join("samples").join(format!("{sample}.toml")))
-        .unwrap()
-        .lines()
-        .filter(|l| !l.starts_with("name ="))
-        .collect::<Vec<_>>()
-        .join("\n");
+    let mut lines: Vec<String> =
+        std::fs::read_to_string(root().join("samples").join(format!("{sample}.toml")))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with("name ="))
+            .map(str::to_owned)
+            .collect();
+    let mut appended = Vec::new();
+    let mut extra_lines = extra.lines().peekable();
+    while let Some(header) = extra_lines.next() {
+        let mut keys = Vec::new();
+        while let Some(l) = extra_lines.next_if(|l| !l.starts_with('[')) {
+            keys.push(l.to_owned());
+        }
+        match lines.iter().position(|l| l.trim() == header) {
+            Some(at) => {
+                lines.splice(at + 1..at + 1, keys);
+            }
+            None => {
+                appended.push(header.to_owned());
+                appended.extend(keys);
+            }
+        }
+    }
+    lines.extend(appended);
+    let text = lines.join("\n");
     let dir = target_dir().join("test-jobs");
     std::fs::create_dir_all(&dir).unwrap();
     let job = dir.join(format!("{key}.toml"));
-    std::fs::write(
-        &job,
-        format!("name = \"{}\"\n{text}\n{extra}\n", hostile_name()),
-    )
-    .unwrap();
+    std::fs::write(&job, format!("name = \"{}\"\n{text}\n", hostile_name())).unwrap();
     shared_run(key, &["run", job.to_str().unwrap(), "--quiet"])
 }
 
