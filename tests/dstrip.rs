@@ -268,7 +268,20 @@ fn check_files(
 /// boundary. The written rulings lie far closer together than the report's samples, so a fold
 /// between those would show here.
 fn ruling_developability_deg(model: &PolyMesh, group_faces: &[usize], first: &[usize]) -> f64 {
-    let mut worst: f64 = 0.0;
+    ruling_developability_per_strip(model, group_faces, first)
+        .iter()
+        .flatten()
+        .fold(0.0, |w: f64, &d| w.max(d))
+}
+
+/// [`ruling_developability_deg`] per strip, ruling after ruling (first ruling at the strip's
+/// `u0`, last at its `u1`).
+fn ruling_developability_per_strip(
+    model: &PolyMesh,
+    group_faces: &[usize],
+    first: &[usize],
+) -> Vec<Vec<f64>> {
+    let mut all = Vec::new();
     for (k, &n) in group_faces.iter().enumerate() {
         let faces = &model.faces[first[k]..first[k] + n];
         let side = |c0: usize, c1: usize| -> Vec<Vec3> {
@@ -289,13 +302,17 @@ fn ruling_developability_deg(model: &PolyMesh, group_faces: &[usize], first: &[u
                 p[s + 1] - p[s - 1]
             }
         };
-        for s in 0..a.len() {
-            let r = b[s] - a[s];
-            let (na, nb) = (r.cross(&tangent(&a, s)), r.cross(&tangent(&b, s)));
-            worst = worst.max(na.cross(&nb).norm().atan2(na.dot(&nb)).to_degrees());
-        }
+        all.push(
+            (0..a.len())
+                .map(|s| {
+                    let r = b[s] - a[s];
+                    let (na, nb) = (r.cross(&tangent(&a, s)), r.cross(&tangent(&b, s)));
+                    na.cross(&nb).norm().atan2(na.dot(&nb)).to_degrees()
+                })
+                .collect(),
+        );
     }
-    worst
+    all
 }
 
 /// Faces after each `g` line of an OBJ, group after group.
@@ -747,4 +764,89 @@ fn a_ragged_mesh_is_covered_whole_by_strips_over_their_own_ranges() {
     // 6 row pairs, one of them in two runs: 7 strips on the first level.
     assert_eq!(report["levels"][0]["faces"].as_u64(), Some(7));
     check_files("ragged", &out, &report, 1e-3);
+}
+
+/// A generated tower facade in metres, as a designer would bring it: a sheet two radians wide
+/// around a vertical axis, 60 m high, twisting by 1.2 rad over its height and bulging by 30 %
+/// at mid-height (radius 12 m at top and bottom), a 36 × 60 grid of quads split into triangles.
+/// Its side edges are helices, so the horizontal sections meet them obliquely.
+fn twisted_tower_obj() -> String {
+    let (nu, nv, h) = (36usize, 60usize, 60.0f64);
+    let mut obj = String::from("# twisted, bulging tower facade, metres\n");
+    for j in 0..=nv {
+        let z = h * j as f64 / nv as f64;
+        let r = 12.0 * (1.0 + 0.3 * (std::f64::consts::PI * z / h).sin());
+        for i in 0..=nu {
+            let phi = -1.0 + 2.0 * i as f64 / nu as f64 + 1.2 * z / h;
+            obj += &format!("v {:.6} {:.6} {:.6}\n", r * phi.cos(), r * phi.sin(), z);
+        }
+    }
+    for j in 0..nv {
+        for i in 0..nu {
+            let a = j * (nu + 1) + i + 1;
+            let (b, c, d) = (a + 1, a + nu + 2, a + nu + 1);
+            obj += &format!("f {a} {b} {c}\nf {a} {c} {d}\n");
+        }
+    }
+    obj
+}
+
+/// The twisted tower with the default D-strip job: no ruling flips at a strip's ends (the
+/// developability at the first and last rulings of every strip in `model.obj` within the
+/// strip tolerance, as inside), and the strips reach the facade's boundary (coverage
+/// re-measured from `model.obj` against `surface.obj`). Per-strip developability along `u` is
+/// printed. Open: the solve slides the curves' ends along the sections, so the strips draw
+/// back from the helical side edges (85.6 % coverage) and the end rulings turn until they fold
+/// (174° at u = 0.953); holding the ends keeps the coverage (97.8 % to 99.4 %) but then the
+/// end rulings, fixed on the boundary off the conjugate direction, fold instead.
+#[test]
+#[ignore = "open: strip ends on an oblique boundary fold or draw back (docs/dstrip.md)"]
+fn twisted_tower_strips_reach_the_boundary_without_a_ruling_flip() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("tower.obj"), twisted_tower_obj()).unwrap();
+    let job = dir.path().join("tower.toml");
+    std::fs::write(
+        &job,
+        "name = \"tower\"\n[surface]\nmesh = \"tower.obj\"\nunit = \"m\"\n[model]\nkind = \"dstrip\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run_job(dir.path(), &job, &out);
+    assert!(code(&o) <= 1, "{}", text(&o));
+    let obj = std::fs::read_to_string(out.join("model.obj")).unwrap();
+    let model = read_obj(&out.join("model.obj"));
+    let counts = obj_group_face_counts(&obj);
+    let first: Vec<usize> = counts
+        .iter()
+        .scan(0, |s, &n| {
+            let f = *s;
+            *s += n;
+            Some(f)
+        })
+        .collect();
+    let per = ruling_developability_per_strip(&model, &counts, &first);
+    let tol = 0.01;
+    let mut flips = Vec::new();
+    for (k, d) in per.iter().enumerate() {
+        let m = d.len() - 1;
+        let along: Vec<String> = (0..=8).map(|q| format!("{:.3}", d[q * m / 8])).collect();
+        let inner = d[1..m].iter().fold(0.0f64, |w, &x| w.max(x));
+        eprintln!(
+            "S-{k}: ends {:.3}° {:.3}°, interior max {inner:.3}°, along u: {}",
+            d[0],
+            d[m],
+            along.join(" ")
+        );
+        if d[0].max(d[m]) > tol {
+            flips.push(format!("S-{k} ({:.3}°, {:.3}°)", d[0], d[m]));
+        }
+    }
+    let coverage = model.area() / read_obj(&out.join("surface.obj")).area();
+    eprintln!("coverage re-measured {:.2} %", 100.0 * coverage);
+    assert!(
+        flips.is_empty(),
+        "developability at strip ends: {}",
+        flips.join(", ")
+    );
+    assert!(coverage >= 0.995, "the strips cover {coverage}");
 }
