@@ -21,6 +21,8 @@ const MAX_EDGES: usize = 6;
 thread_local! {
     /// Placement work done on this thread ([`work_done`]).
     static WORK: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    /// The candidate buffer of [`lowest_spot`], kept between searches.
+    static CANDIDATES: std::cell::RefCell<Vec<Vec2>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Placement work done on this thread so far: per search, its steps (vertex sums of the
@@ -247,15 +249,22 @@ impl Span {
     }
 }
 
-/// A no-fit polygon with its box, its edges' boxes and lengths, and whether each edge's box
-/// reaches the searched area.
+/// One edge of a no-fit polygon: its box, its length, and whether its box reaches the
+/// searched area.
+#[derive(Clone, Copy)]
+struct Edge {
+    span: Span,
+    length: Real,
+    reach: bool,
+}
+
+/// A no-fit polygon with its box and its edges (one allocation for all of them: a search
+/// makes hundreds of these).
 struct Nfp {
     poly: Vec<Vec2>,
     lo: Vec2,
     hi: Vec2,
-    spans: Vec<Span>,
-    lengths: Vec<Real>,
-    reach: Vec<bool>,
+    edges: Vec<Edge>,
 }
 
 impl Nfp {
@@ -266,7 +275,7 @@ impl Nfp {
             && (0..n).all(|k| {
                 let (a, b) = (poly[k], poly[(k + 1) % n]);
                 let e = b - a;
-                let len = self.lengths[k];
+                let len = self.edges[k].length;
                 len > 0.0 && (e.x * (p.y - a.y) - e.y * (p.x - a.x)) / len > EPS
             })
     }
@@ -327,20 +336,22 @@ fn lowest_spot(
             sum_work += (a.grown.len() * neg.len()) as u64;
             let poly = minkowski(&a.grown, &neg, &mut sums);
             let n = poly.len();
-            let spans: Vec<Span> = (0..n)
-                .map(|k| Span::of(&poly[k], &poly[(k + 1) % n]))
+            let edges = (0..n)
+                .map(|k| {
+                    let (a, b) = (poly[k], poly[(k + 1) % n]);
+                    let span = Span::of(&a, &b);
+                    Edge {
+                        span,
+                        length: (b - a).norm(),
+                        reach: span.near(&area_lo, &area_hi),
+                    }
+                })
                 .collect();
-            let lengths = (0..n)
-                .map(|k| (poly[(k + 1) % n] - poly[k]).norm())
-                .collect();
-            let reach = spans.iter().map(|s| s.near(&area_lo, &area_hi)).collect();
             Nfp {
                 poly,
                 lo: a.lo - turn.size,
                 hi: a.hi,
-                spans,
-                lengths,
-                reach,
+                edges,
             }
         })
         .collect();
@@ -370,12 +381,25 @@ fn lowest_spot(
             }
         }
     };
-    let mut candidates: Vec<Vec2> = vec![
+    // Candidates outside the area are dropped as they are made (only their count is kept, for
+    // the work charged), into a buffer kept between searches.
+    let mut candidates = CANDIDATES.with(|c| std::mem::take(&mut *c.borrow_mut()));
+    candidates.clear();
+    let mut generated = 0u64;
+    let mut keep = |candidates: &mut Vec<Vec2>, p: Vec2| {
+        generated += 1;
+        if inside(&p) {
+            candidates.push(p);
+        }
+    };
+    for p in [
         Vec2::new(0.0, 0.0),
         Vec2::new(xmax, 0.0),
         Vec2::new(0.0, ymax),
         Vec2::new(xmax, ymax),
-    ];
+    ] {
+        keep(&mut candidates, p);
+    }
     let frame = [
         (Vec2::new(0.0, 0.0), Vec2::new(xmax, 0.0)),
         (Vec2::new(xmax, 0.0), Vec2::new(xmax, ymax)),
@@ -383,52 +407,71 @@ fn lowest_spot(
         (Vec2::new(0.0, ymax), Vec2::new(0.0, 0.0)),
     ];
     let frame_spans = frame.map(|(c, d)| Span::of(&c, &d));
+    // Per later polygon meeting this one: its edges that reach the area and come near this
+    // polygon's box. Every edge of this polygon lies in its box (the sums are monotone in
+    // their terms), so an edge of the other near one of them is near the box too: the
+    // crossings found are the same as over all edges, for fewer pairs tested.
+    let mut near_edges: Vec<(usize, Vec<usize>)> = Vec::new();
     for (i, f) in nfps.iter().enumerate() {
         let n = f.poly.len();
-        candidates.extend(f.poly.iter().copied());
-        // The later polygons whose boxes meet this one's.
-        let others: Vec<&Nfp> = nfps[i + 1..]
-            .iter()
-            .filter(|o| !(o.lo.x > f.hi.x || o.lo.y > f.hi.y || o.hi.x < f.lo.x || o.hi.y < f.lo.y))
-            .collect();
-        for k in 0..n {
-            let span = &f.spans[k];
-            if !f.reach[k] {
+        for &p in &f.poly {
+            keep(&mut candidates, p);
+        }
+        near_edges.clear();
+        for (j, o) in nfps.iter().enumerate().skip(i + 1) {
+            if o.lo.x > f.hi.x || o.lo.y > f.hi.y || o.hi.x < f.lo.x || o.hi.y < f.lo.y {
                 continue;
             }
+            let js = (0..o.poly.len())
+                .filter(|&e| o.edges[e].reach && o.edges[e].span.near(&f.lo, &f.hi))
+                .collect();
+            near_edges.push((j, js));
+        }
+        for k in 0..n {
+            let edge = &f.edges[k];
+            if !edge.reach {
+                continue;
+            }
+            let span = &edge.span;
             let (a, b) = (f.poly[k], f.poly[(k + 1) % n]);
             for (&(c, d), fs) in frame.iter().zip(&frame_spans) {
                 if span.near(&fs.lo, &fs.hi) {
-                    candidates.extend(crossing(a, b, c, d));
+                    if let Some(p) = crossing(a, b, c, d) {
+                        keep(&mut candidates, p);
+                    }
                 }
             }
-            for o in &others {
+            for (j, js) in &near_edges {
+                let o = &nfps[*j];
                 if !span.near(&o.lo, &o.hi) {
                     continue;
                 }
                 let m = o.poly.len();
                 cross_work += m as u64;
-                for j in 0..m {
-                    let s = &o.spans[j];
-                    if o.reach[j] && span.near(&s.lo, &s.hi) {
-                        candidates.extend(crossing(a, b, o.poly[j], o.poly[(j + 1) % m]));
+                for &e in js {
+                    let s = &o.edges[e].span;
+                    if span.near(&s.lo, &s.hi) {
+                        if let Some(p) = crossing(a, b, o.poly[e], o.poly[(e + 1) % m]) {
+                            keep(&mut candidates, p);
+                        }
                     }
                 }
             }
         }
     }
-    let generated = candidates.len() as u64;
-    candidates.retain(|p| inside(p));
     let c = candidates.len() as u64;
+    // Candidates equal under the order are bit for bit the same point, so an unstable sort
+    // gives the sequence of a stable one.
     if rows {
-        candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
+        candidates.sort_unstable_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
     } else {
-        candidates.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+        candidates.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     }
     let found = candidates
-        .into_iter()
+        .iter()
         .find(|p| free(p))
         .map(|p| Vec2::new(p.x.clamp(0.0, xmax), p.y.clamp(0.0, ymax)));
+    CANDIDATES.with(|b| *b.borrow_mut() = candidates);
     // What the search did, each step weighted by its measured cost: the sums and hulls of the
     // no-fit polygons, the edge pairs tested, the candidates made and sorted, the
     // containment tests.
@@ -558,5 +601,117 @@ mod tests {
             board.add(&placed);
         }
         assert!(board.spot(&tri).is_none(), "a fifth has no room");
+    }
+    /// The first free place over every candidate the no-fit polygons give (all corners, all
+    /// crossings of all edge pairs and with the frame), without any pruning.
+    fn unpruned_spot(placed: &[Placed], turn: &Turn, w: Real, h: Real, rule: Rule) -> Option<Vec2> {
+        let (xmax, ymax) = (w - turn.size.x, h - turn.size.y);
+        if xmax < -EPS || ymax < -EPS {
+            return None;
+        }
+        let (xmax, ymax) = (xmax.max(0.0), ymax.max(0.0));
+        let neg: Vec<Vec2> = turn.hull.iter().map(|p| -p).collect();
+        let polys: Vec<Vec<Vec2>> = placed
+            .iter()
+            .map(|a| minkowski(&a.grown, &neg, &mut Vec::new()))
+            .collect();
+        let nfps: Vec<Nfp> = placed
+            .iter()
+            .zip(&polys)
+            .map(|(a, poly)| {
+                let n = poly.len();
+                let edges = (0..n)
+                    .map(|k| Edge {
+                        span: Span::of(&poly[k], &poly[(k + 1) % n]),
+                        length: (poly[(k + 1) % n] - poly[k]).norm(),
+                        reach: true,
+                    })
+                    .collect();
+                Nfp {
+                    poly: poly.clone(),
+                    lo: a.lo - turn.size,
+                    hi: a.hi,
+                    edges,
+                }
+            })
+            .collect();
+        let corners = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(xmax, 0.0),
+            Vec2::new(xmax, ymax),
+            Vec2::new(0.0, ymax),
+        ];
+        let mut loops: Vec<&[Vec2]> = polys.iter().map(Vec::as_slice).collect();
+        loops.push(&corners);
+        let mut candidates: Vec<Vec2> = loops.iter().flat_map(|l| l.iter().copied()).collect();
+        for (i, a) in loops.iter().enumerate() {
+            for b in &loops[i + 1..] {
+                for k in 0..a.len() {
+                    for j in 0..b.len() {
+                        candidates.extend(crossing(
+                            a[k],
+                            a[(k + 1) % a.len()],
+                            b[j],
+                            b[(j + 1) % b.len()],
+                        ));
+                    }
+                }
+            }
+        }
+        candidates.retain(|p| p.x >= -EPS && p.y >= -EPS && p.x <= xmax + EPS && p.y <= ymax + EPS);
+        if rule.rows() {
+            candidates.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
+        } else {
+            candidates.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+        }
+        candidates
+            .into_iter()
+            .find(|p| nfps.iter().all(|f| f.clears(p)))
+            .map(|p| Vec2::new(p.x.clamp(0.0, xmax), p.y.clamp(0.0, ymax)))
+    }
+
+    #[test]
+    fn pruned_search_finds_the_unpruned_place() {
+        // Irregular triangles and quads filled onto a 6 × 3.2 sheet one by one: at every step
+        // and in every turn, the search with its pruning of polygons, edges and crossings
+        // finds exactly the place the plain search over all candidates finds.
+        let mut seed = 5u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as Real / (1u64 << 53) as Real
+        };
+        let (w, h) = (6.0, 3.2);
+        for rule in [Rule::BottomLeft, Rule::LowestTop, Rule::LeftmostRight] {
+            let mut board = Board::new(w, h, 0.01, std::iter::empty());
+            let mut compared = 0;
+            for k in 0..40 {
+                let corners = if k % 3 == 0 { 4 } else { 3 };
+                let cut: Vec<Vec2> = (0..corners)
+                    .map(|c| {
+                        let a =
+                            std::f64::consts::TAU * (c as Real + 0.3 * next()) / corners as Real;
+                        let r = 0.5 + 0.4 * next();
+                        Vec2::new(r * a.cos(), r * a.sin())
+                    })
+                    .collect();
+                for turn in &turns(&cut) {
+                    let pruned = lowest_spot(&board.placed, turn, w, h, rule, Real::INFINITY);
+                    let plain = unpruned_spot(&board.placed, turn, w, h, rule);
+                    assert_eq!(pruned, plain, "part {k}, {rule:?}");
+                    compared += usize::from(plain.is_some());
+                }
+                let Some((r, t)) = board.spot_by(&cut, rule) else {
+                    break;
+                };
+                let placed: Vec<Vec2> = cut.iter().map(|c| rotate(c, r) + t).collect();
+                board.add(&placed);
+            }
+            assert!(
+                board.placed.len() > 10 && compared > 100,
+                "{rule:?}: {compared}"
+            );
+        }
     }
 }
