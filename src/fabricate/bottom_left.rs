@@ -271,9 +271,10 @@ impl Nfp {
     /// Whether `p` lies strictly inside (counter-clockwise polygon), by more than `EPS`.
     fn holds(&self, p: &Vec2) -> bool {
         let (poly, n) = (&self.poly, self.poly.len());
+        // The next corner without a division: this test runs for every candidate.
         n >= 3
             && (0..n).all(|k| {
-                let (a, b) = (poly[k], poly[(k + 1) % n]);
+                let (a, b) = (poly[k], poly[if k + 1 == n { 0 } else { k + 1 }]);
                 let e = b - a;
                 let len = self.edges[k].length;
                 len > 0.0 && (e.x * (p.y - a.y) - e.y * (p.x - a.x)) / len > EPS
@@ -324,7 +325,7 @@ fn lowest_spot(
     } else {
         Vec2::new((xmax + EPS).min(limit), ymax + EPS)
     };
-    let mut sums = Vec::new();
+    let mut sums = Vec::with_capacity(64);
     // Vertex sums of the Minkowski sums and edge pairs tested for crossings, for the work
     // charged.
     let mut sum_work = 0u64;
@@ -411,21 +412,26 @@ fn lowest_spot(
     // polygon's box. Every edge of this polygon lies in its box (the sums are monotone in
     // their terms), so an edge of the other near one of them is near the box too: the
     // crossings found are the same as over all edges, for fewer pairs tested.
-    let mut near_edges: Vec<(usize, Vec<usize>)> = Vec::new();
+    // (polygon, range in `near_ids`) each, both buffers reused for every polygon.
+    let mut near_edges: Vec<(usize, std::ops::Range<usize>)> = Vec::new();
+    let mut near_ids: Vec<usize> = Vec::new();
     for (i, f) in nfps.iter().enumerate() {
         let n = f.poly.len();
         for &p in &f.poly {
             keep(&mut candidates, p);
         }
         near_edges.clear();
+        near_ids.clear();
         for (j, o) in nfps.iter().enumerate().skip(i + 1) {
             if o.lo.x > f.hi.x || o.lo.y > f.hi.y || o.hi.x < f.lo.x || o.hi.y < f.lo.y {
                 continue;
             }
-            let js = (0..o.poly.len())
-                .filter(|&e| o.edges[e].reach && o.edges[e].span.near(&f.lo, &f.hi))
-                .collect();
-            near_edges.push((j, js));
+            let start = near_ids.len();
+            near_ids.extend(
+                (0..o.poly.len())
+                    .filter(|&e| o.edges[e].reach && o.edges[e].span.near(&f.lo, &f.hi)),
+            );
+            near_edges.push((j, start..near_ids.len()));
         }
         for k in 0..n {
             let edge = &f.edges[k];
@@ -433,7 +439,7 @@ fn lowest_spot(
                 continue;
             }
             let span = &edge.span;
-            let (a, b) = (f.poly[k], f.poly[(k + 1) % n]);
+            let (a, b) = (f.poly[k], f.poly[if k + 1 == n { 0 } else { k + 1 }]);
             for (&(c, d), fs) in frame.iter().zip(&frame_spans) {
                 if span.near(&fs.lo, &fs.hi) {
                     if let Some(p) = crossing(a, b, c, d) {
@@ -448,10 +454,11 @@ fn lowest_spot(
                 }
                 let m = o.poly.len();
                 cross_work += m as u64;
-                for &e in js {
+                for &e in &near_ids[js.clone()] {
                     let s = &o.edges[e].span;
                     if span.near(&s.lo, &s.hi) {
-                        if let Some(p) = crossing(a, b, o.poly[e], o.poly[(e + 1) % m]) {
+                        let next = if e + 1 == m { 0 } else { e + 1 };
+                        if let Some(p) = crossing(a, b, o.poly[e], o.poly[next]) {
                             keep(&mut candidates, p);
                         }
                     }
