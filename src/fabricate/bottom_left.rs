@@ -441,10 +441,10 @@ fn lowest_spot(
             let span = &edge.span;
             let (a, b) = (f.poly[k], f.poly[if k + 1 == n { 0 } else { k + 1 }]);
             for (&(c, d), fs) in frame.iter().zip(&frame_spans) {
-                if span.near(&fs.lo, &fs.hi) {
-                    if let Some(p) = crossing(a, b, c, d) {
-                        keep(&mut candidates, p);
-                    }
+                if span.near(&fs.lo, &fs.hi)
+                    && let Some(p) = crossing(a, b, c, d)
+                {
+                    keep(&mut candidates, p);
                 }
             }
             for (j, js) in &near_edges {
