@@ -138,22 +138,9 @@ fn revolution_grid_obj() -> String {
     obj
 }
 
-fn binary(root: &std::path::Path) -> PathBuf {
-    let status = Command::new(env!("CARGO"))
-        .args(["build", "--release", "--quiet", "--bin", "panelize"])
-        .current_dir(root)
-        .status()
-        .expect("cargo runs");
-    assert!(status.success(), "building the binary failed");
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(|d| root.join(d))
-        .unwrap_or_else(|| root.join("target"));
-    target.join("release/panelize")
-}
-
 fn conical_revolution() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let bin = binary(&root);
+    let bin = common::release_binary(&root);
     let dir = std::env::temp_dir().join("panelize-bench-nesting");
     std::fs::create_dir_all(&dir).expect("a scratch folder");
     std::fs::write(dir.join("grid.obj"), revolution_grid_obj()).expect("grid written");

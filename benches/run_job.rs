@@ -3,6 +3,9 @@
 //! polled while it runs), and the child's CPU time (user + system), so that a figure taken on
 //! a loaded machine can be judged. Run with `cargo bench --bench run_job`.
 
+#[path = "common/mod.rs"]
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -11,21 +14,6 @@ use std::time::{Duration, Instant};
 const JOBS: [&str; 2] = ["benches/jobs/roof-40k.toml", "benches/jobs/torus-250k.toml"];
 /// How often the child's peak memory is sampled.
 const POLL: Duration = Duration::from_millis(5);
-
-fn binary(root: &Path) -> PathBuf {
-    let status = Command::new(env!("CARGO"))
-        .args(["build", "--release", "--quiet", "--bin", "panelize"])
-        .current_dir(root)
-        .status()
-        .expect("cargo runs");
-    assert!(status.success(), "building the binary failed");
-    // The binary cargo just built: under `CARGO_TARGET_DIR` when it is set (relative to the
-    // crate root, as cargo reads it), else under `target/`.
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(|d| root.join(d))
-        .unwrap_or_else(|| root.join("target"));
-    target.join("release/panelize")
-}
 
 fn peak_kb(pid: u32) -> Option<u64> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -52,7 +40,7 @@ fn children_cpu_s() -> f64 {
 
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let bin = binary(&root);
+    let bin = common::release_binary(&root);
     let out_root = std::env::temp_dir().join("panelize-bench");
     for job in JOBS {
         let out = out_root.join(Path::new(job).file_stem().unwrap());
